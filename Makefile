@@ -1,0 +1,31 @@
+# Every target that needs Python depends on .venv/.installed, which creates the
+# virtual environment and installs the pinned dependencies from PyPI.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+OUT ?= runs/default
+
+.PHONY: run test lint train-ei clean
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+
+$(VENV)/.installed: pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	touch $@
+
+run: $(VENV)/.installed
+	$(BIN)/lidar-esc simulate --scenario scenarios/default.yaml --out $(OUT)
+
+test: $(VENV)/.installed
+	$(BIN)/python -m pytest
+
+lint: $(VENV)/.installed
+	$(BIN)/ruff check models cosim tests
+
+train-ei: $(VENV)/.installed
+	$(BIN)/lidar-esc train-ei --seed 0 --out models/data/ei_mlp.json
+
+clean:
+	rm -rf $(VENV) build runs .pytest_cache

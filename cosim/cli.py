@@ -1,0 +1,163 @@
+"""The ``lidar-esc`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from cosim.loop_scenario import ScenarioError, load_loop_scenario
+
+
+def _cmd_collect(args: argparse.Namespace) -> int:
+    from models.collect import COLUMNS, collect
+
+    rows = collect(args.od, args.target, seed=args.seed)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with out.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=COLUMNS, extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({**r, "valid": int(r["valid"])})
+    print(f"{len(rows)} scans written to {out}")
+    return 0
+
+
+def _cmd_offline(args: argparse.Namespace) -> int:
+    from cosim.offline_report import offline_table
+
+    table = offline_table(args.models, args.cost, args.r_min, args.r_max, seed=args.seed)
+    if args.json:
+        print(json.dumps(table, indent=2))
+        return 0
+    print(f"R_hat* from {args.models} models, cost {args.cost}, R in "
+          f"[{table['r_min_m']}, {table['r_max_m']}] m")
+    print(f"{'OD':>4} {'EI':>3} {'R_hat* (m)':>11} {'Table 5.4':>10} {'diff':>7}")
+    for od, row in table["rows"].items():
+        print(f"{od:>4} {row['ei']:>3} {row['R_hat_m']:>11.3f} {row['thesis_m']:>10.2f} "
+              f"{row['R_hat_m'] - row['thesis_m']:>+7.3f}")
+    print(f"{'EI':>4} {'R_hat* (m)':>15} {'Table 5.4':>10} {'diff':>7}")
+    for ei, row in table["per_ei"].items():
+        print(f"{ei:>4} {row['R_hat_m']:>15.3f} {row['thesis_m']:>10.2f} "
+              f"{row['R_hat_m'] - row['thesis_m']:>+7.3f}")
+    return 0
+
+
+def _cmd_train_ei(args: argparse.Namespace) -> int:
+    import warnings
+
+    from models.ei_classifier import MLPWeights, export_weights
+    from models.ei_training import TRAINING_TARGETS, collect_dataset, train, vote_accuracy
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # adam's max_iter ConvergenceWarning is expected
+        scaler, mlp, data = train(seed=args.seed)
+    about = (f"EI classifier of lidar-esc: StandardScaler + MLP (100 ReLU), trained with "
+             f"scikit-learn on {len(data.y)} simulated scans of {', '.join(TRAINING_TARGETS)} "
+             f"at the seven thesis ODs; regenerate with `lidar-esc train-ei --seed {args.seed}`.")
+    export_weights(scaler, mlp, args.out, about)
+    held_out = collect_dataset(seeds=(7,))
+    acc, cm, per_od = vote_accuracy(MLPWeights.load(args.out).predict, held_out)
+    print(f"weights written to {args.out}; held-out 3-scan-vote accuracy {acc:.4f}")
+    print("confusion matrix (rows true EI1..4, columns predicted):")
+    print(cm)
+    print("accuracy per OD:", {k: round(v, 4) for k, v in per_od.items()})
+    return 0
+
+
+def _write_run(out: Path, res: dict, summary: dict) -> None:
+    from cosim.plotting import plot_run
+
+    out.mkdir(parents=True, exist_ok=True)
+    cols = list(res)
+    with (out / "results.csv").open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        w.writerows(np.column_stack([res[c] for c in cols]).tolist())
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    plot_run(res["time"], res["R"], res["R_ref"], res["J"], res["EI"], out / "plot.png",
+             title=f"{summary['scenario']['method']} on {summary['scenario']['target']}")
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from dataclasses import asdict
+
+    from models.closed_loop import ClosedLoop, final_window
+
+    overrides = {"seed": args.seed, "duration_s": args.stop_time, "method": args.method,
+                 "od": args.od, "target": args.target, "cost": args.cost}
+    cfg = load_loop_scenario(args.scenario, overrides)
+    start = time.perf_counter()
+    res = ClosedLoop(cfg).run()
+    wall = time.perf_counter() - start
+    valid = res["valid"] > 0
+    summary = {
+        "status": "completed", "seed": cfg.seed, "wall_time_s": wall,
+        "scenario": {k: v for k, v in asdict(cfg).items() if k != "segments"},
+        "metrics": {"final_mean_range_m": float(final_window(res["R"][valid]).mean())
+                    if valid.any() else None,
+                    "final_mean_cost": float(final_window(res["J"]).mean())},
+    }
+    out = Path(args.out)
+    _write_run(out, res, summary)
+    print(f"simulated {cfg.duration_s:g} s in {wall:.2f} s wall time")
+    print(f"results: {out / 'results.csv'}\nsummary: {out / 'summary.json'}\n"
+          f"plot:    {out / 'plot.png'}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="lidar-esc", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+
+    c = sub.add_parser("collect", help="thesis 5.2 data collection: move out, record scans")
+    c.add_argument("--od", type=float, required=True)
+    c.add_argument("--target", default="wooden_door")
+    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--out", required=True)
+    c.set_defaults(func=_cmd_collect)
+
+    o = sub.add_parser("offline", help="off-line optimal ranges R_hat* next to Table 5.4")
+    o.add_argument("--models", choices=("thesis", "fitted"), default="thesis")
+    o.add_argument("--cost", choices=("eq5.1", "deployed"), default="deployed")
+    o.add_argument("--r-min", type=float, default=0.5)
+    o.add_argument("--r-max", type=float, default=4.7)
+    o.add_argument("--seed", type=int, default=0, help="collect seed for --models fitted")
+    o.add_argument("--json", action="store_true")
+    o.set_defaults(func=_cmd_offline)
+
+    t = sub.add_parser("train-ei", help="regenerate the EI classifier weights from a seed")
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--out", default="models/data/ei_mlp.json")
+    t.set_defaults(func=_cmd_train_ei)
+
+    s = sub.add_parser("simulate", help="run the plain-Python closed loop from a scenario")
+    s.add_argument("--scenario", default="scenarios/default.yaml")
+    s.add_argument("--out", default="runs/default")
+    s.add_argument("--seed", type=int)
+    s.add_argument("--stop-time", type=float)
+    s.add_argument("--method", choices=("thesis-deployed", "esc-only", "improved"))
+    s.add_argument("--od", type=float)
+    s.add_argument("--target")
+    s.add_argument("--cost", choices=("eq5.1", "deployed"))
+    s.set_defaults(func=_cmd_simulate)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (ScenarioError, ValueError, FileNotFoundError) as exc:
+        print(f"lidar-esc: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,83 @@
+"""Omni-wheel carrier (thesis 5.1.1, Fig. 5.6; thesis-facts).
+
+Four omni wheels sit at the corners of a 260 mm square, their rollers at 45 degrees (phi = 45,
+so the wheels are orthogonal). Body velocity commands map to wheel speeds through the inverse
+kinematics; each wheel follows its command through a first-order motor lag, discretized once
+with python-control (zero-order hold); the forward kinematics (pseudo-inverse) map the wheel
+speeds back to the body twist, which is integrated into the pose x, y, heading.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+from models.stateful import Stateful
+
+
+@dataclass(frozen=True)
+class CarrierParams:
+    side_m: float = 0.26
+    motor_tau_s: tuple[float, float, float, float] = (0.12, 0.12, 0.12, 0.12)
+    v_max: float = 1.2  # m/s
+    w_max: float = 5.3  # rad/s
+    substep_s: float = 0.01
+
+    @property
+    def arm_m(self) -> float:
+        """Distance from the centre to each wheel."""
+        return self.side_m / math.sqrt(2.0)
+
+
+def wheel_matrix(arm: float) -> np.ndarray:
+    """Inverse kinematics: wheel rim speeds = M @ (vx, vy, wz), body frame (Fig. 5.6)."""
+    angles = np.deg2rad([45.0, 135.0, 225.0, 315.0])  # wheel positions around the centre
+    return np.column_stack((-np.sin(angles), np.cos(angles), np.full(4, arm)))
+
+
+def motor_lag(tau: float, h: float) -> tuple[float, float]:
+    """ZOH discretization of 1 / (tau s + 1): w[n+1] = A w[n] + B u[n]."""
+    d = control.c2d(control.ss(control.tf([1.0], [tau, 1.0])), h, method="zoh")
+    return float(d.A[0, 0]), float(d.B[0, 0] * d.C[0, 0])
+
+
+class OmniCarrier(Stateful):
+    """Pose and wheel-speed state; ``step`` integrates over any dt with fixed internal sub-steps."""
+
+    def __init__(self, params: CarrierParams | None = None, x: float = 0.0, y: float = 0.0,
+                 heading: float = 0.0) -> None:
+        self.params = p = params or CarrierParams()
+        self._M = wheel_matrix(p.arm_m)
+        self._Minv = np.linalg.pinv(self._M)
+        lags = [motor_lag(t, p.substep_s) for t in p.motor_tau_s]
+        self._A = np.array([a for a, _ in lags])
+        self._B = np.array([b for _, b in lags])
+        self.x, self.y, self.heading = x, y, heading
+        self.wheels = np.zeros(4)
+
+    def saturate(self, vx: float, vy: float, wz: float) -> tuple[float, float, float]:
+        """Speed limits: |v| <= v_max (scaling the planar velocity), |wz| <= w_max."""
+        p = self.params
+        speed = math.hypot(vx, vy)
+        scale = min(1.0, p.v_max / speed) if speed > 0.0 else 1.0
+        return vx * scale, vy * scale, min(max(wz, -p.w_max), p.w_max)
+
+    @property
+    def twist(self) -> np.ndarray:
+        """Body-frame (vx, vy, wz) from the wheel speeds."""
+        return self._Minv @ self.wheels
+
+    def step(self, vx: float, vy: float, wz: float, dt: float) -> None:
+        h = self.params.substep_s
+        n = max(1, round(dt / h))
+        target = self._M @ np.array(self.saturate(vx, vy, wz))
+        for _ in range(n):
+            self.wheels = self._A * self.wheels + self._B * target
+            bx, by, bw = self._Minv @ self.wheels
+            c, s = math.cos(self.heading), math.sin(self.heading)
+            self.x += (bx * c - by * s) * (dt / n)
+            self.y += (bx * s + by * c) * (dt / n)
+            self.heading += bw * (dt / n)

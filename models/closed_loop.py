@@ -1,0 +1,122 @@
+"""Plain-Python closed loop: every model of the loop, stepped together with no FMI.
+
+The step order is the co-simulation's Gauss-Seidel order: sensor -> EI -> ESC -> speed
+controller -> carrier, each reading the outputs its predecessors produced in the same step, and
+the sensor reading the carrier pose of the previous step. It is the reference the FMU
+co-simulation must match, and the baseline for its speed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from models.carrier import OmniCarrier
+from models.ei_classifier import DEFAULT_WEIGHTS, MLPWeights, VotingEI
+from models.environment import Environment, Segment
+from models.features import scan_features
+from models.model_guided import ModelGuidedESC, esc_preset
+from models.sensor import LidarSensor
+from models.speed_controller import DeployedSpeedLaw, DiscretePID, heading_hold
+from models.supervisor import Mode
+
+CONTROLLERS = ("thesis-deployed", "pid")
+DEFAULT_CONTROLLER = {"thesis-deployed": "thesis-deployed", "esc-only": "thesis-deployed",
+                      "improved": "pid"}
+RECORDED = ("R", "I", "beta", "PN", "FOV", "valid", "EI", "R_ref", "J", "a", "mode", "v_x",
+            "v_y", "x", "y", "heading")
+
+
+@dataclass(frozen=True)
+class Event:
+    """At time t, set the environment's OD (and optionally the visibility)."""
+
+    t: float
+    od: float | None = None
+    visibility_m: float | None = None
+
+
+@dataclass(frozen=True)
+class LoopConfig:
+    od: float = 1.9
+    target: str = "wooden_door"
+    visibility_m: float = math.inf
+    start_range_m: float = 3.0
+    duration_s: float = 200.0
+    dt: float = 0.1
+    method: str = "thesis-deployed"
+    cost: str = "deployed"
+    controller: str | None = None  # None: the method's default
+    seed: int = 0
+    segments: tuple[Segment, ...] | None = None  # Experiment II layout; None: one wall
+    lateral_speed_mps: float = 0.0  # Experiment II: carrier speed along y
+    events: tuple[Event, ...] = field(default_factory=tuple)
+    ei_weights: str | None = None
+
+    def environment(self, od: float | None = None, visibility: float | None = None,
+                    target_x: float = 10.0) -> Environment:
+        od = self.od if od is None else od
+        vis = self.visibility_m if visibility is None else visibility
+        segments = self.segments or (Segment(target_x, self.target),)
+        return Environment(od=od, visibility_m=vis, segments=segments)
+
+
+class ClosedLoop:
+    """Builds the five models from a config and steps them at the scan period."""
+
+    TARGET_X = 10.0
+
+    def __init__(self, cfg: LoopConfig) -> None:
+        self.cfg = cfg
+        self.env = cfg.environment(target_x=self.TARGET_X)
+        self.sensor = LidarSensor(seed=cfg.seed)
+        weights = MLPWeights.load(cfg.ei_weights or DEFAULT_WEIGHTS)
+        self.ei = VotingEI(weights)
+        self.esc = ModelGuidedESC(esc_preset(cfg.method), cost=cfg.cost)
+        controller = cfg.controller or DEFAULT_CONTROLLER[cfg.method]
+        if controller not in CONTROLLERS:
+            raise ValueError(f"unknown controller {controller!r}; valid: {', '.join(CONTROLLERS)}")
+        self.controller = DeployedSpeedLaw() if controller == "thesis-deployed" else DiscretePID()
+        wall_x = self.env.segments[0].x
+        self.carrier = OmniCarrier(x=wall_x - cfg.start_range_m)
+        self.events = sorted(cfg.events, key=lambda e: e.t)
+        self.t = 0.0
+
+    def _apply_events(self, t: float) -> None:
+        while self.events and self.events[0].t <= t + 1e-9:
+            e = self.events.pop(0)
+            self.env = Environment(
+                od=self.env.od if e.od is None else e.od,
+                visibility_m=self.env.visibility_m if e.visibility_m is None else e.visibility_m,
+                segments=self.env.segments)
+
+    def step(self) -> dict:
+        cfg, c = self.cfg, self.carrier
+        self._apply_events(self.t)
+        f = scan_features(self.sensor.scan(c.x, c.y, c.heading, self.env))
+        ei = self.ei.step(f)
+        out = self.esc.step(f, ei, cfg.dt)
+        if out.mode == Mode.PROTECT:
+            v_x = out.v_protect
+        else:
+            v_x = self.controller.step(f.R - out.R_ref, out.mode, cfg.dt)
+        v_y = 0.0 if out.J_abnormal else cfg.lateral_speed_mps
+        row = {"time": self.t, **f.as_dict(), "EI": ei, "R_ref": out.R_ref, "J": out.J,
+               "a": out.a, "mode": int(out.mode), "v_x": v_x, "v_y": v_y,
+               "x": c.x, "y": c.y, "heading": c.heading}
+        c.step(v_x, v_y, heading_hold(c.heading), cfg.dt)
+        self.t += cfg.dt
+        return row
+
+    def run(self) -> dict[str, np.ndarray]:
+        n = round(self.cfg.duration_s / self.cfg.dt)
+        rows = [self.step() for _ in range(n)]
+        return {k: np.array([r[k] for r in rows], dtype=float) for k in rows[0]}
+
+
+def final_window(values: np.ndarray, fraction: float = 0.2) -> np.ndarray:
+    """The last ``fraction`` of a run (the 'final state' of thesis Tables 5.6 to 5.9)."""
+    n = len(values)
+    return values[n - max(1, int(round(n * fraction))):]

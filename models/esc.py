@@ -1,0 +1,193 @@
+"""Extremum seeking controllers (thesis 2.4 and 4.2.2, Fig. 4.2).
+
+``PerturbationESC`` is the thesis's classic sinusoidal-dither ESC, with optional washout and the
+decaying, resettable dither. ``NewtonESC`` is this project's ``improved`` design (see its
+docstring for why). Both project their estimate onto [R_min, R_max].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import control
+import numpy as np
+
+from models.dither import DitherAmplitude, DitherParams
+from models.stateful import Stateful
+
+
+@dataclass(frozen=True)
+class PerturbationESCParams:
+    """Defaults are the deployed constants of thesis-facts."""
+
+    gain: float = 0.01  # per update: R_hat <- R_hat - gain * J * a * sin(w t)  (K = 0.1 x 0.1)
+    omega: float = 0.5  # rad/s
+    update_period: float = 0.5  # s; the decay clock advances this much per update
+    demodulate_with_amplitude: bool = True  # thesis Eq. 2.25: the demodulation signal is a sin
+    washout_rad_s: float | None = None  # high-pass s / (s + w_h) on J; deployed: none
+    J_abn: float = 40.0
+    J_stab: float = 30.0
+    dither: DitherParams = field(default_factory=DitherParams)
+    r_min: float = 0.5
+    r_max: float = 4.7
+
+    @property
+    def continuous_gain(self) -> float:
+        """k of dR_hat/dt = -k J a sin(w t), whose averaged rate is k a^2 J'' / 2 (Eq. 2.27)."""
+        return self.gain / self.update_period
+
+
+def _washout_coefficients(w_h: float, dt: float) -> tuple[float, float, float]:
+    """Tustin discretization of s / (s + w_h): y[n] = b0 x[n] + b1 x[n-1] - a1 y[n-1]."""
+    d = control.c2d(control.tf([1.0, 0.0], [1.0, w_h]), dt, method="tustin")
+    num, den = d.num[0][0], d.den[0][0]
+    return float(num[0] / den[0]), float(num[1] / den[0]), float(den[1] / den[0])
+
+
+class PerturbationESC(Stateful):
+    """Classic perturbation ESC; one ``update`` per cost sample."""
+
+    def __init__(self, params: PerturbationESCParams, R0: float = 1.0) -> None:
+        self.params = params
+        self.dither = DitherAmplitude(params.dither)
+        w = params.washout_rad_s
+        self._hp = _washout_coefficients(w, params.update_period) if w else None
+        self.reset(R0)
+
+    def reset(self, R0: float) -> None:
+        p = self.params
+        self.R_hat = float(np.clip(R0, p.r_min, p.r_max))
+        self.t = 0.0
+        self.dither.reset()
+        self._hp_x = self._hp_y = None
+        self.R_ref = self.R_hat
+
+    def _washout(self, J: float) -> float:
+        if self._hp is None:
+            return J
+        if self._hp_x is None:  # start at steady state: no step transient from the first sample
+            self._hp_x, self._hp_y = J, 0.0
+        b0, b1, a1 = self._hp
+        y = b0 * J + b1 * self._hp_x - a1 * self._hp_y
+        self._hp_x, self._hp_y = J, y
+        return y
+
+    @property
+    def a(self) -> float:
+        return self.dither.a
+
+    def update(self, J: float, R_meas: float | None = None) -> float:
+        p = self.params
+        a = self.dither.a
+        s = math.sin(p.omega * self.t)
+        demod = a * s if p.demodulate_with_amplitude else s
+        self.R_hat = min(max(self.R_hat - p.gain * self._washout(J) * demod, p.r_min), p.r_max)
+        a = self.dither.update(J > p.J_abn, J < p.J_stab, p.update_period)
+        self.R_ref = min(max(self.R_hat + a * s, p.r_min), p.r_max)
+        self.t += p.update_period
+        return self.R_ref
+
+
+@dataclass(frozen=True)
+class NewtonESCParams:
+    omega: float = 1.0  # rad/s; fast enough to excite, slow enough for the carrier to follow
+    update_period: float = 0.1  # one update per scan
+    window: int = 40  # scans in the local quadratic fit (4 s)
+    min_samples: int = 12
+    min_spread_m: float = 0.015  # std of R in the window below which the fit is not trusted
+    newton_gain: float = 0.25  # fraction of the Newton step taken per update
+    h_floor: float = 4.0  # curvature floor: flat or concave fits fall back to bounded steps
+    max_step_m: float = 0.06  # per update (0.6 m/s)
+    stable_distance_m: float = 0.04  # |g / h| below this counts as converged
+    innovation_sigmas: float = 5.0
+    innovation_floor: float = 5.0  # cost units; innovations below this are never abnormal
+    dither: DitherParams = field(default_factory=lambda: DitherParams(
+        a0=0.15, decay_rate=0.25, a_min=0.04, n_abnormal=4, n_stable=5))
+    r_min: float = 0.5
+    r_max: float = 4.7
+
+
+class NewtonESC(Stateful):
+    """Least-squares Newton ESC on the *measured* range (the project's ``improved`` preset).
+
+    Why this design: the thesis's gradient ESC converges at k a^2 J''/2 (Eq. 2.27), and J'' of
+    the cost varies by two orders of magnitude across ODs (about 2 at OD 0.6 to about 350 at
+    OD 1.9 with the deployed cost), so no single gain is both fast and stable. A Newton step
+    -g / h is invariant to that curvature. The gradient g and curvature h come from a
+    least-squares quadratic fit of J against the range the LiDAR actually measured over a short
+    window, so the phase lag of the carrier between R_ref and R does not bias the estimate (a
+    demodulating ESC loses cos(phase lag) of its gradient), and averaging over the window
+    filters sensor noise. Steps are bounded and the curvature floored, which keeps flat or
+    boundary optima (OD 0, where J keeps falling up to R_max) moving at the bounded rate.
+    The dither decays once the estimated distance to the optimum is small, and resets (with the
+    window cleared) when the cost departs from the fitted model: an environment change.
+    """
+
+    def __init__(self, params: NewtonESCParams, R0: float = 1.0) -> None:
+        self.params = params
+        self.dither = DitherAmplitude(params.dither)
+        self.reset(R0)
+
+    def reset(self, R0: float) -> None:
+        p = self.params
+        self.R_hat = float(np.clip(R0, p.r_min, p.r_max))
+        self.t = 0.0
+        self.dither.reset()
+        self._clear()
+        self.R_ref = self.R_hat
+
+    def _clear(self) -> None:
+        self._R = np.zeros(self.params.window)
+        self._J = np.zeros(self.params.window)
+        self._n = 0
+
+    @property
+    def a(self) -> float:
+        return self.dither.a
+
+    def _fit(self) -> tuple[float, float, float, float, float] | None:
+        """Least-squares J = c + g x + h x^2 / 2 around the window mean R0.
+
+        Returns (R0, c, g, h, residual std), or None while the window is too short or too narrow.
+        """
+        p = self.params
+        n = min(self._n, p.window)
+        if n < p.min_samples:
+            return None
+        R, J = self._R[:n], self._J[:n]
+        centre = float(R.mean())
+        x = R - centre
+        if float(x.std()) < p.min_spread_m:
+            return None
+        A = np.column_stack((np.ones(n), x, 0.5 * x * x))
+        coef, *_ = np.linalg.lstsq(A, J, rcond=None)
+        resid = J - A @ coef
+        return centre, float(coef[0]), float(coef[1]), float(coef[2]), float(resid.std())
+
+    def update(self, J: float, R_meas: float | None = None) -> float:
+        p = self.params
+        R = self.R_ref if R_meas is None else R_meas
+        fit = self._fit()
+        i = self._n % p.window
+        self._R[i], self._J[i] = R, J
+        self._n += 1
+        stable = abnormal = False
+        if fit is not None:
+            centre, c, g0, h, sigma = fit
+            x = R - centre
+            innovation = J - (c + g0 * x + 0.5 * h * x * x)
+            abnormal = innovation > max(p.innovation_sigmas * sigma, p.innovation_floor)
+            hh = max(h, p.h_floor)
+            g = g0 + h * (self.R_hat - centre)
+            step = min(max(-p.newton_gain * g / hh, -p.max_step_m), p.max_step_m)
+            self.R_hat = min(max(self.R_hat + step, p.r_min), p.r_max)
+            at_bound = self.R_hat in (p.r_min, p.r_max) and step * (self.R_hat - centre) >= 0
+            stable = abs(g / hh) < p.stable_distance_m or at_bound
+        resets = self.dither.resets
+        a = self.dither.update(abnormal, stable, p.update_period)
+        if self.dither.resets != resets:
+            self._clear()
+        self.R_ref = min(max(self.R_hat + a * math.sin(p.omega * self.t), p.r_min), p.r_max)
+        self.t += p.update_period
+        return self.R_ref

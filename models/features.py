@@ -1,0 +1,49 @@
+"""Per-scan features, exactly as the thesis robot computed them (thesis-facts, thesis 4.3.1)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from models.sensor import Scan
+
+N_BEAMS = 20
+
+
+@dataclass(frozen=True)
+class ScanFeatures:
+    """R and I are means over valid returns; beta = R^2 I (Eq. 2.7); FOV = pi R^2 PN / 360 (4.1).
+
+    A scan with no valid return has every feature 0 and ``valid`` False, never NaN.
+    """
+
+    R: float
+    I: float
+    beta: float
+    PN: float
+    FOV: float
+    valid: bool
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+NO_RETURN = ScanFeatures(R=0.0, I=0.0, beta=0.0, PN=0.0, FOV=0.0, valid=False)
+
+
+def fov(R: float | np.ndarray, PN: float | np.ndarray) -> float | np.ndarray:
+    """Sector area in m^2 (thesis Eq. 4.1); PN counts 1-degree beams."""
+    return math.pi * R**2 * PN / 360.0
+
+
+def scan_features(scan: Scan) -> ScanFeatures:
+    """Features of one scan. Only beams with non-zero range and intensity count (thesis-facts)."""
+    valid = scan.valid & (scan.ranges > 0.0) & (scan.intensities > 0.0)
+    pn = int(np.count_nonzero(valid))
+    if pn == 0:
+        return NO_RETURN
+    R = float(scan.ranges[valid].mean())
+    I = float(scan.intensities[valid].mean())
+    return ScanFeatures(R=R, I=I, beta=R * R * I, PN=float(pn), FOV=float(fov(R, pn)), valid=True)

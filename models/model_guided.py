@@ -1,0 +1,94 @@
+"""Model-guided ESC: the cost, the ESC and the switching supervisor as one component.
+
+This is what the ``ModelGuidedESC`` FMU wraps. Per scan it computes J from the features
+(thesis Eq. 3.2), takes the median of the last few valid costs (thesis-facts: 3), lets the
+supervisor choose the mode, and updates the ESC at its own period while in ESC mode.
+"""
+
+from __future__ import annotations
+
+import statistics
+from collections import deque
+from dataclasses import dataclass, field, replace
+
+from models.cost import Cost, cost_preset
+from models.dither import DitherParams
+from models.esc import NewtonESC, NewtonESCParams, PerturbationESC, PerturbationESCParams
+from models.features import ScanFeatures
+from models.stateful import Stateful
+from models.supervisor import Mode, Supervisor, SupervisorParams
+
+
+@dataclass(frozen=True)
+class ModelGuidedParams:
+    esc: PerturbationESCParams | NewtonESCParams = field(default_factory=PerturbationESCParams)
+    supervisor: SupervisorParams = field(default_factory=SupervisorParams)
+    cost_median: int = 3
+    J_abn: float = 40.0  # the lateral motion of Experiment II pauses above this
+
+
+ESC_PRESETS: dict[str, ModelGuidedParams] = {
+    "thesis-deployed": ModelGuidedParams(),
+    "esc-only": ModelGuidedParams(supervisor=SupervisorParams(use_lookup=False)),
+    "improved": ModelGuidedParams(esc=NewtonESCParams(), cost_median=1),
+}
+
+
+def esc_preset(name: str, **overrides) -> ModelGuidedParams:
+    try:
+        base = ESC_PRESETS[name]
+    except KeyError:
+        raise ValueError(f"unknown ESC preset {name!r}; valid: {', '.join(ESC_PRESETS)}") from None
+    return replace(base, **overrides) if overrides else base
+
+
+@dataclass(frozen=True)
+class ESCOutput:
+    R_ref: float
+    J: float
+    a: float
+    mode: Mode
+    v_protect: float
+    R_hat: float
+    J_abnormal: bool
+
+
+class ModelGuidedESC(Stateful):
+    """Cost + supervisor + ESC. ``step`` is called once per scan with the scan period dt."""
+
+    def __init__(self, params: ModelGuidedParams | None = None,
+                 cost: Cost | str = "deployed") -> None:
+        self.params = params or ModelGuidedParams()
+        self.cost = cost_preset(cost) if isinstance(cost, str) else cost
+        esc_p = self.params.esc
+        self.esc = (NewtonESC(esc_p) if isinstance(esc_p, NewtonESCParams)
+                    else PerturbationESC(esc_p))
+        self.supervisor = Supervisor(self.params.supervisor)
+        self.costs: deque[float] = deque(maxlen=self.params.cost_median)
+        self.J = 0.0
+        self.R_ref = 0.0
+        self.esc_clock = 0.0
+
+    def step(self, f: ScanFeatures, ei: int, dt: float) -> ESCOutput:
+        if f.valid:
+            self.costs.append(float(self.cost(f.I, f.PN, f.FOV)))
+            self.J = statistics.median(self.costs)
+        d = self.supervisor.step(f.R, f.valid, ei)
+        if d.reinit_esc:
+            self.esc.reset(f.R)
+            self.esc_clock = 0.0
+        if d.mode == Mode.ESC and f.valid:
+            self.esc_clock += dt
+            if self.esc_clock + 1e-9 >= self.esc.params.update_period:
+                self.esc_clock -= self.esc.params.update_period
+                self.esc.update(self.J, f.R)
+            self.R_ref = self.esc.R_ref
+        elif d.mode == Mode.LOOKUP:
+            self.R_ref = d.R_lookup
+        return ESCOutput(R_ref=self.R_ref, J=self.J, a=self.esc.a, mode=d.mode,
+                         v_protect=d.v_protect, R_hat=self.esc.R_hat,
+                         J_abnormal=self.J > self.params.J_abn)
+
+
+__all__ = ["DitherParams", "ESCOutput", "ESC_PRESETS", "ModelGuidedESC", "ModelGuidedParams",
+           "esc_preset"]

@@ -1,0 +1,64 @@
+"""The true optimum: dense search of J on the noiseless sensor model."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from models.cost import Cost
+from models.environment import Environment
+from models.features import fov
+from models.sensor import LidarSensor, SensorParams
+
+
+@dataclass(frozen=True)
+class ExpectedFeatures:
+    R: float
+    I: float
+    PN: float
+    FOV: float
+
+
+def expected_features(sensor: LidarSensor, D: float, env: Environment, y: float = 0.0,
+                      heading: float = 0.0) -> ExpectedFeatures:
+    """Noise-free features at distance D from a target whose surface is at x = 0 + D."""
+    x_target = env.segments[0].x if env.segments else 0.0
+    p, o = sensor.expected_returns(x_target - D, y, heading, env)
+    pn = float(p.sum())
+    if pn <= 1e-9:
+        return ExpectedFeatures(0.0, 0.0, 0.0, 0.0)
+    R = float((p * o.ranges).sum() / pn)
+    intensity = float((p * o.observed).sum() / pn)
+    return ExpectedFeatures(R=R, I=intensity, PN=pn, FOV=float(fov(R, pn)))
+
+
+@dataclass(frozen=True)
+class TrueOptimum:
+    R: float  # optimal measured range (m)
+    D: float  # optimal distance to the target surface (m)
+    J: float
+
+
+def true_optimum(env: Environment, cost: Cost, r_min: float = 0.5, r_max: float = 4.7,
+                 sensor_params: SensorParams | None = None, step_m: float = 0.002,
+                 y: float = 0.0) -> TrueOptimum:
+    """argmin of J over ranges in [r_min, r_max], on a grid of ``step_m`` then refined."""
+    sensor = LidarSensor(sensor_params)
+
+    def scan_grid(Ds: np.ndarray) -> tuple[float, float, float]:
+        best = (np.inf, 0.0, 0.0)
+        for D in Ds:
+            e = expected_features(sensor, float(D), env, y=y)
+            if e.PN <= 0.0 or not r_min <= e.R <= r_max:
+                continue
+            J = float(cost(e.I, e.PN, e.FOV))
+            if J < best[0]:
+                best = (J, e.R, float(D))
+        return best
+
+    J, R, D = scan_grid(np.arange(r_min * 0.98, r_max + step_m, step_m))
+    if not np.isfinite(J):
+        raise ValueError("no range in [r_min, r_max] returns any point")
+    J, R, D = scan_grid(np.linspace(D - step_m, D + step_m, 41))
+    return TrueOptimum(R=R, D=D, J=J)

@@ -1,0 +1,77 @@
+"""Design and verification of the range loop with python-control.
+
+The loop from the carrier's x velocity command v to the range error e = R - R_ref:
+R = D - x, x' = v_actual and v_actual = v / (tau s + 1), so e responds to v through
+G(s) = 1 / (s (tau s + 1)) with negative feedback, plus the scan's sampling delay.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+
+from models.carrier import CarrierParams
+from models.speed_controller import PIDParams
+
+
+def range_plant(tau: float, dt: float) -> control.TransferFunction:
+    """Discrete plant v -> R (negated), ZOH at the controller rate, with one sample of delay."""
+    G = control.tf([1.0], [tau, 1.0, 0.0])
+    Gd = control.c2d(G, dt, method="zoh")
+    z = control.tf([1.0, 0.0], [1.0], dt)
+    return Gd / z  # the scan used at step k was taken one step earlier
+
+
+def pid_controller(p: PIDParams) -> control.TransferFunction:
+    """The discrete PID of ``DiscretePID`` (backward-Euler integral and filtered derivative)."""
+    z = control.tf([1.0, 0.0], [1.0], p.dt)
+    integral = p.dt * z / (z - 1)
+    alpha = p.dt / (p.tf + p.dt)
+    derivative = (1 - 1 / z) / p.dt * alpha / (1 - (1 - alpha) / z)
+    return p.kp + p.ki * integral + p.kd * derivative
+
+
+@dataclass(frozen=True)
+class LoopMargins:
+    gain_margin_db: float
+    phase_margin_deg: float
+    crossover_rad_s: float
+
+
+def loop_margins(p: PIDParams, carrier: CarrierParams | None = None) -> LoopMargins:
+    carrier = carrier or CarrierParams()
+    L = pid_controller(p) * range_plant(carrier.motor_tau_s[0], p.dt)
+    gm, pm, _, wc = control.margin(L)
+    gm_db = float(control.mag2db(gm)) if gm and gm != float("inf") else float("inf")
+    return LoopMargins(gain_margin_db=gm_db, phase_margin_deg=float(pm), crossover_rad_s=float(wc))
+
+
+def design_pid(min_pm_deg: float = 60.0, min_gm_db: float = 10.0, max_overshoot: float = 5.0,
+               carrier: CarrierParams | None = None) -> PIDParams:
+    """The fastest PID on a gain grid that meets the margin and overshoot specs.
+
+    The integral gain is kept a decade below the crossover (ki = kp wc / 10 is approximated by
+    ki = 0.1 kp) so it removes steady offsets without a slow tail in the step response.
+    """
+    best: tuple[float, PIDParams] | None = None
+    for kp in (0.6, 0.8, 1.0, 1.2, 1.5, 1.8, 2.2):
+        for kd in (0.0, 0.05, 0.1, 0.2):
+            p = PIDParams(kp=kp, ki=0.1 * kp, kd=kd)
+            m = loop_margins(p, carrier)
+            if m.phase_margin_deg < min_pm_deg or m.gain_margin_db < min_gm_db:
+                continue
+            info = control.step_info(closed_loop(p, carrier))
+            if info["Overshoot"] > max_overshoot:
+                continue
+            if best is None or info["SettlingTime"] < best[0]:
+                best = (info["SettlingTime"], p)
+    if best is None:
+        raise ValueError("no PID on the grid meets the specs")
+    return best[1]
+
+
+def closed_loop(p: PIDParams, carrier: CarrierParams | None = None) -> control.TransferFunction:
+    carrier = carrier or CarrierParams()
+    L = pid_controller(p) * range_plant(carrier.motor_tau_s[0], p.dt)
+    return control.feedback(L, 1)

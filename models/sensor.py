@@ -1,0 +1,143 @@
+"""LS02A-like triangulation LiDAR (thesis 2.1, 5.1 and Appendix A; thesis-facts).
+
+Geometry: the central 20 beams at 1 degree spacing. A flat target normal to the carrier's x axis
+at distance D is seen by beam k at range D / cos(heading + theta_k).
+
+Each beam's intensity comes from the calibrated wooden-door response in ``models.intensity``,
+evaluated at an *effective* optical density that adds the ND filter, the weather and the target:
+
+    od_eff = OD_filter + 2 gamma r / ln 10 - log10(rho(incidence))
+
+so one calibrated response covers ND filters (thesis Eq. 2.11), fog or rain (thesis Eq. 2.8)
+and targets of other reflectivity. A beam returns when its noisy intensity is above the
+detector threshold and its range is inside the position-sensitive detector's limit.
+
+The detection fading (see ``models.intensity``) has two parts: a fixed per-beam pattern (the
+beam-to-beam gain spread, drawn once per sensor from the seed as exact Gaussian quantiles) and a
+temporal part drawn per scan. Together they reproduce Table 5.2's loss of points; see
+``tests/test_sensor_calibration.py`` for the measured fit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.special import ndtri
+
+from models.environment import Environment, weather_od
+from models.intensity import observed_mean, return_probability
+from models.materials import material
+
+
+@dataclass(frozen=True)
+class SensorParams:
+    """Sensor constants. The intensity ones were calibrated against thesis Table 5.2."""
+
+    n_beams: int = 20
+    beam_spacing_deg: float = 1.0
+    range_noise_frac: float = 0.005  # 1-sigma range noise as a fraction of distance
+    range_noise_clip_frac: float = 0.019  # Appendix A: accuracy better than 2 % of distance
+    intensity_threshold: float = 243.5  # fitted to Table 5.2 (the LS02A's nominal is 200)
+    fading_sigma: float = 0.202  # log-normal detection fading, fitted to Table 5.2
+    fading_temporal_fraction: float = 0.2  # std share of fading that changes scan to scan
+    intensity_noise_frac: float = 0.05  # reported intensity noise, 1-sigma relative
+    psd_range_limit_m: float = 4.9  # thesis 5.2: the PSD limits range to about 4.5 to 5 m
+    min_range_m: float = 0.1  # Appendix A
+    intensity_saturation: float = 4095.0
+
+    def beam_angles(self) -> np.ndarray:
+        k = np.arange(self.n_beams) - (self.n_beams - 1) / 2.0
+        return np.deg2rad(k * self.beam_spacing_deg)
+
+
+@dataclass
+class Scan:
+    """One scan's beams. Invalid beams carry range 0 and intensity 0, like the LS02A driver."""
+
+    ranges: np.ndarray
+    intensities: np.ndarray
+    valid: np.ndarray
+
+
+@dataclass
+class BeamOptics:
+    """Noise-free per-beam quantities for one pose."""
+
+    ranges: np.ndarray
+    hit: np.ndarray
+    observed: np.ndarray  # E[I | valid] of each beam: the calibrated response
+
+
+class LidarSensor:
+    """A seeded LS02A-like sensor. The same seed gives identical scans."""
+
+    def __init__(self, params: SensorParams | None = None, seed: int = 0) -> None:
+        self.params = params or SensorParams()
+        self._theta = self.params.beam_angles()
+        self.reset(seed)
+
+    def reset(self, seed: int) -> None:
+        p = self.params
+        self.rng = np.random.default_rng(seed)
+        # Exact Gaussian quantiles, shuffled: the fixed pattern's spread is exact for any seed.
+        quantiles = ndtri((np.arange(p.n_beams) + 0.5) / p.n_beams)
+        fixed = math.sqrt(1.0 - p.fading_temporal_fraction**2)
+        self.pattern = fixed * p.fading_sigma * self.rng.permutation(quantiles)
+
+    def optics(self, x: float, y: float, heading: float, env: Environment) -> BeamOptics:
+        """Per-beam range, hit mask and calibrated response, without noise."""
+        p = self.params
+        phi = heading + self._theta
+        cos, tan = np.cos(phi), np.tan(phi)
+        ranges = np.full(p.n_beams, np.inf)
+        rho = np.zeros(p.n_beams)
+        for seg in env.segments:
+            dx = seg.x - x
+            if dx <= 0.0:
+                continue
+            r = np.where(cos > 1e-6, dx / np.maximum(cos, 1e-6), np.inf)
+            y_hit = y + dx * tan
+            nearer = (y_hit >= seg.y_min) & (y_hit <= seg.y_max) & (r < ranges)
+            ranges = np.where(nearer, r, ranges)
+            rho = np.where(nearer, material(seg.material).reflectivity(phi), rho)
+        hit = np.isfinite(ranges) & (rho > 1e-9)
+        r = np.where(hit, ranges, 1.0)
+        od_eff = env.od + weather_od(env.gamma, r) - np.log10(np.where(hit, rho, 1.0))
+        observed = np.where(hit, np.minimum(observed_mean(r, od_eff), p.intensity_saturation), 0.0)
+        return BeamOptics(ranges=np.where(hit, ranges, 0.0), hit=hit, observed=observed)
+
+    def scan(self, x: float, y: float, heading: float, env: Environment) -> Scan:
+        """One noisy scan at the carrier pose. Always draws the same number of variates."""
+        p = self.params
+        o = self.optics(x, y, heading, env)
+        clip = p.range_noise_clip_frac
+        range_noise = np.clip(self.rng.standard_normal(p.n_beams) * p.range_noise_frac, -clip, clip)
+        fading = self.pattern + (p.fading_temporal_fraction * p.fading_sigma
+                                 * self.rng.standard_normal(p.n_beams))
+        s = p.intensity_noise_frac
+        noise = np.exp(s * self.rng.standard_normal(p.n_beams) - 0.5 * s * s)  # mean 1
+        measured = o.ranges * (1.0 + range_noise)
+        detection = o.observed * np.exp(fading)
+        intensity = np.minimum(o.observed * noise, p.intensity_saturation)
+        valid = (o.hit & (detection > p.intensity_threshold)
+                 & (measured <= p.psd_range_limit_m) & (measured >= p.min_range_m))
+        return Scan(ranges=np.where(valid, measured, 0.0),
+                    intensities=np.where(valid, intensity, 0.0), valid=valid)
+
+    def expected_returns(self, x: float, y: float, heading: float,
+                         env: Environment) -> tuple[np.ndarray, BeamOptics]:
+        """Noise-free return probability of each beam (the 'noiseless sensor')."""
+        p = self.params
+        o = self.optics(x, y, heading, env)
+        in_range = o.hit & (o.ranges <= p.psd_range_limit_m) & (o.ranges >= p.min_range_m)
+        prob = return_probability(o.observed, p.intensity_threshold, p.fading_sigma)
+        return np.where(in_range, prob, 0.0), o
+
+    def get_state(self) -> dict:
+        return {"rng": self.rng.bit_generator.state, "pattern": self.pattern.tolist()}
+
+    def set_state(self, state: dict) -> None:
+        self.rng.bit_generator.state = state["rng"]
+        self.pattern = np.asarray(state["pattern"], dtype=float)

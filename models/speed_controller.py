@@ -1,0 +1,96 @@
+"""Speed controllers (thesis 4.3.3): the deployed scheduled law and a designed discrete PID.
+
+Sign convention (thesis-facts): e = R - R_ref and positive x velocity moves the carrier toward
+the target, so a positive error drives forward.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from models.stateful import Stateful
+from models.supervisor import Mode
+
+
+def heading_hold(heading: float) -> float:
+    """thesis-facts: angular z = -sin(heading / 2)."""
+    return -math.sin(heading / 2.0)
+
+
+_ESC_SCHEDULE = ((0.01, 0.0), (0.15, 2.0), (0.4, 1.0), (0.8, 0.5), (math.inf, 0.2))
+_LOOKUP_SCHEDULE = ((0.4, 1.0), (0.8, 0.5), (math.inf, 0.1))
+
+
+def _scheduled(u: float, schedule: tuple[tuple[float, float], ...]) -> float:
+    for bound, factor in schedule:
+        if abs(u) < bound:
+            return factor * u
+    return schedule[-1][1] * u
+
+
+@dataclass(frozen=True)
+class DeployedLawParams:
+    kp: float = 0.15
+    ks: float = 0.15  # on (e + e_prev)
+    kd: float = 0.2  # on (e - e_prev)
+    period: float = 0.3  # published at about 3 Hz
+
+
+class DeployedSpeedLaw(Stateful):
+    """u = 0.15 e + 0.15 (e + e_prev) + 0.2 (e - e_prev), gain-scheduled by mode (thesis-facts)."""
+
+    def __init__(self, params: DeployedLawParams | None = None) -> None:
+        self.params = params or DeployedLawParams()
+        self.e_prev = 0.0
+        self.clock = 0.0
+        self.v = 0.0
+
+    def step(self, e: float, mode: Mode, dt: float) -> float:
+        self.clock += dt
+        if self.clock + 1e-9 < self.params.period:
+            return self.v
+        self.clock -= self.params.period
+        p = self.params
+        u = p.kp * e + p.ks * (e + self.e_prev) + p.kd * (e - self.e_prev)
+        self.e_prev = e
+        self.v = _scheduled(u, _ESC_SCHEDULE if mode == Mode.ESC else _LOOKUP_SCHEDULE)
+        return self.v
+
+
+@dataclass(frozen=True)
+class PIDParams:
+    """Gains designed by ``models.pid_design.design_pid`` on the carrier model."""
+
+    kp: float = 1.8
+    ki: float = 0.18
+    kd: float = 0.1
+    tf: float = 0.2  # derivative filter time constant (s)
+    u_max: float = 1.2  # m/s, the carrier's speed limit
+    kt: float = 1.0  # anti-windup back-calculation gain (1/s)
+    dt: float = 0.1
+
+
+class DiscretePID(Stateful):
+    """Discrete PID: filtered derivative, output saturation, back-calculation anti-windup."""
+
+    def __init__(self, params: PIDParams | None = None) -> None:
+        self.params = params or PIDParams()
+        self.reset()
+
+    def reset(self) -> None:
+        self.integral = 0.0
+        self.d_state = 0.0
+        self.e_prev: float | None = None
+
+    def step(self, e: float, mode: Mode = Mode.ESC, dt: float | None = None) -> float:
+        p = self.params
+        dt = p.dt if dt is None else dt
+        de = 0.0 if self.e_prev is None else (e - self.e_prev) / dt
+        self.e_prev = e
+        alpha = dt / (p.tf + dt)  # backward-Euler first-order filter on the derivative
+        self.d_state += alpha * (de - self.d_state)
+        u = p.kp * e + p.ki * self.integral + p.kd * self.d_state
+        v = min(max(u, -p.u_max), p.u_max)
+        self.integral += dt * (e + p.kt * (v - u) / max(p.ki, 1e-12))
+        return v

@@ -1,0 +1,127 @@
+"""Switching supervisor with protection (thesis 4.3.2, Algorithm 1; thesis-facts)."""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+from enum import IntEnum
+
+from models.stateful import Stateful
+from models.thesis_tables import DEPLOYED_LOOKUP
+
+
+class Mode(IntEnum):
+    LOOKUP = 0
+    ESC = 1
+    PROTECT = 2
+
+
+@dataclass(frozen=True)
+class SupervisorParams:
+    lookup: tuple[float, float, float, float] = tuple(DEPLOYED_LOOKUP[e] for e in (1, 2, 3, 4))
+    use_lookup: bool = True  # False: the thesis's ESC-only comparison
+    delta0: float = 0.4  # switch lookup -> ESC within this error (m)
+    delta1: float = 1.5  # fall back ESC -> lookup beyond this error (m); not given by the thesis
+    n_initial: int = 7  # the initial EI is the majority of this many EI samples
+    ei_debounce: int = 3  # an EI change must persist this many samples before it re-initializes
+    r_protect_max: float = 4.8
+    r_protect_min: float = 0.7
+    v_protect_in: float = 0.2  # m/s toward the target beyond r_protect_max
+    v_protect_out: float = 0.3  # m/s away from the target inside r_protect_min
+    protect_hysteresis: float = 0.1  # m inside the limits before protection releases
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.delta0 < self.delta1:
+            raise ValueError(f"need 0 < delta0 < delta1, got {self.delta0}, {self.delta1}")
+        if self.r_protect_min >= self.r_protect_max:
+            raise ValueError("r_protect_min must be below r_protect_max")
+
+
+@dataclass(frozen=True)
+class Decision:
+    mode: Mode
+    R_lookup: float  # the table value for the current EI (or the measured R before any EI)
+    reinit_esc: bool  # re-initialize the ESC at the measured R this step
+    v_protect: float  # carrier x velocity in protection mode (positive: toward the target)
+
+
+class Supervisor(Stateful):
+    """Decides who drives R_ref: the look-up table, the ESC, or the protection state."""
+
+    def __init__(self, params: SupervisorParams) -> None:
+        self.params = params
+        self.mode = Mode.LOOKUP
+        self.resume = Mode.LOOKUP
+        self.started = False
+        self.initial: list[int] = []
+        self.ei = 0
+        self.candidate = 0
+        self.candidate_count = 0
+        self.last_R: float | None = None
+        self.v_protect = 0.0
+
+    def table(self, ei: int) -> float:
+        return self.params.lookup[ei - 1]
+
+    def _track_ei(self, ei: int) -> bool:
+        """Update the supervised EI; True when a confirmed change happened."""
+        p = self.params
+        if ei <= 0:
+            return False
+        if len(self.initial) < p.n_initial:
+            self.initial.append(ei)
+            majority = Counter(self.initial).most_common(1)[0][0]
+            changed = majority != self.ei
+            self.ei = majority
+            return changed
+        if ei == self.ei:
+            self.candidate_count = 0
+            return False
+        self.candidate_count = self.candidate_count + 1 if ei == self.candidate else 1
+        self.candidate = ei
+        if self.candidate_count >= p.ei_debounce:
+            self.ei, self.candidate_count = ei, 0
+            return True
+        return False
+
+    def _protection(self, R: float, valid: bool) -> float | None:
+        """Protection velocity if the scan calls for it, else None."""
+        p = self.params
+        margin = p.protect_hysteresis if self.mode == Mode.PROTECT else 0.0
+        if not valid:
+            far = self.last_R is None or self.last_R > 0.5 * (p.r_protect_min + p.r_protect_max)
+            return p.v_protect_in if far else -p.v_protect_out
+        if R > p.r_protect_max - margin:
+            return p.v_protect_in
+        if R < p.r_protect_min + margin:
+            return -p.v_protect_out
+        return None
+
+    def step(self, R: float, valid: bool, ei: int) -> Decision:
+        p = self.params
+        ei_changed = self._track_ei(ei)
+        v = self._protection(R, valid)
+        if valid:
+            self.last_R = R
+        if v is not None:
+            if self.mode != Mode.PROTECT:
+                self.resume, self.mode = self.mode, Mode.PROTECT
+            self.v_protect = v
+            return Decision(Mode.PROTECT, self._lookup_or(R), False, v)
+        reinit = False
+        if self.mode == Mode.PROTECT:
+            self.mode = self.resume
+        if not p.use_lookup:
+            reinit = not self.started
+            self.mode = Mode.ESC
+        elif ei_changed and self.started:
+            self.mode = Mode.LOOKUP
+        elif self.mode == Mode.LOOKUP and self.ei > 0 and abs(R - self.table(self.ei)) <= p.delta0:
+            self.mode, reinit = Mode.ESC, True
+        elif self.mode == Mode.ESC and abs(self.table(self.ei) - R) > p.delta1:
+            self.mode = Mode.LOOKUP
+        self.started = True
+        return Decision(self.mode, self._lookup_or(R), reinit, 0.0)
+
+    def _lookup_or(self, R: float) -> float:
+        return self.table(self.ei) if self.ei > 0 else R
