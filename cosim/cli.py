@@ -71,6 +71,17 @@ def _cmd_train_ei(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_check_sensor(args: argparse.Namespace) -> int:
+    from models.calibration import check_od
+    from models.thesis_tables import THESIS_ODS
+
+    print(f"{'OD':>4} {'Power2 vs T5.1 (RMS)':>21} {'PN vs T5.2 (RMS)':>17} {'thesis EI net':>14}")
+    for od in THESIS_ODS:
+        c = check_od(od, seed=args.seed)
+        print(f"{od:>4} {c.power2_rms_rel:>20.2%} {c.pn_rms:>17.2f} {c.thesis_ei_accuracy:>14.1%}")
+    return 0
+
+
 def _write_run(out: Path, res: dict, summary: dict) -> None:
     from cosim.plotting import plot_run
 
@@ -136,6 +147,10 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--out", default="models/data/ei_mlp.json")
     t.set_defaults(func=_cmd_train_ei)
+
+    k = sub.add_parser("check-sensor", help="simulated sensor vs Tables 5.1, 5.2, the EI net")
+    k.add_argument("--seed", type=int, default=11)
+    k.set_defaults(func=_cmd_check_sensor)
 
     s = sub.add_parser("simulate", help="run the plain-Python closed loop from a scenario")
     s.add_argument("--scenario", default="scenarios/default.yaml")

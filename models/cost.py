@@ -43,4 +43,5 @@ def cost_preset(name: str) -> Cost:
     try:
         return COST_PRESETS[name]
     except KeyError:
-        raise ValueError(f"unknown cost preset {name!r}; valid: {', '.join(COST_PRESETS)}") from None
+        valid = ", ".join(COST_PRESETS)
+        raise ValueError(f"unknown cost preset {name!r}; valid: {valid}") from None

@@ -20,6 +20,8 @@ from models.stateful import Stateful
 FEATURES = ["R_mean_m", "I_mean", "beta = R_mean^2 * I_mean", "PN"]
 CLASS_MEANING = {"1": "OD 0 and 0.2", "2": "OD 0.6 and 0.8", "3": "OD 1.3 and 1.5", "4": "OD 1.9"}
 DEFAULT_WEIGHTS = Path(__file__).with_name("data") / "ei_mlp.json"
+#: The classifier deployed on the thesis robot (a copy of shared/reference/thesis_ei_mlp.json).
+THESIS_WEIGHTS = Path(__file__).with_name("data") / "thesis_ei_mlp.json"
 
 
 def feature_vector(f: ScanFeatures) -> np.ndarray:

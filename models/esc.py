@@ -97,6 +97,8 @@ class NewtonESCParams:
     min_samples: int = 12
     min_spread_m: float = 0.015  # std of R in the window below which the fit is not trusted
     newton_gain: float = 0.25  # fraction of the Newton step taken per update
+    curvature_smoothing: float = 0.2  # weight of a new curvature fit at full excitation
+    curvature_spread_m: float = 0.08  # window spread regarded as full excitation
     h_floor: float = 4.0  # curvature floor: flat or concave fits fall back to bounded steps
     max_step_m: float = 0.06  # per update (0.6 m/s)
     stable_distance_m: float = 0.04  # |g / h| below this counts as converged
@@ -120,8 +122,9 @@ class NewtonESC(Stateful):
     demodulating ESC loses cos(phase lag) of its gradient), and averaging over the window
     filters sensor noise. Steps are bounded and the curvature floored, which keeps flat or
     boundary optima (OD 0, where J keeps falling up to R_max) moving at the bounded rate.
-    The dither decays once the estimated distance to the optimum is small, and resets (with the
-    window cleared) when the cost departs from the fitted model: an environment change.
+    The dither decays once the estimated distance to the optimum is small, and the step gain
+    decays with it, so noise moves a converged estimate little; both reset (with the window
+    cleared) when the cost departs from the fitted model: an environment change.
     """
 
     def __init__(self, params: NewtonESCParams, R0: float = 1.0) -> None:
@@ -138,6 +141,7 @@ class NewtonESC(Stateful):
         self.R_ref = self.R_hat
 
     def _clear(self) -> None:
+        self.h_est: float | None = None
         self._R = np.zeros(self.params.window)
         self._J = np.zeros(self.params.window)
         self._n = 0
@@ -158,12 +162,18 @@ class NewtonESC(Stateful):
         R, J = self._R[:n], self._J[:n]
         centre = float(R.mean())
         x = R - centre
-        if float(x.std()) < p.min_spread_m:
+        spread = float(x.std())
+        if spread < p.min_spread_m:
             return None
         A = np.column_stack((np.ones(n), x, 0.5 * x * x))
         coef, *_ = np.linalg.lstsq(A, J, rcond=None)
         resid = J - A @ coef
-        return centre, float(coef[0]), float(coef[1]), float(coef[2]), float(resid.std())
+        # The curvature's variance grows as spread^-4: a small dither barely informs it, so it
+        # is smoothed with a weight that falls with the spread.
+        h = float(coef[2])
+        w = p.curvature_smoothing * min(1.0, (spread / p.curvature_spread_m) ** 4)
+        self.h_est = h if self.h_est is None else (1.0 - w) * self.h_est + w * h
+        return centre, float(coef[0]), float(coef[1]), self.h_est, float(resid.std())
 
     def update(self, J: float, R_meas: float | None = None) -> float:
         p = self.params
@@ -180,7 +190,9 @@ class NewtonESC(Stateful):
             abnormal = innovation > max(p.innovation_sigmas * sigma, p.innovation_floor)
             hh = max(h, p.h_floor)
             g = g0 + h * (self.R_hat - centre)
-            step = min(max(-p.newton_gain * g / hh, -p.max_step_m), p.max_step_m)
+            # Steps shrink with the dither: near the optimum the same noise moves R_hat less.
+            gain = p.newton_gain * self.dither.a / p.dither.a0
+            step = min(max(-gain * g / hh, -p.max_step_m), p.max_step_m)
             self.R_hat = min(max(self.R_hat + step, p.r_min), p.r_max)
             at_bound = self.R_hat in (p.r_min, p.r_max) and step * (self.R_hat - centre) >= 0
             stable = abs(g / hh) < p.stable_distance_m or at_bound

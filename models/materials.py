@@ -56,4 +56,5 @@ def material(name: str) -> Material:
     try:
         return MATERIALS[name]
     except KeyError:
-        raise ValueError(f"unknown target {name!r}; valid targets: {', '.join(MATERIALS)}") from None
+        valid = ", ".join(MATERIALS)
+        raise ValueError(f"unknown target {name!r}; valid targets: {valid}") from None

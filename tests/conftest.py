@@ -2,8 +2,7 @@ import warnings
 
 import pytest
 
-SHARED = __import__("pathlib").Path(__file__).resolve().parents[2] / "shared"
-THESIS_WEIGHTS = SHARED / "reference" / "thesis_ei_mlp.json"
+from models.ei_classifier import THESIS_WEIGHTS  # noqa: F401  (re-exported for the tests)
 
 
 @pytest.fixture(autouse=True)

@@ -1,0 +1,36 @@
+"""How closely the simulated sensor reproduces the thesis's real data (Tables 5.1, 5.2, EI net)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from models.collect import collect
+from models.ei_classifier import THESIS_WEIGHTS, MLPWeights
+from models.offline import fit_power2, power2
+from models.thesis_tables import EI_OF_OD, table_5_1_intensity, table_5_2_pn
+
+
+@dataclass(frozen=True)
+class ODCheck:
+    od: float
+    power2_rms_rel: float  # refit vs Table 5.1 over scans with PN >= 10
+    pn_rms: float  # PN vs Table 5.2 over valid scans where the table is defined
+    thesis_ei_accuracy: float  # the robot's classifier on scans 0.5 to 4.5 m
+
+
+def check_od(od: float, seed: int = 11, target: str = "wooden_door") -> ODCheck:
+    rows = [r for r in collect(od, target, seed=seed) if r["valid"]]
+    R, I, PN = (np.array([r[k] for r in rows]) for k in ("R", "I", "PN"))
+    use = PN >= 10
+    fitted = power2(R[use], *fit_power2(R[use], I[use]))
+    thesis_I = table_5_1_intensity(od, R[use])
+    power2_rms = float(np.sqrt(np.mean(((fitted - thesis_I) / thesis_I) ** 2)))
+    thesis_pn = table_5_2_pn(od, R)
+    known = ~np.isnan(thesis_pn)
+    pn_rms = float(np.sqrt(np.mean((PN[known] - thesis_pn[known]) ** 2)))
+    near = np.array([r["R"] <= 4.5 * 1.006 for r in rows])  # 0.5 to 4.5 m of distance
+    X = np.column_stack((R, I, R * R * I, PN))[near]
+    acc = float((MLPWeights.load(THESIS_WEIGHTS).predict(X) == EI_OF_OD[od]).mean())
+    return ODCheck(od, power2_rms, pn_rms, acc)

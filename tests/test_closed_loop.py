@@ -1,0 +1,51 @@
+import numpy as np
+import pytest
+
+from models.closed_loop import ClosedLoop, Event, LoopConfig, final_window
+from models.cost import cost_preset
+from models.optimum import true_optimum
+
+
+@pytest.mark.parametrize("method", ["thesis-deployed", "improved"])
+def test_loop_at_od_1_9_ends_within_0_15_m_of_the_true_optimum(method):
+    cfg = LoopConfig(od=1.9, target="wooden_door", method=method, duration_s=200.0, seed=3)
+    res = ClosedLoop(cfg).run()
+    opt = true_optimum(cfg.environment(target_x=ClosedLoop.TARGET_X), cost_preset(cfg.cost))
+    final = final_window(res["R"][res["valid"] > 0]).mean()
+    assert abs(final - opt.R) <= 0.15, (final, opt.R)
+
+
+def test_true_optimum_is_the_dense_minimum():
+    cfg = LoopConfig(od=1.9)
+    env, cost = cfg.environment(target_x=10.0), cost_preset("deployed")
+    opt = true_optimum(env, cost)
+    assert 1.45 < opt.R < 1.7  # the deployed cost's optimum near Table 5.4's 1.56 m
+    coarse = true_optimum(env, cost, step_m=0.02)
+    assert coarse.J >= opt.J - 1e-9
+
+
+def test_same_seed_same_run_and_different_seed_differs():
+    cfg = LoopConfig(duration_s=20.0, seed=5)
+    a, b = ClosedLoop(cfg).run(), ClosedLoop(cfg).run()
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k])
+    c = ClosedLoop(LoopConfig(duration_s=20.0, seed=6)).run()
+    assert not np.array_equal(a["R"], c["R"])
+
+
+def test_a_target_out_of_range_is_approached_without_crashing():
+    cfg = LoopConfig(od=0.6, start_range_m=6.0, duration_s=40.0, seed=1)
+    res = ClosedLoop(cfg).run()
+    assert res["valid"][0] == 0 and res["mode"][0] == 2  # protection
+    assert res["valid"][-50:].all()  # the carrier came back into range
+    assert all(np.isfinite(v).all() for v in res.values())
+
+
+def test_an_od_too_high_to_see_anything_keeps_the_loop_alive():
+    cfg = LoopConfig(od=1.9, start_range_m=2.0, duration_s=30.0, seed=1,
+                     events=(Event(t=10.0, od=6.0),))
+    res = ClosedLoop(cfg).run()
+    after = res["time"] > 11.0
+    assert not res["valid"][after].any()
+    assert (res["mode"][after] == 2).all()
+    assert all(np.isfinite(v).all() for v in res.values())

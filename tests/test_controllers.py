@@ -1,0 +1,74 @@
+import math
+
+import numpy as np
+import pytest
+
+from models.carrier import CarrierParams, OmniCarrier, wheel_matrix
+from models.pid_design import closed_loop, design_pid, loop_margins
+from models.speed_controller import DeployedSpeedLaw, DiscretePID, PIDParams, heading_hold
+from models.supervisor import Mode
+
+
+def test_deployed_law_and_its_schedules():
+    law = DeployedSpeedLaw()
+    v = law.step(0.5, Mode.LOOKUP, 0.3)  # e_prev = 0: u = 0.075 + 0.075 + 0.1 = 0.25
+    assert v == pytest.approx(0.25)
+    law = DeployedSpeedLaw()
+    assert law.step(0.1, Mode.ESC, 0.3) == pytest.approx(2 * 0.05)  # |u| < 0.15 -> 2u
+    law = DeployedSpeedLaw()
+    assert law.step(0.01, Mode.ESC, 0.3) == 0.0  # dead band |u| < 0.01
+    law = DeployedSpeedLaw()
+    assert law.step(3.0, Mode.LOOKUP, 0.3) == pytest.approx(0.1 * 1.5)  # |u| >= 0.8 -> 0.1u
+    assert heading_hold(0.2) == pytest.approx(-math.sin(0.1))
+
+
+def test_deployed_law_publishes_at_3_hz():
+    law = DeployedSpeedLaw()
+    outs = [law.step(1.0, Mode.ESC, 0.1) for _ in range(6)]
+    assert outs[0] == outs[1] == 0.0 and outs[2] != 0.0 and outs[3] == outs[4] == outs[2]
+
+
+def test_pid_design_meets_margins_recorded_here():
+    """Designed with python-control on the carrier model: PM 63.5 deg, GM 12.0 dB."""
+    p = PIDParams()
+    m = loop_margins(p)
+    assert m.phase_margin_deg == pytest.approx(63.5, abs=0.5)
+    assert m.gain_margin_db == pytest.approx(12.0, abs=0.2)
+    assert m.phase_margin_deg >= 60 and m.gain_margin_db >= 10
+    d = design_pid()
+    assert (d.kp, d.ki, d.kd) == pytest.approx((p.kp, p.ki, p.kd))
+    t, y = __import__("control").step_response(closed_loop(p), T=np.arange(0, 20, 0.1))
+    assert y[-1] == pytest.approx(1.0, abs=0.02)
+
+
+def test_pid_saturates_and_does_not_wind_up():
+    pid = DiscretePID(PIDParams())
+    for _ in range(200):
+        v = pid.step(5.0)
+    assert v == 1.2
+    assert abs(PIDParams().ki * pid.integral) < 1.2 + PIDParams().kp * 5  # bounded integral
+    recovered = [pid.step(-0.2) for _ in range(20)]
+    assert recovered[-1] < 0  # reverses promptly once the error changes sign
+
+
+def test_carrier_kinematics_speed_limits_and_motor_lag():
+    M = wheel_matrix(CarrierParams().arm_m)
+    assert np.linalg.matrix_rank(M) == 3
+    c = OmniCarrier()
+    c.step(0.5, 0.0, 0.0, dt=CarrierParams().motor_tau_s[0])
+    assert c.twist[0] == pytest.approx(0.5 * (1 - math.exp(-1)), rel=0.02)  # first-order lag
+    c = OmniCarrier()
+    c.step(3.0, 0.0, 0.0, dt=5.0)
+    assert c.twist[0] == pytest.approx(1.2, rel=1e-3)  # linear limit
+    assert c.y == pytest.approx(0.0, abs=1e-9) and c.heading == pytest.approx(0.0, abs=1e-12)
+    c = OmniCarrier()
+    c.step(0.0, 0.0, 10.0, dt=5.0)
+    assert c.twist[2] == pytest.approx(5.3, rel=1e-3)  # angular limit
+
+
+def test_carrier_sub_steps_make_it_rate_independent():
+    a, b = OmniCarrier(), OmniCarrier()
+    for _ in range(10):
+        a.step(0.3, 0.1, 0.2, 0.1)
+    b.step(0.3, 0.1, 0.2, 1.0)
+    np.testing.assert_allclose((a.x, a.y, a.heading), (b.x, b.y, b.heading), rtol=1e-9)

@@ -1,0 +1,82 @@
+import math
+
+import numpy as np
+import pytest
+
+from models.dither import DitherAmplitude, DitherParams
+from models.esc import NewtonESC, NewtonESCParams, PerturbationESC, PerturbationESCParams
+
+
+def quadratic(H, R_star, J0=0.0):
+    return lambda R: J0 + 0.5 * H * (R - R_star) ** 2
+
+
+def test_esc_converges_at_the_averaging_rate_of_eq_2_27():
+    """d(theta~)/dt = k a^2 J'' / 2 theta~ (thesis Eq. 2.27), measured within 20 %."""
+    H, a, R_star = 10.0, 0.2, 2.0
+    p = PerturbationESCParams(gain=0.005, omega=0.5, update_period=0.05, J_abn=1e9, J_stab=-1e9,
+                              dither=DitherParams(a0=a, decay_rate=0.0, a_min=a),
+                              r_min=0.0, r_max=10.0)
+    esc = PerturbationESC(p, R0=3.0)
+    J = quadratic(H, R_star, J0=0.0)
+    period = round(2 * math.pi / p.omega / p.update_period)
+    errors = []
+    for _ in range(period * 20):
+        esc.update(J(esc.R_ref))
+        errors.append(esc.R_hat - R_star)
+    per_period = np.abs(np.array(errors[: period * 20]).reshape(20, period).mean(axis=1))
+    t = (np.arange(20) + 0.5) * period * p.update_period
+    measured = -np.polyfit(t, np.log(per_period), 1)[0]
+    predicted = p.continuous_gain * a**2 * H / 2
+    assert measured == pytest.approx(predicted, rel=0.2)
+
+
+@pytest.mark.parametrize("make", [
+    lambda: PerturbationESC(PerturbationESCParams(gain=0.2)),
+    lambda: NewtonESC(NewtonESCParams()),
+])
+def test_esc_never_leaves_the_range_limits(make):
+    esc = make()
+    rng = np.random.default_rng(0)
+    esc.reset(4.6)
+    for _ in range(3000):  # a cost that keeps falling with R pushes against R_max
+        R = esc.R_ref
+        esc.update(100.0 - 30.0 * R + rng.normal(0, 2.0), R + rng.normal(0, 0.01))
+        assert 0.5 <= esc.R_hat <= 4.7 and 0.5 <= esc.R_ref <= 4.7
+
+
+def test_dither_reset_and_decay_counts():
+    d = DitherAmplitude(DitherParams(a0=0.2, decay_rate=0.07, a_min=0.01, n_abnormal=5,
+                                     n_stable=3))
+    for _ in range(2):
+        assert d.update(False, True, 0.5) == 0.2  # two stable samples: not yet decaying
+    a = d.update(False, True, 0.5)
+    assert a == pytest.approx(0.2 * math.exp(-0.07 * 0.5))
+    for _ in range(400):
+        a = d.update(False, True, 0.5)
+    assert a == 0.01  # floor a_min
+    for _ in range(4):
+        assert d.update(True, False, 0.5) == 0.01
+    assert d.update(True, False, 0.5) == 0.2 and d.tau == 0.0  # the 5th abnormal sample resets
+
+
+def test_washout_removes_a_constant_cost():
+    p = PerturbationESCParams(washout_rad_s=0.2, dither=DitherParams(decay_rate=0.0))
+    esc = PerturbationESC(p, R0=2.0)
+    for _ in range(200):
+        esc.update(50.0)  # constant J carries no gradient
+    assert esc.R_hat == pytest.approx(2.0, abs=1e-9)
+
+
+@pytest.mark.parametrize("H", [20.0, 60.0, 350.0])
+def test_newton_esc_converges_regardless_of_curvature(H):
+    """Curvature over 1.2 decades, one tuning: within 0.1 m in 20 s, from 1.1 m away."""
+    rng = np.random.default_rng(1)
+    esc = NewtonESC(NewtonESCParams(), R0=3.5)
+    J = quadratic(H, 2.4)
+    R, history = esc.R_ref, []
+    for _ in range(400):  # 40 s of scans; the measured range lags the reference
+        R += 0.5 * (esc.R_ref - R)
+        esc.update(J(R) + rng.normal(0, 0.1), R + rng.normal(0, 0.005))
+        history.append(esc.R_hat)
+    assert np.max(np.abs(np.array(history[200:]) - 2.4)) < 0.1

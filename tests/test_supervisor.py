@@ -1,0 +1,67 @@
+import pytest
+
+from models.supervisor import Mode, Supervisor, SupervisorParams
+
+TABLE = (4.7, 3.34, 2.1, 1.56)
+
+
+def started(ei=4, R=3.0, **kw):
+    s = Supervisor(SupervisorParams(lookup=TABLE, **kw))
+    for _ in range(7):  # the initial EI is the majority of 7 samples
+        d = s.step(R, True, ei)
+    return s, d
+
+
+def test_initial_lookup_then_esc_within_delta0_with_reinit():
+    s, d = started(ei=4, R=3.0)
+    assert d.mode == Mode.LOOKUP and d.R_lookup == 1.56
+    d = s.step(1.9, True, 4)  # |1.9 - 1.56| <= 0.4
+    assert d.mode == Mode.ESC and d.reinit_esc
+    d = s.step(1.8, True, 4)
+    assert d.mode == Mode.ESC and not d.reinit_esc
+
+
+def test_fallback_to_lookup_beyond_delta1():
+    s, _ = started(ei=4, R=1.6)
+    assert s.step(1.6, True, 4).mode == Mode.ESC
+    assert s.step(1.56 + 1.6, True, 4).mode == Mode.LOOKUP
+
+
+def test_a_confirmed_ei_change_reinitializes_through_lookup():
+    s, _ = started(ei=4, R=1.6)
+    s.step(1.6, True, 4)
+    assert s.step(1.6, True, 3).mode == Mode.ESC  # one differing sample is not a change
+    s.step(1.6, True, 3)
+    d = s.step(1.6, True, 3)
+    assert d.mode == Mode.LOOKUP and d.R_lookup == 2.1
+    d = s.step(2.0, True, 3)
+    assert d.mode == Mode.ESC and d.reinit_esc
+
+
+@pytest.mark.parametrize("R, valid, v", [(4.9, True, 0.2), (0.6, True, -0.3), (0.0, False, 0.2)])
+def test_protection_overrides_at_the_limits(R, valid, v):
+    s, _ = started(ei=1, R=4.0)
+    d = s.step(R, valid, 1)
+    assert d.mode == Mode.PROTECT and d.v_protect == v
+
+
+def test_no_return_near_the_target_backs_off_and_protection_releases():
+    s, _ = started(ei=4, R=1.0)
+    s.step(0.75, True, 4)
+    assert s.step(0.0, False, 0).v_protect == -0.3  # last seen close: move away
+    assert s.step(0.75, True, 4).mode == Mode.PROTECT  # hysteresis: not yet released
+    assert s.step(1.2, True, 4).mode != Mode.PROTECT
+
+
+def test_esc_only_never_uses_the_table():
+    s = Supervisor(SupervisorParams(lookup=TABLE, use_lookup=False))
+    d = s.step(3.0, True, 0)
+    assert d.mode == Mode.ESC and d.reinit_esc
+    for ei in (4, 4, 4, 3, 3, 3, 3):
+        d = s.step(3.0, True, ei)
+        assert d.mode == Mode.ESC and not d.reinit_esc
+
+
+def test_bad_thresholds_are_rejected():
+    with pytest.raises(ValueError):
+        SupervisorParams(delta0=0.5, delta1=0.4)
