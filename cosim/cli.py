@@ -50,14 +50,10 @@ def _cmd_offline(args: argparse.Namespace) -> int:
 
 
 def _cmd_train_ei(args: argparse.Namespace) -> int:
-    import warnings
-
     from models.ei_classifier import MLPWeights, export_weights
     from models.ei_training import TRAINING_TARGETS, collect_dataset, train, vote_accuracy
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # adam's max_iter ConvergenceWarning is expected
-        scaler, mlp, data = train(seed=args.seed)
+    scaler, mlp, data = train(seed=args.seed)
     about = (f"EI classifier of lidar-esc: StandardScaler + MLP (100 ReLU), trained with "
              f"scikit-learn on {len(data.y)} simulated scans of {', '.join(TRAINING_TARGETS)} "
              f"at the seven thesis ODs; regenerate with `lidar-esc train-ei --seed {args.seed}`.")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,6 +45,7 @@ def collect_dataset(seeds, targets=TRAINING_TARGETS, ods=THESIS_ODS,
 
 def train(seed: int = 0, train_seeds=(1, 2), hidden: int = 100, max_iter: int = 300):
     """StandardScaler + MLPClassifier as thesis Appendix B, on simulated scans."""
+    from sklearn.exceptions import ConvergenceWarning
     from sklearn.neural_network import MLPClassifier
     from sklearn.preprocessing import StandardScaler
 
@@ -52,7 +54,10 @@ def train(seed: int = 0, train_seeds=(1, 2), hidden: int = 100, max_iter: int = 
     mlp = MLPClassifier(hidden_layer_sizes=(hidden,), activation="relu", solver="adam",
                         alpha=1e-4, learning_rate_init=1e-3, max_iter=max_iter, tol=1e-6,
                         n_iter_no_change=20, random_state=seed)
-    mlp.fit(scaler.transform(data.X), data.y)
+    with warnings.catch_warnings():
+        # A fixed epoch budget is the point (deterministic, thesis-like); adam's notice is noise.
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        mlp.fit(scaler.transform(data.X), data.y)
     return scaler, mlp, data
 
 
