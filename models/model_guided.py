@@ -12,7 +12,6 @@ from collections import deque
 from dataclasses import dataclass, field, replace
 
 from models.cost import Cost, cost_preset
-from models.dither import DitherParams
 from models.esc import NewtonESC, NewtonESCParams, PerturbationESC, PerturbationESCParams
 from models.features import ScanFeatures
 from models.stateful import Stateful
@@ -89,6 +88,3 @@ class ModelGuidedESC(Stateful):
                          v_protect=d.v_protect, R_hat=self.esc.R_hat,
                          J_abnormal=self.J > self.params.J_abn)
 
-
-__all__ = ["DitherParams", "ESCOutput", "ESC_PRESETS", "ModelGuidedESC", "ModelGuidedParams",
-           "esc_preset"]
