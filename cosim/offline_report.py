@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from models.collect import collect
+from models.collect import collect, valid_arrays
 from models.cost import cost_preset
 from models.offline import fitted_model, optimal_ranges, per_ei, thesis_models
 from models.thesis_tables import EI_OF_OD, TABLE_5_4_PER_EI, TABLE_5_4_PER_OD, THESIS_ODS
@@ -12,9 +12,7 @@ def fitted_models(seed: int = 0, target: str = "wooden_door") -> dict:
     """Fit I(R) and PN(R) to a ``collect`` sweep at each OD."""
     models = {}
     for od in THESIS_ODS:
-        rows = [r for r in collect(od, target, seed=seed) if r["valid"]]
-        R, I, PN = ([r[k] for r in rows] for k in ("R", "I", "PN"))
-        models[od] = fitted_model(R, I, PN)[0]
+        models[od] = fitted_model(*valid_arrays(collect(od, target, seed=seed)))[0]
     return models
 
 

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from models.collect import collect
+from models.collect import collect, valid_arrays
 from models.ei_classifier import THESIS_WEIGHTS, MLPWeights
 from models.offline import fit_power2, power2
 from models.thesis_tables import EI_OF_OD, table_5_1_intensity, table_5_2_pn
@@ -21,8 +21,7 @@ class ODCheck:
 
 
 def check_od(od: float, seed: int = 11, target: str = "wooden_door") -> ODCheck:
-    rows = [r for r in collect(od, target, seed=seed) if r["valid"]]
-    R, I, PN = (np.array([r[k] for r in rows]) for k in ("R", "I", "PN"))
+    R, I, PN = valid_arrays(collect(od, target, seed=seed))
     use = PN >= 10
     fitted = power2(R[use], *fit_power2(R[use], I[use]))
     thesis_I = table_5_1_intensity(od, R[use])
@@ -30,7 +29,7 @@ def check_od(od: float, seed: int = 11, target: str = "wooden_door") -> ODCheck:
     thesis_pn = table_5_2_pn(od, R)
     known = ~np.isnan(thesis_pn)
     pn_rms = float(np.sqrt(np.mean((PN[known] - thesis_pn[known]) ** 2)))
-    near = np.array([r["R"] <= 4.5 * 1.006 for r in rows])  # 0.5 to 4.5 m of distance
+    near = R <= 4.5 * 1.006  # 0.5 to 4.5 m of distance
     X = np.column_stack((R, I, R * R * I, PN))[near]
     acc = float((MLPWeights.load(THESIS_WEIGHTS).predict(X) == EI_OF_OD[od]).mean())
     return ODCheck(od, power2_rms, pn_rms, acc)

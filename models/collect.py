@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from models.carrier import OmniCarrier
 from models.environment import Environment
 from models.features import scan_features
@@ -27,3 +29,9 @@ def collect(od: float, target: str = "wooden_door", seed: int = 0, start_m: floa
         empty = 0 if f.valid else empty + 1
         carrier.step(-speed_mps, 0.0, heading_hold(carrier.heading), dt)
     return rows
+
+
+def valid_arrays(rows: list[dict], keys=("R", "I", "PN")) -> tuple[np.ndarray, ...]:
+    """Columns of the scans that returned something (a scan with no return has no range)."""
+    kept = [r for r in rows if r["valid"]]
+    return tuple(np.array([r[k] for r in kept], dtype=float) for k in keys)

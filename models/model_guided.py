@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, replace
 from models.cost import Cost, cost_preset
 from models.esc import NewtonESC, NewtonESCParams, PerturbationESC, PerturbationESCParams
 from models.features import ScanFeatures
+from models.rate import Every
 from models.stateful import Stateful
 from models.supervisor import Mode, Supervisor, SupervisorParams
 
@@ -66,7 +67,7 @@ class ModelGuidedESC(Stateful):
         self.costs: deque[float] = deque(maxlen=self.params.cost_median)
         self.J = 0.0
         self.R_ref = 0.0
-        self.esc_clock = 0.0
+        self.esc_rate = Every(self.esc.params.update_period)
 
     def step(self, f: ScanFeatures, ei: int, dt: float) -> ESCOutput:
         if f.valid:
@@ -75,11 +76,9 @@ class ModelGuidedESC(Stateful):
         d = self.supervisor.step(f.R, f.valid, ei)
         if d.reinit_esc:
             self.esc.reset(f.R)
-            self.esc_clock = 0.0
+            self.esc_rate.reset()
         if d.mode == Mode.ESC and f.valid:
-            self.esc_clock += dt
-            if self.esc_clock + 1e-9 >= self.esc.params.update_period:
-                self.esc_clock -= self.esc.params.update_period
+            if self.esc_rate.tick(dt):
                 self.esc.update(self.J, f.R)
             self.R_ref = self.esc.R_ref
         elif d.mode == Mode.LOOKUP:

@@ -39,10 +39,13 @@ class LoopMargins:
     crossover_rad_s: float
 
 
-def loop_margins(p: PIDParams, carrier: CarrierParams | None = None) -> LoopMargins:
+def open_loop(p: PIDParams, carrier: CarrierParams | None = None) -> control.TransferFunction:
     carrier = carrier or CarrierParams()
-    L = pid_controller(p) * range_plant(carrier.motor_tau_s[0], p.dt)
-    gm, pm, _, wc = control.margin(L)
+    return pid_controller(p) * range_plant(carrier.motor_tau_s[0], p.dt)
+
+
+def loop_margins(p: PIDParams, carrier: CarrierParams | None = None) -> LoopMargins:
+    gm, pm, _, wc = control.margin(open_loop(p, carrier))
     gm_db = float(control.mag2db(gm)) if gm and gm != float("inf") else float("inf")
     return LoopMargins(gain_margin_db=gm_db, phase_margin_deg=float(pm), crossover_rad_s=float(wc))
 
@@ -72,6 +75,4 @@ def design_pid(min_pm_deg: float = 60.0, min_gm_db: float = 10.0, max_overshoot:
 
 
 def closed_loop(p: PIDParams, carrier: CarrierParams | None = None) -> control.TransferFunction:
-    carrier = carrier or CarrierParams()
-    L = pid_controller(p) * range_plant(carrier.motor_tau_s[0], p.dt)
-    return control.feedback(L, 1)
+    return control.feedback(open_loop(p, carrier), 1)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from models.rate import Every
 from models.stateful import Stateful
 from models.supervisor import Mode
 
@@ -43,14 +44,12 @@ class DeployedSpeedLaw(Stateful):
     def __init__(self, params: DeployedLawParams | None = None) -> None:
         self.params = params or DeployedLawParams()
         self.e_prev = 0.0
-        self.clock = 0.0
+        self.rate = Every(self.params.period)
         self.v = 0.0
 
     def step(self, e: float, mode: Mode, dt: float) -> float:
-        self.clock += dt
-        if self.clock + 1e-9 < self.params.period:
+        if not self.rate.tick(dt):
             return self.v
-        self.clock -= self.params.period
         p = self.params
         u = p.kp * e + p.ks * (e + self.e_prev) + p.kd * (e - self.e_prev)
         self.e_prev = e
