@@ -19,10 +19,8 @@ from models.environment import Environment, Segment
 from models.features import scan_features
 from models.model_guided import ModelGuidedESC, esc_preset
 from models.sensor import LidarSensor
-from models.speed_controller import DeployedSpeedLaw, DiscretePID, heading_hold
-from models.supervisor import Mode
+from models.speed_controller import CarrierCommand
 
-CONTROLLERS = ("thesis-deployed", "pid")
 DEFAULT_CONTROLLER = {"thesis-deployed": "thesis-deployed", "esc-only": "thesis-deployed",
                       "improved": "pid"}
 RECORDED = ("R", "I", "beta", "PN", "FOV", "valid", "EI", "R_ref", "J", "a", "mode", "v_x",
@@ -75,10 +73,8 @@ class ClosedLoop:
         weights = MLPWeights.load(cfg.ei_weights or DEFAULT_WEIGHTS)
         self.ei = VotingEI(weights)
         self.esc = ModelGuidedESC(esc_preset(cfg.method), cost=cfg.cost)
-        controller = cfg.controller or DEFAULT_CONTROLLER[cfg.method]
-        if controller not in CONTROLLERS:
-            raise ValueError(f"unknown controller {controller!r}; valid: {', '.join(CONTROLLERS)}")
-        self.controller = DeployedSpeedLaw() if controller == "thesis-deployed" else DiscretePID()
+        self.command = CarrierCommand(cfg.controller or DEFAULT_CONTROLLER[cfg.method],
+                                      cfg.lateral_speed_mps)
         wall_x = self.env.segments[0].x
         self.carrier = OmniCarrier(x=wall_x - cfg.start_range_m)
         self.events = sorted(cfg.events, key=lambda e: e.t)
@@ -98,15 +94,12 @@ class ClosedLoop:
         f = scan_features(self.sensor.scan(c.x, c.y, c.heading, self.env))
         ei = self.ei.step(f)
         out = self.esc.step(f, ei, cfg.dt)
-        if out.mode == Mode.PROTECT:
-            v_x = out.v_protect
-        else:
-            v_x = self.controller.step(f.R - out.R_ref, out.mode, cfg.dt)
-        v_y = 0.0 if out.J_abnormal else cfg.lateral_speed_mps
+        v_x, v_y, w_z = self.command.step(f.R, out.R_ref, out.mode, out.v_protect, out.J_abnormal,
+                                          c.heading, cfg.dt)
         row = {"time": self.t, **f.as_dict(), "EI": ei, "R_ref": out.R_ref, "J": out.J,
                "a": out.a, "mode": int(out.mode), "v_x": v_x, "v_y": v_y,
                "x": c.x, "y": c.y, "heading": c.heading}
-        c.step(v_x, v_y, heading_hold(c.heading), cfg.dt)
+        c.step(v_x, v_y, w_z, cfg.dt)
         self.t += cfg.dt
         return row
 

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from models.sensor import Scan
+if TYPE_CHECKING:  # the EI component imports features and must need nothing but numpy
+    from models.sensor import Scan
 
 N_BEAMS = 20
 
@@ -38,7 +40,7 @@ def fov(R: float | np.ndarray, PN: float | np.ndarray) -> float | np.ndarray:
     return math.pi * R**2 * PN / 360.0
 
 
-def scan_features(scan: Scan) -> ScanFeatures:
+def scan_features(scan: Scan) -> ScanFeatures:  # noqa: F821
     """Features of one scan. Only beams with non-zero range and intensity count (thesis-facts)."""
     valid = scan.valid & (scan.ranges > 0.0) & (scan.intensities > 0.0)
     pn = int(np.count_nonzero(valid))

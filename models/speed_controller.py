@@ -93,3 +93,24 @@ class DiscretePID(Stateful):
         v = min(max(u, -p.u_max), p.u_max)
         self.integral += dt * (e + p.kt * (v - u) / max(p.ki, 1e-12))
         return v
+
+
+CONTROLLERS = ("thesis-deployed", "pid")
+
+
+class CarrierCommand(Stateful):
+    """What the carrier is told: the speed law, the protection override, Experiment II's
+    lateral motion (paused while J is abnormal) and the heading hold."""
+
+    def __init__(self, controller: str = "thesis-deployed", lateral_speed_mps: float = 0.0) -> None:
+        if controller not in CONTROLLERS:
+            valid = ", ".join(CONTROLLERS)
+            raise ValueError(f"unknown controller {controller!r}; valid: {valid}")
+        self.law = DeployedSpeedLaw() if controller == "thesis-deployed" else DiscretePID()
+        self.lateral_speed_mps = lateral_speed_mps
+
+    def step(self, R: float, R_ref: float, mode: Mode, v_protect: float, J_abnormal: bool,
+             heading: float, dt: float) -> tuple[float, float, float]:
+        v_x = v_protect if mode == Mode.PROTECT else self.law.step(R - R_ref, mode, dt)
+        v_y = 0.0 if J_abnormal else self.lateral_speed_mps
+        return v_x, v_y, heading_hold(heading)
