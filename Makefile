@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 OUT ?= runs/default
 
-.PHONY: run test lint train-ei clean
+.PHONY: run test lint fmus train-ei clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -15,14 +15,17 @@ $(VENV)/.installed: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	touch $@
 
-run: $(VENV)/.installed
-	$(BIN)/lidar-esc simulate --scenario scenarios/default.yaml --out $(OUT)
+run: fmus
+	$(BIN)/lidar-esc run scenarios/default.yaml --out $(OUT)
 
-test: $(VENV)/.installed
+test: fmus
 	$(BIN)/python -m pytest
 
+fmus: $(VENV)/.installed
+	$(BIN)/lidar-esc build-fmus --out build/fmus
+
 lint: $(VENV)/.installed
-	$(BIN)/ruff check models cosim tests
+	$(BIN)/ruff check models cosim fmus tests
 
 train-ei: $(VENV)/.installed
 	$(BIN)/lidar-esc train-ei --seed 0 --out models/data/ei_mlp.json

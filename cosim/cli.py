@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.errors import ConfigError
 from cosim.loop_scenario import ScenarioError, load_loop_scenario
 
 
@@ -119,6 +120,34 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_build_fmus(args: argparse.Namespace) -> int:
+    from fmus.build import build_fmus
+
+    for name, path in build_fmus(args.out).items():
+        print(f"{name}: {path}")
+    return 0
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from cosim.run import run_scenario
+
+    summary = run_scenario(args.scenario, args.out, sets=args.set, seed=args.seed,
+                           stop_time=args.stop_time, algorithm=args.algorithm)
+    out = Path(args.out)
+    wall = summary["wall_time_s"]
+    if summary["status"] != "completed":
+        f = summary["failure"] or {}
+        reason = f" ({f.get('component')} at t={f.get('time_s')} s: {f.get('reason')})" if f else ""
+        print(f"lidar-esc: run {summary['status']}{reason}; results so far in {out}",
+              file=sys.stderr)
+        return 1
+    print(f"completed {summary['scenario']['stop_time']:g} s in {wall:.2f} s wall time")
+    print(f"results: {out / 'results.csv'}\nsummary: {out / 'summary.json'}")
+    if (out / "plot.png").exists():
+        print(f"plot:    {out / 'plot.png'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="lidar-esc", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -148,8 +177,21 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--seed", type=int, default=11)
     k.set_defaults(func=_cmd_check_sensor)
 
+    b = sub.add_parser("build-fmus", help="build the five FMUs with pythonfmu")
+    b.add_argument("--out", default="build/fmus")
+    b.set_defaults(func=_cmd_build_fmus)
+
+    r = sub.add_parser("run", help="co-simulate a scenario with the fmpy master")
+    r.add_argument("scenario")
+    r.add_argument("--out", default="runs/latest")
+    r.add_argument("--set", action="append", default=[], metavar="INSTANCE.VARIABLE=VALUE")
+    r.add_argument("--seed", type=int)
+    r.add_argument("--stop-time", type=float)
+    r.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
+    r.set_defaults(func=_cmd_run)
+
     s = sub.add_parser("simulate", help="run the plain-Python closed loop from a scenario")
-    s.add_argument("--scenario", default="scenarios/default.yaml")
+    s.add_argument("--scenario", default="scenarios/plain/default.yaml")
     s.add_argument("--out", default="runs/default")
     s.add_argument("--seed", type=int)
     s.add_argument("--stop-time", type=float)
@@ -165,7 +207,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ScenarioError, ValueError, FileNotFoundError) as exc:
+    except (ConfigError, ScenarioError, ValueError, FileNotFoundError) as exc:
         print(f"lidar-esc: error: {exc}", file=sys.stderr)
         return 2
 

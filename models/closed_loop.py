@@ -18,13 +18,12 @@ from models.ei_classifier import DEFAULT_WEIGHTS, MLPWeights, VotingEI
 from models.environment import Environment, Segment
 from models.features import scan_features
 from models.model_guided import ModelGuidedESC, esc_preset
+from models.run_metrics import final_window  # noqa: F401  (re-exported)
 from models.sensor import LidarSensor
 from models.speed_controller import CarrierCommand
 
 DEFAULT_CONTROLLER = {"thesis-deployed": "thesis-deployed", "esc-only": "thesis-deployed",
                       "improved": "pid"}
-RECORDED = ("R", "I", "beta", "PN", "FOV", "valid", "EI", "R_ref", "J", "a", "mode", "v_x",
-            "v_y", "x", "y", "heading")
 
 
 @dataclass(frozen=True)
@@ -81,6 +80,7 @@ class ClosedLoop:
         self.t = 0.0
 
     def _apply_events(self, t: float) -> None:
+        # Before the step at the first t >= t_event, as the co-simulation master does.
         while self.events and self.events[0].t <= t + 1e-9:
             e = self.events.pop(0)
             self.env = Environment(
@@ -96,20 +96,14 @@ class ClosedLoop:
         out = self.esc.step(f, ei, cfg.dt)
         v_x, v_y, w_z = self.command.step(f.R, out.R_ref, out.mode, out.v_protect, out.J_abnormal,
                                           c.heading, cfg.dt)
-        row = {"time": self.t, **f.as_dict(), "EI": ei, "R_ref": out.R_ref, "J": out.J,
-               "a": out.a, "mode": int(out.mode), "v_x": v_x, "v_y": v_y,
-               "x": c.x, "y": c.y, "heading": c.heading}
         c.step(v_x, v_y, w_z, cfg.dt)
         self.t += cfg.dt
-        return row
+        # Labelled like a co-simulation row: the values at the end of the step.
+        return {"time": self.t, **f.as_dict(), "EI": ei, "R_ref": out.R_ref, "J": out.J,
+                "a": out.a, "mode": int(out.mode), "v_x": v_x, "v_y": v_y, "w_z": w_z,
+                "x": c.x, "y": c.y, "heading": c.heading}
 
     def run(self) -> dict[str, np.ndarray]:
         n = round(self.cfg.duration_s / self.cfg.dt)
         rows = [self.step() for _ in range(n)]
         return {k: np.array([r[k] for r in rows], dtype=float) for k in rows[0]}
-
-
-def final_window(values: np.ndarray, fraction: float = 0.2) -> np.ndarray:
-    """The last ``fraction`` of a run (the 'final state' of thesis Tables 5.6 to 5.9)."""
-    n = len(values)
-    return values[n - max(1, int(round(n * fraction))):]

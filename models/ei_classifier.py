@@ -56,6 +56,13 @@ class MLPWeights:
         return self.classes[np.argmax(self.logits(X), axis=1)]
 
 
+def load_named_weights(name: str, data_dir: str | Path | None = None) -> MLPWeights:
+    """'lidar-esc' (ours), 'thesis' (the robot's) or a path to a weights JSON."""
+    data = Path(data_dir) if data_dir else DEFAULT_WEIGHTS.parent
+    named = {"lidar-esc": data / DEFAULT_WEIGHTS.name, "thesis": data / THESIS_WEIGHTS.name}
+    return MLPWeights.load(named.get(name, name))
+
+
 def export_weights(scaler, mlp, path: str | Path, about: str) -> None:
     """Write a fitted StandardScaler + MLPClassifier in the thesis JSON layout."""
     doc = {

@@ -68,3 +68,18 @@ class Environment:
     def wall(x: float, target: str = "wooden_door", od: float = 0.0,
              visibility_m: float = math.inf) -> Environment:
         return Environment(od=od, visibility_m=visibility_m, segments=(Segment(x, target),))
+
+
+def parse_layout(text: str) -> tuple[Segment, ...]:
+    """Segments from 'x:material:y_min:y_max;...' (y bounds optional), the FMU parameter form."""
+    segments = []
+    for part in filter(None, (p.strip() for p in text.split(";"))):
+        fields = part.split(":")
+        if len(fields) not in (2, 4):
+            raise ValueError(f"layout segment {part!r} must be 'x:material' or "
+                             "'x:material:y_min:y_max'")
+        x, name = float(fields[0]), fields[1]
+        y_min, y_max = (float(fields[2]), float(fields[3])) if len(fields) == 4 else (-math.inf,
+                                                                                   math.inf)
+        segments.append(Segment(x, name, y_min, y_max))
+    return tuple(segments)

@@ -87,3 +87,13 @@ class ModelGuidedESC(Stateful):
                          v_protect=d.v_protect, R_hat=self.esc.R_hat,
                          J_abnormal=self.J > self.params.J_abn)
 
+
+
+def build_model_guided(method: str = "thesis-deployed", cost: str = "deployed",
+                       delta0: float | None = None, delta1: float | None = None) -> ModelGuidedESC:
+    """A ModelGuidedESC from a preset, with optional supervisor thresholds."""
+    params = esc_preset(method)
+    changes = {k: v for k, v in (("delta0", delta0), ("delta1", delta1)) if v is not None}
+    if changes:
+        params = replace(params, supervisor=replace(params.supervisor, **changes))
+    return ModelGuidedESC(params, cost=cost)

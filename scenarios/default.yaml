@@ -1,14 +1,22 @@
 # The default scenario (`make run`): model-guided ESC as deployed on the thesis robot, on the
-# wooden door, while the ND filter steps OD 0 -> 0.6 -> 1.3 -> 1.9. One run shows the EI switching
-# and the ESC re-converging at each environment.
-method: thesis-deployed     # thesis-deployed | esc-only | improved
-cost: deployed              # deployed | eq5.1
-target: wooden_door
-od: 0.0
-start_range_m: 2.5
-duration_s: 240
-seed: 1
+# wooden door, while the ND filter steps OD 0 -> 0.6 -> 1.3 -> 1.9. One run shows the EI
+# switching and the ESC re-converging at each environment.
+description: model-guided ESC (thesis-deployed) through four ODs
+system: systems/loop.yaml
+start_time: 0.0
+stop_time: 240.0
+step: 0.1
+parameters:
+  sensor.od: 0.0
+  sensor.target: wooden_door
+  sensor.target_x: 10.0
+  carrier.x0: 7.5           # 2.5 m from the target
+  esc.method: thesis-deployed
+  esc.cost: deployed
+  pid.controller: thesis-deployed
 events:
-  - {t: 60, od: 0.6}
-  - {t: 120, od: 1.3}
-  - {t: 180, od: 1.9}
+  - {t: 60, set: {sensor.od: 0.6}}
+  - {t: 120, set: {sensor.od: 1.3}}
+  - {t: 180, set: {sensor.od: 1.9}}
+seed: 1
+metrics: lidar-esc

@@ -28,7 +28,7 @@ def test_offline_json(capsys):
 
 def test_simulate_writes_results_summary_and_plot(tmp_path):
     out = tmp_path / "run"
-    assert main(["simulate", "--scenario", "scenarios/default.yaml", "--stop-time", "30",
+    assert main(["simulate", "--scenario", "scenarios/plain/default.yaml", "--stop-time", "30",
                  "--out", str(out)]) == 0
     header = (out / "results.csv").open().readline().strip().split(",")
     assert header[0] == "time" and "R_ref" in header

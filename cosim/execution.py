@@ -1,0 +1,231 @@
+"""The execution: owns the time loop, the FMU instances, the algorithm and the observers.
+
+Step semantics (fixed step h, communication points t_k = t0 + k h):
+
+* **gauss-seidel** (default): components step one after the other in ``step_order`` (the
+  dependency order of the connections; a cycle is broken at the component listed first). Before
+  its step, each component's inputs are set from the outputs as they are *now*: components
+  earlier in the order have already stepped to t_k + h, later ones are still at t_k.
+* **jacobi**: every component's inputs are set from the outputs at t_k, then all step.
+
+Events (manipulators) apply before the step at the first t_k >= t_event. A row is recorded at
+t0 after initialization and at every t_k + h after the step.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import shutil
+import tempfile
+import time
+from dataclasses import dataclass
+
+from fmpy import extract
+from fmpy.fmi2 import FMU2Slave
+
+from cosim.scenario import Scenario
+from cosim.system import step_order
+
+ALGORITHMS = ("gauss-seidel", "jacobi")
+
+
+class ComponentError(RuntimeError):
+    def __init__(self, component: str, t: float, reason: str) -> None:
+        super().__init__(f"{component} failed at t={t:g} s: {reason}")
+        self.component, self.t, self.reason = component, t, reason
+
+
+class Component:
+    """One FMU instance with value references grouped by type."""
+
+    _GET = {"Real": "getReal", "Integer": "getInteger", "Enumeration": "getInteger",
+            "Boolean": "getBoolean", "String": "getString"}
+    _SET = {"Real": "setReal", "Integer": "setInteger", "Enumeration": "setInteger",
+            "Boolean": "setBoolean", "String": "setString"}
+
+    def __init__(self, spec, workdir: str) -> None:
+        self.name = spec.name
+        self.spec = spec
+        md = spec.model
+        self.vars = {v.name: v for v in md.modelVariables}
+        self.unzipdir = extract(str(spec.fmu), unzipdir=f"{workdir}/{spec.name}")
+        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzipdir,
+                             modelIdentifier=md.coSimulation.modelIdentifier,
+                             instanceName=spec.name)
+        self.instantiated = False
+
+    def set(self, values: dict[str, object]) -> None:
+        by_type: dict[str, tuple[list, list]] = {}
+        for var, value in values.items():
+            v = self.vars[var]
+            vrs, vals = by_type.setdefault(v.type, ([], []))
+            vrs.append(v.valueReference)
+            vals.append(value)
+        for typ, (vrs, vals) in by_type.items():
+            getattr(self.fmu, self._SET[typ])(vrs, vals)
+
+    def get(self, names: list[str]) -> dict[str, object]:
+        out: dict[str, object] = {}
+        by_type: dict[str, list[str]] = {}
+        for n in names:
+            by_type.setdefault(self.vars[n].type, []).append(n)
+        for typ, group in by_type.items():
+            values = getattr(self.fmu, self._GET[typ])([self.vars[n].valueReference
+                                                        for n in group])
+            out.update(zip(group, values, strict=True))
+        return out
+
+    def initialize(self, t0: float, stop: float, parameters: dict[str, object]) -> None:
+        self.fmu.instantiate()
+        self.instantiated = True
+        self.fmu.setupExperiment(startTime=t0, stopTime=stop)
+        self.fmu.enterInitializationMode()
+        if parameters:
+            self.set(parameters)
+        self.fmu.exitInitializationMode()
+
+    def free(self) -> None:
+        if self.instantiated:
+            with contextlib.suppress(Exception):  # a failed FMU may refuse to terminate
+                self.fmu.terminate()
+            self.fmu.freeInstance()
+            self.instantiated = False
+
+
+@dataclass
+class RunResult:
+    status: str  # completed | failed | interrupted
+    wall_time_s: float
+    steps_done: int
+    failure: dict | None = None
+
+
+class Execution:
+    """Runs a scenario; observers get ``start(columns)``, ``row(values)`` and ``finish()``."""
+
+    def __init__(self, scenario: Scenario, algorithm: str = "gauss-seidel",
+                 observers: list | None = None) -> None:
+        if algorithm not in ALGORITHMS:
+            raise ValueError(f"unknown algorithm {algorithm!r}; valid: {', '.join(ALGORITHMS)}")
+        self.scenario = scenario
+        self.algorithm = algorithm
+        self.observers = observers or []
+        self.order = step_order(scenario.system)
+        self.columns = [f"{c}.{v}" for c, v in scenario.record]
+
+    def _initial_values(self) -> dict[str, dict[str, object]]:
+        s = self.scenario
+        values: dict[str, dict[str, object]] = {n: {} for n in s.system.components}
+        for name, spec in s.system.components.items():
+            values[name].update(spec.parameters)
+        for i, (comp, var) in enumerate(s.system.seeds):
+            values[comp][var] = s.seed + i
+        for (comp, var), value in s.parameters.items():
+            values[comp][var] = value
+        return values
+
+    def run(self) -> RunResult:
+        s = self.scenario
+        workdir = tempfile.mkdtemp(prefix="lidar_esc_run_")
+        comps: dict[str, Component] = {}
+        start = time.perf_counter()
+        k = 0
+        status, failure = "completed", None
+        try:
+            for name in self.order:
+                comps[name] = Component(s.system.components[name], workdir)
+            initial = self._initial_values()
+            for name in self.order:
+                self._guard(name, s.start_time, lambda n=name: comps[n].initialize(
+                    s.start_time, s.stop_time, initial[n]))
+            self._wire(comps)
+            outputs = {n: self._read(comps[n], n, s.start_time) for n in self.order}
+            for o in self.observers:
+                o.start(self.columns, s.n_steps)
+            self._record(s.start_time, outputs)
+            events = list(s.events)
+            h = s.step
+            for k in range(s.n_steps):
+                t = s.start_time + k * h
+                while events and events[0].t <= t + 1e-9:
+                    self._apply(comps, events.pop(0), t)
+                snapshot = outputs if self.algorithm == "gauss-seidel" else {
+                    n: dict(v) for n, v in outputs.items()}
+                stepped = []
+                for name in self.order:
+                    m = s.steps.get(name, 1)
+                    if k % m:
+                        continue
+                    comps[name].set(self._inputs(name, snapshot))
+                    self._guard(name, t, lambda n=name, m=m, t=t: self._do_step(comps[n], t, m * h))
+                    if self.algorithm == "gauss-seidel":
+                        outputs[name] = self._read(comps[name], name, t + m * h)
+                    else:
+                        stepped.append((name, m))
+                for name, m in stepped:
+                    outputs[name] = self._read(comps[name], name, t + m * h)
+                self._record(t + h, outputs)
+            k = s.n_steps
+        except ComponentError as exc:
+            status = "failed"
+            failure = {"component": exc.component, "time_s": exc.t, "reason": exc.reason}
+        except KeyboardInterrupt:
+            status = "interrupted"
+        finally:
+            for c in comps.values():
+                c.free()
+            shutil.rmtree(workdir, ignore_errors=True)
+            for o in self.observers:
+                o.finish()
+        return RunResult(status, time.perf_counter() - start, k, failure)
+
+    # --- wiring -------------------------------------------------------------------------------
+    def _wire(self, comps: dict[str, Component]) -> None:
+        s = self.scenario
+        self._in: dict[str, list[tuple[str, str, str]]] = {n: [] for n in comps}
+        needed: dict[str, set[str]] = {n: set() for n in comps}
+        for c in s.system.connections:
+            self._in[c.dst].append((c.dst_var, c.src, c.src_var))
+            needed[c.src].add(c.src_var)
+        for comp, var in s.record:
+            needed[comp].add(var)
+        self._needed = {n: sorted(v) for n, v in needed.items()}
+
+    def _inputs(self, name: str, outputs: dict) -> dict[str, object]:
+        return {dst_var: outputs[src][src_var] for dst_var, src, src_var in self._in[name]}
+
+    def _read(self, comp: Component, name: str, t: float) -> dict[str, object]:
+        values = self._guard(name, t, lambda: comp.get(self._needed[name]))
+        for var, value in values.items():
+            if isinstance(value, float) and not math.isfinite(value):
+                raise ComponentError(name, t, f"output {var} is {value}")
+        return values
+
+    @staticmethod
+    def _do_step(comp: Component, t: float, h: float) -> None:
+        comp.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+
+    def _apply(self, comps: dict[str, Component], event, t: float) -> None:
+        by_comp: dict[str, dict[str, object]] = {}
+        for (comp, var), value in event.values.items():
+            by_comp.setdefault(comp, {})[var] = value
+        for comp, values in by_comp.items():
+            self._guard(comp, t, lambda c=comp, v=values: comps[c].set(v))
+
+    def _record(self, t: float, outputs: dict) -> None:
+        row = [t] + [outputs[c][v] for c, v in self.scenario.record]
+        for o in self.observers:
+            o.row(row)
+
+    @staticmethod
+    def _guard(name: str, t: float, fn):
+        try:
+            return fn()
+        except ComponentError:
+            raise
+        except KeyboardInterrupt:
+            raise
+        except Exception as exc:  # noqa: BLE001 - any FMU failure stops the run with its reason
+            reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise ComponentError(name, t, reason) from exc

@@ -1,0 +1,89 @@
+"""Observers: they see the columns once, then every recorded row, then the end of the run."""
+
+from __future__ import annotations
+
+import csv
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def _cell(value) -> str:
+    if isinstance(value, bool):
+        return "1" if value else "0"
+    if isinstance(value, float):
+        return repr(value)  # shortest round-trip form: nothing is lost
+    return str(value)
+
+
+class CSVWriter:
+    """Streams rows to results.csv as they come, flushing every ``flush_every`` rows."""
+
+    def __init__(self, path: Path, flush_every: int = 200) -> None:
+        self.path, self.flush_every = path, flush_every
+        self._fh = None
+        self._n = 0
+
+    def start(self, columns: list[str], n_steps: int) -> None:
+        self._fh = self.path.open("w", newline="")
+        self._writer = csv.writer(self._fh)
+        self._writer.writerow(["time", *columns])
+
+    def row(self, row: list) -> None:
+        self._writer.writerow([_cell(v) for v in row])
+        self._n += 1
+        if self._n % self.flush_every == 0:
+            self._fh.flush()
+
+    def finish(self) -> None:
+        if self._fh is not None:
+            self._fh.close()
+
+
+class Collector:
+    """Keeps the rows in memory for metrics and plots."""
+
+    def __init__(self) -> None:
+        self.columns: list[str] = []
+        self.rows: list[list] = []
+
+    def start(self, columns: list[str], n_steps: int) -> None:
+        self.columns = ["time", *columns]
+
+    def row(self, row: list) -> None:
+        self.rows.append(row)
+
+    def finish(self) -> None:
+        pass
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        data = np.array(self.rows, dtype=float) if self.rows else np.zeros((0, len(self.columns)))
+        return {c: data[:, i] for i, c in enumerate(self.columns)}
+
+
+class Progress:
+    """A one-line progress bar on a terminal; silent when stderr is not a terminal."""
+
+    def __init__(self, stream=None) -> None:
+        self.stream = stream or sys.stderr
+        self.enabled = self.stream.isatty()
+
+    def start(self, columns: list[str], n_steps: int) -> None:
+        self.total, self.done, self.t0, self.last = max(n_steps, 1), -1, time.perf_counter(), 0.0
+
+    def row(self, row: list) -> None:
+        self.done += 1
+        now = time.perf_counter()
+        if self.enabled and (now - self.last > 0.1 or self.done == self.total):
+            self.last = now
+            frac = self.done / self.total
+            bar = "#" * int(30 * frac)
+            self.stream.write(f"\r[{bar:<30}] {frac:6.1%}  t={row[0]:.1f} s  "
+                              f"{now - self.t0:.1f} s wall")
+            self.stream.flush()
+
+    def finish(self) -> None:
+        if self.enabled:
+            self.stream.write("\n")

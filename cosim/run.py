@@ -1,0 +1,62 @@
+"""``lidar-esc run``: validate a scenario, run it, and write results, summary and plot."""
+
+from __future__ import annotations
+
+import json
+import platform
+from importlib.metadata import version
+from pathlib import Path
+
+from cosim.execution import Execution
+from cosim.observers import Collector, CSVWriter, Progress
+from cosim.plugins import plugin
+from cosim.scenario import Scenario, load_scenario
+
+
+def _versions() -> dict:
+    out = {"python": platform.python_version()}
+    for pkg in ("lidar-esc", "fmpy", "pythonfmu", "numpy"):
+        try:
+            out[pkg] = version(pkg)
+        except Exception:  # noqa: BLE001 - a missing distribution is not worth failing a run for
+            out[pkg] = None
+    return out
+
+
+def resolved(s: Scenario, algorithm: str) -> dict:
+    return {
+        "file": str(s.path), "system": str(s.system.path), "algorithm": algorithm,
+        "start_time": s.start_time, "stop_time": s.stop_time, "step": s.step,
+        "steps": {k: v * s.step for k, v in s.steps.items()},
+        "parameters": {f"{c}.{v}": val for (c, v), val in s.parameters.items()},
+        "events": [{"t": e.t, "set": {f"{c}.{v}": val for (c, v), val in e.values.items()}}
+                   for e in s.events],
+        "seed": s.seed, "metrics": s.metrics,
+        "components": {n: {"fmu": str(c.fmu), "parameters": c.parameters}
+                       for n, c in s.system.components.items()},
+    }
+
+
+def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = None,
+                 seed: int | None = None, stop_time: float | None = None,
+                 algorithm: str = "gauss-seidel", progress: bool = True) -> dict:
+    """Run one scenario into ``out``; returns the summary (its 'status' says how it ended)."""
+    scenario = load_scenario(path, sets=sets, seed=seed, stop_time=stop_time)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)  # only once the scenario is known to be valid
+    collector = Collector()
+    observers = [CSVWriter(out / "results.csv"), collector]
+    if progress:
+        observers.append(Progress())
+    result = Execution(scenario, algorithm, observers).run()
+    summary = {"status": result.status, "seed": scenario.seed,
+               "wall_time_s": result.wall_time_s, "steps_done": result.steps_done,
+               "failure": result.failure, "scenario": resolved(scenario, algorithm),
+               "versions": _versions(), "metrics": {}}
+    if scenario.metrics and collector.rows:
+        cols = collector.arrays()
+        extension = plugin(scenario.metrics)
+        summary["metrics"] = extension.metrics(cols, scenario)
+        extension.plot(cols, out / "plot.png", scenario)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary

@@ -1,0 +1,168 @@
+"""Scenario files: a system plus time, steps, parameters, events, recording and the seed.
+
+::
+
+    system: ../systems/loop.yaml     # relative to this file
+    start_time: 0.0
+    stop_time: 240.0
+    step: 0.1                        # macro step (s)
+    steps: {ei: 0.1}                 # per component, an integer multiple of the macro step
+    parameters: {sensor.od: 0.0}     # set before initialization
+    events:                          # set at a time (tunable parameters and inputs)
+      - {t: 60, set: {sensor.od: 0.6}}
+    record: [sensor.R, esc.R_ref]    # default: every output
+    seed: 1
+    metrics: lidar-esc               # optional named metrics and plot plug-in
+
+Scenarios are data: loaded with ``yaml.safe_load``, never evaluated.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from cosim.errors import ConfigError
+from cosim.system import (
+    SystemSpec,
+    check_keys,
+    check_settable,
+    coerce,
+    component,
+    load_system,
+    load_yaml,
+    split_ref,
+)
+
+KEYS = {"system", "start_time", "stop_time", "step", "steps", "parameters", "events", "record",
+        "seed", "metrics", "description"}
+EVENT_KEYS = {"t", "set"}
+
+
+@dataclass(frozen=True)
+class Event:
+    t: float
+    values: dict[tuple[str, str], object]
+
+
+@dataclass
+class Scenario:
+    path: Path
+    system: SystemSpec
+    start_time: float
+    stop_time: float
+    step: float
+    steps: dict[str, int]  # component -> macro steps per component step
+    parameters: dict[tuple[str, str], object]
+    events: list[Event]
+    record: list[tuple[str, str]]
+    seed: int
+    metrics: str | None
+    doc: dict = field(default_factory=dict)  # the resolved document, for summary.json
+
+    @property
+    def n_steps(self) -> int:
+        return round((self.stop_time - self.start_time) / self.step)
+
+
+def _number(doc: dict, key: str, where: str, default=None) -> float:
+    value = doc.get(key, default)
+    if value is None:
+        raise ConfigError(f"{where}: '{key}' is required")
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ConfigError(f"{where}: '{key}' must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ConfigError(f"{where}: '{key}' must be finite, got {value!r}")
+    return float(value)
+
+
+def _assignments(mapping, where: str, system: SystemSpec, initial: bool) -> dict:
+    if not isinstance(mapping, dict):
+        raise ConfigError(f"{where}: must map 'instance.variable' to a value")
+    out = {}
+    for ref, value in mapping.items():
+        comp, var = split_ref(ref, where)
+        c = component(system, comp, where)
+        check_settable(c, var, value, where, initial)
+        out[(comp, var)] = coerce(c.variable(var, where), value, f"{where}: {ref}")
+    return out
+
+
+def parse_set_option(text: str) -> tuple[str, str]:
+    """``--set instance.variable=value`` -> (reference, value text)."""
+    if "=" not in text:
+        raise ConfigError(f"--set {text!r}: write instance.variable=value")
+    ref, value = text.split("=", 1)
+    return ref.strip(), value.strip()
+
+
+def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | None = None,
+                  stop_time: float | None = None) -> Scenario:
+    """Read, resolve and check a scenario; command-line options win over the file."""
+    path = Path(path)
+    doc = load_yaml(path)
+    where = str(path)
+    check_keys(doc, KEYS, where)
+    if "system" not in doc:
+        raise ConfigError(f"{where}: 'system' (the system file) is required")
+    system = load_system(path.parent / str(doc["system"]))
+    if stop_time is not None:
+        doc["stop_time"] = stop_time
+    if seed is not None:
+        doc["seed"] = seed
+    start = _number(doc, "start_time", where, 0.0)
+    stop = _number(doc, "stop_time", where)
+    step = _number(doc, "step", where, 0.1)
+    if step <= 0:
+        raise ConfigError(f"{where}: 'step' must be positive, got {step:g}")
+    if stop <= start:
+        raise ConfigError(f"{where}: 'stop_time' ({stop:g}) must be after 'start_time' ({start:g})")
+    steps = {}
+    for name, value in (doc.get("steps") or {}).items():
+        component(system, name, f"{where}: steps")
+        h = _number({"v": value}, "v", f"{where}: steps.{name}")
+        ratio = h / step
+        if h <= 0 or abs(ratio - round(ratio)) > 1e-9:
+            raise ConfigError(f"{where}: steps.{name} ({h:g}) must be a positive multiple of "
+                              f"the macro step {step:g}")
+        steps[name] = round(ratio)
+    parameters = _assignments(doc.get("parameters") or {}, f"{where}: parameters", system, True)
+    for text in sets or []:
+        ref, value = parse_set_option(text)
+        comp, var = split_ref(ref, f"--set {text}")
+        c = component(system, comp, f"--set {text}")
+        check_settable(c, var, value, f"--set {text}", initial=False)
+        parameters[(comp, var)] = coerce(c.variable(var, "--set"), value, f"--set {text}")
+        doc.setdefault("parameters", {})[ref] = parameters[(comp, var)]
+    events = []
+    for i, ev in enumerate(doc.get("events") or []):
+        w = f"{where}: events[{i}]"
+        if not isinstance(ev, dict):
+            raise ConfigError(f"{w}: must be a mapping {{t: ..., set: {{...}}}}")
+        check_keys(ev, EVENT_KEYS, w)
+        events.append(Event(_number(ev, "t", w), _assignments(ev.get("set") or {}, w, system,
+                                                               initial=False)))
+    events.sort(key=lambda e: e.t)
+    record_doc = doc.get("record")
+    if record_doc is None:
+        record = [(c.name, v.name) for c in system.components.values()
+                  for v in c.model.modelVariables if v.causality == "output"]
+    else:
+        record = []
+        for ref in record_doc:
+            comp, var = split_ref(ref, f"{where}: record")
+            component(system, comp, f"{where}: record").variable(var, f"{where}: record")
+            record.append((comp, var))
+    seed_value = doc.get("seed", 0)
+    if isinstance(seed_value, bool) or not isinstance(seed_value, int):
+        raise ConfigError(f"{where}: 'seed' must be an integer, got {seed_value!r}")
+    metrics = doc.get("metrics")
+    if metrics is not None:
+        from cosim.plugins import PLUGINS
+
+        if metrics not in PLUGINS:
+            raise ConfigError(f"{where}: unknown metrics plug-in {metrics!r}; valid: "
+                              + ", ".join(PLUGINS))
+    return Scenario(path, system, start, stop, step, steps, parameters, events, record,
+                    seed_value, metrics, doc)

@@ -1,0 +1,219 @@
+"""System files: components (FMU and parameters) and connections, checked before anything runs.
+
+A system file is YAML data::
+
+    components:
+      sensor: {fmu: ../build/fmus/LidarSensor.fmu, parameters: {od: 0.0}}
+      ...
+    connections:
+      - sensor.R -> esc.R
+    seeds: [sensor.seed]        # parameters that receive the scenario's seed
+
+FMU paths are relative to the system file.
+"""
+
+from __future__ import annotations
+
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+from fmpy import read_model_description
+
+from cosim.errors import ConfigError, suggest
+
+
+@dataclass(frozen=True)
+class Connection:
+    src: str
+    src_var: str
+    dst: str
+    dst_var: str
+
+    def __str__(self) -> str:
+        return f"{self.src}.{self.src_var} -> {self.dst}.{self.dst_var}"
+
+
+@dataclass
+class ComponentSpec:
+    name: str
+    fmu: Path
+    parameters: dict = field(default_factory=dict)
+    model: object = None  # fmpy ModelDescription, read during validation
+
+    def variable(self, var: str, where: str):
+        variables = {v.name: v for v in self.model.modelVariables}
+        if var not in variables:
+            raise ConfigError(f"{where}: {self.name} ({self.fmu.name}) has no variable {var!r}"
+                              + suggest(var, variables, "variables"))
+        return variables[var]
+
+
+@dataclass
+class SystemSpec:
+    path: Path
+    components: dict[str, ComponentSpec]
+    connections: list[Connection]
+    seeds: list[tuple[str, str]]
+    order: list[str] | None = None
+
+
+def load_yaml(path: Path) -> dict:
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: file not found") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" line {mark.line + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ConfigError(f"{path}:{where}: YAML syntax error: {problem}") from None
+    if not isinstance(doc, dict):
+        raise ConfigError(f"{path}: the top level must be a mapping of keys to values")
+    return doc
+
+
+def check_keys(doc: dict, valid: set[str], where: str) -> None:
+    for key in doc:
+        if key not in valid:
+            raise ConfigError(f"{where}: unknown key {key!r}" + suggest(str(key), valid, "keys"))
+
+
+def split_ref(ref: str, where: str) -> tuple[str, str]:
+    parts = str(ref).strip().split(".", 1)
+    if len(parts) != 2 or not all(parts):
+        raise ConfigError(f"{where}: {ref!r} must be 'instance.variable'")
+    return parts[0], parts[1]
+
+
+def parse_connection(text: str, where: str) -> Connection:
+    if not isinstance(text, str) or "->" not in text:
+        raise ConfigError(f"{where}: connection {text!r} must read 'a.out -> b.in'")
+    left, right = (s.strip() for s in text.split("->", 1))
+    return Connection(*split_ref(left, where), *split_ref(right, where))
+
+
+def read_fmu(path: Path, where: str):
+    if not path.is_file():
+        raise ConfigError(f"{where}: FMU {path} not found (build ours with `make fmus`)")
+    if not zipfile.is_zipfile(path):
+        raise ConfigError(f"{where}: {path} is not an FMU (not a zip archive)")
+    try:
+        md = read_model_description(str(path), validate=True)
+    except Exception as exc:  # fmpy raises plain Exceptions for invalid descriptions
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise ConfigError(f"{where}: {path} has an invalid modelDescription.xml: {first}") from None
+    if md.fmiVersion != "2.0" or md.coSimulation is None:
+        raise ConfigError(f"{where}: {path} is not an FMI 2.0 co-simulation FMU")
+    return md
+
+
+def load_system(path: str | Path) -> SystemSpec:
+    path = Path(path)
+    doc = load_yaml(path)
+    check_keys(doc, {"components", "connections", "seeds", "order"}, str(path))
+    comps = doc.get("components") or {}
+    if not isinstance(comps, dict) or not comps:
+        raise ConfigError(f"{path}: 'components' must map instance names to {{fmu: ...}}")
+    components = {}
+    for name, spec in comps.items():
+        where = f"{path}: components.{name}"
+        if not isinstance(spec, dict) or "fmu" not in spec:
+            raise ConfigError(f"{where}: needs an 'fmu' path")
+        check_keys(spec, {"fmu", "parameters"}, where)
+        fmu = (path.parent / str(spec["fmu"])).resolve()
+        c = ComponentSpec(str(name), fmu, dict(spec.get("parameters") or {}))
+        c.model = read_fmu(fmu, where)
+        components[c.name] = c
+    connections = [parse_connection(t, f"{path}: connections[{i}]")
+                   for i, t in enumerate(doc.get("connections") or [])]
+    seeds = [split_ref(s, f"{path}: seeds") for s in doc.get("seeds") or []]
+    order = doc.get("order")
+    system = SystemSpec(path, components, connections, seeds, list(order) if order else None)
+    validate_system(system)
+    return system
+
+
+def component(system: SystemSpec, name: str, where: str) -> ComponentSpec:
+    if name not in system.components:
+        raise ConfigError(f"{where}: unknown component {name!r}"
+                          + suggest(name, system.components, "components"))
+    return system.components[name]
+
+
+def validate_system(system: SystemSpec) -> None:
+    """Every connection: both ends exist, output to input, same type; parameters exist."""
+    where = str(system.path)
+    for conn in system.connections:
+        w = f"{where}: connection '{conn}'"
+        src = component(system, conn.src, w).variable(conn.src_var, w)
+        dst = component(system, conn.dst, w).variable(conn.dst_var, w)
+        if src.causality != "output":
+            raise ConfigError(f"{w}: {conn.src}.{conn.src_var} is an {src.causality}, not an "
+                              "output; connections run from an output to an input")
+        if dst.causality != "input":
+            raise ConfigError(f"{w}: {conn.dst}.{conn.dst_var} is an {dst.causality}, not an "
+                              "input; connections run from an output to an input")
+        if src.type != dst.type:
+            raise ConfigError(f"{w}: type mismatch, {src.type} -> {dst.type}")
+    for c in system.components.values():
+        for var, value in c.parameters.items():
+            check_settable(c, var, value, f"{where}: components.{c.name}.parameters", initial=True)
+    for comp, var in system.seeds:
+        check_settable(component(system, comp, f"{where}: seeds"), var, 0, f"{where}: seeds",
+                       initial=True)
+    if system.order:
+        for name in system.order:
+            component(system, name, f"{where}: order")
+
+
+def check_settable(c: ComponentSpec, var: str, value, where: str, initial: bool) -> None:
+    """A value may go to a parameter or input; mid-run only to tunable ones and inputs."""
+    v = c.variable(var, where)
+    if v.causality not in ("parameter", "input"):
+        raise ConfigError(f"{where}: {c.name}.{var} is an {v.causality}; only parameters and "
+                          "inputs can be set")
+    if not initial and v.causality == "parameter" and v.variability != "tunable":
+        raise ConfigError(f"{where}: {c.name}.{var} is a {v.variability} parameter; it can only "
+                          "be set before the run (put it under parameters)")
+    coerce(v, value, f"{where}: {c.name}.{var}")
+
+
+def coerce(v, value, where: str):
+    """Convert a YAML or command-line value to the variable's FMI type."""
+    try:
+        if v.type == "Real":
+            if isinstance(value, bool):
+                raise ValueError
+            return float(value)
+        if v.type in ("Integer", "Enumeration"):
+            if isinstance(value, bool) or (isinstance(value, float) and not value.is_integer()):
+                raise ValueError
+            return int(value)
+        if v.type == "Boolean":
+            if isinstance(value, str):
+                if value.lower() not in ("true", "false", "1", "0"):
+                    raise ValueError
+                return value.lower() in ("true", "1")
+            return bool(value)
+        return str(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{where}: {value!r} is not a valid {v.type}") from None
+
+
+def step_order(system: SystemSpec) -> list[str]:
+    """Gauss-Seidel order: dependency order of the connections (Kahn); a cycle is broken at its
+    component listed first in the system file. An explicit ``order`` wins."""
+    if system.order:
+        rest = [n for n in system.components if n not in system.order]
+        return list(system.order) + rest
+    names = list(system.components)
+    deps = {n: {c.src for c in system.connections if c.dst == n and c.src != n} for n in names}
+    order: list[str] = []
+    while len(order) < len(names):
+        ready = [n for n in names if n not in order and deps[n] <= set(order)]
+        order.append(ready[0] if ready else next(n for n in names if n not in order))
+    return order

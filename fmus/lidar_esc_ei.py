@@ -1,0 +1,32 @@
+"""EIClassifier FMU: scan features in, the 3-scan majority Environment Index out."""
+
+from pathlib import Path
+
+from lidar_esc_fmi import LidarEscSlave
+from lidar_esc_models.ei_classifier import VotingEI, load_named_weights
+from lidar_esc_models.features import ScanFeatures
+
+
+class EIClassifier(LidarEscSlave):
+    description = "Environment Index MLP (numpy inference, weights in resources) with 3-scan vote"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        d = self.declare
+        for name in ("R", "I", "beta", "PN", "FOV"):
+            d(name, 0.0, "input")
+        d("valid", False, "input")
+        d("weights", "lidar-esc", "parameter", "fixed",
+          description="'lidar-esc' (trained here) or 'thesis' (deployed on the robot)")
+        d("n_votes", 3, "parameter", "fixed", description="scans per majority vote")
+        d("EI", 0, "output", description="environment index 1..4 (0 before the first vote)")
+
+    def exit_initialization_mode(self):
+        # Data files come from this instance's resources, never from a cached module's folder.
+        data = Path(self.resources) / f"{__name__}_models" / "data"
+        self.model = VotingEI(load_named_weights(self.weights, data), self.n_votes)
+
+    def do_step(self, current_time, step_size):
+        f = ScanFeatures(self.R, self.I, self.beta, self.PN, self.FOV, self.valid)
+        self.EI = self.model.step(f)
+        return True

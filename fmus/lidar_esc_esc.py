@@ -1,0 +1,43 @@
+"""ModelGuidedESC FMU: cost J, look-up/ESC switching supervisor and the ESC."""
+
+from lidar_esc_fmi import LidarEscSlave
+from lidar_esc_models.features import ScanFeatures
+from lidar_esc_models.model_guided import build_model_guided
+
+
+class ModelGuidedESC(LidarEscSlave):
+    description = "Model-guided extremum seeking control of the LiDAR detection range"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        d = self.declare
+        for name in ("R", "I", "beta", "PN", "FOV"):
+            d(name, 0.0, "input")
+        d("valid", False, "input")
+        d("EI", 0, "input")
+        d("method", "thesis-deployed", "parameter",
+          description="thesis-deployed | improved | esc-only (a change re-initializes)")
+        d("cost", "deployed", "parameter", description="deployed | eq5.1")
+        d("delta0", 0.4, "parameter", description="look-up -> ESC switch error (m)")
+        d("delta1", 1.5, "parameter", description="ESC -> look-up fallback error (m)")
+        for name, desc in (("R_ref", "range reference (m)"), ("J", "cost (median of 3 scans)"),
+                           ("a", "dither amplitude (m)"), ("R_hat", "ESC estimate (m)"),
+                           ("v_protect", "protection x velocity (m/s)")):
+            d(name, 0.0, "output", description=desc)
+        d("mode", 0, "output", description="0 look-up, 1 ESC, 2 protection")
+        d("J_abnormal", False, "output", description="J above J_abn (pauses lateral motion)")
+
+    def _config(self):
+        return self.method, self.cost, self.delta0, self.delta1
+
+    def exit_initialization_mode(self):
+        self.model, self.built = build_model_guided(*self._config()), self._config()
+
+    def do_step(self, current_time, step_size):
+        if self._config() != self.built:
+            self.exit_initialization_mode()
+        f = ScanFeatures(self.R, self.I, self.beta, self.PN, self.FOV, self.valid)
+        out = self.model.step(f, self.EI, step_size)
+        self.R_ref, self.J, self.a, self.R_hat = out.R_ref, out.J, out.a, out.R_hat
+        self.v_protect, self.mode, self.J_abnormal = out.v_protect, int(out.mode), out.J_abnormal
+        return True

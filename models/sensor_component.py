@@ -1,0 +1,32 @@
+"""The sensor as a co-simulation component: pose and environment parameters in, features out."""
+
+from __future__ import annotations
+
+import math
+
+from models.environment import Environment, Segment, parse_layout
+from models.features import ScanFeatures, scan_features
+from models.sensor import LidarSensor
+from models.stateful import Stateful
+
+
+def environment(od: float, visibility_m: float, target: str, target_x: float,
+                layout: str = "") -> Environment:
+    """An environment from flat parameters; a visibility of 0 means clear air."""
+    segments = parse_layout(layout) if layout else (Segment(target_x, target),)
+    return Environment(od=od, visibility_m=visibility_m if visibility_m > 0 else math.inf,
+                       segments=segments)
+
+
+class SensorComponent(Stateful):
+    def __init__(self, seed: int = 0) -> None:
+        self.sensor = LidarSensor(seed=seed)
+        self._key: tuple | None = None
+        self._env: Environment | None = None
+
+    def step(self, x: float, y: float, heading: float, od: float, visibility_m: float,
+             target: str, target_x: float, layout: str = "") -> ScanFeatures:
+        key = (od, visibility_m, target, target_x, layout)
+        if key != self._key:  # parameters are tunable: rebuild only when they change
+            self._env, self._key = environment(*key), key
+        return scan_features(self.sensor.scan(x, y, heading, self._env))

@@ -1,0 +1,35 @@
+# The closed loop of five FMUs (thesis Fig. 4.1). FMU paths are relative to this file;
+# build them with `make fmus`.
+components:
+  sensor:  {fmu: ../../build/fmus/LidarSensor.fmu}
+  ei:      {fmu: ../../build/fmus/EIClassifier.fmu}
+  esc:     {fmu: ../../build/fmus/ModelGuidedESC.fmu}
+  pid:     {fmu: ../../build/fmus/SpeedController.fmu}
+  carrier: {fmu: ../../build/fmus/Carrier.fmu}
+connections:
+  - carrier.x -> sensor.x
+  - carrier.y -> sensor.y
+  - carrier.heading -> sensor.heading
+  - sensor.R -> ei.R
+  - sensor.I -> ei.I
+  - sensor.beta -> ei.beta
+  - sensor.PN -> ei.PN
+  - sensor.FOV -> ei.FOV
+  - sensor.valid -> ei.valid
+  - sensor.R -> esc.R
+  - sensor.I -> esc.I
+  - sensor.beta -> esc.beta
+  - sensor.PN -> esc.PN
+  - sensor.FOV -> esc.FOV
+  - sensor.valid -> esc.valid
+  - ei.EI -> esc.EI
+  - sensor.R -> pid.R
+  - esc.R_ref -> pid.R_ref
+  - esc.mode -> pid.mode
+  - esc.v_protect -> pid.v_protect
+  - esc.J_abnormal -> pid.J_abnormal
+  - carrier.heading -> pid.heading
+  - pid.v_x -> carrier.v_x
+  - pid.v_y -> carrier.v_y
+  - pid.w_z -> carrier.w_z
+seeds: [sensor.seed]
