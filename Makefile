@@ -25,7 +25,7 @@ fmus: $(VENV)/.installed
 	$(BIN)/lidar-esc build-fmus --out build/fmus
 
 lint: $(VENV)/.installed
-	$(BIN)/ruff check models cosim fmus tests
+	$(BIN)/ruff check models cosim fmus tests scenarios
 
 train-ei: $(VENV)/.installed
 	$(BIN)/lidar-esc train-ei --seed 0 --out models/data/ei_mlp.json

@@ -7,6 +7,8 @@ Step semantics (fixed step h, communication points t_k = t0 + k h):
   its step, each component's inputs are set from the outputs as they are *now*: components
   earlier in the order have already stepped to t_k + h, later ones are still at t_k.
 * **jacobi**: every component's inputs are set from the outputs at t_k, then all step.
+* A component with its own step m h (m macro steps) steps at t_k with k divisible by m and
+  publishes its outputs at t_k + m h; in between, others read its previous outputs.
 
 Events (manipulators) apply before the step at the first t_k >= t_event. A row is recorded at
 t0 after initialization and at every t_k + h after the step.
@@ -145,6 +147,7 @@ class Execution:
                 o.start(self.columns, s.n_steps)
             self._record(s.start_time, outputs)
             events = list(s.events)
+            pending: dict[str, dict[str, object]] = {}
             h = s.step
             for k in range(s.n_steps):
                 t = s.start_time + k * h
@@ -152,19 +155,18 @@ class Execution:
                     self._apply(comps, events.pop(0), t)
                 snapshot = outputs if self.algorithm == "gauss-seidel" else {
                     n: dict(v) for n, v in outputs.items()}
-                stepped = []
                 for name in self.order:
                     m = s.steps.get(name, 1)
                     if k % m:
                         continue
                     comps[name].set(self._inputs(name, snapshot))
                     self._guard(name, t, lambda n=name, m=m, t=t: self._do_step(comps[n], t, m * h))
-                    if self.algorithm == "gauss-seidel":
-                        outputs[name] = self._read(comps[name], name, t + m * h)
-                    else:
-                        stepped.append((name, m))
-                for name, m in stepped:
-                    outputs[name] = self._read(comps[name], name, t + m * h)
+                    pending[name] = self._read(comps[name], name, t + m * h)
+                    if m == 1 and self.algorithm == "gauss-seidel":
+                        outputs[name] = pending.pop(name)
+                # A component stepping over m macro steps publishes its outputs at t + m h.
+                for name in [n for n in pending if (k + 1) % s.steps.get(n, 1) == 0]:
+                    outputs[name] = pending.pop(name)
                 self._record(t + h, outputs)
             k = s.n_steps
         except ComponentError as exc:

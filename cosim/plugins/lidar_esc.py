@@ -60,6 +60,7 @@ def plot(cols: dict[str, np.ndarray], path: Path, scenario) -> None:
     from cosim.plotting import plot_run
 
     method = _value(scenario, "esc", "method", "thesis-deployed")
-    target = _value(scenario, "sensor", "target", "wooden_door")
+    target = ("a corridor" if _value(scenario, "sensor", "layout", "")
+              else _value(scenario, "sensor", "target", "wooden_door"))
     plot_run(cols["time"], cols["sensor.R"], cols["esc.R_ref"], cols["esc.J"], cols["ei.EI"],
              path, title=f"{method} on {target}")

@@ -1,0 +1,84 @@
+"""Regenerate the experiment scenario files (python scenarios/generate.py).
+
+The files are data a user reads and edits; this script only saves typing them out.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ODS = (0.0, 0.2, 0.6, 0.8, 1.3, 1.5, 1.9)
+METHODS = {"model-guided": ("thesis-deployed", "thesis-deployed"),
+           "esc-only": ("esc-only", "thesis-deployed"),
+           "improved": ("improved", "pid")}
+CORRIDOR = ("-100:2:white_wall@10", "2:3:matte_metal@9.6", "3:4:white_wall@10",
+            "4:5:smooth_metal@10", "5:100:wood_wall_mix@10")
+
+
+def layout() -> str:
+    parts = []
+    for seg in CORRIDOR:
+        y_min, y_max, rest = seg.split(":")
+        material, x = rest.split("@")
+        parts.append(f"{x}:{material}:{y_min}:{y_max}")
+    return ";".join(parts)
+
+
+def experiment1(method: str, target: str, od: float) -> str:
+    esc, pid = METHODS[method]
+    name = target.replace("_", " ")
+    return f"""# Experiment I (thesis 5.3.1): {method} on the {name} at OD {od:g}.
+description: experiment I, {method}, {target}, OD {od:g}
+system: ../systems/loop.yaml
+stop_time: 300.0
+step: 0.1
+parameters:
+  sensor.od: {od}
+  sensor.target: {target}
+  sensor.target_x: 10.0
+  carrier.x0: 7.5          # 2.5 m from the target; vary it with --set carrier.x0=...
+  esc.method: {esc}
+  esc.cost: deployed
+  pid.controller: {pid}
+seed: 1
+metrics: lidar-esc
+"""
+
+
+def experiment2(method: str, od: float = 0.0) -> str:
+    esc, pid = METHODS[method]
+    return f"""# Experiment II (thesis 5.3.2): {method} along a corridor of white wall, a matte
+# metal bin, the smooth metal bottom of a door and a wood/white-wall mix. The carrier moves in
+# y at 0.05 m/s; the lateral motion pauses while J is abnormal (J > J_abn).
+description: experiment II corridor, {method}, OD {od:g}
+system: ../systems/loop.yaml
+stop_time: 200.0
+step: 0.1
+parameters:
+  sensor.od: {od}
+  sensor.layout: "{layout()}"
+  carrier.x0: 7.0
+  pid.lateral_speed: 0.05
+  esc.method: {esc}
+  esc.cost: deployed
+  pid.controller: {pid}
+seed: 1
+metrics: lidar-esc
+"""
+
+
+def main() -> None:
+    for method in METHODS:
+        for target in ("wooden_door", "white_paper"):
+            for od in ODS:
+                path = HERE / "experiment1" / f"{method}_{target}_od{od:g}.yaml"
+                path.parent.mkdir(exist_ok=True)
+                path.write_text(experiment1(method, target, od))
+        path = HERE / "experiment2" / f"{method}_corridor.yaml"
+        path.parent.mkdir(exist_ok=True)
+        path.write_text(experiment2(method))
+
+
+if __name__ == "__main__":
+    main()
