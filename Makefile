@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 OUT ?= runs/default
 
-.PHONY: run test lint fmus train-ei clean
+.PHONY: run test lint fmus bench train-ei clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -23,6 +23,9 @@ test: fmus
 
 fmus: $(VENV)/.installed
 	$(BIN)/lidar-esc build-fmus --out build/fmus
+
+bench: fmus
+	$(BIN)/python -m cosim.bench
 
 lint: $(VENV)/.installed
 	$(BIN)/ruff check models cosim fmus tests scenarios
