@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.errors import ConfigError
-from cosim.loop_scenario import ScenarioError, load_loop_scenario
+from cosim.loop_scenario import load_loop_scenario
 
 
 def _cmd_collect(args: argparse.Namespace) -> int:
@@ -207,7 +207,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ConfigError, ScenarioError, ValueError, FileNotFoundError) as exc:
+    except (ConfigError, ValueError, FileNotFoundError) as exc:
         print(f"lidar-esc: error: {exc}", file=sys.stderr)
         return 2
 
