@@ -102,10 +102,13 @@ class NewtonESCParams:
     h_floor: float = 4.0  # curvature floor: flat or concave fits fall back to bounded steps
     max_step_m: float = 0.06  # per update (0.6 m/s)
     stable_distance_m: float = 0.04  # |g / h| below this counts as converged
+    significance: float = 2.5  # gradient standard errors ignored as noise
+    trust_margin_m: float = 0.1  # how far beyond the window's ranges a step may go
+    anchor_gain: float = 0.02  # per update, toward the model's optimum when the data can't tell
     innovation_sigmas: float = 5.0
     innovation_floor: float = 5.0  # cost units; innovations below this are never abnormal
     dither: DitherParams = field(default_factory=lambda: DitherParams(
-        a0=0.15, decay_rate=0.25, a_min=0.04, n_abnormal=4, n_stable=5))
+        a0=0.08, decay_rate=0.25, a_min=0.04, n_abnormal=4, n_stable=5))
     r_min: float = 0.5
     r_max: float = 4.7
 
@@ -150,10 +153,11 @@ class NewtonESC(Stateful):
     def a(self) -> float:
         return self.dither.a
 
-    def _fit(self) -> tuple[float, float, float, float, float] | None:
+    def _fit(self) -> tuple[float, float, float, float, float, float] | None:
         """Least-squares J = c + g x + h x^2 / 2 around the window mean R0.
 
-        Returns (R0, c, g, h, residual std), or None while the window is too short or too narrow.
+        Returns (R0, c, g, h, residual std, standard error of g), or None while the window is
+        too short or too narrow.
         """
         p = self.params
         n = min(self._n, p.window)
@@ -168,14 +172,18 @@ class NewtonESC(Stateful):
         A = np.column_stack((np.ones(n), x, 0.5 * x * x))
         coef, *_ = np.linalg.lstsq(A, J, rcond=None)
         resid = J - A @ coef
+        sigma = float(np.sqrt((resid @ resid) / max(n - 3, 1)))
+        se_g = sigma * float(np.sqrt(np.linalg.inv(A.T @ A)[1, 1]))
         # The curvature's variance grows as spread^-4: a small dither barely informs it, so it
         # is smoothed with a weight that falls with the spread.
         h = float(coef[2])
         w = p.curvature_smoothing * min(1.0, (spread / p.curvature_spread_m) ** 4)
         self.h_est = h if self.h_est is None else (1.0 - w) * self.h_est + w * h
-        return centre, float(coef[0]), float(coef[1]), self.h_est, float(resid.std())
+        return centre, float(coef[0]), float(coef[1]), self.h_est, sigma, se_g
 
-    def update(self, J: float, R_meas: float | None = None) -> float:
+    def update(self, J: float, R_meas: float | None = None, anchor: float | None = None) -> float:
+        """One update. ``anchor`` is a model's estimate of the optimum: where the measured
+        gradient is not significant, R_hat relaxes toward it instead of staying put."""
         p = self.params
         R = self.R_ref if R_meas is None else R_meas
         fit = self._fit()
@@ -184,18 +192,30 @@ class NewtonESC(Stateful):
         self._n += 1
         stable = abnormal = False
         if fit is not None:
-            centre, c, g0, h, sigma = fit
+            centre, c, g0, h, sigma, se_g = fit
             x = R - centre
             innovation = J - (c + g0 * x + 0.5 * h * x * x)
             abnormal = innovation > max(p.innovation_sigmas * sigma, p.innovation_floor)
             hh = max(h, p.h_floor)
             g = g0 + h * (self.R_hat - centre)
+            # Only the statistically significant part of the gradient moves the estimate, so
+            # noise alone (a low-curvature or boundary optimum) does not make it wander.
+            g_raw, g = g, math.copysign(max(abs(g) - p.significance * se_g, 0.0), g)
             # Steps shrink with the dither: near the optimum the same noise moves R_hat less.
             gain = p.newton_gain * self.dither.a / p.dither.a0
             step = min(max(-gain * g / hh, -p.max_step_m), p.max_step_m)
-            self.R_hat = min(max(self.R_hat + step, p.r_min), p.r_max)
+            if g == 0.0 and anchor is not None:
+                step = p.anchor_gain * (anchor - self.R_hat)
+            # Trust region: never extrapolate the local fit far beyond the ranges it has seen.
+            seen = self._R[: min(self._n, p.window)]
+            lo, hi = float(seen.min()) - p.trust_margin_m, float(seen.max()) + p.trust_margin_m
+            R_new = min(max(self.R_hat + step, lo), hi) if lo <= self.R_hat <= hi else (
+                self.R_hat + step)
+            self.R_hat = min(max(R_new, p.r_min), p.r_max)
             at_bound = self.R_hat in (p.r_min, p.r_max) and step * (self.R_hat - centre) >= 0
-            stable = abs(g / hh) < p.stable_distance_m or at_bound
+            # Converged only when even the unfiltered gradient says so: an insignificant but
+            # real gradient keeps the dither up, which is what makes it significant.
+            stable = abs(g_raw / hh) < p.stable_distance_m or at_bound
         resets = self.dither.resets
         a = self.dither.update(abnormal, stable, p.update_period)
         if self.dither.resets != resets:

@@ -7,6 +7,7 @@ supervisor choose the mode, and updates the ESC at its own period while in ESC m
 
 from __future__ import annotations
 
+import functools
 import statistics
 from collections import deque
 from dataclasses import dataclass, field, replace
@@ -14,6 +15,7 @@ from dataclasses import dataclass, field, replace
 from models.cost import Cost, cost_preset
 from models.esc import NewtonESC, NewtonESCParams, PerturbationESC, PerturbationESCParams
 from models.features import ScanFeatures
+from models.offline import OptimumMap, optimum_map
 from models.rate import Every
 from models.stateful import Stateful
 from models.supervisor import Mode, Supervisor, SupervisorParams
@@ -24,13 +26,23 @@ class ModelGuidedParams:
     esc: PerturbationESCParams | NewtonESCParams = field(default_factory=PerturbationESCParams)
     supervisor: SupervisorParams = field(default_factory=SupervisorParams)
     cost_median: int = 3
+    # Where a re-initialized ESC starts: 'measured' R (thesis-facts) or the look-up 'table' value
+    # (the model's estimate; the carrier is still on its way there).
+    esc_start: str = "measured"
+    # Look-up from a continuous OD estimate of each scan (OptimumMap) instead of the EI table.
+    model_lookup: bool = False
+    od_smoothing: float = 0.05  # EWMA weight of one scan's OD estimate
     J_abn: float = 40.0  # the lateral motion of Experiment II pauses above this
 
 
 ESC_PRESETS: dict[str, ModelGuidedParams] = {
     "thesis-deployed": ModelGuidedParams(),
     "esc-only": ModelGuidedParams(supervisor=SupervisorParams(use_lookup=False)),
-    "improved": ModelGuidedParams(esc=NewtonESCParams(), cost_median=1),
+    # A misclassified scan triplet must not send the carrier to another table entry: the EI
+    # change has to persist for 1.5 s.
+    "improved": ModelGuidedParams(esc=NewtonESCParams(), cost_median=1, esc_start="table",
+                                  supervisor=SupervisorParams(ei_debounce=15),
+                                  model_lookup=True),
 }
 
 
@@ -68,18 +80,35 @@ class ModelGuidedESC(Stateful):
         self.J = 0.0
         self.R_ref = 0.0
         self.esc_rate = Every(self.esc.params.update_period)
+        self.od_estimate: float | None = None
+        self.optimum_map = _cached_map(self.cost) if self.params.model_lookup else None
+
+    def _model_optimum(self, f: ScanFeatures) -> float | None:
+        """The off-line optimum for the OD this run's scans point to (None: use the EI table)."""
+        if self.optimum_map is None:
+            return None
+        if f.valid:
+            od = self.optimum_map.od_of(f.R, f.I)
+            w = self.params.od_smoothing
+            self.od_estimate = od if self.od_estimate is None else (
+                (1 - w) * self.od_estimate + w * od)
+        return None if self.od_estimate is None else self.optimum_map.optimum(self.od_estimate)
 
     def step(self, f: ScanFeatures, ei: int, dt: float) -> ESCOutput:
         if f.valid:
             self.costs.append(float(self.cost(f.I, f.PN, f.FOV)))
             self.J = statistics.median(self.costs)
-        d = self.supervisor.step(f.R, f.valid, ei)
+        d = self.supervisor.step(f.R, f.valid, ei, self._model_optimum(f))
         if d.reinit_esc:
-            self.esc.reset(f.R)
+            from_table = self.params.esc_start == "table" and self.supervisor.ei > 0
+            self.esc.reset(d.R_lookup if from_table else f.R)
             self.esc_rate.reset()
         if d.mode == Mode.ESC and f.valid:
             if self.esc_rate.tick(dt):
-                self.esc.update(self.J, f.R)
+                if self.supervisor.R_model is None:
+                    self.esc.update(self.J, f.R)
+                else:
+                    self.esc.update(self.J, f.R, anchor=self.supervisor.R_model)
             self.R_ref = self.esc.R_ref
         elif d.mode == Mode.LOOKUP:
             self.R_ref = d.R_lookup
@@ -87,6 +116,11 @@ class ModelGuidedESC(Stateful):
                          v_protect=d.v_protect, R_hat=self.esc.R_hat,
                          J_abnormal=self.J > self.params.J_abn)
 
+
+
+@functools.lru_cache(maxsize=8)
+def _cached_map(cost: Cost) -> OptimumMap:
+    return optimum_map(cost)
 
 
 def build_model_guided(method: str = "thesis-deployed", cost: str = "deployed",

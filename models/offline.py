@@ -128,3 +128,48 @@ def per_ei(per_od: Mapping[float, float]) -> dict[int, float]:
         ei = EI_OF_OD[od]
         out[ei] = min(out.get(ei, np.inf), R)
     return dict(sorted(out.items()))
+
+
+def interpolated_model(od: float) -> PerformanceModel:
+    """Tables 5.1 and 5.2 at any OD: curves interpolated linearly in OD (as the sensor does)."""
+    from models.intensity import observed_mean
+
+    odc = min(max(od, THESIS_ODS[0]), THESIS_ODS[-1])
+    i = max(j for j, o in enumerate(THESIS_ODS) if o <= odc) if odc < THESIS_ODS[-1] else len(
+        THESIS_ODS) - 2
+    lo, hi = THESIS_ODS[i], THESIS_ODS[i + 1]
+    w = (odc - lo) / (hi - lo)
+    pn_lo, pn_hi = (PNFit(TABLE_5_2[o]["break"], TABLE_5_2[o]["tail"]) for o in (lo, hi))
+    return PerformanceModel(
+        intensity=lambda R: observed_mean(np.asarray(R, float),
+                                          np.full(np.shape(R), float(od))),
+        pn=lambda R: (1 - w) * pn_lo(R) + w * pn_hi(R))
+
+
+@dataclass(frozen=True)
+class OptimumMap:
+    """R_hat*(OD) on a fine OD grid, and the OD a scan's (R, I) points to (thesis Eq. 2.6).
+
+    beta = R^2 I carries the attenuation, so a single scan, read against the off-line intensity
+    model, locates the environment on a continuous OD scale instead of four EI classes.
+    """
+
+    ods: np.ndarray
+    ranges: np.ndarray
+
+    def od_of(self, R: float, I: float) -> float:
+        from models.intensity import observed_mean
+
+        curve = observed_mean(np.full(self.ods.shape, R), self.ods)
+        return float(self.ods[int(np.argmin(np.abs(curve - I)))])
+
+    def optimum(self, od: float) -> float:
+        return float(np.interp(od, self.ods, self.ranges))
+
+
+def optimum_map(cost: Cost, r_min: float = 0.5, r_max: float = 4.7,
+                ods: np.ndarray | None = None) -> OptimumMap:
+    ods = np.round(np.arange(-0.6, 2.6001, 0.02), 6) if ods is None else ods
+    ranges = np.array([optimal_range(interpolated_model(float(o)), cost, r_min, r_max,
+                                     step_m=0.005)[0] for o in ods])
+    return OptimumMap(ods, ranges)

@@ -50,28 +50,36 @@ def loop_margins(p: PIDParams, carrier: CarrierParams | None = None) -> LoopMarg
     return LoopMargins(gain_margin_db=gm_db, phase_margin_deg=float(pm), crossover_rad_s=float(wc))
 
 
-def design_pid(min_pm_deg: float = 60.0, min_gm_db: float = 10.0, max_overshoot: float = 5.0,
+def design_pid(min_pm_deg: float = 60.0, min_gm_db: float = 10.0, max_overshoot: float = 1.0,
                carrier: CarrierParams | None = None) -> PIDParams:
     """The fastest PID on a gain grid that meets the margin and overshoot specs.
 
-    The integral gain is kept a decade below the crossover (ki = kp wc / 10 is approximated by
-    ki = 0.1 kp) so it removes steady offsets without a slow tail in the step response.
+    The plant already integrates, so the integral gain only has to remove offsets (a bias in
+    the carrier's velocity); a small one avoids the overshoot and slow tail a large one adds.
+    Overshoot is held to 1 %: the optimum often sits 0.1 m below the 4.8 m protection limit.
     """
     best: tuple[float, PIDParams] | None = None
     for kp in (0.6, 0.8, 1.0, 1.2, 1.5, 1.8, 2.2):
         for kd in (0.0, 0.05, 0.1, 0.2):
-            p = PIDParams(kp=kp, ki=0.1 * kp, kd=kd)
-            m = loop_margins(p, carrier)
-            if m.phase_margin_deg < min_pm_deg or m.gain_margin_db < min_gm_db:
-                continue
-            info = control.step_info(closed_loop(p, carrier))
-            if info["Overshoot"] > max_overshoot:
-                continue
-            if best is None or info["SettlingTime"] < best[0]:
-                best = (info["SettlingTime"], p)
+            for ki in (0.01, 0.02, 0.05):
+                p = PIDParams(kp=kp, ki=ki, kd=kd)
+                best = _better(best, p, carrier, min_pm_deg, min_gm_db, max_overshoot)
     if best is None:
         raise ValueError("no PID on the grid meets the specs")
     return best[1]
+
+
+def _better(best, p: PIDParams, carrier, min_pm_deg, min_gm_db, max_overshoot):
+    """``best`` or (settling time, p), whichever settles faster within the specs."""
+    m = loop_margins(p, carrier)
+    if m.phase_margin_deg < min_pm_deg or m.gain_margin_db < min_gm_db:
+        return best
+    info = control.step_info(closed_loop(p, carrier))
+    if info["Overshoot"] > max_overshoot:
+        return best
+    if best is None or info["SettlingTime"] < best[0]:
+        return (info["SettlingTime"], p)
+    return best
 
 
 def closed_loop(p: PIDParams, carrier: CarrierParams | None = None) -> control.TransferFunction:

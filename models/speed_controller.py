@@ -43,6 +43,9 @@ class DeployedSpeedLaw(Stateful):
 
     def __init__(self, params: DeployedLawParams | None = None) -> None:
         self.params = params or DeployedLawParams()
+        self.reset()
+
+    def reset(self) -> None:
         self.e_prev = 0.0
         self.rate = Every(self.params.period)
         self.v = 0.0
@@ -62,16 +65,20 @@ class PIDParams:
     """Gains designed by ``models.pid_design.design_pid`` on the carrier model."""
 
     kp: float = 1.8
-    ki: float = 0.18
+    ki: float = 0.01
     kd: float = 0.1
     tf: float = 0.2  # derivative filter time constant (s)
     u_max: float = 1.2  # m/s, the carrier's speed limit
-    kt: float = 1.0  # anti-windup back-calculation gain (1/s)
     dt: float = 0.1
 
 
 class DiscretePID(Stateful):
-    """Discrete PID: filtered derivative, output saturation, back-calculation anti-windup."""
+    """Discrete PID: filtered derivative, output saturation, conditional-integration anti-windup.
+
+    The integrator holds while the output is saturated and the error would drive it further
+    into saturation. (Back-calculation was tried first: with a proportional-dominant law it
+    stores v - kp e during a long saturated approach, which then pushes the wrong way.)
+    """
 
     def __init__(self, params: PIDParams | None = None) -> None:
         self.params = params or PIDParams()
@@ -91,7 +98,8 @@ class DiscretePID(Stateful):
         self.d_state += alpha * (de - self.d_state)
         u = p.kp * e + p.ki * self.integral + p.kd * self.d_state
         v = min(max(u, -p.u_max), p.u_max)
-        self.integral += dt * (e + p.kt * (v - u) / max(p.ki, 1e-12))
+        if v == u or (u > v) != (e > 0):
+            self.integral += dt * e
         return v
 
 
@@ -111,6 +119,12 @@ class CarrierCommand(Stateful):
 
     def step(self, R: float, R_ref: float, mode: Mode, v_protect: float, J_abnormal: bool,
              heading: float, dt: float) -> tuple[float, float, float]:
-        v_x = v_protect if mode == Mode.PROTECT else self.law.step(R - R_ref, mode, dt)
+        if mode == Mode.PROTECT:
+            # Protection overrides the law; restart it afterwards instead of resuming from
+            # state that is stale by the whole protection episode (no windup, no kick).
+            self.law.reset()
+            v_x = v_protect
+        else:
+            v_x = self.law.step(R - R_ref, mode, dt)
         v_y = 0.0 if J_abnormal else self.lateral_speed_mps
         return v_x, v_y, heading_hold(heading)

@@ -58,6 +58,7 @@ class Supervisor(Stateful):
         self.candidate = 0
         self.candidate_count = 0
         self.last_R: float | None = None
+        self.R_model: float | None = None
         self.v_protect = 0.0
 
     def table(self, ei: int) -> float:
@@ -97,8 +98,11 @@ class Supervisor(Stateful):
             return -p.v_protect_out
         return None
 
-    def step(self, R: float, valid: bool, ei: int) -> Decision:
+    def step(self, R: float, valid: bool, ei: int, R_model: float | None = None) -> Decision:
+        """One supervisor decision. ``R_model``, if given, replaces the EI table's value: an
+        off-line optimum for a finer estimate of the environment than the four EI classes."""
         p = self.params
+        self.R_model = R_model
         ei_changed = self._track_ei(ei)
         v = self._protection(R, valid)
         if valid:
@@ -116,12 +120,15 @@ class Supervisor(Stateful):
             self.mode = Mode.ESC
         elif ei_changed and self.started:
             self.mode = Mode.LOOKUP
-        elif self.mode == Mode.LOOKUP and self.ei > 0 and abs(R - self.table(self.ei)) <= p.delta0:
+        elif self.mode == Mode.LOOKUP and self.ei > 0 and abs(R - self._target()) <= p.delta0:
             self.mode, reinit = Mode.ESC, True
-        elif self.mode == Mode.ESC and abs(self.table(self.ei) - R) > p.delta1:
+        elif self.mode == Mode.ESC and abs(self._target() - R) > p.delta1:
             self.mode = Mode.LOOKUP
         self.started = True
         return Decision(self.mode, self._lookup_or(R), reinit, 0.0)
 
+    def _target(self) -> float:
+        return self.R_model if self.R_model is not None else self.table(self.ei)
+
     def _lookup_or(self, R: float) -> float:
-        return self.table(self.ei) if self.ei > 0 else R
+        return self._target() if self.ei > 0 else R

@@ -29,16 +29,17 @@ def test_deployed_law_publishes_at_3_hz():
 
 
 def test_pid_design_meets_margins_recorded_here():
-    """Designed with python-control on the carrier model: PM 63.5 deg, GM 12.0 dB."""
+    """Designed with python-control on the carrier model: PM 66.4 deg, GM 12.2 dB, <= 1 % OS."""
     p = PIDParams()
     m = loop_margins(p)
-    assert m.phase_margin_deg == pytest.approx(63.5, abs=0.5)
-    assert m.gain_margin_db == pytest.approx(12.0, abs=0.2)
+    assert m.phase_margin_deg == pytest.approx(66.4, abs=0.5)
+    assert m.gain_margin_db == pytest.approx(12.15, abs=0.2)
     assert m.phase_margin_deg >= 60 and m.gain_margin_db >= 10
     d = design_pid()
     assert (d.kp, d.ki, d.kd) == pytest.approx((p.kp, p.ki, p.kd))
     t, y = __import__("control").step_response(closed_loop(p), T=np.arange(0, 20, 0.1))
     assert y[-1] == pytest.approx(1.0, abs=0.02)
+    assert y.max() <= 1.01  # the optimum may sit 0.1 m under the protection limit
 
 
 def test_pid_saturates_and_does_not_wind_up():
