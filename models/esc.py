@@ -108,7 +108,7 @@ class NewtonESCParams:
     innovation_sigmas: float = 5.0
     innovation_floor: float = 5.0  # cost units; innovations below this are never abnormal
     dither: DitherParams = field(default_factory=lambda: DitherParams(
-        a0=0.08, decay_rate=0.25, a_min=0.04, n_abnormal=4, n_stable=5))
+        a0=0.08, decay_rate=0.25, a_min=0.02, n_abnormal=4, n_stable=5))
     r_min: float = 0.5
     r_max: float = 4.7
 

@@ -46,9 +46,14 @@ def metrics(cols: dict[str, np.ndarray], scenario) -> dict:
     opt = None
     if not sensor["layout"]:  # one target: the optimum is defined; a corridor has none
         opt = true_optimum(environment(**sensor), cost_preset(cost))
-    out = regulation_metrics(t, cols["sensor.R"], cols["sensor.valid"], cols["esc.J"],
-                             cols["sensor.I"], cols["sensor.PN"], cols["sensor.FOV"],
+    # Every method is scored with the same per-scan cost of its features; esc.J is what the
+    # ESC itself saw (a median of 3 for the deployed preset, which biases it low).
+    I, PN, FOV = cols["sensor.I"], cols["sensor.PN"], cols["sensor.FOV"]
+    J_scan = cost_preset(cost)(I, PN, FOV)
+    out = regulation_metrics(t, cols["sensor.R"], cols["sensor.valid"], J_scan, I, PN, FOV,
                              segment_start, opt.R if opt else None)
+    out["final_mean_esc_cost"] = regulation_metrics(
+        t, cols["sensor.R"], cols["sensor.valid"], cols["esc.J"], I, PN, FOV)["final_mean_cost"]
     out["true_optimal_range_m"] = opt.R if opt else None
     out["true_optimal_cost"] = opt.J if opt else None
     true_ei = np.array([ei_of_od(o) for o in _od_timeline(scenario, t)])
