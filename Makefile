@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 OUT ?= runs/default
 
-.PHONY: run test lint fmus bench train-ei clean
+.PHONY: run test lint fmus bench reproduce train-ei clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -23,6 +23,9 @@ test: fmus
 
 fmus: $(VENV)/.installed
 	$(BIN)/lidar-esc build-fmus --out build/fmus
+
+reproduce: fmus
+	$(BIN)/lidar-esc reproduce --out reports/chapter5
 
 bench: fmus
 	$(BIN)/python -m cosim.bench

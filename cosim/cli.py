@@ -148,6 +148,19 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from cosim.reproduce.report import reproduce
+    from cosim.reproduce.runs import ODS, TARGETS
+
+    ods = tuple(args.od) if args.od else ODS
+    targets = tuple(args.target) if args.target else TARGETS
+    seeds = tuple(range(1, args.seeds + 1))
+    _, ok = reproduce(Path(args.out), seeds=seeds, ods=ods, targets=targets,
+                      workers=args.workers)
+    print("all acceptance checks pass" if ok else "some acceptance checks FAIL (see the report)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="lidar-esc", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -189,6 +202,14 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--stop-time", type=float)
     r.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
     r.set_defaults(func=_cmd_run)
+
+    rp = sub.add_parser("reproduce", help="thesis chapter 5 in co-simulation: report.md")
+    rp.add_argument("--out", default="reports/chapter5")
+    rp.add_argument("--seeds", type=int, default=5)
+    rp.add_argument("--od", type=float, action="append", help="limit to these ODs")
+    rp.add_argument("--target", action="append", help="limit to these targets")
+    rp.add_argument("--workers", type=int)
+    rp.set_defaults(func=_cmd_reproduce)
 
     s = sub.add_parser("simulate", help="run the plain-Python closed loop from a scenario")
     s.add_argument("--scenario", default="scenarios/plain/default.yaml")

@@ -39,7 +39,8 @@ def resolved(s: Scenario, algorithm: str) -> dict:
 
 def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = None,
                  seed: int | None = None, stop_time: float | None = None,
-                 algorithm: str = "gauss-seidel", progress: bool = True) -> dict:
+                 algorithm: str = "gauss-seidel", progress: bool = True,
+                 plot: bool = True) -> dict:
     """Run one scenario into ``out``; returns the summary (its 'status' says how it ended)."""
     scenario = load_scenario(path, sets=sets, seed=seed, stop_time=stop_time)
     out = Path(out)
@@ -57,6 +58,7 @@ def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = Non
         cols = collector.arrays()
         extension = plugin(scenario.metrics)
         summary["metrics"] = extension.metrics(cols, scenario)
-        extension.plot(cols, out / "plot.png", scenario)
+        if plot:
+            extension.plot(cols, out / "plot.png", scenario)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary

@@ -13,9 +13,10 @@ class Carrier(LidarEscSlave):
         d("v_x", 0.0, "input")
         d("v_y", 0.0, "input")
         d("w_z", 0.0, "input")
-        d("x0", 7.0, "parameter", "fixed", description="initial x (m)")
-        d("y0", 0.0, "parameter", "fixed", description="initial y (m)")
-        d("heading0", 0.0, "parameter", "fixed", description="initial heading (rad)")
+        # Tunable so that --set can change them between runs; read once, at initialization.
+        d("x0", 7.0, "parameter", description="initial x (m), read at initialization")
+        d("y0", 0.0, "parameter", description="initial y (m), read at initialization")
+        d("heading0", 0.0, "parameter", description="initial heading (rad), read at init")
         d("x", 7.0, "output", description="x (m)")
         d("y", 0.0, "output", description="y (m)")
         d("heading", 0.0, "output", description="heading (rad)")

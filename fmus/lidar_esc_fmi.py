@@ -9,7 +9,9 @@ that it also survives fmi2SerializeFMUstate.
 from __future__ import annotations
 
 import base64
+import os
 import pickle
+import sys
 
 from pythonfmu import (
     Boolean,
@@ -34,9 +36,22 @@ class LidarEscSlave(Fmi2Slave):
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
+        self._use_own_resources()
         self.author = "lidar-esc"
         self.license = "MIT"
         self.model = None
+
+    def _use_own_resources(self) -> None:
+        """Make later imports of the bundled package find *this* instance's files.
+
+        The interpreter keeps the package from the first instance, whose extracted folder may
+        be gone by now; a lazy import would then fail. Our folder goes first on its path.
+        """
+        package = sys.modules.get(f"{type(self).__module__}_models")
+        if package is not None and self.resources:
+            here = os.path.join(self.resources, package.__name__)
+            if here not in package.__path__:
+                package.__path__.insert(0, here)
 
     def declare(self, name: str, value, causality: str, variability: str | None = None,
                 description: str = "") -> None:

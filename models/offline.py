@@ -10,6 +10,7 @@ from scipy.optimize import curve_fit, minimize_scalar
 
 from models.cost import Cost
 from models.features import fov
+from models.intensity import observed_mean
 from models.thesis_tables import EI_OF_OD, TABLE_5_1, TABLE_5_2, THESIS_ODS
 
 
@@ -132,8 +133,6 @@ def per_ei(per_od: Mapping[float, float]) -> dict[int, float]:
 
 def interpolated_model(od: float) -> PerformanceModel:
     """Tables 5.1 and 5.2 at any OD: curves interpolated linearly in OD (as the sensor does)."""
-    from models.intensity import observed_mean
-
     odc = min(max(od, THESIS_ODS[0]), THESIS_ODS[-1])
     i = max(j for j, o in enumerate(THESIS_ODS) if o <= odc) if odc < THESIS_ODS[-1] else len(
         THESIS_ODS) - 2
@@ -158,8 +157,6 @@ class OptimumMap:
     ranges: np.ndarray
 
     def od_of(self, R: float, I: float) -> float:
-        from models.intensity import observed_mean
-
         curve = observed_mean(np.full(self.ods.shape, R), self.ods)
         return float(self.ods[int(np.argmin(np.abs(curve - I)))])
 

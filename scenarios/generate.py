@@ -68,6 +68,28 @@ metrics: lidar-esc
 """
 
 
+def envchange(method: str) -> str:
+    esc, pid = METHODS[method]
+    return f"""# Environment change: the ND filter steps OD 0 -> 1.3 -> 1.9 mid-run ({method}).
+description: environment change, {method}, OD 0 -> 1.3 -> 1.9
+system: ../systems/loop.yaml
+stop_time: 180.0
+step: 0.1
+parameters:
+  sensor.od: 0.0
+  sensor.target: wooden_door
+  carrier.x0: 7.5
+  esc.method: {esc}
+  esc.cost: deployed
+  pid.controller: {pid}
+events:
+  - {{t: 60, set: {{sensor.od: 1.3}}}}
+  - {{t: 120, set: {{sensor.od: 1.9}}}}
+seed: 1
+metrics: lidar-esc
+"""
+
+
 def main() -> None:
     for method in METHODS:
         for target in ("wooden_door", "white_paper"):
@@ -78,6 +100,7 @@ def main() -> None:
         path = HERE / "experiment2" / f"{method}_corridor.yaml"
         path.parent.mkdir(exist_ok=True)
         path.write_text(experiment2(method))
+        (HERE / "envchange" / f"{method}.yaml").write_text(envchange(method))
 
 
 if __name__ == "__main__":

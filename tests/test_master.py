@@ -202,3 +202,11 @@ def test_scenario_files_in_the_repository_load(tmp_path):
     for f in files:
         load_scenario(f)
     _ = textwrap  # keep the import used when the list above changes
+
+
+def test_one_process_runs_fmus_again_after_an_earlier_extraction_is_gone(tmp_path):
+    """Each run extracts and removes its FMUs; a later run of another preset must still work."""
+    path = scenario(tmp_path, stop_time=3.0)
+    for i, method in enumerate(("thesis-deployed", "improved", "esc-only")):
+        s = run_scenario(path, tmp_path / f"r{i}", sets=[f"esc.method={method}"], progress=False)
+        assert s["status"] == "completed", s["failure"]

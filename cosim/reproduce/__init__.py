@@ -1,0 +1,1 @@
+"""``make reproduce``: thesis chapter 5 in co-simulation, next to the thesis's numbers."""

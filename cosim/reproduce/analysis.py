@@ -1,0 +1,63 @@
+"""Tables and checks of the reproduction, computed from the run directories."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+from cosim.reproduce.runs import RunSpec
+from models.cost import cost_preset
+from models.optimum import true_optimum
+from models.run_metrics import stays_within
+from models.sensor_component import environment
+
+
+def summary(spec: RunSpec, root: Path) -> dict:
+    return json.loads((spec.directory(root) / "summary.json").read_text())
+
+
+def columns(spec: RunSpec, root: Path, names: list[str]) -> dict[str, np.ndarray]:
+    with open(spec.directory(root) / "results.csv") as fh:
+        reader = csv.reader(fh)
+        header = next(reader)
+        data = np.array(list(reader), dtype=float)
+    return {n: data[:, header.index(n)] for n in names}
+
+
+def metric(specs, root: Path, name: str, **where) -> list[float]:
+    """One metric over the runs matching ``where`` (None counts as never: inf)."""
+    out = []
+    for s in specs:
+        if all(getattr(s, k) == v for k, v in where.items()):
+            value = summary(s, root)["metrics"].get(name)
+            out.append(np.inf if value is None else float(value))
+    return out
+
+
+def median_range(values: list[float], fmt: str = "{:.1f}") -> str:
+    if not values:
+        return "-"
+    med, lo, hi = np.median(values), np.min(values), np.max(values)
+
+    def f(v):
+        return "never" if not np.isfinite(v) else fmt.format(v)
+
+    return f"{f(med)} ({f(lo)} to {f(hi)})"
+
+
+def reconvergence(spec: RunSpec, root: Path, steps=((0.0, 0.0), (60.0, 1.3), (120.0, 1.9)),
+                  end: float = 180.0) -> list[float]:
+    """Seconds after each OD step until R stays within 0.1 m of that OD's true optimum."""
+    cols = columns(spec, root, ["time", "sensor.R", "sensor.valid"])
+    t, R, ok = cols["time"], cols["sensor.R"], cols["sensor.valid"] > 0
+    out = []
+    for i, (t0, od) in enumerate(steps):
+        t1 = steps[i + 1][0] if i + 1 < len(steps) else end
+        opt = true_optimum(environment(od, 0.0, spec.target, 10.0), cost_preset("deployed")).R
+        m = ok & (t > t0) & (t <= t1)
+        hit = stays_within(t[m], R[m], opt, 0.1)
+        out.append(np.inf if hit is None else hit - t0)
+    return out
