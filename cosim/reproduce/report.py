@@ -206,9 +206,10 @@ def acceptance(specs, root, ods, targets, env_times) -> tuple[str, bool]:
                                 method="model-guided", target="wooden_door", od=f"{od:g}"))
         eo = np.median(an.metric(specs, root, "settling_time_s", experiment="experiment1",
                                 method="esc-only", target="wooden_door", od=f"{od:g}"))
-        ratio = eo / mg if mg > 0 else np.inf
+        # Both settled at once (0 s) means the run never left its start band: no evidence.
+        ratio = eo / mg if mg > 0 else (np.inf if eo > 0 else np.nan)
         checks.append((f"model-guided settles >= 2x faster than esc-only at OD {od:g}",
-                       f"{eo:.1f} s / {mg:.1f} s = {ratio:.2f}", bool(ratio >= 2)))
+                       f"{eo:.1f} s / {mg:.1f} s = {ratio:.2f}", bool(ratio >= 2)))  # nan fails
     for target in targets:
         for od in ods:
             tto = np.median(an.metric(specs, root, "time_to_optimum_s", experiment="experiment1",
