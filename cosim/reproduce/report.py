@@ -19,7 +19,6 @@ from models.ei_training import TRAINING_TARGETS, collect_dataset, vote_accuracy
 from models.offline import fitted_model, power2
 
 TABLE_ODS = tt.TABLE_5_5_ODS
-THESIS_METHOD = {"model-guided": "model-guided", "esc-only": "esc-only"}
 
 
 def _table(header: list[str], rows: list[list]) -> str:
@@ -111,7 +110,7 @@ def _cell(specs, root, name, method, target, od, fmt="{:.1f}"):
                                    target=target, od=f"{od:g}"), fmt)
 
 
-def experiment1(specs, root: Path, out: Path, seeds, ods, targets) -> tuple[str, dict]:
+def experiment1(specs, root: Path, out: Path, seeds, ods, targets) -> str:
     parts = ["## 4. Experiment I (thesis 5.3.1)",
              f"Seeds {list(seeds)}; each seed starts at a random range (uniform 1 to 4 m), the "
              "same for every method. Cells: median (min to max) over seeds."]
@@ -129,7 +128,7 @@ def experiment1(specs, root: Path, out: Path, seeds, ods, targets) -> tuple[str,
             row = [method]
             for od in table_ods:
                 row.append(_cell(specs, root, name, method, "wooden_door", od, fmt))
-                ref = thesis.get(THESIS_METHOD.get(method, ""), None)
+                ref = thesis.get(method)  # the thesis reports model-guided and esc-only
                 row.append(ref[TABLE_ODS.index(od)] if ref else "-")
             rows.append(row)
         header = ["method"] + [h for od in table_ods for h in (f"OD {od:g}", "thesis")]
@@ -151,7 +150,7 @@ def experiment1(specs, root: Path, out: Path, seeds, ods, targets) -> tuple[str,
             name = f"fig5_11_{target}_{method}.png"
             figures.runs(panels, out / name)
             parts.append(f"![{method} on the {target}]({name})")
-    return "\n\n".join(parts), {}
+    return "\n\n".join(parts)
 
 
 def experiment2(specs, root: Path, out: Path, ods) -> str:
@@ -281,9 +280,8 @@ def reproduce(out: Path, seeds=(1, 2, 3, 4, 5), ods=ODS, targets=TARGETS,
     sections = [timed("data fitting", lambda: data_fitting(out)),
                 timed("off-line optimum", offline),
                 timed("EI classifier", classifier)]
-    exp1, _ = timed("experiment I report",
-                    lambda: experiment1(specs, out, out, list(seeds), ods, targets))
-    sections.append(exp1)
+    sections.append(timed("experiment I report",
+                          lambda: experiment1(specs, out, out, list(seeds), ods, targets)))
     sections.append(timed("experiment II report", lambda: experiment2(specs, out, out, ods)))
     env, env_times = timed("environment change", lambda: envchange(specs, out, out))
     sections.append(env)
