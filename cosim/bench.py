@@ -26,6 +26,24 @@ def _best_of(fn, repeats: int) -> float:
     return best
 
 
+def _ssp_pair(repeats: int) -> tuple[float, float]:
+    """The same 120 s exported SSP in our master (Jacobi, as libcosim) and in libcosim."""
+    import tempfile
+
+    from cosim.export import export
+    from cosim.libcosim_run import run_ssp_in_libcosim
+    from cosim.scenario import load_ssp_scenario
+
+    with tempfile.TemporaryDirectory() as tmp:
+        ssp = export(REPO / "scenarios" / "default.yaml", tmp)["ssp"]
+        scenario = load_ssp_scenario(ssp, stop_time=120.0)
+        recorded = [("sensor", "R"), ("esc", "R_ref"), ("carrier", "x")]
+        scenario.record = recorded
+        ours = _best_of(lambda: Execution(scenario, "jacobi", [Collector()]).run(), repeats)
+        theirs = _best_of(lambda: run_ssp_in_libcosim(ssp, 120.0, 0.1, recorded), repeats)
+    return ours, theirs
+
+
 def bench(repeats: int = 3) -> dict[str, tuple[float, str]]:
     cfg = LoopConfig(od=1.3, target="wooden_door", start_range_m=2.5, duration_s=300.0,
                      method="thesis-deployed", seed=1)
@@ -33,7 +51,10 @@ def bench(repeats: int = 3) -> dict[str, tuple[float, str]]:
     # Both sides keep the rows in memory; neither writes files, computes metrics or plots.
     cosim = _best_of(lambda: Execution(scenario, observers=[Collector()]).run(), repeats)
     direct = _best_of(lambda: ClosedLoop(cfg).run(), repeats)
+    ours_ssp, theirs_ssp = _ssp_pair(repeats)
     return {"cosim_over_direct": (cosim / direct, "ratio"),
+            "cosim_over_libcosim": (ours_ssp / theirs_ssp, "ratio"),
+            "ssp_120s_ours_wall": (ours_ssp, "s"), "ssp_120s_libcosim_wall": (theirs_ssp, "s"),
             "cosim_300s_wall": (cosim, "s"), "direct_300s_wall": (direct, "s"),
             "realtime_factor": (300.0 / cosim, "sim_s_per_wall_s")}
 

@@ -161,6 +161,16 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_export(args: argparse.Namespace) -> int:
+    from cosim.export import export
+
+    written = export(args.scenario, args.out, container=args.container)
+    for name, path in written.items():
+        print(f"{name}: {path}")
+    print(f"how to run it: {Path(args.out) / 'README.md'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="lidar-esc", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -202,6 +212,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--stop-time", type=float)
     r.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
     r.set_defaults(func=_cmd_run)
+
+    ex = sub.add_parser("export", help="FMUs, an SSP of the system and a container FMU")
+    ex.add_argument("--scenario", default="scenarios/default.yaml")
+    ex.add_argument("--out", required=True)
+    ex.add_argument("--container", action="store_true", help="also the loop as one FMU")
+    ex.set_defaults(func=_cmd_export)
 
     rp = sub.add_parser("reproduce", help="thesis chapter 5 in co-simulation: report.md")
     rp.add_argument("--out", default="reports/chapter5")

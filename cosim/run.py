@@ -7,10 +7,11 @@ import platform
 from importlib.metadata import version
 from pathlib import Path
 
+from cosim.errors import ConfigError
 from cosim.execution import Execution
 from cosim.observers import Collector, CSVWriter, Progress
 from cosim.plugins import plugin
-from cosim.scenario import Scenario, load_scenario
+from cosim.scenario import Scenario, load_scenario, load_ssp_scenario
 
 
 def _versions() -> dict:
@@ -42,7 +43,13 @@ def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = Non
                  algorithm: str = "gauss-seidel", progress: bool = True,
                  plot: bool = True) -> dict:
     """Run one scenario into ``out``; returns the summary (its 'status' says how it ended)."""
-    scenario = load_scenario(path, sets=sets, seed=seed, stop_time=stop_time)
+    if str(path).endswith(".ssp"):
+        if seed is not None:
+            raise ConfigError(f"{path}: an SSP declares no seed parameter; use --set "
+                              "instance.seed=N")
+        scenario = load_ssp_scenario(path, sets=sets, stop_time=stop_time)
+    else:
+        scenario = load_scenario(path, sets=sets, seed=seed, stop_time=stop_time)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)  # only once the scenario is known to be valid
     collector = Collector()

@@ -166,3 +166,33 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
                               + ", ".join(PLUGINS))
     return Scenario(path, system, start, stop, step, steps, parameters, events, record,
                     seed_value, metrics, doc)
+
+
+def load_ssp_scenario(path: str | Path, sets: list[str] | None = None,
+                      stop_time: float | None = None, step: float = 0.1) -> Scenario:
+    """A scenario from an SSP archive: its system, parameter bindings and default experiment.
+
+    SSP 1.0 has no macro step, events or seed declaration: the step is ``step`` and the seed is
+    whatever the bindings set (change it with ``--set``).
+    """
+    from cosim.ssp import read_ssp
+
+    system, parameters, experiment = read_ssp(path)
+    stop = stop_time if stop_time is not None else experiment["stop_time"]
+    if stop is None:
+        raise ConfigError(f"{path}: the SSP has no stop time; pass --stop-time")
+    start = experiment["start_time"]
+    if stop <= start:
+        raise ConfigError(f"{path}: stop time {stop:g} must be after the start {start:g}")
+    for text in sets or []:
+        ref, value = parse_set_option(text)
+        comp, var = split_ref(ref, f"--set {text}")
+        c = component(system, comp, f"--set {text}")
+        check_settable(c, var, value, f"--set {text}", initial=False)
+        parameters[(comp, var)] = coerce(c.variable(var, "--set"), value, f"--set {text}")
+    record = [(c.name, v.name) for c in system.components.values()
+              for v in c.model.modelVariables if v.causality == "output"]
+    seed = next((int(v) for (c, var), v in parameters.items() if var == "seed"), 0)
+    doc = {"system": str(path), "start_time": start, "stop_time": stop, "step": step}
+    return Scenario(Path(path), system, start, stop, step, {}, parameters, [], record, seed,
+                    None, doc)

@@ -1,0 +1,187 @@
+"""``lidar-esc export``: the FMUs, an SSP of the whole system, and a single container FMU."""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+import uuid
+from pathlib import Path
+
+from cosim.scenario import Scenario, load_scenario
+from cosim.ssp import write_ssp
+
+README = """# lidar-esc export
+
+This folder holds the five FMUs of the lidar-esc loop, `lidar_esc.ssp` (an SSP 1.0 archive of
+the system: components, connections and the parameter values of `{scenario}`, with the FMUs
+under `resources/`){container_line}.
+
+The FMUs are pythonfmu FMUs: their binaries embed CPython. The running process must provide
+Python 3 with numpy and scipy importable (the EI classifier needs only numpy).
+
+## libcosim (Open Simulation Platform)
+
+```python
+from libcosimpy.CosimExecution import CosimExecution
+ex = CosimExecution.from_ssp_file(ssp_path="lidar_esc.ssp", step_size=100_000_000)  # 0.1 s in ns
+ex.simulate_until(target_time=120_000_000_000)
+```
+
+## FMPy
+
+```python
+from fmpy.ssp.simulation import simulate_ssp
+result = simulate_ssp("lidar_esc.ssp", stop_time=120.0, step_size=0.1)
+```
+{fmpy_note}
+## Our master
+
+```sh
+lidar-esc run lidar_esc.ssp --stop-time 120
+```
+
+## A tool outside Python (C++, JVM, ...)
+
+The FMU binaries call CPython's C API but do not link libpython (`nm -D` lists the Py*
+symbols as undefined, `ldd` shows no libpython): the host must provide them. Start it with
+libpython preloaded, from the Python environment whose packages the FMUs import:
+
+```sh
+PYLIB=$(python3 -c "import sysconfig as s; print(s.get_config_var('LIBDIR') + '/' + \\
+        s.get_config_var('LDLIBRARY'))")
+SITE=$(python3 -c "import site; print(site.getsitepackages()[0])")
+LD_PRELOAD=$PYLIB PYTHONPATH=$SITE cosim run lidar_esc.ssp
+```
+
+(`cosim` is libcosim's command-line tool; any FMI host works the same way.)
+"""
+
+FMPY_NOTE = """
+FMPy's SSP runner reads the archive, but note its limits: it applies only Real parameter
+values from the bindings and steps the components itself (see the project's note).
+"""
+
+CONTAINER_OUTPUTS = ("sensor.R", "sensor.PN", "sensor.I", "esc.R_ref", "esc.J", "esc.mode",
+                     "ei.EI", "carrier.x", "carrier.y")
+
+
+def bound_parameters(scenario: Scenario) -> dict[tuple[str, str], object]:
+    """Every value the scenario sets before the run, the seed included."""
+    values = {}
+    for name, comp in scenario.system.components.items():
+        for var, value in comp.parameters.items():
+            values[(name, var)] = value
+    for i, (comp, var) in enumerate(scenario.system.seeds):
+        values[(comp, var)] = scenario.seed + i
+    values.update(scenario.parameters)
+    return values
+
+
+def build_container(scenario: Scenario, path: Path, outputs=CONTAINER_OUTPUTS) -> Path:
+    """The closed loop as one co-simulation FMU, with FMPy's container FMU support.
+
+    Its parameters are the scenario's numeric bindings (container parameters named
+    'instance.variable'); string presets keep the scenario's values through the FMUs'
+    defaults, so the scenario must not change them.
+    """
+    from fmpy.container_fmu.cli import create_container_fmu
+    from fmpy.container_fmu.config import Component, Configuration, Connection
+    from fmpy.model_description import (
+        CoSimulation,
+        DefaultExperiment,
+        ModelDescription,
+        ModelVariable,
+        Unknown,
+    )
+
+    system = scenario.system
+    comps = {n: Component(n, Path(c.fmu), c.model) for n, c in system.components.items()}
+    var = {n: {v.name: v for v in c.model.modelVariables} for n, c in system.components.items()}
+    variables, mappings, outs = [], {}, []
+    for (comp, name), value in bound_parameters(scenario).items():
+        v = var[comp][name]
+        if v.type not in ("Real", "Integer", "Boolean"):
+            if value != v.start:
+                raise ValueError(f"container FMUs cannot set String {comp}.{name}={value!r}")
+            continue
+        cv = ModelVariable(name=f"{comp}.{name}", type=v.type, causality="parameter",
+                           variability="fixed", initial="exact", start=str(value))
+        variables.append(cv)
+        mappings[cv] = [(comps[comp], v)]
+    for ref in outputs:
+        comp, name = ref.split(".", 1)
+        v = var[comp][name]
+        cv = ModelVariable(name=ref, type=v.type, causality="output", variability=v.variability,
+                           initial="exact", start=v.start)
+        variables.append(cv)
+        mappings[cv] = [(comps[comp], v)]
+        outs.append(cv)
+    md = ModelDescription(
+        fmiVersion="2.0", modelName="lidar_esc_loop", instantiationToken=f"{{{uuid.uuid4()}}}",
+        description="The lidar-esc closed loop (five FMUs) as one container FMU",
+        generationTool="lidar-esc with FMPy container_fmu", variableNamingConvention="structured",
+        coSimulation=CoSimulation(modelIdentifier="container_fmu",
+                                  fixedInternalStepSize=scenario.step,
+                                  canHandleVariableCommunicationStepSize=True),
+        defaultExperiment=DefaultExperiment(startTime=str(scenario.start_time),
+                                            stopTime=str(scenario.stop_time),
+                                            stepSize=str(scenario.step)),
+        modelVariables=variables)
+    md.outputs = [Unknown(index=variables.index(v) + 1, variable=v) for v in outs]
+    connections = [Connection(comps[c.src], [var[c.src][c.src_var]], comps[c.dst],
+                              [var[c.dst][c.dst_var]]) for c in system.connections]
+    config = Configuration(parallelDoStep=False, modelDescription=md,
+                           components=[comps[n] for n in system.components],
+                           connections=connections, variableMappings=mappings)
+    with tempfile.TemporaryDirectory() as tmp:
+        create_container_fmu(config, Path(tmp), path)
+    _fix_fmpy_container(path)
+    return path
+
+
+def _fix_fmpy_container(path: Path) -> None:
+    """Work around two FMPy 0.3.32 container-FMU defects for FMI 2 components.
+
+    * container.json: variable types are mapped to the container's names (Real -> Float64)
+      but connection types are written unmapped, and the binary refuses 'Real'.
+    * modelDescription.xml: value references are numbered from 0, while the container binary
+      reads reference v as its variable v - 1 (reference 0 is invalid).
+    """
+    import json
+    import re
+    import zipfile
+
+    names = {"Real": "Float64", "Integer": "Int32", "Enumeration": "Int32"}
+    with zipfile.ZipFile(path) as z:
+        entries = {i.filename: z.read(i.filename) for i in z.infolist()}
+    config = json.loads(entries["resources/container.json"])
+    for c in config["connections"]:
+        c["variableType"] = names.get(c["variableType"], c["variableType"])
+    entries["resources/container.json"] = json.dumps(config, indent=4).encode()
+    xml = entries["modelDescription.xml"].decode()
+    xml = re.sub(r'valueReference="(\d+)"', lambda m: f'valueReference="{int(m[1]) + 1}"', xml)
+    entries["modelDescription.xml"] = xml.encode()
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+        for name, data in entries.items():
+            z.writestr(name, data)
+
+
+def export(scenario_path: str | Path, out: str | Path, container: bool = False) -> dict:
+    from fmus.build import build_fmus
+
+    build_fmus(Path(__file__).resolve().parents[1] / "build" / "fmus")
+    scenario = load_scenario(scenario_path)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    written = {}
+    for comp in scenario.system.components.values():
+        written[comp.name] = Path(shutil.copy2(comp.fmu, out / comp.fmu.name))
+    written["ssp"] = write_ssp(scenario.system, bound_parameters(scenario),
+                               out / "lidar_esc.ssp", scenario.start_time, scenario.stop_time)
+    line = ""
+    if container:
+        written["container"] = build_container(scenario, out / "lidar_esc_loop.fmu")
+        line = ", and `lidar_esc_loop.fmu`, the whole loop as one container FMU"
+    (out / "README.md").write_text(README.format(scenario=Path(scenario_path).name,
+                                                 container_line=line, fmpy_note=FMPY_NOTE))
+    return written

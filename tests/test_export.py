@@ -1,0 +1,123 @@
+"""Export to third-party tools: SSP, libcosim agreement, FMPy's SSP runner, a container FMU."""
+
+import csv
+import os
+import zipfile
+
+import fmpy
+import numpy as np
+import pytest
+from lxml import etree
+
+from cosim.export import export
+from cosim.libcosim_run import run_ssp_in_libcosim
+from cosim.run import run_scenario
+
+from .fmu_helpers import REPO
+
+SCHEMAS = os.path.join(os.path.dirname(fmpy.__file__))
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    out = tmp_path_factory.mktemp("export")
+    export(REPO / "scenarios" / "default.yaml", out, container=True)
+    return out
+
+
+def ours(ssp, tmp, stop, algorithm):
+    run_scenario(ssp, tmp, stop_time=stop, algorithm=algorithm, progress=False)
+    with open(tmp / "results.csv") as fh:
+        rows = list(csv.reader(fh))
+    return {h: np.array([float(r[i]) for r in rows[1:]]) for i, h in enumerate(rows[0])}
+
+
+def test_export_writes_fmus_ssp_and_readme(exported):
+    names = {p.name for p in exported.iterdir()}
+    assert {"LidarSensor.fmu", "EIClassifier.fmu", "ModelGuidedESC.fmu", "SpeedController.fmu",
+            "Carrier.fmu", "lidar_esc.ssp", "README.md", "lidar_esc_loop.fmu"} <= names
+    readme = (exported / "README.md").read_text()
+    assert "from_ssp_file" in readme and "simulate_ssp" in readme and "LD_PRELOAD" in readme
+
+
+def test_ssp_and_fmus_validate_against_the_schemas_fmpy_ships(exported):
+    with zipfile.ZipFile(exported / "lidar_esc.ssp") as z:
+        ssd = etree.fromstring(z.read("SystemStructure.ssd"))
+        fmus = [n for n in z.namelist() if n.endswith(".fmu")]
+    schema = etree.XMLSchema(etree.parse(
+        os.path.join(SCHEMAS, "ssp", "schema", "SystemStructureDescription.xsd")))
+    assert schema.validate(ssd), schema.error_log
+    assert len(fmus) == 5
+    fmi = etree.XMLSchema(etree.parse(os.path.join(SCHEMAS, "schema", "fmi2",
+                                                   "fmi2ModelDescription.xsd")))
+    for fmu in (*exported.glob("*.fmu"),):
+        md = etree.fromstring(zipfile.ZipFile(fmu).read("modelDescription.xml"))
+        assert fmi.validate(md), (fmu.name, fmi.error_log)
+
+
+def test_libcosim_runs_the_ssp_and_agrees_with_our_jacobi_master(exported, tmp_path):
+    """libcosim's fixed-step algorithm hands values over at the macro step, like Jacobi."""
+    variables = [("sensor", "R"), ("esc", "R_ref"), ("carrier", "x")]
+    theirs = run_ssp_in_libcosim(exported / "lidar_esc.ssp", 120.0, 0.1, variables)
+    mine = ours(exported / "lidar_esc.ssp", tmp_path, 120.0, "jacobi")
+    n = len(theirs["carrier.x"])
+    assert n >= 1200
+    for comp, var in variables:
+        ref = f"{comp}.{var}"
+        np.testing.assert_allclose(theirs[ref], mine[ref][:n], rtol=0, atol=1e-6, err_msg=ref)
+    assert np.ptp(mine["carrier.x"]) > 1.0  # the loop really moved the carrier
+
+
+def test_fmpys_ssp_runner_runs_the_exported_ssp(exported):
+    from fmpy.ssp.simulation import simulate_ssp
+
+    r = simulate_ssp(str(exported / "lidar_esc.ssp"), stop_time=20.0, step_size=0.1)
+    assert r["time"][-1] == pytest.approx(20.0, abs=0.11)
+    assert 0.5 < r["sensor.R"][-1] < 4.9 and r["carrier.x"][-1] != r["carrier.x"][0]
+
+
+def test_container_fmu_validates_and_ends_at_the_five_fmu_range(exported, tmp_path):
+    from fmpy import simulate_fmu
+    from fmpy.validation import validate_fmu
+
+    container = exported / "lidar_esc_loop.fmu"
+    assert validate_fmu(str(container)) == []
+    r = simulate_fmu(str(container), stop_time=120.0, step_size=0.1, output_interval=0.1,
+                     output=["sensor.R", "carrier.x"])
+    five = ours(exported / "lidar_esc.ssp", tmp_path, 120.0, "jacobi")
+    final_container = r["sensor.R"][-240:].mean()
+    final_five = five["sensor.R"][-240:].mean()
+    assert abs(final_container - final_five) < 0.05
+
+
+ALONE = {
+    "LidarSensor": ("sensor", {"x": 7.2, "od": 1.5, "seed": 3}),
+    "EIClassifier": ("ei", {"R": 2.0, "I": 420.0, "beta": 1680.0, "PN": 20.0, "FOV": 0.7,
+                            "valid": True}),
+    "ModelGuidedESC": ("esc", {"R": 2.1, "I": 410.0, "PN": 19.0, "FOV": 0.66, "valid": True,
+                               "EI": 3, "method": "improved"}),
+    "SpeedController": ("pid", {"R": 2.5, "R_ref": 2.0, "mode": 1, "controller": "pid"}),
+    "Carrier": ("carrier", {"v_x": 0.4, "w_z": 0.2, "x0": 3.0}),
+}
+
+
+@pytest.mark.parametrize("model", list(ALONE))
+def test_each_fmu_alone_in_libcosim_matches_our_master(model, tmp_path):
+    import json
+
+    from cosim.libcosim_run import run_fmu_in_libcosim
+
+    from .fmu_helpers import ours as built
+
+    fmu = built()[model]
+    name, values = ALONE[model]
+    theirs = run_fmu_in_libcosim(fmu, name, values, 5.0, 0.1)
+    (tmp_path / "sys.yaml").write_text(json.dumps(
+        {"components": {name: {"fmu": str(fmu), "parameters": values}}}))
+    (tmp_path / "s.yaml").write_text(json.dumps({"system": "sys.yaml", "stop_time": 5.0,
+                                                 "step": 0.1}))
+    mine = ours(tmp_path / "s.yaml", tmp_path / "out", 5.0, "gauss-seidel")
+    assert theirs
+    for ref, series in theirs.items():
+        np.testing.assert_allclose(series, mine[ref][:len(series)], rtol=0, atol=1e-12,
+                                   err_msg=ref)
