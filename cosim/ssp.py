@@ -76,13 +76,35 @@ def ssd_document(system: SystemSpec, parameters: dict[tuple[str, str], object],
     return root
 
 
+FMPY_SSV = "resources/lidar_esc_fmpy.ssv"
+
+
+def fmpy_parameter_set(system: SystemSpec, parameters: dict) -> ET.Element:
+    """The numeric bindings as one SSV parameter set named 'instance.variable'.
+
+    FMPy's SSP runner (0.3.32) ignores ssd:ParameterBindings and sets only Real, Integer and
+    Boolean values passed to it as a parameter set; this file is that parameter set.
+    """
+    pset = ET.Element(_q("ssv", "ParameterSet"), version="1.0", name="lidar_esc")
+    params = ET.SubElement(pset, _q("ssv", "Parameters"))
+    for (comp, var), val in parameters.items():
+        typ = {v.name: v for v in system.components[comp].model.modelVariables}[var].type
+        if typ in ("Real", "Integer", "Boolean"):
+            p = ET.SubElement(params, _q("ssv", "Parameter"), name=f"{comp}.{var}")
+            ET.SubElement(p, _q("ssv", typ), value=_value_text(typ, val))
+    return pset
+
+
+def _xml(root: ET.Element) -> bytes:
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
 def write_ssp(system: SystemSpec, parameters: dict, path: Path, start: float,
               stop: float) -> Path:
-    root = ssd_document(system, parameters, start, stop)
-    ET.indent(root)
-    xml = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
     with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("SystemStructure.ssd", xml)
+        z.writestr("SystemStructure.ssd", _xml(ssd_document(system, parameters, start, stop)))
+        z.writestr(FMPY_SSV, _xml(fmpy_parameter_set(system, parameters)))
         for comp in system.components.values():
             z.write(comp.fmu, f"resources/{comp.fmu.name}")
     return path

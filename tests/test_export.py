@@ -44,9 +44,13 @@ def test_ssp_and_fmus_validate_against_the_schemas_fmpy_ships(exported):
     with zipfile.ZipFile(exported / "lidar_esc.ssp") as z:
         ssd = etree.fromstring(z.read("SystemStructure.ssd"))
         fmus = [n for n in z.namelist() if n.endswith(".fmu")]
+        ssv = etree.fromstring(z.read("resources/lidar_esc_fmpy.ssv"))
     schema = etree.XMLSchema(etree.parse(
         os.path.join(SCHEMAS, "ssp", "schema", "SystemStructureDescription.xsd")))
     assert schema.validate(ssd), schema.error_log
+    ssv_schema = etree.XMLSchema(etree.parse(
+        os.path.join(SCHEMAS, "ssp", "schema", "SystemStructureParameterValues.xsd")))
+    assert ssv_schema.validate(ssv), ssv_schema.error_log
     assert len(fmus) == 5
     fmi = etree.XMLSchema(etree.parse(os.path.join(SCHEMAS, "schema", "fmi2",
                                                    "fmi2ModelDescription.xsd")))
@@ -69,9 +73,16 @@ def test_libcosim_runs_the_ssp_and_agrees_with_our_jacobi_master(exported, tmp_p
 
 
 def test_fmpys_ssp_runner_runs_the_exported_ssp(exported):
+    """FMPy ignores ssd:ParameterBindings; our extra SSV parameter set carries the values."""
     from fmpy.ssp.simulation import simulate_ssp
+    from fmpy.ssp.ssd import read_ssv
 
-    r = simulate_ssp(str(exported / "lidar_esc.ssp"), stop_time=20.0, step_size=0.1)
+    ssp = str(exported / "lidar_esc.ssp")
+    bare = simulate_ssp(ssp, stop_time=20.0, step_size=0.1)
+    assert bare["carrier.x"][0] == pytest.approx(7.0)  # the FMU's default, not the binding
+    values = read_ssv(ssp, "resources/lidar_esc_fmpy.ssv")
+    r = simulate_ssp(ssp, stop_time=20.0, step_size=0.1, parameter_set=values)
+    assert r["carrier.x"][0] == pytest.approx(7.5)  # the scenario's carrier.x0
     assert r["time"][-1] == pytest.approx(20.0, abs=0.11)
     assert 0.5 < r["sensor.R"][-1] < 4.9 and r["carrier.x"][-1] != r["carrier.x"][0]
 
