@@ -17,13 +17,14 @@ t0 after initialization and at every t_k + h after the step.
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import math
 import shutil
 import tempfile
 import time
 from dataclasses import dataclass
 
-from fmpy import extract
+from fmpy import extract, fmi2
 from fmpy.fmi2 import FMU2Slave
 
 from cosim.scenario import Scenario
@@ -36,6 +37,20 @@ class ComponentError(RuntimeError):
     def __init__(self, component: str, t: float, reason: str) -> None:
         super().__init__(f"{component} failed at t={t:g} s: {reason}")
         self.component, self.t, self.reason = component, t, reason
+
+
+_CALLBACKS: list = []
+
+
+def _message_keeper(messages: list[str]):
+    """An FMI logger that keeps the messages of fmi2Discard, fmi2Error and fmi2Fatal."""
+
+    def log(component, instance, status, category, message) -> None:
+        if status >= 2:
+            text = message.decode(errors="replace") if message else ""
+            messages.append(" - ".join(line.strip() for line in text.splitlines() if line.strip()))
+
+    return log
 
 
 class Component:
@@ -56,6 +71,19 @@ class Component:
                              modelIdentifier=md.coSimulation.modelIdentifier,
                              instanceName=spec.name)
         self.instantiated = False
+        self.messages: list[str] = []
+        self.worst_status = 0  # the worst fmi2Status a call returned (2 discard .. 4 fatal)
+
+    def call(self, fn):
+        """Run an FMI call, remembering how badly it failed."""
+        try:
+            return fn()
+        except Exception as exc:
+            self.worst_status = max(self.worst_status, int(getattr(exc, "status", 3) or 3))
+            raise
+
+    def last_message(self) -> str | None:
+        return self.messages[-1] if self.messages else None
 
     def set(self, values: dict[str, object]) -> None:
         by_type: dict[str, tuple[list, list]] = {}
@@ -79,7 +107,20 @@ class Component:
         return out
 
     def initialize(self, t0: float, stop: float, parameters: dict[str, object]) -> None:
-        self.fmu.instantiate()
+        callbacks = fmi2.fmi2CallbackFunctions()
+        callbacks.logger = fmi2.fmi2CallbackLoggerTYPE(_message_keeper(self.messages))
+        callbacks.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmi2.calloc)
+        callbacks.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmi2.free)
+        try:  # FMPy's C proxy formats the variadic message before it reaches Python
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(ctypes.byref(callbacks))
+        except Exception:  # noqa: BLE001 - without the proxy, messages are raw format strings
+            pass
+        # pythonfmu may call a logger after the instance that registered it is gone, so the
+        # callbacks are never freed (a few hundred bytes per instantiation).
+        _CALLBACKS.append(callbacks)
+        self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
         self.instantiated = True
         self.fmu.setupExperiment(startTime=t0, stopTime=stop)
         self.fmu.enterInitializationMode()
@@ -88,10 +129,14 @@ class Component:
         self.fmu.exitInitializationMode()
 
     def free(self) -> None:
+        """End the instance as FMI 2.0 allows after its worst status: fmi2Terminate only if
+        nothing failed, no call at all after fmi2Fatal (the instance is corrupted)."""
         if self.instantiated:
-            with contextlib.suppress(Exception):  # a failed FMU may refuse to terminate
-                self.fmu.terminate()
-            self.fmu.freeInstance()
+            if self.worst_status < 3:
+                with contextlib.suppress(Exception):
+                    self.fmu.terminate()
+            if self.worst_status < 4:
+                self.fmu.freeInstance()
             self.instantiated = False
 
 
@@ -115,6 +160,7 @@ class Execution:
         self.observers = observers or []
         self.order = step_order(scenario.system)
         self.columns = [f"{c}.{v}" for c, v in scenario.record]
+        self.stop_requested = False  # set from a signal handler: end cleanly after this step
 
     def _initial_values(self) -> dict[str, dict[str, object]]:
         s = self.scenario
@@ -126,6 +172,34 @@ class Execution:
         for (comp, var), value in s.parameters.items():
             values[comp][var] = value
         return values
+
+    def preflight(self) -> None:
+        """Instantiate and initialize every component with the run's values, then free them.
+
+        A component that rejects its parameters (an out-of-range OD, R_min >= R_max, ...)
+        fails here, before any output exists, as a ConfigError naming it and its reason.
+        """
+        from cosim.errors import ConfigError
+
+        s = self.scenario
+        workdir = tempfile.mkdtemp(prefix="lidar_esc_check_")
+        comps: dict[str, Component] = {}
+        initial = self._initial_values()
+        try:
+            for name in self.order:
+                comps[name] = Component(s.system.components[name], workdir)
+                try:
+                    comps[name].call(lambda n=name: comps[n].initialize(
+                        s.start_time, s.stop_time, initial[n]))
+                except Exception as exc:  # noqa: BLE001 - report what the FMU said
+                    reason = comps[name].last_message() or str(exc).strip().splitlines()[0]
+                    values = ", ".join(f"{k}={v!r}" for k, v in initial[name].items())
+                    raise ConfigError(f"{s.path}: component {name} rejected its parameters "
+                                      f"({values}): {reason}") from None
+        finally:
+            for c in comps.values():
+                c.free()
+            shutil.rmtree(workdir, ignore_errors=True)
 
     def run(self) -> RunResult:
         s = self.scenario
@@ -139,8 +213,8 @@ class Execution:
                 comps[name] = Component(s.system.components[name], workdir)
             initial = self._initial_values()
             for name in self.order:
-                self._guard(name, s.start_time, lambda n=name: comps[n].initialize(
-                    s.start_time, s.stop_time, initial[n]))
+                self._guard(name, s.start_time, lambda n=name: comps[n].call(
+                    lambda: comps[n].initialize(s.start_time, s.stop_time, initial[n])))
             self._wire(comps)
             outputs = {n: self._read(comps[n], n, s.start_time) for n in self.order}
             for o in self.observers:
@@ -150,6 +224,8 @@ class Execution:
             pending: dict[str, dict[str, object]] = {}
             h = s.step
             for k in range(s.n_steps):
+                if self.stop_requested:
+                    raise KeyboardInterrupt
                 t = s.start_time + k * h
                 while events and events[0].t <= t + 1e-9:
                     self._apply(comps, events.pop(0), t)
@@ -160,7 +236,8 @@ class Execution:
                     if k % m:
                         continue
                     comps[name].set(self._inputs(name, snapshot))
-                    self._guard(name, t, lambda n=name, m=m, t=t: self._do_step(comps[n], t, m * h))
+                    self._guard(name, t, lambda n=name, m=m, t=t: comps[n].call(
+                        lambda: self._do_step(comps[n], t, m * h)))
                     pending[name] = self._read(comps[name], name, t + m * h)
                     if m == 1 and self.algorithm == "gauss-seidel":
                         outputs[name] = pending.pop(name)
@@ -171,7 +248,8 @@ class Execution:
             k = s.n_steps
         except ComponentError as exc:
             status = "failed"
-            failure = {"component": exc.component, "time_s": exc.t, "reason": exc.reason}
+            failure = {"component": exc.component, "time_s": exc.t,
+                       "reason": self._explain(comps, exc)}
         except KeyboardInterrupt:
             status = "interrupted"
         finally:
@@ -231,3 +309,9 @@ class Execution:
         except Exception as exc:  # noqa: BLE001 - any FMU failure stops the run with its reason
             reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             raise ComponentError(name, t, reason) from exc
+
+    def _explain(self, comps: dict[str, Component], failure: ComponentError) -> str:
+        """The FMU's own logged message, if it left one, after fmpy's status text."""
+        said = comps[failure.component].last_message() if failure.component in comps else None
+        return f"{failure.reason}: {said}" if said and said not in failure.reason else \
+            failure.reason

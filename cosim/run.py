@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import platform
+import signal
+import threading
 from importlib.metadata import version
 from pathlib import Path
 
@@ -22,6 +25,25 @@ def _versions() -> dict:
         except Exception:  # noqa: BLE001 - a missing distribution is not worth failing a run for
             out[pkg] = None
     return out
+
+
+@contextlib.contextmanager
+def _stop_on_signals(execution: Execution):
+    """SIGINT and SIGTERM ask the execution to stop after the current step (status
+    'interrupted', results kept) instead of raising inside an FMU call."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def request_stop(signum, frame):
+        execution.stop_requested = True
+
+    previous = {s: signal.signal(s, request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
 def resolved(s: Scenario, algorithm: str) -> dict:
@@ -51,12 +73,15 @@ def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = Non
     else:
         scenario = load_scenario(path, sets=sets, seed=seed, stop_time=stop_time)
     out = Path(out)
+    execution = Execution(scenario, algorithm)
+    execution.preflight()
     out.mkdir(parents=True, exist_ok=True)  # only once the scenario is known to be valid
     collector = Collector()
-    observers = [CSVWriter(out / "results.csv"), collector]
+    execution.observers = [CSVWriter(out / "results.csv"), collector]
     if progress:
-        observers.append(Progress())
-    result = Execution(scenario, algorithm, observers).run()
+        execution.observers.append(Progress())
+    with _stop_on_signals(execution):
+        result = execution.run()
     summary = {"status": result.status, "seed": scenario.seed,
                "wall_time_s": result.wall_time_s, "steps_done": result.steps_done,
                "failure": result.failure, "scenario": resolved(scenario, algorithm),

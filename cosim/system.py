@@ -99,8 +99,17 @@ def parse_connection(text: str, where: str) -> Connection:
 def read_fmu(path: Path, where: str):
     if not path.is_file():
         raise ConfigError(f"{where}: FMU {path} not found (build ours with `make fmus`)")
-    if not zipfile.is_zipfile(path):
-        raise ConfigError(f"{where}: {path} is not an FMU (not a zip archive)")
+    try:
+        if not zipfile.is_zipfile(path):
+            raise ConfigError(f"{where}: {path} is not an FMU (not a zip archive)")
+        with zipfile.ZipFile(path) as z:
+            names = z.namelist()
+    except OSError as exc:
+        raise ConfigError(f"{where}: cannot read {path} ({exc.strerror or exc})") from None
+    unsafe = [n for n in names if n.startswith(("/", "\\")) or ".." in Path(n).parts
+              or (len(n) > 1 and n[1] == ":")]
+    if unsafe:
+        raise ConfigError(f"{where}: {path} holds unsafe paths ({unsafe[0]!r}); refusing it")
     try:
         md = read_model_description(str(path), validate=True)
     except Exception as exc:  # fmpy raises plain Exceptions for invalid descriptions

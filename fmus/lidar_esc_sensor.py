@@ -31,6 +31,7 @@ class LidarSensor(LidarEscSlave):
 
     def exit_initialization_mode(self):
         self.model = SensorComponent(self.seed)
+        self.model.configure(self.od, self.visibility_m, self.target, self.target_x, self.layout)
 
     def do_step(self, current_time, step_size):
         f = self.model.step(self.x, self.y, self.heading, self.od, self.visibility_m, self.target,

@@ -24,9 +24,14 @@ class SensorComponent(Stateful):
         self._key: tuple | None = None
         self._env: Environment | None = None
 
+    def configure(self, od: float, visibility_m: float, target: str, target_x: float,
+                  layout: str = "") -> None:
+        """Build (and so validate) the environment; only when the parameters changed."""
+        key = (od, visibility_m, target, target_x, layout)
+        if key != self._key:
+            self._env, self._key = environment(*key), key
+
     def step(self, x: float, y: float, heading: float, od: float, visibility_m: float,
              target: str, target_x: float, layout: str = "") -> ScanFeatures:
-        key = (od, visibility_m, target, target_x, layout)
-        if key != self._key:  # parameters are tunable: rebuild only when they change
-            self._env, self._key = environment(*key), key
+        self.configure(od, visibility_m, target, target_x, layout)  # parameters are tunable
         return scan_features(self.sensor.scan(x, y, heading, self._env))

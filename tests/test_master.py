@@ -210,3 +210,4 @@ def test_one_process_runs_fmus_again_after_an_earlier_extraction_is_gone(tmp_pat
     for i, method in enumerate(("thesis-deployed", "improved", "esc-only")):
         s = run_scenario(path, tmp_path / f"r{i}", sets=[f"esc.method={method}"], progress=False)
         assert s["status"] == "completed", s["failure"]
+
