@@ -66,6 +66,22 @@ class Scenario:
         return round((self.stop_time - self.start_time) / self.step)
 
 
+_SHAPES = {"system": (str, "a file name"), "steps": (dict, "a mapping of component to step"),
+           "parameters": (dict, "a mapping of 'instance.variable' to a value"),
+           "events": (list, "a list of {t: ..., set: {...}}"),
+           "record": (list, "a list of 'instance.variable'"), "metrics": (str, "a plug-in name"),
+           "description": (str, "text")}
+
+
+def _check_shapes(doc: dict, where: str) -> None:
+    for key, (kind, what) in _SHAPES.items():
+        if doc.get(key) is not None and not isinstance(doc[key], kind):
+            raise ConfigError(f"{where}: '{key}' must be {what}, got {doc[key]!r}")
+    for ref in doc.get("record") or []:
+        if not isinstance(ref, str):
+            raise ConfigError(f"{where}: record entries must be 'instance.variable', got {ref!r}")
+
+
 def _number(doc: dict, key: str, where: str, default=None) -> float:
     value = doc.get(key, default)
     if value is None:
@@ -104,6 +120,7 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
     doc = load_yaml(path)
     where = str(path)
     check_keys(doc, KEYS, where)
+    _check_shapes(doc, where)
     if "system" not in doc:
         raise ConfigError(f"{where}: 'system' (the system file) is required")
     system = load_system(path.parent / str(doc["system"]))

@@ -136,3 +136,63 @@ def test_an_interrupted_run_ends_cleanly_with_its_results(tmp_path, sig):
     rows = (out / "results.csv").read_text().splitlines()
     assert len(rows) - 1 == summary["steps_done"] + 1
     assert b"Traceback" not in err
+
+
+def _rss_mb() -> float:
+    with open("/proc/self/status") as fh:
+        return next(int(line.split()[1]) for line in fh if line.startswith("VmRSS")) / 1024
+
+
+def test_200_runs_in_one_process_keep_files_and_memory_flat(tmp_path):
+    """Every instance is freed and every extraction removed; memory grows only by the known
+    per-instantiation leak of pythonfmu 0.7 (NTNU-IHB/PythonFMU#229), under 0.5 MB per run."""
+    import os
+    import tempfile
+
+    from cosim.run import run_scenario
+
+    ours()
+    doc = json.loads(json.dumps(__import__("yaml").safe_load(
+        (REPO / "scenarios" / "default.yaml").read_text())))
+    doc.pop("metrics")
+    doc["system"] = str(REPO / "scenarios" / "systems" / "loop.yaml")
+    sc = tmp_path / "s.yaml"
+    sc.write_text(json.dumps(doc))
+
+    def leftovers():
+        return [d for d in os.listdir(tempfile.gettempdir()) if d.startswith("lidar_esc_")]
+
+    before_dirs = set(leftovers())
+    for i in range(200):
+        s = run_scenario(sc, tmp_path / "r", stop_time=0.3, progress=False, plot=False)
+        assert s["status"] == "completed"
+        if i == 19:
+            fds, rss = len(os.listdir("/proc/self/fd")), _rss_mb()
+    assert len(os.listdir("/proc/self/fd")) == fds
+    assert set(leftovers()) == before_dirs
+    assert (_rss_mb() - rss) / 180 < 0.5
+
+
+@pytest.mark.parametrize("params, events", [
+    ({"carrier.x0": 4.0}, []),  # the target starts 6 m away, beyond the PSD's range
+    ({"sensor.od": 1.9}, [{"t": 10.0, "set": {"sensor.od": 6.0}}]),  # nothing returns
+])
+def test_a_lidar_that_sees_nothing_never_crashes_the_loop(tmp_path, params, events):
+    import csv
+
+    from cosim.run import run_scenario
+
+    ours()
+    sc = tmp_path / "s.yaml"
+    sc.write_text(json.dumps({"system": str(REPO / "scenarios" / "systems" / "loop.yaml"),
+                              "stop_time": 40.0, "parameters": params, "events": events,
+                              "metrics": "lidar-esc"}))
+    s = run_scenario(sc, tmp_path / "o", progress=False, plot=False)
+    assert s["status"] == "completed"
+    assert 0.0 < s["metrics"]["valid_fraction"] < 1.0
+    with open(tmp_path / "o" / "results.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    blind = [r for r in rows if r["sensor.valid"] == "0" and float(r["time"]) > 0]
+    assert blind and all(r["esc.mode"] == "2" for r in blind)  # protection while blind
+    if not events:
+        assert rows[-1]["sensor.valid"] == "1"  # protection brought the target back in range

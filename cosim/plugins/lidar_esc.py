@@ -5,6 +5,7 @@ It expects the instance names of ``scenarios/systems/loop.yaml`` (sensor, ei, es
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 import numpy as np
@@ -45,7 +46,8 @@ def metrics(cols: dict[str, np.ndarray], scenario) -> dict:
     segment_start = max(changes) if changes else float(t[0])
     opt = None
     if not sensor["layout"]:  # one target: the optimum is defined; a corridor has none
-        opt = true_optimum(environment(**sensor), cost_preset(cost))
+        with contextlib.suppress(ValueError):  # an environment where nothing ever returns
+            opt = true_optimum(environment(**sensor), cost_preset(cost))
     # Every method is scored with the same per-scan cost of its features; esc.J is what the
     # ESC itself saw (a median of 3 for the deployed preset, which biases it low).
     I, PN, FOV = cols["sensor.I"], cols["sensor.PN"], cols["sensor.FOV"]
