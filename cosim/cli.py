@@ -132,8 +132,18 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from cosim.run import run_scenario
 
     summary = run_scenario(args.scenario, args.out, sets=args.set, seed=args.seed,
-                           stop_time=args.stop_time, algorithm=args.algorithm)
-    out = Path(args.out)
+                           stop_time=args.stop_time, algorithm=args.algorithm,
+                           checkpoint_every=args.checkpoint_every)
+    return _report(summary, Path(args.out))
+
+
+def _cmd_resume(args: argparse.Namespace) -> int:
+    from cosim.run import resume_run
+
+    return _report(resume_run(args.dir), Path(args.dir))
+
+
+def _report(summary: dict, out: Path) -> int:
     wall = summary["wall_time_s"]
     if summary["status"] != "completed":
         f = summary["failure"] or {}
@@ -211,7 +221,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int)
     r.add_argument("--stop-time", type=float)
     r.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
+    r.add_argument("--checkpoint-every", type=float, metavar="T",
+                   help="save a resumable checkpoint every T simulated seconds")
     r.set_defaults(func=_cmd_run)
+
+    rs = sub.add_parser("resume", help="continue a run killed after a checkpoint")
+    rs.add_argument("dir")
+    rs.set_defaults(func=_cmd_resume)
 
     ex = sub.add_parser("export", help="FMUs, an SSP of the system and a container FMU")
     ex.add_argument("--scenario", default="scenarios/default.yaml")

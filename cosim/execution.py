@@ -23,6 +23,7 @@ import shutil
 import tempfile
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 from fmpy import extract, fmi2
 from fmpy.fmi2 import FMU2Slave
@@ -161,6 +162,9 @@ class Execution:
         self.order = step_order(scenario.system)
         self.columns = [f"{c}.{v}" for c, v in scenario.record]
         self.stop_requested = False  # set from a signal handler: end cleanly after this step
+        self.checkpoint_every: float | None = None  # simulated seconds between checkpoints
+        self.checkpoint_path: Path | None = None
+        self.restore: dict | None = None  # a checkpoint to continue from
 
     def _initial_values(self) -> dict[str, dict[str, object]]:
         s = self.scenario
@@ -216,14 +220,17 @@ class Execution:
                 self._guard(name, s.start_time, lambda n=name: comps[n].call(
                     lambda: comps[n].initialize(s.start_time, s.stop_time, initial[n])))
             self._wire(comps)
-            outputs = {n: self._read(comps[n], n, s.start_time) for n in self.order}
             for o in self.observers:
                 o.start(self.columns, s.n_steps)
-            self._record(s.start_time, outputs)
-            events = list(s.events)
-            pending: dict[str, dict[str, object]] = {}
+            if self.restore is None:
+                outputs = {n: self._read(comps[n], n, s.start_time) for n in self.order}
+                self._record(s.start_time, outputs)
+                first, pending, events = 0, {}, list(s.events)
+            else:
+                first, outputs, pending, events = self._restore(comps, self.restore)
             h = s.step
-            for k in range(s.n_steps):
+            every = round(self.checkpoint_every / h) if self.checkpoint_every else 0
+            for k in range(first, s.n_steps):
                 if self.stop_requested:
                     raise KeyboardInterrupt
                 t = s.start_time + k * h
@@ -245,6 +252,8 @@ class Execution:
                 for name in [n for n in pending if (k + 1) % s.steps.get(n, 1) == 0]:
                     outputs[name] = pending.pop(name)
                 self._record(t + h, outputs)
+                if every and (k + 1) % every == 0 and k + 1 < s.n_steps:
+                    self._checkpoint(comps, k + 1, outputs, pending, len(s.events) - len(events))
             k = s.n_steps
         except ComponentError as exc:
             status = "failed"
@@ -259,6 +268,36 @@ class Execution:
             for o in self.observers:
                 o.finish()
         return RunResult(status, time.perf_counter() - start, k, failure)
+
+    # --- checkpoints ---------------------------------------------------------------------------
+    def _checkpoint(self, comps, k_next: int, outputs, pending, events_done: int) -> None:
+        """Every FMU's serialized state plus the master's own, written atomically."""
+        import base64
+        import json
+        import os
+
+        states = {}
+        for name, c in comps.items():
+            state = c.fmu.getFMUstate()
+            states[name] = base64.b64encode(c.fmu.serializeFMUstate(state)).decode("ascii")
+            c.fmu.freeFMUstate(state)
+        for o in self.observers:
+            getattr(o, "flush", lambda: None)()
+        doc = {"k_next": k_next, "rows": k_next + 1, "outputs": outputs, "pending": pending,
+               "events_done": events_done, "fmu_states": states}
+        tmp = self.checkpoint_path.with_suffix(".tmp")
+        tmp.write_text(json.dumps(doc))
+        os.replace(tmp, self.checkpoint_path)
+
+    def _restore(self, comps, doc: dict):
+        import base64
+
+        for name, c in comps.items():
+            state = c.fmu.deSerializeFMUstate(base64.b64decode(doc["fmu_states"][name]))
+            c.fmu.setFMUstate(state)
+            c.fmu.freeFMUstate(state)
+        events = list(self.scenario.events)[doc["events_done"]:]
+        return doc["k_next"], doc["outputs"], doc["pending"], events
 
     # --- wiring -------------------------------------------------------------------------------
     def _wire(self, comps: dict[str, Component]) -> None:

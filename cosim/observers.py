@@ -21,15 +21,26 @@ def _cell(value) -> str:
 class CSVWriter:
     """Streams rows to results.csv as they come, flushing every ``flush_every`` rows."""
 
-    def __init__(self, path: Path, flush_every: int = 200) -> None:
-        self.path, self.flush_every = path, flush_every
+    def __init__(self, path: Path, flush_every: int = 200, keep_rows: int | None = None) -> None:
+        """``keep_rows``: resume an earlier file, keeping its header and that many rows."""
+        self.path, self.flush_every, self.keep_rows = path, flush_every, keep_rows
         self._fh = None
         self._n = 0
 
     def start(self, columns: list[str], n_steps: int) -> None:
+        if self.keep_rows is not None:
+            lines = self.path.read_bytes().splitlines(keepends=True)[: 1 + self.keep_rows]
+            self.path.write_bytes(b"".join(lines))
+            self._fh = self.path.open("a", newline="")
+            self._writer = csv.writer(self._fh, lineterminator="\n")
+            return
         self._fh = self.path.open("w", newline="")
-        self._writer = csv.writer(self._fh)
+        self._writer = csv.writer(self._fh, lineterminator="\n")
         self._writer.writerow(["time", *columns])
+
+    def flush(self) -> None:
+        if self._fh is not None:
+            self._fh.flush()
 
     def row(self, row: list) -> None:
         self._writer.writerow([_cell(v) for v in row])

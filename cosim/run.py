@@ -60,37 +60,82 @@ def resolved(s: Scenario, algorithm: str) -> dict:
     }
 
 
-def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = None,
-                 seed: int | None = None, stop_time: float | None = None,
-                 algorithm: str = "gauss-seidel", progress: bool = True,
-                 plot: bool = True) -> dict:
-    """Run one scenario into ``out``; returns the summary (its 'status' says how it ended)."""
+def _load(path, sets, seed, stop_time) -> Scenario:
     if str(path).endswith(".ssp"):
         if seed is not None:
             raise ConfigError(f"{path}: an SSP declares no seed parameter; use --set "
                               "instance.seed=N")
-        scenario = load_ssp_scenario(path, sets=sets, stop_time=stop_time)
-    else:
-        scenario = load_scenario(path, sets=sets, seed=seed, stop_time=stop_time)
+        return load_ssp_scenario(path, sets=sets, stop_time=stop_time)
+    return load_scenario(path, sets=sets, seed=seed, stop_time=stop_time)
+
+
+def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = None,
+                 seed: int | None = None, stop_time: float | None = None,
+                 algorithm: str = "gauss-seidel", progress: bool = True,
+                 plot: bool = True, checkpoint_every: float | None = None) -> dict:
+    """Run one scenario into ``out``; returns the summary (its 'status' says how it ended).
+
+    With ``checkpoint_every`` (simulated seconds) the run saves ``out/checkpoint.json``
+    (every FMU's serialized state and the master's) so that ``resume_run(out)`` can continue
+    it after a crash or a kill.
+    """
+    scenario = _load(path, sets, seed, stop_time)
+    if checkpoint_every is not None and checkpoint_every <= 0:
+        raise ConfigError(f"--checkpoint-every must be positive, got {checkpoint_every:g}")
     out = Path(out)
     execution = Execution(scenario, algorithm)
     execution.preflight()
     out.mkdir(parents=True, exist_ok=True)  # only once the scenario is known to be valid
+    invocation = {"scenario": str(Path(path).resolve()), "sets": list(sets or []),
+                  "seed": seed, "stop_time": stop_time, "algorithm": algorithm,
+                  "checkpoint_every": checkpoint_every, "plot": plot}
+    (out / "run.json").write_text(json.dumps(invocation, indent=2) + "\n")
+    return _execute(execution, out, invocation, progress, CSVWriter(out / "results.csv"))
+
+
+def resume_run(out: str | Path, progress: bool = True) -> dict:
+    """Continue a run from its last checkpoint; the results equal an uninterrupted run."""
+    out = Path(out)
+    try:
+        invocation = json.loads((out / "run.json").read_text())
+        checkpoint = json.loads((out / "checkpoint.json").read_text())
+    except FileNotFoundError as exc:
+        raise ConfigError(f"{out}: no checkpoint to resume ({Path(exc.filename).name} is "
+                          "missing; run with --checkpoint-every)") from None
+    scenario = _load(invocation["scenario"], invocation["sets"], invocation["seed"],
+                     invocation["stop_time"])
+    execution = Execution(scenario, invocation["algorithm"])
+    execution.restore = checkpoint
+    writer = CSVWriter(out / "results.csv", keep_rows=checkpoint["rows"])
+    kept = (out / "results.csv").read_text().splitlines()[1: 1 + checkpoint["rows"]]
+    preload = [[float(v) for v in line.split(",")] for line in kept]
+    return _execute(execution, out, invocation, progress, writer, preload)
+
+
+def _execute(execution: Execution, out: Path, invocation: dict, progress: bool,
+             writer: CSVWriter, preload: list | None = None) -> dict:
+    scenario = execution.scenario
     collector = Collector()
-    execution.observers = [CSVWriter(out / "results.csv"), collector]
+    execution.observers = [writer, collector]
     if progress:
         execution.observers.append(Progress())
+    if invocation.get("checkpoint_every"):
+        execution.checkpoint_every = invocation["checkpoint_every"]
+        execution.checkpoint_path = out / "checkpoint.json"
     with _stop_on_signals(execution):
         result = execution.run()
+    if preload:
+        collector.rows[:0] = preload
     summary = {"status": result.status, "seed": scenario.seed,
                "wall_time_s": result.wall_time_s, "steps_done": result.steps_done,
-               "failure": result.failure, "scenario": resolved(scenario, algorithm),
+               "failure": result.failure,
+               "scenario": resolved(scenario, execution.algorithm),
                "versions": _versions(), "metrics": {}}
     if scenario.metrics and collector.rows:
         cols = collector.arrays()
         extension = plugin(scenario.metrics)
         summary["metrics"] = extension.metrics(cols, scenario)
-        if plot:
+        if invocation.get("plot", True):
             extension.plot(cols, out / "plot.png", scenario)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary

@@ -196,3 +196,33 @@ def test_a_lidar_that_sees_nothing_never_crashes_the_loop(tmp_path, params, even
     assert blind and all(r["esc.mode"] == "2" for r in blind)  # protection while blind
     if not events:
         assert rows[-1]["sensor.valid"] == "1"  # protection brought the target back in range
+
+
+def test_a_killed_run_resumes_from_its_checkpoint_to_identical_results(tmp_path):
+    ours()
+    sc = str(REPO / "scenarios" / "default.yaml")
+    assert main(["run", sc, "--stop-time", "400", "--out", str(tmp_path / "full")]) == 0
+    part = tmp_path / "part"
+    proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", sc, "--stop-time", "400",
+                             "--checkpoint-every", "20", "--out", str(part)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 60
+    while not (part / "checkpoint.json").exists():
+        assert time.time() < deadline and proc.poll() is None
+        time.sleep(0.05)
+    time.sleep(0.3)
+    proc.kill()  # SIGKILL: no handler runs, nothing is tidied up
+    proc.wait()
+    checkpoint = json.loads((part / "checkpoint.json").read_text())
+    assert 0 < checkpoint["k_next"] < 4000
+    assert not (part / "summary.json").exists()
+    assert main(["resume", str(part)]) == 0
+    assert (part / "results.csv").read_bytes() == (tmp_path / "full" / "results.csv").read_bytes()
+    full = json.loads((tmp_path / "full" / "summary.json").read_text())
+    resumed = json.loads((part / "summary.json").read_text())
+    assert resumed["metrics"] == full["metrics"] and resumed["status"] == "completed"
+
+
+def test_resume_without_a_checkpoint_is_a_clear_error(tmp_path, capsys):
+    assert main(["resume", str(tmp_path)]) == 2
+    assert "no checkpoint to resume" in capsys.readouterr().err
