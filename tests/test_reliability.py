@@ -226,3 +226,32 @@ def test_a_killed_run_resumes_from_its_checkpoint_to_identical_results(tmp_path)
 def test_resume_without_a_checkpoint_is_a_clear_error(tmp_path, capsys):
     assert main(["resume", str(tmp_path)]) == 2
     assert "no checkpoint to resume" in capsys.readouterr().err
+
+
+BAD_SCENARIOS = [
+    ("system: systems/loop.yaml\nstop_time: [1, 2\n", "line 3"),
+    ("system: systems/loop.yaml\nstop_tme: 10\n", "did you mean 'stop_time'"),
+    ("system: systems/loop.yaml\nstop_time: 10\nstep: 0\n", "'step' must be positive"),
+    ("system: systems/loop.yaml\nstop_time: 10\nstep: -0.1\n", "'step' must be positive"),
+    ("system: systems/loop.yaml\nstart_time: 5\nstop_time: 1\n", "must be after 'start_time'"),
+    ("system: systems/loop.yaml\nstop_time: ten\n", "'stop_time' must be a number"),
+    ("system: systems/loop.yaml\nstop_time: 10\nparameters: {sensor.od: high}\n",
+     "not a valid Real"),
+    ("system: systems/loop.yaml\nstop_time: 10\nparameters: {sensr.od: 1}\n",
+     "did you mean 'sensor'"),
+    ("system: systems/loop.yaml\nstop_time: 10\nparameters: {sensor.odd: 1}\n",
+     "did you mean 'od'"),
+]
+
+
+@pytest.mark.parametrize("text, expected", BAD_SCENARIOS)
+def test_bad_scenarios_get_one_line_naming_file_and_fix(tmp_path, capsys, text, expected):
+    ours()
+    sc = tmp_path / "bad.yaml"
+    sc.write_text(text.replace("systems/loop.yaml",
+                               str(REPO / "scenarios" / "systems" / "loop.yaml")))
+    out = tmp_path / "out"
+    assert main(["run", str(sc), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and expected in err and str(sc) in err, err
+    assert not out.exists()
