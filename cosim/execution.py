@@ -16,9 +16,12 @@ t0 after initialization and at every t_k + h after the step.
 
 from __future__ import annotations
 
+import base64
 import contextlib
 import ctypes
+import json
 import math
+import os
 import shutil
 import tempfile
 import time
@@ -167,13 +170,8 @@ class Execution:
         self.restore: dict | None = None  # a checkpoint to continue from
 
     def _initial_values(self) -> dict[str, dict[str, object]]:
-        s = self.scenario
-        values: dict[str, dict[str, object]] = {n: {} for n in s.system.components}
-        for name, spec in s.system.components.items():
-            values[name].update(spec.parameters)
-        for i, (comp, var) in enumerate(s.system.seeds):
-            values[comp][var] = s.seed + i
-        for (comp, var), value in s.parameters.items():
+        values: dict[str, dict[str, object]] = {n: {} for n in self.scenario.system.components}
+        for (comp, var), value in self.scenario.initial_values().items():
             values[comp][var] = value
         return values
 
@@ -272,10 +270,6 @@ class Execution:
     # --- checkpoints ---------------------------------------------------------------------------
     def _checkpoint(self, comps, k_next: int, outputs, pending, events_done: int) -> None:
         """Every FMU's serialized state plus the master's own, written atomically."""
-        import base64
-        import json
-        import os
-
         states = {}
         for name, c in comps.items():
             state = c.fmu.getFMUstate()
@@ -290,8 +284,6 @@ class Execution:
         os.replace(tmp, self.checkpoint_path)
 
     def _restore(self, comps, doc: dict):
-        import base64
-
         for name, c in comps.items():
             state = c.fmu.deSerializeFMUstate(base64.b64decode(doc["fmu_states"][name]))
             c.fmu.setFMUstate(state)

@@ -71,18 +71,6 @@ CONTAINER_OUTPUTS = ("sensor.R", "sensor.PN", "sensor.I", "esc.R_ref", "esc.J", 
                      "ei.EI", "carrier.x", "carrier.y")
 
 
-def bound_parameters(scenario: Scenario) -> dict[tuple[str, str], object]:
-    """Every value the scenario sets before the run, the seed included."""
-    values = {}
-    for name, comp in scenario.system.components.items():
-        for var, value in comp.parameters.items():
-            values[(name, var)] = value
-    for i, (comp, var) in enumerate(scenario.system.seeds):
-        values[(comp, var)] = scenario.seed + i
-    values.update(scenario.parameters)
-    return values
-
-
 def build_container(scenario: Scenario, path: Path, outputs=CONTAINER_OUTPUTS) -> Path:
     """The closed loop as one co-simulation FMU, with FMPy's container FMU support.
 
@@ -104,7 +92,7 @@ def build_container(scenario: Scenario, path: Path, outputs=CONTAINER_OUTPUTS) -
     comps = {n: Component(n, Path(c.fmu), c.model) for n, c in system.components.items()}
     var = {n: {v.name: v for v in c.model.modelVariables} for n, c in system.components.items()}
     variables, mappings, outs = [], {}, []
-    for (comp, name), value in bound_parameters(scenario).items():
+    for (comp, name), value in scenario.initial_values().items():
         v = var[comp][name]
         if v.type not in ("Real", "Integer", "Boolean"):
             if value != v.start:
@@ -182,7 +170,7 @@ def export(scenario_path: str | Path, out: str | Path, container: bool = False) 
     written = {}
     for comp in scenario.system.components.values():
         written[comp.name] = Path(shutil.copy2(comp.fmu, out / comp.fmu.name))
-    written["ssp"] = write_ssp(scenario.system, bound_parameters(scenario),
+    written["ssp"] = write_ssp(scenario.system, scenario.initial_values(),
                                out / "lidar_esc.ssp", scenario.start_time, scenario.stop_time)
     line = ""
     if container:

@@ -65,6 +65,15 @@ class Scenario:
     def n_steps(self) -> int:
         return round((self.stop_time - self.start_time) / self.step)
 
+    def initial_values(self) -> dict[tuple[str, str], object]:
+        """Every value set before the run: system parameters, then seeds, then the scenario's."""
+        values = {(n, var): v for n, c in self.system.components.items()
+                  for var, v in c.parameters.items()}
+        for i, (comp, var) in enumerate(self.system.seeds):
+            values[(comp, var)] = self.seed + i
+        values.update(self.parameters)
+        return values
+
 
 _SHAPES = {"system": (str, "a file name"), "steps": (dict, "a mapping of component to step"),
            "parameters": (dict, "a mapping of 'instance.variable' to a value"),
