@@ -122,6 +122,19 @@ def parse_set_option(text: str) -> tuple[str, str]:
     return ref.strip(), value.strip()
 
 
+def _apply_sets(system: SystemSpec, parameters: dict, sets: list[str] | None) -> dict:
+    """Apply ``--set instance.variable=value`` options (tunable parameters and inputs only)."""
+    applied = {}
+    for text in sets or []:
+        ref, value = parse_set_option(text)
+        comp, var = split_ref(ref, f"--set {text}")
+        c = component(system, comp, f"--set {text}")
+        check_settable(c, var, value, f"--set {text}", initial=False)
+        parameters[(comp, var)] = applied[ref] = coerce(c.variable(var, "--set"), value,
+                                                        f"--set {text}")
+    return applied
+
+
 def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | None = None,
                   stop_time: float | None = None) -> Scenario:
     """Read, resolve and check a scenario; command-line options win over the file."""
@@ -154,13 +167,8 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
                               f"the macro step {step:g}")
         steps[name] = round(ratio)
     parameters = _assignments(doc.get("parameters") or {}, f"{where}: parameters", system, True)
-    for text in sets or []:
-        ref, value = parse_set_option(text)
-        comp, var = split_ref(ref, f"--set {text}")
-        c = component(system, comp, f"--set {text}")
-        check_settable(c, var, value, f"--set {text}", initial=False)
-        parameters[(comp, var)] = coerce(c.variable(var, "--set"), value, f"--set {text}")
-        doc.setdefault("parameters", {})[ref] = parameters[(comp, var)]
+    for ref, value in _apply_sets(system, parameters, sets).items():
+        doc.setdefault("parameters", {})[ref] = value
     events = []
     for i, ev in enumerate(doc.get("events") or []):
         w = f"{where}: events[{i}]"
@@ -210,12 +218,7 @@ def load_ssp_scenario(path: str | Path, sets: list[str] | None = None,
     start = experiment["start_time"]
     if stop <= start:
         raise ConfigError(f"{path}: stop time {stop:g} must be after the start {start:g}")
-    for text in sets or []:
-        ref, value = parse_set_option(text)
-        comp, var = split_ref(ref, f"--set {text}")
-        c = component(system, comp, f"--set {text}")
-        check_settable(c, var, value, f"--set {text}", initial=False)
-        parameters[(comp, var)] = coerce(c.variable(var, "--set"), value, f"--set {text}")
+    _apply_sets(system, parameters, sets)
     record = [(c.name, v.name) for c in system.components.values()
               for v in c.model.modelVariables if v.causality == "output"]
     seed = next((int(v) for (c, var), v in parameters.items() if var == "seed"), 0)
