@@ -43,7 +43,11 @@ class CSVWriter:
             self._fh.flush()
 
     def row(self, row: list) -> None:
-        self._writer.writerow([_cell(v) for v in row])
+        # The master's rows hold floats, ints (FMI Booleans are 0/1) and str: csv writes those
+        # exactly (repr for floats); only Python bools need translating.
+        if any(type(v) is bool for v in row):
+            row = [_cell(v) for v in row]
+        self._writer.writerow(row)
         self._n += 1
         if self._n % self.flush_every == 0:
             self._fh.flush()

@@ -72,23 +72,32 @@ def _load(path, sets, seed, stop_time) -> Scenario:
 def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = None,
                  seed: int | None = None, stop_time: float | None = None,
                  algorithm: str = "gauss-seidel", progress: bool = True,
-                 plot: bool = True, checkpoint_every: float | None = None) -> dict:
+                 plot: bool = True, checkpoint_every: float | None = None,
+                 instances=None) -> dict:
     """Run one scenario into ``out``; returns the summary (its 'status' says how it ended).
 
     With ``checkpoint_every`` (simulated seconds) the run saves ``out/checkpoint.json``
     (every FMU's serialized state and the master's) so that ``resume_run(out)`` can continue
-    it after a crash or a kill.
+    it after a crash or a kill. ``instances`` (an ``InstancePool``) lends FMU instances that
+    outlive the run, for many runs in one process.
     """
     scenario = _load(path, sets, seed, stop_time)
     if checkpoint_every is not None and checkpoint_every <= 0:
         raise ConfigError(f"--checkpoint-every must be positive, got {checkpoint_every:g}")
-    out = Path(out)
-    execution = Execution(scenario, algorithm)
-    execution.preflight()
-    out.mkdir(parents=True, exist_ok=True)  # only once the scenario is known to be valid
     invocation = {"scenario": str(Path(path).resolve()), "sets": list(sets or []),
                   "seed": seed, "stop_time": stop_time, "algorithm": algorithm,
                   "checkpoint_every": checkpoint_every, "plot": plot}
+    return run_loaded(scenario, out, invocation, progress, instances)
+
+
+def run_loaded(scenario: Scenario, out: str | Path, invocation: dict, progress: bool = False,
+               instances=None) -> dict:
+    """Run an already loaded scenario; ``invocation`` goes to run.json (how to run it again)."""
+    out = Path(out)
+    execution = Execution(scenario, invocation.get("algorithm", "gauss-seidel"),
+                          instances=instances)
+    execution.preflight()
+    out.mkdir(parents=True, exist_ok=True)  # only once the scenario is known to be valid
     (out / "run.json").write_text(json.dumps(invocation, indent=2) + "\n")
     return _execute(execution, out, invocation, progress, CSVWriter(out / "results.csv"))
 

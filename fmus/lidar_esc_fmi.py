@@ -40,6 +40,7 @@ class LidarEscSlave(Fmi2Slave):
         self.author = "lidar-esc"
         self.license = "MIT"
         self.model = None
+        self._names: dict[type, dict[int, str]] = {k: {} for k in KINDS.values()}
 
     def _use_own_resources(self) -> None:
         """Make later imports of the bundled package find *this* instance's files.
@@ -65,9 +66,53 @@ class LidarEscSlave(Fmi2Slave):
         kind = KINDS[type(value)]
         # Outputs start exactly at their declared value, so they are no initial unknowns.
         initial = Fmi2Initial.exact if causality == "output" else None
-        self.register_variable(kind(name, causality=CAUSALITY[causality],
-                                    variability=VARIABILITY[variability], initial=initial,
-                                    description=description))
+        var = kind(name, causality=CAUSALITY[causality], variability=VARIABILITY[variability],
+                   initial=initial, description=description)
+        self.register_variable(var)
+        self._names[kind][var.value_reference] = name
+
+    # pythonfmu's own get/set call a getter lambda and an isinstance per variable; these read
+    # the attributes directly, and raise the same TypeError for a reference of another type.
+    def _get(self, kind, convert, vrs):
+        names = self._names[kind]
+        try:
+            return [convert(getattr(self, names[vr])) for vr in vrs]
+        except KeyError as exc:
+            raise TypeError(f"Variable with valueReference={exc.args[0]} is not of type "
+                            f"{kind.__name__}!") from None
+
+    def _set(self, kind, vrs, values) -> None:
+        names = self._names[kind]
+        for vr in vrs:
+            if vr not in names:
+                raise TypeError(f"Variable with valueReference={vr} is not of type "
+                                f"{kind.__name__}!")
+        for vr, value in zip(vrs, values, strict=False):
+            setattr(self, names[vr], value)
+
+    def get_real(self, vrs):
+        return self._get(Real, float, vrs)
+
+    def get_integer(self, vrs):
+        return self._get(Integer, int, vrs)
+
+    def get_boolean(self, vrs):
+        return self._get(Boolean, bool, vrs)
+
+    def get_string(self, vrs):
+        return self._get(String, str, vrs)
+
+    def set_real(self, vrs, values) -> None:
+        self._set(Real, vrs, values)
+
+    def set_integer(self, vrs, values) -> None:
+        self._set(Integer, vrs, values)
+
+    def set_boolean(self, vrs, values) -> None:
+        self._set(Boolean, vrs, values)
+
+    def set_string(self, vrs, values) -> None:
+        self._set(String, vrs, values)
 
     def _get_fmu_state(self) -> dict:
         state = super()._get_fmu_state()

@@ -10,6 +10,43 @@ from fmus.build import build_fmus
 REPO = Path(__file__).resolve().parents[1]
 FMU_DIR = REPO / "build" / "fmus"
 
+FAULT = """
+    import os
+
+    from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+
+
+    class Faulty(Fmi2Slave):
+        '''y = t; at fail_at it raises (mode 0), returns fmi2Discard (1), outputs NaN (2) or
+        kills its process (3).'''
+
+        def __init__(self, **kwargs):
+            super().__init__(**kwargs)
+            self.y, self.fail_at, self.mode = 0.0, 1.0, 0
+            self.register_variable(Real("y", causality=Fmi2Causality.output,
+                                        variability=Fmi2Variability.continuous))
+            self.register_variable(Real("fail_at", causality=Fmi2Causality.parameter,
+                                        variability=Fmi2Variability.tunable))
+            self.register_variable(Integer("mode", causality=Fmi2Causality.parameter,
+                                           variability=Fmi2Variability.tunable))
+
+        def exit_initialization_mode(self):
+            if self.fail_at < 0:
+                raise ValueError("fail_at must be >= 0")
+
+        def do_step(self, t, h):
+            self.y = t + h
+            if t + 1e-9 >= self.fail_at:
+                if self.mode == 0:
+                    raise RuntimeError("injected fault")
+                if self.mode == 1:
+                    return False
+                if self.mode == 3:
+                    os._exit(3)
+                self.y = float("nan")
+            return True
+"""
+
 
 def ours() -> dict[str, Path]:
     """Our five FMUs, built once per source change (make fmus does the same)."""

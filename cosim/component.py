@@ -1,0 +1,191 @@
+"""One FMU instance as the master sees it: value references grouped by type, the FMI logger,
+and the instance's life cycle (instantiate, initialize, reset for reuse, free)."""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+
+from fmpy import extract, fmi2
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+
+_CALLBACKS: list = []
+
+
+def _message_keeper(messages: list[str]):
+    """An FMI logger that keeps the messages of fmi2Discard, fmi2Error and fmi2Fatal."""
+
+    def log(component, instance, status, category, message) -> None:
+        if status >= 2:
+            text = message.decode(errors="replace") if message else ""
+            messages.append(" - ".join(line.strip() for line in text.splitlines() if line.strip()))
+
+    return log
+
+
+class Component:
+    """One FMU instance with value references grouped by type."""
+
+    _GET = {"Real": "getReal", "Integer": "getInteger", "Enumeration": "getInteger",
+            "Boolean": "getBoolean", "String": "getString"}
+    _SET = {"Real": "setReal", "Integer": "setInteger", "Enumeration": "setInteger",
+            "Boolean": "setBoolean", "String": "setString"}
+
+    def __init__(self, spec, unzipdir: str) -> None:
+        self.name = spec.name
+        self.spec = spec
+        md = spec.model
+        self.vars = {v.name: v for v in md.modelVariables}
+        self.unzipdir = extract(str(spec.fmu), unzipdir=unzipdir)
+        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzipdir,
+                             modelIdentifier=md.coSimulation.modelIdentifier,
+                             instanceName=spec.name)
+        self.instantiated = False
+        self.messages: list[str] = []
+        self.worst_status = 0  # the worst fmi2Status a call returned (2 discard .. 4 fatal)
+
+    def call(self, fn):
+        """Run an FMI call, remembering how badly it failed."""
+        try:
+            return fn()
+        except Exception as exc:
+            self.worst_status = max(self.worst_status, int(getattr(exc, "status", 3) or 3))
+            raise
+
+    def last_message(self) -> str | None:
+        return self.messages[-1] if self.messages else None
+
+    def set(self, values: dict[str, object]) -> None:
+        by_type: dict[str, tuple[list, list]] = {}
+        for var, value in values.items():
+            v = self.vars[var]
+            vrs, vals = by_type.setdefault(v.type, ([], []))
+            vrs.append(v.valueReference)
+            vals.append(value)
+        for typ, (vrs, vals) in by_type.items():
+            getattr(self.fmu, self._SET[typ])(vrs, vals)
+
+    def get(self, names: list[str]) -> dict[str, object]:
+        out: dict[str, object] = {}
+        by_type: dict[str, list[str]] = {}
+        for n in names:
+            by_type.setdefault(self.vars[n].type, []).append(n)
+        for typ, group in by_type.items():
+            values = getattr(self.fmu, self._GET[typ])([self.vars[n].valueReference
+                                                        for n in group])
+            out.update(zip(group, values, strict=True))
+        return out
+
+    def instantiate(self) -> None:
+        callbacks = fmi2.fmi2CallbackFunctions()
+        callbacks.logger = fmi2.fmi2CallbackLoggerTYPE(_message_keeper(self.messages))
+        callbacks.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmi2.calloc)
+        callbacks.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmi2.free)
+        try:  # FMPy's C proxy formats the variadic message before it reaches Python
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(ctypes.byref(callbacks))
+        except Exception:  # noqa: BLE001 - without the proxy, messages are raw format strings
+            pass
+        # pythonfmu may call a logger after the instance that registered it is gone, so the
+        # callbacks are never freed (a few hundred bytes per instantiation).
+        _CALLBACKS.append(callbacks)
+        self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
+        self.instantiated = True
+
+    def initialize(self, t0: float, stop: float, parameters: dict[str, object]) -> None:
+        """Instantiate (unless a pool handed over a reset instance) and initialize."""
+        if not self.instantiated:
+            self.instantiate()
+        self.fmu.setupExperiment(startTime=t0, stopTime=stop)
+        self.fmu.enterInitializationMode()
+        if parameters:
+            self.set(parameters)
+        self.fmu.exitInitializationMode()
+
+    def reset(self) -> bool:
+        """fmi2Reset for the next run; False if the instance is not fit for reuse."""
+        if not self.instantiated or self.worst_status >= 3:
+            return False
+        try:
+            self.fmu.reset()
+        except Exception:  # noqa: BLE001 - an FMU that cannot reset is freed instead
+            self.worst_status = max(self.worst_status, 3)
+            return False
+        self.messages.clear()
+        self.worst_status = 0
+        return True
+
+    def free(self) -> None:
+        """End the instance as FMI 2.0 allows after its worst status: fmi2Terminate only if
+        nothing failed, no call at all after fmi2Fatal (the instance is corrupted)."""
+        if self.instantiated:
+            if self.worst_status < 3:
+                with contextlib.suppress(Exception):
+                    self.fmu.terminate()
+            if self.worst_status < 4:
+                self.fmu.freeInstance()
+            self.instantiated = False
+
+
+_CTYPES = {"Real": fmi2.fmi2Real, "Integer": fmi2.fmi2Integer, "Enumeration": fmi2.fmi2Integer,
+           "Boolean": fmi2.fmi2Boolean}
+_FMI_TYPE = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer",
+             "Boolean": "Boolean", "String": "String"}
+
+
+class ValueBlock:
+    """A fixed list of one component's variables, read or written with one FMI call per type.
+
+    The value references and value buffers are ctypes arrays allocated once, and the calls go
+    straight to the FMU's C functions (fmpy's checked wrappers allocate both on every call).
+    ``names`` is reordered so that each type is contiguous; ``spans`` gives each type's slice.
+    """
+
+    def __init__(self, comp: Component, names: list[str]) -> None:
+        self.comp = comp
+        order = {"Real": 0, "Integer": 1, "Boolean": 2, "String": 3}
+        self.names = sorted(names, key=lambda n: order[_FMI_TYPE[comp.vars[n].type]])
+        self.groups = []  # (type, vr array, value array or None, start, stop)
+        start = 0
+        for typ in ("Real", "Integer", "Boolean", "String"):
+            group = [n for n in self.names if _FMI_TYPE[comp.vars[n].type] == typ]
+            if not group:
+                continue
+            vrs = (fmi2.fmi2ValueReference * len(group))(
+                *[comp.vars[n].valueReference for n in group])
+            buf = (_CTYPES[typ] * len(group))() if typ != "String" else None
+            self.groups.append((typ, vrs, buf, start, start + len(group)))
+            start += len(group)
+        self.size = start
+
+    def bind(self) -> None:
+        """Look up the instance's C functions (after instantiation, once per run)."""
+        fmu = self.comp.fmu
+        self._handle = fmu.component
+        self._get = {t: fmu._functions[f"fmi2Get{t}"] for t, *_ in self.groups}
+        self._set = {t: fmu._functions[f"fmi2Set{t}"] for t, *_ in self.groups}
+
+    def get_into(self, store: list, base: int) -> None:
+        """store[base : base + size] = the current values, in ``names`` order."""
+        for typ, vrs, buf, a, b in self.groups:
+            if buf is None:
+                store[base + a: base + b] = [v.decode() if isinstance(v, bytes) else v
+                                             for v in self.comp.fmu.getString(list(vrs))]
+                continue
+            status = self._get[typ](self._handle, vrs, b - a, buf)
+            if status > 1:
+                raise FMICallException(function=f"fmi2Get{typ}", status=status)
+            store[base + a: base + b] = buf
+
+    def set_values(self, values) -> None:
+        """Set the variables to ``values`` (a sequence in ``names`` order)."""
+        for typ, vrs, buf, a, b in self.groups:
+            if buf is None:
+                self.comp.fmu.setString(list(vrs), list(values[a:b]))
+                continue
+            buf[:] = values[a:b]
+            status = self._set[typ](self._handle, vrs, b - a, buf)
+            if status > 1:
+                raise FMICallException(function=f"fmi2Set{typ}", status=status)

@@ -1,0 +1,79 @@
+"""Where an execution gets its FMU instances from, and where it gives them back.
+
+``FreshInstances`` extracts and instantiates every FMU for one run and frees it afterwards.
+``InstancePool`` keeps them for the next run in the same process: each FMU is extracted and
+instantiated once, and fmi2Reset between runs, as FMPy's ``efficient_loops`` example does.
+Instantiating our five Python FMUs costs about a second (the interpreter imports numpy, scipy
+and the models); a reset costs milliseconds, and pythonfmu leaks memory per instantiation.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+import weakref
+from pathlib import Path
+
+from cosim.component import Component
+
+
+class FreshInstances:
+    """New instances for one run, freed when it ends."""
+
+    def __init__(self) -> None:
+        self.workdir = tempfile.mkdtemp(prefix="lidar_esc_run_")
+
+    def acquire(self, spec) -> Component:
+        return Component(spec, f"{self.workdir}/{spec.name}")
+
+    def release(self, comp: Component) -> None:
+        comp.free()
+
+    def close(self) -> None:
+        shutil.rmtree(self.workdir, ignore_errors=True)
+
+
+class InstancePool:
+    """Instances that outlive a run. Use one pool per process; it is not thread-safe."""
+
+    def __init__(self) -> None:
+        self.workdir = tempfile.mkdtemp(prefix="lidar_esc_pool_")
+        # A Dask worker's pool lives as long as its process; remove the folder when it exits.
+        weakref.finalize(self, shutil.rmtree, self.workdir, True)
+        self._idle: dict[tuple, Component] = {}
+        self.instantiated = 0  # how many instances this pool created
+        self.reused = 0
+
+    @staticmethod
+    def _key(spec) -> tuple:
+        path = Path(spec.fmu).resolve()
+        st = path.stat()
+        return str(path), st.st_mtime_ns, st.st_size, spec.name
+
+    def acquire(self, spec) -> Component:
+        comp = self._idle.pop(self._key(spec), None)
+        if comp is not None:
+            self.reused += 1
+            return comp
+        self.instantiated += 1
+        return Component(spec, f"{self.workdir}/{self.instantiated}_{spec.name}")
+
+    def release(self, comp: Component) -> None:
+        """Reset the instance for the next run, or free it if it failed badly or cannot reset."""
+        key = self._key(comp.spec)
+        if key not in self._idle and comp.reset():
+            self._idle[key] = comp
+        else:
+            comp.free()
+
+    def close(self) -> None:
+        for comp in self._idle.values():
+            comp.free()
+        self._idle.clear()
+        shutil.rmtree(self.workdir, ignore_errors=True)
+
+    def __enter__(self) -> InstancePool:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

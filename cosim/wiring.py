@@ -1,0 +1,107 @@
+"""The execution's data plane: every exchanged value lives in one flat list, ``store``.
+
+Built once per run from the connections and the recorded variables. Each component reads its
+needed variables into a contiguous slice of the store (``ValueBlock.get_into``) and sets its
+inputs from a fixed list of store indices, so a macro step does no name lookups, no dict
+building and no ctypes allocation.
+"""
+
+from __future__ import annotations
+
+import math
+from operator import itemgetter
+
+from cosim.component import Component, ValueBlock
+
+
+def _picker(indices: list[int]):
+    """A function returning store[i] for the indices, always as a tuple."""
+    if not indices:
+        return lambda store: ()
+    if len(indices) == 1:
+        i = indices[0]
+        return lambda store: (store[i],)
+    return itemgetter(*indices)
+
+
+class Wiring:
+    def __init__(self, scenario, comps: dict[str, Component], order: list[str]) -> None:
+        needed: dict[str, set[str]] = {n: set() for n in comps}
+        for c in scenario.system.connections:
+            needed[c.src].add(c.src_var)
+        for comp, var in scenario.record:
+            needed[comp].add(var)
+        self.readers: dict[str, ValueBlock] = {}
+        self.base: dict[str, int] = {}
+        self.slot: dict[tuple[str, str], int] = {}
+        size = 0
+        for name in order:
+            block = ValueBlock(comps[name], sorted(needed[name]))
+            self.readers[name], self.base[name] = block, size
+            for i, var in enumerate(block.names):
+                self.slot[(name, var)] = size + i
+            size += block.size
+        self.store: list = [0.0] * size
+        self.pending: dict[str, list] = {}  # component -> values it publishes later
+        self.writers: dict[str, tuple[ValueBlock, object]] = {}
+        for name in order:
+            links = [(c.dst_var, self.slot[(c.src, c.src_var)])
+                     for c in scenario.system.connections if c.dst == name]
+            block = ValueBlock(comps[name], [v for v, _ in links])
+            source = dict(links)
+            self.writers[name] = (block, _picker([source[v] for v in block.names]))
+        self.record = _picker([self.slot[r] for r in scenario.record])
+        # Slices of Real outputs, checked for NaN and infinity after every read.
+        self.reals = {n: [(self.base[n] + a, self.base[n] + b)
+                          for typ, _, _, a, b in block.groups if typ == "Real"]
+                      for n, block in self.readers.items()}
+
+    def bind(self) -> None:
+        for block in self.readers.values():
+            block.bind()
+        for block, _ in self.writers.values():
+            block.bind()
+
+    def set_inputs(self, name: str, source: list) -> None:
+        block, pick = self.writers[name]
+        if block.size:
+            block.set_values(pick(source))
+
+    def read(self, name: str, publish_now: bool) -> str | None:
+        """Read the component's values; returns the name of a non-finite Real output, if any."""
+        block, base = self.readers[name], self.base[name]
+        if publish_now:
+            block.get_into(self.store, base)
+            target, offset = self.store, base
+        else:
+            target = self.pending.setdefault(name, [0.0] * block.size)
+            block.get_into(target, 0)
+            offset = 0
+        for a, b in self.reals[name]:
+            a, b = a - base + offset, b - base + offset
+            if not math.isfinite(sum(target[a:b])):
+                for i in range(a, b):
+                    if not math.isfinite(target[i]):
+                        return f"output {block.names[i - offset]} is {target[i]}"
+        return None
+
+    def publish(self, name: str) -> None:
+        values = self.pending.pop(name)
+        base = self.base[name]
+        self.store[base: base + len(values)] = values
+
+    # --- the named view, for checkpoints and events ------------------------------------------
+    def outputs(self) -> dict[str, dict[str, object]]:
+        return {n: dict(zip(b.names, self.store[self.base[n]: self.base[n] + b.size],
+                            strict=True)) for n, b in self.readers.items()}
+
+    def pending_named(self) -> dict[str, dict[str, object]]:
+        return {n: dict(zip(self.readers[n].names, v, strict=True))
+                for n, v in self.pending.items()}
+
+    def load(self, outputs: dict, pending: dict) -> None:
+        for n, values in outputs.items():
+            for var, value in values.items():
+                self.store[self.slot[(n, var)]] = value
+        self.pending = {n: [values[v] for v in self.readers[n].names]
+                        for n, values in pending.items()}
