@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 OUT ?= runs/default
 
-.PHONY: run test lint fmus bench reproduce train-ei clean
+.PHONY: run test lint fmus bench reproduce sweep train-ei clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -26,6 +26,9 @@ fmus: $(VENV)/.installed
 
 reproduce: fmus
 	$(BIN)/lidar-esc reproduce --out reports/chapter5
+
+sweep: fmus
+	$(BIN)/lidar-esc sweep scenarios/sweeps/robustness.yaml --out runs/sweeps/robustness
 
 bench: fmus
 	$(BIN)/python -m cosim.bench

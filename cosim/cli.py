@@ -171,6 +171,20 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from cosim.sweep.runner import run_sweep
+
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"--workers must be at least 1, got {args.workers}")
+    result = run_sweep(args.sweep, args.out, workers=args.workers, scheduler=args.scheduler,
+                       progress=not args.quiet, plot=not args.no_plot)
+    total, failed = len(result.outcomes), len(result.outcomes) - result.count("completed")
+    print(f"{total} runs ({result.ran} run now, {len(result.skipped)} complete already), "
+          f"{failed} failed, {result.wall_time_s:.1f} s on {result.workers} workers; "
+          f"{result.out / 'summary.csv'}, {result.out / 'report.md'}")
+    return 1 if failed else 0
+
+
 def _cmd_export(args: argparse.Namespace) -> int:
     from cosim.export import export
 
@@ -242,6 +256,17 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--target", action="append", help="limit to these targets")
     rp.add_argument("--workers", type=int)
     rp.set_defaults(func=_cmd_reproduce)
+
+    sw = sub.add_parser("sweep", help="run a sweep of scenarios on Dask: summary.csv, report.md")
+    sw.add_argument("sweep", help="the sweep file (see scenarios/sweeps/)")
+    sw.add_argument("--out", required=True)
+    where = sw.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, help="local worker processes (default: one per "
+                       "core)")
+    where.add_argument("--scheduler", help="a running Dask scheduler, tcp://HOST:PORT")
+    sw.add_argument("--quiet", action="store_true", help="no progress bar")
+    sw.add_argument("--no-plot", action="store_true", help="no figures in report.md")
+    sw.set_defaults(func=_cmd_sweep)
 
     s = sub.add_parser("simulate", help="run the plain-Python closed loop from a scenario")
     s.add_argument("--scenario", default="scenarios/plain/default.yaml")

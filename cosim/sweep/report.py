@@ -1,0 +1,142 @@
+"""A sweep's ``report.md``: what ran, what failed and why, and each metric against one axis.
+
+The sweep file's ``report: {x, group, metrics}`` picks the axes; by default x is the first grid
+axis with numeric values, the groups are the first other axis with several values, and every
+numeric metric is shown. Each figure has the median over the remaining axes (seeds, start
+ranges) as a line and every run as a dot, so the spread over seeds is visible too.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+MAX_DEFAULT_METRICS = 8
+
+
+def _number(v) -> float | None:
+    if isinstance(v, bool) or v is None:
+        return None
+    if isinstance(v, int | float) and math.isfinite(v):
+        return float(v)
+    return None
+
+
+def _numeric(values) -> bool:
+    values = list(values)
+    return bool(values) and all(_number(v) is not None for v in values)
+
+
+def choose_axes(result) -> tuple[str | None, str | None, list[str]]:
+    sweep = result.sweep
+    spec = sweep.report
+    plans = sweep.runs
+    distinct = {a: list(dict.fromkeys(str(p.axes.get(a)) for p in plans)) for a in sweep.axes}
+    x = spec.get("x") or next((a for a in sweep.axes if a != "seed" and len(distinct[a]) > 1
+                               and _numeric(p.axes.get(a) for p in plans)), None)
+    group = spec.get("group") or next(
+        (a for a in sweep.axes if a not in (x, "seed") and 1 < len(distinct[a]) <= 8
+         and not _numeric(p.axes.get(a) for p in plans)), None)
+    metrics = spec.get("metrics")
+    if metrics is None:
+        names = sorted({k for o in result.outcomes.values() for k, v in o["metrics"].items()
+                        if _number(v) is not None})
+        metrics = names[:MAX_DEFAULT_METRICS]
+    return x, group, list(metrics)
+
+
+def _series(result, x: str, group: str | None, metric: str):
+    plans = {p.run_id: p for p in result.sweep.runs}
+    data: dict[str, dict[float, list[float]]] = defaultdict(lambda: defaultdict(list))
+    missing = 0
+    for run_id, o in result.outcomes.items():
+        if o["status"] != "completed":
+            continue
+        value = _number(o["metrics"].get(metric))
+        xv = _number(plans[run_id].axes.get(x))
+        if value is None or xv is None:
+            missing += 1
+            continue
+        g = str(plans[run_id].axes.get(group)) if group else "all"
+        data[g][xv].append(value)
+    return data, missing
+
+
+def _plot(data, x: str, metric: str, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for i, (g, by_x) in enumerate(sorted(data.items())):
+        xs = sorted(by_x)
+        colour = f"C{i}"
+        jitter = (i - (len(data) - 1) / 2) * 0.01 * (max(xs) - min(xs) or 1)
+        for xv in xs:
+            ax.plot([xv + jitter] * len(by_x[xv]), by_x[xv], ".", color=colour, alpha=0.35)
+        ax.plot(xs, [np.median(by_x[xv]) for xv in xs], "-o", color=colour, label=g)
+    ax.set_xlabel(x)
+    ax.set_ylabel(metric)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def _table(data, metric: str) -> list[str]:
+    xs = sorted({xv for by_x in data.values() for xv in by_x})
+    lines = [f"| {metric} | " + " | ".join(f"{xv:g}" for xv in xs) + " |",
+             "|---|" + "---|" * len(xs)]
+    for g, by_x in sorted(data.items()):
+        cells = []
+        for xv in xs:
+            v = by_x.get(xv)
+            cells.append(f"{np.median(v):.3g} ({min(v):.3g} to {max(v):.3g})" if v else "-")
+        lines.append(f"| {g} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def write_report(result, plot: bool = True) -> Path:
+    sweep = result.sweep
+    total = len(result.outcomes)
+    done, failed = result.count("completed"), total - result.count("completed")
+    lines = [f"# Sweep {sweep.path.name}", ""]
+    if sweep.description:
+        lines += [sweep.description, ""]
+    rate = f", {result.ran / result.wall_time_s:.2f} runs/s" if result.ran else ""
+    lines += [f"Base scenario: `{sweep.base}`. Axes: {', '.join(sweep.axes)}.", "",
+              f"{total} runs: {done} completed, {failed} failed. This invocation ran "
+              f"{result.ran} of them on {result.workers} workers in {result.wall_time_s:.1f} s"
+              f"{rate}; {len(result.skipped)} were complete already.", "",
+              "Every run is in `runs/<run_id>/` (results.csv, summary.json); one row per run "
+              "is in `summary.csv`.", ""]
+    failures = [(r, o) for r, o in result.outcomes.items() if o["status"] != "completed"]
+    if failures:
+        lines += ["## Failed runs", "", "| run | status | reason |", "|---|---|---|"]
+        for run_id, o in failures:
+            reason = str((o.get("failure") or {}).get("reason", "")).replace("|", "/")
+            lines.append(f"| {run_id} | {o['status']} | {reason} |")
+        lines.append("")
+    x, group, metrics = choose_axes(result)
+    if x is None:
+        lines += ["No numeric axis to plot against; see summary.csv.", ""]
+    for metric in metrics if x else []:
+        data, missing = _series(result, x, group, metric)
+        if not data:
+            continue
+        lines += [f"## {metric} against {x}" + (f", per {group}" if group else ""), ""]
+        lines += ["Median (min to max) over the other axes:", ""] + _table(data, metric) + [""]
+        if missing:
+            lines += [f"{missing} completed runs have no value (for example, never settled).", ""]
+        if plot:
+            name = f"{metric}_vs_{x}.png".replace("/", "-")
+            _plot(data, x, metric, result.out / name)
+            lines += [f"![{metric}]({name})", ""]
+    path = result.out / "report.md"
+    path.write_text("\n".join(lines))
+    return path

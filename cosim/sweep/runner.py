@@ -1,0 +1,237 @@
+"""``lidar-esc sweep``: run a sweep's runs on a Dask cluster, resumably, and summarize them.
+
+By default it starts a ``LocalCluster`` of worker processes (one per core, one thread each);
+``scheduler`` connects to a running ``dask scheduler`` and its workers instead. Dask does the
+scheduling; this module only submits runs, records how each ended, and writes the summary.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import json
+import logging
+import os
+import shutil
+import sys
+import time
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from cosim.errors import ConfigError
+from cosim.sweep.spec import RunPlan, Sweep, load_sweep
+from cosim.sweep.worker import run_plan
+
+#: a run whose worker died this many times is recorded as failed instead of retried again
+ALLOWED_WORKER_DEATHS = 1
+
+
+@dataclass
+class SweepResult:
+    sweep: Sweep
+    out: Path
+    outcomes: dict[str, dict]  # run_id -> outcome (status, failure, metrics, ...)
+    ran: int  # runs executed by this invocation (the others were complete already)
+    wall_time_s: float
+    workers: int
+    skipped: list[str] = field(default_factory=list)
+
+    def count(self, status: str) -> int:
+        return sum(o["status"] == status for o in self.outcomes.values())
+
+
+class SweepProgress:
+    """Runs done, failed and remaining, and the estimated time left, on one terminal line."""
+
+    def __init__(self, total: int, stream=None) -> None:
+        self.total, self.done, self.failed = total, 0, 0
+        self.stream = stream or sys.stderr
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.start = time.perf_counter()
+        self._last_tenth = -1
+
+    def update(self, ok: bool) -> None:
+        self.done += ok
+        self.failed += not ok
+        finished = self.done + self.failed
+        elapsed = time.perf_counter() - self.start
+        left = self.total - finished
+        eta = elapsed / finished * left if finished else float("nan")
+        width = 30
+        filled = round(width * finished / self.total) if self.total else width
+        line = (f"[{'#' * filled}{'.' * (width - filled)}] {finished}/{self.total} "
+                f"done {self.done} failed {self.failed} left {left} ETA {_clock(eta)}")
+        if self.tty:
+            self.stream.write("\r" + line + ("\n" if not left else ""))
+            self.stream.flush()
+        elif (tenth := 10 * finished // max(self.total, 1)) != self._last_tenth or not left:
+            self._last_tenth = tenth
+            print(line, file=self.stream, flush=True)
+
+
+def _clock(seconds: float) -> str:
+    if seconds != seconds:  # nan
+        return "--"
+    m, s = divmod(int(round(seconds)), 60)
+    return f"{m}m{s:02d}s"
+
+
+def _read_summary(directory: Path) -> dict | None:
+    try:
+        return json.loads((directory / "summary.json").read_text())
+    except (FileNotFoundError, json.JSONDecodeError):
+        return None
+
+
+def _outcome_from_summary(run_id: str, summary: dict) -> dict:
+    return {"run_id": run_id, "status": summary.get("status", "failed"),
+            "failure": summary.get("failure"), "wall_time_s": summary.get("wall_time_s"),
+            "metrics": summary.get("metrics") or {}}
+
+
+@contextlib.contextmanager
+def _client(workers: int | None, scheduler: str | None):
+    import dask
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout="5s")
+        except OSError as exc:
+            raise ConfigError(f"--scheduler {scheduler}: cannot connect ({exc}); start one "
+                              "with `dask scheduler` and `dask worker ADDRESS --nthreads 1`") \
+                from None
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    n = workers or os.cpu_count() or 1
+    with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_WORKER_DEATHS,
+                          "logging.distributed": "error"}):
+        with warnings.catch_warnings():  # its health endpoint moves on if 8787 is taken
+            warnings.filterwarnings("ignore", message="Port .* is already in use")
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, silence_logs=logging.ERROR)
+        client = Client(cluster)
+        try:
+            yield client
+        finally:
+            client.close()
+            cluster.close()
+
+
+def _worker_count(client) -> int:
+    return sum(w.get("nthreads", 1) for w in client.scheduler_info()["workers"].values())
+
+
+def _lost(plan: RunPlan, exc: BaseException) -> dict:
+    """The outcome of a run whose task never returned (its worker crashed, for one)."""
+    from distributed.scheduler import KilledWorker
+
+    if isinstance(exc, KilledWorker):
+        reason = (f"its worker process died while running it ({ALLOWED_WORKER_DEATHS + 1} "
+                  "attempts): a crash inside an FMU or the interpreter")
+    else:
+        reason = f"{type(exc).__name__}: {str(exc).strip().splitlines()[0] if str(exc) else ''}"
+    return {"run_id": plan.run_id, "status": "failed", "failure": {"reason": reason},
+            "wall_time_s": None, "metrics": {}}
+
+
+def _record_failure(directory: Path, plan: RunPlan, outcome: dict) -> None:
+    """A failed run that left no summary gets one, so resuming knows to retry it."""
+    if _read_summary(directory) is None:
+        directory.mkdir(parents=True, exist_ok=True)
+        doc = {"status": "failed", "failure": outcome["failure"], "sweep_run": plan.run_id,
+               "axes": plan.axes, "parameters": plan.parameters, "seed": plan.seed,
+               "metrics": {}}
+        (directory / "summary.json").write_text(json.dumps(doc, indent=2, default=str) + "\n")
+
+
+def run_sweep(path: str | Path, out: str | Path, workers: int | None = None,
+              scheduler: str | None = None, progress: bool = True,
+              plot: bool = True) -> SweepResult:
+    """Run every run of the sweep that is not complete in ``out`` yet, then summarize all.
+
+    Runs write results.csv and summary.json but no per-run plot (thousands of PNGs would cost
+    more than the runs); ``plot`` is about the report's figures.
+    """
+    from distributed import as_completed
+
+    sweep = load_sweep(path)
+    out = Path(out)
+    runs_dir = out / "runs"
+    outcomes: dict[str, dict] = {}
+    todo = []
+    for plan in sweep.runs:
+        summary = _read_summary(runs_dir / plan.run_id)
+        if summary and summary.get("status") == "completed":
+            outcomes[plan.run_id] = _outcome_from_summary(plan.run_id, summary)
+        else:
+            todo.append(plan)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "sweep.json").write_text(json.dumps(
+        {"sweep": str(sweep.path.resolve()), "base": str(sweep.base), "axes": sweep.axes,
+         "runs": [{"run_id": p.run_id, "axes": p.axes, "parameters": p.parameters,
+                   "seed": p.seed} for p in sweep.runs]}, indent=1, default=str) + "\n")
+    for plan in todo:  # a retried run starts from an empty directory
+        shutil.rmtree(runs_dir / plan.run_id, ignore_errors=True)
+    start = time.perf_counter()
+    n_workers = 0
+    if todo:
+        bar = SweepProgress(len(todo)) if progress else None
+        with _client(workers, scheduler) as client:
+            n_workers = _worker_count(client)
+            by_key = {}
+            futures = []
+            for plan in todo:
+                fut = client.submit(run_plan, plan, str(sweep.base), sweep.stop_time, str(out),
+                                    key=f"run-{plan.run_id}", pure=False)
+                by_key[fut.key] = plan
+                futures.append(fut)
+            for fut in as_completed(futures):
+                plan = by_key[fut.key]
+                try:
+                    outcome = fut.result()
+                except Exception as exc:  # noqa: BLE001 - a lost run is recorded, not raised
+                    outcome = _lost(plan, exc)
+                if outcome["status"] != "completed":
+                    _record_failure(runs_dir / plan.run_id, plan, outcome)
+                outcomes[plan.run_id] = outcome
+                if bar:
+                    bar.update(outcome["status"] == "completed")
+    ran = {p.run_id for p in todo}
+    result = SweepResult(sweep, out, {p.run_id: outcomes[p.run_id] for p in sweep.runs},
+                         len(todo), time.perf_counter() - start, n_workers,
+                         [p.run_id for p in sweep.runs if p.run_id not in ran])
+    write_summary_csv(result)
+    from cosim.sweep.report import write_report
+
+    write_report(result, plot=plot)
+    return result
+
+
+def _cell(value) -> object:
+    if value is None:
+        return ""
+    if isinstance(value, dict | list):
+        return json.dumps(value, default=str)
+    return value
+
+
+def write_summary_csv(result: SweepResult) -> Path:
+    """One row per run: its id, status, the axis values and every metric."""
+    metrics = sorted({k for o in result.outcomes.values() for k in o["metrics"]})
+    path = result.out / "summary.csv"
+    plans = {p.run_id: p for p in result.sweep.runs}
+    with path.open("w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(["run_id", "status", "failure", "wall_time_s", *result.sweep.axes, *metrics])
+        for run_id, o in result.outcomes.items():
+            reason = (o.get("failure") or {}).get("reason", "") if o["status"] != "completed" \
+                else ""
+            w.writerow([run_id, o["status"], reason, _cell(o.get("wall_time_s")),
+                        *[_cell(plans[run_id].axes.get(a)) for a in result.sweep.axes],
+                        *[_cell(o["metrics"].get(m)) for m in metrics]])
+    return path

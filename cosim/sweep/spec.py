@@ -1,0 +1,266 @@
+"""Sweep files: a base scenario and the axes to vary.
+
+::
+
+    description: robustness of the three methods
+    base: ../experiment1/model-guided_wooden_door_od0.yaml   # relative to this file
+    stop_time: 300                 # optional: overrides the base scenario's
+    grid:                          # every combination of the listed values
+      sensor.od: [0, 0.6, 1.3]     # an axis named by the variable it sets
+      method:                      # a named axis: each value sets several variables
+        model-guided: {esc.method: thesis-deployed, pid.controller: thesis-deployed}
+        improved: {esc.method: improved, pid.controller: pid}
+      seed: [1, 2, 3]              # the run's seed
+    random:                        # drawn reproducibly for every grid point
+      seed: 2026
+      samples: 1                   # draws per grid point
+      per: [seed]                  # optional: draw once per value of these grid axes, so
+                                   # every other combination gets the same draw
+      axes:
+        carrier.x0: {uniform: [6.0, 9.0]}   # also loguniform, normal [mean, sd], integers
+                                            # [low, high), choice [values]
+    report: {x: sensor.od, group: method, metrics: [settling_time_s, final_mean_cost]}
+
+Each run's identity is its values: ``run_id`` is a readable slug plus a hash of the values, so
+re-running an edited sweep reuses exactly the runs whose values did not change.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from cosim.errors import ConfigError, suggest
+from cosim.scenario import Scenario, _assignments, load_scenario
+from cosim.system import check_keys, load_yaml
+
+KEYS = {"description", "base", "stop_time", "grid", "random", "report"}
+RANDOM_KEYS = {"seed", "samples", "per", "axes"}
+REPORT_KEYS = {"x", "group", "metrics"}
+DISTRIBUTIONS = {"uniform", "loguniform", "normal", "integers", "choice"}
+
+
+@dataclass(frozen=True)
+class RunPlan:
+    """One run of a sweep: its axis values and the parameters and seed they set."""
+
+    run_id: str
+    axes: dict[str, object]  # axis name -> value (the label for a named axis)
+    parameters: dict[str, object]  # 'instance.variable' -> value
+    seed: int | None
+
+
+@dataclass
+class Sweep:
+    path: Path
+    base: Path
+    stop_time: float | None
+    axes: list[str]
+    runs: list[RunPlan]
+    report: dict = field(default_factory=dict)
+    description: str = ""
+
+
+def _is_variable(name: str) -> bool:
+    return "." in name
+
+
+def _grid_axis(name: str, values, where: str) -> list[tuple[object, dict, int | None]]:
+    """(label, parameters, seed) for every value of one grid axis."""
+    if name == "seed":
+        if not isinstance(values, list) or not values or not all(
+                isinstance(v, int) and not isinstance(v, bool) for v in values):
+            raise ConfigError(f"{where}: grid.seed must be a list of integers, got {values!r}")
+        return [(v, {}, v) for v in values]
+    if isinstance(values, dict):  # a named axis: label -> {variable: value}
+        out = []
+        for label, sets in values.items():
+            if not isinstance(sets, dict) or not sets or not all(map(_is_variable, sets)):
+                raise ConfigError(f"{where}: grid.{name}.{label} must map 'instance.variable' "
+                                  f"to a value, got {sets!r}")
+            out.append((label, dict(sets), None))
+        return out
+    if not _is_variable(name):
+        raise ConfigError(f"{where}: grid.{name}: an axis is 'seed', 'instance.variable' with a "
+                          "list of values, or a name mapping labels to {instance.variable: "
+                          "value}")
+    if not isinstance(values, list) or not values:
+        raise ConfigError(f"{where}: grid.{name} must be a non-empty list of values, got "
+                          f"{values!r}")
+    return [(v, {name: v}, None) for v in values]
+
+
+def _check_distribution(name: str, spec, where: str) -> tuple[str, list]:
+    w = f"{where}: random.axes.{name}"
+    if not isinstance(spec, dict) or len(spec) != 1:
+        raise ConfigError(f"{w} must be one of {{{', '.join(sorted(DISTRIBUTIONS))}}}: [...], "
+                          f"got {spec!r}")
+    (kind, args), = spec.items()
+    if kind not in DISTRIBUTIONS:
+        raise ConfigError(f"{w}: unknown distribution {kind!r}" + suggest(kind, DISTRIBUTIONS))
+    if not isinstance(args, list) or not args:
+        raise ConfigError(f"{w}.{kind} must be a list, got {args!r}")
+    if kind != "choice":
+        if len(args) != 2 or not all(isinstance(a, int | float) and not isinstance(a, bool)
+                                     for a in args):
+            raise ConfigError(f"{w}.{kind} must be two numbers, got {args!r}")
+        lo, hi = args
+        if kind in ("uniform", "integers", "loguniform") and not lo < hi:
+            raise ConfigError(f"{w}.{kind}: the low bound must be below the high one, got "
+                              f"{args!r}")
+        if kind == "loguniform" and lo <= 0:
+            raise ConfigError(f"{w}.loguniform: bounds must be positive, got {args!r}")
+        if kind == "normal" and hi < 0:
+            raise ConfigError(f"{w}.normal: the standard deviation must be >= 0, got {hi!r}")
+    if name == "seed" and kind not in ("integers", "choice"):
+        raise ConfigError(f"{w}: a seed is drawn with integers: [low, high) or choice")
+    if not (name == "seed" or _is_variable(name)):
+        raise ConfigError(f"{w}: a random axis is 'seed' or 'instance.variable'")
+    return kind, args
+
+
+def _draw(rng: np.random.Generator, kind: str, args: list):
+    if kind == "uniform":
+        return float(rng.uniform(*args))
+    if kind == "loguniform":
+        return float(np.exp(rng.uniform(np.log(args[0]), np.log(args[1]))))
+    if kind == "normal":
+        return float(rng.normal(*args))
+    if kind == "integers":
+        return int(rng.integers(int(args[0]), int(args[1])))
+    value = args[int(rng.integers(len(args)))]
+    return value.item() if hasattr(value, "item") else value
+
+
+def _slug(value) -> str:
+    text = f"{value:.6g}" if isinstance(value, float) else str(value)
+    return re.sub(r"[^A-Za-z0-9.+-]+", "-", text).strip("-") or "x"
+
+
+def run_id(axes: dict, parameters: dict, seed: int | None) -> str:
+    digest = hashlib.sha1(json.dumps([parameters, seed], sort_keys=True, default=str)
+                          .encode()).hexdigest()[:8]
+    slug = "_".join(_slug(v) for v in axes.values())[:80]
+    return f"{slug}-{digest}" if slug else digest
+
+
+def _random_plan(doc, where: str, grid_names: list[str]):
+    if doc is None:
+        return None
+    if not isinstance(doc, dict):
+        raise ConfigError(f"{where}: 'random' must be a mapping with seed, samples, per, axes")
+    check_keys(doc, RANDOM_KEYS, f"{where}: random")
+    seed = doc.get("seed", 0)
+    samples = doc.get("samples", 1)
+    for key, value in (("seed", seed), ("samples", samples)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise ConfigError(f"{where}: random.{key} must be a non-negative integer, got "
+                              f"{value!r}")
+    if samples < 1:
+        raise ConfigError(f"{where}: random.samples must be at least 1")
+    per = doc.get("per", grid_names)
+    per = [per] if isinstance(per, str) else per
+    for name in per:
+        if name not in grid_names:
+            raise ConfigError(f"{where}: random.per names {name!r}, which is not a grid axis"
+                              + suggest(name, grid_names, "grid axes"))
+    axes = doc.get("axes") or {}
+    if not isinstance(axes, dict) or not axes:
+        raise ConfigError(f"{where}: random.axes must map axis names to distributions")
+    dists = {name: _check_distribution(name, spec, where) for name, spec in axes.items()}
+    for name in dists:
+        if name in grid_names:
+            raise ConfigError(f"{where}: random.axes.{name} is also a grid axis; vary it in one "
+                              "place")
+    return seed, samples, per, dists
+
+
+def _expand(doc: dict, where: str) -> tuple[list[str], list[RunPlan]]:
+    grid = doc.get("grid") or {}
+    if not isinstance(grid, dict):
+        raise ConfigError(f"{where}: 'grid' must map axis names to values")
+    names = list(grid)
+    options = [_grid_axis(n, grid[n], where) for n in names]
+    random = _random_plan(doc.get("random"), where, names)
+    if not options and random is None:
+        raise ConfigError(f"{where}: a sweep needs a 'grid' or 'random' section")
+    axes_names = names + (list(random[3]) if random else [])
+    runs, seen = [], set()
+    for choice in itertools.product(*[range(len(o)) for o in options]):
+        axes, params, seed = {}, {}, None
+        for name, opts, i in zip(names, options, choice, strict=True):
+            label, sets, s = opts[i]
+            axes[name] = label
+            params.update(sets)
+            seed = s if s is not None else seed
+        draws = [()]
+        if random:
+            rseed, samples, per, dists = random
+            key = [choice[names.index(n)] for n in per]
+            draws = []
+            for j in range(samples):
+                rng = np.random.default_rng([rseed, *key, j])
+                draws.append(tuple((n, _draw(rng, *d)) for n, d in dists.items()))
+        for drawn in draws:
+            a, p, s = dict(axes), dict(params), seed
+            for name, value in drawn:
+                a[name] = value
+                if name == "seed":
+                    s = value
+                else:
+                    p[name] = value
+            rid = run_id(a, p, s)
+            if rid in seen:
+                raise ConfigError(f"{where}: two runs have the same values {a}; remove the "
+                                  "duplicate axis value")
+            seen.add(rid)
+            runs.append(RunPlan(rid, a, p, s))
+    return axes_names, runs
+
+
+def _check_values(runs: list[RunPlan], base: Scenario, where: str) -> None:
+    """Every (variable, value) pair the sweep sets must be settable on the base system."""
+    checked = set()
+    for plan in runs:
+        for ref, value in plan.parameters.items():
+            if (ref, repr(value)) in checked:
+                continue
+            _assignments({ref: value}, f"{where}: {ref}", base.system, initial=True)
+            checked.add((ref, repr(value)))
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    """Read and check a sweep file, and expand it into its runs (nothing runs yet)."""
+    path = Path(path)
+    doc = load_yaml(path)
+    where = str(path)
+    check_keys(doc, KEYS, where)
+    if not isinstance(doc.get("base"), str):
+        raise ConfigError(f"{where}: 'base' (the base scenario file) is required")
+    base_path = (path.parent / doc["base"]).resolve()
+    if not base_path.exists():
+        raise ConfigError(f"{where}: base: {doc['base']} does not exist (relative to the sweep "
+                          "file)")
+    stop = doc.get("stop_time")
+    if stop is not None and (isinstance(stop, bool) or not isinstance(stop, int | float)
+                             or stop <= 0):
+        raise ConfigError(f"{where}: 'stop_time' must be a positive number, got {stop!r}")
+    base = load_scenario(base_path, stop_time=stop)
+    axes, runs = _expand(doc, where)
+    _check_values(runs, base, where)
+    report = doc.get("report") or {}
+    if not isinstance(report, dict):
+        raise ConfigError(f"{where}: 'report' must be a mapping with x, group, metrics")
+    check_keys(report, REPORT_KEYS, f"{where}: report")
+    for key in ("x", "group"):
+        if key in report and report[key] not in axes:
+            raise ConfigError(f"{where}: report.{key} names {report[key]!r}, which is not an "
+                              "axis" + suggest(str(report[key]), axes, "axes"))
+    return Sweep(path, base_path, None if stop is None else float(stop), axes, runs, report,
+                 str(doc.get("description", "")))

@@ -1,0 +1,69 @@
+"""What a sweep worker does for one run. It runs inside a Dask worker process.
+
+Each worker thread keeps one ``InstancePool``, so the five FMUs are extracted and instantiated
+once per worker and fmi2Reset between its runs, and one parsed copy of the base scenario.
+Workers read the FMUs and write the run directories through the file system, so a remote
+cluster needs the repository and the output directory at the same paths (a shared file system).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import threading
+import traceback
+from pathlib import Path
+
+from cosim.instances import InstancePool
+from cosim.run import run_loaded
+from cosim.scenario import Scenario, _assignments, load_scenario
+from cosim.sweep.spec import RunPlan
+
+_LOCAL = threading.local()
+
+
+def _pool() -> InstancePool:
+    if getattr(_LOCAL, "pool", None) is None:
+        _LOCAL.pool = InstancePool()
+    return _LOCAL.pool
+
+
+def _base(path: str, stop_time: float | None) -> Scenario:
+    cache = getattr(_LOCAL, "scenarios", None)
+    if cache is None:
+        cache = _LOCAL.scenarios = {}
+    key = (path, os.stat(path).st_mtime_ns, stop_time)
+    if key not in cache:
+        cache[key] = load_scenario(path, stop_time=stop_time)
+    return cache[key]
+
+
+def scenario_for(plan: RunPlan, base: Scenario) -> Scenario:
+    """The base scenario with the run's parameters and seed."""
+    params = dict(base.parameters)
+    params.update(_assignments(plan.parameters, f"run {plan.run_id}", base.system, True))
+    seed = base.seed if plan.seed is None else plan.seed
+    return dataclasses.replace(base, parameters=params, seed=seed)
+
+
+def run_plan(plan: RunPlan, base_path: str, stop_time: float | None, out_root: str,
+             plot: bool = False) -> dict:
+    """Run one plan into ``out_root/runs/<run_id>``; returns its outcome (never raises)."""
+    out = Path(out_root) / "runs" / plan.run_id
+    outcome = {"run_id": plan.run_id, "status": "failed", "failure": None, "wall_time_s": None,
+               "metrics": {}, "worker_pid": os.getpid()}
+    try:
+        scenario = scenario_for(plan, _base(base_path, stop_time))
+        invocation = {"scenario": base_path, "sweep_run": plan.run_id,
+                      "parameters": plan.parameters, "seed": plan.seed, "stop_time": stop_time,
+                      "algorithm": "gauss-seidel", "plot": plot}
+        summary = run_loaded(scenario, out, invocation, progress=False, instances=_pool())
+    except Exception as exc:  # noqa: BLE001 - one bad run is recorded and the sweep goes on
+        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        outcome["failure"] = {"reason": f"{type(exc).__name__}: {reason}",
+                              "traceback": traceback.format_exc(limit=5)}
+        return outcome
+    outcome.update(status=summary["status"], failure=summary["failure"],
+                   wall_time_s=summary["wall_time_s"], metrics=summary["metrics"],
+                   instances_created=_pool().instantiated)
+    return outcome
