@@ -166,6 +166,7 @@ class ValueBlock:
         self._handle = fmu.component
         self._get = {t: fmu._functions[f"fmi2Get{t}"] for t, *_ in self.groups}
         self._set = {t: fmu._functions[f"fmi2Set{t}"] for t, *_ in self.groups}
+        self.forget()
 
     def get_into(self, store: list, base: int) -> None:
         """store[base : base + size] = the current values, in ``names`` order."""
@@ -179,13 +180,26 @@ class ValueBlock:
                 raise FMICallException(function=f"fmi2Get{typ}", status=status)
             store[base + a: base + b] = buf
 
+    def forget(self) -> None:
+        """Forget what was set last (after anything else set these variables)."""
+        self._last = [None] * len(self.groups)
+
     def set_values(self, values) -> None:
-        """Set the variables to ``values`` (a sequence in ``names`` order)."""
-        for typ, vrs, buf, a, b in self.groups:
-            if buf is None:
-                self.comp.fmu.setString(list(vrs), list(values[a:b]))
+        """Set the variables to ``values`` (a sequence in ``names`` order).
+
+        A type group whose values equal the ones this block set last is skipped: an FMU keeps
+        an input's value until it is set again (FMI 2.0), and the discrete inputs (EI, mode,
+        valid) rarely change, so this saves most of their calls.
+        """
+        for i, (typ, vrs, buf, a, b) in enumerate(self.groups):
+            group = values[a:b]
+            if group == self._last[i]:
                 continue
-            buf[:] = values[a:b]
+            self._last[i] = group
+            if buf is None:
+                self.comp.fmu.setString(list(vrs), list(group))
+                continue
+            buf[:] = group
             status = self._set[typ](self._handle, vrs, b - a, buf)
             if status > 1:
                 raise FMICallException(function=f"fmi2Set{typ}", status=status)

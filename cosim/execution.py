@@ -263,6 +263,7 @@ class Execution:
             by_comp.setdefault(comp, {})[var] = value
         for comp, values in by_comp.items():
             self._guard(comp, t, lambda c=comp, v=values: comps[c].set(v))
+        self._wiring.forget_inputs()
 
     def _record(self, t: float) -> None:
         row = [t, *self._wiring.record(self._wiring.store)]

@@ -62,6 +62,11 @@ class Wiring:
         for block, _ in self.writers.values():
             block.bind()
 
+    def forget_inputs(self) -> None:
+        """After an event set variables directly, set every input again at the next step."""
+        for block, _ in self.writers.values():
+            block.forget()
+
     def set_inputs(self, name: str, source: list) -> None:
         block, pick = self.writers[name]
         if block.size:
