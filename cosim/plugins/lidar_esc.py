@@ -5,7 +5,7 @@ It expects the instance names of ``scenarios/systems/loop.yaml`` (sensor, ei, es
 
 from __future__ import annotations
 
-import contextlib
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +38,15 @@ def _od_timeline(scenario, t: np.ndarray) -> np.ndarray:
     return od
 
 
+@functools.lru_cache(maxsize=256)
+def _true_optimum(sensor: tuple, cost: str):
+    """Cached: a sweep scores many runs in the same environment, and the search takes 0.4 s."""
+    try:
+        return true_optimum(environment(**dict(sensor)), cost_preset(cost))
+    except ValueError:  # an environment where nothing ever returns
+        return None
+
+
 def metrics(cols: dict[str, np.ndarray], scenario) -> dict:
     t = cols["time"]
     sensor = {k: _value(scenario, "sensor", k, d) for k, d in SENSOR_DEFAULTS.items()}
@@ -46,8 +55,7 @@ def metrics(cols: dict[str, np.ndarray], scenario) -> dict:
     segment_start = max(changes) if changes else float(t[0])
     opt = None
     if not sensor["layout"]:  # one target: the optimum is defined; a corridor has none
-        with contextlib.suppress(ValueError):  # an environment where nothing ever returns
-            opt = true_optimum(environment(**sensor), cost_preset(cost))
+        opt = _true_optimum(tuple(sorted(sensor.items())), cost)
     # Every method is scored with the same per-scan cost of its features; esc.J is what the
     # ESC itself saw (a median of 3 for the deployed preset, which biases it low).
     I, PN, FOV = cols["sensor.I"], cols["sensor.PN"], cols["sensor.FOV"]

@@ -243,13 +243,28 @@ def discussion() -> str:
 - **Table 5.4 is inconsistent with Eq. 5.1.** The thesis text's cost (0.05 (I - 300)^2 ...)
   pins OD 0.6 and 0.8 at R_max; the robot's code (0.005 (I - 400)^2 ...) gives Table 5.4. We
   run the deployed cost throughout.
-- **Where it does not.** The simulated ESC-only baseline is not the thesis's: at short range the
-  deployed cost is in the thousands, so the deployed gain (0.01 J a sin) makes steps of metres
-  and ESC-only gets near the optimum from far away quickly, then stalls once the dither has
-  decayed to a_min = 0.01 m (its averaged rate k a^2 J''/2 falls 400-fold). Whether a run
-  "settles" under the 10 %-of-final-state definition then says little about optimality; the
-  time-to-optimum table is the stricter comparison. The thesis's robot also had real
-  disturbances (other light, vibration, reflections) that the sensor model does not.
+- **Where it does not: the settling-time ratio (Table 5.5).** In simulation the deployed ESC
+  hardly moves once the cost is below J_stab = 30. Its dither then decays as 0.2 exp(-0.07 t)
+  to a_min in about 43 s, and the averaged drift of the deployed law (R_hat -= 0.01 J a sin wt
+  every 0.5 s) over that time is at most 0.01 |dJ/dR| times the integral of a^2 dt, about
+  0.003 |dJ/dR| m: some 8 cm at OD 0.6 and 3 m. From a start where J < 30, both methods stay
+  where they were put (model-guided within delta_0 = 0.4 m of its table value, esc-only at its
+  start), and the 10 %-of-final-state settling time is 0 s for both. From a start where J is
+  large, the deployed steps, which are proportional to J itself (hundreds at short range),
+  carry esc-only across the range in seconds. Neither is the thesis's slow, steady ESC-only
+  (35 to 175 s), so the ratio check fails.
+- **Why the robot differed.** Its Experiment I intensities at the final ranges (Table 5.7,
+  with the ranges implied by Tables 5.8 and 5.9) are 0 %, 9 %, 10 % and 18 % above Table 5.1
+  at OD 0, 0.6, 1.3 and 1.9. Its final mean costs (Table 5.6) exceed the cost of the mean
+  features by amounts that imply a per-scan intensity scatter of about 6 to 30 counts. Both
+  keep J near or above J_stab, so the robot's dither did not freeze and its ESC kept moving
+  (model-guided ended near 4.3 m at OD 0.6, 1 m beyond its table value). We tried both effects
+  in the plain loop, as a per-OD gain from those tables and as 3 % common-mode intensity
+  noise. With the same start ranges, neither gives the thesis's ratios, so neither is in the
+  model. Matching Table 5.5 would need the robot's start positions and cost noise, which the
+  thesis does not record. The time-to-optimum table is the stricter comparison. The thesis's
+  robot also had real disturbances (other light, vibration, reflections) that the sensor model
+  does not.
 - **Beyond the thesis.** `improved` reads each scan's (R, I) against the off-line model for a
   continuous OD estimate (thesis Eq. 2.6), starts the ESC from that OD's off-line optimum, and
   uses a significance-gated Newton ESC on the measured range, so it reaches the true optimum in
