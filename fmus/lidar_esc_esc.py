@@ -16,7 +16,8 @@ class ModelGuidedESC(LidarEscSlave):
         d("valid", False, "input")
         d("EI", 0, "input")
         d("method", "thesis-deployed", "parameter",
-          description="thesis-deployed | improved | esc-only (a change re-initializes)")
+          description="thesis-deployed | improved | esc-only | classic-esc (a change "
+                      "re-initializes)")
         d("cost", "deployed", "parameter", description="deployed | eq5.1")
         d("delta0", 0.4, "parameter", description="look-up -> ESC switch error (m)")
         d("delta1", 1.5, "parameter", description="ESC -> look-up fallback error (m)")

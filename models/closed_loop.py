@@ -23,6 +23,7 @@ from models.sensor import LidarSensor
 from models.speed_controller import CarrierCommand
 
 DEFAULT_CONTROLLER = {"thesis-deployed": "thesis-deployed", "esc-only": "thesis-deployed",
+                      "classic-esc": "thesis-deployed",
                       "improved": "pid"}
 
 

@@ -13,6 +13,7 @@ from collections import deque
 from dataclasses import dataclass, field, replace
 
 from models.cost import Cost, cost_preset
+from models.dither import DitherParams
 from models.esc import NewtonESC, NewtonESCParams, PerturbationESC, PerturbationESCParams
 from models.features import ScanFeatures
 from models.offline import OptimumMap, optimum_map
@@ -38,6 +39,12 @@ class ModelGuidedParams:
 ESC_PRESETS: dict[str, ModelGuidedParams] = {
     "thesis-deployed": ModelGuidedParams(),
     "esc-only": ModelGuidedParams(supervisor=SupervisorParams(use_lookup=False)),
+    # The thesis text's "traditional perturbation-based ESC" (Sec. 2.4, Fig. 2.7; Sec. 4.2): no
+    # look-up and a constant dither a0 (the decaying, resettable dither is the thesis's own
+    # addition). Same gain, frequency and a0 as deployed.
+    "classic-esc": ModelGuidedParams(
+        esc=PerturbationESCParams(dither=DitherParams(decay_rate=0.0)),
+        supervisor=SupervisorParams(use_lookup=False)),
     # A misclassified scan triplet must not send the carrier to another table entry: the EI
     # change has to persist for 1.5 s.
     "improved": ModelGuidedParams(esc=NewtonESCParams(), cost_median=1, esc_start="table",

@@ -49,3 +49,17 @@ def test_an_od_too_high_to_see_anything_keeps_the_loop_alive():
     assert not res["valid"][after].any()
     assert (res["mode"][after] == 2).all()
     assert all(np.isfinite(v).all() for v in res.values())
+
+
+def test_the_baselines_differ_only_in_the_dither_and_neither_uses_the_look_up():
+    """esc-only (deployed code without look-up): its dither decays once J < J_stab.
+    classic-esc (the thesis text's traditional ESC): the dither stays at a0 = 0.2."""
+    runs = {m: ClosedLoop(LoopConfig(od=0.6, start_range_m=3.0, duration_s=60.0, method=m,
+                                     seed=2)).run() for m in ("esc-only", "classic-esc")}
+    for d in runs.values():
+        assert np.all(d["mode"] != 0)  # never in look-up mode
+    assert np.all(runs["classic-esc"]["a"] == pytest.approx(0.2))
+    assert runs["esc-only"]["a"][-1] < 0.05  # decayed: the cost sat below J_stab = 30
+    # a dither that never freezes keeps moving the carrier: far more travel than esc-only
+    travel = {m: np.abs(np.diff(d["x"])).sum() for m, d in runs.items()}
+    assert travel["classic-esc"] > 3 * travel["esc-only"]

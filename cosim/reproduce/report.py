@@ -10,7 +10,7 @@ import numpy as np
 from cosim.offline_report import offline_table
 from cosim.reproduce import analysis as an
 from cosim.reproduce import figures
-from cosim.reproduce.runs import METHODS, ODS, TARGETS, execute, run_matrix
+from cosim.reproduce.runs import BASELINES, METHODS, ODS, TARGETS, execute, run_matrix
 from models import thesis_tables as tt
 from models.calibration import check_od
 from models.collect import collect, valid_arrays
@@ -124,11 +124,13 @@ def experiment1(specs, root: Path, out: Path, seeds, ods, targets) -> str:
               ("Table 5.9: final mean FOV (m^2)", "final_mean_fov", tt.TABLE_5_9_FOV, "{:.2f}"))
     for title, name, thesis, fmt in tables:
         rows = []
-        for method in METHODS:
+        for method in METHODS + BASELINES:
             row = [method]
             for od in table_ods:
                 row.append(_cell(specs, root, name, method, "wooden_door", od, fmt))
-                ref = thesis.get(method)  # the thesis reports model-guided and esc-only
+                # the thesis reports model-guided and ESC-only; classic-esc is a reading of the
+                # latter, so it sits next to the same numbers
+                ref = thesis.get("esc-only" if method in BASELINES else method)
                 row.append(ref[TABLE_ODS.index(od)] if ref else "-")
             rows.append(row)
         header = ["method"] + [h for od in table_ods for h in (f"OD {od:g}", "thesis")]
@@ -198,17 +200,24 @@ def envchange(specs, root: Path, out: Path) -> tuple[str, dict]:
         "![environment change](fig_envchange.png)"]), times
 
 
+def _settling_check(specs, root, baseline: str, od: float) -> tuple[str, str, bool]:
+    def median(method):  # a run that never settles counts as inf
+        return float(np.median(an.metric(specs, root, "settling_time_s",
+                                         experiment="experiment1", method=method,
+                                         target="wooden_door", od=f"{od:g}")))
+
+    mg, eo = median("model-guided"), median(baseline)
+    # Both settled at once (0 s) means the run never left its start band: no evidence.
+    ratio = eo / mg if mg > 0 else (np.inf if eo > 0 else np.nan)
+    return (f"model-guided settles >= 2x faster than {baseline} at OD {od:g}",
+            f"{eo:.1f} s / {mg:.1f} s = {ratio:.2f}", bool(ratio >= 2))  # nan fails
+
+
 def acceptance(specs, root, ods, targets, env_times) -> tuple[str, bool]:
     checks = []
-    for od in [o for o in TABLE_ODS if o in ods]:
-        mg = np.median(an.metric(specs, root, "settling_time_s", experiment="experiment1",
-                                method="model-guided", target="wooden_door", od=f"{od:g}"))
-        eo = np.median(an.metric(specs, root, "settling_time_s", experiment="experiment1",
-                                method="esc-only", target="wooden_door", od=f"{od:g}"))
-        # Both settled at once (0 s) means the run never left its start band: no evidence.
-        ratio = eo / mg if mg > 0 else (np.inf if eo > 0 else np.nan)
-        checks.append((f"model-guided settles >= 2x faster than esc-only at OD {od:g}",
-                       f"{eo:.1f} s / {mg:.1f} s = {ratio:.2f}", bool(ratio >= 2)))  # nan fails
+    for baseline in ("esc-only",) + BASELINES:
+        for od in [o for o in TABLE_ODS if o in ods]:
+            checks.append(_settling_check(specs, root, baseline, od))
     for target in targets:
         for od in ods:
             tto = np.median(an.metric(specs, root, "time_to_optimum_s", experiment="experiment1",
@@ -265,6 +274,16 @@ def discussion() -> str:
   thesis does not record. The time-to-optimum table is the stricter comparison. The thesis's
   robot also had real disturbances (other light, vibration, reflections) that the sensor model
   does not.
+- **Two readings of the ESC-only baseline.** thesis-facts says the robot's baseline was the
+  deployed loop without the look-up stage (`esc-only` here, with the decaying dither). The
+  thesis text calls the same column "traditional perturbation ESC" and introduces the decaying,
+  resettable dither as its own improvement over it (Secs. 2.4 and 4.2). `classic-esc` is that
+  traditional ESC: no look-up, and a constant dither a0 = 0.2 with the deployed gain and
+  frequency, so it never freezes. It is run on the wooden door at the four table ODs as a
+  second row of Tables 5.5 to 5.9. It behaves as the thesis describes Fig. 5.14: it converges
+  over tens to hundreds of seconds with a large transient fluctuation, and it ends near the
+  model-guided final state. Its settling ratios are in the acceptance table. Neither reading
+  has a free parameter tuned to the thesis's numbers.
 - **Beyond the thesis.** `improved` reads each scan's (R, I) against the off-line model for a
   continuous OD estimate (thesis Eq. 2.6), starts the ESC from that OD's off-line optimum, and
   uses a significance-gated Newton ESC on the measured range, so it reaches the true optimum in

@@ -9,9 +9,15 @@ from pathlib import Path
 
 import numpy as np
 
+from models import thesis_tables as tt
+
 REPO = Path(__file__).resolve().parents[2]
 SCENARIOS = REPO / "scenarios"
 METHODS = ("model-guided", "esc-only", "improved")
+# A second Table 5.5 baseline, run on the wooden door at the table's ODs only: the thesis text's
+# traditional ESC with a constant dither (esc-only is the deployed code without look-up).
+BASELINES = ("classic-esc",)
+TABLE_ODS = tt.TABLE_5_5_ODS
 TARGETS = ("wooden_door", "white_paper")
 ODS = (0.0, 0.2, 0.6, 0.8, 1.3, 1.5, 1.9)
 TARGET_X = 10.0
@@ -48,6 +54,14 @@ def run_matrix(seeds, ods=ODS, targets=TARGETS, corridor: bool = True,
                     specs.append(RunSpec("experiment1", method, target, f"{od:g}", seed,
                                          SCENARIOS / "experiment1" /
                                          f"{method}_{target}_od{od:g}.yaml", (x0,)))
+        if method == METHODS[-1]:
+            for baseline in BASELINES:
+                for od in (o for o in TABLE_ODS if o in ods and "wooden_door" in targets):
+                    for seed in seeds:
+                        x0 = f"carrier.x0={TARGET_X - start_range(seed):.6f}"
+                        specs.append(RunSpec("experiment1", baseline, "wooden_door", f"{od:g}",
+                                             seed, SCENARIOS / "experiment1" /
+                                             f"{baseline}_wooden_door_od{od:g}.yaml", (x0,)))
         if corridor:
             for od in ods:
                 specs.append(RunSpec("experiment2", method, "corridor", f"{od:g}", seeds[0],
