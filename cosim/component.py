@@ -44,6 +44,7 @@ class Component:
         self.instantiated = False
         self.messages: list[str] = []
         self.worst_status = 0  # the worst fmi2Status a call returned (2 discard .. 4 fatal)
+        self.pool_key: tuple | None = None  # set by an InstancePool
 
     def call(self, fn):
         """Run an FMI call, remembering how badly it failed."""

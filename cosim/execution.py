@@ -151,7 +151,8 @@ class Execution:
             if self.restore is None:
                 for name in self.order:
                     self._check(name, s.start_time, self._guard(
-                        name, s.start_time, lambda n=name: w.read(n, publish_now=True)))
+                        name, s.start_time,
+                        lambda n=name: comps[n].call(lambda: w.read(n, publish_now=True))))
                 self._record(s.start_time)
                 first, events = 0, list(s.events)
             else:
@@ -182,7 +183,9 @@ class Execution:
         if self.fmi_timer:
             plan = [(n, m, self.fmi_timer.wrap(f), c) for n, m, f, c in plan]
         slow = [(name, m) for name, m, *_ in plan if m > 1 or jacobi]
-        name, t = self.order[0], t0
+        # `name` and `at` say which component an exception belongs to and when; None outside the
+        # FMI calls, so a master error (a full disk, say) is not blamed on a component.
+        name, at = None, t0
         started = time.perf_counter()
         try:
             for k in range(first, n):
@@ -196,26 +199,31 @@ class Execution:
                 for name, m, do_step, handle in plan:
                     if k % m:
                         continue
+                    at = t
                     w.set_inputs(name, source)
                     status = do_step(handle, t, m * h, 1)
                     if status > 1:
                         raise FMICallException(function="fmi2DoStep", status=status)
-                    self._check(name, t + m * h, w.read(name, publish_now=m == 1 and not jacobi))
+                    at = t + m * h
+                    self._check(name, at, w.read(name, publish_now=m == 1 and not jacobi))
+                name = None
                 # A component stepping over m macro steps publishes its outputs at t + m h.
-                for name, m in slow:
-                    if (k + 1) % m == 0 and name in w.pending:
-                        w.publish(name)
+                for slow_name, m in slow:
+                    if (k + 1) % m == 0 and slow_name in w.pending:
+                        w.publish(slow_name)
                 self._record(t + h)
                 if every and (k + 1) % every == 0 and k + 1 < n:
                     self._checkpoint(comps, k + 1, len(s.events) - len(events))
         except (ComponentError, KeyboardInterrupt):
             raise
-        except Exception as exc:  # noqa: BLE001 - any FMU failure stops the run with its reason
+        except Exception as exc:
+            if name is None:
+                raise
             comps[name].worst_status = max(comps[name].worst_status,
                                            int(getattr(exc, "status", 3) or 3))
             reason = str(exc).strip().splitlines()[0] if str(exc).strip() else \
                 type(exc).__name__
-            raise ComponentError(name, t, reason) from exc
+            raise ComponentError(name, at, reason) from exc
         finally:
             self.loop_seconds = time.perf_counter() - started
 
@@ -262,7 +270,7 @@ class Execution:
         for (comp, var), value in event.values.items():
             by_comp.setdefault(comp, {})[var] = value
         for comp, values in by_comp.items():
-            self._guard(comp, t, lambda c=comp, v=values: comps[c].set(v))
+            self._guard(comp, t, lambda c=comp, v=values: comps[c].call(lambda: comps[c].set(v)))
         self._wiring.forget_inputs()
 
     def _record(self, t: float) -> None:

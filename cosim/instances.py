@@ -45,26 +45,37 @@ class InstancePool:
         self.reused = 0
 
     @staticmethod
-    def _key(spec) -> tuple:
+    def _key(spec) -> tuple | None:
         path = Path(spec.fmu).resolve()
-        st = path.stat()
+        try:
+            st = path.stat()
+        except OSError:
+            return None
         return str(path), st.st_mtime_ns, st.st_size, spec.name
 
     def acquire(self, spec) -> Component:
-        comp = self._idle.pop(self._key(spec), None)
+        key = self._key(spec)
+        comp = self._idle.pop(key, None)
         if comp is not None:
             self.reused += 1
             return comp
         self.instantiated += 1
-        return Component(spec, f"{self.workdir}/{self.instantiated}_{spec.name}")
+        comp = Component(spec, f"{self.workdir}/{self.instantiated}_{spec.name}")
+        comp.pool_key = key
+        return comp
 
     def release(self, comp: Component) -> None:
-        """Reset the instance for the next run, or free it if it failed badly or cannot reset."""
-        key = self._key(comp.spec)
-        if key not in self._idle and comp.reset():
+        """Reset the instance for the next run; free it if it failed badly, cannot reset, or
+        its FMU file changed since it was extracted (a rebuilt FMU gets new instances)."""
+        key = comp.pool_key
+        current = key is not None and key == self._key(comp.spec)
+        if current and key not in self._idle and comp.reset():
             self._idle[key] = comp
         else:
             comp.free()
+        if key is not None:  # idle instances of an older build of the same FMU and instance
+            for stale in [k for k in self._idle if (k[0], k[3]) == (key[0], key[3]) and k != key]:
+                self._idle.pop(stale).free()
 
     def close(self) -> None:
         for comp in self._idle.values():

@@ -101,6 +101,23 @@ def test_a_slower_component_steps_at_its_own_rate(tmp_path):
     assert len(changes) >= 1 and all(c % 3 == 0 for c in changes)  # published at t_k + 0.3
 
 
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_resuming_with_outputs_still_to_publish_gives_identical_rows(tmp_path, algorithm):
+    """The checkpoints at t = 2 and 4 s fall while the slow EI (0.3 s) has outputs pending."""
+    from cosim.run import resume_run
+
+    path = scenario(tmp_path, stop_time=6.0, steps={"ei": 0.3}, parameters={"sensor.od": 1.9})
+    out = tmp_path / "o"
+    assert run_scenario(path, out, progress=False, algorithm=algorithm,
+                        checkpoint_every=2.0)["status"] == "completed"
+    whole = (out / "results.csv").read_bytes()
+    doc = json.loads((out / "checkpoint.json").read_text())
+    assert doc["k_next"] == 40 and "ei" in doc["pending"]
+    assert resume_run(out, progress=False)["status"] == "completed"  # from t = 4 s
+    assert (out / "results.csv").read_bytes() == whole
+
+
 DAHLQUIST = """
     import math
     from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real

@@ -92,6 +92,40 @@ random: {{seed: 9, per: [seed], axes: {{carrier.x0: {{uniform: [6.0, 9.0]}}}}}}
     assert improved.parameters["pid.controller"] == "pid"
 
 
+
+def test_run_ids_follow_the_values_and_the_shared_settings(tmp_path):
+    ours()
+    body = f"""base: {BASE}
+stop_time: STOP
+grid:
+  sensor.od: ODS
+  seed: [1, 2]
+random: {{seed: 3, per: [sensor.od], axes: {{carrier.x0: {{uniform: [6.0, 9.0]}}}}}}
+"""
+
+    def ids(stop, ods):
+        path = sweep_file(tmp_path, body.replace("STOP", stop).replace("ODS", ods))
+        return {(r.axes["sensor.od"], r.seed): (r.run_id, r.parameters["carrier.x0"])
+                for r in load_sweep(path).runs}
+
+    first = ids("60", "[0.6, 1.3]")
+    # reordering or extending a grid list keeps the other runs and their draws
+    assert {k: v for k, v in ids("60", "[1.9, 1.3, 0.6]").items() if k[0] != 1.9} == first
+    # another stop time (or base scenario) is another run
+    other = ids("61", "[0.6, 1.3]")
+    assert all(other[k][0] != first[k][0] and other[k][1] == first[k][1] for k in first)
+
+
+def test_random_draws_that_repeat_are_named(tmp_path):
+    ours()
+    path = sweep_file(tmp_path, f"""base: {BASE}
+grid: {{sensor.od: [0.6]}}
+random: {{samples: 5, axes: {{sensor.target: {{choice: [wooden_door, white_paper]}}}}}}
+""")
+    with pytest.raises(ConfigError, match="random draws repeat"):
+        load_sweep(path)
+
+
 @pytest.mark.parametrize("body, expected", [
     ("grid: {sensor.odd: [0.6]}", "has no variable 'odd'; did you mean 'od'"),
     ("grid: {sensor.od: 0.6}", "grid.sensor.od must be a non-empty list"),

@@ -108,7 +108,10 @@ def _client(workers: int | None, scheduler: str | None):
             client.close()
         return
     n = workers or os.cpu_count() or 1
+    # worker-saturation 1: a worker holds only the run it is running, so a worker that dies
+    # counts against that run alone, not against runs merely queued on it.
     with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_WORKER_DEATHS,
+                          "distributed.scheduler.worker-saturation": 1.0,
                           "logging.distributed": "error"}):
         with warnings.catch_warnings():  # its health endpoint moves on if 8787 is taken
             warnings.filterwarnings("ignore", message="Port .* is already in use")
@@ -131,8 +134,9 @@ def _lost(plan: RunPlan, exc: BaseException) -> dict:
     from distributed.scheduler import KilledWorker
 
     if isinstance(exc, KilledWorker):
-        reason = (f"its worker process died while running it ({ALLOWED_WORKER_DEATHS + 1} "
-                  "attempts): a crash inside an FMU or the interpreter")
+        reason = ("its worker process died while running it, on every attempt Dask allowed "
+                  "(distributed.scheduler.allowed-failures): a crash inside an FMU or the "
+                  "interpreter")
     else:
         reason = f"{type(exc).__name__}: {str(exc).strip().splitlines()[0] if str(exc) else ''}"
     return {"run_id": plan.run_id, "status": "failed", "failure": {"reason": reason},

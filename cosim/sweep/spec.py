@@ -143,8 +143,9 @@ def _slug(value) -> str:
     return re.sub(r"[^A-Za-z0-9.+-]+", "-", text).strip("-") or "x"
 
 
-def run_id(axes: dict, parameters: dict, seed: int | None) -> str:
-    digest = hashlib.sha1(json.dumps([parameters, seed], sort_keys=True, default=str)
+def run_id(axes: dict, parameters: dict, seed: int | None, context: str = "") -> str:
+    """``context`` identifies what every run shares (the base scenario's text, stop time)."""
+    digest = hashlib.sha1(json.dumps([parameters, seed, context], sort_keys=True, default=str)
                           .encode()).hexdigest()[:8]
     slug = "_".join(_slug(v) for v in axes.values())[:80]
     return f"{slug}-{digest}" if slug else digest
@@ -181,7 +182,13 @@ def _random_plan(doc, where: str, grid_names: list[str]):
     return seed, samples, per, dists
 
 
-def _expand(doc: dict, where: str) -> tuple[list[str], list[RunPlan]]:
+def _label_key(labels: list) -> int:
+    """A seed word from axis labels: the same values give the same draw wherever they sit."""
+    return int.from_bytes(hashlib.sha1(json.dumps(labels, default=str).encode()).digest()[:8],
+                          "little")
+
+
+def _expand(doc: dict, where: str, context: str = "") -> tuple[list[str], list[RunPlan]]:
     grid = doc.get("grid") or {}
     if not isinstance(grid, dict):
         raise ConfigError(f"{where}: 'grid' must map axis names to values")
@@ -202,10 +209,10 @@ def _expand(doc: dict, where: str) -> tuple[list[str], list[RunPlan]]:
         draws = [()]
         if random:
             rseed, samples, per, dists = random
-            key = [choice[names.index(n)] for n in per]
+            key = _label_key([axes[n] for n in per])
             draws = []
             for j in range(samples):
-                rng = np.random.default_rng([rseed, *key, j])
+                rng = np.random.default_rng([rseed, key, j])
                 draws.append(tuple((n, _draw(rng, *d)) for n, d in dists.items()))
         for drawn in draws:
             a, p, s = dict(axes), dict(params), seed
@@ -215,8 +222,11 @@ def _expand(doc: dict, where: str) -> tuple[list[str], list[RunPlan]]:
                     s = value
                 else:
                     p[name] = value
-            rid = run_id(a, p, s)
+            rid = run_id(a, p, s, context)
             if rid in seen:
+                if drawn:
+                    raise ConfigError(f"{where}: random draws repeat ({dict(drawn)}); widen "
+                                      "the random axes' ranges or lower random.samples")
                 raise ConfigError(f"{where}: two runs have the same values {a}; remove the "
                                   "duplicate axis value")
             seen.add(rid)
@@ -252,7 +262,10 @@ def load_sweep(path: str | Path) -> Sweep:
                              or stop <= 0):
         raise ConfigError(f"{where}: 'stop_time' must be a positive number, got {stop!r}")
     base = load_scenario(base_path, stop_time=stop)
-    axes, runs = _expand(doc, where)
+    # A run's id covers what it shares with the others, so editing the base scenario or the
+    # stop time runs everything again instead of reusing results made under other settings.
+    context = hashlib.sha1(base_path.read_bytes()).hexdigest() + f"|{stop}"
+    axes, runs = _expand(doc, where, context)
     _check_values(runs, base, where)
     report = doc.get("report") or {}
     if not isinstance(report, dict):
