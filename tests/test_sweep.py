@@ -340,3 +340,21 @@ def test_the_repository_sweeps_load_with_their_documented_sizes():
     assert all(r.parameters["carrier.x0"] == starts[r.seed] for r in robustness.runs)
     assert all(1.0 <= 10.0 - x <= 4.0 for x in starts.values())  # 1 to 4 m from the target
     assert len(load_sweep(sweeps / "bench40.yaml").runs) == 40
+
+
+def test_the_report_counts_a_run_that_never_settled_as_never_not_as_missing(tmp_path):
+    from cosim.sweep.report import write_report
+    from cosim.sweep.runner import SweepResult
+    from cosim.sweep.spec import RunPlan, Sweep
+
+    plans = [RunPlan(f"r{i}", {"sensor.od": od, "seed": i}, {"sensor.od": od}, i)
+             for i, od in enumerate((0.6, 0.6, 0.6, 1.9))]
+    settle = [5.0, None, None, 2.0]  # two of three OD 0.6 runs never settled
+    outcomes = {p.run_id: {"status": "completed", "failure": None, "wall_time_s": 1.0,
+                           "metrics": {"settling_time_s": v, "final_mean_cost": 1.0}}
+                for p, v in zip(plans, settle, strict=True)}
+    sweep = Sweep(tmp_path / "s.yaml", tmp_path / "b.yaml", None, ["sensor.od", "seed"], plans,
+                  {"x": "sensor.od", "metrics": ["settling_time_s"]}, "", 300.0)
+    text = write_report(SweepResult(sweep, tmp_path, outcomes, 4, 1.0, 2)).read_text()
+    assert "| all | never (5 to never) | 2 (2 to 2) |" in text
+    assert (tmp_path / "settling_time_s_vs_sensor.od.png").exists()

@@ -48,6 +48,11 @@ def choose_axes(result) -> tuple[str | None, str | None, list[str]]:
     return x, group, list(metrics)
 
 
+def _is_time(metric: str) -> bool:
+    """Durations (``*_s``): a missing value means the event never happened in the run."""
+    return metric.endswith("_s")
+
+
 def _series(result, x: str, group: str | None, metric: str):
     plans = {p.run_id: p for p in result.sweep.runs}
     data: dict[str, dict[float, list[float]]] = defaultdict(lambda: defaultdict(list))
@@ -55,7 +60,8 @@ def _series(result, x: str, group: str | None, metric: str):
     for run_id, o in result.outcomes.items():
         if o["status"] != "completed":
             continue
-        value = _number(o["metrics"].get(metric))
+        raw = o["metrics"].get(metric)
+        value = math.inf if raw is None and _is_time(metric) else _number(raw)
         xv = _number(plans[run_id].axes.get(x))
         if value is None or xv is None:
             missing += 1
@@ -65,7 +71,7 @@ def _series(result, x: str, group: str | None, metric: str):
     return data, missing
 
 
-def _plot(data, x: str, metric: str, path: Path) -> None:
+def _plot(data, x: str, metric: str, path: Path, horizon: float) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -77,15 +83,24 @@ def _plot(data, x: str, metric: str, path: Path) -> None:
         colour = f"C{i}"
         jitter = (i - (len(data) - 1) / 2) * 0.01 * (max(xs) - min(xs) or 1)
         for xv in xs:
-            ax.plot([xv + jitter] * len(by_x[xv]), by_x[xv], ".", color=colour, alpha=0.35)
-        ax.plot(xs, [np.median(by_x[xv]) for xv in xs], "-o", color=colour, label=g)
+            finite = [v for v in by_x[xv] if math.isfinite(v)]
+            never = len(by_x[xv]) - len(finite)
+            ax.plot([xv + jitter] * len(finite), finite, ".", color=colour, alpha=0.35)
+            if never:
+                ax.plot([xv + jitter] * never, [horizon] * never, "x", color=colour, alpha=0.6)
+        medians = [min(float(np.median(by_x[xv])), horizon) for xv in xs]
+        ax.plot(xs, medians, "-o", color=colour, label=g)
     ax.set_xlabel(x)
-    ax.set_ylabel(metric)
+    ax.set_ylabel(metric + (f" (x: never, drawn at {horizon:g} s)" if _is_time(metric) else ""))
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
+
+
+def _fmt(v: float) -> str:
+    return "never" if v == math.inf else f"{v:.3g}"
 
 
 def _table(data, metric: str) -> list[str]:
@@ -96,7 +111,7 @@ def _table(data, metric: str) -> list[str]:
         cells = []
         for xv in xs:
             v = by_x.get(xv)
-            cells.append(f"{np.median(v):.3g} ({min(v):.3g} to {max(v):.3g})" if v else "-")
+            cells.append(f"{_fmt(np.median(v))} ({_fmt(min(v))} to {_fmt(max(v))})" if v else "-")
         lines.append(f"| {g} | " + " | ".join(cells) + " |")
     return lines
 
@@ -130,12 +145,14 @@ def write_report(result, plot: bool = True) -> Path:
         if not data:
             continue
         lines += [f"## {metric} against {x}" + (f", per {group}" if group else ""), ""]
-        lines += ["Median (min to max) over the other axes:", ""] + _table(data, metric) + [""]
+        note = "; 'never' means the run ended first" if _is_time(metric) else ""
+        lines += [f"Median (min to max) over the other axes{note}:", ""]
+        lines += _table(data, metric) + [""]
         if missing:
-            lines += [f"{missing} completed runs have no value (for example, never settled).", ""]
+            lines += [f"{missing} completed runs have no value for it.", ""]
         if plot:
             name = f"{metric}_vs_{x}.png".replace("/", "-")
-            _plot(data, x, metric, result.out / name)
+            _plot(data, x, metric, result.out / name, result.sweep.horizon)
             lines += [f"![{metric}]({name})", ""]
     path = result.out / "report.md"
     path.write_text("\n".join(lines))

@@ -65,6 +65,7 @@ class Sweep:
     runs: list[RunPlan]
     report: dict = field(default_factory=dict)
     description: str = ""
+    horizon: float = 0.0  # the runs' simulated duration (s)
 
 
 def _is_variable(name: str) -> bool:
@@ -276,4 +277,4 @@ def load_sweep(path: str | Path) -> Sweep:
             raise ConfigError(f"{where}: report.{key} names {report[key]!r}, which is not an "
                               "axis" + suggest(str(report[key]), axes, "axes"))
     return Sweep(path, base_path, None if stop is None else float(stop), axes, runs, report,
-                 str(doc.get("description", "")))
+                 str(doc.get("description", "")), base.stop_time - base.start_time)
