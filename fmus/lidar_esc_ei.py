@@ -13,9 +13,7 @@ class EIClassifier(LidarEscSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         d = self.declare
-        for name in ("R", "I", "beta", "PN", "FOV"):
-            d(name, 0.0, "input")
-        d("valid", False, "input")
+        self.declare_feature_inputs()
         d("weights", "lidar-esc", "parameter", "fixed",
           description="'lidar-esc' (trained here) or 'thesis' (deployed on the robot)")
         d("n_votes", 3, "parameter", "fixed", description="scans per majority vote")

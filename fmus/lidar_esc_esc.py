@@ -11,9 +11,7 @@ class ModelGuidedESC(LidarEscSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         d = self.declare
-        for name in ("R", "I", "beta", "PN", "FOV"):
-            d(name, 0.0, "input")
-        d("valid", False, "input")
+        self.declare_feature_inputs()
         d("EI", 0, "input")
         d("method", "thesis-deployed", "parameter",
           description="thesis-deployed | improved | esc-only | classic-esc (a change "

@@ -71,6 +71,12 @@ class LidarEscSlave(Fmi2Slave):
         self.register_variable(var)
         self._names[kind][var.value_reference] = name
 
+    def declare_feature_inputs(self) -> None:
+        """The scan features R, I, beta, PN, FOV and valid, as inputs (EI and ESC read them)."""
+        for name in ("R", "I", "beta", "PN", "FOV"):
+            self.declare(name, 0.0, "input")
+        self.declare("valid", False, "input")
+
     # pythonfmu's own get/set call a getter lambda and an isinstance per variable; these read
     # the attributes directly, and raise the same TypeError for a reference of another type.
     def _get(self, kind, convert, vrs):
