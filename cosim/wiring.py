@@ -42,7 +42,9 @@ class Wiring:
                 self.slot[(name, var)] = size + i
             size += block.size
         self.store: list = [0.0] * size
-        self.pending: dict[str, list] = {}  # component -> values it publishes later
+        # Values read but published later (slow components, Jacobi), and whose they are.
+        self.buffers = {n: [0.0] * b.size for n, b in self.readers.items()}
+        self.pending: set[str] = set()
         self.writers: dict[str, tuple[ValueBlock, object]] = {}
         for name in order:
             links = [(c.dst_var, self.slot[(c.src, c.src_var)])
@@ -51,9 +53,8 @@ class Wiring:
             source = dict(links)
             self.writers[name] = (block, _picker([source[v] for v in block.names]))
         self.record = _picker([self.slot[r] for r in scenario.record])
-        # Slices of Real outputs, checked for NaN and infinity after every read.
-        self.reals = {n: [(self.base[n] + a, self.base[n] + b)
-                          for typ, _, _, a, b in block.groups if typ == "Real"]
+        # Each block's slices of Real values, checked for NaN and infinity after every read.
+        self.reals = {n: [(a, b) for typ, _, _, a, b in block.groups if typ == "Real"]
                       for n, block in self.readers.items()}
 
     def bind(self) -> None:
@@ -74,25 +75,23 @@ class Wiring:
 
     def read(self, name: str, publish_now: bool) -> str | None:
         """Read the component's values; returns the name of a non-finite Real output, if any."""
-        block, base = self.readers[name], self.base[name]
+        block = self.readers[name]
         if publish_now:
-            block.get_into(self.store, base)
-            target, offset = self.store, base
+            target, offset = self.store, self.base[name]
         else:
-            target = self.pending.setdefault(name, [0.0] * block.size)
-            block.get_into(target, 0)
-            offset = 0
+            target, offset = self.buffers[name], 0
+            self.pending.add(name)
+        block.get_into(target, offset)
         for a, b in self.reals[name]:
-            a, b = a - base + offset, b - base + offset
-            if not math.isfinite(sum(target[a:b])):
+            if not math.isfinite(sum(target[offset + a: offset + b])):
                 for i in range(a, b):
-                    if not math.isfinite(target[i]):
-                        return f"output {block.names[i - offset]} is {target[i]}"
+                    if not math.isfinite(target[offset + i]):
+                        return f"output {block.names[i]} is {target[offset + i]}"
         return None
 
     def publish(self, name: str) -> None:
-        values = self.pending.pop(name)
-        base = self.base[name]
+        self.pending.discard(name)
+        base, values = self.base[name], self.buffers[name]
         self.store[base: base + len(values)] = values
 
     # --- the named view, for checkpoints and events ------------------------------------------
@@ -101,12 +100,13 @@ class Wiring:
                             strict=True)) for n, b in self.readers.items()}
 
     def pending_named(self) -> dict[str, dict[str, object]]:
-        return {n: dict(zip(self.readers[n].names, v, strict=True))
-                for n, v in self.pending.items()}
+        return {n: dict(zip(self.readers[n].names, self.buffers[n], strict=True))
+                for n in self.pending}
 
     def load(self, outputs: dict, pending: dict) -> None:
         for n, values in outputs.items():
             for var, value in values.items():
                 self.store[self.slot[(n, var)]] = value
-        self.pending = {n: [values[v] for v in self.readers[n].names]
-                        for n, values in pending.items()}
+        for n, values in pending.items():
+            self.buffers[n][:] = [values[v] for v in self.readers[n].names]
+        self.pending = set(pending)
