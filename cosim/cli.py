@@ -178,10 +178,15 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         raise ConfigError(f"--workers must be at least 1, got {args.workers}")
     result = run_sweep(args.sweep, args.out, workers=args.workers, scheduler=args.scheduler,
                        progress=not args.quiet, plot=not args.no_plot)
-    total, failed = len(result.outcomes), len(result.outcomes) - result.count("completed")
+    total = len(result.outcomes)
+    failed = total - result.count("completed") - result.count("not run")
     print(f"{total} runs ({result.ran} run now, {len(result.skipped)} complete already), "
           f"{failed} failed, {result.wall_time_s:.1f} s on {result.workers} workers; "
           f"{result.out / 'summary.csv'}, {result.out / 'report.md'}")
+    if result.interrupted:
+        print(f"interrupted: {result.count('not run')} runs did not run; the same command "
+              "resumes them", file=sys.stderr)
+        return 130
     return 1 if failed else 0
 
 

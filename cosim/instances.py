@@ -36,8 +36,9 @@ class FreshInstances:
 class InstancePool:
     """Instances that outlive a run. Use one pool per process; it is not thread-safe."""
 
-    def __init__(self) -> None:
-        self.workdir = tempfile.mkdtemp(prefix="lidar_esc_pool_")
+    def __init__(self, parent: str | None = None) -> None:
+        """``parent``: where to extract the FMUs (default: the system's temporary folder)."""
+        self.workdir = tempfile.mkdtemp(prefix="lidar_esc_pool_", dir=parent)
         # A Dask worker's pool lives as long as its process; remove the folder when it exits.
         weakref.finalize(self, shutil.rmtree, self.workdir, True)
         self._idle: dict[tuple, Component] = {}

@@ -358,3 +358,33 @@ def test_the_report_counts_a_run_that_never_settled_as_never_not_as_missing(tmp_
     text = write_report(SweepResult(sweep, tmp_path, outcomes, 4, 1.0, 2)).read_text()
     assert "| all | never (5 to never) | 2 (2 to 2) |" in text
     assert (tmp_path / "settling_time_s_vs_sensor.od.png").exists()
+
+
+def test_ctrl_c_keeps_what_finished_and_the_same_command_resumes(tmp_path):
+    import signal
+
+    ours()
+    path = sweep_file(tmp_path, f"""base: {BASE}
+stop_time: 60
+grid: {{sensor.od: [0.6, 1.9], seed: [1, 2, 3, 4, 5, 6]}}
+""")
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "cosim.cli", "sweep", str(path), "--out", str(out),
+           "--workers", "2"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True, cwd=REPO)
+    deadline = time.time() + 120
+    while not list((out / "runs").glob("*/summary.json")) and time.time() < deadline:
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130
+    assert "Traceback" not in err and "the same command resumes them" in err
+    rows = _rows(out / "summary.csv")
+    done = [r for r in rows if r["status"] == "completed"]
+    assert len(rows) == 12 and 1 <= len(done) < 12
+    assert all(r["status"] in ("completed", "not run") for r in rows)
+    again = run_sweep(path, out, workers=2, progress=False)
+    assert again.count("completed") == 12
+    # runs that were already running may finish after the summary was written: also kept
+    assert len(again.skipped) >= len(done) and again.ran + len(again.skipped) == 12

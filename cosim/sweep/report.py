@@ -119,18 +119,22 @@ def _table(data, metric: str) -> list[str]:
 def write_report(result, plot: bool = True) -> Path:
     sweep = result.sweep
     total = len(result.outcomes)
-    done, failed = result.count("completed"), total - result.count("completed")
+    done, not_run = result.count("completed"), result.count("not run")
+    failed = total - done - not_run
     lines = [f"# Sweep {sweep.path.name}", ""]
     if sweep.description:
         lines += [sweep.description, ""]
     rate = f", {result.ran / result.wall_time_s:.2f} runs/s" if result.ran else ""
     lines += [f"Base scenario: `{sweep.base}`. Axes: {', '.join(sweep.axes)}.", "",
-              f"{total} runs: {done} completed, {failed} failed. This invocation ran "
+              f"{total} runs: {done} completed, {failed} failed"
+              + (f", {not_run} not run (interrupted; the same command resumes)" if not_run
+                 else "") + ". This invocation ran "
               f"{result.ran} of them on {result.workers} workers in {result.wall_time_s:.1f} s"
               f"{rate}; {len(result.skipped)} were complete already.", "",
               "Every run is in `runs/<run_id>/` (results.csv, summary.json); one row per run "
               "is in `summary.csv`.", ""]
-    failures = [(r, o) for r, o in result.outcomes.items() if o["status"] != "completed"]
+    failures = [(r, o) for r, o in result.outcomes.items()
+                if o["status"] not in ("completed", "not run")]
     if failures:
         lines += ["## Failed runs", "", "| run | status | reason |", "|---|---|---|"]
         for run_id, o in failures:

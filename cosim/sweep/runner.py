@@ -13,8 +13,11 @@ import json
 import logging
 import os
 import shutil
+import signal
 import sys
+import threading
 import time
+import uuid
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,6 +39,7 @@ class SweepResult:
     wall_time_s: float
     workers: int
     skipped: list[str] = field(default_factory=list)
+    interrupted: bool = False
 
     def count(self, status: str) -> int:
         return sum(o["status"] == status for o in self.outcomes.values())
@@ -91,6 +95,20 @@ def _outcome_from_summary(run_id: str, summary: dict) -> dict:
 
 
 @contextlib.contextmanager
+def _children_ignore_sigint():
+    """Worker processes started in here ignore Ctrl-C (an ignored signal survives their
+    spawn): the sweep itself handles it, keeps what finished and closes the cluster."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+@contextlib.contextmanager
 def _client(workers: int | None, scheduler: str | None):
     import dask
     from distributed import Client, LocalCluster
@@ -113,7 +131,7 @@ def _client(workers: int | None, scheduler: str | None):
     with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_WORKER_DEATHS,
                           "distributed.scheduler.worker-saturation": 1.0,
                           "logging.distributed": "error"}):
-        with warnings.catch_warnings():  # its health endpoint moves on if 8787 is taken
+        with warnings.catch_warnings(), _children_ignore_sigint():
             warnings.filterwarnings("ignore", message="Port .* is already in use")
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                    dashboard_address=None, silence_logs=logging.ERROR)
@@ -182,33 +200,46 @@ def run_sweep(path: str | Path, out: str | Path, workers: int | None = None,
     for plan in todo:  # a retried run starts from an empty directory
         shutil.rmtree(runs_dir / plan.run_id, ignore_errors=True)
     start = time.perf_counter()
-    n_workers = 0
+    n_workers, interrupted = 0, False
     if todo:
         bar = SweepProgress(len(todo)) if progress else None
         with _client(workers, scheduler) as client:
             n_workers = _worker_count(client)
+            # Task keys are unique to this invocation: two sweeps sharing a scheduler (and the
+            # same run ids) must not share results, since each writes its own --out.
+            token = uuid.uuid4().hex[:8]
             by_key = {}
             futures = []
             for plan in todo:
                 fut = client.submit(run_plan, plan, str(sweep.base), sweep.stop_time, str(out),
-                                    key=f"run-{plan.run_id}", pure=False)
+                                    key=f"run-{plan.run_id}-{token}", pure=False)
                 by_key[fut.key] = plan
                 futures.append(fut)
-            for fut in as_completed(futures):
-                plan = by_key[fut.key]
-                try:
-                    outcome = fut.result()
-                except Exception as exc:  # noqa: BLE001 - a lost run is recorded, not raised
-                    outcome = _lost(plan, exc)
-                if outcome["status"] != "completed":
-                    _record_failure(runs_dir / plan.run_id, plan, outcome)
-                outcomes[plan.run_id] = outcome
-                if bar:
-                    bar.update(outcome["status"] == "completed")
+            try:
+                for fut in as_completed(futures):
+                    plan = by_key[fut.key]
+                    try:
+                        outcome = fut.result()
+                    except Exception as exc:  # noqa: BLE001 - a lost run is recorded, not raised
+                        outcome = _lost(plan, exc)
+                    if outcome["status"] != "completed":
+                        _record_failure(runs_dir / plan.run_id, plan, outcome)
+                    outcomes[plan.run_id] = outcome
+                    if bar:
+                        bar.update(outcome["status"] == "completed")
+            except KeyboardInterrupt:  # keep what finished; the same command resumes the rest
+                interrupted = True
+                with contextlib.suppress(Exception):  # the workers may be going down too
+                    client.cancel(futures)
+    for plan in todo:
+        outcomes.setdefault(plan.run_id, {"run_id": plan.run_id, "status": "not run",
+                                          "failure": {"reason": "the sweep was interrupted"},
+                                          "wall_time_s": None, "metrics": {}})
     ran = {p.run_id for p in todo}
+    finished = sum(outcomes[r]["status"] != "not run" for r in ran)
     result = SweepResult(sweep, out, {p.run_id: outcomes[p.run_id] for p in sweep.runs},
-                         len(todo), time.perf_counter() - start, n_workers,
-                         [p.run_id for p in sweep.runs if p.run_id not in ran])
+                         finished, time.perf_counter() - start, n_workers,
+                         [p.run_id for p in sweep.runs if p.run_id not in ran], interrupted)
     write_summary_csv(result)
     from cosim.sweep.report import write_report
 

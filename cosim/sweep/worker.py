@@ -24,8 +24,18 @@ _LOCAL = threading.local()
 
 def _pool() -> InstancePool:
     if getattr(_LOCAL, "pool", None) is None:
-        _LOCAL.pool = InstancePool()
+        _LOCAL.pool = InstancePool(_scratch())
     return _LOCAL.pool
+
+
+def _scratch() -> str | None:
+    """The Dask worker's own scratch folder: Dask removes it even when the worker crashed."""
+    try:
+        from distributed import get_worker
+
+        return get_worker().local_directory
+    except (ImportError, ValueError):  # not inside a Dask worker
+        return None
 
 
 def _base(path: str, stop_time: float | None) -> Scenario:
