@@ -371,8 +371,10 @@ grid: {{sensor.od: [0.6, 1.9], seed: [1, 2, 3, 4, 5, 6]}}
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "cosim.cli", "sweep", str(path), "--out", str(out),
            "--workers", "2"]
+    # As from a terminal: SIGINT at its default even if this test runs in a background job.
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True, cwd=REPO)
+                            start_new_session=True, cwd=REPO,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 120
     while not list((out / "runs").glob("*/summary.json")) and time.time() < deadline:
         time.sleep(0.2)

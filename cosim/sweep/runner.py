@@ -171,6 +171,38 @@ def _record_failure(directory: Path, plan: RunPlan, outcome: dict) -> None:
         (directory / "summary.json").write_text(json.dumps(doc, indent=2, default=str) + "\n")
 
 
+def _run_on(client, sweep: Sweep, todo: list[RunPlan], out: Path, outcomes: dict,
+            bar: SweepProgress | None) -> bool:
+    """Submit the runs and record each as it ends; returns True if Ctrl-C stopped it."""
+    from distributed import as_completed
+
+    # Task keys are unique to this invocation: two sweeps sharing a scheduler (and the same
+    # run ids) must not share results, since each writes its own --out.
+    token = uuid.uuid4().hex[:8]
+    by_key = {}
+    for plan in todo:
+        fut = client.submit(run_plan, plan, str(sweep.base), sweep.stop_time, str(out),
+                            key=f"run-{plan.run_id}-{token}", pure=False)
+        by_key[fut.key] = (plan, fut)
+    try:
+        for fut in as_completed([f for _, f in by_key.values()]):
+            plan = by_key[fut.key][0]
+            try:
+                outcome = fut.result()
+            except Exception as exc:  # noqa: BLE001 - a lost run is recorded, not raised
+                outcome = _lost(plan, exc)
+            if outcome["status"] != "completed":
+                _record_failure(out / "runs" / plan.run_id, plan, outcome)
+            outcomes[plan.run_id] = outcome
+            if bar:
+                bar.update(outcome["status"] == "completed")
+    except KeyboardInterrupt:  # keep what finished; the same command resumes the rest
+        with contextlib.suppress(Exception):  # the workers may be going down too
+            client.cancel([f for _, f in by_key.values()])
+        return True
+    return False
+
+
 def run_sweep(path: str | Path, out: str | Path, workers: int | None = None,
               scheduler: str | None = None, progress: bool = True,
               plot: bool = True) -> SweepResult:
@@ -179,8 +211,6 @@ def run_sweep(path: str | Path, out: str | Path, workers: int | None = None,
     Runs write results.csv and summary.json but no per-run plot (thousands of PNGs would cost
     more than the runs); ``plot`` is about the report's figures.
     """
-    from distributed import as_completed
-
     sweep = load_sweep(path)
     out = Path(out)
     runs_dir = out / "runs"
@@ -205,32 +235,7 @@ def run_sweep(path: str | Path, out: str | Path, workers: int | None = None,
         bar = SweepProgress(len(todo)) if progress else None
         with _client(workers, scheduler) as client:
             n_workers = _worker_count(client)
-            # Task keys are unique to this invocation: two sweeps sharing a scheduler (and the
-            # same run ids) must not share results, since each writes its own --out.
-            token = uuid.uuid4().hex[:8]
-            by_key = {}
-            futures = []
-            for plan in todo:
-                fut = client.submit(run_plan, plan, str(sweep.base), sweep.stop_time, str(out),
-                                    key=f"run-{plan.run_id}-{token}", pure=False)
-                by_key[fut.key] = plan
-                futures.append(fut)
-            try:
-                for fut in as_completed(futures):
-                    plan = by_key[fut.key]
-                    try:
-                        outcome = fut.result()
-                    except Exception as exc:  # noqa: BLE001 - a lost run is recorded, not raised
-                        outcome = _lost(plan, exc)
-                    if outcome["status"] != "completed":
-                        _record_failure(runs_dir / plan.run_id, plan, outcome)
-                    outcomes[plan.run_id] = outcome
-                    if bar:
-                        bar.update(outcome["status"] == "completed")
-            except KeyboardInterrupt:  # keep what finished; the same command resumes the rest
-                interrupted = True
-                with contextlib.suppress(Exception):  # the workers may be going down too
-                    client.cancel(futures)
+            interrupted = _run_on(client, sweep, todo, out, outcomes, bar)
     for plan in todo:
         outcomes.setdefault(plan.run_id, {"run_id": plan.run_id, "status": "not run",
                                           "failure": {"reason": "the sweep was interrupted"},
