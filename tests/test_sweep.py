@@ -376,17 +376,20 @@ grid: {{sensor.od: [0.6, 1.9], seed: [1, 2, 3, 4, 5, 6]}}
                             start_new_session=True, cwd=REPO,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 120
-    while not list((out / "runs").glob("*/summary.json")) and time.time() < deadline:
+    while len(list((out / "runs").glob("*/summary.json"))) < 2 and time.time() < deadline:
         time.sleep(0.2)
     os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130
     assert "Traceback" not in err and "the same command resumes them" in err
     rows = _rows(out / "summary.csv")
-    done = [r for r in rows if r["status"] == "completed"]
-    assert len(rows) == 12 and 1 <= len(done) < 12
-    assert all(r["status"] in ("completed", "not run") for r in rows)
+    assert len(rows) == 12 and {r["status"] for r in rows} <= {"completed", "not run"}
+    assert any(r["status"] == "not run" for r in rows)
+    # every run that finished (before or just after Ctrl-C) is kept; the rest run now
+    kept = {d.name for d in (out / "runs").iterdir()
+            if json.loads((d / "summary.json").read_text() if (d / "summary.json").exists()
+                          else "{}").get("status") == "completed"}
+    assert len(kept) >= 2
     again = run_sweep(path, out, workers=2, progress=False)
     assert again.count("completed") == 12
-    # runs that were already running may finish after the summary was written: also kept
-    assert len(again.skipped) >= len(done) and again.ran + len(again.skipped) == 12
+    assert set(again.skipped) == kept and again.ran == 12 - len(kept)
