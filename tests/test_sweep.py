@@ -385,11 +385,13 @@ grid: {{sensor.od: [0.6, 1.9], seed: [1, 2, 3, 4, 5, 6]}}
     rows = _rows(out / "summary.csv")
     assert len(rows) == 12 and {r["status"] for r in rows} <= {"completed", "not run"}
     assert any(r["status"] == "not run" for r in rows)
-    # every run that finished (before or just after Ctrl-C) is kept; the rest run now
+    # every run that finished (before Ctrl-C, or while the cluster closed) is kept
     kept = {d.name for d in (out / "runs").iterdir()
             if json.loads((d / "summary.json").read_text() if (d / "summary.json").exists()
                           else "{}").get("status") == "completed"}
     assert len(kept) >= 2
+    # and summary.csv says the same as the run folders, down to the runs that were running
+    assert kept == {r["run_id"] for r in rows if r["status"] == "completed"}
     again = run_sweep(path, out, workers=2, progress=False)
     assert again.count("completed") == 12
     assert set(again.skipped) == kept and again.ran == 12 - len(kept)

@@ -22,6 +22,8 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from distributed.diagnostics.plugin import WorkerPlugin
+
 from cosim.errors import ConfigError
 from cosim.sweep.spec import RunPlan, Sweep, load_sweep
 from cosim.sweep.worker import run_plan
@@ -95,9 +97,9 @@ def _outcome_from_summary(run_id: str, summary: dict) -> dict:
 
 
 @contextlib.contextmanager
-def _children_ignore_sigint():
-    """Worker processes started in here ignore Ctrl-C (an ignored signal survives their
-    spawn): the sweep itself handles it, keeps what finished and closes the cluster."""
+def _sigint_ignored():
+    """Ctrl-C is ignored meanwhile, here and in processes spawned meanwhile (an ignored signal
+    survives their spawn). Used while workers start and while the sweep shuts down."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -131,16 +133,30 @@ def _client(workers: int | None, scheduler: str | None):
     with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_WORKER_DEATHS,
                           "distributed.scheduler.worker-saturation": 1.0,
                           "logging.distributed": "error"}):
-        with warnings.catch_warnings(), _children_ignore_sigint():
+        with warnings.catch_warnings(), _sigint_ignored():
             warnings.filterwarnings("ignore", message="Port .* is already in use")
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                    dashboard_address=None, silence_logs=logging.ERROR)
         client = Client(cluster)
         try:
+            # Workers that the nannies restart after a crash are spawned later, from this
+            # process; the plug-in makes them ignore Ctrl-C too.
+            client.register_plugin(IgnoreSigint())
             yield client
         finally:
-            client.close()
-            cluster.close()
+            with _sigint_ignored():  # closing waits for the running runs; a 2nd Ctrl-C waits
+                client.close()
+                cluster.close()
+
+
+class IgnoreSigint(WorkerPlugin):
+    """A Dask worker plug-in: the worker process ignores SIGINT (only the sweep handles it)."""
+
+    name = "lidar-esc-ignore-sigint"
+
+    def setup(self, worker) -> None:
+        with contextlib.suppress(ValueError):  # not the process's main thread: nothing to do
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _worker_count(client) -> int:
@@ -180,11 +196,11 @@ def _run_on(client, sweep: Sweep, todo: list[RunPlan], out: Path, outcomes: dict
     # run ids) must not share results, since each writes its own --out.
     token = uuid.uuid4().hex[:8]
     by_key = {}
-    for plan in todo:
-        fut = client.submit(run_plan, plan, str(sweep.base), sweep.stop_time, str(out),
-                            key=f"run-{plan.run_id}-{token}", pure=False)
-        by_key[fut.key] = (plan, fut)
     try:
+        for plan in todo:
+            fut = client.submit(run_plan, plan, str(sweep.base), sweep.stop_time, str(out),
+                                key=f"run-{plan.run_id}-{token}", pure=False)
+            by_key[fut.key] = (plan, fut)
         for fut in as_completed([f for _, f in by_key.values()]):
             plan = by_key[fut.key][0]
             try:
@@ -197,7 +213,7 @@ def _run_on(client, sweep: Sweep, todo: list[RunPlan], out: Path, outcomes: dict
             if bar:
                 bar.update(outcome["status"] == "completed")
     except KeyboardInterrupt:  # keep what finished; the same command resumes the rest
-        with contextlib.suppress(Exception):  # the workers may be going down too
+        with _sigint_ignored(), contextlib.suppress(Exception):  # workers may be going too
             client.cancel([f for _, f in by_key.values()])
         return True
     return False
@@ -233,13 +249,20 @@ def run_sweep(path: str | Path, out: str | Path, workers: int | None = None,
     n_workers, interrupted = 0, False
     if todo:
         bar = SweepProgress(len(todo)) if progress else None
-        with _client(workers, scheduler) as client:
-            n_workers = _worker_count(client)
-            interrupted = _run_on(client, sweep, todo, out, outcomes, bar)
-    for plan in todo:
-        outcomes.setdefault(plan.run_id, {"run_id": plan.run_id, "status": "not run",
-                                          "failure": {"reason": "the sweep was interrupted"},
-                                          "wall_time_s": None, "metrics": {}})
+        try:
+            with _client(workers, scheduler) as client:
+                n_workers = _worker_count(client)
+                interrupted = _run_on(client, sweep, todo, out, outcomes, bar)
+        except KeyboardInterrupt:  # while the cluster started or the client connected
+            interrupted = True
+    for plan in todo:  # after Ctrl-C: runs that were running finished while the cluster closed
+        if plan.run_id not in outcomes:
+            summary = _read_summary(runs_dir / plan.run_id)
+            outcomes[plan.run_id] = (
+                _outcome_from_summary(plan.run_id, summary)
+                if summary and summary.get("status") == "completed" else
+                {"run_id": plan.run_id, "status": "not run", "wall_time_s": None,
+                 "failure": {"reason": "the sweep was interrupted"}, "metrics": {}})
     ran = {p.run_id for p in todo}
     finished = sum(outcomes[r]["status"] != "not run" for r in ran)
     result = SweepResult(sweep, out, {p.run_id: outcomes[p.run_id] for p in sweep.runs},
