@@ -27,8 +27,6 @@ def _message_keeper(messages: list[str]):
 class Component:
     """One FMU instance with value references grouped by type."""
 
-    _GET = {"Real": "getReal", "Integer": "getInteger", "Enumeration": "getInteger",
-            "Boolean": "getBoolean", "String": "getString"}
     _SET = {"Real": "setReal", "Integer": "setInteger", "Enumeration": "setInteger",
             "Boolean": "setBoolean", "String": "setString"}
 
@@ -66,17 +64,6 @@ class Component:
             vals.append(value)
         for typ, (vrs, vals) in by_type.items():
             getattr(self.fmu, self._SET[typ])(vrs, vals)
-
-    def get(self, names: list[str]) -> dict[str, object]:
-        out: dict[str, object] = {}
-        by_type: dict[str, list[str]] = {}
-        for n in names:
-            by_type.setdefault(self.vars[n].type, []).append(n)
-        for typ, group in by_type.items():
-            values = getattr(self.fmu, self._GET[typ])([self.vars[n].valueReference
-                                                        for n in group])
-            out.update(zip(group, values, strict=True))
-        return out
 
     def instantiate(self) -> None:
         callbacks = fmi2.fmi2CallbackFunctions()

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import shutil
 import tempfile
+import threading
 import weakref
 from pathlib import Path
 
@@ -89,3 +90,14 @@ class InstancePool:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+_LOCAL = threading.local()
+
+
+def thread_pool(parent: str | None = None) -> InstancePool:
+    """This thread's pool, made on first use (``parent`` applies then): for a worker process
+    that runs many runs, such as a Dask worker or a process-pool worker of the reproduction."""
+    if getattr(_LOCAL, "pool", None) is None:
+        _LOCAL.pool = InstancePool(parent)
+    return _LOCAL.pool

@@ -74,21 +74,16 @@ def run_matrix(seeds, ods=ODS, targets=TARGETS, corridor: bool = True,
     return specs
 
 
-_POOL = None
-
-
 def _run(args: tuple[RunSpec, Path, float | None]) -> tuple[RunSpec, str]:
     """One run in a pool process; its FMU instances are reused by its later runs."""
-    global _POOL
-    from cosim.instances import InstancePool
+    from cosim.instances import thread_pool
     from cosim.run import run_scenario
 
     spec, root, stop_time = args
-    _POOL = _POOL or InstancePool()
     try:
         summary = run_scenario(spec.scenario, spec.directory(root), sets=list(spec.sets),
                                seed=spec.seed, stop_time=stop_time, progress=False, plot=False,
-                               instances=_POOL)
+                               instances=thread_pool())
     except Exception as exc:  # noqa: BLE001 - one bad run must not lose the others
         return spec, f"error: {exc}"
     return spec, summary["status"]

@@ -14,7 +14,7 @@ import threading
 import traceback
 from pathlib import Path
 
-from cosim.instances import InstancePool
+from cosim.instances import InstancePool, thread_pool
 from cosim.run import run_loaded
 from cosim.scenario import Scenario, _assignments, load_scenario
 from cosim.sweep.spec import RunPlan
@@ -23,9 +23,7 @@ _LOCAL = threading.local()
 
 
 def _pool() -> InstancePool:
-    if getattr(_LOCAL, "pool", None) is None:
-        _LOCAL.pool = InstancePool(_scratch())
-    return _LOCAL.pool
+    return thread_pool(_scratch())
 
 
 def _scratch() -> str | None:
