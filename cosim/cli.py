@@ -278,7 +278,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default="runs/default")
     s.add_argument("--seed", type=int)
     s.add_argument("--stop-time", type=float)
-    s.add_argument("--method", choices=("thesis-deployed", "esc-only", "classic-esc",
+    s.add_argument("--method", choices=("thesis-deployed", "esc-only", "no-lookup",
                                         "improved"))
     s.add_argument("--od", type=float)
     s.add_argument("--target")

@@ -14,7 +14,7 @@ class ModelGuidedESC(LidarEscSlave):
         self.declare_feature_inputs()
         d("EI", 0, "input")
         d("method", "thesis-deployed", "parameter",
-          description="thesis-deployed | improved | esc-only | classic-esc (a change "
+          description="thesis-deployed | improved | esc-only | no-lookup (a change "
                       "re-initializes)")
         d("cost", "deployed", "parameter", description="deployed | eq5.1")
         d("delta0", 0.4, "parameter", description="look-up -> ESC switch error (m)")

@@ -18,7 +18,8 @@ class SpeedController(LidarEscSlave):
         d("mode", 0, "input")
         d("J_abnormal", False, "input")
         d("controller", "thesis-deployed", "parameter",
-          description="thesis-deployed | pid (a change re-initializes)")
+          description="thesis-deployed | thesis-esc-only | pid (a change "
+                      "re-initializes)")
         d("lateral_speed", 0.0, "parameter", description="Experiment II y speed (m/s)")
         d("v_x", 0.0, "output", description="x velocity command, + toward the target (m/s)")
         d("v_y", 0.0, "output", description="y velocity command (m/s)")

@@ -22,8 +22,8 @@ from models.run_metrics import final_window  # noqa: F401  (re-exported)
 from models.sensor import LidarSensor
 from models.speed_controller import CarrierCommand
 
-DEFAULT_CONTROLLER = {"thesis-deployed": "thesis-deployed", "esc-only": "thesis-deployed",
-                      "classic-esc": "thesis-deployed",
+DEFAULT_CONTROLLER = {"thesis-deployed": "thesis-deployed", "esc-only": "thesis-esc-only",
+                      "no-lookup": "thesis-deployed", "classic-esc": "thesis-deployed",
                       "improved": "pid"}
 
 

@@ -31,6 +31,8 @@ class PerturbationESCParams:
     dither: DitherParams = field(default_factory=DitherParams)
     r_min: float = 0.5
     r_max: float = 4.7
+    # Project R_hat and R_ref onto [r_min, r_max] (thesis 4.3.2). The robot's code does not.
+    project: bool = True
 
     @property
     def continuous_gain(self) -> float:
@@ -56,8 +58,7 @@ class PerturbationESC(Stateful):
         self.reset(R0)
 
     def reset(self, R0: float) -> None:
-        p = self.params
-        self.R_hat = float(np.clip(R0, p.r_min, p.r_max))
+        self.R_hat = self._project(float(R0))
         self.t = 0.0
         self.dither.reset()
         self._hp_x = self._hp_y = None
@@ -77,14 +78,18 @@ class PerturbationESC(Stateful):
     def a(self) -> float:
         return self.dither.a
 
+    def _project(self, R: float) -> float:
+        p = self.params
+        return min(max(R, p.r_min), p.r_max) if p.project else R
+
     def update(self, J: float, R_meas: float | None = None) -> float:
         p = self.params
         a = self.dither.a
         s = math.sin(p.omega * self.t)
         demod = a * s if p.demodulate_with_amplitude else s
-        self.R_hat = min(max(self.R_hat - p.gain * self._washout(J) * demod, p.r_min), p.r_max)
+        self.R_hat = self._project(self.R_hat - p.gain * self._washout(J) * demod)
         a = self.dither.update(J > p.J_abn, J < p.J_stab, p.update_period)
-        self.R_ref = min(max(self.R_hat + a * s, p.r_min), p.r_max)
+        self.R_ref = self._project(self.R_hat + a * s)
         self.t += p.update_period
         return self.R_ref
 

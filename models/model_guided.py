@@ -19,7 +19,7 @@ from models.features import ScanFeatures
 from models.offline import OptimumMap, optimum_map
 from models.rate import Every
 from models.stateful import Stateful
-from models.supervisor import Mode, Supervisor, SupervisorParams
+from models.supervisor import Decision, Mode, Supervisor, SupervisorParams
 
 
 @dataclass(frozen=True)
@@ -27,9 +27,15 @@ class ModelGuidedParams:
     esc: PerturbationESCParams | NewtonESCParams = field(default_factory=PerturbationESCParams)
     supervisor: SupervisorParams = field(default_factory=SupervisorParams)
     cost_median: int = 3
-    # Where a re-initialized ESC starts: 'measured' R (thesis-facts) or the look-up 'table' value
-    # (the model's estimate; the carrier is still on its way there).
+    # Where a re-initialized ESC starts: 'measured' R (thesis-facts), the look-up 'table' value
+    # (the model's estimate; the carrier is still on its way there) or 'fixed' at esc_start_m.
     esc_start: str = "measured"
+    esc_start_m: float = 2.0
+    # The robot's ESC-only node: an R_ref at or below ref_window[0] stops the carrier, and one
+    # whose magnitude reaches ref_window[1] stops it and restarts the ESC. None: no such check.
+    ref_window: tuple[float, float] | None = None
+    # The ESC also runs while protection drives the carrier (the robot's ESC node never pauses).
+    esc_in_protection: bool = False
     # Look-up from a continuous OD estimate of each scan (OptimumMap) instead of the EI table.
     model_lookup: bool = False
     od_smoothing: float = 0.05  # EWMA weight of one scan's OD estimate
@@ -38,7 +44,15 @@ class ModelGuidedParams:
 
 ESC_PRESETS: dict[str, ModelGuidedParams] = {
     "thesis-deployed": ModelGuidedParams(),
-    "esc-only": ModelGuidedParams(supervisor=SupervisorParams(use_lookup=False)),
+    # thesis-facts' reading of the ESC-only baseline: the deployed loop without the look-up.
+    "no-lookup": ModelGuidedParams(supervisor=SupervisorParams(use_lookup=False)),
+    # The robot's own ESC-only baseline (the author's ESC_only/ nodes, which replace the deployed
+    # ones): no look-up, a constant dither a0 (its decay and reset are commented out), the ESC
+    # started at R_hat = 2 m, no projection of R_hat, and the R_ref window of its speed node.
+    "esc-only": ModelGuidedParams(
+        esc=PerturbationESCParams(dither=DitherParams(decay_rate=0.0), project=False),
+        supervisor=SupervisorParams(use_lookup=False, r_protect_max=5.0),
+        esc_start="fixed", ref_window=(-2.0, 6.0), esc_in_protection=True),
     # The thesis text's "traditional perturbation-based ESC" (Sec. 2.4, Fig. 2.7; Sec. 4.2): no
     # look-up and a constant dither a0 (the decaying, resettable dither is the thesis's own
     # addition). Same gain, frequency and a0 as deployed.
@@ -89,6 +103,7 @@ class ModelGuidedESC(Stateful):
         self.esc_rate = Every(self.esc.params.update_period)
         self.od_estimate: float | None = None
         self.optimum_map = _cached_map(self.cost) if self.params.model_lookup else None
+        self.restart = False
 
     def _model_optimum(self, f: ScanFeatures) -> float | None:
         """The off-line optimum for the OD this run's scans point to (None: use the EI table)."""
@@ -101,16 +116,31 @@ class ModelGuidedESC(Stateful):
                 (1 - w) * self.od_estimate + w * od)
         return None if self.od_estimate is None else self.optimum_map.optimum(self.od_estimate)
 
+    def _esc_start(self, d: Decision, R: float) -> float:
+        p = self.params
+        if p.esc_start == "fixed":
+            return p.esc_start_m
+        return d.R_lookup if p.esc_start == "table" and self.supervisor.ei > 0 else R
+
+    def _window(self, d: Decision) -> Decision:
+        """The robot ESC-only node's stop on an R_ref outside its window (thesis-facts, code)."""
+        lo, hi = self.params.ref_window
+        if d.mode != Mode.ESC or lo < self.R_ref and abs(self.R_ref) < hi:
+            return d
+        self.restart = abs(self.R_ref) >= hi
+        return Decision(Mode.PROTECT, d.R_lookup, False, 0.0)
+
     def step(self, f: ScanFeatures, ei: int, dt: float) -> ESCOutput:
         if f.valid:
             self.costs.append(float(self.cost(f.I, f.PN, f.FOV)))
             self.J = statistics.median(self.costs)
         d = self.supervisor.step(f.R, f.valid, ei, self._model_optimum(f))
-        if d.reinit_esc:
-            from_table = self.params.esc_start == "table" and self.supervisor.ei > 0
-            self.esc.reset(d.R_lookup if from_table else f.R)
+        if d.reinit_esc or self.restart:
+            self.esc.reset(self._esc_start(d, f.R))
             self.esc_rate.reset()
-        if d.mode == Mode.ESC and f.valid:
+            self.restart = False
+        runs = d.mode == Mode.ESC or (self.params.esc_in_protection and d.mode == Mode.PROTECT)
+        if runs and f.valid and self.supervisor.started:
             if self.esc_rate.tick(dt):
                 if self.supervisor.R_model is None:
                     self.esc.update(self.J, f.R)
@@ -119,10 +149,11 @@ class ModelGuidedESC(Stateful):
             self.R_ref = self.esc.R_ref
         elif d.mode == Mode.LOOKUP:
             self.R_ref = d.R_lookup
+        if self.params.ref_window is not None:
+            d = self._window(d)
         return ESCOutput(R_ref=self.R_ref, J=self.J, a=self.esc.a, mode=d.mode,
                          v_protect=d.v_protect, R_hat=self.esc.R_hat,
                          J_abnormal=self.J > self.params.J_abn)
-
 
 
 @functools.lru_cache(maxsize=8)

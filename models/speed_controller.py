@@ -19,15 +19,20 @@ def heading_hold(heading: float) -> float:
     return -math.sin(heading / 2.0)
 
 
-_ESC_SCHEDULE = ((0.01, 0.0), (0.15, 2.0), (0.4, 1.0), (0.8, 0.5), (math.inf, 0.2))
-_LOOKUP_SCHEDULE = ((0.4, 1.0), (0.8, 0.5), (math.inf, 0.1))
+Schedule = tuple[tuple[float, float], ...]
+_ESC_SCHEDULE: Schedule = ((0.01, 0.0), (0.15, 2.0), (0.4, 1.0), (0.8, 0.5), (math.inf, 0.2))
+_LOOKUP_SCHEDULE: Schedule = ((0.4, 1.0), (0.8, 0.5), (math.inf, 0.1))
+# The robot's ESC-only speed node (its ESC_only/twist.py): other bounds, and no branch at all
+# for |u| >= 1.2, so the carrier keeps its last speed there.
+_ESC_ONLY_SCHEDULE: Schedule = ((0.01, 0.0), (0.15, 2.0), (0.3, 1.0), (0.6, 0.5), (1.2, 0.2))
 
 
-def _scheduled(u: float, schedule: tuple[tuple[float, float], ...]) -> float:
+def _scheduled(u: float, schedule: Schedule) -> float | None:
+    """factor * u for the first bound above |u|; None when |u| is beyond every bound."""
     for bound, factor in schedule:
         if abs(u) < bound:
             return factor * u
-    return schedule[-1][1] * u
+    return None
 
 
 @dataclass(frozen=True)
@@ -36,6 +41,7 @@ class DeployedLawParams:
     ks: float = 0.15  # on (e + e_prev)
     kd: float = 0.2  # on (e - e_prev)
     period: float = 0.3  # published at about 3 Hz
+    esc_schedule: Schedule = _ESC_SCHEDULE
 
 
 class DeployedSpeedLaw(Stateful):
@@ -56,7 +62,8 @@ class DeployedSpeedLaw(Stateful):
         p = self.params
         u = p.kp * e + p.ks * (e + self.e_prev) + p.kd * (e - self.e_prev)
         self.e_prev = e
-        self.v = _scheduled(u, _ESC_SCHEDULE if mode == Mode.ESC else _LOOKUP_SCHEDULE)
+        v = _scheduled(u, p.esc_schedule if mode == Mode.ESC else _LOOKUP_SCHEDULE)
+        self.v = self.v if v is None else v
         return self.v
 
 
@@ -103,7 +110,15 @@ class DiscretePID(Stateful):
         return v
 
 
-CONTROLLERS = ("thesis-deployed", "pid")
+CONTROLLERS = ("thesis-deployed", "thesis-esc-only", "pid")
+
+
+def speed_law(controller: str) -> DeployedSpeedLaw | DiscretePID:
+    if controller == "thesis-deployed":
+        return DeployedSpeedLaw()
+    if controller == "thesis-esc-only":
+        return DeployedSpeedLaw(DeployedLawParams(esc_schedule=_ESC_ONLY_SCHEDULE))
+    return DiscretePID()
 
 
 class CarrierCommand(Stateful):
@@ -114,7 +129,7 @@ class CarrierCommand(Stateful):
         if controller not in CONTROLLERS:
             valid = ", ".join(CONTROLLERS)
             raise ValueError(f"unknown controller {controller!r}; valid: {valid}")
-        self.law = DeployedSpeedLaw() if controller == "thesis-deployed" else DiscretePID()
+        self.law = speed_law(controller)
         self.lateral_speed_mps = lateral_speed_mps
 
     def step(self, R: float, R_ref: float, mode: Mode, v_protect: float, J_abnormal: bool,

@@ -10,8 +10,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 ODS = (0.0, 0.2, 0.6, 0.8, 1.3, 1.5, 1.9)
 METHODS = {"model-guided": ("thesis-deployed", "thesis-deployed"),
-           "esc-only": ("esc-only", "thesis-deployed"),
-           "classic-esc": ("classic-esc", "thesis-deployed"),
+           "esc-only": ("esc-only", "thesis-esc-only"),
+           "no-lookup": ("no-lookup", "thesis-deployed"),
            "improved": ("improved", "pid")}
 CORRIDOR = ("-100:2:white_wall@10", "2:3:matte_metal@9.6", "3:4:white_wall@10",
             "4:5:smooth_metal@10", "5:100:wood_wall_mix@10")
@@ -95,10 +95,10 @@ TABLE_ODS = (0.0, 0.6, 1.3, 1.9)  # the ODs of thesis Tables 5.5 to 5.9
 
 
 def main() -> None:
-    for od in TABLE_ODS:  # the thesis text's traditional ESC: a second Table 5.5 baseline
-        path = HERE / "experiment1" / f"classic-esc_wooden_door_od{od:g}.yaml"
-        path.write_text(experiment1("classic-esc", "wooden_door", od))
-    for method in (m for m in METHODS if m != "classic-esc"):
+    for od in TABLE_ODS:  # thesis-facts' reading of ESC-only: a second Table 5.5 baseline
+        path = HERE / "experiment1" / f"no-lookup_wooden_door_od{od:g}.yaml"
+        path.write_text(experiment1("no-lookup", "wooden_door", od))
+    for method in (m for m in METHODS if m != "no-lookup"):
         for target in ("wooden_door", "white_paper"):
             for od in ODS:
                 path = HERE / "experiment1" / f"{method}_{target}_od{od:g}.yaml"

@@ -51,15 +51,18 @@ def test_an_od_too_high_to_see_anything_keeps_the_loop_alive():
     assert all(np.isfinite(v).all() for v in res.values())
 
 
-def test_the_baselines_differ_only_in_the_dither_and_neither_uses_the_look_up():
-    """esc-only (deployed code without look-up): its dither decays once J < J_stab.
-    classic-esc (the thesis text's traditional ESC): the dither stays at a0 = 0.2."""
+def test_the_two_esc_only_readings_neither_uses_the_look_up():
+    """esc-only (the robot's ESC_only code): constant dither a0 = 0.2 and the ESC started at
+    R_hat = 2 m. no-lookup (thesis-facts' reading): the deployed dither, which decays once
+    J < J_stab."""
     runs = {m: ClosedLoop(LoopConfig(od=0.6, start_range_m=3.0, duration_s=60.0, method=m,
-                                     seed=2)).run() for m in ("esc-only", "classic-esc")}
+                                     seed=2)).run() for m in ("esc-only", "no-lookup")}
     for d in runs.values():
         assert np.all(d["mode"] != 0)  # never in look-up mode
-    assert np.all(runs["classic-esc"]["a"] == pytest.approx(0.2))
-    assert runs["esc-only"]["a"][-1] < 0.05  # decayed: the cost sat below J_stab = 30
-    # a dither that never freezes keeps moving the carrier: far more travel than esc-only
+    assert np.all(runs["esc-only"]["a"] == pytest.approx(0.2))
+    assert runs["esc-only"]["R_ref"][0] == pytest.approx(2.0)  # R_hat = 2 m, dither phase 0
+    assert runs["no-lookup"]["R_ref"][0] == pytest.approx(runs["no-lookup"]["R"][0])
+    assert runs["no-lookup"]["a"][-1] < 0.05  # decayed: the cost sat below J_stab = 30
+    # a dither that never freezes keeps moving the carrier: far more travel than no-lookup
     travel = {m: np.abs(np.diff(d["x"])).sum() for m, d in runs.items()}
-    assert travel["classic-esc"] > 3 * travel["esc-only"]
+    assert travel["esc-only"] > 3 * travel["no-lookup"]

@@ -5,7 +5,13 @@ import pytest
 
 from models.carrier import CarrierParams, OmniCarrier, wheel_matrix
 from models.pid_design import closed_loop, design_pid, loop_margins
-from models.speed_controller import DeployedSpeedLaw, DiscretePID, PIDParams, heading_hold
+from models.speed_controller import (
+    DeployedSpeedLaw,
+    DiscretePID,
+    PIDParams,
+    heading_hold,
+    speed_law,
+)
 from models.supervisor import Mode
 
 
@@ -20,6 +26,18 @@ def test_deployed_law_and_its_schedules():
     law = DeployedSpeedLaw()
     assert law.step(3.0, Mode.LOOKUP, 0.3) == pytest.approx(0.1 * 1.5)  # |u| >= 0.8 -> 0.1u
     assert heading_hold(0.2) == pytest.approx(-math.sin(0.1))
+
+
+def test_esc_only_speed_node_bounds_and_its_missing_branch():
+    """The robot's ESC-only node: bounds 0.3 and 0.6 instead of 0.4 and 0.8, and for
+    |u| >= 1.2 no branch at all, so the carrier keeps its last speed."""
+    law = speed_law("thesis-esc-only")
+    assert law.step(0.7, Mode.ESC, 0.3) == pytest.approx(0.5 * 0.35)  # u = 0.35: 0.5u here
+    assert speed_law("thesis-deployed").step(0.7, Mode.ESC, 0.3) == pytest.approx(0.35)
+    law = speed_law("thesis-esc-only")
+    v = law.step(1.6, Mode.ESC, 0.3)  # u = 0.8: 0.2u
+    assert v == pytest.approx(0.16)
+    assert law.step(5.0, Mode.ESC, 0.3) == v  # u = 0.45*5 + 0.2*3.4 >= 1.2: speed held
 
 
 def test_deployed_law_publishes_at_3_hz():

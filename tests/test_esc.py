@@ -45,6 +45,17 @@ def test_esc_never_leaves_the_range_limits(make):
         assert 0.5 <= esc.R_hat <= 4.7 and 0.5 <= esc.R_ref <= 4.7
 
 
+def test_esc_without_projection_leaves_the_range_limits():
+    """The robot's code never clips R_hat or R_ref; the thesis text's projection does."""
+    for project, expected in ((False, 6.0), (True, 4.7)):
+        esc = PerturbationESC(PerturbationESCParams(project=project), R0=6.0)
+        assert esc.R_hat == esc.R_ref == expected
+    esc = PerturbationESC(PerturbationESCParams(project=False), R0=1.0)
+    esc.update(0.0)
+    esc.update(1e4)  # sin(0.25) > 0: R_hat -= 0.01 * 1e4 * 0.2 * 0.247
+    assert esc.R_hat == pytest.approx(1.0 - 20.0 * math.sin(0.25))
+
+
 def test_dither_reset_and_decay_counts():
     d = DitherAmplitude(DitherParams(a0=0.2, decay_rate=0.07, a_min=0.01, n_abnormal=5,
                                      n_stable=3))
@@ -80,3 +91,23 @@ def test_newton_esc_converges_regardless_of_curvature(H):
         esc.update(J(R) + rng.normal(0, 0.1), R + rng.normal(0, 0.005))
         history.append(esc.R_hat)
     assert np.max(np.abs(np.array(history[200:]) - 2.4)) < 0.1
+
+
+def test_esc_only_stops_and_restarts_when_r_ref_leaves_the_window():
+    """The robot's ESC-only speed node: R_ref <= -2 m or |R_ref| >= 6 m stops the carrier
+    (mode 2, v = 0); after the latter the ESC starts again from R_hat = 2 m."""
+    from models.features import ScanFeatures
+    from models.model_guided import ModelGuidedESC, esc_preset
+    from models.supervisor import Mode
+
+    esc = ModelGuidedESC(esc_preset("esc-only"))
+    near = ScanFeatures(R=0.8, I=1690.0, beta=0.8**2 * 1690.0, PN=20, FOV=0.11, valid=True)
+    outs = [esc.step(near, 1, 0.1) for _ in range(40)]  # J = 0.005 (1690 - 400)^2 > 8000
+    assert outs[0].R_ref == pytest.approx(2.0) and outs[0].mode == Mode.ESC
+    for o in outs:
+        outside = o.R_ref <= -2.0 or abs(o.R_ref) >= 6.0
+        assert (o.mode == Mode.PROTECT) == outside and (not outside or o.v_protect == 0.0)
+    far = [i for i, o in enumerate(outs[:-1]) if abs(o.R_ref) >= 6.0]
+    assert far, "a cost of 8000 must throw R_ref out of the window"
+    for i in far:
+        assert outs[i + 1].R_hat == pytest.approx(2.0)

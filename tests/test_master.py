@@ -43,7 +43,7 @@ def read_csv(path):
 
 @pytest.mark.parametrize("method, controller, od", [("thesis-deployed", "thesis-deployed", 1.3),
                                                     ("improved", "pid", 1.9),
-                                                    ("esc-only", "thesis-deployed", 0.6)])
+                                                    ("esc-only", "thesis-esc-only", 0.6)])
 def test_fmu_cosimulation_equals_the_plain_loop(tmp_path, method, controller, od):
     cfg = LoopConfig(od=od, target="white_paper", start_range_m=3.2, duration_s=60.0,
                      method=method, controller=controller, seed=4,

@@ -128,13 +128,15 @@ def experiment1(specs, root: Path, out: Path, seeds, ods, targets) -> str:
             row = [method]
             for od in table_ods:
                 row.append(_cell(specs, root, name, method, "wooden_door", od, fmt))
-                # the thesis reports model-guided and ESC-only; classic-esc is a reading of the
-                # latter, so it sits next to the same numbers
+                # the thesis reports model-guided and ESC-only; no-lookup is another reading of
+                # the latter, so it sits next to the same numbers
                 ref = thesis.get("esc-only" if method in BASELINES else method)
                 row.append(ref[TABLE_ODS.index(od)] if ref else "-")
             rows.append(row)
         header = ["method"] + [h for od in table_ods for h in (f"OD {od:g}", "thesis")]
         parts += [f"### {title}, wooden door", _table(header, rows)]
+        if name == "settling_time_s":
+            parts.append(_ratio_table(specs, root, table_ods))
     rows = []
     for target in targets:
         for method in METHODS:
@@ -200,7 +202,8 @@ def envchange(specs, root: Path, out: Path) -> tuple[str, dict]:
         "![environment change](fig_envchange.png)"]), times
 
 
-def _settling_check(specs, root, baseline: str, od: float) -> tuple[str, str, bool]:
+def _settling_ratio(specs, root, baseline: str, od: float) -> tuple[float, float, float]:
+    """Median settling times of ``baseline`` and model-guided, and their ratio."""
     def median(method):  # a run that never settles counts as inf
         return float(np.median(an.metric(specs, root, "settling_time_s",
                                          experiment="experiment1", method=method,
@@ -209,15 +212,36 @@ def _settling_check(specs, root, baseline: str, od: float) -> tuple[str, str, bo
     mg, eo = median("model-guided"), median(baseline)
     # Both settled at once (0 s) means the run never left its start band: no evidence.
     ratio = eo / mg if mg > 0 else (np.inf if eo > 0 else np.nan)
-    return (f"model-guided settles >= 2x faster than {baseline} at OD {od:g}",
+    return eo, mg, ratio
+
+
+def _ratio_table(specs, root, table_ods) -> str:
+    thesis = tt.TABLE_5_5_SETTLING_S
+    rows = []
+    for baseline in ("esc-only",) + BASELINES:
+        row = [f"{baseline} / model-guided"]
+        for od in table_ods:
+            eo, mg, ratio = _settling_ratio(specs, root, baseline, od)
+            row.append(f"{eo:.1f} / {mg:.1f} = {ratio:.2f}")
+        rows.append(row)
+    rows.append(["thesis: ESC-only / model-guided"] + [
+        f"{thesis['esc-only'][i]} / {thesis['model-guided'][i]} = "
+        f"{thesis['esc-only'][i] / thesis['model-guided'][i]:.1f}"
+        for i in (TABLE_ODS.index(od) for od in table_ods)])
+    return "\n\n".join(["Settling ratio, median over seeds (never settled counts as inf):",
+                         _table(["ratio"] + [f"OD {od:g}" for od in table_ods], rows)])
+
+
+def _settling_check(specs, root, od: float) -> tuple[str, str, bool]:
+    eo, mg, ratio = _settling_ratio(specs, root, "esc-only", od)
+    return (f"model-guided settles >= 2x faster than esc-only at OD {od:g}",
             f"{eo:.1f} s / {mg:.1f} s = {ratio:.2f}", bool(ratio >= 2))  # nan fails
 
 
 def acceptance(specs, root, ods, targets, env_times) -> tuple[str, bool]:
     checks = []
-    for baseline in ("esc-only",) + BASELINES:
-        for od in [o for o in TABLE_ODS if o in ods]:
-            checks.append(_settling_check(specs, root, baseline, od))
+    for od in [o for o in TABLE_ODS if o in ods]:
+        checks.append(_settling_check(specs, root, od))
     for target in targets:
         for od in ods:
             tto = np.median(an.metric(specs, root, "time_to_optimum_s", experiment="experiment1",
@@ -252,38 +276,44 @@ def discussion() -> str:
 - **Table 5.4 is inconsistent with Eq. 5.1.** The thesis text's cost (0.05 (I - 300)^2 ...)
   pins OD 0.6 and 0.8 at R_max; the robot's code (0.005 (I - 400)^2 ...) gives Table 5.4. We
   run the deployed cost throughout.
-- **Where it does not: the settling-time ratio (Table 5.5).** In simulation the deployed ESC
-  hardly moves once the cost is below J_stab = 30. Its dither then decays as 0.2 exp(-0.07 t)
-  to a_min in about 43 s, and the averaged drift of the deployed law (R_hat -= 0.01 J a sin wt
-  every 0.5 s) over that time is at most 0.01 |dJ/dR| times the integral of a^2 dt, about
-  0.003 |dJ/dR| m: some 8 cm at OD 0.6 and 3 m. From a start where J < 30, both methods stay
-  where they were put (model-guided within delta_0 = 0.4 m of its table value, esc-only at its
-  start), and the 10 %-of-final-state settling time is 0 s for both. From a start where J is
-  large, the deployed steps, which are proportional to J itself (hundreds at short range),
-  carry esc-only across the range in seconds. Neither is the thesis's slow, steady ESC-only
-  (35 to 175 s), so the ratio check fails.
-- **Why the robot differed.** Its Experiment I intensities at the final ranges (Table 5.7,
-  with the ranges implied by Tables 5.8 and 5.9) are 0 %, 9 %, 10 % and 18 % above Table 5.1
-  at OD 0, 0.6, 1.3 and 1.9. Its final mean costs (Table 5.6) exceed the cost of the mean
-  features by amounts that imply a per-scan intensity scatter of about 6 to 30 counts. Both
-  keep J near or above J_stab, so the robot's dither did not freeze and its ESC kept moving
-  (model-guided ended near 4.3 m at OD 0.6, 1 m beyond its table value). We tried both effects
-  in the plain loop, as a per-OD gain from those tables and as 3 % common-mode intensity
-  noise. With the same start ranges, neither gives the thesis's ratios, so neither is in the
-  model. Matching Table 5.5 would need the robot's start positions and cost noise, which the
-  thesis does not record. The time-to-optimum table is the stricter comparison. The thesis's
-  robot also had real disturbances (other light, vibration, reflections) that the sensor model
-  does not.
-- **Two readings of the ESC-only baseline.** thesis-facts says the robot's baseline was the
-  deployed loop without the look-up stage (`esc-only` here, with the decaying dither). The
-  thesis text calls the same column "traditional perturbation ESC" and introduces the decaying,
-  resettable dither as its own improvement over it (Secs. 2.4 and 4.2). `classic-esc` is that
-  traditional ESC: no look-up, and a constant dither a0 = 0.2 with the deployed gain and
-  frequency, so it never freezes. It is run on the wooden door at the four table ODs as a
-  second row of Tables 5.5 to 5.9. It behaves as the thesis describes Fig. 5.14: it converges
-  over tens to hundreds of seconds with a large transient fluctuation, and it ends near the
-  model-guided final state. Its settling ratios are in the acceptance table. Neither reading
-  has a free parameter tuned to the thesis's numbers.
+- **The ESC-only baseline is the robot's own ESC-only code.** The author's repository
+  (github.com/YouyingHua/Master_Project) has an `ESC_only/` folder whose nodes replace the
+  deployed ones for the Table 5.5 comparison. Besides dropping the look-up, its ESC node has
+  the dither's decay and reset commented out (a constant a0 = 0.2, the thesis text's
+  "traditional perturbation ESC"), starts the ESC at R_hat = 2 m instead of the measured R,
+  and never clips R_hat; its speed node stops the carrier when R_ref <= -2 m, stops it and
+  restarts the ESC from 2 m when |R_ref| >= 6 m, protects beyond 5 m instead of 4.8 m, uses
+  the bounds 0.3 and 0.6 in its gain schedule, and keeps the last speed for |u| >= 1.2. The
+  `esc-only` preset (with the `thesis-esc-only` speed law) is that code; nothing in it is
+  fitted to the tables. thesis-facts summarises the baseline as "the same loop without the
+  look-up stage"; that reading is kept as `no-lookup` and run as a second Table 5.5 row.
+- **The settling ratio (Table 5.5) now holds, for the thesis's reason.** Without the look-up,
+  the ESC starts from 2 m, where the cost is in the hundreds at low OD. The deployed law steps
+  by 0.01 J a sin(wt) with no washout, so those steps are metres long: R_ref swings far out,
+  the speed node stops and restarts the ESC, and the carrier wanders before it finds the
+  optimum (the "transient fluctuation" of the thesis's Fig. 5.14). Model-guided drives to its
+  table value first and starts the ESC where the cost is small. The median ratios (the ratio
+  table under Table 5.5) are far above the thesis's 2.1 to 12.5 at every table OD.
+- **Where the numbers differ.** Compare the thesis's single robot run per OD (63, 175, 40 and
+  35 s) with our spread over seeds in Table 5.5.
+  At OD 1.9, esc-only reaches the optimum (about 1.57 m) within seconds, but its constant
+  0.2 m dither moves R by up to 0.2 m, more than 10 % of the final range, so by the letter of
+  "10 % of final state" it never settles; the robot's carrier evidently followed its dither
+  with less amplitude. At OD 0 most seeds stay trapped below 2 m for minutes, where the
+  robot got out in 63 s; the robot's dither phase came from the ROS clock (effectively
+  random), ours starts at 0 at every restart. Model-guided settles faster than on the robot
+  (0 to 15 s against 4 to 27 s): from starts within 10 % of its final range it counts 0 s.
+- **Why `no-lookup` does not reproduce Table 5.5.** With the deployed decaying dither the ESC
+  hardly moves once the cost is below J_stab = 30: the dither decays to a_min in about 43 s,
+  and the averaged drift of the deployed law before that is at most 0.003 |dJ/dR| m. From a
+  start where J < 30 it stays where it was put (0 s settling); from one where J is large its
+  J-proportional steps carry it across the range in seconds. Its ratios stay below 2 at OD 0
+  and 1.9 for every start range from 1 to 4.5 m (`scenarios/sweeps/start_range.yaml`).
+- **Other robot effects not in the model.** The robot's Experiment I intensities at its final
+  ranges (Table 5.7, with ranges implied by Tables 5.8 and 5.9) are 0 %, 9 %, 10 % and 18 %
+  above Table 5.1 at OD 0, 0.6, 1.3 and 1.9, and its final mean costs (Table 5.6) imply a
+  per-scan intensity scatter of about 6 to 30 counts. The sensor model keeps Table 5.1's
+  calibration; the robot also had real disturbances (other light, vibration, reflections).
 - **Beyond the thesis.** `improved` reads each scan's (R, I) against the off-line model for a
   continuous OD estimate (thesis Eq. 2.6), starts the ESC from that OD's off-line optimum, and
   uses a significance-gated Newton ESC on the measured range, so it reaches the true optimum in

@@ -14,9 +14,10 @@ from models import thesis_tables as tt
 REPO = Path(__file__).resolve().parents[2]
 SCENARIOS = REPO / "scenarios"
 METHODS = ("model-guided", "esc-only", "improved")
-# A second Table 5.5 baseline, run on the wooden door at the table's ODs only: the thesis text's
-# traditional ESC with a constant dither (esc-only is the deployed code without look-up).
-BASELINES = ("classic-esc",)
+# A second Table 5.5 baseline, run on the wooden door at the table's ODs only: thesis-facts'
+# reading of ESC-only, the deployed loop without the look-up (esc-only is the robot's own
+# ESC-only code).
+BASELINES = ("no-lookup",)
 TABLE_ODS = tt.TABLE_5_5_ODS
 TARGETS = ("wooden_door", "white_paper")
 ODS = (0.0, 0.2, 0.6, 0.8, 1.3, 1.5, 1.9)

@@ -9,7 +9,7 @@ parameters:
   carrier.x0: 7.5
   esc.method: esc-only
   esc.cost: deployed
-  pid.controller: thesis-deployed
+  pid.controller: thesis-esc-only
 events:
   - {t: 60, set: {sensor.od: 1.3}}
   - {t: 120, set: {sensor.od: 1.9}}

@@ -10,6 +10,6 @@ parameters:
   carrier.x0: 7.5          # 2.5 m from the target; vary it with --set carrier.x0=...
   esc.method: esc-only
   esc.cost: deployed
-  pid.controller: thesis-deployed
+  pid.controller: thesis-esc-only
 seed: 1
 metrics: lidar-esc

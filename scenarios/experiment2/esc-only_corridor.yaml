@@ -12,6 +12,6 @@ parameters:
   pid.lateral_speed: 0.05
   esc.method: esc-only
   esc.cost: deployed
-  pid.controller: thesis-deployed
+  pid.controller: thesis-esc-only
 seed: 1
 metrics: lidar-esc

@@ -12,7 +12,7 @@ grid:
   sensor.target: [wooden_door, white_paper]
   method:
     model-guided: {esc.method: thesis-deployed, pid.controller: thesis-deployed}
-    esc-only: {esc.method: esc-only, pid.controller: thesis-deployed}
+    esc-only: {esc.method: esc-only, pid.controller: thesis-esc-only}
     improved: {esc.method: improved, pid.controller: pid}
   seed: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]
 random:

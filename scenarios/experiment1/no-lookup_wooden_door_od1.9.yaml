@@ -1,14 +1,14 @@
-# Experiment I (thesis 5.3.1): classic-esc on the wooden door at OD 0.
-description: experiment I, classic-esc, wooden_door, OD 0
+# Experiment I (thesis 5.3.1): no-lookup on the wooden door at OD 1.9.
+description: experiment I, no-lookup, wooden_door, OD 1.9
 system: ../systems/loop.yaml
 stop_time: 300.0
 step: 0.1
 parameters:
-  sensor.od: 0.0
+  sensor.od: 1.9
   sensor.target: wooden_door
   sensor.target_x: 10.0
   carrier.x0: 7.5          # 2.5 m from the target; vary it with --set carrier.x0=...
-  esc.method: classic-esc
+  esc.method: no-lookup
   esc.cost: deployed
   pid.controller: thesis-deployed
 seed: 1
