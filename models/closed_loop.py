@@ -23,7 +23,7 @@ from models.sensor import LidarSensor
 from models.speed_controller import CarrierCommand
 
 DEFAULT_CONTROLLER = {"thesis-deployed": "thesis-deployed", "esc-only": "thesis-esc-only",
-                      "no-lookup": "thesis-deployed", "classic-esc": "thesis-deployed",
+                      "no-lookup": "thesis-deployed",
                       "improved": "pid"}
 
 

@@ -2,7 +2,8 @@
 
 ``PerturbationESC`` is the thesis's classic sinusoidal-dither ESC, with optional washout and the
 decaying, resettable dither. ``NewtonESC`` is this project's ``improved`` design (see its
-docstring for why). Both project their estimate onto [R_min, R_max].
+docstring for why). Both project their estimate onto [R_min, R_max]; the robot's ESC-only code
+did not, so ``PerturbationESCParams.project`` can turn that off.
 """
 
 from __future__ import annotations
@@ -60,7 +61,7 @@ class PerturbationESC(Stateful):
     def reset(self, R0: float) -> None:
         self.R_hat = self._project(float(R0))
         self.t = 0.0
-        self.dither.reset()
+        self.dither.restart()
         self._hp_x = self._hp_y = None
         self.R_ref = self.R_hat
 

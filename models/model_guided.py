@@ -2,7 +2,8 @@
 
 This is what the ``ModelGuidedESC`` FMU wraps. Per scan it computes J from the features
 (thesis Eq. 3.2), takes the median of the last few valid costs (thesis-facts: 3), lets the
-supervisor choose the mode, and updates the ESC at its own period while in ESC mode.
+supervisor choose the mode, and updates the ESC at its own period while in ESC mode (and, for
+the robot's ESC-only code, while protection drives the carrier).
 """
 
 from __future__ import annotations
@@ -31,8 +32,8 @@ class ModelGuidedParams:
     # (the model's estimate; the carrier is still on its way there) or 'fixed' at esc_start_m.
     esc_start: str = "measured"
     esc_start_m: float = 2.0
-    # The robot's ESC-only node: an R_ref at or below ref_window[0] stops the carrier, and one
-    # whose magnitude reaches ref_window[1] stops it and restarts the ESC. None: no such check.
+    # The robot's ESC-only speed node: an R_ref at or below ref_window[0] stops the carrier, and
+    # one at or above ref_window[1] stops it and restarts the ESC. None: no such check.
     ref_window: tuple[float, float] | None = None
     # The ESC also runs while protection drives the carrier (the robot's ESC node never pauses).
     esc_in_protection: bool = False
@@ -43,22 +44,20 @@ class ModelGuidedParams:
 
 
 ESC_PRESETS: dict[str, ModelGuidedParams] = {
-    "thesis-deployed": ModelGuidedParams(),
+    "thesis-deployed": ModelGuidedParams(
+        esc=PerturbationESCParams(dither=DitherParams(robot_counters=True))),
     # thesis-facts' reading of the ESC-only baseline: the deployed loop without the look-up.
-    "no-lookup": ModelGuidedParams(supervisor=SupervisorParams(use_lookup=False)),
+    "no-lookup": ModelGuidedParams(
+        esc=PerturbationESCParams(dither=DitherParams(robot_counters=True)),
+        supervisor=SupervisorParams(use_lookup=False)),
     # The robot's own ESC-only baseline (the author's ESC_only/ nodes, which replace the deployed
     # ones): no look-up, a constant dither a0 (its decay and reset are commented out), the ESC
     # started at R_hat = 2 m, no projection of R_hat, and the R_ref window of its speed node.
     "esc-only": ModelGuidedParams(
         esc=PerturbationESCParams(dither=DitherParams(decay_rate=0.0), project=False),
-        supervisor=SupervisorParams(use_lookup=False, r_protect_max=5.0),
+        supervisor=SupervisorParams(use_lookup=False, r_protect_max=5.0,
+                                    protect_hysteresis=0.0),
         esc_start="fixed", ref_window=(-2.0, 6.0), esc_in_protection=True),
-    # The thesis text's "traditional perturbation-based ESC" (Sec. 2.4, Fig. 2.7; Sec. 4.2): no
-    # look-up and a constant dither a0 (the decaying, resettable dither is the thesis's own
-    # addition). Same gain, frequency and a0 as deployed.
-    "classic-esc": ModelGuidedParams(
-        esc=PerturbationESCParams(dither=DitherParams(decay_rate=0.0)),
-        supervisor=SupervisorParams(use_lookup=False)),
     # A misclassified scan triplet must not send the carrier to another table entry: the EI
     # change has to persist for 1.5 s.
     "improved": ModelGuidedParams(esc=NewtonESCParams(), cost_median=1, esc_start="table",
@@ -123,11 +122,11 @@ class ModelGuidedESC(Stateful):
         return d.R_lookup if p.esc_start == "table" and self.supervisor.ei > 0 else R
 
     def _window(self, d: Decision) -> Decision:
-        """The robot ESC-only node's stop on an R_ref outside its window (thesis-facts, code)."""
+        """The robot ESC-only speed node's stop on an R_ref outside (lo, hi) (its twist.py)."""
         lo, hi = self.params.ref_window
-        if d.mode != Mode.ESC or lo < self.R_ref and abs(self.R_ref) < hi:
+        if d.mode != Mode.ESC or lo < self.R_ref < hi:
             return d
-        self.restart = abs(self.R_ref) >= hi
+        self.restart = self.R_ref >= hi
         return Decision(Mode.PROTECT, d.R_lookup, False, 0.0)
 
     def step(self, f: ScanFeatures, ei: int, dt: float) -> ESCOutput:
@@ -135,7 +134,7 @@ class ModelGuidedESC(Stateful):
             self.costs.append(float(self.cost(f.I, f.PN, f.FOV)))
             self.J = statistics.median(self.costs)
         d = self.supervisor.step(f.R, f.valid, ei, self._model_optimum(f))
-        if d.reinit_esc or self.restart:
+        if d.reinit_esc or (self.restart and f.valid):
             self.esc.reset(self._esc_start(d, f.R))
             self.esc_rate.reset()
             self.restart = False

@@ -42,6 +42,9 @@ class DeployedLawParams:
     kd: float = 0.2  # on (e - e_prev)
     period: float = 0.3  # published at about 3 Hz
     esc_schedule: Schedule = _ESC_SCHEDULE
+    # The robot's ESC-only node keeps its error history through protection and starts from the
+    # protection speed, which its missing |u| >= 1.2 branch then holds. False: start afresh.
+    keep_through_protection: bool = False
 
 
 class DeployedSpeedLaw(Stateful):
@@ -65,6 +68,15 @@ class DeployedSpeedLaw(Stateful):
         v = _scheduled(u, p.esc_schedule if mode == Mode.ESC else _LOOKUP_SCHEDULE)
         self.v = self.v if v is None else v
         return self.v
+
+    def override(self, e: float, v: float, dt: float) -> None:
+        """Protection sets the speed; the law restarts or keeps its error history."""
+        if not self.params.keep_through_protection:
+            self.reset()
+            return
+        if self.rate.tick(dt):
+            self.e_prev = e
+        self.v = v
 
 
 @dataclass(frozen=True)
@@ -96,6 +108,9 @@ class DiscretePID(Stateful):
         self.d_state = 0.0
         self.e_prev: float | None = None
 
+    def override(self, e: float, v: float, dt: float) -> None:
+        self.reset()
+
     def step(self, e: float, mode: Mode = Mode.ESC, dt: float | None = None) -> float:
         p = self.params
         dt = p.dt if dt is None else dt
@@ -117,7 +132,8 @@ def speed_law(controller: str) -> DeployedSpeedLaw | DiscretePID:
     if controller == "thesis-deployed":
         return DeployedSpeedLaw()
     if controller == "thesis-esc-only":
-        return DeployedSpeedLaw(DeployedLawParams(esc_schedule=_ESC_ONLY_SCHEDULE))
+        return DeployedSpeedLaw(DeployedLawParams(esc_schedule=_ESC_ONLY_SCHEDULE,
+                                                  keep_through_protection=True))
     return DiscretePID()
 
 
@@ -135,9 +151,9 @@ class CarrierCommand(Stateful):
     def step(self, R: float, R_ref: float, mode: Mode, v_protect: float, J_abnormal: bool,
              heading: float, dt: float) -> tuple[float, float, float]:
         if mode == Mode.PROTECT:
-            # Protection overrides the law; restart it afterwards instead of resuming from
+            # Protection overrides the law. Ours restart afterwards instead of resuming from
             # state that is stale by the whole protection episode (no windup, no kick).
-            self.law.reset()
+            self.law.override(R - R_ref, v_protect, dt)
             v_x = v_protect
         else:
             v_x = self.law.step(R - R_ref, mode, dt)

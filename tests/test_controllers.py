@@ -37,7 +37,20 @@ def test_esc_only_speed_node_bounds_and_its_missing_branch():
     law = speed_law("thesis-esc-only")
     v = law.step(1.6, Mode.ESC, 0.3)  # u = 0.8: 0.2u
     assert v == pytest.approx(0.16)
-    assert law.step(5.0, Mode.ESC, 0.3) == v  # u = 0.45*5 + 0.2*3.4 >= 1.2: speed held
+    assert law.step(5.0, Mode.ESC, 0.3) == v  # u = 0.75 + 0.99 + 0.68 >= 1.2: speed held
+
+
+def test_esc_only_speed_node_keeps_the_protection_speed():
+    """After protection the robot's ESC-only node holds the protection speed while |u| >= 1.2;
+    the deployed law restarts from rest (e_prev = 0: u = 0.5 e, beyond 1.2 it gives 0.2 u)."""
+    from models.speed_controller import CarrierCommand
+    for controller, expected in (("thesis-esc-only", 0.2), ("thesis-deployed", 0.2 * 0.5 * 4)):
+        cmd = CarrierCommand(controller)
+        for _ in range(3):
+            v = cmd.step(5.2, 1.2, Mode.PROTECT, 0.2, False, 0.0, 0.1)[0]
+            assert v == 0.2
+        outs = [cmd.step(5.2, 1.2, Mode.ESC, 0.0, False, 0.0, 0.1)[0] for _ in range(3)]
+        assert outs[-1] == pytest.approx(expected)
 
 
 def test_deployed_law_publishes_at_3_hz():

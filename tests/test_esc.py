@@ -71,6 +71,26 @@ def test_dither_reset_and_decay_counts():
     assert d.update(True, False, 0.5) == 0.2 and d.tau == 0.0  # the 5th abnormal sample resets
 
 
+def test_robot_dither_counters():
+    """The robot's controllers.py: J between J_stab and J_abn clears neither count, the decay
+    clock runs on every update, and an ESC re-initialization only zeroes that clock."""
+    d = DitherAmplitude(DitherParams(robot_counters=True))
+    for stable in (True, True, False, True):  # the in-between sample does not break the count
+        a = d.update(False, stable, 0.5)
+    assert a == pytest.approx(0.2 * math.exp(-0.07 * 1.5))  # clock: 3 updates before this one
+    for _ in range(3):
+        a = d.update(False, False, 0.5)  # in between: the decay goes on
+    assert a == pytest.approx(0.2 * math.exp(-0.07 * 3.0)) and d.tau == pytest.approx(3.5)
+    d.update(True, False, 0.5)  # an abnormal sample clears the stable count: a holds
+    assert d.update(False, False, 0.5) == a and d.tau == pytest.approx(4.5)
+    d.restart()
+    assert d.tau == 0.0 and d.a < 0.2  # the amplitude is kept
+    for abnormal in (True, True, False, True):  # with the one above: 4 abnormal, 1 between
+        assert d.update(abnormal, False, 0.5) < 0.2
+    assert d.update(True, False, 0.5) == 0.2 and d.resets == 1  # the 5th resets
+    assert d.update(True, False, 0.5) == 0.2 and d.resets == 2  # and every further one
+
+
 def test_washout_removes_a_constant_cost():
     p = PerturbationESCParams(washout_rad_s=0.2, dither=DitherParams(decay_rate=0.0))
     esc = PerturbationESC(p, R0=2.0)
@@ -94,20 +114,24 @@ def test_newton_esc_converges_regardless_of_curvature(H):
 
 
 def test_esc_only_stops_and_restarts_when_r_ref_leaves_the_window():
-    """The robot's ESC-only speed node: R_ref <= -2 m or |R_ref| >= 6 m stops the carrier
-    (mode 2, v = 0); after the latter the ESC starts again from R_hat = 2 m."""
+    """The robot's ESC-only speed node: R_ref <= -2 m stops the carrier (mode 2, v = 0);
+    R_ref >= 6 m stops it too, and the ESC then starts again from R_hat = 2 m."""
     from models.features import ScanFeatures
     from models.model_guided import ModelGuidedESC, esc_preset
     from models.supervisor import Mode
 
     esc = ModelGuidedESC(esc_preset("esc-only"))
     near = ScanFeatures(R=0.8, I=1690.0, beta=0.8**2 * 1690.0, PN=20, FOV=0.11, valid=True)
-    outs = [esc.step(near, 1, 0.1) for _ in range(40)]  # J = 0.005 (1690 - 400)^2 > 8000
+    calm = ScanFeatures(R=2.0, I=400.0, beta=4 * 400.0, PN=20, FOV=0.7, valid=True)
+    # J = 0 for the dither's first half period (sin > 0), then J = 0.005 (1690 - 400)^2 > 8000
+    # while sin < 0 pushes R_hat up, and again down after the restart
+    outs = [esc.step(calm if i < 63 else near, 1, 0.1) for i in range(200)]
     assert outs[0].R_ref == pytest.approx(2.0) and outs[0].mode == Mode.ESC
     for o in outs:
-        outside = o.R_ref <= -2.0 or abs(o.R_ref) >= 6.0
+        outside = o.R_ref <= -2.0 or o.R_ref >= 6.0
         assert (o.mode == Mode.PROTECT) == outside and (not outside or o.v_protect == 0.0)
-    far = [i for i, o in enumerate(outs[:-1]) if abs(o.R_ref) >= 6.0]
-    assert far, "a cost of 8000 must throw R_ref out of the window"
-    for i in far:
-        assert outs[i + 1].R_hat == pytest.approx(2.0)
+    low = [i for i, o in enumerate(outs[:-1]) if o.R_ref <= -2.0]
+    high = [i for i, o in enumerate(outs[:-1]) if o.R_ref >= 6.0]
+    assert low and high, "a cost of 8000 must throw R_ref out of the window both ways"
+    assert all(outs[i + 1].R_hat == pytest.approx(2.0) for i in high)
+    assert not any(outs[i + 1].R_hat == pytest.approx(2.0) for i in low)  # a stop only

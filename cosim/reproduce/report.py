@@ -282,27 +282,28 @@ def discussion() -> str:
   the dither's decay and reset commented out (a constant a0 = 0.2, the thesis text's
   "traditional perturbation ESC"), starts the ESC at R_hat = 2 m instead of the measured R,
   and never clips R_hat; its speed node stops the carrier when R_ref <= -2 m, stops it and
-  restarts the ESC from 2 m when |R_ref| >= 6 m, protects beyond 5 m instead of 4.8 m, uses
-  the bounds 0.3 and 0.6 in its gain schedule, and keeps the last speed for |u| >= 1.2. The
+  restarts the ESC from 2 m when R_ref >= 6 m, protects beyond 5 m instead of 4.8 m, uses the
+  bounds 0.3 and 0.6 in its gain schedule, and keeps the last speed for |u| >= 1.2. The
   `esc-only` preset (with the `thesis-esc-only` speed law) is that code; nothing in it is
   fitted to the tables. thesis-facts summarises the baseline as "the same loop without the
   look-up stage"; that reading is kept as `no-lookup` and run as a second Table 5.5 row.
-- **The settling ratio (Table 5.5) now holds, for the thesis's reason.** Without the look-up,
-  the ESC starts from 2 m, where the cost is in the hundreds at low OD. The deployed law steps
-  by 0.01 J a sin(wt) with no washout, so those steps are metres long: R_ref swings far out,
-  the speed node stops and restarts the ESC, and the carrier wanders before it finds the
-  optimum (the "transient fluctuation" of the thesis's Fig. 5.14). Model-guided drives to its
-  table value first and starts the ESC where the cost is small. The median ratios (the ratio
-  table under Table 5.5) are far above the thesis's 2.1 to 12.5 at every table OD.
-- **Where the numbers differ.** Compare the thesis's single robot run per OD (63, 175, 40 and
-  35 s) with our spread over seeds in Table 5.5.
-  At OD 1.9, esc-only reaches the optimum (about 1.57 m) within seconds, but its constant
-  0.2 m dither moves R by up to 0.2 m, more than 10 % of the final range, so by the letter of
-  "10 % of final state" it never settles; the robot's carrier evidently followed its dither
-  with less amplitude. At OD 0 most seeds stay trapped below 2 m for minutes, where the
-  robot got out in 63 s; the robot's dither phase came from the ROS clock (effectively
-  random), ours starts at 0 at every restart. Model-guided settles faster than on the robot
-  (0 to 15 s against 4 to 27 s): from starts within 10 % of its final range it counts 0 s.
+- **Why esc-only is slow.** It starts the ESC from 2 m, where the cost is in the hundreds at
+  low OD. The deployed law steps by 0.01 J a sin(wt) with no washout, so those steps are
+  metres long: R_ref swings far out, the speed node stops and restarts the ESC, and the
+  carrier wanders before it finds the optimum (the "transient fluctuation" of the thesis's
+  Fig. 5.14). Model-guided drives to its table value first and starts the ESC where the cost
+  is small. This is the thesis's own explanation of Table 5.5.
+- **What each ratio rests on.** The ratio table under Table 5.5 passes 2 at every table OD,
+  but not everywhere for the thesis's reason. Where esc-only takes tens of seconds to minutes
+  to reach its final state, the ratio is the thesis's effect. At OD 1.9 esc-only reaches the
+  optimum (about 1.57 m) within seconds, but its constant 0.2 m dither moves R by up to
+  0.2 m, more than 10 % of the final range, so by the letter of "10 % of final state" it never
+  settles; the robot's carrier evidently followed its dither with less amplitude (35 s in the
+  thesis). Where model-guided's median is 0 s, it started within 10 % of its final range and
+  stayed there, so any esc-only settling gives an infinite ratio. Compare the thesis's single
+  robot run per OD (63, 175, 40 and 35 s) with our spread over seeds in Table 5.5; at OD 0
+  the robot escaped the short ranges faster than most of our seeds. Its dither phase came
+  from the ROS clock (effectively random); ours starts at 0 at every restart.
 - **Why `no-lookup` does not reproduce Table 5.5.** With the deployed decaying dither the ESC
   hardly moves once the cost is below J_stab = 30: the dither decays to a_min in about 43 s,
   and the averaged drift of the deployed law before that is at most 0.003 |dJ/dR| m. From a

@@ -1,7 +1,7 @@
 # The default scenario for the plain-Python loop (`lidar-esc simulate`): model-guided ESC as deployed on the thesis robot, on the
 # wooden door, while the ND filter steps OD 0 -> 0.6 -> 1.3 -> 1.9. One run shows the EI switching
 # and the ESC re-converging at each environment.
-method: thesis-deployed     # thesis-deployed | esc-only | improved
+method: thesis-deployed     # thesis-deployed | esc-only | no-lookup | improved
 cost: deployed              # deployed | eq5.1
 target: wooden_door
 od: 0.0
