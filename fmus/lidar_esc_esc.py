@@ -19,6 +19,8 @@ class ModelGuidedESC(LidarEscSlave):
         d("cost", "deployed", "parameter", description="deployed | eq5.1")
         d("delta0", 0.4, "parameter", description="look-up -> ESC switch error (m)")
         d("delta1", 1.5, "parameter", description="ESC -> look-up fallback error (m)")
+        d("dither_phase", 0.0, "parameter",
+          description="dither phase at t = 0 (rad); the robot's came from the ROS clock")
         for name, desc in (("R_ref", "range reference (m)"), ("J", "cost (median of 3 scans)"),
                            ("a", "dither amplitude (m)"), ("R_hat", "ESC estimate (m)"),
                            ("v_protect", "protection x velocity (m/s)")):
@@ -27,7 +29,7 @@ class ModelGuidedESC(LidarEscSlave):
         d("J_abnormal", False, "output", description="J above J_abn (pauses lateral motion)")
 
     def _config(self):
-        return self.method, self.cost, self.delta0, self.delta1
+        return self.method, self.cost, self.delta0, self.delta1, self.dither_phase
 
     def exit_initialization_mode(self):
         self.model, self.built = build_model_guided(*self._config()), self._config()

@@ -52,6 +52,7 @@ class LoopConfig:
     lateral_speed_mps: float = 0.0  # Experiment II: carrier speed along y
     events: tuple[Event, ...] = field(default_factory=tuple)
     ei_weights: str | None = None
+    dither_phase: float = 0.0  # rad, at t = 0 (the robot's came from the ROS clock)
 
     def environment(self, od: float | None = None, visibility: float | None = None,
                     target_x: float = 10.0) -> Environment:
@@ -72,7 +73,8 @@ class ClosedLoop:
         self.sensor = LidarSensor(seed=cfg.seed)
         weights = MLPWeights.load(cfg.ei_weights or DEFAULT_WEIGHTS)
         self.ei = VotingEI(weights)
-        self.esc = ModelGuidedESC(esc_preset(cfg.method), cost=cfg.cost)
+        self.esc = ModelGuidedESC(esc_preset(cfg.method, dither_phase=cfg.dither_phase),
+                                  cost=cfg.cost)
         self.command = CarrierCommand(cfg.controller or DEFAULT_CONTROLLER[cfg.method],
                                       cfg.lateral_speed_mps)
         wall_x = self.env.segments[0].x

@@ -83,15 +83,17 @@ class PerturbationESC(Stateful):
         p = self.params
         return min(max(R, p.r_min), p.r_max) if p.project else R
 
-    def update(self, J: float, R_meas: float | None = None) -> float:
+    def update(self, J: float, R_meas: float | None = None, t: float | None = None) -> float:
+        """One update; ``t`` is the dither's time (default: its own update clock)."""
         p = self.params
+        t = self.t if t is None else t
         a = self.dither.a
-        s = math.sin(p.omega * self.t)
+        s = math.sin(p.omega * t)
         demod = a * s if p.demodulate_with_amplitude else s
         self.R_hat = self._project(self.R_hat - p.gain * self._washout(J) * demod)
         a = self.dither.update(J > p.J_abn, J < p.J_stab, p.update_period)
         self.R_ref = self._project(self.R_hat + a * s)
-        self.t += p.update_period
+        self.t = t + p.update_period
         return self.R_ref
 
 

@@ -37,6 +37,10 @@ class ModelGuidedParams:
     ref_window: tuple[float, float] | None = None
     # The ESC also runs while protection drives the carrier (the robot's ESC node never pauses).
     esc_in_protection: bool = False
+    # The dither's time is the run's time plus dither_phase / omega, never reset, like the
+    # robot's sin(w t) on the ROS clock. False: it restarts at 0 with each ESC re-initialization.
+    wall_clock_dither: bool = False
+    dither_phase: float = 0.0  # rad
     # Look-up from a continuous OD estimate of each scan (OptimumMap) instead of the EI table.
     model_lookup: bool = False
     od_smoothing: float = 0.05  # EWMA weight of one scan's OD estimate
@@ -45,11 +49,12 @@ class ModelGuidedParams:
 
 ESC_PRESETS: dict[str, ModelGuidedParams] = {
     "thesis-deployed": ModelGuidedParams(
-        esc=PerturbationESCParams(dither=DitherParams(robot_counters=True))),
+        esc=PerturbationESCParams(dither=DitherParams(robot_counters=True)),
+        wall_clock_dither=True),
     # thesis-facts' reading of the ESC-only baseline: the deployed loop without the look-up.
     "no-lookup": ModelGuidedParams(
         esc=PerturbationESCParams(dither=DitherParams(robot_counters=True)),
-        supervisor=SupervisorParams(use_lookup=False)),
+        supervisor=SupervisorParams(use_lookup=False), wall_clock_dither=True),
     # The robot's own ESC-only baseline (the author's ESC_only/ nodes, which replace the deployed
     # ones): no look-up, a constant dither a0 (its decay and reset are commented out), the ESC
     # started at R_hat = 2 m, no projection of R_hat, and the R_ref window of its speed node.
@@ -57,7 +62,8 @@ ESC_PRESETS: dict[str, ModelGuidedParams] = {
         esc=PerturbationESCParams(dither=DitherParams(decay_rate=0.0), project=False),
         supervisor=SupervisorParams(use_lookup=False, r_protect_max=5.0,
                                     protect_hysteresis=0.0),
-        esc_start="fixed", ref_window=(-2.0, 6.0), esc_in_protection=True),
+        esc_start="fixed", ref_window=(-2.0, 6.0), esc_in_protection=True,
+        wall_clock_dither=True),
     # A misclassified scan triplet must not send the carrier to another table entry: the EI
     # change has to persist for 1.5 s.
     "improved": ModelGuidedParams(esc=NewtonESCParams(), cost_median=1, esc_start="table",
@@ -103,6 +109,7 @@ class ModelGuidedESC(Stateful):
         self.od_estimate: float | None = None
         self.optimum_map = _cached_map(self.cost) if self.params.model_lookup else None
         self.restart = False
+        self.clock = self.params.dither_phase / getattr(esc_p, "omega", 1.0)
 
     def _model_optimum(self, f: ScanFeatures) -> float | None:
         """The off-line optimum for the OD this run's scans point to (None: use the EI table)."""
@@ -141,15 +148,18 @@ class ModelGuidedESC(Stateful):
         runs = d.mode == Mode.ESC or (self.params.esc_in_protection and d.mode == Mode.PROTECT)
         if runs and f.valid and self.supervisor.started:
             if self.esc_rate.tick(dt):
-                if self.supervisor.R_model is None:
-                    self.esc.update(self.J, f.R)
-                else:
+                if self.supervisor.R_model is not None:
                     self.esc.update(self.J, f.R, anchor=self.supervisor.R_model)
+                elif self.params.wall_clock_dither:
+                    self.esc.update(self.J, f.R, t=self.clock)
+                else:
+                    self.esc.update(self.J, f.R)
             self.R_ref = self.esc.R_ref
         elif d.mode == Mode.LOOKUP:
             self.R_ref = d.R_lookup
         if self.params.ref_window is not None:
             d = self._window(d)
+        self.clock += dt
         return ESCOutput(R_ref=self.R_ref, J=self.J, a=self.esc.a, mode=d.mode,
                          v_protect=d.v_protect, R_hat=self.esc.R_hat,
                          J_abnormal=self.J > self.params.J_abn)
@@ -161,9 +171,10 @@ def _cached_map(cost: Cost) -> OptimumMap:
 
 
 def build_model_guided(method: str = "thesis-deployed", cost: str = "deployed",
-                       delta0: float | None = None, delta1: float | None = None) -> ModelGuidedESC:
-    """A ModelGuidedESC from a preset, with optional supervisor thresholds."""
-    params = esc_preset(method)
+                       delta0: float | None = None, delta1: float | None = None,
+                       dither_phase: float = 0.0) -> ModelGuidedESC:
+    """A ModelGuidedESC from a preset, with optional supervisor thresholds and dither phase."""
+    params = esc_preset(method, dither_phase=dither_phase)
     changes = {k: v for k, v in (("delta0", delta0), ("delta1", delta1)) if v is not None}
     if changes:
         params = replace(params, supervisor=replace(params.supervisor, **changes))

@@ -6,13 +6,25 @@ from models.cost import cost_preset
 from models.optimum import true_optimum
 
 
-@pytest.mark.parametrize("method", ["thesis-deployed", "improved"])
-def test_loop_at_od_1_9_ends_within_0_15_m_of_the_true_optimum(method):
-    cfg = LoopConfig(od=1.9, target="wooden_door", method=method, duration_s=200.0, seed=3)
+def test_improved_at_od_1_9_ends_within_0_15_m_of_the_true_optimum():
+    cfg = LoopConfig(od=1.9, target="wooden_door", method="improved", duration_s=200.0, seed=3)
     res = ClosedLoop(cfg).run()
     opt = true_optimum(cfg.environment(target_x=ClosedLoop.TARGET_X), cost_preset(cfg.cost))
     final = final_window(res["R"][res["valid"] > 0]).mean()
     assert abs(final - opt.R) <= 0.15, (final, opt.R)
+
+
+@pytest.mark.parametrize("phase", [0.0, 2.0, 4.0])
+def test_deployed_at_od_1_9_ends_in_its_switch_band(phase):
+    """The deployed ESC starts within delta0 = 0.4 m of its table value (1.56 m for EI4) and
+    its dither then decays with J < J_stab, so it ends in that band but, from 3 m, short of
+    the optimum: where it stops depends on the dither's phase (the robot's Table 5.9 FOV of
+    0.6 m^2 at 20 points puts its final range near 1.85 m)."""
+    cfg = LoopConfig(od=1.9, target="wooden_door", duration_s=200.0, seed=3,
+                     dither_phase=phase)
+    res = ClosedLoop(cfg).run()
+    final = final_window(res["R"][res["valid"] > 0]).mean()
+    assert 1.56 < final <= 1.56 + 0.4 + 0.05, final
 
 
 def test_true_optimum_is_the_dense_minimum():

@@ -135,3 +135,22 @@ def test_esc_only_stops_and_restarts_when_r_ref_leaves_the_window():
     assert low and high, "a cost of 8000 must throw R_ref out of the window both ways"
     assert all(outs[i + 1].R_hat == pytest.approx(2.0) for i in high)
     assert not any(outs[i + 1].R_hat == pytest.approx(2.0) for i in low)  # a stop only
+
+
+def test_deployed_dither_runs_on_the_run_clock():
+    """The robot's sin(w t) ran on the ROS clock: the dither's phase is the run's time plus
+    ``dither_phase``, so a phase of 2 pi changes nothing and a phase of pi flips the dither."""
+    from models.features import ScanFeatures
+    from models.model_guided import ModelGuidedESC, esc_preset
+
+    f = ScanFeatures(R=2.0, I=400.0, beta=4 * 400.0, PN=20, FOV=0.7, valid=True)
+
+    def run(phase):
+        esc = ModelGuidedESC(esc_preset("esc-only", dither_phase=phase))
+        return [esc.step(f, 1, 0.1) for _ in range(80)]
+
+    base, full_turn, half_turn = run(0.3), run(0.3 + 2 * math.pi), run(0.3 + math.pi)
+    for a, b, c in zip(base, full_turn, half_turn, strict=True):
+        assert a.R_ref == pytest.approx(b.R_ref)
+        assert a.R_ref - a.R_hat == pytest.approx(-(c.R_ref - c.R_hat), abs=1e-12)
+    assert max(abs(o.R_ref - o.R_hat) for o in base) > 0.15  # the dither is there

@@ -46,11 +46,11 @@ def read_csv(path):
                                                     ("esc-only", "thesis-esc-only", 0.6)])
 def test_fmu_cosimulation_equals_the_plain_loop(tmp_path, method, controller, od):
     cfg = LoopConfig(od=od, target="white_paper", start_range_m=3.2, duration_s=60.0,
-                     method=method, controller=controller, seed=4,
+                     method=method, controller=controller, seed=4, dither_phase=1.1,
                      events=())
     plain = ClosedLoop(cfg).run()
     params = {"sensor.od": od, "sensor.target": "white_paper", "carrier.x0": 10.0 - 3.2,
-              "esc.method": method, "pid.controller": controller}
+              "esc.method": method, "pid.controller": controller, "esc.dither_phase": 1.1}
     path = scenario(tmp_path, stop_time=60.0, seed=4, parameters=params)
     summary = run_scenario(path, tmp_path / "out", progress=False)
     assert summary["status"] == "completed"

@@ -112,8 +112,9 @@ def _cell(specs, root, name, method, target, od, fmt="{:.1f}"):
 
 def experiment1(specs, root: Path, out: Path, seeds, ods, targets) -> str:
     parts = ["## 4. Experiment I (thesis 5.3.1)",
-             f"Seeds {list(seeds)}; each seed starts at a random range (uniform 1 to 4 m), the "
-             "same for every method. Cells: median (min to max) over seeds."]
+             f"Seeds {list(seeds)}; each seed starts at a random range (uniform 1 to 4 m) with a "
+             "random dither phase (the robot's dither ran on the ROS clock), both the same for "
+             "every method. Cells: median (min to max) over seeds."]
     table_ods = [od for od in TABLE_ODS if od in ods]
     tables = (("Table 5.5: settling time, 10 % of final state (s)", "settling_time_s",
                tt.TABLE_5_5_SETTLING_S, "{:.1f}"),
@@ -301,15 +302,20 @@ def discussion() -> str:
   settles; the robot's carrier evidently followed its dither with less amplitude (35 s in the
   thesis). Where model-guided's median is 0 s, it started within 10 % of its final range and
   stayed there, so any esc-only settling gives an infinite ratio. Compare the thesis's single
-  robot run per OD (63, 175, 40 and 35 s) with our spread over seeds in Table 5.5; at OD 0
-  the robot escaped the short ranges faster than most of our seeds. Its dither phase came
-  from the ROS clock (effectively random); ours starts at 0 at every restart.
+  robot run per OD (63, 175, 40 and 35 s) with our spread over seeds in Table 5.5.
+- **The dither's clock.** The robot's sin(wt) ran on the ROS clock, so the dither's phase when
+  the ESC starts is arbitrary and a restart does not repeat the last one. The deployed presets
+  do the same (the run's time plus a seeded `dither_phase`). With a dither that restarts at
+  phase 0, esc-only at OD 0 repeats the same restart from 2 m and stays trapped at short
+  range in most seeds.
 - **Why `no-lookup` does not reproduce Table 5.5.** With the deployed decaying dither the ESC
   hardly moves once the cost is below J_stab = 30: the dither decays to a_min in about 43 s,
   and the averaged drift of the deployed law before that is at most 0.003 |dJ/dR| m. From a
   start where J < 30 it stays where it was put (0 s settling); from one where J is large its
-  J-proportional steps carry it across the range in seconds. Its ratios stay below 2 at OD 0
-  and 1.9 for every start range from 1 to 4.5 m (`scenarios/sweeps/start_range.yaml`).
+  J-proportional steps carry it across the range in seconds. Over start ranges from 1 to
+  4.5 m (`scenarios/sweeps/start_range.yaml`, 3 seeds each) its ratio stays below 2 at OD 1.9
+  at every start, and at OD 0 from every start below 2.5 m; esc-only's stays above 2
+  everywhere.
 - **Other robot effects not in the model.** The robot's Experiment I intensities at its final
   ranges (Table 5.7, with ranges implied by Tables 5.8 and 5.9) are 0 %, 9 %, 10 % and 18 %
   above Table 5.1 at OD 0, 0.6, 1.3 and 1.9, and its final mean costs (Table 5.6) imply a

@@ -44,6 +44,17 @@ def start_range(seed: int) -> float:
     return float(np.random.default_rng(10_000 + seed).uniform(1.0, 4.0))
 
 
+def dither_phase(seed: int) -> float:
+    """The seed's random dither phase at t = 0, the same for every method (the robot's dither
+    ran on the ROS clock, so its phase when an experiment started was arbitrary)."""
+    return float(np.random.default_rng(20_000 + seed).uniform(0.0, 2.0 * np.pi))
+
+
+def seed_sets(seed: int, start: bool = True) -> tuple[str, ...]:
+    phase = (f"esc.dither_phase={dither_phase(seed):.6f}",)
+    return ((f"carrier.x0={TARGET_X - start_range(seed):.6f}",) if start else ()) + phase
+
+
 def run_matrix(seeds, ods=ODS, targets=TARGETS, corridor: bool = True,
                envchange: bool = True) -> list[RunSpec]:
     specs = []
@@ -51,27 +62,27 @@ def run_matrix(seeds, ods=ODS, targets=TARGETS, corridor: bool = True,
         for target in targets:
             for od in ods:
                 for seed in seeds:
-                    x0 = f"carrier.x0={TARGET_X - start_range(seed):.6f}"
                     specs.append(RunSpec("experiment1", method, target, f"{od:g}", seed,
                                          SCENARIOS / "experiment1" /
-                                         f"{method}_{target}_od{od:g}.yaml", (x0,)))
+                                         f"{method}_{target}_od{od:g}.yaml", seed_sets(seed)))
         if method == METHODS[-1]:
             for baseline in BASELINES:
                 for od in (o for o in TABLE_ODS if o in ods and "wooden_door" in targets):
                     for seed in seeds:
-                        x0 = f"carrier.x0={TARGET_X - start_range(seed):.6f}"
                         specs.append(RunSpec("experiment1", baseline, "wooden_door", f"{od:g}",
                                              seed, SCENARIOS / "experiment1" /
-                                             f"{baseline}_wooden_door_od{od:g}.yaml", (x0,)))
+                                             f"{baseline}_wooden_door_od{od:g}.yaml",
+                                             seed_sets(seed)))
         if corridor:
             for od in ods:
                 specs.append(RunSpec("experiment2", method, "corridor", f"{od:g}", seeds[0],
                                      SCENARIOS / "experiment2" / f"{method}_corridor.yaml",
-                                     (f"sensor.od={od}",)))
+                                     (f"sensor.od={od}",) + seed_sets(seeds[0], start=False)))
         if envchange:
             for seed in seeds:
                 specs.append(RunSpec("envchange", method, "wooden_door", "0-1.3-1.9", seed,
-                                     SCENARIOS / "envchange" / f"{method}.yaml"))
+                                     SCENARIOS / "envchange" / f"{method}.yaml",
+                                     seed_sets(seed, start=False)))
     return specs
 
 

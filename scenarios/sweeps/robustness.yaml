@@ -1,7 +1,7 @@
 # Robustness sweep (issue 7): seven ODs x two targets x three methods x 10 seeds = 420 runs of
 # Experiment I (300 s each). Each seed starts at a random range, uniform 1 to 4 m from the
-# target (carrier.x0 in [6, 9] m with the target at 10 m), the same for every OD, target and
-# method. Run it with `make sweep` or
+# target (carrier.x0 in [6, 9] m with the target at 10 m), with a random dither phase, both the
+# same for every OD, target and method. Run it with `make sweep` or
 #   lidar-esc sweep scenarios/sweeps/robustness.yaml --out runs/sweeps/robustness
 description: >-
   Experiment I robustness: the three methods over every OD and both targets, 10 noise seeds
@@ -20,6 +20,7 @@ random:
   per: [seed]
   axes:
     carrier.x0: {uniform: [6.0, 9.0]}
+    esc.dither_phase: {uniform: [0.0, 6.283185]}  # the robot's dither ran on the ROS clock
 report:
   x: sensor.od
   group: method

@@ -14,6 +14,11 @@ grid:
     no-lookup: {esc.method: no-lookup, pid.controller: thesis-deployed}
   carrier.x0: [5.5, 6.0, 6.5, 7.0, 7.5, 8.0, 8.5, 9.0]
   seed: [1, 2, 3]
+random:  # one dither phase per seed (the robot's dither ran on the ROS clock)
+  seed: 2026
+  per: [seed]
+  axes:
+    esc.dither_phase: {uniform: [0.0, 6.283185]}
 report:
   x: carrier.x0
   group: method
