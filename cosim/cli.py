@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.errors import ConfigError
+from cosim.errors import ConfigError, RunsFailedError
 from cosim.loop_scenario import load_loop_scenario
 
 
@@ -291,7 +291,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ConfigError, ValueError, FileNotFoundError) as exc:
+    except (ConfigError, ValueError, FileNotFoundError, RunsFailedError) as exc:
         print(f"lidar-esc: error: {exc}", file=sys.stderr)
         return 2
 

@@ -9,6 +9,10 @@ class ConfigError(ValueError):
     """Bad user input (scenario, system, FMU, --set): one line naming the file, key and fix."""
 
 
+class RunsFailedError(RuntimeError):
+    """Runs of a batch (the reproduction) did not complete; nothing was built from them."""
+
+
 def suggest(word: str, choices, what: str = "valid") -> str:
     """'; did you mean X?' or the list of valid choices."""
     choices = sorted(choices)

@@ -20,7 +20,8 @@ class ModelGuidedESC(LidarEscSlave):
         d("delta0", 0.4, "parameter", description="look-up -> ESC switch error (m)")
         d("delta1", 1.5, "parameter", description="ESC -> look-up fallback error (m)")
         d("dither_phase", 0.0, "parameter",
-          description="dither phase at t = 0 (rad); the robot's came from the ROS clock")
+          description="dither phase at t = 0 (rad); the robot's came from the ROS clock "
+                      "(a change re-initializes; the run's clock goes on)")
         for name, desc in (("R_ref", "range reference (m)"), ("J", "cost (median of 3 scans)"),
                            ("a", "dither amplitude (m)"), ("R_hat", "ESC estimate (m)"),
                            ("v_protect", "protection x velocity (m/s)")):
@@ -31,12 +32,13 @@ class ModelGuidedESC(LidarEscSlave):
     def _config(self):
         return self.method, self.cost, self.delta0, self.delta1, self.dither_phase
 
-    def exit_initialization_mode(self):
-        self.model, self.built = build_model_guided(*self._config()), self._config()
+    def exit_initialization_mode(self, start_time=0.0):
+        self.model = build_model_guided(*self._config(), start_time=start_time)
+        self.built = self._config()
 
     def do_step(self, current_time, step_size):
-        if self._config() != self.built:
-            self.exit_initialization_mode()
+        if self._config() != self.built:  # the run's clock goes on (the dither's phase)
+            self.exit_initialization_mode(current_time)
         f = ScanFeatures(self.R, self.I, self.beta, self.PN, self.FOV, self.valid)
         out = self.model.step(f, self.EI, step_size)
         self.R_ref, self.J, self.a, self.R_hat = out.R_ref, out.J, out.a, out.R_hat

@@ -62,12 +62,16 @@ class DitherAmplitude(Stateful):
             self.a = max(p.a0 * math.exp(-p.decay_rate * self.tau), p.a_min)
         return self.a
 
-    def _update_robot(self, abnormal: bool, stable: bool, dt: float) -> float:
-        p = self.params
+    def count(self, abnormal: bool, stable: bool) -> None:
+        """The robot's cost callback, which counts every cost sample in every mode."""
         if stable:
             self.n_stab, self.n_abn = self.n_stab + 1, 0
         elif abnormal:
             self.n_abn, self.n_stab = self.n_abn + 1, 0
+
+    def _update_robot(self, abnormal: bool, stable: bool, dt: float) -> float:
+        p = self.params
+        self.count(abnormal, stable)
         if self.n_abn >= p.n_abnormal:  # the count is not cleared: every further one resets
             self.a, self.tau = p.a0, 0.0
             self.resets += 1

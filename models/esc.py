@@ -87,11 +87,15 @@ class PerturbationESC(Stateful):
         """One update; ``t`` is the dither's time (default: its own update clock)."""
         p = self.params
         t = self.t if t is None else t
+        robot = p.dither.robot_counters  # the robot's code sets a first, then steps with it
+        if robot:
+            self.dither.update(J > p.J_abn, J < p.J_stab, p.update_period)
         a = self.dither.a
         s = math.sin(p.omega * t)
         demod = a * s if p.demodulate_with_amplitude else s
         self.R_hat = self._project(self.R_hat - p.gain * self._washout(J) * demod)
-        a = self.dither.update(J > p.J_abn, J < p.J_stab, p.update_period)
+        if not robot:
+            a = self.dither.update(J > p.J_abn, J < p.J_stab, p.update_period)
         self.R_ref = self._project(self.R_hat + a * s)
         self.t = t + p.update_period
         return self.R_ref

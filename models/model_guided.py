@@ -109,7 +109,11 @@ class ModelGuidedESC(Stateful):
         self.od_estimate: float | None = None
         self.optimum_map = _cached_map(self.cost) if self.params.model_lookup else None
         self.restart = False
-        self.clock = self.params.dither_phase / getattr(esc_p, "omega", 1.0)
+        self.clock = self.params.dither_phase / esc_p.omega
+        # The robot counts every cost sample, in look-up and protection too.
+        self.robot_counts = (isinstance(esc_p, PerturbationESCParams)
+                             and esc_p.dither.robot_counters)
+        self.count_rate = Every(esc_p.update_period)
 
     def _model_optimum(self, f: ScanFeatures) -> float | None:
         """The off-line optimum for the OD this run's scans point to (None: use the EI table)."""
@@ -121,6 +125,12 @@ class ModelGuidedESC(Stateful):
             self.od_estimate = od if self.od_estimate is None else (
                 (1 - w) * self.od_estimate + w * od)
         return None if self.od_estimate is None else self.optimum_map.optimum(self.od_estimate)
+
+    def _update_esc(self, R: float) -> None:
+        if isinstance(self.esc, NewtonESC):
+            self.esc.update(self.J, R, anchor=self.supervisor.R_model)
+        else:
+            self.esc.update(self.J, R, t=self.clock if self.params.wall_clock_dither else None)
 
     def _esc_start(self, d: Decision, R: float) -> float:
         p = self.params
@@ -148,15 +158,14 @@ class ModelGuidedESC(Stateful):
         runs = d.mode == Mode.ESC or (self.params.esc_in_protection and d.mode == Mode.PROTECT)
         if runs and f.valid and self.supervisor.started:
             if self.esc_rate.tick(dt):
-                if self.supervisor.R_model is not None:
-                    self.esc.update(self.J, f.R, anchor=self.supervisor.R_model)
-                elif self.params.wall_clock_dither:
-                    self.esc.update(self.J, f.R, t=self.clock)
-                else:
-                    self.esc.update(self.J, f.R)
+                self._update_esc(f.R)
             self.R_ref = self.esc.R_ref
-        elif d.mode == Mode.LOOKUP:
-            self.R_ref = d.R_lookup
+        else:
+            if d.mode == Mode.LOOKUP:
+                self.R_ref = d.R_lookup
+            if f.valid and self.robot_counts and self.count_rate.tick(dt):
+                p = self.esc.params
+                self.esc.dither.count(self.J > p.J_abn, self.J < p.J_stab)
         if self.params.ref_window is not None:
             d = self._window(d)
         self.clock += dt
@@ -172,10 +181,13 @@ def _cached_map(cost: Cost) -> OptimumMap:
 
 def build_model_guided(method: str = "thesis-deployed", cost: str = "deployed",
                        delta0: float | None = None, delta1: float | None = None,
-                       dither_phase: float = 0.0) -> ModelGuidedESC:
-    """A ModelGuidedESC from a preset, with optional supervisor thresholds and dither phase."""
+                       dither_phase: float = 0.0, start_time: float = 0.0) -> ModelGuidedESC:
+    """A ModelGuidedESC from a preset, with optional supervisor thresholds and dither phase,
+    whose run clock starts at ``start_time``."""
     params = esc_preset(method, dither_phase=dither_phase)
     changes = {k: v for k, v in (("delta0", delta0), ("delta1", delta1)) if v is not None}
     if changes:
         params = replace(params, supervisor=replace(params.supervisor, **changes))
-    return ModelGuidedESC(params, cost=cost)
+    model = ModelGuidedESC(params, cost=cost)
+    model.clock += start_time
+    return model

@@ -14,17 +14,19 @@ def test_improved_at_od_1_9_ends_within_0_15_m_of_the_true_optimum():
     assert abs(final - opt.R) <= 0.15, (final, opt.R)
 
 
-@pytest.mark.parametrize("phase", [0.0, 2.0, 4.0])
-def test_deployed_at_od_1_9_ends_in_its_switch_band(phase):
+def test_deployed_at_od_1_9_ends_in_its_switch_band_where_its_phase_leaves_it():
     """The deployed ESC starts within delta0 = 0.4 m of its table value (1.56 m for EI4) and
-    its dither then decays with J < J_stab, so it ends in that band but, from 3 m, short of
-    the optimum: where it stops depends on the dither's phase (the robot's Table 5.9 FOV of
-    0.6 m^2 at 20 points puts its final range near 1.85 m)."""
-    cfg = LoopConfig(od=1.9, target="wooden_door", duration_s=200.0, seed=3,
-                     dither_phase=phase)
-    res = ClosedLoop(cfg).run()
-    final = final_window(res["R"][res["valid"] > 0]).mean()
-    assert 1.56 < final <= 1.56 + 0.4 + 0.05, final
+    its dither then decays with J < J_stab, so it ends in that band, short of the optimum
+    from 3 m, where the dither's phase leaves it (the robot's Table 5.9 FOV of 0.6 m^2 at 20
+    points puts its final range near 1.85 m)."""
+    finals = []
+    for phase in (0.0, 2.0, 4.0):
+        cfg = LoopConfig(od=1.9, target="wooden_door", duration_s=200.0, seed=3,
+                         dither_phase=phase)
+        res = ClosedLoop(cfg).run()
+        finals.append(final_window(res["R"][res["valid"] > 0]).mean())
+    assert all(1.56 < f <= 1.56 + 0.4 + 0.05 for f in finals), finals
+    assert max(finals) - min(finals) > 0.05, finals  # the phase matters
 
 
 def test_true_optimum_is_the_dense_minimum():
@@ -72,7 +74,7 @@ def test_the_two_esc_only_readings_neither_uses_the_look_up():
     for d in runs.values():
         assert np.all(d["mode"] != 0)  # never in look-up mode
     assert np.all(runs["esc-only"]["a"] == pytest.approx(0.2))
-    assert runs["esc-only"]["R_ref"][0] == pytest.approx(2.0)  # R_hat = 2 m, dither phase 0
+    assert runs["esc-only"]["R_ref"][0] == pytest.approx(2.0)  # the ESC starts at R_hat = 2 m
     assert runs["no-lookup"]["R_ref"][0] == pytest.approx(runs["no-lookup"]["R"][0])
     assert runs["no-lookup"]["a"][-1] < 0.05  # decayed: the cost sat below J_stab = 30
     # a dither that never freezes keeps moving the carrier: far more travel than no-lookup

@@ -154,3 +154,37 @@ def test_deployed_dither_runs_on_the_run_clock():
         assert a.R_ref == pytest.approx(b.R_ref)
         assert a.R_ref - a.R_hat == pytest.approx(-(c.R_ref - c.R_hat), abs=1e-12)
     assert max(abs(o.R_ref - o.R_hat) for o in base) > 0.15  # the dither is there
+
+
+def test_the_run_clock_goes_on_through_a_restart():
+    """esc-only restarts its ESC from 2 m when R_ref >= 6 m; the dither's time is the run's
+    time, so it goes on at one update period per update instead of starting again."""
+    from models.features import ScanFeatures
+    from models.model_guided import ModelGuidedESC, esc_preset
+
+    esc = ModelGuidedESC(esc_preset("esc-only", dither_phase=0.7))
+    times, update = [], esc.esc.update
+    esc.esc.update = lambda J, R, t=None: (times.append(t), update(J, R, t=t))[1]
+    near = ScanFeatures(R=0.8, I=1690.0, beta=0.8**2 * 1690.0, PN=20, FOV=0.11, valid=True)
+    calm = ScanFeatures(R=2.0, I=400.0, beta=4 * 400.0, PN=20, FOV=0.7, valid=True)
+    outs = [esc.step(calm if i < 63 else near, 1, 0.1) for i in range(200)]
+    assert any(o.R_ref >= 6.0 for o in outs), "no restart happened"
+    assert times[0] >= 0.7 / 0.5
+    assert np.allclose(np.diff(times), 0.5)
+
+
+def test_robot_counters_keep_the_amplitude_on_re_initialization_and_count_in_look_up():
+    p = PerturbationESCParams(dither=DitherParams(robot_counters=True))
+    esc = PerturbationESC(p, R0=2.0)
+    esc.dither.a = 0.05
+    esc.reset(3.0)
+    assert esc.dither.a == 0.05 and esc.dither.tau == 0.0
+
+    from models.features import ScanFeatures
+    from models.model_guided import ModelGuidedESC, esc_preset
+    from models.supervisor import Mode
+    mg = ModelGuidedESC(esc_preset("thesis-deployed"))
+    near = ScanFeatures(R=0.8, I=1690.0, beta=0.8**2 * 1690.0, PN=20, FOV=0.11, valid=True)
+    outs = [mg.step(near, 1, 0.1) for _ in range(30)]  # far from the 4.7 m table value
+    assert all(o.mode == Mode.LOOKUP for o in outs)
+    assert mg.esc.dither.n_abn >= 5  # one count per 0.5 s of J > J_abn, in look-up too

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.errors import RunsFailedError
 from cosim.offline_report import offline_table
 from cosim.reproduce import analysis as an
 from cosim.reproduce import figures
@@ -304,18 +305,19 @@ def discussion() -> str:
   stayed there, so any esc-only settling gives an infinite ratio. Compare the thesis's single
   robot run per OD (63, 175, 40 and 35 s) with our spread over seeds in Table 5.5.
 - **The dither's clock.** The robot's sin(wt) ran on the ROS clock, so the dither's phase when
-  the ESC starts is arbitrary and a restart does not repeat the last one. The deployed presets
-  do the same (the run's time plus a seeded `dither_phase`). With a dither that restarts at
+  the ESC starts is arbitrary and a restart does not repeat the last one. The presets from
+  the robot's code (model-guided, esc-only, no-lookup) do the same: the run's time plus a
+  `dither_phase` drawn per seed. With a dither that restarts at
   phase 0, esc-only at OD 0 repeats the same restart from 2 m and stays trapped at short
   range in most seeds.
-- **Why `no-lookup` does not reproduce Table 5.5.** With the deployed decaying dither the ESC
+- **Why `no-lookup` falls short of Table 5.5.** With the deployed decaying dither the ESC
   hardly moves once the cost is below J_stab = 30: the dither decays to a_min in about 43 s,
   and the averaged drift of the deployed law before that is at most 0.003 |dJ/dR| m. From a
   start where J < 30 it stays where it was put (0 s settling); from one where J is large its
   J-proportional steps carry it across the range in seconds. Over start ranges from 1 to
-  4.5 m (`scenarios/sweeps/start_range.yaml`, 3 seeds each) its ratio stays below 2 at OD 1.9
-  at every start, and at OD 0 from every start below 2.5 m; esc-only's stays above 2
-  everywhere.
+  4.5 m (`scenarios/sweeps/start_range.yaml`, 3 seeds each) its ratio at OD 1.9 is below 2,
+  or undefined with both at 0 s, from every start, and at OD 0 it is below 2 from every start
+  under 2.5 m; esc-only's is above 2 from every start at every table OD.
 - **Other robot effects not in the model.** The robot's Experiment I intensities at its final
   ranges (Table 5.7, with ranges implied by Tables 5.8 and 5.9) are 0 %, 9 %, 10 % and 18 %
   above Table 5.1 at OD 0, 0.6, 1.3 and 1.9, and its final mean costs (Table 5.6) imply a
@@ -347,7 +349,15 @@ def reproduce(out: Path, seeds=(1, 2, 3, 4, 5), ods=ODS, targets=TARGETS,
         log(f"{name}: {timings[name]:.1f} s")
         return result
 
-    timed(f"{len(specs)} co-simulation runs", lambda: execute(specs, out, workers=workers))
+    statuses = timed(f"{len(specs)} co-simulation runs",
+                     lambda: execute(specs, out, workers=workers))
+    failed = [(s, st) for s, st in statuses.items() if st != "completed"]
+    for s, st in failed[:5]:
+        log(f"run failed: {s.directory(out)}: {st}")
+    if failed:
+        first, why = failed[0]
+        raise RunsFailedError(f"{len(failed)} of {len(specs)} runs did not complete (first: "
+                         f"{first.directory(out)}: {why}); no report was written")
     sections = [timed("data fitting", lambda: data_fitting(out)),
                 timed("off-line optimum", offline),
                 timed("EI classifier", classifier)]

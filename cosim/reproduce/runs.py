@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -92,6 +93,7 @@ def _run(args: tuple[RunSpec, Path, float | None]) -> tuple[RunSpec, str]:
     from cosim.run import run_scenario
 
     spec, root, stop_time = args
+    shutil.rmtree(spec.directory(root), ignore_errors=True)  # no stale results if it fails
     try:
         summary = run_scenario(spec.scenario, spec.directory(root), sets=list(spec.sets),
                                seed=spec.seed, stop_time=stop_time, progress=False, plot=False,

@@ -1,6 +1,6 @@
 # Settling time against the start range (issue 4's discussion): model-guided and both readings
 # of the ESC-only baseline at the four ODs of thesis Table 5.5, from 1 to 4.5 m, 3 seeds each
-# (360 runs of 300 s). Run it with
+# (288 runs of 300 s). Run it with
 #   lidar-esc sweep scenarios/sweeps/start_range.yaml --out runs/sweeps/start_range
 description: >-
   Table 5.5's settling time against the start range: model-guided, esc-only (the robot's
