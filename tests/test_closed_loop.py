@@ -80,3 +80,31 @@ def test_the_two_esc_only_readings_neither_uses_the_look_up():
     # a dither that never freezes keeps moving the carrier: far more travel than no-lookup
     travel = {m: np.abs(np.diff(d["x"])).sum() for m, d in runs.items()}
     assert travel["esc-only"] > 3 * travel["no-lookup"]
+
+
+def test_esc_only_protects_beyond_5_m_keeps_its_esc_running_and_uses_its_own_speed_node():
+    """The robot's ESC-only nodes: protection only beyond 5 m (the deployed loop: 4.8 m), the
+    ESC integrating while protection drives, and the ESC-only speed law by default."""
+    from models.features import ScanFeatures
+    from models.model_guided import ModelGuidedESC, esc_preset
+    from models.speed_controller import _ESC_ONLY_SCHEDULE
+
+    def run(method, start):
+        return ClosedLoop(LoopConfig(od=0.0, start_range_m=start, duration_s=3.0, seed=1,
+                                     method=method))
+
+    assert run("esc-only", 0.0).command.law.params.esc_schedule == _ESC_ONLY_SCHEDULE
+    at_4_9 = {m: run(m, 4.9).run() for m in ("esc-only", "no-lookup")}
+    assert not (at_4_9["esc-only"]["mode"] == 2).any()
+    assert (at_4_9["no-lookup"]["mode"] == 2).any()
+    far = ScanFeatures(R=5.2, I=450.0, beta=5.2**2 * 450.0, PN=20, FOV=4.7, valid=True)
+    mid = ScanFeatures(R=3.0, I=550.0, beta=9 * 550.0, PN=20, FOV=1.6, valid=True)
+    R_hat = {}
+    for method in ("esc-only", "no-lookup"):
+        esc = ModelGuidedESC(esc_preset(method, dither_phase=1.0))
+        for _ in range(10):
+            esc.step(mid, 1, 0.1)  # the ESC starts
+        outs = [esc.step(far, 1, 0.1) for _ in range(30)]
+        assert all(o.mode == 2 for o in outs)
+        R_hat[method] = {round(o.R_hat, 9) for o in outs}
+    assert len(R_hat["esc-only"]) > 1 and len(R_hat["no-lookup"]) == 1
