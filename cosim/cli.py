@@ -72,10 +72,12 @@ def _cmd_check_sensor(args: argparse.Namespace) -> int:
     from models.calibration import check_od
     from models.thesis_tables import THESIS_ODS
 
-    print(f"{'OD':>4} {'Power2 vs T5.1 (RMS)':>21} {'PN vs T5.2 (RMS)':>17} {'thesis EI net':>14}")
+    print(f"{'OD':>4} {'Power2 vs T5.1 (RMS)':>21} {'where T5.1 monotone':>20} "
+          f"{'PN vs T5.2 (RMS)':>17} {'thesis EI net':>14}")
     for od in THESIS_ODS:
         c = check_od(od, seed=args.seed)
-        print(f"{od:>4} {c.power2_rms_rel:>20.2%} {c.pn_rms:>17.2f} {c.thesis_ei_accuracy:>14.1%}")
+        print(f"{od:>4} {c.power2_rms_rel:>20.2%} {c.power2_rms_rel_monotone:>20.2%} "
+              f"{c.pn_rms:>17.2f} {c.thesis_ei_accuracy:>14.1%}")
     return 0
 
 

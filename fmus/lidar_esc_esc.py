@@ -27,7 +27,8 @@ class ModelGuidedESC(LidarEscSlave):
                            ("v_protect", "protection x velocity (m/s)")):
             d(name, 0.0, "output", description=desc)
         d("mode", 0, "output", description="0 look-up, 1 ESC, 2 protection")
-        d("J_abnormal", False, "output", description="J above J_abn (pauses lateral motion)")
+        d("hold_lateral", True, "output",
+          description="Experiment II's lateral motion waits (the robot's J counts)")
 
     def _config(self):
         return self.method, self.cost, self.delta0, self.delta1, self.dither_phase
@@ -42,5 +43,6 @@ class ModelGuidedESC(LidarEscSlave):
         f = ScanFeatures(self.R, self.I, self.beta, self.PN, self.FOV, self.valid)
         out = self.model.step(f, self.EI, step_size)
         self.R_ref, self.J, self.a, self.R_hat = out.R_ref, out.J, out.a, out.R_hat
-        self.v_protect, self.mode, self.J_abnormal = out.v_protect, int(out.mode), out.J_abnormal
+        self.v_protect, self.mode = out.v_protect, int(out.mode)
+        self.hold_lateral = out.hold_lateral
         return True

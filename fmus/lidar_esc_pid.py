@@ -16,7 +16,7 @@ class SpeedController(LidarEscSlave):
         d("v_protect", 0.0, "input")
         d("heading", 0.0, "input")
         d("mode", 0, "input")
-        d("J_abnormal", False, "input")
+        d("hold_lateral", True, "input")
         d("controller", "thesis-deployed", "parameter",
           description="thesis-deployed | thesis-esc-only | pid (a change "
                       "re-initializes)")
@@ -33,6 +33,6 @@ class SpeedController(LidarEscSlave):
             self.exit_initialization_mode()
         self.model.lateral_speed_mps = self.lateral_speed
         self.v_x, self.v_y, self.w_z = self.model.step(
-            self.R, self.R_ref, Mode(self.mode), self.v_protect, self.J_abnormal, self.heading,
+            self.R, self.R_ref, Mode(self.mode), self.v_protect, self.hold_lateral, self.heading,
             step_size)
         return True

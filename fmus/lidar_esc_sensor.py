@@ -18,6 +18,8 @@ class LidarSensor(LidarEscSlave):
           description="fog/rain meteorological optical range (m); 0 means clear air")
         d("target", "wooden_door", "parameter", description="material of the single target")
         d("target_x", 10.0, "parameter", description="x of the target surface (m)")
+        d("reflectivity", 1.0, "parameter",
+          description="scale on the targets' tabulated reflectivity, 0 to 10 (1: as tabulated)")
         d("layout", "", "parameter",
           description="Experiment II layout 'x:material:y_min:y_max;...' (empty: one target)")
         d("seed", 0, "parameter", "fixed", description="noise seed")
@@ -31,11 +33,12 @@ class LidarSensor(LidarEscSlave):
 
     def exit_initialization_mode(self):
         self.model = SensorComponent(self.seed)
-        self.model.configure(self.od, self.visibility_m, self.target, self.target_x, self.layout)
+        self.model.configure(self.od, self.visibility_m, self.target, self.target_x, self.layout,
+                             self.reflectivity)
 
     def do_step(self, current_time, step_size):
         f = self.model.step(self.x, self.y, self.heading, self.od, self.visibility_m, self.target,
-                            self.target_x, self.layout)
+                            self.target_x, self.layout, self.reflectivity)
         self.R, self.I, self.beta, self.PN, self.FOV, self.valid = (
             f.R, f.I, f.beta, f.PN, f.FOV, f.valid)
         return True

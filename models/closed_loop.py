@@ -97,7 +97,7 @@ class ClosedLoop:
         f = scan_features(self.sensor.scan(c.x, c.y, c.heading, self.env))
         ei = self.ei.step(f)
         out = self.esc.step(f, ei, cfg.dt)
-        v_x, v_y, w_z = self.command.step(f.R, out.R_ref, out.mode, out.v_protect, out.J_abnormal,
+        v_x, v_y, w_z = self.command.step(f.R, out.R_ref, out.mode, out.v_protect, out.hold_lateral,
                                           c.heading, cfg.dt)
         c.step(v_x, v_y, w_z, cfg.dt)
         self.t += cfg.dt

@@ -24,6 +24,44 @@ from models.supervisor import Decision, Mode, Supervisor, SupervisorParams
 
 
 @dataclass(frozen=True)
+class LateralHoldParams:
+    """Experiment II's lateral motion as the robot's speed node ran it (its twist.py, callback_J):
+    in ESC mode each cost message (every 3 scans) counts J < J_go or J > J_stop; 3 in a row of
+    the first start the lateral motion, 3 of the second stop it. Protection, and the switch from
+    look-up to ESC, stop it too, until the next cost message that finds the go count at 3."""
+
+    J_go: float = 30.0
+    J_stop: float = 40.0
+    n: int = 3
+    period: float = 0.3  # s: one cost message per 3 scans at 10 Hz (thesis-facts)
+
+
+class LateralHold(Stateful):
+    """True while Experiment II's lateral motion must wait."""
+
+    def __init__(self, params: LateralHoldParams) -> None:
+        self.params = params
+        self.hold = True
+        self.n_go = self.n_stop = 0
+        self.rate = Every(params.period)
+
+    def step(self, J: float, mode: Mode, switched_to_esc: bool, dt: float) -> bool:
+        p = self.params
+        if mode == Mode.PROTECT or switched_to_esc:
+            self.hold = True
+        if self.rate.tick(dt) and mode == Mode.ESC:
+            if J < p.J_go:
+                self.n_go, self.n_stop = self.n_go + 1, 0
+            elif J > p.J_stop:
+                self.n_go, self.n_stop = 0, self.n_stop + 1
+            if self.n_go >= p.n:
+                self.hold = False
+            elif self.n_stop >= p.n:
+                self.hold = True
+        return self.hold
+
+
+@dataclass(frozen=True)
 class ModelGuidedParams:
     esc: PerturbationESCParams | NewtonESCParams = field(default_factory=PerturbationESCParams)
     supervisor: SupervisorParams = field(default_factory=SupervisorParams)
@@ -44,7 +82,7 @@ class ModelGuidedParams:
     # Look-up from a continuous OD estimate of each scan (OptimumMap) instead of the EI table.
     model_lookup: bool = False
     od_smoothing: float = 0.05  # EWMA weight of one scan's OD estimate
-    J_abn: float = 40.0  # the lateral motion of Experiment II pauses above this
+    lateral: LateralHoldParams = field(default_factory=LateralHoldParams)
 
 
 ESC_PRESETS: dict[str, ModelGuidedParams] = {
@@ -88,7 +126,7 @@ class ESCOutput:
     mode: Mode
     v_protect: float
     R_hat: float
-    J_abnormal: bool
+    hold_lateral: bool
 
 
 class ModelGuidedESC(Stateful):
@@ -114,6 +152,7 @@ class ModelGuidedESC(Stateful):
         self.robot_counts = (isinstance(esc_p, PerturbationESCParams)
                              and esc_p.dither.robot_counters)
         self.count_rate = Every(esc_p.update_period)
+        self.lateral = LateralHold(self.params.lateral)
 
     def _model_optimum(self, f: ScanFeatures) -> float | None:
         """The off-line optimum for the OD this run's scans point to (None: use the EI table)."""
@@ -169,9 +208,9 @@ class ModelGuidedESC(Stateful):
         if self.params.ref_window is not None:
             d = self._window(d)
         self.clock += dt
+        hold = self.lateral.step(self.J, d.mode, d.reinit_esc and d.mode == Mode.ESC, dt)
         return ESCOutput(R_ref=self.R_ref, J=self.J, a=self.esc.a, mode=d.mode,
-                         v_protect=d.v_protect, R_hat=self.esc.R_hat,
-                         J_abnormal=self.J > self.params.J_abn)
+                         v_protect=d.v_protect, R_hat=self.esc.R_hat, hold_lateral=hold)
 
 
 @functools.lru_cache(maxsize=8)

@@ -9,8 +9,8 @@ import numpy as np
 from scipy.optimize import curve_fit, minimize_scalar
 
 from models.cost import Cost
+from models.detector import intensity_at_od
 from models.features import fov
-from models.intensity import observed_mean
 from models.thesis_tables import EI_OF_OD, TABLE_5_1, TABLE_5_2, THESIS_ODS
 
 
@@ -131,18 +131,36 @@ def per_ei(per_od: Mapping[float, float]) -> dict[int, float]:
     return dict(sorted(out.items()))
 
 
+def _detected_fraction(R, od: float) -> np.ndarray:
+    """The sensor's detection law on the door: the share of beams that return on average."""
+    from models.detector import return_probability
+    from models.sensor import SensorParams
+
+    p = SensorParams()
+    return return_probability(intensity_at_od(R, od), p.intensity_threshold, p.fading_sigma,
+                              p.max_fading())
+
+
 def interpolated_model(od: float) -> PerformanceModel:
-    """Tables 5.1 and 5.2 at any OD: curves interpolated linearly in OD (as the sensor does)."""
+    """Tables 5.1 and 5.2 at any OD: the detector response's intensity (Table 5.1 at the
+    tabulated ODs, as the sensor), Table 5.2 interpolated linearly in OD, and beyond OD 1.9 the
+    OD 1.9 curve scaled by the detection law's loss (the link budget, not an extrapolation)."""
     odc = min(max(od, THESIS_ODS[0]), THESIS_ODS[-1])
     i = max(j for j, o in enumerate(THESIS_ODS) if o <= odc) if odc < THESIS_ODS[-1] else len(
         THESIS_ODS) - 2
     lo, hi = THESIS_ODS[i], THESIS_ODS[i + 1]
     w = (odc - lo) / (hi - lo)
     pn_lo, pn_hi = (PNFit(TABLE_5_2[o]["break"], TABLE_5_2[o]["tail"]) for o in (lo, hi))
-    return PerformanceModel(
-        intensity=lambda R: observed_mean(np.asarray(R, float),
-                                          np.full(np.shape(R), float(od))),
-        pn=lambda R: (1 - w) * pn_lo(R) + w * pn_hi(R))
+
+    def pn(R):
+        table = (1 - w) * pn_lo(R) + w * pn_hi(R)
+        if od <= THESIS_ODS[-1]:
+            return table
+        with np.errstate(invalid="ignore", divide="ignore"):
+            loss = _detected_fraction(R, od) / _detected_fraction(R, THESIS_ODS[-1])
+        return table * np.nan_to_num(np.clip(loss, 0.0, 1.0))
+
+    return PerformanceModel(intensity=lambda R: intensity_at_od(R, float(od)), pn=pn)
 
 
 @dataclass(frozen=True)
@@ -157,7 +175,7 @@ class OptimumMap:
     ranges: np.ndarray
 
     def od_of(self, R: float, I: float) -> float:
-        curve = observed_mean(np.full(self.ods.shape, R), self.ods)
+        curve = intensity_at_od(np.full(self.ods.shape, R), self.ods)
         return float(self.ods[int(np.argmin(np.abs(curve - I)))])
 
     def optimum(self, od: float) -> float:

@@ -1,33 +1,31 @@
 """LS02A-like triangulation LiDAR (thesis 2.1, 5.1 and Appendix A; thesis-facts).
 
 Geometry: the central 20 beams at 1 degree spacing. A flat target normal to the carrier's x axis
-at distance D is seen by beam k at range D / cos(heading + theta_k).
+at distance D is seen by beam k at range D / cos(heading + theta_k), at that angle of incidence.
 
-Each beam's intensity comes from the calibrated wooden-door response in ``models.intensity``,
-evaluated at an *effective* optical density that adds the ND filter, the weather and the target:
+Every beam goes through one link budget (``models.link_budget``): its signal S is the target's
+reflectivity at that beam's incidence (``models.materials``) x 10^-OD x exp(-2 gamma R) x
+(1 m / R)^2. The detector response (``models.detector``, calibrated on Table 5.1) turns S into
+the reported intensity, and a beam returns when that intensity, faded, exceeds the detector
+threshold and its range is inside the position-sensitive detector's limit.
 
-    od_eff = OD_filter + 2 gamma r / ln 10 - log10(rho(incidence))
-
-so one calibrated response covers ND filters (thesis Eq. 2.11), fog or rain (thesis Eq. 2.8)
-and targets of other reflectivity. A beam returns when its noisy intensity is above the
-detector threshold and its range is inside the position-sensitive detector's limit.
-
-The detection fading (see ``models.intensity``) has two parts: a fixed per-beam pattern (the
-beam-to-beam gain spread, drawn once per sensor from the seed as exact Gaussian quantiles) and a
-temporal part drawn per scan. Together they reproduce Table 5.2's loss of points; see
-``tests/test_sensor_calibration.py`` for the measured fit.
+The detection fading has two parts: a fixed per-beam pattern (the beam-to-beam gain spread,
+drawn once per sensor from the seed as exact Gaussian quantiles) and a temporal part drawn per
+scan and bounded at ``fading_bound_sigma`` of its own sigma. Together they reproduce Table
+5.2's loss of points; see ``tests/test_sensor_calibration.py`` for the measured fit.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from statistics import NormalDist
 
 import numpy as np
-from scipy.special import ndtri
 
-from models.environment import Environment, weather_od
-from models.intensity import observed_mean, return_probability
+from models import detector
+from models.environment import Environment
+from models.link_budget import log10_signal
 from models.materials import material
 
 
@@ -42,14 +40,25 @@ class SensorParams:
     intensity_threshold: float = 243.5  # fitted to Table 5.2 (the LS02A's nominal is 200)
     fading_sigma: float = 0.202  # log-normal detection fading, fitted to Table 5.2
     fading_temporal_fraction: float = 0.2  # std share of fading that changes scan to scan
+    fading_bound_sigma: float = 4.0  # the temporal fading is clipped at this many of its sigma
     intensity_noise_frac: float = 0.05  # reported intensity noise, 1-sigma relative
     psd_range_limit_m: float = 4.9  # thesis 5.2: the PSD limits range to about 4.5 to 5 m
     min_range_m: float = 0.1  # Appendix A
-    intensity_saturation: float = 4095.0
 
     def beam_angles(self) -> np.ndarray:
         k = np.arange(self.n_beams) - (self.n_beams - 1) / 2.0
         return np.deg2rad(k * self.beam_spacing_deg)
+
+    def pattern_quantiles(self) -> np.ndarray:
+        """The fixed pattern's exact Gaussian quantiles, before scaling and shuffling."""
+        inv = NormalDist().inv_cdf
+        return np.array([inv((k + 0.5) / self.n_beams) for k in range(self.n_beams)])
+
+    def max_fading(self) -> float:
+        """The largest |ln fading| a beam can get: the bound of detection."""
+        fixed = math.sqrt(1.0 - self.fading_temporal_fraction**2) * self.fading_sigma
+        temporal = self.fading_temporal_fraction * self.fading_sigma * self.fading_bound_sigma
+        return fixed * float(np.abs(self.pattern_quantiles()).max()) + temporal
 
 
 @dataclass
@@ -82,7 +91,7 @@ class LidarSensor:
         p = self.params
         self.rng = np.random.default_rng(seed)
         # Exact Gaussian quantiles, shuffled: the fixed pattern's spread is exact for any seed.
-        quantiles = ndtri((np.arange(p.n_beams) + 0.5) / p.n_beams)
+        quantiles = p.pattern_quantiles()
         fixed = math.sqrt(1.0 - p.fading_temporal_fraction**2)
         self.pattern = fixed * p.fading_sigma * self.rng.permutation(quantiles)
 
@@ -102,10 +111,11 @@ class LidarSensor:
             nearer = (y_hit >= seg.y_min) & (y_hit <= seg.y_max) & (r < ranges)
             ranges = np.where(nearer, r, ranges)
             rho = np.where(nearer, material(seg.material).reflectivity(phi), rho)
-        hit = np.isfinite(ranges) & (rho > 1e-9)
+        rho = rho * env.reflectivity
+        hit = np.isfinite(ranges) & (rho > 0.0)
         r = np.where(hit, ranges, 1.0)
-        od_eff = env.od + weather_od(env.gamma, r) - np.log10(np.where(hit, rho, 1.0))
-        observed = np.where(hit, np.minimum(observed_mean(r, od_eff), p.intensity_saturation), 0.0)
+        log_s = log10_signal(np.where(hit, rho, 1.0), env.od, env.gamma, r)
+        observed = np.where(hit, detector.intensity(log_s, r), 0.0)
         return BeamOptics(ranges=np.where(hit, ranges, 0.0), hit=hit, observed=observed)
 
     def scan(self, x: float, y: float, heading: float, env: Environment) -> Scan:
@@ -114,13 +124,14 @@ class LidarSensor:
         o = self.optics(x, y, heading, env)
         clip = p.range_noise_clip_frac
         range_noise = np.clip(self.rng.standard_normal(p.n_beams) * p.range_noise_frac, -clip, clip)
+        b = p.fading_bound_sigma
         fading = self.pattern + (p.fading_temporal_fraction * p.fading_sigma
-                                 * self.rng.standard_normal(p.n_beams))
+                                 * np.clip(self.rng.standard_normal(p.n_beams), -b, b))
         s = p.intensity_noise_frac
         noise = np.exp(s * self.rng.standard_normal(p.n_beams) - 0.5 * s * s)  # mean 1
         measured = o.ranges * (1.0 + range_noise)
         detection = o.observed * np.exp(fading)
-        intensity = np.minimum(o.observed * noise, p.intensity_saturation)
+        intensity = np.minimum(o.observed * noise, detector.MAX_INTENSITY)
         valid = (o.hit & (detection > p.intensity_threshold)
                  & (measured <= p.psd_range_limit_m) & (measured >= p.min_range_m))
         return Scan(ranges=np.where(valid, measured, 0.0),
@@ -132,7 +143,8 @@ class LidarSensor:
         p = self.params
         o = self.optics(x, y, heading, env)
         in_range = o.hit & (o.ranges <= p.psd_range_limit_m) & (o.ranges >= p.min_range_m)
-        prob = return_probability(o.observed, p.intensity_threshold, p.fading_sigma)
+        prob = detector.return_probability(o.observed, p.intensity_threshold, p.fading_sigma,
+                                           p.max_fading())
         return np.where(in_range, prob, 0.0), o
 
     def get_state(self) -> dict:

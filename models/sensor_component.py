@@ -11,11 +11,11 @@ from models.stateful import Stateful
 
 
 def environment(od: float, visibility_m: float, target: str, target_x: float,
-                layout: str = "") -> Environment:
-    """An environment from flat parameters; a visibility of 0 means clear air."""
+                layout: str = "", reflectivity: float = 1.0) -> Environment:
+    """An environment from flat parameters; a visibility of exactly 0 means clear air."""
     segments = parse_layout(layout) if layout else (Segment(target_x, target),)
-    return Environment(od=od, visibility_m=visibility_m if visibility_m > 0 else math.inf,
-                       segments=segments)
+    return Environment(od=od, visibility_m=math.inf if visibility_m == 0 else visibility_m,
+                       segments=segments, reflectivity=reflectivity)
 
 
 class SensorComponent(Stateful):
@@ -25,13 +25,14 @@ class SensorComponent(Stateful):
         self._env: Environment | None = None
 
     def configure(self, od: float, visibility_m: float, target: str, target_x: float,
-                  layout: str = "") -> None:
+                  layout: str = "", reflectivity: float = 1.0) -> None:
         """Build (and so validate) the environment; only when the parameters changed."""
-        key = (od, visibility_m, target, target_x, layout)
+        key = (od, visibility_m, target, target_x, layout, reflectivity)
         if key != self._key:
             self._env, self._key = environment(*key), key
 
     def step(self, x: float, y: float, heading: float, od: float, visibility_m: float,
-             target: str, target_x: float, layout: str = "") -> ScanFeatures:
-        self.configure(od, visibility_m, target, target_x, layout)  # parameters are tunable
+             target: str, target_x: float, layout: str = "",
+             reflectivity: float = 1.0) -> ScanFeatures:
+        self.configure(od, visibility_m, target, target_x, layout, reflectivity)  # tunable
         return scan_features(self.sensor.scan(x, y, heading, self._env))

@@ -139,7 +139,7 @@ def speed_law(controller: str) -> DeployedSpeedLaw | DiscretePID:
 
 class CarrierCommand(Stateful):
     """What the carrier is told: the speed law, the protection override, Experiment II's
-    lateral motion (paused while J is abnormal) and the heading hold."""
+    lateral motion (held while the ESC component says so) and the heading hold."""
 
     def __init__(self, controller: str = "thesis-deployed", lateral_speed_mps: float = 0.0) -> None:
         if controller not in CONTROLLERS:
@@ -148,7 +148,7 @@ class CarrierCommand(Stateful):
         self.law = speed_law(controller)
         self.lateral_speed_mps = lateral_speed_mps
 
-    def step(self, R: float, R_ref: float, mode: Mode, v_protect: float, J_abnormal: bool,
+    def step(self, R: float, R_ref: float, mode: Mode, v_protect: float, hold_lateral: bool,
              heading: float, dt: float) -> tuple[float, float, float]:
         if mode == Mode.PROTECT:
             # Protection overrides the law. Ours restart afterwards instead of resuming from
@@ -157,5 +157,5 @@ class CarrierCommand(Stateful):
             v_x = v_protect
         else:
             v_x = self.law.step(R - R_ref, mode, dt)
-        v_y = 0.0 if J_abnormal else self.lateral_speed_mps
+        v_y = 0.0 if hold_lateral or mode == Mode.PROTECT else self.lateral_speed_mps
         return v_x, v_y, heading_hold(heading)

@@ -13,8 +13,14 @@ METHODS = {"model-guided": ("thesis-deployed", "thesis-deployed"),
            "esc-only": ("esc-only", "thesis-esc-only"),
            "no-lookup": ("no-lookup", "thesis-deployed"),
            "improved": ("improved", "pid")}
-CORRIDOR = ("-100:2:white_wall@10", "2:3:matte_metal@9.6", "3:4:white_wall@10",
-            "4:5:smooth_metal@10", "5:100:wood_wall_mix@10")
+# Experiment II's corridor (thesis 5.3.2, Fig. 5.15: white wall, the matte metal bin, the smooth
+# metal door bottom, then wood board and white wall). The thesis gives no dimensions: the bin
+# (0.5 m wide, 0.4 m proud of the wall) and a 0.9 m door are typical sizes, and the bin starts
+# where the carrier, moving at the robot's 0.15 m/s once its ESC has settled, first sees it
+# near 45 s, the middle of the thesis's "40 s to 50 s".
+CORRIDOR = ("-100:6.4:white_wall@10", "6.4:6.9:matte_metal@9.6", "6.9:8:white_wall@10",
+            "8:8.9:smooth_metal@10", "8.9:100:wood_wall_mix@10")
+LATERAL_SPEED = 0.15  # m/s: the robot's twist.py, `self.twist.linear.y = 0#-0.15`
 
 
 def layout() -> str:
@@ -50,17 +56,18 @@ metrics: lidar-esc
 def experiment2(method: str, od: float = 0.0) -> str:
     esc, pid = METHODS[method]
     return f"""# Experiment II (thesis 5.3.2): {method} along a corridor of white wall, a matte
-# metal bin, the smooth metal bottom of a door and a wood/white-wall mix. The carrier moves in
-# y at 0.05 m/s; the lateral motion pauses while J is abnormal (J > J_abn).
+# metal bin, the smooth metal bottom of a door and a wood/white-wall mix. As on the robot, the
+# carrier moves in y at {LATERAL_SPEED} m/s once 3 cost messages in a row are below 30 in ESC
+# mode, and stops after 3 above 40, in protection and on reaching its look-up range.
 description: experiment II corridor, {method}, OD {od:g}
 system: ../systems/loop.yaml
-stop_time: 200.0
+stop_time: 150.0
 step: 0.1
 parameters:
   sensor.od: {od}
   sensor.layout: "{layout()}"
   carrier.x0: 7.0
-  pid.lateral_speed: 0.05
+  pid.lateral_speed: {LATERAL_SPEED}
   esc.method: {esc}
   esc.cost: deployed
   pid.controller: {pid}

@@ -57,15 +57,32 @@ def test_a_rejected_parameter_is_an_input_error_with_nothing_written(tmp_path, f
     assert not out.exists()
 
 
-def test_our_components_reject_out_of_range_parameters(tmp_path, capsys):
+@pytest.mark.parametrize("setting, message", [
+    ("sensor.od=-0.5", "od must be a finite optical density >= 0, got -0.5"),
+    ("sensor.od=1e999", "od must be a finite optical density >= 0, got inf"),
+    ("sensor.visibility_m=-3", "visibility_m must be > 0 m (inf: clear air), got -3.0"),
+    ("sensor.reflectivity=11", "reflectivity must be in [0, 10]"),
+    ("sensor.target=cardboard", "unknown target 'cardboard'; valid targets: wooden_door"),
+    ("sensor.layout=10:glass", "unknown target 'glass'"),
+    ("esc.delta0=2.0", "delta0 < delta1"),
+])
+def test_our_components_reject_out_of_range_parameters(tmp_path, capsys, setting, message):
     ours()
     sc = REPO / "scenarios" / "default.yaml"
     out = tmp_path / "o"
-    assert main(["run", str(sc), "--out", str(out), "--set", "sensor.od=-0.5"]) == 2
-    assert "OD must be >= 0" in capsys.readouterr().err
-    assert main(["run", str(sc), "--out", str(out), "--set", "esc.delta0=2.0"]) == 2
-    assert "delta0 < delta1" in capsys.readouterr().err
+    assert main(["run", str(sc), "--out", str(out), "--set", setting]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and message in err and "Traceback" not in err
     assert not out.exists()
+
+
+def test_a_nan_od_in_a_scenario_file_is_rejected_at_initialization(tmp_path, capsys):
+    ours()
+    sc = tmp_path / "s.yaml"
+    sc.write_text(f"system: {REPO / 'scenarios' / 'systems' / 'loop.yaml'}\n"
+                  "stop_time: 2.0\nparameters: {sensor.od: .nan}\n")
+    assert main(["run", str(sc), "--out", str(tmp_path / "o")]) == 2
+    assert "od must be a finite optical density >= 0, got nan" in capsys.readouterr().err
 
 
 def test_unsafe_unreadable_and_non_zip_fmus_are_refused(tmp_path, faulty, capsys):

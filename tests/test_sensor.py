@@ -3,9 +3,10 @@ import math
 import numpy as np
 import pytest
 
-from models.environment import Environment, Segment, attenuation_from_visibility, weather_od
+from models import detector
+from models.environment import Environment, Segment
 from models.features import NO_RETURN, scan_features
-from models.intensity import observed_mean
+from models.link_budget import extinction_from_visibility, log10_signal
 from models.materials import MATERIALS, material
 from models.sensor import LidarSensor, SensorParams
 from models.thesis_tables import TABLE_5_1, table_5_1_intensity
@@ -60,34 +61,47 @@ def test_state_round_trip_reproduces_scans():
 
 
 def test_intensity_response_matches_table_5_1_at_tabulated_ods():
-    R = np.linspace(0.5, 4.5, 50)
+    """Where Table 5.1 is monotone in OD the response is Table 5.1 itself."""
+    R = np.linspace(0.75, 4.5, 50)
     for od in TABLE_5_1:
-        np.testing.assert_allclose(observed_mean(R, np.full_like(R, od)),
+        np.testing.assert_allclose(detector.intensity_at_od(R, od),
                                    table_5_1_intensity(od, R), rtol=1e-12)
 
 
-def test_interpolated_od_lies_between_its_neighbours_and_more_od_is_dimmer():
+def test_where_table_5_1_curves_cross_the_response_is_their_isotonic_fit():
+    """OD 1.5 and 1.9 cross below 0.72 m: both become their mean, so more OD is never brighter."""
+    R = np.array([0.5, 0.6])
+    lo, hi = table_5_1_intensity(1.5, R), table_5_1_intensity(1.9, R)
+    assert np.all(hi > lo)
+    np.testing.assert_allclose(detector.intensity_at_od(R, 1.5), 0.5 * (lo + hi), rtol=1e-12)
+    np.testing.assert_allclose(detector.intensity_at_od(R, 1.9), 0.5 * (lo + hi), rtol=1e-12)
+
+
+def test_interpolated_od_lies_between_its_neighbours_and_beyond_1_9_the_detector_is_linear():
     R = np.linspace(1.0, 4.5, 30)
-    mid = observed_mean(R, np.full_like(R, 1.0))
+    mid = detector.intensity_at_od(R, 1.0)
     lo, hi = table_5_1_intensity(0.8, R), table_5_1_intensity(1.3, R)
     assert np.all((mid <= np.maximum(lo, hi)) & (mid >= np.minimum(lo, hi)))
-    deep = observed_mean(R, np.full_like(R, 2.5))
-    assert np.all(deep < table_5_1_intensity(1.9, R))
+    # One more decade of attenuation below the calibrated band is one decade less intensity.
+    np.testing.assert_allclose(detector.intensity_at_od(R, 2.9),
+                               table_5_1_intensity(1.9, R) / 10.0, rtol=1e-12)
 
 
-def test_fog_is_an_equivalent_od_added_to_the_filter():
-    gamma = attenuation_from_visibility(50.0)
+def test_fog_enters_the_budget_as_two_way_beer_lambert():
+    gamma = extinction_from_visibility(50.0)
     assert math.isclose(math.exp(-gamma * 50.0), 0.05)  # MOR definition
     s = LidarSensor()
     env_fog, x = door(3.0, od=0.6, visibility_m=50.0)
     fog = s.optics(x, 0, 0, env_fog)
     r = fog.ranges
-    lambertian = -np.log10(np.cos(SensorParams().beam_angles()))
-    od_eq = 0.6 + weather_od(gamma, r) + lambertian
-    assert np.all(od_eq > 0.6)
-    np.testing.assert_allclose(fog.observed, observed_mean(r, od_eq), rtol=1e-12)
-    # Beer-Lambert two-way: T = exp(-2 gamma R) = 10^-OD_weather (thesis Eq. 2.8)
-    np.testing.assert_allclose(10 ** -weather_od(gamma, r), np.exp(-2 * gamma * r))
+    cos = np.cos(SensorParams().beam_angles())
+    # thesis Eq. 2.4 with Eq. 2.8: S = rho cos(theta) 10^-OD exp(-2 gamma R) / R^2
+    expected = cos * 10**-0.6 * np.exp(-2 * gamma * r) / r**2
+    np.testing.assert_allclose(10 ** log10_signal(cos, 0.6, gamma, r), expected, rtol=1e-12)
+    np.testing.assert_allclose(fog.observed,
+                               detector.intensity(np.log10(expected), r), rtol=1e-12)
+    clear = s.optics(x, 0, 0, door(3.0, od=0.6)[0])
+    assert np.all(fog.observed < clear.observed)
 
 
 def test_heavy_fog_reduces_points():
@@ -101,6 +115,7 @@ def test_heavy_fog_reduces_points():
 
 def test_reflectivity_table_and_brighter_targets_return_more():
     assert MATERIALS["wooden_door"].diffuse == 1.0
+    assert all(m.source for m in MATERIALS.values())  # every entry says where it comes from
     with pytest.raises(ValueError, match="valid targets"):
         material("cardboard")
     s = LidarSensor()
@@ -110,15 +125,41 @@ def test_reflectivity_table_and_brighter_targets_return_more():
     assert np.all(bright > dim)
 
 
-def test_smooth_metal_returns_only_near_normal_incidence():
+def test_specular_return_follows_each_beams_incidence():
+    """The smooth metal's lobe: the beams nearest the normal are the brightest, and turning the
+    carrier 25 degrees leaves only the diffuse floor."""
     s = LidarSensor(seed=0)
-    env = Environment.wall(10.0, "smooth_metal", od=0.6)
-    p, _ = s.expected_returns(7.0, 0.0, 0.0, env)
-    central = p[8:12]
-    outer = np.r_[p[:5], p[-5:]]
-    assert central.min() > 0.95 and outer.max() < 0.05
-    tilted, _ = s.expected_returns(7.0, 0.0, np.deg2rad(15.0), env)
-    assert tilted.sum() < 0.5  # no beam near the normal: the specular target vanishes
+    env = Environment.wall(10.0, "smooth_metal", od=0.0)
+    head_on = s.optics(7.0, 0.0, 0.0, env).observed
+    order = np.argsort(np.abs(SensorParams().beam_angles()))
+    assert np.all(np.diff(head_on[order]) <= 1e-9)  # brightest at the normal, falling outward
+    assert head_on[order[0]] > 1.1 * head_on[order[-1]]
+    tilted = s.optics(7.0, 0.0, np.deg2rad(25.0), env).observed
+    floor = s.optics(7.0, 0.0, np.deg2rad(25.0),
+                     Environment.wall(10.0, "matte_metal", od=0.0,
+                                      reflectivity=MATERIALS["smooth_metal"].diffuse
+                                      / MATERIALS["matte_metal"].diffuse)).observed
+    np.testing.assert_allclose(tilted, floor, rtol=1e-6)
+
+
+def test_a_near_black_target_off_its_lobe_returns_nothing():
+    """Diffuse 0.002 of the door at 1 m, 15 degrees off a specular lobe: no beam returns."""
+    s = LidarSensor(seed=0)
+    env = Environment.wall(10.0, "smooth_metal", od=0.0,
+                           reflectivity=0.002 / MATERIALS["smooth_metal"].diffuse)
+    p, _ = s.expected_returns(9.0, 0.0, np.deg2rad(15.0), env)
+    assert p.max() == 0.0
+    assert all(scan_features(s.scan(9.0, 0.0, np.deg2rad(15.0), env)).PN == 0
+               for _ in range(50))
+
+
+def test_mixed_surface_mixes_each_beam_at_its_own_incidence():
+    theta = SensorParams().beam_angles()
+    mix = MATERIALS["wood_wall_mix"].reflectivity(theta)
+    parts = dict(MATERIALS["wood_wall_mix"].parts)
+    expected = sum(w * MATERIALS[m].reflectivity(theta) for m, w in parts.items())
+    np.testing.assert_allclose(mix, expected, rtol=1e-12)
+    assert math.isclose(sum(parts.values()), 1.0)
 
 
 def test_target_beyond_psd_limit_returns_nothing_without_nan():

@@ -15,13 +15,20 @@ def checks():
 
 
 @pytest.mark.parametrize("od", THESIS_ODS)
-def test_power2_refit_reproduces_table_5_1_within_5_percent(checks, od):
-    assert checks[od].power2_rms_rel < 0.05
+def test_power2_refit_reproduces_table_5_1_within_1_percent_where_it_is_monotone(checks, od):
+    assert checks[od].power2_rms_rel_monotone < 0.01
 
 
 @pytest.mark.parametrize("od", THESIS_ODS)
-def test_point_number_follows_table_5_2_within_2_points(checks, od):
-    assert checks[od].pn_rms < 2.0
+def test_power2_refit_over_the_whole_range_within_1_5_percent(checks, od):
+    """Below 0.72 m Table 5.1's OD 1.5 and 1.9 curves cross by up to 11 %; a monotone sensor
+    meets them halfway, so there the refit can only be as close as half that disagreement."""
+    assert checks[od].power2_rms_rel < 0.015
+
+
+@pytest.mark.parametrize("od", THESIS_ODS)
+def test_point_number_follows_table_5_2_within_1_5_points(checks, od):
+    assert checks[od].pn_rms < 1.5
 
 
 def test_thesis_classifier_recognizes_simulated_door_scans():

@@ -17,7 +17,7 @@ from models.sensor_component import environment
 from models.thesis_tables import ei_of_od
 
 SENSOR_DEFAULTS = {"od": 0.0, "visibility_m": 0.0, "target": "wooden_door", "target_x": 10.0,
-                   "layout": ""}
+                   "layout": "", "reflectivity": 1.0}
 
 
 def _value(scenario, comp: str, var: str, default, at: float | None = None):

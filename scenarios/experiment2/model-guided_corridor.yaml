@@ -1,15 +1,16 @@
 # Experiment II (thesis 5.3.2): model-guided along a corridor of white wall, a matte
-# metal bin, the smooth metal bottom of a door and a wood/white-wall mix. The carrier moves in
-# y at 0.05 m/s; the lateral motion pauses while J is abnormal (J > J_abn).
+# metal bin, the smooth metal bottom of a door and a wood/white-wall mix. As on the robot, the
+# carrier moves in y at 0.15 m/s once 3 cost messages in a row are below 30 in ESC
+# mode, and stops after 3 above 40, in protection and on reaching its look-up range.
 description: experiment II corridor, model-guided, OD 0
 system: ../systems/loop.yaml
-stop_time: 200.0
+stop_time: 150.0
 step: 0.1
 parameters:
   sensor.od: 0.0
-  sensor.layout: "10:white_wall:-100:2;9.6:matte_metal:2:3;10:white_wall:3:4;10:smooth_metal:4:5;10:wood_wall_mix:5:100"
+  sensor.layout: "10:white_wall:-100:6.4;9.6:matte_metal:6.4:6.9;10:white_wall:6.9:8;10:smooth_metal:8:8.9;10:wood_wall_mix:8.9:100"
   carrier.x0: 7.0
-  pid.lateral_speed: 0.05
+  pid.lateral_speed: 0.15
   esc.method: thesis-deployed
   esc.cost: deployed
   pid.controller: thesis-deployed

@@ -27,7 +27,7 @@ connections:
   - esc.R_ref -> pid.R_ref
   - esc.mode -> pid.mode
   - esc.v_protect -> pid.v_protect
-  - esc.J_abnormal -> pid.J_abnormal
+  - esc.hold_lateral -> pid.hold_lateral
   - carrier.heading -> pid.heading
   - pid.v_x -> carrier.v_x
   - pid.v_y -> carrier.v_y

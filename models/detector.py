@@ -1,0 +1,112 @@
+"""The LS02A's detector: received signal S (``models.link_budget``) -> reported intensity.
+
+Table 5.1 is the mean intensity of valid returns on the wooden door at seven ODs, that is at
+seven known signal levels S_j(R) = 10^-OD_j / R^2 at every range. It therefore calibrates the
+detector response I = F(S, R), and nothing else:
+
+* **Inside the calibrated band** (0.5 m <= R <= 4.9 m, 10^-1.9 <= S R^2 <= 1) F is Table 5.1,
+  interpolated linearly in log S between the seven curves. Where two fitted curves cross (OD 1.5
+  and 1.9 below 0.72 m) the seven values at that range are replaced by their isotonic
+  least-squares fit (pool adjacent violators), so F never decreases with S.
+* **Below the band** (a weaker signal than the door through OD 1.9: stronger filters, fog, dim
+  targets) the detector is linear, I = F(S_1.9, R) S / S_1.9: every photodetector is linear at
+  low signal, and the compression Table 5.1 shows belongs to strong signals.
+* **Above the band** (brighter than the door at OD 0) F keeps the compression of its top band,
+  I = F(S_0, R) (S / S_0)^p with p the log-slope between the OD 0 and 0.2 curves (clipped to
+  [0, 1]), up to the largest intensity the LS02A reports: its driver publishes 100 x one byte
+  (the robot's ``n301n_lidar.cpp``: ``intensities[i] = 100 * intensity_width``), so 25500.
+* **Outside 0.5 to 4.9 m** (the ranges Table 5.1 was measured over; 4.9 m is the PSD limit)
+  F's own range dependence is held at the nearest calibrated range: only the budget's S changes.
+
+Detection is a threshold on the faded intensity: a beam returns when F(S, R) exp(f) > T, with f
+the beam's log-normal fading. F is monotone in S, so this is a threshold on the faded signal,
+S exp(f') > F^-1(T; R), through the same budget. T = 243.5 and sigma_f = 0.202 were fitted to
+Table 5.2 (PN RMS <= 1.3 points at all seven ODs; ``tests/test_sensor_calibration.py``); the
+LS02A's nominal threshold is 200 (thesis 5.2). The fading is bounded (``SensorParams``), so a
+signal whose intensity times the largest fading stays below T never returns.
+
+Only numpy is needed at run time (the sensor FMU imports this module).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from models.thesis_tables import TABLE_5_1, THESIS_ODS
+
+R_CAL_MIN = 0.5  # thesis 5.2: the data were taken from 0.5 m outward
+R_CAL_MAX = 4.9  # the PSD limit (SensorParams.psd_range_limit_m): no return beyond it
+MAX_INTENSITY = 25500.0  # the driver's 100 x one byte
+_ODS = np.array(THESIS_ODS)
+_A, _B, _C = (np.array([TABLE_5_1[o][k] for o in THESIS_ODS])[:, None] for k in range(3))
+
+
+def _isotonic_decreasing(y: np.ndarray) -> np.ndarray:
+    """Least-squares non-increasing fit of each column of y (rows ordered by OD).
+
+    The closed form min over j <= i of max over k >= i of mean(y[j..k]), vectorized.
+    """
+    n = y.shape[0]
+    csum = np.vstack([np.zeros((1, y.shape[1])), np.cumsum(y, axis=0)])
+    out = np.empty_like(y)
+    for i in range(n):
+        best = np.full(y.shape[1], np.inf)
+        for j in range(i + 1):
+            k = np.arange(i, n)
+            means = (csum[k + 1] - csum[j]) / (k + 1 - j)[:, None]
+            best = np.minimum(best, means.max(axis=0))
+        out[i] = best
+    return out
+
+
+def node_intensities(R: np.ndarray) -> np.ndarray:
+    """The seven calibrated intensities at ranges R (7 x n), non-increasing in OD."""
+    Rc = np.clip(np.asarray(R, dtype=float).reshape(1, -1), R_CAL_MIN, R_CAL_MAX)
+    curves = _A * Rc**_B + _C
+    if np.all(curves[1:] <= curves[:-1]):
+        return curves
+    return _isotonic_decreasing(curves)
+
+
+def intensity(log10_s: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """Expected reported intensity F(S, R) of a beam with signal log10 S at range R."""
+    log10_s = np.asarray(log10_s, dtype=float)
+    shape = np.broadcast_shapes(log10_s.shape, np.shape(R))
+    u = np.broadcast_to(log10_s, shape).reshape(-1)
+    R = np.broadcast_to(np.asarray(R, dtype=float), shape).reshape(-1)
+    nodes = node_intensities(R)
+    Rc = np.clip(R, R_CAL_MIN, R_CAL_MAX)
+    od = -u - 2.0 * np.log10(Rc)  # the door's OD that gives this signal at Rc
+    odc = np.clip(od, _ODS[0], _ODS[-1])
+    i = np.clip(np.searchsorted(_ODS, odc, side="right") - 1, 0, len(_ODS) - 2)
+    w = (odc - _ODS[i]) / (_ODS[i + 1] - _ODS[i])
+    cols = np.arange(u.size)
+    inside = (1.0 - w) * nodes[i, cols] + w * nodes[i + 1, cols]
+    with np.errstate(over="ignore", invalid="ignore"):
+        below = nodes[-1] * 10.0 ** (_ODS[-1] - od)  # linear detector
+        top = np.clip(np.log10(nodes[0] / nodes[1]) / (_ODS[1] - _ODS[0]), 0.0, 1.0)
+        above = np.minimum(nodes[0] * 10.0 ** (top * (_ODS[0] - od)), MAX_INTENSITY)
+    out = np.where(od > _ODS[-1], below, np.where(od < _ODS[0], above, inside))
+    return np.where(np.isfinite(u), out, 0.0).reshape(shape)
+
+
+def return_probability(mean_intensity: np.ndarray, threshold: float, sigma: float,
+                       bound: float) -> np.ndarray:
+    """P(I exp(f) > T) for fading f ~ N(0, sigma^2) truncated to [-bound, bound] (in ln)."""
+    from scipy.special import ndtr  # off-line use only: the FMUs never call this
+
+    mean_intensity = np.asarray(mean_intensity, dtype=float)
+    with np.errstate(divide="ignore"):
+        margin = np.log(np.maximum(mean_intensity, 0.0) / threshold)
+    lo, span = ndtr(-bound / sigma), ndtr(bound / sigma) - ndtr(-bound / sigma)
+    p = (ndtr(np.clip(margin, -bound, bound) / sigma) - lo) / span
+    return np.where(mean_intensity > 0.0, p, 0.0)
+
+
+def intensity_at_od(R: np.ndarray, od: np.ndarray) -> np.ndarray:
+    """F for the door at optical density od: Table 5.1 at a tabulated OD, the response between
+    and beyond (the off-line model's intensity curve)."""
+    R = np.asarray(R, dtype=float)
+    od = np.broadcast_to(np.asarray(od, dtype=float), R.shape)
+    return intensity(-od - 2.0 * np.log10(R), R)
+
