@@ -258,7 +258,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     rp = sub.add_parser("reproduce", help="thesis chapter 5 in co-simulation: report.md")
     rp.add_argument("--out", default="reports/chapter5")
-    rp.add_argument("--seeds", type=int, default=5)
+    rp.add_argument("--seeds", type=int, default=10)
     rp.add_argument("--od", type=float, action="append", help="limit to these ODs")
     rp.add_argument("--target", action="append", help="limit to these targets")
     rp.add_argument("--workers", type=int)
@@ -280,8 +280,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default="runs/default")
     s.add_argument("--seed", type=int)
     s.add_argument("--stop-time", type=float)
-    s.add_argument("--method", choices=("thesis-deployed", "esc-only", "no-lookup",
-                                        "improved"))
+    s.add_argument("--method", choices=("thesis-deployed", "thesis-0.5s", "esc-only",
+                                        "no-lookup", "improved"))
     s.add_argument("--od", type=float)
     s.add_argument("--target")
     s.add_argument("--cost", choices=("eq5.1", "deployed"))

@@ -19,6 +19,7 @@ Scenarios are data: loaded with ``yaml.safe_load``, never evaluated.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -112,6 +113,16 @@ def _assignments(mapping, where: str, system: SystemSpec, initial: bool) -> dict
         check_settable(c, var, value, where, initial)
         out[(comp, var)] = coerce(c.variable(var, where), value, f"{where}: {ref}")
     return out
+
+
+def with_parameters(scenario: Scenario, mapping: dict, where: str,
+                    seed: int | None = None) -> Scenario:
+    """The scenario started with ``mapping`` ('instance.variable' -> value, fixed parameters
+    too: they are set before initialization) and, if given, another seed."""
+    params = dict(scenario.parameters)
+    params.update(_assignments(mapping, where, scenario.system, True))
+    return dataclasses.replace(scenario, parameters=params,
+                               seed=scenario.seed if seed is None else seed)
 
 
 def parse_set_option(text: str) -> tuple[str, str]:

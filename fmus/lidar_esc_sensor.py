@@ -20,6 +20,10 @@ class LidarSensor(LidarEscSlave):
         d("target_x", 10.0, "parameter", description="x of the target surface (m)")
         d("reflectivity", 1.0, "parameter",
           description="scale on the targets' tabulated reflectivity, 0 to 10 (1: as tabulated)")
+        d("gain", 1.0, "parameter",
+          description="intensity response gain, (0, 10] (1: as calibrated on Table 5.1)")
+        d("exponent_shift", 0.0, "parameter",
+          description="shift of the response curves' exponent b, [-1, 1] (0: Table 5.1)")
         d("layout", "", "parameter",
           description="Experiment II layout 'x:material:y_min:y_max;...' (empty: one target)")
         d("seed", 0, "parameter", "fixed", description="noise seed")
@@ -31,14 +35,16 @@ class LidarSensor(LidarEscSlave):
             d(name, 0.0, "output", description=desc)
         d("valid", False, "output", description="the scan has at least one valid return")
 
+    def _settings(self):
+        return (self.od, self.visibility_m, self.target, self.target_x, self.layout,
+                self.reflectivity, self.gain, self.exponent_shift)
+
     def exit_initialization_mode(self):
         self.model = SensorComponent(self.seed)
-        self.model.configure(self.od, self.visibility_m, self.target, self.target_x, self.layout,
-                             self.reflectivity)
+        self.model.configure(*self._settings())
 
     def do_step(self, current_time, step_size):
-        f = self.model.step(self.x, self.y, self.heading, self.od, self.visibility_m, self.target,
-                            self.target_x, self.layout, self.reflectivity)
+        f = self.model.step(self.x, self.y, self.heading, *self._settings())
         self.R, self.I, self.beta, self.PN, self.FOV, self.valid = (
             f.R, f.I, f.beta, f.PN, f.FOV, f.valid)
         return True

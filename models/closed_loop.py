@@ -17,14 +17,10 @@ from models.carrier import OmniCarrier
 from models.ei_classifier import DEFAULT_WEIGHTS, MLPWeights, VotingEI
 from models.environment import Environment, Segment
 from models.features import scan_features
-from models.model_guided import ModelGuidedESC, esc_preset
+from models.model_guided import SPEED_LAW_OF, ModelGuidedESC, esc_preset
 from models.run_metrics import final_window  # noqa: F401  (re-exported)
 from models.sensor import LidarSensor
 from models.speed_controller import CarrierCommand
-
-DEFAULT_CONTROLLER = {"thesis-deployed": "thesis-deployed", "esc-only": "thesis-esc-only",
-                      "no-lookup": "thesis-deployed",
-                      "improved": "pid"}
 
 
 @dataclass(frozen=True)
@@ -75,7 +71,7 @@ class ClosedLoop:
         self.ei = VotingEI(weights)
         self.esc = ModelGuidedESC(esc_preset(cfg.method, dither_phase=cfg.dither_phase),
                                   cost=cfg.cost)
-        self.command = CarrierCommand(cfg.controller or DEFAULT_CONTROLLER[cfg.method],
+        self.command = CarrierCommand(cfg.controller or SPEED_LAW_OF[cfg.method],
                                       cfg.lateral_speed_mps)
         wall_x = self.env.segments[0].x
         self.carrier = OmniCarrier(x=wall_x - cfg.start_range_m)

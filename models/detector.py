@@ -59,22 +59,29 @@ def _isotonic_decreasing(y: np.ndarray) -> np.ndarray:
     return out
 
 
-def node_intensities(R: np.ndarray) -> np.ndarray:
-    """The seven calibrated intensities at ranges R (7 x n), non-increasing in OD."""
+def node_intensities(R: np.ndarray, b_shift: float = 0.0) -> np.ndarray:
+    """The seven calibrated intensities at ranges R (7 x n), non-increasing in OD.
+
+    ``b_shift`` adds to every curve's exponent b: a sensor whose response differs from the
+    calibration's (a model-mismatch study; 0 is Table 5.1)."""
     Rc = np.clip(np.asarray(R, dtype=float).reshape(1, -1), R_CAL_MIN, R_CAL_MAX)
-    curves = _A * Rc**_B + _C
+    curves = _A * Rc ** (_B + b_shift) + _C
     if np.all(curves[1:] <= curves[:-1]):
         return curves
     return _isotonic_decreasing(curves)
 
 
-def intensity(log10_s: np.ndarray, R: np.ndarray) -> np.ndarray:
-    """Expected reported intensity F(S, R) of a beam with signal log10 S at range R."""
+def intensity(log10_s: np.ndarray, R: np.ndarray, gain: float = 1.0,
+              b_shift: float = 0.0) -> np.ndarray:
+    """Expected reported intensity F(S, R) of a beam with signal log10 S at range R.
+
+    ``gain`` scales the response (a sensor whose intensity is off its calibration) and
+    ``b_shift`` its curves' exponents; both are 1 and 0 for the calibrated LS02A."""
     log10_s = np.asarray(log10_s, dtype=float)
     shape = np.broadcast_shapes(log10_s.shape, np.shape(R))
     u = np.broadcast_to(log10_s, shape).reshape(-1)
     R = np.broadcast_to(np.asarray(R, dtype=float), shape).reshape(-1)
-    nodes = node_intensities(R)
+    nodes = gain * node_intensities(R, b_shift)
     Rc = np.clip(R, R_CAL_MIN, R_CAL_MAX)
     od = -u - 2.0 * np.log10(Rc)  # the door's OD that gives this signal at Rc
     odc = np.clip(od, _ODS[0], _ODS[-1])

@@ -24,7 +24,8 @@ class PerturbationESCParams:
 
     gain: float = 0.01  # per update: R_hat <- R_hat - gain * J * a * sin(w t)  (K = 0.1 x 0.1)
     omega: float = 0.5  # rad/s
-    update_period: float = 0.5  # s; the decay clock advances this much per update
+    update_period: float = 0.5  # s between updates
+    decay_clock_step: float | None = None  # the decay clock's advance per update (None: period)
     demodulate_with_amplitude: bool = True  # thesis Eq. 2.25: the demodulation signal is a sin
     washout_rad_s: float | None = None  # high-pass s / (s + w_h) on J; deployed: none
     J_abn: float = 40.0
@@ -34,6 +35,10 @@ class PerturbationESCParams:
     r_max: float = 4.7
     # Project R_hat and R_ref onto [r_min, r_max] (thesis 4.3.2). The robot's code does not.
     project: bool = True
+
+    @property
+    def clock_step(self) -> float:
+        return self.update_period if self.decay_clock_step is None else self.decay_clock_step
 
     @property
     def continuous_gain(self) -> float:
@@ -89,13 +94,13 @@ class PerturbationESC(Stateful):
         t = self.t if t is None else t
         robot = p.dither.robot_counters  # the robot's code sets a first, then steps with it
         if robot:
-            self.dither.update(J > p.J_abn, J < p.J_stab, p.update_period)
+            self.dither.update(J > p.J_abn, J < p.J_stab, p.clock_step)
         a = self.dither.a
         s = math.sin(p.omega * t)
         demod = a * s if p.demodulate_with_amplitude else s
         self.R_hat = self._project(self.R_hat - p.gain * self._washout(J) * demod)
         if not robot:
-            a = self.dither.update(J > p.J_abn, J < p.J_stab, p.update_period)
+            a = self.dither.update(J > p.J_abn, J < p.J_stab, p.clock_step)
         self.R_ref = self._project(self.R_hat + a * s)
         self.t = t + p.update_period
         return self.R_ref
@@ -107,7 +112,9 @@ class NewtonESCParams:
     update_period: float = 0.1  # one update per scan
     window: int = 40  # scans in the local quadratic fit (4 s)
     min_samples: int = 12
-    min_spread_m: float = 0.015  # std of R in the window below which the fit is not trusted
+    # std of R in the window below which the fit is not trusted; below a_min / sqrt(2), the
+    # spread of a followed a_min dither, or a converged estimate could never move again
+    min_spread_m: float = 0.01
     newton_gain: float = 0.25  # fraction of the Newton step taken per update
     curvature_smoothing: float = 0.2  # weight of a new curvature fit at full excitation
     curvature_spread_m: float = 0.08  # window spread regarded as full excitation
@@ -116,6 +123,9 @@ class NewtonESCParams:
     stable_distance_m: float = 0.04  # |g / h| below this counts as converged
     significance: float = 2.5  # gradient standard errors ignored as noise
     trust_margin_m: float = 0.1  # how far beyond the window's ranges a step may go
+    # The quadratic is local: samples further than this from R_hat (the approach, a jump) stay
+    # out of the fit, or their curvature would freeze a wrong h_est at a small dither.
+    local_radius_m: float = 0.3
     anchor_gain: float = 0.02  # per update, toward the model's optimum when the data can't tell
     innovation_sigmas: float = 5.0
     innovation_floor: float = 5.0  # cost units; innovations below this are never abnormal
@@ -173,9 +183,11 @@ class NewtonESC(Stateful):
         """
         p = self.params
         n = min(self._n, p.window)
+        near = np.abs(self._R[:n] - self.R_hat) <= p.local_radius_m
+        R, J = self._R[:n][near], self._J[:n][near]
+        n = len(R)
         if n < p.min_samples:
             return None
-        R, J = self._R[:n], self._J[:n]
         centre = float(R.mean())
         x = R - centre
         spread = float(x.std())

@@ -45,11 +45,14 @@ class LateralHold(Stateful):
         self.n_go = self.n_stop = 0
         self.rate = Every(params.period)
 
-    def step(self, J: float, mode: Mode, switched_to_esc: bool, dt: float) -> bool:
+    def step(self, J: float, mode: Mode, switched_to_esc: bool, dt: float,
+             message: bool | None = None) -> bool:
+        """``message``: a cost message arrived this scan (None: one every ``period``)."""
         p = self.params
         if mode == Mode.PROTECT or switched_to_esc:
             self.hold = True
-        if self.rate.tick(dt) and mode == Mode.ESC:
+        arrived = self.rate.tick(dt) if message is None else message
+        if arrived and mode == Mode.ESC:
             if J < p.J_go:
                 self.n_go, self.n_stop = self.n_go + 1, 0
             elif J > p.J_stop:
@@ -66,6 +69,11 @@ class ModelGuidedParams:
     esc: PerturbationESCParams | NewtonESCParams = field(default_factory=PerturbationESCParams)
     supervisor: SupervisorParams = field(default_factory=SupervisorParams)
     cost_median: int = 3
+    # The robot's cost messages (its pred.py): the median of each block of this many valid
+    # scans, published once per block; the ESC, its dither counters and the lateral counters
+    # act on each message (controllers.py, twist.py). None: a running median every scan and
+    # the ESC every update_period.
+    cost_message_scans: int | None = None
     # Where a re-initialized ESC starts: 'measured' R (thesis-facts), the look-up 'table' value
     # (the model's estimate; the carrier is still on its way there) or 'fixed' at esc_start_m.
     esc_start: str = "measured"
@@ -85,19 +93,29 @@ class ModelGuidedParams:
     lateral: LateralHoldParams = field(default_factory=LateralHoldParams)
 
 
+# The robot's ESC runs once per cost message, every 3 scans at 10 Hz (Appendix A), 0.3 s; its
+# decay clock still advances 0.5 per call (controllers.py: delta_t = delta_t + 0.5).
+_ROBOT_ESC = PerturbationESCParams(update_period=0.3, decay_clock_step=0.5,
+                                   dither=DitherParams(robot_counters=True))
+
 ESC_PRESETS: dict[str, ModelGuidedParams] = {
-    "thesis-deployed": ModelGuidedParams(
+    "thesis-deployed": ModelGuidedParams(esc=_ROBOT_ESC, cost_message_scans=3,
+                                         wall_clock_dither=True),
+    # thesis-facts' reading of the deployed ESC: one update every 0.5 s on a running median.
+    "thesis-0.5s": ModelGuidedParams(
         esc=PerturbationESCParams(dither=DitherParams(robot_counters=True)),
         wall_clock_dither=True),
     # thesis-facts' reading of the ESC-only baseline: the deployed loop without the look-up.
     "no-lookup": ModelGuidedParams(
-        esc=PerturbationESCParams(dither=DitherParams(robot_counters=True)),
+        esc=_ROBOT_ESC, cost_message_scans=3,
         supervisor=SupervisorParams(use_lookup=False), wall_clock_dither=True),
     # The robot's own ESC-only baseline (the author's ESC_only/ nodes, which replace the deployed
     # ones): no look-up, a constant dither a0 (its decay and reset are commented out), the ESC
     # started at R_hat = 2 m, no projection of R_hat, and the R_ref window of its speed node.
     "esc-only": ModelGuidedParams(
-        esc=PerturbationESCParams(dither=DitherParams(decay_rate=0.0), project=False),
+        esc=PerturbationESCParams(update_period=0.3, decay_clock_step=0.5,
+                                  dither=DitherParams(decay_rate=0.0), project=False),
+        cost_message_scans=3,
         supervisor=SupervisorParams(use_lookup=False, r_protect_max=5.0,
                                     protect_hysteresis=0.0),
         esc_start="fixed", ref_window=(-2.0, 6.0), esc_in_protection=True,
@@ -108,6 +126,11 @@ ESC_PRESETS: dict[str, ModelGuidedParams] = {
                                   supervisor=SupervisorParams(ei_debounce=15),
                                   model_lookup=True),
 }
+
+
+#: The speed law each ESC preset ran with on the robot (its twist.py next to its controllers.py).
+SPEED_LAW_OF = {"thesis-deployed": "thesis-deployed", "thesis-0.5s": "thesis-deployed",
+                "no-lookup": "thesis-deployed", "esc-only": "thesis-esc-only", "improved": "pid"}
 
 
 def esc_preset(name: str, **overrides) -> ModelGuidedParams:
@@ -140,7 +163,8 @@ class ModelGuidedESC(Stateful):
         self.esc = (NewtonESC(esc_p) if isinstance(esc_p, NewtonESCParams)
                     else PerturbationESC(esc_p))
         self.supervisor = Supervisor(self.params.supervisor)
-        self.costs: deque[float] = deque(maxlen=self.params.cost_median)
+        self.costs: deque[float] = deque(maxlen=self.params.cost_message_scans
+                                         or self.params.cost_median)
         self.J = 0.0
         self.R_ref = 0.0
         self.esc_rate = Every(self.esc.params.update_period)
@@ -185,30 +209,46 @@ class ModelGuidedESC(Stateful):
         self.restart = self.R_ref >= hi
         return Decision(Mode.PROTECT, d.R_lookup, False, 0.0)
 
-    def step(self, f: ScanFeatures, ei: int, dt: float) -> ESCOutput:
-        if f.valid:
-            self.costs.append(float(self.cost(f.I, f.PN, f.FOV)))
+    def _cost(self, f: ScanFeatures) -> bool:
+        """Take this scan's cost; True when a cost message goes out (robot presets)."""
+        if not f.valid:
+            return False
+        self.costs.append(float(self.cost(f.I, f.PN, f.FOV)))
+        n = self.params.cost_message_scans
+        if n is None:
             self.J = statistics.median(self.costs)
-        d = self.supervisor.step(f.R, f.valid, ei, self._model_optimum(f))
+            return False
+        if len(self.costs) < n:
+            return False
+        self.J = statistics.median(self.costs)
+        self.costs.clear()
+        return True
+
+    def step(self, f: ScanFeatures, ei: int, dt: float) -> ESCOutput:
+        message = self._cost(f)
+        by_message = self.params.cost_message_scans is not None
+        d = self.supervisor.step(f.R, f.valid, ei, self._model_optimum(f), dt)
         if d.reinit_esc or (self.restart and f.valid):
             self.esc.reset(self._esc_start(d, f.R))
             self.esc_rate.reset()
             self.restart = False
         runs = d.mode == Mode.ESC or (self.params.esc_in_protection and d.mode == Mode.PROTECT)
         if runs and f.valid and self.supervisor.started:
-            if self.esc_rate.tick(dt):
+            if message if by_message else self.esc_rate.tick(dt):
                 self._update_esc(f.R)
             self.R_ref = self.esc.R_ref
         else:
             if d.mode == Mode.LOOKUP:
                 self.R_ref = d.R_lookup
-            if f.valid and self.robot_counts and self.count_rate.tick(dt):
+            counted = message if by_message else f.valid and self.count_rate.tick(dt)
+            if self.robot_counts and counted:
                 p = self.esc.params
                 self.esc.dither.count(self.J > p.J_abn, self.J < p.J_stab)
         if self.params.ref_window is not None:
             d = self._window(d)
         self.clock += dt
-        hold = self.lateral.step(self.J, d.mode, d.reinit_esc and d.mode == Mode.ESC, dt)
+        hold = self.lateral.step(self.J, d.mode, d.reinit_esc and d.mode == Mode.ESC, dt,
+                                 message if by_message else None)
         return ESCOutput(R_ref=self.R_ref, J=self.J, a=self.esc.a, mode=d.mode,
                          v_protect=d.v_protect, R_hat=self.esc.R_hat, hold_lateral=hold)
 

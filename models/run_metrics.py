@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+#: One period of the thesis's dither, 2 pi / w with w = 0.5 rad/s (thesis-facts).
+DITHER_PERIOD_S = 2.0 * math.pi / 0.5
 
 
 def final_window(values: np.ndarray, fraction: float = 0.2) -> np.ndarray:
@@ -29,6 +34,30 @@ def settling_time(t: np.ndarray, R: np.ndarray, fraction: float = 0.1) -> float 
     return None if settled is None else settled - float(t[0])
 
 
+def centred_mean(t: np.ndarray, x: np.ndarray, window: float) -> np.ndarray:
+    """Mean of x over the samples within window / 2 of each sample's time (truncated at the
+    ends of the run)."""
+    c = np.concatenate(([0.0], np.cumsum(x)))
+    lo = np.searchsorted(t, t - window / 2.0, side="left")
+    hi = np.searchsorted(t, t + window / 2.0, side="right")
+    return (c[hi] - c[lo]) / (hi - lo)
+
+
+def settling_time_trend(t: np.ndarray, R: np.ndarray, fraction: float = 0.1,
+                        window: float = DITHER_PERIOD_S) -> float | None:
+    """Settling of R's trend: the same 10 % rule on a centred moving mean over one dither
+    period, which removes the dither's own motion. The mean looks half a window ahead, so a
+    run counts as settled no earlier than R itself first reaches the band."""
+    if len(R) == 0:
+        return None
+    trend = settling_time(t, centred_mean(t, R, window), fraction)
+    final = float(final_window(R).mean())
+    inside = np.flatnonzero(np.abs(R - final) <= fraction * abs(final))
+    if trend is None or len(inside) == 0:
+        return None
+    return max(trend, float(t[inside[0]] - t[0]))
+
+
 def regulation_metrics(t: np.ndarray, R: np.ndarray, valid: np.ndarray, J: np.ndarray,
                        I: np.ndarray, PN: np.ndarray, FOV: np.ndarray,
                        segment_start: float = 0.0, R_opt: float | None = None) -> dict:
@@ -48,6 +77,7 @@ def regulation_metrics(t: np.ndarray, R: np.ndarray, valid: np.ndarray, J: np.nd
 
     return {
         "settling_time_s": settling_time(ts, Rs),
+        "settling_time_trend_s": settling_time_trend(ts, Rs),
         "time_to_optimum_s": tto,
         "final_mean_cost": mean(J, fv),
         "final_mean_intensity": mean(I, fv),

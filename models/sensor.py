@@ -44,6 +44,19 @@ class SensorParams:
     intensity_noise_frac: float = 0.05  # reported intensity noise, 1-sigma relative
     psd_range_limit_m: float = 4.9  # thesis 5.2: the PSD limits range to about 4.5 to 5 m
     min_range_m: float = 0.1  # Appendix A
+    # A sensor off its calibration (model-mismatch studies): the response times this gain, its
+    # curves' exponents b plus this shift. 1 and 0: the calibrated LS02A of Table 5.1.
+    response_gain: float = 1.0
+    response_exponent_shift: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.response_gain) and 0.0 < self.response_gain <= 10.0):
+            raise ValueError(f"gain must be in (0, 10] (1: as calibrated), got "
+                             f"{self.response_gain}")
+        if not (math.isfinite(self.response_exponent_shift)
+                and abs(self.response_exponent_shift) <= 1.0):
+            raise ValueError(f"exponent_shift must be in [-1, 1] (0: as calibrated), got "
+                             f"{self.response_exponent_shift}")
 
     def beam_angles(self) -> np.ndarray:
         k = np.arange(self.n_beams) - (self.n_beams - 1) / 2.0
@@ -115,7 +128,8 @@ class LidarSensor:
         hit = np.isfinite(ranges) & (rho > 0.0)
         r = np.where(hit, ranges, 1.0)
         log_s = log10_signal(np.where(hit, rho, 1.0), env.od, env.gamma, r)
-        observed = np.where(hit, detector.intensity(log_s, r), 0.0)
+        observed = np.where(hit, detector.intensity(log_s, r, p.response_gain,
+                                                     p.response_exponent_shift), 0.0)
         return BeamOptics(ranges=np.where(hit, ranges, 0.0), hit=hit, observed=observed)
 
     def scan(self, x: float, y: float, heading: float, env: Environment) -> Scan:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 from models.environment import Environment, Segment, parse_layout
 from models.features import ScanFeatures, scan_features
@@ -25,14 +26,20 @@ class SensorComponent(Stateful):
         self._env: Environment | None = None
 
     def configure(self, od: float, visibility_m: float, target: str, target_x: float,
-                  layout: str = "", reflectivity: float = 1.0) -> None:
+                  layout: str = "", reflectivity: float = 1.0, gain: float = 1.0,
+                  exponent_shift: float = 0.0) -> None:
         """Build (and so validate) the environment; only when the parameters changed."""
         key = (od, visibility_m, target, target_x, layout, reflectivity)
         if key != self._key:
             self._env, self._key = environment(*key), key
+        p = self.sensor.params
+        if (gain, exponent_shift) != (p.response_gain, p.response_exponent_shift):
+            self.sensor.params = replace(p, response_gain=gain,
+                                         response_exponent_shift=exponent_shift)
 
     def step(self, x: float, y: float, heading: float, od: float, visibility_m: float,
-             target: str, target_x: float, layout: str = "",
-             reflectivity: float = 1.0) -> ScanFeatures:
-        self.configure(od, visibility_m, target, target_x, layout, reflectivity)  # tunable
+             target: str, target_x: float, layout: str = "", reflectivity: float = 1.0,
+             gain: float = 1.0, exponent_shift: float = 0.0) -> ScanFeatures:
+        self.configure(od, visibility_m, target, target_x, layout, reflectivity, gain,
+                       exponent_shift)  # every parameter is tunable
         return scan_features(self.sensor.scan(x, y, heading, self._env))

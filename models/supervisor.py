@@ -29,6 +29,11 @@ class SupervisorParams:
     v_protect_in: float = 0.2  # m/s toward the target beyond r_protect_max
     v_protect_out: float = 0.3  # m/s away from the target inside r_protect_min
     protect_hysteresis: float = 0.1  # m inside the limits before protection releases
+    # A scan with no return: the signal is too weak or the target beyond the PSD limit, so
+    # protection approaches, dead-reckoning its own travel from the last valid range, and stops
+    # at r_protect_min. Never a return at all: the target is taken at the LS02A's practical
+    # range, about 5 m (thesis-facts).
+    blind_start_m: float = 5.0
 
     def __post_init__(self) -> None:
         if not 0.0 < self.delta0 < self.delta1:
@@ -58,6 +63,7 @@ class Supervisor(Stateful):
         self.candidate = 0
         self.candidate_count = 0
         self.last_R: float | None = None
+        self.blind_R: float | None = None  # dead-reckoned range while no scan returns
         self.R_model: float | None = None
         self.v_protect = 0.0
 
@@ -85,26 +91,32 @@ class Supervisor(Stateful):
             return True
         return False
 
-    def _protection(self, R: float, valid: bool) -> float | None:
+    def _protection(self, R: float, valid: bool, dt: float) -> float | None:
         """Protection velocity if the scan calls for it, else None."""
         p = self.params
         margin = p.protect_hysteresis if self.mode == Mode.PROTECT else 0.0
         if not valid:
-            far = self.last_R is None or self.last_R > 0.5 * (p.r_protect_min + p.r_protect_max)
-            return p.v_protect_in if far else -p.v_protect_out
+            if self.blind_R is None:
+                self.blind_R = p.blind_start_m if self.last_R is None else self.last_R
+            if self.blind_R <= p.r_protect_min:
+                return 0.0  # as near as protection allows: wait, blind, where it is
+            self.blind_R -= p.v_protect_in * dt
+            return p.v_protect_in
+        self.blind_R = None
         if R > p.r_protect_max - margin:
             return p.v_protect_in
         if R < p.r_protect_min + margin:
             return -p.v_protect_out
         return None
 
-    def step(self, R: float, valid: bool, ei: int, R_model: float | None = None) -> Decision:
+    def step(self, R: float, valid: bool, ei: int, R_model: float | None = None,
+             dt: float = 0.1) -> Decision:
         """One supervisor decision. ``R_model``, if given, replaces the EI table's value: an
         off-line optimum for a finer estimate of the environment than the four EI classes."""
         p = self.params
         self.R_model = R_model
         ei_changed = self._track_ei(ei)
-        v = self._protection(R, valid)
+        v = self._protection(R, valid, dt)
         if valid:
             self.last_R = R
         if v is not None:

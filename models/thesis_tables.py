@@ -78,3 +78,10 @@ def table_5_2_pn(od: float, R: np.ndarray | float) -> np.ndarray:
     if spec["valid_to"] is not None:
         pn = np.where(R <= spec["valid_to"], pn, np.nan)
     return pn
+
+
+def implied_final_range(method: str, od: float) -> float:
+    """The final range Tables 5.8 and 5.9 imply through Eq. 4.1, FOV = R^2 PN pi / 360, with
+    the robot's own 3.14 for pi (its prc_pub.cpp)."""
+    i = TABLE_5_5_ODS.index(od)
+    return float(np.sqrt(360.0 * TABLE_5_9_FOV[method][i] / (3.14 * TABLE_5_8_PN[method][i])))

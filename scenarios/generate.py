@@ -8,10 +8,17 @@ from __future__ import annotations
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+TARGET_X = 10.0
+# Experiment I's documented start: every method starts 1.0 m from the target, below every
+# look-up value (1.56 to 4.7 m) by more than delta0 = 0.4 m, outside the 10 % settling band of
+# every final range and 0.3 m clear of the 0.7 m protection limit. The start-range study is
+# scenarios/sweeps/start_range.yaml.
+START_M = 1.0
 ODS = (0.0, 0.2, 0.6, 0.8, 1.3, 1.5, 1.9)
 METHODS = {"model-guided": ("thesis-deployed", "thesis-deployed"),
            "esc-only": ("esc-only", "thesis-esc-only"),
            "no-lookup": ("no-lookup", "thesis-deployed"),
+           "thesis-0.5s": ("thesis-0.5s", "thesis-deployed"),
            "improved": ("improved", "pid")}
 # Experiment II's corridor (thesis 5.3.2, Fig. 5.15: white wall, the matte metal bin, the smooth
 # metal door bottom, then wood board and white wall). The thesis gives no dimensions: the bin
@@ -44,7 +51,7 @@ parameters:
   sensor.od: {od}
   sensor.target: {target}
   sensor.target_x: 10.0
-  carrier.x0: 7.5          # 2.5 m from the target; vary it with --set carrier.x0=...
+  carrier.x0: {TARGET_X - START_M}  # Experiment I's documented start, {START_M} m from the target
   esc.method: {esc}
   esc.cost: deployed
   pid.controller: {pid}
@@ -105,7 +112,10 @@ def main() -> None:
     for od in TABLE_ODS:  # thesis-facts' reading of ESC-only: a second Table 5.5 baseline
         path = HERE / "experiment1" / f"no-lookup_wooden_door_od{od:g}.yaml"
         path.write_text(experiment1("no-lookup", "wooden_door", od))
-    for method in (m for m in METHODS if m != "no-lookup"):
+    for od in TABLE_ODS:  # thesis-facts' reading of the deployed ESC: updates every 0.5 s
+        path = HERE / "experiment1" / f"thesis-0.5s_wooden_door_od{od:g}.yaml"
+        path.write_text(experiment1("thesis-0.5s", "wooden_door", od))
+    for method in (m for m in METHODS if m not in ("no-lookup", "thesis-0.5s")):
         for target in ("wooden_door", "white_paper"):
             for od in ODS:
                 path = HERE / "experiment1" / f"{method}_{target}_od{od:g}.yaml"

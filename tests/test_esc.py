@@ -158,7 +158,8 @@ def test_deployed_dither_runs_on_the_run_clock():
 
 def test_the_run_clock_goes_on_through_a_restart():
     """esc-only restarts its ESC from 2 m when R_ref >= 6 m; the dither's time is the run's
-    time, so it goes on at one update period per update instead of starting again."""
+    time, so it goes on by one cost message (3 scans, 0.3 s) per update instead of starting
+    again."""
     from models.features import ScanFeatures
     from models.model_guided import ModelGuidedESC, esc_preset
 
@@ -170,7 +171,7 @@ def test_the_run_clock_goes_on_through_a_restart():
     outs = [esc.step(calm if i < 63 else near, 1, 0.1) for i in range(200)]
     assert any(o.R_ref >= 6.0 for o in outs), "no restart happened"
     assert times[0] >= 0.7 / 0.5
-    assert np.allclose(np.diff(times), 0.5)
+    assert np.allclose(np.diff(times), 0.3)
 
 
 def test_robot_counters_keep_the_amplitude_on_re_initialization_and_count_in_look_up():
@@ -188,3 +189,47 @@ def test_robot_counters_keep_the_amplitude_on_re_initialization_and_count_in_loo
     outs = [mg.step(near, 1, 0.1) for _ in range(30)]  # far from the 4.7 m table value
     assert all(o.mode == Mode.LOOKUP for o in outs)
     assert mg.esc.dither.n_abn >= 5  # one count per 0.5 s of J > J_abn, in look-up too
+
+
+def test_the_robots_esc_acts_once_per_cost_message_on_its_block_median():
+    """pred.py publishes the median of each block of 3 valid scans; controllers.py runs one ESC
+    update per message, and its decay clock advances 0.5 per call, not per 0.5 s."""
+    from models.features import NO_RETURN, ScanFeatures
+    from models.model_guided import ModelGuidedESC, esc_preset
+
+    mg = ModelGuidedESC(esc_preset("no-lookup"))
+    calls = []
+    update = mg.esc.update
+    mg.esc.update = lambda J, R, t=None: (calls.append(J), update(J, R, t=t))[1]
+    scans = []
+    for k in range(30):
+        I = 400.0 + 10.0 * (k % 3)  # costs 0, 0.5, 2 (minus FOV) in each block
+        scans.append(ScanFeatures(R=2.0, I=I, beta=4 * I, PN=20, FOV=0.7, valid=True))
+        if k % 4 == 3:
+            scans.append(NO_RETURN)  # a scan with no return is no cost sample
+    for f in scans:
+        mg.step(f, 1, 0.1)
+    assert len(calls) == 30 // 3  # one per block of 3 valid scans
+    assert all(J == pytest.approx(0.005 * 10.0**2 - 0.7) for J in calls)  # each block's median
+    assert mg.esc.dither.tau == pytest.approx(0.5 * len(calls))
+
+
+def test_experiment_2s_lateral_motion_follows_the_robots_cost_counters():
+    """twist.py: in ESC mode 3 cost messages below 30 in a row start the lateral motion, 3
+    above 40 stop it; protection stops it until the next message finds the go count at 3."""
+    from models.model_guided import LateralHold, LateralHoldParams
+    from models.supervisor import Mode
+
+    hold = LateralHold(LateralHoldParams())
+
+    def messages(J, n, mode=Mode.ESC):
+        return [hold.step(J, mode, False, 0.1, message=True) for _ in range(n)]
+
+    assert messages(10.0, 5, Mode.LOOKUP) == [True] * 5  # counts only in ESC mode
+    assert messages(10.0, 3) == [True, True, False]
+    assert messages(35.0, 4) == [False] * 4  # between 30 and 40 clears neither count
+    assert messages(50.0, 3) == [False, False, True]
+    assert messages(10.0, 3) == [True, True, False]
+    assert hold.step(10.0, Mode.PROTECT, False, 0.1, message=False) is True
+    assert messages(10.0, 1) == [False]  # the go count is still at 3 or more
+    assert hold.step(10.0, Mode.ESC, True, 0.1, message=False) is True  # reached the look-up

@@ -7,17 +7,26 @@ from cosim.reproduce.runs import METHODS
 def test_reduced_reproduction_builds_a_report_with_numbers(tmp_path):
     """One OD, one seed: the report builds, every run directory exists, the tables hold numbers."""
     path, _ = reproduce(tmp_path, seeds=(1,), ods=(1.9,), targets=("wooden_door",),
-                        log=lambda *_: None)
+                        log=lambda *_: None, mismatch_cases=("calibrated", "gain-1.2"))
     text = path.read_text()
     for section in ("## 1. Data fitting", "## 2. Off-line optimum", "## 3. EI classifier",
                     "## 4. Experiment I", "## 5. Experiment II", "## 6. Environment change",
-                    "## 7. Discussion", "## Acceptance checks"):
+                    "## 7. Model mismatch", "## 8. Discussion", "## Acceptance checks",
+                    "Which definition the thesis follows", "point by point"):
         assert section in text
+    assert "| 1.9 | gain-1.2 |" in text  # a mismatch row
     for method in METHODS:
         run = tmp_path / "runs" / "experiment1" / method / "wooden_door" / "od1.9" / "seed1"
         assert (run / "results.csv").exists() and (run / "summary.json").exists()
     settling = next(line for line in text.splitlines() if line.startswith("| model-guided |"))
     assert re.search(r"\| \d+\.\d \(\d+\.\d to \d+\.\d\) \| 17 \|", settling), settling
+    checks = [line for line in text.splitlines() if line.startswith("| ") and (
+        "| PASS |" in line or "| FAIL |" in line or "| no evidence |" in line)]
+    assert len(checks) > 20
+    fidelity = [line for line in checks if "of Table 5.5" in line or "5.9 imply" in line]
+    assert len(fidelity) == 4  # settling and final range, model-guided and esc-only
+    assert all(line.split("|")[-2].strip() for line in fidelity
+               if "| FAIL |" in line)  # a failed fidelity target says why
     for fig in ("fig5_7_intensity.png", "fig5_8_pn.png", "fig_envchange.png",
                 "fig5_11_wooden_door_improved.png", "fig5_16_model-guided.png"):
         assert (tmp_path / fig).stat().st_size > 5_000
@@ -42,6 +51,22 @@ def test_a_run_that_fails_stops_the_report_and_leaves_no_stale_results(tmp_path,
     (stale / "summary.json").write_text("{}")
     with pytest.raises(RunsFailedError, match="1 of .* runs did not complete"):
         reproduce(tmp_path, seeds=(1,), ods=(1.9,), targets=("wooden_door",), workers=1,
-                  log=lambda *_: None)
+                  log=lambda *_: None, mismatch_cases=())
     assert not (stale / "summary.json").exists()
     assert not (tmp_path / "report.md").exists()
+
+
+def test_the_mismatch_plan_covers_every_case_the_study_needs():
+    from cosim.reproduce.runs import mismatch_specs
+
+    specs = mismatch_specs(ods=(0.6, 1.5))
+    sets = {s.target: dict(s.params) for s in specs}
+    assert {float(v["sensor.reflectivity"]) for v in sets.values()
+            if "sensor.reflectivity" in v} >= {0.3, 2.0}
+    assert {float(v["sensor.gain"]) for v in sets.values() if "sensor.gain" in v} == {0.8, 1.2}
+    assert {float(v["sensor.exponent_shift"]) for v in sets.values()
+            if "sensor.exponent_shift" in v} == {-0.2, 0.2}
+    assert {float(v["sensor.visibility_m"]) for v in sets.values()
+            if "sensor.visibility_m" in v} == {3.0, 6.0, 12.0}
+    assert any(v.get("ei.weights") == "thesis" for v in sets.values())
+    assert {s.method for s in specs} == set(METHODS) and {s.od for s in specs} == {"0.6", "1.5"}

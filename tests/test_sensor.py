@@ -178,3 +178,23 @@ def test_segments_along_y_pick_the_nearest_surface():
     at_bin = s.optics(7.0, 1.0, 0.0, env).ranges
     assert np.all(np.abs(before * np.cos(SensorParams().beam_angles()) - 3.0) < 1e-9)
     assert np.all(np.abs(at_bin * np.cos(SensorParams().beam_angles()) - 2.0) < 1e-9)
+
+
+def test_readme_materials_table_matches_the_code():
+    """The README's table is typed out; this keeps it equal to models/materials.py."""
+    from pathlib import Path
+
+    rows = {}
+    for line in (Path(__file__).parents[1] / "README.md").read_text().splitlines():
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if len(cells) == 4 and cells[0].startswith("`") and cells[0].strip("`") in MATERIALS:
+            rows[cells[0].strip("`")] = cells
+    assert set(rows) == set(MATERIALS)
+    for name, m in MATERIALS.items():
+        if hasattr(m, "parts"):
+            continue
+        assert float(rows[name][1]) == pytest.approx(m.diffuse, abs=0.006), name
+        if m.specular:
+            peak, slope = rows[name][2].split(", m = ")
+            assert float(peak) == pytest.approx(m.specular, abs=0.006), name
+            assert float(slope) == pytest.approx(m.slope_rms_rad), name

@@ -45,10 +45,14 @@ def test_protection_overrides_at_the_limits(R, valid, v):
     assert d.mode == Mode.PROTECT and d.v_protect == v
 
 
-def test_no_return_near_the_target_backs_off_and_protection_releases():
+def test_no_return_approaches_by_dead_reckoning_and_stops_at_the_near_limit():
+    """A scan with no return means too weak a signal (fog, a dim target, a filter) or a target
+    beyond the PSD limit: approach from the last valid range, at most to r_protect_min."""
     s, _ = started(ei=4, R=1.0)
-    s.step(0.75, True, 4)
-    assert s.step(0.0, False, 0).v_protect == -0.3  # last seen close: move away
+    s.step(1.0, True, 4)
+    v = [s.step(0.0, False, 0, dt=0.1).v_protect for _ in range(30)]
+    # 0.3 m to go at 0.2 m/s: 15 scans of approach, then it waits at the limit
+    assert v[:15] == [0.2] * 15 and set(v[16:]) == {0.0}
     assert s.step(0.75, True, 4).mode == Mode.PROTECT  # hysteresis: not yet released
     assert s.step(1.2, True, 4).mode != Mode.PROTECT
 

@@ -13,11 +13,13 @@ import numpy as np
 from models.cost import cost_preset
 from models.optimum import true_optimum
 from models.run_metrics import ei_accuracy, regulation_metrics
+from models.sensor import SensorParams
 from models.sensor_component import environment
 from models.thesis_tables import ei_of_od
 
 SENSOR_DEFAULTS = {"od": 0.0, "visibility_m": 0.0, "target": "wooden_door", "target_x": 10.0,
                    "layout": "", "reflectivity": 1.0}
+RESPONSE_DEFAULTS = {"gain": 1.0, "exponent_shift": 0.0}
 
 
 def _value(scenario, comp: str, var: str, default, at: float | None = None):
@@ -39,10 +41,13 @@ def _od_timeline(scenario, t: np.ndarray) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=256)
-def _true_optimum(sensor: tuple, cost: str):
+def _true_optimum(sensor: tuple, response: tuple, cost: str):
     """Cached: a sweep scores many runs in the same environment, and the search takes 0.4 s."""
+    r = dict(response)
+    params = SensorParams(response_gain=float(r["gain"]),
+                          response_exponent_shift=float(r["exponent_shift"]))
     try:
-        return true_optimum(environment(**dict(sensor)), cost_preset(cost))
+        return true_optimum(environment(**dict(sensor)), cost_preset(cost), sensor_params=params)
     except ValueError:  # an environment where nothing ever returns
         return None
 
@@ -50,12 +55,13 @@ def _true_optimum(sensor: tuple, cost: str):
 def metrics(cols: dict[str, np.ndarray], scenario) -> dict:
     t = cols["time"]
     sensor = {k: _value(scenario, "sensor", k, d) for k, d in SENSOR_DEFAULTS.items()}
+    response = {k: _value(scenario, "sensor", k, d) for k, d in RESPONSE_DEFAULTS.items()}
     cost = str(_value(scenario, "esc", "cost", "deployed"))
     changes = [ev.t for ev in scenario.events if any(c == "sensor" for c, _ in ev.values)]
     segment_start = max(changes) if changes else float(t[0])
     opt = None
     if not sensor["layout"]:  # one target: the optimum is defined; a corridor has none
-        opt = _true_optimum(tuple(sorted(sensor.items())), cost)
+        opt = _true_optimum(tuple(sorted(sensor.items())), tuple(sorted(response.items())), cost)
     # Every method is scored with the same per-scan cost of its features; esc.J is what the
     # ESC itself saw (a median of 3 for the deployed preset, which biases it low).
     I, PN, FOV = cols["sensor.I"], cols["sensor.PN"], cols["sensor.FOV"]

@@ -61,3 +61,37 @@ def reconvergence(spec: RunSpec, root: Path, steps=((0.0, 0.0), (60.0, 1.3), (12
         hit = stays_within(t[m], R[m], opt, 0.1)
         out.append(np.inf if hit is None else hit - t0)
     return out
+
+
+def median(values: list[float]) -> float:
+    """Median over seeds; a run that never got there is inf (and an empty list is nan)."""
+    return float(np.median(values)) if len(values) else float("nan")
+
+
+def switch_range(spec: RunSpec, root: Path) -> float:
+    """The measured range when the run first entered ESC mode (nan if it never did)."""
+    cols = columns(spec, root, ["sensor.R", "esc.mode"])
+    esc = np.flatnonzero(cols["esc.mode"] == 1)
+    return float(cols["sensor.R"][esc[0]]) if len(esc) else float("nan")
+
+
+def expected_cost(od: float, D: float, target: str = "wooden_door", cost: str = "deployed",
+                  **sensor) -> float:
+    """The cost of the noise-free calibrated sensor at distance D from the target."""
+    from models.optimum import expected_features
+    from models.sensor import LidarSensor
+
+    env = environment(od, 0.0, target, 10.0, **sensor)
+    e = expected_features(LidarSensor(), D, env)
+    return float(cost_preset(cost)(e.I, e.PN, e.FOV))
+
+
+def fmt(value: float, spec: str = "{:.1f}") -> str:
+    return "never" if value == np.inf else "-" if value != value else spec.format(value)
+
+
+def switch_time(spec: RunSpec, root: Path) -> float:
+    """The time the run first entered ESC mode (inf if it never did)."""
+    cols = columns(spec, root, ["time", "esc.mode"])
+    esc = np.flatnonzero(cols["esc.mode"] == 1)
+    return float(cols["time"][esc[0]]) if len(esc) else float("inf")

@@ -8,7 +8,6 @@ cluster needs the repository and the output directory at the same paths (a share
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import threading
 import traceback
@@ -16,7 +15,7 @@ from pathlib import Path
 
 from cosim.instances import InstancePool, thread_pool
 from cosim.run import run_loaded
-from cosim.scenario import Scenario, _assignments, load_scenario
+from cosim.scenario import Scenario, load_scenario, with_parameters
 from cosim.sweep.spec import RunPlan
 
 _LOCAL = threading.local()
@@ -48,10 +47,7 @@ def _base(path: str, stop_time: float | None) -> Scenario:
 
 def scenario_for(plan: RunPlan, base: Scenario) -> Scenario:
     """The base scenario with the run's parameters and seed."""
-    params = dict(base.parameters)
-    params.update(_assignments(plan.parameters, f"run {plan.run_id}", base.system, True))
-    seed = base.seed if plan.seed is None else plan.seed
-    return dataclasses.replace(base, parameters=params, seed=seed)
+    return with_parameters(base, plan.parameters, f"run {plan.run_id}", plan.seed)
 
 
 def run_plan(plan: RunPlan, base_path: str, stop_time: float | None, out_root: str,

@@ -7,7 +7,7 @@ parameters:
   sensor.od: 0.2
   sensor.target: white_paper
   sensor.target_x: 10.0
-  carrier.x0: 7.5          # 2.5 m from the target; vary it with --set carrier.x0=...
+  carrier.x0: 9.0  # Experiment I's documented start, 1.0 m from the target
   esc.method: thesis-deployed
   esc.cost: deployed
   pid.controller: thesis-deployed

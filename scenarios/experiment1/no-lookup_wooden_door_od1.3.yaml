@@ -7,7 +7,7 @@ parameters:
   sensor.od: 1.3
   sensor.target: wooden_door
   sensor.target_x: 10.0
-  carrier.x0: 7.5          # 2.5 m from the target; vary it with --set carrier.x0=...
+  carrier.x0: 9.0  # Experiment I's documented start, 1.0 m from the target
   esc.method: no-lookup
   esc.cost: deployed
   pid.controller: thesis-deployed

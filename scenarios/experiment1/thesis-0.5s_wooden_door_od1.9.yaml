@@ -1,0 +1,15 @@
+# Experiment I (thesis 5.3.1): thesis-0.5s on the wooden door at OD 1.9.
+description: experiment I, thesis-0.5s, wooden_door, OD 1.9
+system: ../systems/loop.yaml
+stop_time: 300.0
+step: 0.1
+parameters:
+  sensor.od: 1.9
+  sensor.target: wooden_door
+  sensor.target_x: 10.0
+  carrier.x0: 9.0  # Experiment I's documented start, 1.0 m from the target
+  esc.method: thesis-0.5s
+  esc.cost: deployed
+  pid.controller: thesis-deployed
+seed: 1
+metrics: lidar-esc

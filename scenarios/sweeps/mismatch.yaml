@@ -1,0 +1,40 @@
+# Model mismatch (issue 13): the true plant differs from the controllers' off-line model
+# (Tables 5.1, 5.2 and the EI network) the way a real robot meets it. The calibrated plant and
+# 11 mismatches run at OD 0.6 and OD 1.5 on the wooden door from Experiment I's documented start
+# (1.0 m), for the three methods and five seeds: 12 x 2 x 3 x 5 = 360 runs of 300 s. The thesis
+# classifier mislabels OD 1.5 about half the time. `lidar-esc reproduce` runs the
+# same plan for its model-mismatch section; on its own:
+#   lidar-esc sweep scenarios/sweeps/mismatch.yaml --out runs/sweeps/mismatch
+description: >-
+  Model mismatch: unknown reflectivity, a sensor gain and a response exponent off their
+  calibration, fog, and the thesis's own deployed classifier.
+base: ../experiment1/model-guided_wooden_door_od0.yaml
+grid:
+  sensor.od: [0.6, 1.5]
+  case:
+    calibrated: {sensor.reflectivity: 1.0}
+    reflectivity-0.3x: {sensor.reflectivity: 0.3}
+    reflectivity-0.5x: {sensor.reflectivity: 0.5}
+    reflectivity-2x: {sensor.reflectivity: 2.0}
+    gain-0.8: {sensor.gain: 0.8}
+    gain-1.2: {sensor.gain: 1.2}
+    exponent-b-0.2: {sensor.exponent_shift: -0.2}
+    exponent-b+0.2: {sensor.exponent_shift: 0.2}
+    fog-3m: {sensor.visibility_m: 3.0}
+    fog-6m: {sensor.visibility_m: 6.0}
+    fog-12m: {sensor.visibility_m: 12.0}
+    thesis-classifier: {ei.weights: thesis}
+  method:
+    model-guided: {esc.method: thesis-deployed, pid.controller: thesis-deployed}
+    esc-only: {esc.method: esc-only, pid.controller: thesis-esc-only}
+    improved: {esc.method: improved, pid.controller: pid}
+  seed: [1, 2, 3, 4, 5]
+random:
+  seed: 2026
+  per: [seed]
+  axes:
+    esc.dither_phase: {uniform: [0.0, 6.283185]}  # the robot's dither ran on the ROS clock
+report:
+  x: case
+  group: method
+  metrics: [time_to_optimum_s, final_mean_cost, final_mean_range_m, true_optimal_range_m]

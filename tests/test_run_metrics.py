@@ -1,0 +1,50 @@
+"""Run metrics: the two settling definitions of Table 5.5 and the corridor's segment views."""
+
+import numpy as np
+import pytest
+
+from models.corridor import segment_views
+from models.run_metrics import DITHER_PERIOD_S, settling_time, settling_time_trend
+from models.thesis_tables import TABLE_5_8_PN, TABLE_5_9_FOV, implied_final_range
+
+T = np.arange(0.0, 300.0, 0.1)
+
+
+def ramp_then_dither(amplitude: float, arrive: float = 30.0) -> np.ndarray:
+    R = 2.0 + amplitude * np.sin(0.5 * T)
+    R[T < arrive] = 1.0 + T[T < arrive] / arrive
+    return R
+
+
+def test_a_dither_wider_than_the_band_never_settles_raw_but_its_trend_does():
+    R = ramp_then_dither(0.3)  # +/-0.3 m about 2 m, a 10 % band of +/-0.2 m
+    assert settling_time(T, R) is None or settling_time(T, R) > 290
+    assert settling_time_trend(T, R) == pytest.approx(24.0, abs=1.0)  # the ramp reaches 1.8 m
+
+
+def test_the_trend_cannot_settle_before_r_first_reaches_the_band():
+    """A centred mean looks half a period ahead; a fast approach is still counted."""
+    R = ramp_then_dither(0.05, arrive=3.0)
+    assert settling_time_trend(T, R) >= float(T[np.argmax(np.abs(R - 2.0) <= 0.2)])
+    assert settling_time_trend(T, R) < DITHER_PERIOD_S / 2
+
+
+def test_implied_final_range_inverts_eq_4_1_as_the_robot_computed_it():
+    R = implied_final_range("model-guided", 0.6)
+    assert R**2 * TABLE_5_8_PN["model-guided"][1] * 3.14 / 360 == pytest.approx(
+        TABLE_5_9_FOV["model-guided"][1])
+
+
+def test_segment_views_see_a_segment_through_the_edge_beams_first():
+    layout = "10:white_wall:-100:2;10:smooth_metal:2:3;10:wood_wall_mix:3:100"
+    t = np.arange(0.0, 40.0, 0.1)
+    y = 0.1 * t  # 0.1 m/s along the wall, 4 m away
+    x = np.full_like(t, 6.0)
+    J = np.where((y > 2) & (y < 3), 50.0, 10.0)
+    wall, metal, mix = segment_views(t, x, y, J, layout)
+    reach = 4.0 * np.tan(np.deg2rad(9.5))
+    assert metal.first_seen_s == pytest.approx((2 - reach) / 0.1, abs=0.11)
+    assert mix.centre_reached_s == pytest.approx(30.0, abs=0.11)
+    assert metal.in_view_s == pytest.approx((1 + 2 * reach) / 0.1, abs=0.3)
+    assert metal.abnormal_fraction == pytest.approx(1 / (1 + 2 * reach), abs=0.02)
+    assert wall.first_seen_s == 0.0
