@@ -14,8 +14,8 @@ class ModelGuidedESC(LidarEscSlave):
         self.declare_feature_inputs()
         d("EI", 0, "input")
         d("method", "thesis-deployed", "parameter",
-          description="thesis-deployed | improved | esc-only | no-lookup (a change "
-                      "re-initializes)")
+          description="thesis-deployed | thesis-0.5s | improved | esc-only | no-lookup "
+                      "(a change re-initializes)")
         d("cost", "deployed", "parameter", description="deployed | eq5.1")
         d("delta0", 0.4, "parameter", description="look-up -> ESC switch error (m)")
         d("delta1", 1.5, "parameter", description="ESC -> look-up fallback error (m)")

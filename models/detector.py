@@ -9,8 +9,11 @@ detector response I = F(S, R), and nothing else:
   and 1.9 below 0.72 m) the seven values at that range are replaced by their isotonic
   least-squares fit (pool adjacent violators), so F never decreases with S.
 * **Below the band** (a weaker signal than the door through OD 1.9: stronger filters, fog, dim
-  targets) the detector is linear, I = F(S_1.9, R) S / S_1.9: every photodetector is linear at
-  low signal, and the compression Table 5.1 shows belongs to strong signals.
+  targets) the detector is linear, I = F(S_1.9, R) S / S_1.9: the link budget itself, with no
+  fitted coefficient carried beyond the data. Table 5.1's weak end is compressed (its log-slope
+  per OD between OD 1.5 and 1.9 is 0.03 to 0.19, as if a gain control held the intensity up);
+  the linear detector assumes that gain is spent at OD 1.9, so just beyond it the intensity
+  falls ten times faster per OD than inside the band.
 * **Above the band** (brighter than the door at OD 0) F keeps the compression of its top band,
   I = F(S_0, R) (S / S_0)^p with p the log-slope between the OD 0 and 0.2 curves (clipped to
   [0, 1]), up to the largest intensity the LS02A reports: its driver publishes 100 x one byte
@@ -20,7 +23,9 @@ detector response I = F(S, R), and nothing else:
 
 Detection is a threshold on the faded intensity: a beam returns when F(S, R) exp(f) > T, with f
 the beam's log-normal fading. F is monotone in S, so this is a threshold on the faded signal,
-S exp(f') > F^-1(T; R), through the same budget. T = 243.5 and sigma_f = 0.202 were fitted to
+S exp(f') > F^-1(T; R), through the same budget. The intensity a returned beam *reports* is F
+times its own 5 % noise, drawn apart from f, so that E[I | valid] = F is what Table 5.1
+measured (a returned beam can report less than T). T = 243.5 and sigma_f = 0.202 were fitted to
 Table 5.2 (PN RMS <= 1.3 points at all seven ODs; ``tests/test_sensor_calibration.py``); the
 LS02A's nominal threshold is 200 (thesis 5.2). The fading is bounded (``SensorParams``), so a
 signal whose intensity times the largest fading stays below T never returns.
@@ -92,9 +97,11 @@ def intensity(log10_s: np.ndarray, R: np.ndarray, gain: float = 1.0,
     with np.errstate(over="ignore", invalid="ignore"):
         below = nodes[-1] * 10.0 ** (_ODS[-1] - od)  # linear detector
         top = np.clip(np.log10(nodes[0] / nodes[1]) / (_ODS[1] - _ODS[0]), 0.0, 1.0)
-        above = np.minimum(nodes[0] * 10.0 ** (top * (_ODS[0] - od)), MAX_INTENSITY)
+        above = nodes[0] * 10.0 ** (top * (_ODS[0] - od))
     out = np.where(od > _ODS[-1], below, np.where(od < _ODS[0], above, inside))
-    return np.where(np.isfinite(u), out, 0.0).reshape(shape)
+    # The driver's ceiling holds in every branch (a gained or reshaped response reaches it
+    # inside the band too), so F stays monotone in S.
+    return np.where(np.isfinite(u), np.minimum(out, MAX_INTENSITY), 0.0).reshape(shape)
 
 
 def return_probability(mean_intensity: np.ndarray, threshold: float, sigma: float,

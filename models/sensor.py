@@ -156,10 +156,21 @@ class LidarSensor:
         """Noise-free return probability of each beam (the 'noiseless sensor')."""
         p = self.params
         o = self.optics(x, y, heading, env)
-        in_range = o.hit & (o.ranges <= p.psd_range_limit_m) & (o.ranges >= p.min_range_m)
         prob = detector.return_probability(o.observed, p.intensity_threshold, p.fading_sigma,
                                            p.max_fading())
-        return np.where(in_range, prob, 0.0), o
+        return np.where(o.hit, prob * self._in_range_probability(o.ranges), 0.0), o
+
+    def _in_range_probability(self, ranges: np.ndarray) -> np.ndarray:
+        """P(the noisy measured range lies in [min_range, PSD limit]), as ``scan`` decides."""
+        from scipy.special import ndtr  # off-line use only, like return_probability
+
+        p = self.params
+        clip, s = p.range_noise_clip_frac, p.range_noise_frac
+        with np.errstate(divide="ignore", invalid="ignore"):
+            hi = np.clip((p.psd_range_limit_m / ranges - 1.0) / s, -clip / s, clip / s)
+            lo = np.clip((p.min_range_m / ranges - 1.0) / s, -clip / s, clip / s)
+        full = ndtr(clip / s) - ndtr(-clip / s)
+        return np.where(ranges > 0.0, (ndtr(hi) - ndtr(lo)) / full, 0.0)
 
     def get_state(self) -> dict:
         return {"rng": self.rng.bit_generator.state, "pattern": self.pattern.tolist()}

@@ -13,8 +13,11 @@ from models.stateful import Stateful
 
 def environment(od: float, visibility_m: float, target: str, target_x: float,
                 layout: str = "", reflectivity: float = 1.0) -> Environment:
-    """An environment from flat parameters; a visibility of exactly 0 means clear air."""
-    segments = parse_layout(layout) if layout else (Segment(target_x, target),)
+    """An environment from flat parameters; a visibility of exactly 0 means clear air.
+
+    ``target`` and ``target_x`` are checked even when a ``layout`` replaces them."""
+    single = Segment(target_x, target)
+    segments = parse_layout(layout) if layout else (single,)
     return Environment(od=od, visibility_m=math.inf if visibility_m == 0 else visibility_m,
                        segments=segments, reflectivity=reflectivity)
 

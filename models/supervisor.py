@@ -31,8 +31,9 @@ class SupervisorParams:
     protect_hysteresis: float = 0.1  # m inside the limits before protection releases
     # A scan with no return: the signal is too weak or the target beyond the PSD limit, so
     # protection approaches, dead-reckoning its own travel from the last valid range, and stops
-    # at r_protect_min. Never a return at all: the target is taken at the LS02A's practical
-    # range, about 5 m (thesis-facts).
+    # at r_protect_min (lost inside r_protect_min, it backs off to it). Never a return at all:
+    # the target is taken at the LS02A's practical range, about 5 m (thesis-facts), so a
+    # carrier that never sees anything drives at most 4.3 m blind.
     blind_start_m: float = 5.0
 
     def __post_init__(self) -> None:
@@ -64,6 +65,7 @@ class Supervisor(Stateful):
         self.candidate_count = 0
         self.last_R: float | None = None
         self.blind_R: float | None = None  # dead-reckoned range while no scan returns
+        self.blind_out = False  # this blind spell backs off (it began inside r_protect_min)
         self.R_model: float | None = None
         self.v_protect = 0.0
 
@@ -98,6 +100,12 @@ class Supervisor(Stateful):
         if not valid:
             if self.blind_R is None:
                 self.blind_R = p.blind_start_m if self.last_R is None else self.last_R
+                self.blind_out = self.blind_R < p.r_protect_min  # lost it too close: back off
+            if self.blind_out:
+                if self.blind_R >= p.r_protect_min:
+                    return 0.0
+                self.blind_R += p.v_protect_out * dt
+                return -p.v_protect_out
             if self.blind_R <= p.r_protect_min:
                 return 0.0  # as near as protection allows: wait, blind, where it is
             self.blind_R -= p.v_protect_in * dt

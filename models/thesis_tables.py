@@ -42,6 +42,9 @@ TABLE_5_4_PER_EI: dict[int, float] = {1: 5.0, 2: 3.34, 3: 2.1, 4: 1.56}
 #: EI classes (thesis 5.2): each EI covers these ODs.
 EI_OF_OD: dict[float, int] = {0.0: 1, 0.2: 1, 0.6: 2, 0.8: 2, 1.3: 3, 1.5: 3, 1.9: 4}
 
+#: thesis-facts: the deployed classifier was trained on this many real LS02A scans.
+THESIS_EI_TRAINING_SCANS = 15_062
+
 #: thesis-facts: the look-up table the deployed ESC node used, EI1..EI4.
 DEPLOYED_LOOKUP: dict[int, float] = {1: 4.7, 2: 3.34, 3: 2.1, 4: 1.56}
 

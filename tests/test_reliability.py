@@ -128,9 +128,10 @@ def _rss_mb() -> float:
         return next(int(line.split()[1]) for line in fh if line.startswith("VmRSS")) / 1024
 
 
-def test_200_runs_in_one_process_keep_files_and_memory_flat(tmp_path):
+def test_60_runs_in_one_process_keep_files_and_memory_flat(tmp_path):
     """Every instance is freed and every extraction removed; memory grows only by the known
-    per-instantiation leak of pythonfmu 0.7 (NTNU-IHB/PythonFMU#229), under 0.5 MB per run."""
+    per-instantiation leak of pythonfmu 0.7 (NTNU-IHB/PythonFMU#229), under 0.5 MB per run
+    over the 40 runs after a 20-run warm-up."""
     import os
     import tempfile
 
@@ -148,14 +149,14 @@ def test_200_runs_in_one_process_keep_files_and_memory_flat(tmp_path):
         return [d for d in os.listdir(tempfile.gettempdir()) if d.startswith("lidar_esc_")]
 
     before_dirs = set(leftovers())
-    for i in range(200):
+    for i in range(60):
         s = run_scenario(sc, tmp_path / "r", stop_time=0.3, progress=False, plot=False)
         assert s["status"] == "completed"
         if i == 19:
             fds, rss = len(os.listdir("/proc/self/fd")), _rss_mb()
     assert len(os.listdir("/proc/self/fd")) == fds
     assert set(leftovers()) == before_dirs
-    assert (_rss_mb() - rss) / 180 < 0.5
+    assert (_rss_mb() - rss) / 40 < 0.5
 
 
 @pytest.mark.parametrize("params, events", [

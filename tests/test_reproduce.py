@@ -25,8 +25,8 @@ def test_reduced_reproduction_builds_a_report_with_numbers(tmp_path):
     assert len(checks) > 20
     fidelity = [line for line in checks if "of Table 5.5" in line or "5.9 imply" in line]
     assert len(fidelity) == 4  # settling and final range, model-guided and esc-only
-    assert all(line.split("|")[-2].strip() for line in fidelity
-               if "| FAIL |" in line)  # a failed fidelity target says why
+    failed = [line for line in checks if "| FAIL |" in line or "| no evidence |" in line]
+    assert all(line.split("|")[-2].strip() for line in failed)  # each says why
     for fig in ("fig5_7_intensity.png", "fig5_8_pn.png", "fig_envchange.png",
                 "fig5_11_wooden_door_improved.png", "fig5_16_model-guided.png"):
         assert (tmp_path / fig).stat().st_size > 5_000

@@ -154,12 +154,18 @@ def test_a_near_black_target_off_its_lobe_returns_nothing():
 
 
 def test_mixed_surface_mixes_each_beam_at_its_own_incidence():
+    """A footprint half on a specular plate and half on wood: the mix follows the lobe beam by
+    beam, so the central beams are brighter than either half's average over the scan."""
+    from models.materials import Mixture
+
+    mix = Mixture("plate_wood", (("smooth_metal", 0.5), ("wooden_door", 0.5)))
     theta = SensorParams().beam_angles()
-    mix = MATERIALS["wood_wall_mix"].reflectivity(theta)
-    parts = dict(MATERIALS["wood_wall_mix"].parts)
-    expected = sum(w * MATERIALS[m].reflectivity(theta) for m, w in parts.items())
-    np.testing.assert_allclose(mix, expected, rtol=1e-12)
-    assert math.isclose(sum(parts.values()), 1.0)
+    rho = mix.reflectivity(theta)
+    metal, wood = (MATERIALS[m].reflectivity(theta) for m in ("smooth_metal", "wooden_door"))
+    np.testing.assert_allclose(rho, 0.5 * metal + 0.5 * wood, rtol=1e-12)
+    centre, edge = np.argmin(np.abs(theta)), np.argmax(np.abs(theta))
+    assert rho[centre] / rho[edge] > 1.5 * wood[centre] / wood[edge]
+    assert math.isclose(sum(dict(MATERIALS["wood_wall_mix"].parts).values()), 1.0)
 
 
 def test_target_beyond_psd_limit_returns_nothing_without_nan():

@@ -69,3 +69,11 @@ def test_esc_only_never_uses_the_table():
 def test_bad_thresholds_are_rejected():
     with pytest.raises(ValueError):
         SupervisorParams(delta0=0.5, delta1=0.4)
+
+
+def test_a_return_lost_inside_the_near_limit_backs_off_to_it_and_waits():
+    s, _ = started(ei=4, R=1.0)
+    s.step(0.4, True, 4)  # too close: protection
+    v = [s.step(0.0, False, 0, dt=0.1).v_protect for _ in range(20)]
+    # 0.3 m back to 0.7 m at 0.3 m/s: 10 scans, then it waits
+    assert v[:10] == [-0.3] * 10 and set(v[11:]) == {0.0}

@@ -48,11 +48,12 @@ def median_range(values: list[float], fmt: str = "{:.1f}") -> str:
     return f"{f(med)} ({f(lo)} to {f(hi)})"
 
 
-def reconvergence(spec: RunSpec, root: Path, steps=((0.0, 0.0), (60.0, 1.3), (120.0, 1.9)),
-                  end: float = 180.0) -> list[float]:
-    """Seconds after each OD step until R stays within 0.1 m of that OD's true optimum."""
+def reconvergence(spec: RunSpec, root: Path, steps) -> list[float]:
+    """Seconds after each (time, OD) step until R stays within 0.1 m of that OD's true
+    optimum; the last step lasts to the end of the run."""
     cols = columns(spec, root, ["time", "sensor.R", "sensor.valid"])
     t, R, ok = cols["time"], cols["sensor.R"], cols["sensor.valid"] > 0
+    end = float(t[-1])
     out = []
     for i, (t0, od) in enumerate(steps):
         t1 = steps[i + 1][0] if i + 1 < len(steps) else end

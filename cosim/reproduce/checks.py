@@ -16,7 +16,8 @@ class Check:
 
     @staticmethod
     def of(name: str, measured: str, ok: bool, reason: str = "") -> Check:
-        return Check(name, measured, PASS if ok else FAIL, reason)
+        """PASS or FAIL; ``reason`` is the measured why, kept for a FAIL only."""
+        return Check(name, measured, PASS if ok else FAIL, "" if ok else reason)
 
 
 def table(header: list[str], rows: list[list]) -> str:

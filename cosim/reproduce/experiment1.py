@@ -62,10 +62,13 @@ def _thesis(method: str, table: dict, od: float):
     return table[row][TABLE_ODS.index(od)] if row else "-"
 
 
-def _tables(c: Cells, methods, ods) -> list[str]:
-    tables = (("Table 5.5: settling time on R's trend (s), the thesis's definition",
-               SETTLING["trend"], tt.TABLE_5_5_SETTLING_S, "{:.1f}"),
-              ("Table 5.5 on raw R (s)", SETTLING["raw"], tt.TABLE_5_5_SETTLING_S, "{:.1f}"),
+def _tables(c: Cells, methods, ods, key: str = "trend") -> list[str]:
+    label = {"trend": "R's trend", "raw": "raw R"}
+    other = "raw" if key == "trend" else "trend"
+    tables = ((f"Table 5.5: settling time on {label[key]} (s), the definition the thesis follows",
+               SETTLING[key], tt.TABLE_5_5_SETTLING_S, "{:.1f}"),
+              (f"Table 5.5 on {label[other]} (s)", SETTLING[other], tt.TABLE_5_5_SETTLING_S,
+               "{:.1f}"),
               ("Table 5.6: final mean cost", "final_mean_cost", tt.TABLE_5_6_COST, "{:.2f}"),
               ("Table 5.7: final mean intensity", "final_mean_intensity", tt.TABLE_5_7_INTENSITY,
                "{:.0f}"),
@@ -127,8 +130,9 @@ def _definition(c: Cells) -> tuple[str, str]:
     return "trend", (
         f"**Which definition the thesis follows.** At OD {od:g} esc-only's R swings by "
         f"+/-{swing:.2f} m about its trend, inside the 10 % band (+/-{band:.2f} m), so our "
-        "runs cannot tell the two definitions apart; we follow R's trend (a centred moving "
-        f"mean over one dither period, {DITHER_PERIOD_S:.1f} s) and report raw R next to it.")
+        "runs cannot tell the two definitions apart; we compare on R's trend (a centred "
+        f"moving mean over one dither period, {DITHER_PERIOD_S:.1f} s) and report raw R next "
+        "to it.")
 
 
 def _start_in_band(c: Cells, method: str, od: float) -> int:
@@ -179,9 +183,10 @@ def _ratio_check(c: Cells, od, eo, mg, ratio) -> Check:
     if ratio < 2:
         start = esc_preset("esc-only").esc_start_m
         final = c.median("final_mean_range_m", "esc-only", od)
-        why = (f"esc-only's estimate starts at {start:g} m (its code), only "
-               f"{abs(start - final):.2f} m from its final range at this OD, while model-guided "
-               "first drives from the start to its look-up band")
+        approach = an.median([an.switch_time(s, c.root) for s in c.runs("model-guided", od)])
+        why = (f"esc-only's estimate starts at {start:g} m (its code), "
+               f"{abs(start - final):.2f} m from its final range at this OD; model-guided "
+               f"reaches its look-up band at {approach:.1f} s (median)")
     return Check.of(name, measured, bool(ratio >= 2), why)
 
 
@@ -189,24 +194,20 @@ def _settling_reason(c: Cells, method: str, od: float, ours: float, thesis: floa
     runs = c.runs(method, od)
     values = c.values(SETTLING["trend"], method, od)
     spread = f"ours spread {an.median_range(values)} s over seeds"
+    inside = min(values) <= thesis <= max(values)
+    where = "inside" if inside else "outside"
+    final = c.median("final_mean_range_m", method, od)
     if method == "esc-only":
         start = esc_preset("esc-only").esc_start_m
-        final = c.median("final_mean_range_m", method, od)
-        return (f"{spread}; esc-only's estimate starts at {start:g} m (its code), "
-                f"{abs(start - final):.2f} m from its final range, and its J-proportional "
-                "steps decide how long it wanders: the robot's time depends on its start, "
-                "which the thesis does not give")
+        return (f"{spread}, the thesis's {thesis} s {where} it; esc-only's estimate starts at "
+                f"{start:g} m (its code), {abs(start - final):.2f} m from its final range, where "
+                f"the calibrated plant's cost is {an.expected_cost(od, start):.0f}, and the "
+                "thesis gives no start for the carrier")
     approach = an.median([an.switch_time(s, c.root) for s in runs])
     sw = an.median([an.switch_range(s, c.root) for s in runs])
-    final = c.median("final_mean_range_m", method, od)
-    if ours > FACTOR * thesis:
-        return (f"{spread}: the loop reaches its look-up band at {approach:.1f} s and then its "
-                f"ESC moves {final - sw:+.2f} m before it settles; the thesis's {thesis} s "
-                "leaves no time for such a move, so the robot started near its final range "
-                "(the thesis does not give its start)")
-    return (f"{spread}: the approach from the start to the look-up band takes "
-            f"{approach:.1f} s and the ESC then moves {final - sw:+.2f} m; the robot took "
-            "longer from a start the thesis does not give")
+    return (f"{spread}, the thesis's {thesis} s {where} it: the loop reaches its look-up band "
+            f"at {approach:.1f} s (median) and its ESC then moves {final - sw:+.2f} m; the "
+            "thesis gives no start for the carrier")
 
 
 def _drift_bound(method: str, slope: float) -> float | None:
@@ -223,16 +224,17 @@ def _drift_bound(method: str, slope: float) -> float | None:
 
 def _range_reason(c: Cells, method: str, od: float, ours: float, implied: float) -> str:
     j_ours, j_impl = an.expected_cost(od, ours), an.expected_cost(od, implied)
-    slope = (j_ours - j_impl) / (implied - ours) if implied != ours else 0.0
+    slope = (j_impl - j_ours) / (implied - ours) if implied != ours else 0.0
     i51 = float(tt.table_5_1_intensity(od, implied))
     i57 = tt.TABLE_5_7_INTENSITY[method][TABLE_ODS.index(od)]
     mismatch = 100 * (i57 / i51 - 1)
     parts = [f"on the calibrated plant J is {j_ours:.1f} at our {ours:.2f} m and {j_impl:.1f} "
-             f"at the implied {implied:.2f} m, a slope of {slope:.1f} per m"]
+             f"at the implied {implied:.2f} m, dJ/dR = {slope:.1f} per m"]
     drift = _drift_bound(method, slope)
-    if drift is not None and drift < abs(implied - ours):
-        parts.append(f"with its decaying dither the deployed law can drift at most {drift:.2f} m "
-                     "along such a slope before the dither reaches a_min")
+    j_stab = esc_preset("thesis-deployed").esc.J_stab
+    if drift is not None and j_ours < j_stab and drift < abs(implied - ours):
+        parts.append(f"below J_stab = {j_stab:g} its dither decays, and the deployed law can "
+                     f"then drift at most {drift:.2f} m along such a slope")
     finals = c.values("final_mean_range_m", method, od)
     if max(finals) - min(finals) > 2 * RANGE_TOL:
         parts.append(f"our final range spreads from {min(finals):.2f} to {max(finals):.2f} m "
@@ -309,20 +311,29 @@ def time_to_optimum(c: Cells, ods, targets) -> str:
                         table(["target", "method"] + [f"OD {od:g}" for od in ods], rows)])
 
 
+def _intro(c: Cells, seeds, start: float, ods, key: str) -> str:
+    delta0 = esc_preset("thesis-deployed").supervisor.delta0
+    gap = min(abs(start - v) for v in tt.DEPLOYED_LOOKUP.values())
+    inside = sum(_start_in_band(c, m, od) for m in ("model-guided", "esc-only") for od in ods)
+    total = sum(len(c.runs(m, od)) for m in ("model-guided", "esc-only") for od in ods)
+    return (f"Seeds {list(seeds)}. The thesis gives no start for Experiment I; every method here "
+            f"starts {start:g} m from the target, {gap:.2f} m from the nearest look-up value "
+            f"(delta0 = {delta0:g} m), and {inside} of {total} model-guided and esc-only runs at "
+            f"the table ODs start inside their final range's 10 % band. Each seed draws a dither "
+            "phase, the same for every method (the robot's dither ran on the ROS clock). Cells: "
+            "median (min to max) over seeds. The start-range study is "
+            f"`scenarios/sweeps/start_range.yaml`. Table 5.5 is compared on R's {key}.")
+
+
 def section(specs, root: Path, out: Path, seeds, ods, targets) -> tuple[str, list[Check], Cells]:
     c = Cells(specs, root)
     table_ods = [od for od in TABLE_ODS if od in ods]
     start = start_range(specs)
-    _, definition = _definition(c) if TABLE_ODS[-1] in ods else ("trend", "")
+    key, definition = _definition(c) if TABLE_ODS[-1] in ods else ("trend", "")
     ratio_text, ratio = ratio_checks(c, table_ods)
     fid_text, fid = fidelity(c, table_ods)
-    parts = ["## 4. Experiment I (thesis 5.3.1)",
-             f"Seeds {list(seeds)}. Every method starts {start:g} m from the target, the "
-             "documented start (below every look-up value by more than delta0, outside every "
-             "final range's 10 % band), with a random dither phase per seed, the same for every "
-             "method (the robot's dither ran on the ROS clock). Cells: median (min to max) over "
-             "seeds. The start-range study is `scenarios/sweeps/start_range.yaml`."]
-    parts += _tables(c, METHODS + BASELINES, table_ods)
+    parts = ["## 4. Experiment I (thesis 5.3.1)", _intro(c, seeds, start, table_ods, key)]
+    parts += _tables(c, METHODS + BASELINES, table_ods, key)
     parts += [definition, ratio_text, fid_text, movement(c, table_ods),
               time_to_optimum(c, ods, targets)]
     for target in targets:

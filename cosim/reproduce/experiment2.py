@@ -9,7 +9,7 @@ import yaml
 
 from cosim.reproduce import analysis as an
 from cosim.reproduce import figures
-from cosim.reproduce.checks import Check, table
+from cosim.reproduce.checks import FAIL, NO_EVIDENCE, Check, table
 from cosim.reproduce.runs import METHODS, RunSpec
 from models.corridor import segment_views
 from models.model_guided import LateralHoldParams
@@ -79,21 +79,30 @@ def section(specs, root: Path, out: Path, ods) -> tuple[str, list[Check]]:
             if method != "model-guided":
                 continue
             seen = _med([b.first_seen_s for b in bins])
-            checks.append(Check.of(
+            inside = BIN_SEEN_S[0] <= seen <= BIN_SEEN_S[1]
+            checks.append(Check(
                 f"corridor meets the bin at {BIN_SEEN_S[0]:g} to {BIN_SEEN_S[1]:g} s, OD {od:g}",
-                f"{an.fmt(seen)} s", BIN_SEEN_S[0] <= seen <= BIN_SEEN_S[1],
-                "" if BIN_SEEN_S[0] <= seen <= BIN_SEEN_S[1] else "the bin's position was "
-                "chosen for 45 s; the approach to the first ESC state varies with OD"))
+                f"{an.fmt(seen)} s", NO_EVIDENCE if inside else FAIL,
+                "the bin's position was chosen from this statement (first seen near 45 s)"
+                + ("" if inside else "; the loop's approach at this OD moves it out")))
             if od in QUIET_ODS:
                 share = _share(metal)
-                checks.append(Check.of(
-                    f"smooth metal: J > J_abn under {LITTLE:.0%} of its time in view, OD {od:g}",
-                    _pct(share), bool(share < LITTLE),
-                    "" if share < LITTLE else "never reached" if share != share else ""))
+                if share != share:
+                    checks.append(Check(
+                        f"smooth metal: J > J_abn under {LITTLE:.0%} of its time in view, OD "
+                        f"{od:g}", "never in view", NO_EVIDENCE,
+                        "the carrier never reached the smooth metal"))
+                else:
+                    checks.append(Check.of(
+                        f"smooth metal: J > J_abn under {LITTLE:.0%} of its time in view, OD "
+                        f"{od:g}", _pct(share), bool(share < LITTLE),
+                        f"the lateral motion waits while J is above J_abn: "
+                        f"{_med([m.in_view_s for m in metal]):.0f} s in view"))
                 reach = _med([m.centre_reached_s for m in mix])
                 checks.append(Check.of(
                     f"the carrier reaches the wood/wall mix before the stop, OD {od:g}",
-                    f"{an.fmt(reach)} s of {stop:g} s", bool(reach < stop)))
+                    f"{an.fmt(reach)} s of {stop:g} s", bool(reach < stop),
+                    f"final y {an.median([float(c['carrier.y'][-1]) for c, _ in runs]):.2f} m"))
     parts.append(table(["method", "OD", "bin first seen (s)", "J > J_abn with bin in view",
                         "smooth metal in view (s)", "J > J_abn with it in view",
                         "centre on wood/wall at (s)", "final y (m)"], rows))

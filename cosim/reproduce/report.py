@@ -17,7 +17,7 @@ from cosim.reproduce import experiment1, experiment2, figures, mismatch
 from cosim.reproduce.checks import Check, checks_table, table
 from cosim.reproduce.runs import METHODS, ODS, TARGETS, execute, run_matrix
 from models import thesis_tables as tt
-from models.calibration import check_od
+from models.calibration import check_od, table_5_1_monotone
 from models.collect import collect, valid_arrays
 from models.ei_classifier import THESIS_WEIGHTS, MLPWeights
 from models.ei_training import TRAINING_TARGETS, collect_dataset, vote_accuracy
@@ -47,19 +47,27 @@ def data_fitting(out: Path) -> tuple[str, list[Check]]:
                  f"{c.pn_rms:.2f}"] for c in checks_od]
     checks = [Check.of(f"Power2 refit within {POWER2_TOL:.0%} RMS of Table 5.1 where it is "
                        f"monotone, OD {c.od:g}", f"{c.power2_rms_rel_monotone:.2%}",
-                       c.power2_rms_rel_monotone < POWER2_TOL) for c in checks_od]
+                       c.power2_rms_rel_monotone < POWER2_TOL,
+                       f"{c.power2_rms_rel:.2%} over the whole range")
+              for c in checks_od]
     checks += [Check.of(f"PN within {PN_TOL} points RMS of Table 5.2, OD {c.od:g}",
-                        f"{c.pn_rms:.2f}", c.pn_rms < PN_TOL) for c in checks_od]
+                        f"{c.pn_rms:.2f}", c.pn_rms < PN_TOL, "the fitted detection law "
+                        "(threshold and fading) misses this OD's tail") for c in checks_od]
     worst = max(checks_od, key=lambda c: c.power2_rms_rel)
+    R = np.linspace(0.5, 4.9, 441)
+    crossing = float(R[~table_5_1_monotone(R)].max()) if (~table_5_1_monotone(R)).any() else 0
+    gap = max(float(np.max(tt.table_5_1_intensity(hi, R) / tt.table_5_1_intensity(lo, R) - 1))
+              for lo, hi in zip(ODS, ODS[1:], strict=False))
     return "\n\n".join([
         "## 1. Data fitting (thesis 5.2)",
         "`collect` sweeps on the wooden door, 0.5 m out to where returns vanish (seed 0). "
         "Fitted value / thesis value:",
         table(["OD", "a", "b", "c", "PN break (m)", "PN tail (fit)"], rows),
         "Fit quality against the thesis's curves (seed 11, as `lidar-esc check-sensor`). Below "
-        "0.72 m Table 5.1's OD 1.5 and 1.9 curves cross; the sensor's response is monotone in "
-        "the signal, so there it meets them halfway, and the refit over the whole range is "
-        f"worst at OD {worst.od:g} ({worst.power2_rms_rel:.2%}).",
+        f"{crossing:.2f} m two of Table 5.1's curves cross (a stronger filter up to "
+        f"{gap:.1%} brighter); the sensor's response is monotone in the signal, so there it "
+        "meets them halfway, and the refit over the whole range is worst at OD "
+        f"{worst.od:g} ({worst.power2_rms_rel:.2%}).",
         table(["OD", "Power2 vs Table 5.1 (RMS)", "where Table 5.1 is monotone",
                "PN vs Table 5.2 (RMS points)"], fit_rows),
         "![intensity fits](fig5_7_intensity.png)\n\n![PN fits](fig5_8_pn.png)"]), checks
@@ -130,17 +138,31 @@ def classifier() -> tuple[str, float]:
               [["ours, per OD"] + [f"{per_od[od]:.1%}" for od in ODS],
                ["thesis's deployed net on simulated door scans"]
                + [f"{thesis[od]:.1%}" for od in ODS]]),
-        f"The deployed net (trained on 15,062 real scans) labels {overall:.1%} of simulated "
+        f"The deployed net (trained on {tt.THESIS_EI_TRAINING_SCANS:,} real scans) labels "
+        f"{overall:.1%} of simulated "
         f"door scans correctly (mean over the ODs) and {ceiling:.1%} of points on the "
         f"thesis's own Table 5.1/5.2 curves; its worst ODs here are "
         f"{worst[0]:g} and {worst[1]:g}."]), overall
 
 
+def _od_steps(spec) -> tuple[tuple[float, float], ...]:
+    """(time, OD) of the run's start and of each OD event, from its scenario file."""
+    import yaml
+
+    doc = yaml.safe_load(spec.scenario.read_text())
+    steps = [(0.0, float(doc["parameters"]["sensor.od"]))]
+    steps += [(float(e["t"]), float(e["set"]["sensor.od"])) for e in doc.get("events", [])
+              if "sensor.od" in e.get("set", {})]
+    return tuple(steps)
+
+
 def envchange(specs, root: Path, out: Path) -> tuple[str, list[Check]]:
     rows, times = [], {}
+    runs_all = [s for s in specs if s.experiment == "envchange"]
+    steps = _od_steps(runs_all[0])
     for method in METHODS:
-        runs = [s for s in specs if s.experiment == "envchange" and s.method == method]
-        per_step = np.array([an.reconvergence(s, root) for s in runs])
+        runs = [s for s in runs_all if s.method == method]
+        per_step = np.array([an.reconvergence(s, root, steps) for s in runs])
         times[method] = per_step
         rows.append([method] + [an.median_range(list(per_step[:, i])) for i in range(3)])
     first = min(x.seed for x in specs if x.experiment == "envchange")
@@ -150,13 +172,17 @@ def envchange(specs, root: Path, out: Path) -> tuple[str, list[Check]]:
               and s.seed == first]
     figures.runs(panels, out / "fig_envchange.png")
     worst = np.median(times["improved"], axis=0)[1:]
+    ok = bool(np.all(worst <= 20))
     checks = [Check.of("improved re-converges within 20 s after each OD step",
-                       " / ".join(f"{an.fmt(v)} s" for v in worst), bool(np.all(worst <= 20)))]
+                       " / ".join(f"{an.fmt(v)} s" for v in worst), ok,
+                       "" if ok else "the slowest step is the one over 20 s")]
+    title = " -> ".join(f"{od:g}" + (f" (t = {t:g} s)" if t else "") for t, od in steps)
     return "\n\n".join([
-        "## 6. Environment change: OD 0 -> 1.3 (t = 60 s) -> 1.9 (t = 120 s)",
+        f"## 6. Environment change: OD {title}",
         "Seconds after each change until R stays within 0.1 m of the new true optimum, "
         "median (min to max) over seeds:",
-        table(["method", "start (OD 0)", "after OD 1.3", "after OD 1.9"], rows),
+        table(["method", f"start (OD {steps[0][1]:g})"]
+              + [f"after OD {od:g}" for _, od in steps[1:]], rows),
         "![environment change](fig_envchange.png)"]), checks
 
 
@@ -165,41 +191,58 @@ def improved_checks(c: experiment1.Cells, ods, targets) -> list[Check]:
     for target in targets:
         for od in ods:
             tto = c.median("time_to_optimum_s", "improved", od, target)
+            spread = an.median_range(c.values("time_to_optimum_s", "improved", od, target))
             checks.append(Check.of(f"improved within 0.1 m of the optimum in <= 20 s, {target} "
-                                   f"OD {od:g}", f"median {an.fmt(tto)} s", bool(tto <= 20)))
+                                   f"OD {od:g}", f"median {an.fmt(tto)} s", bool(tto <= 20),
+                                   f"over seeds {spread} s"))
             ci = c.median("final_mean_cost", "improved", od, target)
             cm = c.median("final_mean_cost", "model-guided", od, target)
             checks.append(Check.of(f"improved final mean cost <= model-guided, {target} OD "
-                                   f"{od:g}", f"{ci:.2f} vs {cm:.2f}", bool(ci <= cm)))
+                                   f"{od:g}", f"{ci:.2f} vs {cm:.2f}", bool(ci <= cm),
+                                   f"{ci:.3f} against {cm:.3f}"))
     return checks
 
 
 def discussion(c: experiment1.Cells, ods, net_accuracy: float, checks: list[Check]) -> str:
+    from models.model_guided import esc_preset
+
     table_ods = [od for od in TABLE_ODS if od in ods]
     bullets = [f"- **Simulated scans look real to the robot's network:** it labels "
                f"{net_accuracy:.1%} of simulated door scans with their true EI (section 3)."]
     if table_ods:
-        moves = {od: (c.median("final_mean_range_m", "model-guided", od)
-                      - an.median([an.switch_range(s, c.root)
-                                   for s in c.runs("model-guided", od)])) for od in table_ods}
+        moves, robot, dj = {}, {}, {}
+        for od in table_ods:
+            sw = an.median([an.switch_range(s, c.root) for s in c.runs("model-guided", od)])
+            fin = c.median("final_mean_range_m", "model-guided", od)
+            moves[od] = fin - sw
+            robot[od] = (tt.implied_final_range("model-guided", od)
+                         - tt.DEPLOYED_LOOKUP[tt.EI_OF_OD[od]])
+            dj[od] = an.expected_cost(od, fin) - an.expected_cost(od, sw)
         flat = min(moves, key=lambda od: abs(moves[od]))
+        more = [f"{od:g}" for od in table_ods if abs(robot[od]) > abs(moves[od])]
         bullets.append(
             "- **Where the deployed ESC moves.** Once it takes over, model-guided moves "
             + ", ".join(f"{moves[od]:+.2f} m at OD {od:g}" for od in table_ods)
             + f" (median). It moves least at OD {flat:g}, where the calibrated plant's cost "
-            "hardly changes with range; the robot's own moves are larger where its intensity "
-            "was above its calibration (the fidelity rows give both numbers).")
-        eo = c.median("final_mean_cost", "esc-only", table_ods[0])
-        j2 = an.expected_cost(table_ods[0], 2.0)
+            f"changes by {dj[flat]:+.2f} over that move. The robot moved further from its "
+            f"look-up value than we move from our switch at OD {', '.join(more) or 'none'} "
+            "(the fidelity rows give the measured reasons).")
+        eo = esc_preset("esc-only")
+        od0 = table_ods[0]
+        j_start = an.expected_cost(od0, eo.esc_start_m)
         bullets.append(
-            f"- **Why esc-only is slow.** The robot's ESC-only code starts its estimate at 2 m, "
-            f"where the calibrated plant's cost at OD {table_ods[0]:g} is {j2:.0f}; the deployed "
-            "law steps by 0.01 J a sin(wt) with no washout, so its first steps are long and the "
-            f"carrier wanders before it settles (final cost {eo:.1f} at that OD).")
+            f"- **Why esc-only is slow.** The robot's ESC-only code starts its estimate at "
+            f"{eo.esc_start_m:g} m, where the calibrated plant's cost at OD {od0:g} is "
+            f"{j_start:.0f}; its law steps by {eo.esc.gain:g} J a sin(wt) per update with no "
+            "washout, so its first steps are long (final cost "
+            f"{c.median('final_mean_cost', 'esc-only', od0):.1f} at that OD against the "
+            f"thesis's {tt.TABLE_5_6_COST['esc-only'][0]}).")
     failed = [ch for ch in checks if ch.verdict == "FAIL"]
+    reasoned = sum(bool(ch.reason) for ch in failed)
     bullets.append(f"- **Acceptance:** {sum(ch.verdict == 'PASS' for ch in checks)} checks pass, "
-                   f"{len(failed)} fail and {sum(ch.verdict == 'no evidence' for ch in checks)} "
-                   "have no evidence either way; every failure carries its measured reason.")
+                   f"{len(failed)} fail ({reasoned} of them with a measured reason) and "
+                   f"{sum(ch.verdict == 'no evidence' for ch in checks)} are no evidence either "
+                   "way.")
     return "## 8. Discussion\n\n" + "\n".join(bullets)
 
 
