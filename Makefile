@@ -31,10 +31,10 @@ sweep: fmus
 	$(BIN)/lidar-esc sweep scenarios/sweeps/robustness.yaml --out runs/sweeps/robustness
 
 bench: fmus
-	$(BIN)/python -m cosim.bench
+	$(BIN)/python -m lidar_esc.bench
 
 lint: $(VENV)/.installed
-	$(BIN)/ruff check models cosim fmus tests scenarios
+	$(BIN)/ruff check models cosim fmus lidar_esc tests scenarios
 
 train-ei: $(VENV)/.installed
 	$(BIN)/lidar-esc train-ei --seed 0 --out models/data/ei_mlp.json

@@ -1,16 +1,25 @@
 """One FMU instance as the master sees it: value references grouped by type, the FMI logger,
-and the instance's life cycle (instantiate, initialize, reset for reuse, free)."""
+and the instance's life cycle (instantiate, initialize, reset for reuse, free).
+
+This is the master's only use of FMPy (its public API: ``read_model_description``, ``extract``,
+``FMU2Slave`` and the ctypes functions on ``FMU2Slave.dll``)."""
 
 from __future__ import annotations
 
 import contextlib
 import ctypes
 
-from fmpy import extract, fmi2
-from fmpy.fmi1 import FMICallException
+from fmpy import extract, fmi2, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
+from cosim.errors import FMIStatusError
+
 _CALLBACKS: list = []
+
+
+def read_model(path: str):
+    """The FMU's model description, validated against the FMI schema (FMPy)."""
+    return read_model_description(path, validate=True)
 
 
 def _message_keeper(messages: list[str]):
@@ -152,9 +161,15 @@ class ValueBlock:
         """Look up the instance's C functions (after instantiation, once per run)."""
         fmu = self.comp.fmu
         self._handle = fmu.component
-        self._get = {t: fmu._functions[f"fmi2Get{t}"] for t, *_ in self.groups}
-        self._set = {t: fmu._functions[f"fmi2Set{t}"] for t, *_ in self.groups}
+        # FMPy has set these ctypes functions' argtypes on its dll (its public attribute).
+        self._get = {t: getattr(fmu.dll, f"fmi2Get{t}") for t, *_ in self.groups}
+        self._set = {t: getattr(fmu.dll, f"fmi2Set{t}") for t, *_ in self.groups}
         self.forget()
+
+    def wrap_calls(self, wrap) -> None:
+        """Pass every C function this block calls through ``wrap`` (a timer, say)."""
+        self._get = {t: wrap(f) for t, f in self._get.items()}
+        self._set = {t: wrap(f) for t, f in self._set.items()}
 
     def get_into(self, store: list, base: int) -> None:
         """store[base : base + size] = the current values, in ``names`` order."""
@@ -165,7 +180,7 @@ class ValueBlock:
                 continue
             status = self._get[typ](self._handle, vrs, b - a, buf)
             if status > 1:
-                raise FMICallException(function=f"fmi2Get{typ}", status=status)
+                raise FMIStatusError(f"fmi2Get{typ}", status)
             store[base + a: base + b] = buf
 
     def forget(self) -> None:
@@ -190,4 +205,4 @@ class ValueBlock:
             buf[:] = group
             status = self._set[typ](self._handle, vrs, b - a, buf)
             if status > 1:
-                raise FMICallException(function=f"fmi2Set{typ}", status=status)
+                raise FMIStatusError(f"fmi2Set{typ}", status)

@@ -9,6 +9,17 @@ class ConfigError(ValueError):
     """Bad user input (scenario, system, FMU, --set): one line naming the file, key and fix."""
 
 
+class FMIStatusError(RuntimeError):
+    """An FMI function returned fmi2Discard, fmi2Error or fmi2Fatal."""
+
+    LABELS = ("ok", "warning", "discard", "error", "fatal", "pending")
+
+    def __init__(self, function: str, status: int) -> None:
+        label = self.LABELS[status] if 0 <= status < len(self.LABELS) else "illegal return code"
+        super().__init__(f"{function} failed with status {status} ({label}).")
+        self.function, self.status = function, status
+
+
 class RunsFailedError(RuntimeError):
     """Runs of a batch (the reproduction) did not complete; nothing was built from them."""
 

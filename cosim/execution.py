@@ -1,17 +1,13 @@
-"""The execution: owns the time loop, the FMU instances, the algorithm and the observers.
+"""The execution: owns the time loop, the FMU instances and the run's life cycle.
 
-Step semantics (fixed step h, communication points t_k = t0 + k h):
+The parts are libcosim's: an ``Algorithm`` (``cosim.algorithms``) decides the step order and
+what inputs read, ``Manipulator``s (``cosim.manipulators``, the scenario's events among them)
+change values before a step, and ``Observer``s (``cosim.observers``) see every row.
 
-* **gauss-seidel** (default): components step one after the other in ``step_order`` (the
-  dependency order of the connections; a cycle is broken at the component listed first). Before
-  its step, each component's inputs are set from the outputs as they are *now*: components
-  earlier in the order have already stepped to t_k + h, later ones are still at t_k.
-* **jacobi**: every component's inputs are set from the outputs at t_k, then all step.
-* A component with its own step m h (m macro steps) steps at t_k with k divisible by m and
-  publishes its outputs at t_k + m h; in between, others read its previous outputs.
-
-Events (manipulators) apply before the step at the first t_k >= t_event. A row is recorded at
-t0 after initialization and at every t_k + h after the step.
+Fixed step h, communication points t_k = t0 + k h. A component with its own step m h (m macro
+steps) steps at t_k with k divisible by m and publishes its outputs at t_k + m h; in between,
+others read its previous outputs. A row is recorded at t0 after initialization and at every
+t_k + h after the step.
 """
 
 from __future__ import annotations
@@ -23,15 +19,15 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from fmpy.fmi1 import FMICallException
-
+from cosim import algorithms
+from cosim.algorithms import Algorithm
 from cosim.component import Component
+from cosim.errors import FMIStatusError
 from cosim.instances import FreshInstances
+from cosim.manipulators import Manipulator, TimedEvents
 from cosim.scenario import Scenario
 from cosim.system import step_order
 from cosim.wiring import Wiring
-
-ALGORITHMS = ("gauss-seidel", "jacobi")
 
 
 class ComponentError(RuntimeError):
@@ -61,10 +57,8 @@ class FMITimer:
         return timed
 
     def install(self, wiring: Wiring) -> None:
-        blocks = list(wiring.readers.values()) + [b for b, _ in wiring.writers.values()]
-        for block in blocks:
-            block._get = {t: self.wrap(f) for t, f in block._get.items()}
-            block._set = {t: self.wrap(f) for t, f in block._set.items()}
+        for block in list(wiring.readers.values()) + [b for b, _ in wiring.writers.values()]:
+            block.wrap_calls(self.wrap)
 
 
 @dataclass
@@ -76,18 +70,19 @@ class RunResult:
 
 
 class Execution:
-    """Runs a scenario; observers get ``start(columns)``, ``row(values)`` and ``finish()``."""
+    """Runs a scenario with an algorithm, manipulators and observers."""
 
-    def __init__(self, scenario: Scenario, algorithm: str = "gauss-seidel",
-                 observers: list | None = None, instances=None) -> None:
-        if algorithm not in ALGORITHMS:
-            raise ValueError(f"unknown algorithm {algorithm!r}; valid: {', '.join(ALGORITHMS)}")
+    def __init__(self, scenario: Scenario, algorithm: str | Algorithm = "gauss-seidel",
+                 observers: list | None = None, instances=None,
+                 manipulators: list[Manipulator] | None = None) -> None:
         self.scenario = scenario
-        self.algorithm = algorithm
+        self.algorithm = algorithms.algorithm(algorithm)
         self.observers = observers or []
         # An InstancePool keeps the FMU instances between runs; by default each run has its own.
         self.instances = instances
-        self.order = step_order(scenario.system)
+        # The scenario's events always apply; a caller may add manipulators of its own.
+        self.manipulators = [TimedEvents(scenario.events), *(manipulators or [])]
+        self.order = self.algorithm.order(step_order(scenario.system))
         self.columns = [f"{c}.{v}" for c, v in scenario.record]
         self.stop_requested = False  # set from a signal handler: end cleanly after this step
         self.checkpoint_every: float | None = None  # simulated seconds between checkpoints
@@ -154,11 +149,11 @@ class Execution:
                         name, s.start_time,
                         lambda n=name: comps[n].call(lambda: w.read(n, publish_now=True))))
                 self._record(s.start_time)
-                first, events = 0, list(s.events)
+                first = 0
             else:
-                first, events = self._restore(comps, self.restore)
+                first = self._restore(comps, self.restore)
             self._k = first
-            self._loop(comps, first, events)
+            self._loop(comps, first)
             self._k = s.n_steps
         except ComponentError as exc:
             status = "failed"
@@ -172,17 +167,17 @@ class Execution:
                 o.finish()
         return RunResult(status, time.perf_counter() - start, self._k, failure)
 
-    def _loop(self, comps: dict[str, Component], first: int, events: list) -> None:
+    def _loop(self, comps: dict[str, Component], first: int) -> None:
         """The macro steps. An exception inside is the current component's failure."""
-        s, w = self.scenario, self._wiring
+        s, w, alg = self.scenario, self._wiring, self.algorithm
         h, t0, n = s.step, s.start_time, s.n_steps
-        jacobi = self.algorithm == "jacobi"
         every = round(self.checkpoint_every / h) if self.checkpoint_every else 0
-        plan = [(name, s.steps.get(name, 1), comps[name].fmu._functions["fmi2DoStep"],
-                 comps[name].fmu.component) for name in self.order]
+        plan = [(name, m, comps[name].fmu.dll.fmi2DoStep, comps[name].fmu.component,
+                 alg.publishes_at_once(m)) for name in self.order
+                for m in (s.steps.get(name, 1),)]
         if self.fmi_timer:
-            plan = [(n, m, self.fmi_timer.wrap(f), c) for n, m, f, c in plan]
-        slow = [(name, m) for name, m, *_ in plan if m > 1 or jacobi]
+            plan = [(n, m, self.fmi_timer.wrap(f), c, now) for n, m, f, c, now in plan]
+        late = [(name, m) for name, m, *_, now in plan if not now]
         # `name` and `at` say which component an exception belongs to and when; None outside the
         # FMI calls, so a master error (a full disk, say) is not blamed on a component.
         name, at = None, t0
@@ -193,27 +188,26 @@ class Execution:
                 if self.stop_requested:
                     raise KeyboardInterrupt
                 t = t0 + k * h
-                while events and events[0].t <= t + 1e-9:
-                    self._apply(comps, events.pop(0), t)
-                source = list(w.store) if jacobi else w.store
-                for name, m, do_step, handle in plan:
+                for m in self.manipulators:
+                    m.before_step(t, lambda values, t=t: self._apply(comps, values, t))
+                source = alg.inputs(w.store)
+                for name, m, do_step, handle, now in plan:
                     if k % m:
                         continue
                     at = t
                     w.set_inputs(name, source)
                     status = do_step(handle, t, m * h, 1)
                     if status > 1:
-                        raise FMICallException(function="fmi2DoStep", status=status)
+                        raise FMIStatusError("fmi2DoStep", status)
                     at = t + m * h
-                    self._check(name, at, w.read(name, publish_now=m == 1 and not jacobi))
+                    self._check(name, at, w.read(name, publish_now=now))
                 name = None
-                # A component stepping over m macro steps publishes its outputs at t + m h.
-                for slow_name, m in slow:
-                    if (k + 1) % m == 0 and slow_name in w.pending:
-                        w.publish(slow_name)
+                for late_name, m in late:  # published at the end of its own step
+                    if (k + 1) % m == 0 and late_name in w.pending:
+                        w.publish(late_name)
                 self._record(t + h)
                 if every and (k + 1) % every == 0 and k + 1 < n:
-                    self._checkpoint(comps, k + 1, len(s.events) - len(events))
+                    self._checkpoint(comps, k + 1)
         except (ComponentError, KeyboardInterrupt):
             raise
         except Exception as exc:
@@ -239,7 +233,7 @@ class Execution:
             instances.close()
 
     # --- checkpoints ---------------------------------------------------------------------------
-    def _checkpoint(self, comps, k_next: int, events_done: int) -> None:
+    def _checkpoint(self, comps, k_next: int) -> None:
         """Every FMU's serialized state plus the master's own, written atomically."""
         states = {}
         for name, c in comps.items():
@@ -247,11 +241,11 @@ class Execution:
             states[name] = base64.b64encode(c.fmu.serializeFMUstate(state)).decode("ascii")
             c.fmu.freeFMUstate(state)
         for o in self.observers:
-            getattr(o, "flush", lambda: None)()
+            o.flush()
         w = self._wiring
         doc = {"k_next": k_next, "rows": k_next + 1, "outputs": w.outputs(),
                "pending": w.pending_named(),
-               "events_done": events_done, "fmu_states": states}
+               "manipulators": [m.progress() for m in self.manipulators], "fmu_states": states}
         tmp = self.checkpoint_path.with_suffix(".tmp")
         tmp.write_text(json.dumps(doc))
         os.replace(tmp, self.checkpoint_path)
@@ -262,12 +256,17 @@ class Execution:
             c.fmu.setFMUstate(state)
             c.fmu.freeFMUstate(state)
         self._wiring.load(doc["outputs"], doc["pending"])
-        return doc["k_next"], list(self.scenario.events)[doc["events_done"]:]
+        for m, progress in zip(self.manipulators, doc["manipulators"], strict=True):
+            m.restore(progress)
+        for o in self.observers:
+            o.state_restored(doc["k_next"], doc["rows"])
+        return doc["k_next"]
 
     # --- events, rows, failures ----------------------------------------------------------------
-    def _apply(self, comps: dict[str, Component], event, t: float) -> None:
+    def _apply(self, comps: dict[str, Component], values: dict, t: float) -> None:
+        """Set ``{(component, variable): value}`` (a manipulator's change) before the step."""
         by_comp: dict[str, dict[str, object]] = {}
-        for (comp, var), value in event.values.items():
+        for (comp, var), value in values.items():
             by_comp.setdefault(comp, {})[var] = value
         for comp, values in by_comp.items():
             self._guard(comp, t, lambda c=comp, v=values: comps[c].call(lambda: comps[c].set(v)))

@@ -1,4 +1,10 @@
-"""Observers: they see the columns once, then every recorded row, then the end of the run."""
+"""Observers: they see the columns once, then every recorded row, then the end of the run.
+
+Subclass ``Observer`` and override what you need; an execution calls ``start`` before the first
+row, ``row`` for each recorded row, ``flush`` before a checkpoint is written, ``state_restored``
+after a checkpoint was loaded (the rows before it are already recorded) and ``finish`` at the
+end, however the run ended.
+"""
 
 from __future__ import annotations
 
@@ -18,7 +24,26 @@ def _cell(value) -> str:
     return str(value)
 
 
-class CSVWriter:
+class Observer:
+    """The observer interface, with do-nothing defaults."""
+
+    def start(self, columns: list[str], n_steps: int) -> None:
+        """``columns`` are 'instance.variable' names (time comes first in every row)."""
+
+    def row(self, row: list) -> None:
+        """One recorded row: time, then the columns' values."""
+
+    def flush(self) -> None:
+        """Make what was observed so far durable (a checkpoint is about to be written)."""
+
+    def state_restored(self, k_next: int, rows: int) -> None:
+        """The run continues from a checkpoint at step ``k_next`` after ``rows`` rows."""
+
+    def finish(self) -> None:
+        """The run ended (completed, failed or interrupted)."""
+
+
+class CSVWriter(Observer):
     """Streams rows to results.csv as they come, flushing every ``flush_every`` rows."""
 
     def __init__(self, path: Path, flush_every: int = 200, keep_rows: int | None = None) -> None:
@@ -57,7 +82,7 @@ class CSVWriter:
             self._fh.close()
 
 
-class Collector:
+class Collector(Observer):
     """Keeps the rows in memory for metrics and plots."""
 
     def __init__(self) -> None:
@@ -70,15 +95,12 @@ class Collector:
     def row(self, row: list) -> None:
         self.rows.append(row)
 
-    def finish(self) -> None:
-        pass
-
     def arrays(self) -> dict[str, np.ndarray]:
         data = np.array(self.rows, dtype=float) if self.rows else np.zeros((0, len(self.columns)))
         return {c: data[:, i] for i, c in enumerate(self.columns)}
 
 
-class Progress:
+class Progress(Observer):
     """A one-line progress bar on a terminal; silent when stderr is not a terminal."""
 
     def __init__(self, stream=None) -> None:

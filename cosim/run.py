@@ -19,7 +19,10 @@ from cosim.scenario import Scenario, load_scenario, load_ssp_scenario
 
 def _versions() -> dict:
     out = {"python": platform.python_version()}
-    for pkg in ("lidar-esc", "fmpy", "pythonfmu", "numpy"):
+    from importlib.metadata import packages_distributions
+
+    own = packages_distributions().get("cosim", [])  # the distribution that installed us
+    for pkg in (*own, "fmpy", "pythonfmu", "numpy"):
         try:
             out[pkg] = version(pkg)
         except Exception:  # noqa: BLE001 - a missing distribution is not worth failing a run for
@@ -69,17 +72,46 @@ def _load(path, sets, seed, stop_time) -> Scenario:
     return load_scenario(path, sets=sets, seed=seed, stop_time=stop_time)
 
 
+class SimulationFailedError(RuntimeError):
+    """``simulate`` ended before the stop time; ``results`` holds the rows up to the end."""
+
+    def __init__(self, status: str, failure: dict | None, results: dict) -> None:
+        where = (f"{failure['component']} failed at t={failure['time_s']:g} s: "
+                 f"{failure['reason']}" if failure else status)
+        super().__init__(where)
+        self.status, self.failure, self.results = status, failure, results
+
+
+def simulate(scenario: str | Path | Scenario, sets: list[str] | None = None,
+             seed: int | None = None, stop_time: float | None = None,
+             algorithm="gauss-seidel", observers=(), instances=None,
+             manipulators=None) -> dict:
+    """Run a scenario (a file, an SSP or a loaded ``Scenario``) in memory, writing nothing;
+    returns {'time' or 'instance.variable': numpy array}. A run that does not complete raises
+    ``SimulationFailedError`` carrying the results so far."""
+    if not isinstance(scenario, Scenario):
+        scenario = _load(scenario, sets, seed, stop_time)
+    collector = Collector()
+    execution = Execution(scenario, algorithm, observers=[collector, *observers],
+                          instances=instances, manipulators=manipulators)
+    result = execution.run()
+    if result.status != "completed":
+        raise SimulationFailedError(result.status, result.failure, collector.arrays())
+    return collector.arrays()
+
+
 def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = None,
                  seed: int | None = None, stop_time: float | None = None,
                  algorithm: str = "gauss-seidel", progress: bool = True,
                  plot: bool = True, checkpoint_every: float | None = None,
-                 instances=None) -> dict:
+                 instances=None, observers=()) -> dict:
     """Run one scenario into ``out``; returns the summary (its 'status' says how it ended).
 
     With ``checkpoint_every`` (simulated seconds) the run saves ``out/checkpoint.json``
     (every FMU's serialized state and the master's) so that ``resume_run(out)`` can continue
     it after a crash or a kill. ``instances`` (an ``InstancePool``) lends FMU instances that
-    outlive the run, for many runs in one process.
+    outlive the run, for many runs in one process. ``observers`` see the run next to the
+    results file.
     """
     scenario = _load(path, sets, seed, stop_time)
     if checkpoint_every is not None and checkpoint_every <= 0:
@@ -87,11 +119,11 @@ def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = Non
     invocation = {"scenario": str(Path(path).resolve()), "sets": list(sets or []),
                   "seed": seed, "stop_time": stop_time, "algorithm": algorithm,
                   "checkpoint_every": checkpoint_every, "plot": plot}
-    return run_loaded(scenario, out, invocation, progress, instances)
+    return run_loaded(scenario, out, invocation, progress, instances, observers)
 
 
 def run_loaded(scenario: Scenario, out: str | Path, invocation: dict, progress: bool = False,
-               instances=None) -> dict:
+               instances=None, observers=()) -> dict:
     """Run an already loaded scenario; ``invocation`` goes to run.json (how to run it again)."""
     out = Path(out)
     execution = Execution(scenario, invocation.get("algorithm", "gauss-seidel"),
@@ -99,7 +131,8 @@ def run_loaded(scenario: Scenario, out: str | Path, invocation: dict, progress: 
     execution.preflight()
     out.mkdir(parents=True, exist_ok=True)  # only once the scenario is known to be valid
     (out / "run.json").write_text(json.dumps(invocation, indent=2) + "\n")
-    return _execute(execution, out, invocation, progress, CSVWriter(out / "results.csv"))
+    return _execute(execution, out, invocation, progress, CSVWriter(out / "results.csv"),
+                    observers=observers)
 
 
 def resume_run(out: str | Path, progress: bool = True) -> dict:
@@ -122,10 +155,10 @@ def resume_run(out: str | Path, progress: bool = True) -> dict:
 
 
 def _execute(execution: Execution, out: Path, invocation: dict, progress: bool,
-             writer: CSVWriter, preload: list | None = None) -> dict:
+             writer: CSVWriter, preload: list | None = None, observers=()) -> dict:
     scenario = execution.scenario
     collector = Collector()
-    execution.observers = [writer, collector]
+    execution.observers = [writer, collector, *observers]
     if progress:
         execution.observers.append(Progress())
     if invocation.get("checkpoint_every"):
@@ -138,7 +171,7 @@ def _execute(execution: Execution, out: Path, invocation: dict, progress: bool,
     summary = {"status": result.status, "seed": scenario.seed,
                "wall_time_s": result.wall_time_s, "steps_done": result.steps_done,
                "failure": result.failure,
-               "scenario": resolved(scenario, execution.algorithm),
+               "scenario": resolved(scenario, execution.algorithm.name),
                "versions": _versions(), "metrics": {}}
     if scenario.metrics and collector.rows:
         cols = collector.arrays()

@@ -204,11 +204,11 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
         raise ConfigError(f"{where}: 'seed' must be an integer, got {seed_value!r}")
     metrics = doc.get("metrics")
     if metrics is not None:
-        from cosim.plugins import PLUGINS
+        from cosim.plugins import names
 
-        if metrics not in PLUGINS:
+        if metrics not in names():
             raise ConfigError(f"{where}: unknown metrics plug-in {metrics!r}; valid: "
-                              + ", ".join(PLUGINS))
+                              + (", ".join(names()) or "none installed"))
     return Scenario(path, system, start, stop, step, steps, parameters, events, record,
                     seed_value, metrics, doc)
 

@@ -19,7 +19,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
-from fmpy import read_model_description
 
 from cosim.errors import ConfigError, suggest
 
@@ -111,7 +110,9 @@ def read_fmu(path: Path, where: str):
     if unsafe:
         raise ConfigError(f"{where}: {path} holds unsafe paths ({unsafe[0]!r}); refusing it")
     try:
-        md = read_model_description(str(path), validate=True)
+        from cosim.component import read_model
+
+        md = read_model(str(path))
     except Exception as exc:  # fmpy raises plain Exceptions for invalid descriptions
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise ConfigError(f"{where}: {path} has an invalid modelDescription.xml: {first}") from None

@@ -2,7 +2,7 @@
 
 from lidar_esc_fmi import LidarEscSlave
 from lidar_esc_models.features import ScanFeatures
-from lidar_esc_models.model_guided import build_model_guided
+from lidar_esc_models.model_guided import ESCComponent, ESCSettings
 
 
 class ModelGuidedESC(LidarEscSlave):
@@ -30,18 +30,15 @@ class ModelGuidedESC(LidarEscSlave):
         d("hold_lateral", True, "output",
           description="Experiment II's lateral motion waits (the robot's J counts)")
 
-    def _config(self):
-        return self.method, self.cost, self.delta0, self.delta1, self.dither_phase
+    def _settings(self):
+        return ESCSettings(self.method, self.cost, self.delta0, self.delta1, self.dither_phase)
 
-    def exit_initialization_mode(self, start_time=0.0):
-        self.model = build_model_guided(*self._config(), start_time=start_time)
-        self.built = self._config()
+    def exit_initialization_mode(self):
+        self.model = ESCComponent(self._settings())  # builds, and so checks, the settings
 
     def do_step(self, current_time, step_size):
-        if self._config() != self.built:  # the run's clock goes on (the dither's phase)
-            self.exit_initialization_mode(current_time)
         f = ScanFeatures(self.R, self.I, self.beta, self.PN, self.FOV, self.valid)
-        out = self.model.step(f, self.EI, step_size)
+        out = self.model.step(f, self.EI, step_size, self._settings(), current_time)
         self.R_ref, self.J, self.a, self.R_hat = out.R_ref, out.J, out.a, out.R_hat
         self.v_protect, self.mode = out.v_protect, int(out.mode)
         self.hold_lateral = out.hold_lateral

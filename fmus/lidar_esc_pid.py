@@ -26,12 +26,10 @@ class SpeedController(LidarEscSlave):
         d("w_z", 0.0, "output", description="angular velocity command (rad/s)")
 
     def exit_initialization_mode(self):
-        self.model, self.built = CarrierCommand(self.controller), self.controller
+        self.model = CarrierCommand(self.controller, self.lateral_speed)
 
     def do_step(self, current_time, step_size):
-        if self.controller != self.built:
-            self.exit_initialization_mode()
-        self.model.lateral_speed_mps = self.lateral_speed
+        self.model.configure(self.controller, self.lateral_speed)  # tunable
         self.v_x, self.v_y, self.w_z = self.model.step(
             self.R, self.R_ref, Mode(self.mode), self.v_protect, self.hold_lateral, self.heading,
             step_size)

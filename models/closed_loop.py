@@ -18,7 +18,6 @@ from models.ei_classifier import DEFAULT_WEIGHTS, MLPWeights, VotingEI
 from models.environment import Environment, Segment
 from models.features import scan_features
 from models.model_guided import SPEED_LAW_OF, ModelGuidedESC, esc_preset
-from models.run_metrics import final_window  # noqa: F401  (re-exported)
 from models.sensor import LidarSensor
 from models.speed_controller import CarrierCommand
 

@@ -106,10 +106,3 @@ class VotingEI(Stateful):
                 self.EI = majority(self.pending)
                 self.pending.clear()
         return self.EI
-
-    def get_state(self) -> dict:
-        return {"pending": list(self.pending), "EI": self.EI}
-
-    def set_state(self, state: dict) -> None:
-        self.pending = deque(state["pending"])
-        self.EI = state["EI"]

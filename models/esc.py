@@ -1,7 +1,8 @@
 """Extremum seeking controllers (thesis 2.4 and 4.2.2, Fig. 4.2).
 
-``PerturbationESC`` is the thesis's classic sinusoidal-dither ESC, with optional washout and the
-decaying, resettable dither. ``NewtonESC`` is this project's ``improved`` design (see its
+``PerturbationESC`` is the thesis's classic sinusoidal-dither ESC with the decaying, resettable
+dither; as deployed it has no washout (thesis-facts: the high-pass filter was left commented
+out). ``NewtonESC`` is this project's ``improved`` design (see its
 docstring for why). Both project their estimate onto [R_min, R_max]; the robot's ESC-only code
 did not, so ``PerturbationESCParams.project`` can turn that off.
 """
@@ -11,7 +12,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import control
 import numpy as np
 
 from models.dither import DitherAmplitude, DitherParams
@@ -27,7 +27,6 @@ class PerturbationESCParams:
     update_period: float = 0.5  # s between updates
     decay_clock_step: float | None = None  # the decay clock's advance per update (None: period)
     demodulate_with_amplitude: bool = True  # thesis Eq. 2.25: the demodulation signal is a sin
-    washout_rad_s: float | None = None  # high-pass s / (s + w_h) on J; deployed: none
     J_abn: float = 40.0
     J_stab: float = 30.0
     dither: DitherParams = field(default_factory=DitherParams)
@@ -46,39 +45,20 @@ class PerturbationESCParams:
         return self.gain / self.update_period
 
 
-def _washout_coefficients(w_h: float, dt: float) -> tuple[float, float, float]:
-    """Tustin discretization of s / (s + w_h): y[n] = b0 x[n] + b1 x[n-1] - a1 y[n-1]."""
-    d = control.c2d(control.tf([1.0, 0.0], [1.0, w_h]), dt, method="tustin")
-    num, den = d.num[0][0], d.den[0][0]
-    return float(num[0] / den[0]), float(num[1] / den[0]), float(den[1] / den[0])
-
-
 class PerturbationESC(Stateful):
     """Classic perturbation ESC; one ``update`` per cost sample."""
 
     def __init__(self, params: PerturbationESCParams, R0: float = 1.0) -> None:
         self.params = params
         self.dither = DitherAmplitude(params.dither)
-        w = params.washout_rad_s
-        self._hp = _washout_coefficients(w, params.update_period) if w else None
         self.reset(R0)
 
     def reset(self, R0: float) -> None:
         self.R_hat = self._project(float(R0))
         self.t = 0.0
         self.dither.restart()
-        self._hp_x = self._hp_y = None
         self.R_ref = self.R_hat
 
-    def _washout(self, J: float) -> float:
-        if self._hp is None:
-            return J
-        if self._hp_x is None:  # start at steady state: no step transient from the first sample
-            self._hp_x, self._hp_y = J, 0.0
-        b0, b1, a1 = self._hp
-        y = b0 * J + b1 * self._hp_x - a1 * self._hp_y
-        self._hp_x, self._hp_y = J, y
-        return y
 
     @property
     def a(self) -> float:
@@ -98,7 +78,7 @@ class PerturbationESC(Stateful):
         a = self.dither.a
         s = math.sin(p.omega * t)
         demod = a * s if p.demodulate_with_amplitude else s
-        self.R_hat = self._project(self.R_hat - p.gain * self._washout(J) * demod)
+        self.R_hat = self._project(self.R_hat - p.gain * J * demod)
         if not robot:
             a = self.dither.update(J > p.J_abn, J < p.J_stab, p.clock_step)
         self.R_ref = self._project(self.R_hat + a * s)

@@ -270,3 +270,36 @@ def build_model_guided(method: str = "thesis-deployed", cost: str = "deployed",
     model = ModelGuidedESC(params, cost=cost)
     model.clock += start_time
     return model
+
+
+@dataclass(frozen=True)
+class ESCSettings:
+    """The ESC component's tunable parameters; a change rebuilds its ModelGuidedESC."""
+
+    method: str = "thesis-deployed"
+    cost: str = "deployed"
+    delta0: float = 0.4
+    delta1: float = 1.5
+    dither_phase: float = 0.0
+
+
+class ESCComponent(Stateful):
+    """What the ModelGuidedESC FMU runs: the ESC for its settings, rebuilt when one changes
+    mid-run, with the run's clock going on (the dither's phase stays the run clock's)."""
+
+    def __init__(self, settings: ESCSettings) -> None:
+        self.settings = settings
+        self.esc = self._build(0.0)
+        self.started = False
+
+    def _build(self, t: float) -> ModelGuidedESC:
+        s = self.settings
+        return build_model_guided(s.method, s.cost, s.delta0, s.delta1, s.dither_phase,
+                                  start_time=t)
+
+    def step(self, f: ScanFeatures, ei: int, dt: float, settings: ESCSettings,
+             t: float) -> ESCOutput:
+        if settings != self.settings or not self.started:
+            self.settings, self.started = settings, True
+            self.esc = self._build(t)  # the first step learns the run's start time
+        return self.esc.step(f, ei, dt)

@@ -171,10 +171,3 @@ class LidarSensor:
             lo = np.clip((p.min_range_m / ranges - 1.0) / s, -clip / s, clip / s)
         full = ndtr(clip / s) - ndtr(-clip / s)
         return np.where(ranges > 0.0, (ndtr(hi) - ndtr(lo)) / full, 0.0)
-
-    def get_state(self) -> dict:
-        return {"rng": self.rng.bit_generator.state, "pattern": self.pattern.tolist()}
-
-    def set_state(self, state: dict) -> None:
-        self.rng.bit_generator.state = state["rng"]
-        self.pattern = np.asarray(state["pattern"], dtype=float)

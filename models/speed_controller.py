@@ -142,10 +142,16 @@ class CarrierCommand(Stateful):
     lateral motion (held while the ESC component says so) and the heading hold."""
 
     def __init__(self, controller: str = "thesis-deployed", lateral_speed_mps: float = 0.0) -> None:
+        self.controller = ""
+        self.configure(controller, lateral_speed_mps)
+
+    def configure(self, controller: str, lateral_speed_mps: float) -> None:
+        """Take the tunable settings; a new controller starts its law afresh."""
         if controller not in CONTROLLERS:
             valid = ", ".join(CONTROLLERS)
             raise ValueError(f"unknown controller {controller!r}; valid: {valid}")
-        self.law = speed_law(controller)
+        if controller != self.controller:
+            self.controller, self.law = controller, speed_law(controller)
         self.lateral_speed_mps = lateral_speed_mps
 
     def step(self, R: float, R_ref: float, mode: Mode, v_protect: float, hold_lateral: bool,

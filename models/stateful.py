@@ -1,18 +1,12 @@
-"""Explicit, copyable model state: what an FMU's get/set FMU state needs."""
+"""The contract of every model an FMU wraps: its whole mutable state is its instance.
+
+An FMU's state (fmi2GetFMUstate, fmi2SerializeFMUstate) holds the wrapper's registered
+variables and its model object, so a model must keep nothing outside its own attributes: no
+module-level caches of run state, no open files, and every random generator on ``self``.
+"""
 
 from __future__ import annotations
 
-import copy
-
 
 class Stateful:
-    """A model whose whole mutable state is its instance dictionary.
-
-    ``get_state`` returns a deep copy, so a saved state never aliases the live model.
-    """
-
-    def get_state(self) -> dict:
-        return copy.deepcopy(self.__dict__)
-
-    def set_state(self, state: dict) -> None:
-        self.__dict__.update(copy.deepcopy(state))
+    """Marks a model whose instance is its whole state (see the module docstring)."""

@@ -2,8 +2,6 @@ import warnings
 
 import pytest
 
-from models.ei_classifier import THESIS_WEIGHTS  # noqa: F401  (re-exported for the tests)
-
 
 @pytest.fixture(autouse=True)
 def _quiet_convergence():

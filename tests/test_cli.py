@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from cosim.cli import main
+from lidar_esc.cli import main
 from models.thesis_tables import TABLE_5_4_PER_OD
 
 

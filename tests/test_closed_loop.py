@@ -1,9 +1,10 @@
 import numpy as np
 import pytest
 
-from models.closed_loop import ClosedLoop, Event, LoopConfig, final_window
+from models.closed_loop import ClosedLoop, Event, LoopConfig
 from models.cost import cost_preset
 from models.optimum import true_optimum
+from models.run_metrics import final_window
 
 
 def test_improved_at_od_1_9_ends_within_0_15_m_of_the_true_optimum():

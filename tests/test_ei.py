@@ -63,7 +63,4 @@ def test_voting_ei_publishes_every_three_valid_scans():
     assert v.step(f) == 0 and v.step(NO_RETURN) == 0 and v.step(f) == 0
     ei = v.step(f)
     assert ei in (1, 2, 3, 4)
-    state = v.get_state()
-    v.step(f)
-    v.set_state(state)
-    assert v.get_state() == state
+    assert v.step(f) == ei and v.step(f) == ei  # holds until the next full vote

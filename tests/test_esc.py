@@ -91,14 +91,6 @@ def test_robot_dither_counters():
     assert d.update(True, False, 0.5) == 0.2 and d.resets == 2  # and every further one
 
 
-def test_washout_removes_a_constant_cost():
-    p = PerturbationESCParams(washout_rad_s=0.2, dither=DitherParams(decay_rate=0.0))
-    esc = PerturbationESC(p, R0=2.0)
-    for _ in range(200):
-        esc.update(50.0)  # constant J carries no gradient
-    assert esc.R_hat == pytest.approx(2.0, abs=1e-9)
-
-
 @pytest.mark.parametrize("H", [20.0, 60.0, 350.0])
 def test_newton_esc_converges_regardless_of_curvature(H):
     """Curvature over 1.2 decades, one tuning: within 0.1 m in 20 s, from 1.1 m away."""

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from lxml import etree
 
-from cosim.export import export
 from cosim.libcosim_run import run_ssp_in_libcosim
 from cosim.run import run_scenario
+from lidar_esc.export import export
 
 from .fmu_helpers import REPO
 

@@ -88,6 +88,33 @@ def test_fmu_state_holds_all_internal_state(fmus, name, tmp_path):
     inst.fmu.freeInstance()
 
 
+@pytest.mark.parametrize("name, change", [
+    ("ModelGuidedESC", {"method": "thesis-deployed"}),
+    ("ModelGuidedESC", {"dither_phase": 1.3}),
+    ("SpeedController", {"controller": "thesis-deployed"}),
+])
+def test_a_state_saved_after_a_mid_run_change_restores_into_a_fresh_instance(fmus, tmp_path,
+                                                                            name, change):
+    """The wrappers keep nothing outside the FMU state: a fresh instance given the state
+    serialized after a tunable change steps exactly as the changed one does."""
+    inst = Instance(fmus[name], tmp_path / "a")
+    inst.set(INPUTS[name])
+    inst.fmu.exitInitializationMode()
+    inst.steps(8, 0.0)
+    inst.set(change)
+    inst.steps(6, 0.8)
+    blob = inst.fmu.serializeFMUstate(inst.fmu.getFMUstate())
+    first = inst.steps(10, 1.4)
+    fresh = Instance(fmus[name], tmp_path / "b")
+    fresh.set(INPUTS[name])
+    fresh.fmu.exitInitializationMode()
+    fresh.fmu.setFMUstate(fresh.fmu.deSerializeFMUstate(blob))
+    assert fresh.steps(10, 1.4) == first
+    for i in (inst, fresh):
+        i.fmu.terminate()
+        i.fmu.freeInstance()
+
+
 def test_serialized_state_round_trips(fmus, tmp_path):
     inst = Instance(fmus["LidarSensor"], tmp_path)
     inst.set(INPUTS["LidarSensor"])

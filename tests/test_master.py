@@ -8,8 +8,8 @@ import textwrap
 import numpy as np
 import pytest
 
-from cosim.cli import main
 from cosim.run import run_scenario
+from lidar_esc.cli import main
 from models.closed_loop import ClosedLoop, LoopConfig
 
 from .fmu_helpers import REPO, build_foreign, ours
@@ -196,7 +196,7 @@ def test_set_overrides_and_rejects_non_tunable(tmp_path, capsys):
 
 def test_progress_is_quiet_when_not_a_terminal(tmp_path):
     path = scenario(tmp_path, stop_time=3.0)
-    out = subprocess.run([sys.executable, "-m", "cosim.cli", "run", str(path), "--out",
+    out = subprocess.run([sys.executable, "-m", "lidar_esc.cli", "run", str(path), "--out",
                           str(tmp_path / "o")], capture_output=True, text=True, check=True)
     assert "\r" not in out.stderr and "\r" not in out.stdout
     assert "results:" in out.stdout

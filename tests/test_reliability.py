@@ -10,7 +10,7 @@ import zipfile
 
 import pytest
 
-from cosim.cli import main
+from lidar_esc.cli import main
 
 from .fmu_helpers import FAULT, REPO, build_foreign, ours
 
@@ -106,7 +106,7 @@ def test_unsafe_unreadable_and_non_zip_fmus_are_refused(tmp_path, faulty, capsys
 def test_an_interrupted_run_ends_cleanly_with_its_results(tmp_path, sig):
     ours()
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run",
+    proc = subprocess.Popen([sys.executable, "-m", "lidar_esc.cli", "run",
                              str(REPO / "scenarios" / "default.yaml"), "--stop-time", "100000",
                              "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     deadline = time.time() + 60
@@ -185,11 +185,20 @@ def test_a_lidar_that_sees_nothing_never_crashes_the_loop(tmp_path, params, even
 
 
 def test_a_killed_run_resumes_from_its_checkpoint_to_identical_results(tmp_path):
+    """Also after a mid-run change of esc.method and pid.controller: the models, not the
+    wrappers, hold what the change rebuilt, so the checkpoint carries it."""
+    import yaml
+
     ours()
-    sc = str(REPO / "scenarios" / "default.yaml")
+    doc = yaml.safe_load((REPO / "scenarios" / "default.yaml").read_text())
+    doc["system"] = str(REPO / "scenarios" / "systems" / "loop.yaml")
+    doc["events"].insert(0, {"t": 15.0, "set": {"esc.method": "improved",
+                                                 "pid.controller": "pid"}})
+    (tmp_path / "s.yaml").write_text(json.dumps(doc))
+    sc = str(tmp_path / "s.yaml")
     assert main(["run", sc, "--stop-time", "400", "--out", str(tmp_path / "full")]) == 0
     part = tmp_path / "part"
-    proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", sc, "--stop-time", "400",
+    proc = subprocess.Popen([sys.executable, "-m", "lidar_esc.cli", "run", sc, "--stop-time", "400",
                              "--checkpoint-every", "20", "--out", str(part)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 60

@@ -1,7 +1,7 @@
 import re
 
-from cosim.reproduce.report import reproduce
-from cosim.reproduce.runs import METHODS
+from lidar_esc.reproduce.report import reproduce
+from lidar_esc.reproduce.runs import METHODS
 
 
 def test_reduced_reproduction_builds_a_report_with_numbers(tmp_path):
@@ -37,7 +37,7 @@ def test_a_run_that_fails_stops_the_report_and_leaves_no_stale_results(tmp_path,
     import pytest
 
     from cosim.errors import RunsFailedError
-    from cosim.reproduce import report, runs
+    from lidar_esc.reproduce import report, runs
 
     matrix = runs.run_matrix
     def one_bad_run(seeds, **kw):
@@ -57,7 +57,7 @@ def test_a_run_that_fails_stops_the_report_and_leaves_no_stale_results(tmp_path,
 
 
 def test_the_mismatch_plan_covers_every_case_the_study_needs():
-    from cosim.reproduce.runs import mismatch_specs
+    from lidar_esc.reproduce.runs import mismatch_specs
 
     specs = mismatch_specs(ods=(0.6, 1.5))
     sets = {s.target: dict(s.params) for s in specs}

@@ -50,13 +50,15 @@ def test_same_seed_same_scans_and_different_seed_differs():
     assert not np.array_equal(sa.ranges, sc.ranges)
 
 
-def test_state_round_trip_reproduces_scans():
+def test_a_copied_sensor_scans_as_the_original_does():
+    """The FMU state is the model object itself: a copy must carry the RNG and pattern."""
+    import copy
+
     env, x = door(3.0, od=1.3)
     s = LidarSensor(seed=2)
-    state = s.get_state()
+    twin = copy.deepcopy(s)
     first = [s.scan(x, 0, 0, env).intensities for _ in range(5)]
-    s.set_state(state)
-    again = [s.scan(x, 0, 0, env).intensities for _ in range(5)]
+    again = [twin.scan(x, 0, 0, env).intensities for _ in range(5)]
     np.testing.assert_array_equal(first, again)
 
 

@@ -12,11 +12,11 @@ import time
 
 import pytest
 
-from cosim.cli import main
 from cosim.errors import ConfigError
 from cosim.run import run_scenario
 from cosim.sweep.runner import run_sweep
 from cosim.sweep.spec import load_sweep
+from lidar_esc.cli import main
 
 from .fmu_helpers import FAULT, REPO, build_foreign, ours
 
@@ -369,7 +369,7 @@ stop_time: 60
 grid: {{sensor.od: [0.6, 1.9], seed: [1, 2, 3, 4, 5, 6]}}
 """)
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "cosim.cli", "sweep", str(path), "--out", str(out),
+    cmd = [sys.executable, "-m", "lidar_esc.cli", "sweep", str(path), "--out", str(out),
            "--workers", "2"]
     # As from a terminal: SIGINT at its default even if this test runs in a background job.
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,

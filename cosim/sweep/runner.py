@@ -199,7 +199,8 @@ def _run_on(client, sweep: Sweep, todo: list[RunPlan], out: Path, outcomes: dict
     try:
         for plan in todo:
             fut = client.submit(run_plan, plan, str(sweep.base), sweep.stop_time, str(out),
-                                key=f"run-{plan.run_id}-{token}", pure=False)
+                                algorithm=sweep.algorithm, key=f"run-{plan.run_id}-{token}",
+                                pure=False)
             by_key[fut.key] = (plan, fut)
         for fut in as_completed([f for _, f in by_key.values()]):
             plan = by_key[fut.key][0]

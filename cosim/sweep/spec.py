@@ -5,6 +5,7 @@
     description: robustness of the three methods
     base: ../experiment1/model-guided_wooden_door_od0.yaml   # relative to this file
     stop_time: 300                 # optional: overrides the base scenario's
+    algorithm: jacobi              # optional: a registered algorithm (default gauss-seidel)
     grid:                          # every combination of the listed values
       sensor.od: [0, 0.6, 1.3]     # an axis named by the variable it sets
       method:                      # a named axis: each value sets several variables
@@ -40,7 +41,7 @@ from cosim.errors import ConfigError, suggest
 from cosim.scenario import Scenario, _assignments, load_scenario
 from cosim.system import check_keys, load_yaml
 
-KEYS = {"description", "base", "stop_time", "grid", "random", "report"}
+KEYS = {"description", "base", "stop_time", "algorithm", "grid", "random", "report"}
 RANDOM_KEYS = {"seed", "samples", "per", "axes"}
 REPORT_KEYS = {"x", "group", "metrics"}
 DISTRIBUTIONS = {"uniform", "loguniform", "normal", "integers", "choice"}
@@ -66,6 +67,7 @@ class Sweep:
     report: dict = field(default_factory=dict)
     description: str = ""
     horizon: float = 0.0  # the runs' simulated duration (s)
+    algorithm: str = "gauss-seidel"  # every run's co-simulation algorithm
 
 
 def _is_variable(name: str) -> bool:
@@ -263,9 +265,16 @@ def load_sweep(path: str | Path) -> Sweep:
                              or stop <= 0):
         raise ConfigError(f"{where}: 'stop_time' must be a positive number, got {stop!r}")
     base = load_scenario(base_path, stop_time=stop)
-    # A run's id covers what it shares with the others, so editing the base scenario or the
-    # stop time runs everything again instead of reusing results made under other settings.
+    from cosim.algorithms import ALGORITHMS
+
+    algorithm = doc.get("algorithm", "gauss-seidel")
+    if algorithm not in ALGORITHMS:
+        raise ConfigError(f"{where}: algorithm: unknown {algorithm!r}"
+                          + suggest(str(algorithm), ALGORITHMS))
+    # A run's id covers what it shares with the others, so editing the base scenario, the
+    # stop time or the algorithm runs everything again instead of reusing other results.
     context = hashlib.sha1(base_path.read_bytes()).hexdigest() + f"|{stop}"
+    context += "" if algorithm == "gauss-seidel" else f"|{algorithm}"
     axes, runs = _expand(doc, where, context)
     _check_values(runs, base, where)
     report = doc.get("report") or {}
@@ -277,4 +286,4 @@ def load_sweep(path: str | Path) -> Sweep:
             raise ConfigError(f"{where}: report.{key} names {report[key]!r}, which is not an "
                               "axis" + suggest(str(report[key]), axes, "axes"))
     return Sweep(path, base_path, None if stop is None else float(stop), axes, runs, report,
-                 str(doc.get("description", "")), base.stop_time - base.start_time)
+                 str(doc.get("description", "")), base.stop_time - base.start_time, algorithm)

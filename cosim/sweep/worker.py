@@ -51,7 +51,7 @@ def scenario_for(plan: RunPlan, base: Scenario) -> Scenario:
 
 
 def run_plan(plan: RunPlan, base_path: str, stop_time: float | None, out_root: str,
-             plot: bool = False) -> dict:
+             plot: bool = False, algorithm: str = "gauss-seidel") -> dict:
     """Run one plan into ``out_root/runs/<run_id>``; returns its outcome (never raises)."""
     out = Path(out_root) / "runs" / plan.run_id
     outcome = {"run_id": plan.run_id, "status": "failed", "failure": None, "wall_time_s": None,
@@ -60,7 +60,7 @@ def run_plan(plan: RunPlan, base_path: str, stop_time: float | None, out_root: s
         scenario = scenario_for(plan, _base(base_path, stop_time))
         invocation = {"scenario": base_path, "sweep_run": plan.run_id,
                       "parameters": plan.parameters, "seed": plan.seed, "stop_time": stop_time,
-                      "algorithm": "gauss-seidel", "plot": plot}
+                      "algorithm": algorithm, "plot": plot}
         summary = run_loaded(scenario, out, invocation, progress=False, instances=_pool())
     except Exception as exc:  # noqa: BLE001 - one bad run is recorded and the sweep goes on
         reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__

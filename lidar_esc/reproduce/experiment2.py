@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from cosim.reproduce import analysis as an
-from cosim.reproduce import figures
-from cosim.reproduce.checks import FAIL, NO_EVIDENCE, Check, table
-from cosim.reproduce.runs import METHODS, RunSpec
+from lidar_esc.reproduce import analysis as an
+from lidar_esc.reproduce import figures
+from lidar_esc.reproduce.checks import FAIL, NO_EVIDENCE, Check, table
+from lidar_esc.reproduce.runs import METHODS, RunSpec
 from models.corridor import segment_views
 from models.model_guided import LateralHoldParams
 

@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from cosim.reproduce import analysis as an
-from cosim.reproduce import figures
-from cosim.reproduce.checks import NO_EVIDENCE, Check, table
-from cosim.reproduce.runs import BASELINES, METHODS, RunSpec
+from lidar_esc.reproduce import analysis as an
+from lidar_esc.reproduce import figures
+from lidar_esc.reproduce.checks import NO_EVIDENCE, Check, table
+from lidar_esc.reproduce.runs import BASELINES, METHODS, RunSpec
 from models import thesis_tables as tt
 from models.dither import DitherParams
 from models.model_guided import esc_preset

@@ -1,4 +1,4 @@
-"""The ``lidar-esc`` command line."""
+"""The lidar-esc command line: simulate, co-simulate, reproduce, sweep and export the loop."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.errors import ConfigError, RunsFailedError
-from cosim.loop_scenario import load_loop_scenario
+from lidar_esc.loop_scenario import load_loop_scenario
 
 
 def _cmd_collect(args: argparse.Namespace) -> int:
@@ -31,7 +31,7 @@ def _cmd_collect(args: argparse.Namespace) -> int:
 
 
 def _cmd_offline(args: argparse.Namespace) -> int:
-    from cosim.offline_report import offline_table
+    from lidar_esc.offline_report import offline_table
 
     table = offline_table(args.models, args.cost, args.r_min, args.r_max, seed=args.seed)
     if args.json:
@@ -82,7 +82,7 @@ def _cmd_check_sensor(args: argparse.Namespace) -> int:
 
 
 def _write_run(out: Path, res: dict, summary: dict) -> None:
-    from cosim.plotting import plot_run
+    from lidar_esc.plotting import plot_run
 
     out.mkdir(parents=True, exist_ok=True)
     cols = list(res)
@@ -98,7 +98,8 @@ def _write_run(out: Path, res: dict, summary: dict) -> None:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from dataclasses import asdict
 
-    from models.closed_loop import ClosedLoop, final_window
+    from models.closed_loop import ClosedLoop
+    from models.run_metrics import final_window
 
     overrides = {"seed": args.seed, "duration_s": args.stop_time, "method": args.method,
                  "od": args.od, "target": args.target, "cost": args.cost}
@@ -161,8 +162,8 @@ def _report(summary: dict, out: Path) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from cosim.reproduce.report import reproduce
-    from cosim.reproduce.runs import ODS, TARGETS
+    from lidar_esc.reproduce.report import reproduce
+    from lidar_esc.reproduce.runs import ODS, TARGETS
 
     ods = tuple(args.od) if args.od else ODS
     targets = tuple(args.target) if args.target else TARGETS
@@ -193,7 +194,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
-    from cosim.export import export
+    from lidar_esc.export import export
 
     written = export(args.scenario, args.out, container=args.container)
     for name, path in written.items():
@@ -203,70 +204,83 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="lidar-esc", description=__doc__)
-    sub = p.add_subparsers(dest="command", required=True)
+    from cosim.algorithms import ALGORITHMS
+    from lidar_esc import __version__
+    from models.model_guided import ESC_PRESETS
+
+    p = argparse.ArgumentParser(
+        prog="lidar-esc", description=__doc__,
+        epilog="Each command has its own --help. Bad input exits 2 with one line.")
+    p.add_argument("--version", action="version", version=f"lidar-esc {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    costs = ("eq5.1", "deployed")
 
     c = sub.add_parser("collect", help="thesis 5.2 data collection: move out, record scans")
-    c.add_argument("--od", type=float, required=True)
-    c.add_argument("--target", default="wooden_door")
-    c.add_argument("--seed", type=int, default=0)
-    c.add_argument("--out", required=True)
+    c.add_argument("--od", type=float, required=True, help="ND filter optical density")
+    c.add_argument("--target", default="wooden_door", help="target material (default: %(default)s)")
+    c.add_argument("--seed", type=int, default=0, help="noise seed (default: %(default)s)")
+    c.add_argument("--out", required=True, help="CSV file to write")
     c.set_defaults(func=_cmd_collect)
 
     o = sub.add_parser("offline", help="off-line optimal ranges R_hat* next to Table 5.4")
-    o.add_argument("--models", choices=("thesis", "fitted"), default="thesis")
-    o.add_argument("--cost", choices=("eq5.1", "deployed"), default="deployed")
-    o.add_argument("--r-min", type=float, default=0.5)
-    o.add_argument("--r-max", type=float, default=4.7)
+    o.add_argument("--models", choices=("thesis", "fitted"), default="thesis",
+                   help="the thesis's Tables 5.1/5.2 or curves fitted to simulated scans")
+    o.add_argument("--cost", choices=costs, default="deployed", help="cost preset")
+    o.add_argument("--r-min", type=float, default=0.5, help="smallest range searched (m)")
+    o.add_argument("--r-max", type=float, default=4.7, help="largest range searched (m)")
     o.add_argument("--seed", type=int, default=0, help="collect seed for --models fitted")
-    o.add_argument("--json", action="store_true")
+    o.add_argument("--json", action="store_true", help="print JSON instead of a table")
     o.set_defaults(func=_cmd_offline)
 
     t = sub.add_parser("train-ei", help="regenerate the EI classifier weights from a seed")
-    t.add_argument("--seed", type=int, default=0)
-    t.add_argument("--out", default="models/data/ei_mlp.json")
+    t.add_argument("--seed", type=int, default=0, help="training seed (default: %(default)s)")
+    t.add_argument("--out", default="models/data/ei_mlp.json", help="weights JSON to write")
     t.set_defaults(func=_cmd_train_ei)
 
     k = sub.add_parser("check-sensor", help="simulated sensor vs Tables 5.1, 5.2, the EI net")
-    k.add_argument("--seed", type=int, default=11)
+    k.add_argument("--seed", type=int, default=11, help="collect seed (default: %(default)s)")
     k.set_defaults(func=_cmd_check_sensor)
 
     b = sub.add_parser("build-fmus", help="build the five FMUs with pythonfmu")
-    b.add_argument("--out", default="build/fmus")
+    b.add_argument("--out", default="build/fmus", help="folder for the FMUs")
     b.set_defaults(func=_cmd_build_fmus)
 
     r = sub.add_parser("run", help="co-simulate a scenario with the fmpy master")
-    r.add_argument("scenario")
-    r.add_argument("--out", default="runs/latest")
-    r.add_argument("--set", action="append", default=[], metavar="INSTANCE.VARIABLE=VALUE")
-    r.add_argument("--seed", type=int)
-    r.add_argument("--stop-time", type=float)
-    r.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
+    r.add_argument("scenario", help="a scenario YAML file or an SSP archive")
+    r.add_argument("--out", default="runs/latest",
+                   help="folder for results.csv, summary.json, plot.png (default: %(default)s)")
+    r.add_argument("--set", action="append", default=[], metavar="INSTANCE.VARIABLE=VALUE",
+                   help="start a tunable parameter or an input at VALUE (repeatable)")
+    r.add_argument("--seed", type=int, help="the run's seed, instead of the scenario's")
+    r.add_argument("--stop-time", type=float, help="simulated seconds, instead of the scenario's")
+    r.add_argument("--algorithm", choices=tuple(ALGORITHMS), default="gauss-seidel",
+                   help="step algorithm (default: %(default)s)")
     r.add_argument("--checkpoint-every", type=float, metavar="T",
                    help="save a resumable checkpoint every T simulated seconds")
     r.set_defaults(func=_cmd_run)
 
     rs = sub.add_parser("resume", help="continue a run killed after a checkpoint")
-    rs.add_argument("dir")
+    rs.add_argument("dir", help="the run's --out folder, holding checkpoint.json")
     rs.set_defaults(func=_cmd_resume)
 
     ex = sub.add_parser("export", help="FMUs, an SSP of the system and a container FMU")
-    ex.add_argument("--scenario", default="scenarios/default.yaml")
-    ex.add_argument("--out", required=True)
+    ex.add_argument("--scenario", default="scenarios/default.yaml",
+                    help="scenario whose system and parameters to export")
+    ex.add_argument("--out", required=True, help="folder to write")
     ex.add_argument("--container", action="store_true", help="also the loop as one FMU")
     ex.set_defaults(func=_cmd_export)
 
     rp = sub.add_parser("reproduce", help="thesis chapter 5 in co-simulation: report.md")
-    rp.add_argument("--out", default="reports/chapter5")
-    rp.add_argument("--seeds", type=int, default=10)
-    rp.add_argument("--od", type=float, action="append", help="limit to these ODs")
-    rp.add_argument("--target", action="append", help="limit to these targets")
-    rp.add_argument("--workers", type=int)
+    rp.add_argument("--out", default="reports/chapter5", help="folder for the report and runs")
+    rp.add_argument("--seeds", type=int, default=10, help="seeds per cell (default: %(default)s)")
+    rp.add_argument("--od", type=float, action="append", help="limit to these ODs (repeatable)")
+    rp.add_argument("--target", action="append", help="limit to these targets (repeatable)")
+    rp.add_argument("--workers", type=int, help="worker processes (default: one per core)")
     rp.set_defaults(func=_cmd_reproduce)
 
     sw = sub.add_parser("sweep", help="run a sweep of scenarios on Dask: summary.csv, report.md")
     sw.add_argument("sweep", help="the sweep file (see scenarios/sweeps/)")
-    sw.add_argument("--out", required=True)
+    sw.add_argument("--out", required=True, help="folder for the runs and the reports")
     where = sw.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, help="local worker processes (default: one per "
                        "core)")
@@ -276,15 +290,15 @@ def build_parser() -> argparse.ArgumentParser:
     sw.set_defaults(func=_cmd_sweep)
 
     s = sub.add_parser("simulate", help="run the plain-Python closed loop from a scenario")
-    s.add_argument("--scenario", default="scenarios/plain/default.yaml")
-    s.add_argument("--out", default="runs/default")
-    s.add_argument("--seed", type=int)
-    s.add_argument("--stop-time", type=float)
-    s.add_argument("--method", choices=("thesis-deployed", "thesis-0.5s", "esc-only",
-                                        "no-lookup", "improved"))
-    s.add_argument("--od", type=float)
-    s.add_argument("--target")
-    s.add_argument("--cost", choices=("eq5.1", "deployed"))
+    s.add_argument("--scenario", default="scenarios/plain/default.yaml",
+                   help="a plain-loop scenario (default: %(default)s)")
+    s.add_argument("--out", default="runs/default", help="folder for results and plot")
+    s.add_argument("--seed", type=int, help="noise seed, instead of the scenario's")
+    s.add_argument("--stop-time", type=float, help="simulated seconds, instead of the scenario's")
+    s.add_argument("--method", choices=tuple(ESC_PRESETS), help="ESC preset")
+    s.add_argument("--od", type=float, help="ND filter optical density")
+    s.add_argument("--target", help="target material")
+    s.add_argument("--cost", choices=costs, help="cost preset")
     s.set_defaults(func=_cmd_simulate)
     return p
 

@@ -78,7 +78,7 @@ def metrics(cols: dict[str, np.ndarray], scenario) -> dict:
 
 
 def plot(cols: dict[str, np.ndarray], path: Path, scenario) -> None:
-    from cosim.plotting import plot_run
+    from lidar_esc.plotting import plot_run
 
     method = _value(scenario, "esc", "method", "thesis-deployed")
     target = ("a corridor" if _value(scenario, "sensor", "layout", "")

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.plotting import EI_COLOURS
+from lidar_esc.plotting import EI_COLOURS
 
 
 def _plt():

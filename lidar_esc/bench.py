@@ -14,6 +14,7 @@ Every ratio compares two measurements taken side by side in the same process run
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -24,6 +25,7 @@ from pathlib import Path
 
 from cosim.execution import Execution, FMITimer
 from cosim.observers import Collector
+from cosim.run import simulate
 from cosim.scenario import load_scenario
 from models.closed_loop import ClosedLoop, LoopConfig
 
@@ -43,16 +45,16 @@ def _best_of(fn, repeats: int) -> float:
 
 def _ssp_pair(repeats: int) -> tuple[float, float]:
     """The same 120 s exported SSP in our master (Jacobi, as libcosim) and in libcosim."""
-    from cosim.export import export
     from cosim.libcosim_run import run_ssp_in_libcosim
     from cosim.scenario import load_ssp_scenario
+    from lidar_esc.export import export
 
     with tempfile.TemporaryDirectory() as tmp:
         ssp = export(REPO / "scenarios" / "default.yaml", tmp)["ssp"]
-        scenario = load_ssp_scenario(ssp, stop_time=120.0)
         recorded = [("sensor", "R"), ("esc", "R_ref"), ("carrier", "x")]
-        scenario.record = recorded
-        ours = _best_of(lambda: Execution(scenario, "jacobi", [Collector()]).run(), repeats)
+        scenario = dataclasses.replace(load_ssp_scenario(ssp, stop_time=120.0),
+                                       record=recorded)
+        ours = _best_of(lambda: simulate(scenario, algorithm="jacobi"), repeats)
         theirs = _best_of(lambda: run_ssp_in_libcosim(ssp, 120.0, 0.1, recorded), repeats)
     return ours, theirs
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.reproduce.runs import RunSpec
+from lidar_esc.reproduce.runs import RunSpec
 from models.cost import cost_preset
 from models.optimum import true_optimum
 from models.run_metrics import stays_within

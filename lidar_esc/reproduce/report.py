@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 
 from cosim.errors import RunsFailedError
-from cosim.offline_report import offline_table
-from cosim.reproduce import analysis as an
-from cosim.reproduce import experiment1, experiment2, figures, mismatch
-from cosim.reproduce.checks import Check, checks_table, table
-from cosim.reproduce.runs import METHODS, ODS, TARGETS, execute, run_matrix
+from lidar_esc.offline_report import offline_table
+from lidar_esc.reproduce import analysis as an
+from lidar_esc.reproduce import experiment1, experiment2, figures, mismatch
+from lidar_esc.reproduce.checks import Check, checks_table, table
+from lidar_esc.reproduce.runs import METHODS, ODS, TARGETS, execute, run_matrix
 from models import thesis_tables as tt
 from models.calibration import check_od, table_5_1_monotone
 from models.collect import collect, valid_arrays

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.reproduce import analysis as an
-from cosim.reproduce.checks import Check, table
-from cosim.reproduce.runs import METHODS, MISMATCH_SWEEP
+from lidar_esc.reproduce import analysis as an
+from lidar_esc.reproduce.checks import Check, table
+from lidar_esc.reproduce.runs import METHODS, MISMATCH_SWEEP
 
 GOAL_S = 20.0  # improved: within 0.1 m of the true optimum in this many seconds (median)
 PLANT = {"sensor.reflectivity": "reflectivity", "sensor.visibility_m": "visibility_m",

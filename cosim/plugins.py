@@ -1,0 +1,27 @@
+"""Named metric-and-plot plug-ins a scenario may ask for (``metrics: NAME``).
+
+The master core knows only this interface: ``metrics(columns, scenario) -> dict`` and
+``plot(columns, path, scenario)``, where ``columns`` maps 'time' and 'instance.variable' to
+arrays. Plug-ins register as entry points of the group ``cosim.metrics`` (the lidar-esc
+application declares its own in pyproject.toml), so the master names none of them.
+"""
+
+from __future__ import annotations
+
+import importlib
+from importlib.metadata import entry_points
+
+GROUP = "cosim.metrics"
+
+
+def names() -> list[str]:
+    """The installed plug-ins' names."""
+    return sorted(ep.name for ep in entry_points(group=GROUP))
+
+
+def plugin(name: str):
+    """The plug-in module registered under ``name``."""
+    for ep in entry_points(group=GROUP):
+        if ep.name == name:
+            return importlib.import_module(ep.value)
+    raise KeyError(name)
