@@ -7,6 +7,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from models.model_guided import SPEED_LAW_OF
+from models.thesis_tables import TABLE_5_5_ODS, THESIS_ODS
+
 HERE = Path(__file__).resolve().parent
 TARGET_X = 10.0
 # Experiment I's documented start: every method starts 1.0 m from the target, below every
@@ -14,12 +17,11 @@ TARGET_X = 10.0
 # every final range and 0.3 m clear of the 0.7 m protection limit. The start-range study is
 # scenarios/sweeps/start_range.yaml.
 START_M = 1.0
-ODS = (0.0, 0.2, 0.6, 0.8, 1.3, 1.5, 1.9)
-METHODS = {"model-guided": ("thesis-deployed", "thesis-deployed"),
-           "esc-only": ("esc-only", "thesis-esc-only"),
-           "no-lookup": ("no-lookup", "thesis-deployed"),
-           "thesis-0.5s": ("thesis-0.5s", "thesis-deployed"),
-           "improved": ("improved", "pid")}
+ODS = THESIS_ODS
+# The scenario label of each ESC preset; its speed law is the one it ran with (SPEED_LAW_OF).
+PRESET_OF = {"model-guided": "thesis-deployed", "esc-only": "esc-only", "no-lookup": "no-lookup",
+             "thesis-0.5s": "thesis-0.5s", "improved": "improved"}
+METHODS = {label: (preset, SPEED_LAW_OF[preset]) for label, preset in PRESET_OF.items()}
 # Experiment II's corridor (thesis 5.3.2, Fig. 5.15: white wall, the matte metal bin, the smooth
 # metal door bottom, then wood board and white wall). The thesis gives no dimensions: the bin
 # (0.5 m wide, 0.4 m proud of the wall) and a 0.9 m door are typical sizes, and the bin starts
@@ -105,7 +107,7 @@ metrics: lidar-esc
 """
 
 
-TABLE_ODS = (0.0, 0.6, 1.3, 1.9)  # the ODs of thesis Tables 5.5 to 5.9
+TABLE_ODS = TABLE_5_5_ODS  # the ODs of thesis Tables 5.5 to 5.9
 
 
 def main() -> None:

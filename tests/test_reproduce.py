@@ -1,12 +1,12 @@
 import re
 
 from lidar_esc.reproduce.report import reproduce
-from lidar_esc.reproduce.runs import METHODS
+from lidar_esc.reproduce.runs import METHODS, run_matrix
 
 
 def test_reduced_reproduction_builds_a_report_with_numbers(tmp_path):
-    """One OD, one seed: the report builds, every run directory exists, the tables hold numbers."""
-    path, _ = reproduce(tmp_path, seeds=(1,), ods=(1.9,), targets=("wooden_door",),
+    """Two ODs, one seed: the report builds, every run exists, the tables hold numbers."""
+    path, _ = reproduce(tmp_path, seeds=(1,), ods=(1.5, 1.9), targets=("wooden_door",),
                         log=lambda *_: None, mismatch_cases=("calibrated", "gain-1.2"))
     text = path.read_text()
     for section in ("## 1. Data fitting", "## 2. Off-line optimum", "## 3. EI classifier",
@@ -14,9 +14,12 @@ def test_reduced_reproduction_builds_a_report_with_numbers(tmp_path):
                     "## 7. Model mismatch", "## 8. Discussion", "## Acceptance checks",
                     "Which definition the thesis follows", "point by point"):
         assert section in text
-    assert "| 1.9 | gain-1.2 |" in text  # a mismatch row
-    for method in METHODS:
-        run = tmp_path / "runs" / "experiment1" / method / "wooden_door" / "od1.9" / "seed1"
+    assert "| 1.5 | gain-1.2 |" in text  # a mismatch row
+    _, specs = run_matrix([1], ods=(1.5, 1.9), targets=("wooden_door",),
+                          mismatch_cases=("calibrated", "gain-1.2"))
+    assert {s.method for s in specs if s.experiment == "experiment1"} >= set(METHODS)
+    for spec in specs:
+        run = spec.directory(tmp_path)
         assert (run / "results.csv").exists() and (run / "summary.json").exists()
     settling = next(line for line in text.splitlines() if line.startswith("| model-guided |"))
     assert re.search(r"\| \d+\.\d \(\d+\.\d to \d+\.\d\) \| 17 \|", settling), settling
@@ -34,32 +37,32 @@ def test_reduced_reproduction_builds_a_report_with_numbers(tmp_path):
 
 def test_a_run_that_fails_stops_the_report_and_leaves_no_stale_results(tmp_path, monkeypatch):
     """A failed run must not let an old result of the same run into the report."""
+    import json
+
     import pytest
 
     from cosim.errors import RunsFailedError
-    from lidar_esc.reproduce import report, runs
+    from lidar_esc.reproduce import runs
 
-    matrix = runs.run_matrix
-    def one_bad_run(seeds, **kw):
-        specs = matrix(seeds, **kw)
-        bad = specs[0]
-        return [runs.RunSpec(bad.experiment, bad.method, bad.target, bad.od, bad.seed,
-                             bad.scenario, bad.sets + ("esc.no_such_variable=1",))] + specs[1:]
-    monkeypatch.setattr(report, "run_matrix", one_bad_run)
-    stale = tmp_path / "runs" / "experiment1" / METHODS[0] / "wooden_door" / "od1.9" / "seed1"
+    bad = tmp_path / "bad.yaml"  # one run the sensor rejects at initialization
+    bad.write_text(json.dumps({
+        "base": str(runs.SWEEPS / "reproduce" / "../../experiment1/"
+                    "model-guided_wooden_door_od0.yaml"),
+        "grid": {"sensor.od": [1.9], "sensor.reflectivity": [1.0, 11.0],
+                 "method": {"model-guided": {"esc.method": "thesis-deployed"}}, "seed": [1]}}))
+    monkeypatch.setattr(runs, "EXPERIMENTS", {"experiment1": (bad, "experiment1")})
+    stale = tmp_path / "out" / "experiment1" / "runs" / "an-old-run"
     stale.mkdir(parents=True)
     (stale / "summary.json").write_text("{}")
-    with pytest.raises(RunsFailedError, match="1 of .* runs did not complete"):
-        reproduce(tmp_path, seeds=(1,), ods=(1.9,), targets=("wooden_door",), workers=1,
-                  log=lambda *_: None, mismatch_cases=())
-    assert not (stale / "summary.json").exists()
-    assert not (tmp_path / "report.md").exists()
+    with pytest.raises(RunsFailedError, match="1 of 2 runs did not complete.*reflectivity"):
+        reproduce(tmp_path / "out", seeds=(1,), ods=(1.9,), targets=("wooden_door",),
+                  workers=1, log=lambda *_: None)
+    assert not stale.exists()
+    assert not (tmp_path / "out" / "report.md").exists()
 
 
 def test_the_mismatch_plan_covers_every_case_the_study_needs():
-    from lidar_esc.reproduce.runs import mismatch_specs
-
-    specs = mismatch_specs(ods=(0.6, 1.5))
+    _, specs = run_matrix(range(1, 11), ods=(0.6, 1.5), experiments=("mismatch",))
     sets = {s.target: dict(s.params) for s in specs}
     assert {float(v["sensor.reflectivity"]) for v in sets.values()
             if "sensor.reflectivity" in v} >= {0.3, 2.0}

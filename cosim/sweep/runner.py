@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import dataclasses
 import json
 import logging
 import os
@@ -19,6 +20,7 @@ import threading
 import time
 import uuid
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -220,6 +222,15 @@ def _run_on(client, sweep: Sweep, todo: list[RunPlan], out: Path, outcomes: dict
     return False
 
 
+@dataclass(frozen=True)
+class SweepJob:
+    """One sweep file to run into ``out``; ``select`` keeps a subset of its runs."""
+
+    path: str | Path
+    out: str | Path
+    select: Callable[[RunPlan], bool] | None = None
+
+
 def run_sweep(path: str | Path, out: str | Path, workers: int | None = None,
               scheduler: str | None = None, progress: bool = True,
               plot: bool = True) -> SweepResult:
@@ -228,8 +239,14 @@ def run_sweep(path: str | Path, out: str | Path, workers: int | None = None,
     Runs write results.csv and summary.json but no per-run plot (thousands of PNGs would cost
     more than the runs); ``plot`` is about the report's figures.
     """
-    sweep = load_sweep(path)
-    out = Path(out)
+    return run_sweeps([SweepJob(path, out)], workers, scheduler, progress, plot)[0]
+
+
+def _prepare(job: SweepJob) -> tuple[Sweep, Path, dict, list[RunPlan]]:
+    sweep = load_sweep(job.path)
+    if job.select is not None:
+        sweep = dataclasses.replace(sweep, runs=[p for p in sweep.runs if job.select(p)])
+    out = Path(job.out)
     runs_dir = out / "runs"
     outcomes: dict[str, dict] = {}
     todo = []
@@ -246,16 +263,34 @@ def run_sweep(path: str | Path, out: str | Path, workers: int | None = None,
                    "seed": p.seed} for p in sweep.runs]}, indent=1, default=str) + "\n")
     for plan in todo:  # a retried run starts from an empty directory
         shutil.rmtree(runs_dir / plan.run_id, ignore_errors=True)
+    return sweep, out, outcomes, todo
+
+
+def run_sweeps(jobs: list[SweepJob], workers: int | None = None, scheduler: str | None = None,
+               progress: bool = True, plot: bool = True) -> list[SweepResult]:
+    """Run several sweeps on one cluster, one after the other; a result per sweep."""
+    prepared = [_prepare(job) for job in jobs]
     start = time.perf_counter()
     n_workers, interrupted = 0, False
-    if todo:
-        bar = SweepProgress(len(todo)) if progress else None
+    total = sum(len(todo) for *_, todo in prepared)
+    if total:
+        bar = SweepProgress(total) if progress else None
         try:
             with _client(workers, scheduler) as client:
                 n_workers = _worker_count(client)
-                interrupted = _run_on(client, sweep, todo, out, outcomes, bar)
+                for sweep, out, outcomes, todo in prepared:
+                    if todo and not interrupted:
+                        interrupted = _run_on(client, sweep, todo, out, outcomes, bar)
         except KeyboardInterrupt:  # while the cluster started or the client connected
             interrupted = True
+    wall = time.perf_counter() - start
+    return [_finish(sweep, out, outcomes, todo, wall, n_workers, interrupted, plot)
+            for sweep, out, outcomes, todo in prepared]
+
+
+def _finish(sweep: Sweep, out: Path, outcomes: dict, todo: list[RunPlan], wall: float,
+            n_workers: int, interrupted: bool, plot: bool) -> SweepResult:
+    runs_dir = out / "runs"
     for plan in todo:  # after Ctrl-C: runs that were running finished while the cluster closed
         if plan.run_id not in outcomes:
             summary = _read_summary(runs_dir / plan.run_id)
@@ -267,7 +302,7 @@ def run_sweep(path: str | Path, out: str | Path, workers: int | None = None,
     ran = {p.run_id for p in todo}
     finished = sum(outcomes[r]["status"] != "not run" for r in ran)
     result = SweepResult(sweep, out, {p.run_id: outcomes[p.run_id] for p in sweep.runs},
-                         finished, time.perf_counter() - start, n_workers,
+                         finished, wall, n_workers,
                          [p.run_id for p in sweep.runs if p.run_id not in ran], interrupted)
     write_summary_csv(result)
     from cosim.sweep.report import write_report

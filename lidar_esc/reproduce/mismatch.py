@@ -91,7 +91,7 @@ def section(specs, root: Path) -> tuple[str, list[Check]]:
     return "\n\n".join([
         "## 7. Model mismatch",
         "The plant differs from the controllers' off-line model (Tables 5.1, 5.2, the EI "
-        f"network) as a real robot's does; the plan is `{MISMATCH_SWEEP.name}` "
+        f"network) as a real robot's does; the plan is `scenarios/sweeps/{MISMATCH_SWEEP.name}` "
         "(`lidar-esc sweep` runs it alone). Time to stay within 0.1 m of the true optimum of "
         "the *true* plant: median (min to max) over seeds; final cost: median.",
         table(header, rows), summary]), checks

@@ -15,7 +15,7 @@ from lidar_esc.offline_report import offline_table
 from lidar_esc.reproduce import analysis as an
 from lidar_esc.reproduce import experiment1, experiment2, figures, mismatch
 from lidar_esc.reproduce.checks import Check, checks_table, table
-from lidar_esc.reproduce.runs import METHODS, ODS, TARGETS, execute, run_matrix
+from lidar_esc.reproduce.runs import METHODS, ODS, TARGETS, execute, failure, run_matrix
 from models import thesis_tables as tt
 from models.calibration import check_od, table_5_1_monotone
 from models.collect import collect, valid_arrays
@@ -255,7 +255,8 @@ def reproduce(out: Path, seeds=tuple(range(1, 11)), ods=ODS, targets=TARGETS,
     start = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     build_fmus(Path(__file__).resolve().parents[2] / "build" / "fmus")
-    specs = run_matrix(list(seeds), ods=ods, targets=targets, mismatch_cases=mismatch_cases)
+    jobs, specs = run_matrix(list(seeds), ods=ods, targets=targets,
+                             mismatch_cases=mismatch_cases)
     timings = {}
 
     def timed(name, fn):
@@ -266,14 +267,15 @@ def reproduce(out: Path, seeds=tuple(range(1, 11)), ods=ODS, targets=TARGETS,
         return result
 
     statuses = timed(f"{len(specs)} co-simulation runs",
-                     lambda: execute(specs, out, workers=workers))
-    failed = [(s, st) for s, st in statuses.items() if st != "completed"]
-    for s, st in failed[:5]:
-        log(f"run failed: {s.directory(out)}: {st}")
+                     lambda: execute(jobs, specs, out, workers=workers))
+    failed = [s for s, st in statuses.items() if st != "completed"]
+    for s in failed[:5]:
+        log(f"run failed: {s.directory(out)}: {failure(s, out)}")
     if failed:
-        first, why = failed[0]
+        first = failed[0]
         raise RunsFailedError(f"{len(failed)} of {len(specs)} runs did not complete (first: "
-                              f"{first.directory(out)}: {why}); no report was written")
+                              f"{first.directory(out)}: {failure(first, out)}); no report was "
+                              "written")
     fitting, checks = timed("data fitting", lambda: data_fitting(out))
     sections = [fitting, timed("off-line optimum", offline)]
     text, net = timed("EI classifier", classifier)

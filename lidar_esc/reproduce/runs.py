@@ -1,19 +1,32 @@
-"""The run matrix of the reproduction and its parallel execution through the FMU master."""
+"""The run matrix of the reproduction: sweep files, run on the sweeps' Dask runner.
+
+Each experiment is a sweep file in ``scenarios/sweeps`` (``reproduce/`` and ``mismatch.yaml``),
+so `lidar-esc sweep` runs any of them alone; a reduced reproduction selects a subset of their
+runs. Every run lands in ``<out>/<experiment>/runs/<run-id>/`` as a sweep's runs do.
+"""
 
 from __future__ import annotations
 
-import os
 import shutil
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
+from cosim.sweep.runner import SweepJob, run_sweeps
+from cosim.sweep.spec import RunPlan, load_sweep
 from models import thesis_tables as tt
 
 REPO = Path(__file__).resolve().parents[2]
 SCENARIOS = REPO / "scenarios"
+SWEEPS = SCENARIOS / "sweeps"
+MISMATCH_SWEEP = SWEEPS / "mismatch.yaml"
+# experiment -> (its sweep file, the experiment label of its runs)
+EXPERIMENTS = {
+    "experiment1": (SWEEPS / "reproduce" / "experiment1.yaml", "experiment1"),
+    "baselines": (SWEEPS / "reproduce" / "baselines.yaml", "experiment1"),
+    "experiment2": (SWEEPS / "reproduce" / "experiment2.yaml", "experiment2"),
+    "envchange": (SWEEPS / "reproduce" / "envchange.yaml", "envchange"),
+    "mismatch": (MISMATCH_SWEEP, "mismatch"),
+}
 METHODS = ("model-guided", "esc-only", "improved")
 # Other readings, run on the wooden door at the table's ODs only: thesis-facts' ESC-only (the
 # deployed loop without the look-up; esc-only is the robot's own ESC-only code) and its
@@ -21,141 +34,88 @@ METHODS = ("model-guided", "esc-only", "improved")
 BASELINES = ("no-lookup", "thesis-0.5s")
 TABLE_ODS = tt.TABLE_5_5_ODS
 TARGETS = ("wooden_door", "white_paper")
-ODS = (0.0, 0.2, 0.6, 0.8, 1.3, 1.5, 1.9)
-TARGET_X = 10.0
+ODS = tt.THESIS_ODS
 
 
 @dataclass(frozen=True)
 class RunSpec:
-    experiment: str
+    """One run of the reproduction, named by what the report asks of it."""
+
+    experiment: str  # experiment1, experiment2, envchange or mismatch
     method: str
-    target: str
-    od: str  # the directory label: "1.3" or "0-1.3-1.9"
+    target: str  # a material, "corridor", or a mismatch case
+    od: str  # the OD label: "1.3", or "env" for the environment change
     seed: int
-    scenario: Path
-    sets: tuple[str, ...] = ()  # --set options: tunable parameters
-    params: tuple[tuple[str, object], ...] = ()  # set before initialization, fixed ones too
+    scenario: Path  # the sweep's base scenario
+    run_id: str
+    folder: str  # the sweep's folder under the reproduction's output
+    params: tuple[tuple[str, object], ...] = ()
 
     def directory(self, root: Path) -> Path:
-        return (root / "runs" / self.experiment / self.method / self.target / f"od{self.od}"
-                / f"seed{self.seed}")
+        return root / self.folder / "runs" / self.run_id
 
 
-def dither_phase(seed: int) -> float:
-    """The seed's random dither phase at t = 0, the same for every method (the robot's dither
-    ran on the ROS clock, so its phase when an experiment started was arbitrary)."""
-    return float(np.random.default_rng(20_000 + seed).uniform(0.0, 2.0 * np.pi))
+def _spec(plan: RunPlan, folder: str, experiment: str, base: Path) -> RunSpec:
+    axes = plan.axes
+    od = axes.get("sensor.od")
+    target = {"mismatch": axes.get("case"), "experiment2": "corridor"}.get(
+        experiment, axes.get("sensor.target", "wooden_door"))
+    return RunSpec(experiment, axes["method"], target, "env" if od is None else f"{od:g}",
+                   plan.seed, base, plan.run_id, folder, tuple(plan.parameters.items()))
 
 
-def seed_sets(seed: int) -> tuple[str, ...]:
-    """Every run of a seed shares its dither phase; the start is the scenario's own."""
-    return (f"esc.dither_phase={dither_phase(seed):.6f}",)
+def _selector(name: str, seeds, ods, targets, cases):
+    seeds, ods, targets = set(seeds), {float(o) for o in ods}, set(targets)
+
+    def keep(plan: RunPlan) -> bool:
+        a = plan.axes
+        if plan.seed not in seeds:
+            return False
+        if "sensor.od" in a and float(a["sensor.od"]) not in ods:
+            return False
+        if a.get("sensor.target", "wooden_door") not in targets and name != "experiment2":
+            return False
+        return not (name == "mismatch" and cases is not None and a["case"] not in cases)
+
+    return keep
 
 
-MISMATCH_SWEEP = SCENARIOS / "sweeps" / "mismatch.yaml"
-CORRIDOR_SEEDS = 3
-
-
-def mismatch_specs(ods, seeds=None, cases=None) -> list[RunSpec]:
-    """The model-mismatch runs: the plan of scenarios/sweeps/mismatch.yaml at its ODs that are
-    in ``ods`` (at the first of ``ods`` if none is), for its seeds in ``seeds`` and ``cases``
-    (None: all)."""
-    from cosim.sweep.spec import load_sweep
-
-    sweep = load_sweep(MISMATCH_SWEEP)
-    wanted = {float(o) for o in ods}
-    planned = {float(p.axes["sensor.od"]) for p in sweep.runs}
-    specs = {}
-    for plan in sweep.runs:
-        od = float(plan.axes["sensor.od"])
-        if planned & wanted:
-            if od not in wanted:
-                continue
-        else:
-            od = float(ods[0])
-        if (cases is not None and plan.axes["case"] not in cases
-                or seeds is not None and plan.seed not in seeds):
+def run_matrix(seeds, ods=ODS, targets=TARGETS, experiments=None,
+               mismatch_cases=None) -> tuple[list[SweepJob], list[RunSpec]]:
+    """The sweep jobs to run into their folders, and every run they hold, for these seeds,
+    ODs, targets, experiments and mismatch cases (None: all)."""
+    jobs, specs = [], []
+    for name in experiments or EXPERIMENTS:
+        path, experiment = EXPERIMENTS[name]
+        keep = _selector(name, seeds, ods, targets, mismatch_cases)
+        sweep = load_sweep(path)
+        plans = [p for p in sweep.runs if keep(p)]
+        if not plans:
             continue
-        params = {**plan.parameters, "sensor.od": od}
-        spec = RunSpec("mismatch", plan.axes["method"], plan.axes["case"], f"{od:g}",
-                       plan.seed, sweep.base, params=tuple(params.items()))
-        specs[spec] = None  # no repeats, in plan order
-    return list(specs)
+        jobs.append(SweepJob(path, name, keep))
+        specs += [_spec(p, name, experiment, sweep.base) for p in plans]
+    return jobs, specs
 
 
-def run_matrix(seeds, ods=ODS, targets=TARGETS, corridor: bool = True,
-               envchange: bool = True, mismatch: bool = True,
-               mismatch_cases=None) -> list[RunSpec]:
-    specs = []
-    for method in METHODS:
-        for target in targets:
-            for od in ods:
-                for seed in seeds:
-                    specs.append(RunSpec("experiment1", method, target, f"{od:g}", seed,
-                                         SCENARIOS / "experiment1" /
-                                         f"{method}_{target}_od{od:g}.yaml", seed_sets(seed)))
-        if method == METHODS[-1]:
-            for baseline in BASELINES:
-                for od in (o for o in TABLE_ODS if o in ods and "wooden_door" in targets):
-                    for seed in seeds:
-                        specs.append(RunSpec("experiment1", baseline, "wooden_door", f"{od:g}",
-                                             seed, SCENARIOS / "experiment1" /
-                                             f"{baseline}_wooden_door_od{od:g}.yaml",
-                                             seed_sets(seed)))
-        if corridor:
-            for od in ods:
-                for seed in seeds[:CORRIDOR_SEEDS]:
-                    specs.append(RunSpec("experiment2", method, "corridor", f"{od:g}", seed,
-                                         SCENARIOS / "experiment2" / f"{method}_corridor.yaml",
-                                         (f"sensor.od={od}",) + seed_sets(seed)))
-        if envchange:
-            for seed in seeds:
-                specs.append(RunSpec("envchange", method, "wooden_door", "0-1.3-1.9", seed,
-                                     SCENARIOS / "envchange" / f"{method}.yaml",
-                                     seed_sets(seed)))
-    if mismatch:
-        specs += mismatch_specs(ods, seeds, mismatch_cases)
-    return specs
+def execute(jobs: list[SweepJob], specs: list[RunSpec], root: Path,
+            workers: int | None = None, progress: bool = False) -> dict[RunSpec, str]:
+    """Run the jobs afresh into ``root`` (no result of an earlier reproduction survives) on
+    the sweeps' Dask runner; returns each run's status."""
+    for job in jobs:
+        shutil.rmtree(root / job.out, ignore_errors=True)
+    results = run_sweeps([SweepJob(j.path, root / j.out, j.select) for j in jobs], workers,
+                         progress=progress, plot=False)
+    status = {(str(j.out), rid): o["status"]
+              for j, r in zip(jobs, results, strict=True) for rid, o in r.outcomes.items()}
+    return {s: status.get((s.folder, s.run_id), "not run") for s in specs}
 
 
-def _run(args: tuple[RunSpec, Path, float | None]) -> tuple[RunSpec, str]:
-    """One run in a pool process; its FMU instances are reused by its later runs."""
-    from cosim.instances import thread_pool
-    from cosim.run import run_loaded
-    from cosim.scenario import load_scenario, with_parameters
+def failure(spec: RunSpec, root: Path) -> str:
+    """The recorded reason a run did not complete."""
+    import json
 
-    spec, root, stop_time = args
-    shutil.rmtree(spec.directory(root), ignore_errors=True)  # no stale results if it fails
     try:
-        scenario = load_scenario(spec.scenario, sets=list(spec.sets), seed=spec.seed,
-                                 stop_time=stop_time)
-        if spec.params:
-            scenario = with_parameters(scenario, dict(spec.params), str(spec.scenario))
-        invocation = {"scenario": str(spec.scenario), "sets": list(spec.sets),
-                      "parameters": dict(spec.params), "seed": spec.seed,
-                      "stop_time": stop_time, "algorithm": "gauss-seidel", "plot": False}
-        summary = run_loaded(scenario, spec.directory(root), invocation, progress=False,
-                             instances=thread_pool())
-    except Exception as exc:  # noqa: BLE001 - one bad run must not lose the others
-        return spec, f"error: {exc}"
-    return spec, summary["status"]
-
-
-def execute(specs: list[RunSpec], root: Path, stop_time: float | None = None,
-            workers: int | None = None, progress=None) -> dict[RunSpec, str]:
-    """Run every spec (one process per core); returns each run's status."""
-    workers = workers or os.cpu_count() or 1
-    statuses = {}
-    jobs = [(s, root, stop_time) for s in specs]
-    if workers == 1:
-        results = map(_run, jobs)
-    else:
-        pool = ProcessPoolExecutor(max_workers=workers)
-        results = pool.map(_run, jobs, chunksize=2)
-    for i, (spec, status) in enumerate(results, 1):
-        statuses[spec] = status
-        if progress:
-            progress(i, len(specs))
-    if workers != 1:
-        pool.shutdown()
-    return statuses
+        doc = json.loads((spec.directory(root) / "summary.json").read_text())
+    except (OSError, ValueError):
+        return "no summary.json"
+    return str((doc.get("failure") or {}).get("reason") or doc.get("status"))

@@ -1,0 +1,20 @@
+# `lidar-esc reproduce`, the other readings of the thesis's baselines on the wooden door at the
+# ODs of Tables 5.5 to 5.9: no-lookup (thesis-facts' ESC-only: the deployed loop without its
+# look-up) and thesis-0.5s (the deployed ESC updating every 0.5 s), ten seeds = 80 runs.
+description: Experiment I, the other readings of the baselines.
+base: ../../experiment1/model-guided_wooden_door_od0.yaml
+grid:
+  sensor.od: [0.0, 0.6, 1.3, 1.9]
+  method:
+    no-lookup: {esc.method: no-lookup, pid.controller: thesis-deployed}
+    thesis-0.5s: {esc.method: thesis-0.5s, pid.controller: thesis-deployed}
+  seed: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]
+random:
+  seed: 2026
+  per: [seed]
+  axes:
+    esc.dither_phase: {uniform: [0.0, 6.283185]}
+report:
+  x: sensor.od
+  group: method
+  metrics: [settling_time_trend_s, final_mean_cost, final_mean_range_m]
