@@ -22,7 +22,7 @@ class FreshInstances:
     """New instances for one run, freed when it ends."""
 
     def __init__(self) -> None:
-        self.workdir = tempfile.mkdtemp(prefix="lidar_esc_run_")
+        self.workdir = tempfile.mkdtemp(prefix="cosim_run_")
 
     def acquire(self, spec) -> Component:
         return Component(spec, f"{self.workdir}/{spec.name}")
@@ -39,7 +39,7 @@ class InstancePool:
 
     def __init__(self, parent: str | None = None) -> None:
         """``parent``: where to extract the FMUs (default: the system's temporary folder)."""
-        self.workdir = tempfile.mkdtemp(prefix="lidar_esc_pool_", dir=parent)
+        self.workdir = tempfile.mkdtemp(prefix="cosim_pool_", dir=parent)
         # A Dask worker's pool lives as long as its process; remove the folder when it exits.
         weakref.finalize(self, shutil.rmtree, self.workdir, True)
         self._idle: dict[tuple, Component] = {}

@@ -128,7 +128,7 @@ def _rss_mb() -> float:
         return next(int(line.split()[1]) for line in fh if line.startswith("VmRSS")) / 1024
 
 
-def test_60_runs_in_one_process_keep_files_and_memory_flat(tmp_path):
+def test_60_runs_in_one_process_keep_files_and_memory_flat(tmp_path, monkeypatch):
     """Every instance is freed and every extraction removed; memory grows only by the known
     per-instantiation leak of pythonfmu 0.7 (NTNU-IHB/PythonFMU#229), under 0.5 MB per run
     over the 40 runs after a 20-run warm-up."""
@@ -145,8 +145,12 @@ def test_60_runs_in_one_process_keep_files_and_memory_flat(tmp_path):
     sc = tmp_path / "s.yaml"
     sc.write_text(json.dumps(doc))
 
+    private = tmp_path / "tmp"  # this test's own temporary folder: other tests run alongside
+    private.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(private))
+
     def leftovers():
-        return [d for d in os.listdir(tempfile.gettempdir()) if d.startswith("lidar_esc_")]
+        return [d for d in os.listdir(tempfile.gettempdir()) if d.startswith("cosim_")]
 
     before_dirs = set(leftovers())
     for i in range(60):

@@ -202,10 +202,10 @@ def _rows(path):
 def test_a_sweep_on_two_local_workers_equals_single_runs_and_resumes(tmp_path):
     ours()
     path, out = loop_sweep(tmp_path), tmp_path / "out"
-    pools = set(glob.glob(f"{tempfile.gettempdir()}/lidar_esc_pool_*"))
+    pools = set(glob.glob(f"{tempfile.gettempdir()}/cosim_pool_*"))
     result = run_sweep(path, out, workers=2, progress=False)
     # the workers' extracted FMUs are gone with the workers
-    assert set(glob.glob(f"{tempfile.gettempdir()}/lidar_esc_pool_*")) == pools
+    assert set(glob.glob(f"{tempfile.gettempdir()}/cosim_pool_*")) == pools
     assert result.workers == 2 and result.ran == 4
     assert result.count("completed") == 4
     pids = {o["worker_pid"] for o in result.outcomes.values()}
