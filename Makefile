@@ -18,8 +18,9 @@ $(VENV)/.installed: pyproject.toml | $(BIN)/python
 run: fmus
 	$(BIN)/lidar-esc run scenarios/default.yaml --out $(OUT)
 
+# One test process per core (pytest-xdist); a module's tests stay together (shared fixtures).
 test: fmus
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n auto --dist loadfile
 
 fmus: $(VENV)/.installed
 	$(BIN)/lidar-esc build-fmus --out build/fmus

@@ -9,8 +9,8 @@ algorithm three things per macro step (t_k to t_k + h):
   outputs visible to the components after it in the same macro step.
 
 A component with its own step m h always publishes at t_k + m h. Add an algorithm by
-subclassing ``Algorithm`` and calling ``register``; the CLI, scenarios and sweeps offer every
-registered name.
+subclassing ``Algorithm`` and calling ``register``; ``run_scenario``, ``simulate`` and sweep
+files then accept its name (a sweep's workers must import the module that registers it).
 """
 
 from __future__ import annotations

@@ -61,6 +61,26 @@ class Component:
             self.worst_status = max(self.worst_status, int(getattr(exc, "status", 3) or 3))
             raise
 
+    def step_function(self):
+        """(fmi2DoStep, the instance handle): the raw C call the time loop makes per step."""
+        return self.fmu.dll.fmi2DoStep, self.fmu.component
+
+    def save_state(self) -> bytes:
+        """The instance's whole state, serialized (fmi2GetFMUstate + fmi2SerializeFMUstate)."""
+        state = self.fmu.getFMUstate()
+        try:
+            return bytes(self.fmu.serializeFMUstate(state))
+        finally:
+            self.fmu.freeFMUstate(state)
+
+    def load_state(self, blob: bytes) -> None:
+        """Restore a state from ``save_state`` (fmi2DeSerializeFMUstate + fmi2SetFMUstate)."""
+        state = self.fmu.deSerializeFMUstate(blob)
+        try:
+            self.fmu.setFMUstate(state)
+        finally:
+            self.fmu.freeFMUstate(state)
+
     def last_message(self) -> str | None:
         return self.messages[-1] if self.messages else None
 

@@ -20,10 +20,6 @@ class FMIStatusError(RuntimeError):
         self.function, self.status = function, status
 
 
-class RunsFailedError(RuntimeError):
-    """Runs of a batch (the reproduction) did not complete; nothing was built from them."""
-
-
 def suggest(word: str, choices, what: str = "valid") -> str:
     """'; did you mean X?' or the list of valid choices."""
     choices = sorted(choices)

@@ -37,7 +37,7 @@ class ComponentError(RuntimeError):
 
 
 class FMITimer:
-    """Accumulates the wall time spent inside the FMUs' C functions (for ``make bench``)."""
+    """Accumulates the wall time spent inside the FMUs' C functions (for benchmarks)."""
 
     def __init__(self) -> None:
         self.seconds = 0.0
@@ -82,7 +82,11 @@ class Execution:
         self.instances = instances
         # The scenario's events always apply; a caller may add manipulators of its own.
         self.manipulators = [TimedEvents(scenario.events), *(manipulators or [])]
-        self.order = self.algorithm.order(step_order(scenario.system))
+        default = step_order(scenario.system)
+        self.order = self.algorithm.order(default)
+        if sorted(self.order) != sorted(default):
+            raise ValueError(f"algorithm {self.algorithm.name!r} must order every component "
+                             f"once: {default}, got {self.order}")
         self.columns = [f"{c}.{v}" for c, v in scenario.record]
         self.stop_requested = False  # set from a signal handler: end cleanly after this step
         self.checkpoint_every: float | None = None  # simulated seconds between checkpoints
@@ -130,6 +134,8 @@ class Execution:
         start = time.perf_counter()
         self._k = 0
         status, failure = "completed", None
+        for m in self.manipulators:  # a second run starts over
+            m.restore(0)
         try:
             for name in self.order:
                 comps[name] = instances.acquire(s.system.components[name])
@@ -172,9 +178,8 @@ class Execution:
         s, w, alg = self.scenario, self._wiring, self.algorithm
         h, t0, n = s.step, s.start_time, s.n_steps
         every = round(self.checkpoint_every / h) if self.checkpoint_every else 0
-        plan = [(name, m, comps[name].fmu.dll.fmi2DoStep, comps[name].fmu.component,
-                 alg.publishes_at_once(m)) for name in self.order
-                for m in (s.steps.get(name, 1),)]
+        plan = [(name, m, *comps[name].step_function(), alg.publishes_at_once(m))
+                for name in self.order for m in (s.steps.get(name, 1),)]
         if self.fmi_timer:
             plan = [(n, m, self.fmi_timer.wrap(f), c, now) for n, m, f, c, now in plan]
         late = [(name, m) for name, m, *_, now in plan if not now]
@@ -235,11 +240,8 @@ class Execution:
     # --- checkpoints ---------------------------------------------------------------------------
     def _checkpoint(self, comps, k_next: int) -> None:
         """Every FMU's serialized state plus the master's own, written atomically."""
-        states = {}
-        for name, c in comps.items():
-            state = c.fmu.getFMUstate()
-            states[name] = base64.b64encode(c.fmu.serializeFMUstate(state)).decode("ascii")
-            c.fmu.freeFMUstate(state)
+        states = {name: base64.b64encode(c.save_state()).decode("ascii")
+                  for name, c in comps.items()}
         for o in self.observers:
             o.flush()
         w = self._wiring
@@ -252,12 +254,12 @@ class Execution:
 
     def _restore(self, comps, doc: dict):
         for name, c in comps.items():
-            state = c.fmu.deSerializeFMUstate(base64.b64decode(doc["fmu_states"][name]))
-            c.fmu.setFMUstate(state)
-            c.fmu.freeFMUstate(state)
+            c.load_state(base64.b64decode(doc["fmu_states"][name]))
         self._wiring.load(doc["outputs"], doc["pending"])
-        for m, progress in zip(self.manipulators, doc["manipulators"], strict=True):
-            m.restore(progress)
+        # Checkpoints before manipulators were objects saved the events' progress alone.
+        progress = doc.get("manipulators", [doc.get("events_done", 0)])
+        for m, p in zip(self.manipulators, progress, strict=False):
+            m.restore(p)
         for o in self.observers:
             o.state_restored(doc["k_next"], doc["rows"])
         return doc["k_next"]

@@ -15,12 +15,12 @@ class Manipulator:
     def before_step(self, t: float, set_values: Callable[[dict], None]) -> None:
         """Called before the macro step at t; ``set_values({(comp, var): value})`` applies."""
 
-    def progress(self) -> int:
-        """How far it has got (saved in a checkpoint)."""
+    def progress(self) -> object:
+        """How far it has got, as JSON data (a checkpoint saves it)."""
         return 0
 
-    def restore(self, progress: int) -> None:
-        """Continue from a checkpoint's ``progress``."""
+    def restore(self, progress: object) -> None:
+        """Continue from a checkpoint's ``progress``; 0 starts over."""
 
 
 class TimedEvents(Manipulator):
@@ -38,5 +38,5 @@ class TimedEvents(Manipulator):
     def progress(self) -> int:
         return self.done
 
-    def restore(self, progress: int) -> None:
-        self.done = progress
+    def restore(self, progress: object) -> None:
+        self.done = int(progress)

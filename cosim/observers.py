@@ -100,27 +100,50 @@ class Collector(Observer):
         return {c: data[:, i] for i, c in enumerate(self.columns)}
 
 
+class ProgressLine:
+    """The one progress bar of the master (a run's steps, a sweep's runs): redrawn in place
+    on a terminal at most 10 times a second; elsewhere printed every 10 %, or not at all."""
+
+    def __init__(self, total: int, stream=None, print_when_not_tty: bool = True) -> None:
+        self.total = max(total, 1)
+        self.stream = stream or sys.stderr
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.print_when_not_tty = print_when_not_tty
+        self.start = time.perf_counter()
+        self._last, self._tenth = 0.0, -1
+
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.start
+
+    def show(self, finished: int, text: str) -> None:
+        """Draw ``finished`` of ``total`` with ``text`` after the bar."""
+        width = 30
+        filled = round(width * finished / self.total)
+        line = f"[{'#' * filled}{'.' * (width - filled)}] {text}"
+        done = finished >= self.total
+        if self.tty:
+            now = time.perf_counter()
+            if now - self._last > 0.1 or done:
+                self._last = now
+                self.stream.write("\r" + line + ("\n" if done else ""))
+                self.stream.flush()
+        elif self.print_when_not_tty:
+            tenth = 10 * finished // self.total
+            if tenth != self._tenth or done:
+                self._tenth = tenth
+                print(line, file=self.stream, flush=True)
+
+
 class Progress(Observer):
-    """A one-line progress bar on a terminal; silent when stderr is not a terminal."""
+    """A run's progress on a terminal; silent when stderr is not a terminal."""
 
     def __init__(self, stream=None) -> None:
-        self.stream = stream or sys.stderr
-        self.enabled = self.stream.isatty()
+        self.stream = stream
 
     def start(self, columns: list[str], n_steps: int) -> None:
-        self.total, self.done, self.t0, self.last = max(n_steps, 1), -1, time.perf_counter(), 0.0
+        self.line, self.done = ProgressLine(n_steps, self.stream, print_when_not_tty=False), -1
 
     def row(self, row: list) -> None:
         self.done += 1
-        now = time.perf_counter()
-        if self.enabled and (now - self.last > 0.1 or self.done == self.total):
-            self.last = now
-            frac = self.done / self.total
-            bar = "#" * int(30 * frac)
-            self.stream.write(f"\r[{bar:<30}] {frac:6.1%}  t={row[0]:.1f} s  "
-                              f"{now - self.t0:.1f} s wall")
-            self.stream.flush()
-
-    def finish(self) -> None:
-        if self.enabled:
-            self.stream.write("\n")
+        self.line.show(self.done, f"{self.done / self.line.total:6.1%}  t={row[0]:.1f} s  "
+                                  f"{self.line.elapsed():.1f} s wall")

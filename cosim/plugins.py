@@ -2,13 +2,12 @@
 
 The master core knows only this interface: ``metrics(columns, scenario) -> dict`` and
 ``plot(columns, path, scenario)``, where ``columns`` maps 'time' and 'instance.variable' to
-arrays. Plug-ins register as entry points of the group ``cosim.metrics`` (the lidar-esc
-application declares its own in pyproject.toml), so the master names none of them.
+arrays. Plug-ins register as entry points of the group ``cosim.metrics`` (an application
+declares its own in its pyproject.toml), so the master names none of them.
 """
 
 from __future__ import annotations
 
-import importlib
 from importlib.metadata import entry_points
 
 GROUP = "cosim.metrics"
@@ -23,5 +22,5 @@ def plugin(name: str):
     """The plug-in module registered under ``name``."""
     for ep in entry_points(group=GROUP):
         if ep.name == name:
-            return importlib.import_module(ep.value)
+            return ep.load()
     raise KeyError(name)

@@ -1,4 +1,5 @@
-"""``lidar-esc run``: validate a scenario, run it, and write results, summary and plot."""
+"""One run: validate a scenario, run it, and write results, summary and plot; or run it in
+memory (``simulate``)."""
 
 from __future__ import annotations
 

@@ -103,7 +103,9 @@ def _number(doc: dict, key: str, where: str, default=None) -> float:
     return float(value)
 
 
-def _assignments(mapping, where: str, system: SystemSpec, initial: bool) -> dict:
+def assignments(mapping, where: str, system: SystemSpec, initial: bool) -> dict:
+    """{(component, variable): value} from {'instance.variable': value}, each checked and
+    converted to its FMI type; ``initial`` allows fixed parameters (set before the run)."""
     if not isinstance(mapping, dict):
         raise ConfigError(f"{where}: must map 'instance.variable' to a value")
     out = {}
@@ -120,7 +122,7 @@ def with_parameters(scenario: Scenario, mapping: dict, where: str,
     """The scenario started with ``mapping`` ('instance.variable' -> value, fixed parameters
     too: they are set before initialization) and, if given, another seed."""
     params = dict(scenario.parameters)
-    params.update(_assignments(mapping, where, scenario.system, True))
+    params.update(assignments(mapping, where, scenario.system, True))
     return dataclasses.replace(scenario, parameters=params,
                                seed=scenario.seed if seed is None else seed)
 
@@ -177,7 +179,7 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
             raise ConfigError(f"{where}: steps.{name} ({h:g}) must be a positive multiple of "
                               f"the macro step {step:g}")
         steps[name] = round(ratio)
-    parameters = _assignments(doc.get("parameters") or {}, f"{where}: parameters", system, True)
+    parameters = assignments(doc.get("parameters") or {}, f"{where}: parameters", system, True)
     for ref, value in _apply_sets(system, parameters, sets).items():
         doc.setdefault("parameters", {})[ref] = value
     events = []
@@ -186,7 +188,7 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
         if not isinstance(ev, dict):
             raise ConfigError(f"{w}: must be a mapping {{t: ..., set: {{...}}}}")
         check_keys(ev, EVENT_KEYS, w)
-        events.append(Event(_number(ev, "t", w), _assignments(ev.get("set") or {}, w, system,
+        events.append(Event(_number(ev, "t", w), assignments(ev.get("set") or {}, w, system,
                                                                initial=False)))
     events.sort(key=lambda e: e.t)
     record_doc = doc.get("record")

@@ -40,7 +40,7 @@ def _value_text(typ: str, value) -> str:
 
 
 def ssd_document(system: SystemSpec, parameters: dict[tuple[str, str], object],
-                 start: float, stop: float, name: str = "lidar_esc") -> ET.Element:
+                 start: float, stop: float, name: str = "system") -> ET.Element:
     """The SystemStructureDescription of ``system`` with ``parameters`` bound."""
     root = ET.Element(_q("ssd", "SystemStructureDescription"), version="1.0", name=name)
     sys_el = ET.SubElement(root, _q("ssd", "System"), name="loop")
@@ -76,7 +76,7 @@ def ssd_document(system: SystemSpec, parameters: dict[tuple[str, str], object],
     return root
 
 
-FMPY_SSV = "resources/lidar_esc_fmpy.ssv"
+FMPY_SSV = "resources/fmpy_parameters.ssv"
 
 
 def fmpy_parameter_set(system: SystemSpec, parameters: dict) -> ET.Element:
@@ -85,7 +85,7 @@ def fmpy_parameter_set(system: SystemSpec, parameters: dict) -> ET.Element:
     FMPy's SSP runner (0.3.32) ignores ssd:ParameterBindings and sets only Real, Integer and
     Boolean values passed to it as a parameter set; this file is that parameter set.
     """
-    pset = ET.Element(_q("ssv", "ParameterSet"), version="1.0", name="lidar_esc")
+    pset = ET.Element(_q("ssv", "ParameterSet"), version="1.0", name="parameters")
     params = ET.SubElement(pset, _q("ssv", "Parameters"))
     for (comp, var), val in parameters.items():
         typ = {v.name: v for v in system.components[comp].model.modelVariables}[var].type
@@ -127,7 +127,7 @@ def read_ssp(path: str | Path) -> tuple[SystemSpec, dict[tuple[str, str], object
     path = Path(path)
     if not zipfile.is_zipfile(path):
         raise ConfigError(f"{path}: not an SSP archive (not a zip file)")
-    workdir = Path(tempfile.mkdtemp(prefix="lidar_esc_ssp_"))
+    workdir = Path(tempfile.mkdtemp(prefix="cosim_ssp_"))
     atexit.register(shutil.rmtree, workdir, True)
     with zipfile.ZipFile(path) as z:
         for name in z.namelist():

@@ -97,7 +97,8 @@ def parse_connection(text: str, where: str) -> Connection:
 
 def read_fmu(path: Path, where: str):
     if not path.is_file():
-        raise ConfigError(f"{where}: FMU {path} not found (build ours with `make fmus`)")
+        raise ConfigError(f"{where}: FMU {path} not found (build it there first, or fix the path, "
+                          "which is relative to the system file)")
     try:
         if not zipfile.is_zipfile(path):
             raise ConfigError(f"{where}: {path} is not an FMU (not a zip archive)")

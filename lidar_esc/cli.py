@@ -11,8 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.errors import ConfigError, RunsFailedError
+from cosim.errors import ConfigError
 from lidar_esc.loop_scenario import load_loop_scenario
+from lidar_esc.reproduce.runs import RunsFailedError
 
 
 def _cmd_collect(args: argparse.Namespace) -> int:
@@ -167,7 +168,13 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
     ods = tuple(args.od) if args.od else ODS
     targets = tuple(args.target) if args.target else TARGETS
-    seeds = tuple(range(1, args.seeds + 1))
+    from lidar_esc.reproduce.runs import seeds_available
+
+    available = seeds_available()
+    if not 1 <= args.seeds <= len(available):
+        raise ConfigError(f"--seeds {args.seeds}: the reproduction's sweep files list "
+                          f"{len(available)} seeds; choose 1 to {len(available)}")
+    seeds = tuple(available[: args.seeds])
     _, ok = reproduce(Path(args.out), seeds=seeds, ods=ods, targets=targets,
                       workers=args.workers)
     print("all acceptance checks pass" if ok else "some acceptance checks FAIL (see the report)")

@@ -32,7 +32,7 @@ ex.simulate_until(target_time=120_000_000_000)
 ```python
 from fmpy.ssp.simulation import simulate_ssp
 from fmpy.ssp.ssd import read_ssv
-values = read_ssv("lidar_esc.ssp", "resources/lidar_esc_fmpy.ssv")
+values = read_ssv("lidar_esc.ssp", "resources/fmpy_parameters.ssv")
 result = simulate_ssp("lidar_esc.ssp", stop_time=120.0, step_size=0.1, parameter_set=values)
 ```
 {fmpy_note}
@@ -62,7 +62,7 @@ FMPY_NOTE = """
 FMPy 0.3.32's SSP runner reads and validates the archive, but it ignores the SSD's
 `ParameterBindings` (the standard's place for parameter values, which libcosim applies) and
 sets only an explicitly passed parameter set, with Real, Integer and Boolean values only
-(a String value raises). `resources/lidar_esc_fmpy.ssv` is that parameter set: the numeric
+(a String value raises). `resources/fmpy_parameters.ssv` is that parameter set: the numeric
 bindings, named `instance.variable`. String presets (`esc.method`, ...) therefore keep the
 FMUs' defaults under FMPy's runner.
 """

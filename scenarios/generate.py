@@ -1,6 +1,8 @@
-"""Regenerate the experiment scenario files (python scenarios/generate.py).
+"""Regenerate the experiment scenario and reproduction sweep files (python scenarios/generate.py).
 
-The files are data a user reads and edits; this script only saves typing them out.
+The files are data a user reads and edits; this script only saves typing them out, from the
+one list of ODs (models.thesis_tables) and the one map of speed laws (models.model_guided).
+``tests/test_scenarios.py`` checks that the committed files equal what it writes.
 """
 
 from __future__ import annotations
@@ -110,23 +112,121 @@ metrics: lidar-esc
 TABLE_ODS = TABLE_5_5_ODS  # the ODs of thesis Tables 5.5 to 5.9
 
 
-def main() -> None:
+SEEDS = tuple(range(1, 11))
+CORRIDOR_SEEDS = (1, 2, 3)
+MAIN = ("model-guided", "esc-only", "improved")
+PHASE = """random:
+  seed: 2026
+  per: [seed]
+  axes:
+    esc.dither_phase: {uniform: [0.0, 6.283185]}
+"""
+
+
+def _method_axis(labels) -> str:
+    return "\n".join(f"    {m}: {{esc.method: {METHODS[m][0]}, pid.controller: {METHODS[m][1]}}}"
+                     for m in labels)
+
+
+def _list(values) -> str:
+    return "[" + ", ".join(f"{v}" for v in values) + "]"
+
+
+def sweeps() -> dict[str, str]:
+    """The reproduction's sweep files (scenarios/sweeps/reproduce/)."""
+    ods, table, seeds = _list(ODS), _list(TABLE_ODS), _list(SEEDS)
+    return {
+        "experiment1.yaml": f"""\
+# `lidar-esc reproduce`, Experiment I (thesis 5.3.1): three methods x two targets x seven ODs
+# x ten seeds = 420 runs of 300 s from the documented start of the base scenario ({START_M} m).
+# Each seed draws a dither phase, the same in every sweep of the reproduction (the robot's
+# dither ran on the ROS clock).
+description: Experiment I, the three methods on both targets at every OD.
+base: ../../experiment1/model-guided_wooden_door_od0.yaml
+grid:
+  sensor.od: {ods}
+  sensor.target: [wooden_door, white_paper]
+  method:
+{_method_axis(MAIN)}
+  seed: {seeds}
+{PHASE}report:
+  x: sensor.od
+  group: method
+  metrics: [settling_time_trend_s, time_to_optimum_s, final_mean_cost, final_mean_range_m]
+""",
+        "baselines.yaml": f"""\
+# `lidar-esc reproduce`, the other readings of the thesis's baselines on the wooden door at the
+# ODs of Tables 5.5 to 5.9: no-lookup (thesis-facts' ESC-only: the deployed loop without its
+# look-up) and thesis-0.5s (the deployed ESC updating every 0.5 s), ten seeds = 80 runs.
+description: Experiment I, the other readings of the baselines.
+base: ../../experiment1/model-guided_wooden_door_od0.yaml
+grid:
+  sensor.od: {table}
+  method:
+{_method_axis(("no-lookup", "thesis-0.5s"))}
+  seed: {seeds}
+{PHASE}report:
+  x: sensor.od
+  group: method
+  metrics: [settling_time_trend_s, final_mean_cost, final_mean_range_m]
+""",
+        "experiment2.yaml": f"""\
+# `lidar-esc reproduce`, Experiment II (thesis 5.3.2): the corridor for the three methods at
+# seven ODs, three seeds = 63 runs of 150 s.
+description: Experiment II, the corridor.
+base: ../../experiment2/model-guided_corridor.yaml
+grid:
+  sensor.od: {ods}
+  method:
+{_method_axis(MAIN)}
+  seed: {_list(CORRIDOR_SEEDS)}
+{PHASE}report:
+  x: sensor.od
+  group: method
+  metrics: [final_mean_cost, valid_fraction]
+""",
+        "envchange.yaml": f"""\
+# `lidar-esc reproduce`, the environment change (OD 0 -> 1.3 -> 1.9 mid-run): the three
+# methods, ten seeds = 30 runs of 180 s.
+description: The environment change, OD 0 -> 1.3 -> 1.9.
+base: ../../envchange/model-guided.yaml
+grid:
+  method:
+{_method_axis(MAIN)}
+  seed: {seeds}
+{PHASE}report:
+  x: method
+  group: method
+  metrics: [final_mean_cost]
+""",
+    }
+
+
+def files() -> dict[Path, str]:
+    """Every file this script writes, by path."""
+    out: dict[Path, str] = {}
     for od in TABLE_ODS:  # thesis-facts' reading of ESC-only: a second Table 5.5 baseline
-        path = HERE / "experiment1" / f"no-lookup_wooden_door_od{od:g}.yaml"
-        path.write_text(experiment1("no-lookup", "wooden_door", od))
+        out[HERE / "experiment1" / f"no-lookup_wooden_door_od{od:g}.yaml"] = experiment1(
+            "no-lookup", "wooden_door", od)
     for od in TABLE_ODS:  # thesis-facts' reading of the deployed ESC: updates every 0.5 s
-        path = HERE / "experiment1" / f"thesis-0.5s_wooden_door_od{od:g}.yaml"
-        path.write_text(experiment1("thesis-0.5s", "wooden_door", od))
-    for method in (m for m in METHODS if m not in ("no-lookup", "thesis-0.5s")):
+        out[HERE / "experiment1" / f"thesis-0.5s_wooden_door_od{od:g}.yaml"] = experiment1(
+            "thesis-0.5s", "wooden_door", od)
+    for method in MAIN:
         for target in ("wooden_door", "white_paper"):
             for od in ODS:
-                path = HERE / "experiment1" / f"{method}_{target}_od{od:g}.yaml"
-                path.parent.mkdir(exist_ok=True)
-                path.write_text(experiment1(method, target, od))
-        path = HERE / "experiment2" / f"{method}_corridor.yaml"
-        path.parent.mkdir(exist_ok=True)
-        path.write_text(experiment2(method))
-        (HERE / "envchange" / f"{method}.yaml").write_text(envchange(method))
+                out[HERE / "experiment1" / f"{method}_{target}_od{od:g}.yaml"] = experiment1(
+                    method, target, od)
+        out[HERE / "experiment2" / f"{method}_corridor.yaml"] = experiment2(method)
+        out[HERE / "envchange" / f"{method}.yaml"] = envchange(method)
+    for name, text in sweeps().items():
+        out[HERE / "sweeps" / "reproduce" / name] = text
+    return out
+
+
+def main() -> None:
+    for path, text in files().items():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
 
 
 if __name__ == "__main__":

@@ -44,7 +44,7 @@ def test_ssp_and_fmus_validate_against_the_schemas_fmpy_ships(exported):
     with zipfile.ZipFile(exported / "lidar_esc.ssp") as z:
         ssd = etree.fromstring(z.read("SystemStructure.ssd"))
         fmus = [n for n in z.namelist() if n.endswith(".fmu")]
-        ssv = etree.fromstring(z.read("resources/lidar_esc_fmpy.ssv"))
+        ssv = etree.fromstring(z.read("resources/fmpy_parameters.ssv"))
     schema = etree.XMLSchema(etree.parse(
         os.path.join(SCHEMAS, "ssp", "schema", "SystemStructureDescription.xsd")))
     assert schema.validate(ssd), schema.error_log
@@ -80,7 +80,7 @@ def test_fmpys_ssp_runner_runs_the_exported_ssp(exported):
     ssp = str(exported / "lidar_esc.ssp")
     bare = simulate_ssp(ssp, stop_time=20.0, step_size=0.1)
     assert bare["carrier.x"][0] == pytest.approx(7.0)  # the FMU's default, not the binding
-    values = read_ssv(ssp, "resources/lidar_esc_fmpy.ssv")
+    values = read_ssv(ssp, "resources/fmpy_parameters.ssv")
     r = simulate_ssp(ssp, stop_time=20.0, step_size=0.1, parameter_set=values)
     assert r["carrier.x"][0] == pytest.approx(7.5)  # the scenario's carrier.x0
     assert r["time"][-1] == pytest.approx(20.0, abs=0.11)

@@ -41,8 +41,8 @@ def test_a_run_that_fails_stops_the_report_and_leaves_no_stale_results(tmp_path,
 
     import pytest
 
-    from cosim.errors import RunsFailedError
     from lidar_esc.reproduce import runs
+    from lidar_esc.reproduce.runs import RunsFailedError
 
     bad = tmp_path / "bad.yaml"  # one run the sensor rejects at initialization
     bad.write_text(json.dumps({

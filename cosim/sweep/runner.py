@@ -1,4 +1,4 @@
-"""``lidar-esc sweep``: run a sweep's runs on a Dask cluster, resumably, and summarize them.
+"""Run a sweep's runs on a Dask cluster, resumably, and summarize them.
 
 By default it starts a ``LocalCluster`` of worker processes (one per core, one thread each);
 ``scheduler`` connects to a running ``dask scheduler`` and its workers instead. Dask does the
@@ -15,7 +15,6 @@ import logging
 import os
 import shutil
 import signal
-import sys
 import threading
 import time
 import uuid
@@ -27,6 +26,7 @@ from pathlib import Path
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from cosim.errors import ConfigError
+from cosim.observers import ProgressLine
 from cosim.sweep.spec import RunPlan, Sweep, load_sweep
 from cosim.sweep.worker import run_plan
 
@@ -50,32 +50,20 @@ class SweepResult:
 
 
 class SweepProgress:
-    """Runs done, failed and remaining, and the estimated time left, on one terminal line."""
+    """Runs done, failed and remaining, and the estimated time left, on the progress line."""
 
     def __init__(self, total: int, stream=None) -> None:
         self.total, self.done, self.failed = total, 0, 0
-        self.stream = stream or sys.stderr
-        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
-        self.start = time.perf_counter()
-        self._last_tenth = -1
+        self.line = ProgressLine(total, stream)
 
     def update(self, ok: bool) -> None:
         self.done += ok
         self.failed += not ok
         finished = self.done + self.failed
-        elapsed = time.perf_counter() - self.start
         left = self.total - finished
-        eta = elapsed / finished * left if finished else float("nan")
-        width = 30
-        filled = round(width * finished / self.total) if self.total else width
-        line = (f"[{'#' * filled}{'.' * (width - filled)}] {finished}/{self.total} "
-                f"done {self.done} failed {self.failed} left {left} ETA {_clock(eta)}")
-        if self.tty:
-            self.stream.write("\r" + line + ("\n" if not left else ""))
-            self.stream.flush()
-        elif (tenth := 10 * finished // max(self.total, 1)) != self._last_tenth or not left:
-            self._last_tenth = tenth
-            print(line, file=self.stream, flush=True)
+        eta = self.line.elapsed() / finished * left if finished else float("nan")
+        self.line.show(finished, f"{finished}/{self.total} done {self.done} failed "
+                                 f"{self.failed} left {left} ETA {_clock(eta)}")
 
 
 def _clock(seconds: float) -> str:
@@ -154,7 +142,7 @@ def _client(workers: int | None, scheduler: str | None):
 class IgnoreSigint(WorkerPlugin):
     """A Dask worker plug-in: the worker process ignores SIGINT (only the sweep handles it)."""
 
-    name = "lidar-esc-ignore-sigint"
+    name = "cosim-ignore-sigint"
 
     def setup(self, worker) -> None:
         with contextlib.suppress(ValueError):  # not the process's main thread: nothing to do

@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.errors import ConfigError, suggest
-from cosim.scenario import Scenario, _assignments, load_scenario
+from cosim.scenario import Scenario, assignments, load_scenario
 from cosim.system import check_keys, load_yaml
 
 KEYS = {"description", "base", "stop_time", "algorithm", "grid", "random", "report"}
@@ -244,7 +244,7 @@ def _check_values(runs: list[RunPlan], base: Scenario, where: str) -> None:
         for ref, value in plan.parameters.items():
             if (ref, repr(value)) in checked:
                 continue
-            _assignments({ref: value}, f"{where}: {ref}", base.system, initial=True)
+            assignments({ref: value}, f"{where}: {ref}", base.system, initial=True)
             checked.add((ref, repr(value)))
 
 

@@ -54,6 +54,9 @@ def _pct(value: float) -> str:
 
 
 def section(specs, root: Path, out: Path, ods) -> tuple[str, list[Check]]:
+    if not any(s.experiment == "experiment2" for s in specs):
+        return ("## 5. Experiment II (thesis 5.3.2): the corridor\n\nNo corridor runs for "
+                "these seeds and ODs (its sweep file lists its own seeds)."), []
     hold = LateralHoldParams()
     parts = ["## 5. Experiment II (thesis 5.3.2): the corridor",
              f"White wall, the matte metal bin, the smooth metal door bottom and a wood/white-wall "

@@ -57,7 +57,11 @@ def _values(specs, root, name, method, case, od):
 def section(specs, root: Path) -> tuple[str, list[Check]]:
     runs = [s for s in specs if s.experiment == "mismatch"]
     if not runs:
-        return "", []
+        from cosim.sweep.spec import load_sweep
+
+        planned = sorted({f"{p.axes['sensor.od']:g}" for p in load_sweep(MISMATCH_SWEEP).runs})
+        return (f"## 7. Model mismatch\n\nNo mismatch runs in this reproduction: the study "
+                f"runs at OD {', '.join(planned)}."), []
     cases = list(dict.fromkeys(s.target for s in runs))
     ods = list(dict.fromkeys(s.od for s in runs))
     rows, checks, misses = [], [], []

@@ -10,12 +10,19 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.errors import RunsFailedError
 from lidar_esc.offline_report import offline_table
 from lidar_esc.reproduce import analysis as an
 from lidar_esc.reproduce import experiment1, experiment2, figures, mismatch
 from lidar_esc.reproduce.checks import Check, checks_table, table
-from lidar_esc.reproduce.runs import METHODS, ODS, TARGETS, execute, failure, run_matrix
+from lidar_esc.reproduce.runs import (
+    METHODS,
+    ODS,
+    TARGETS,
+    RunsFailedError,
+    execute,
+    failure,
+    run_matrix,
+)
 from models import thesis_tables as tt
 from models.calibration import check_od, table_5_1_monotone
 from models.collect import collect, valid_arrays
@@ -159,6 +166,8 @@ def _od_steps(spec) -> tuple[tuple[float, float], ...]:
 def envchange(specs, root: Path, out: Path) -> tuple[str, list[Check]]:
     rows, times = [], {}
     runs_all = [s for s in specs if s.experiment == "envchange"]
+    if not runs_all:
+        return "", []
     steps = _od_steps(runs_all[0])
     for method in METHODS:
         runs = [s for s in runs_all if s.method == method]

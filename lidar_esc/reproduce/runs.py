@@ -32,9 +32,12 @@ METHODS = ("model-guided", "esc-only", "improved")
 # deployed loop without the look-up; esc-only is the robot's own ESC-only code) and its
 # deployed ESC updating every 0.5 s (the robot's updates once per cost message, every 0.3 s).
 BASELINES = ("no-lookup", "thesis-0.5s")
-TABLE_ODS = tt.TABLE_5_5_ODS
 TARGETS = ("wooden_door", "white_paper")
 ODS = tt.THESIS_ODS
+
+
+class RunsFailedError(RuntimeError):
+    """Runs of the reproduction did not complete; no report is built from them."""
 
 
 @dataclass(frozen=True)
@@ -55,6 +58,11 @@ class RunSpec:
         return root / self.folder / "runs" / self.run_id
 
 
+def seeds_available() -> list[int]:
+    """The seeds Experiment I's sweep file lists (the most a reproduction can use)."""
+    return sorted({p.seed for p in load_sweep(EXPERIMENTS["experiment1"][0]).runs})
+
+
 def _spec(plan: RunPlan, folder: str, experiment: str, base: Path) -> RunSpec:
     axes = plan.axes
     od = axes.get("sensor.od")
@@ -73,8 +81,10 @@ def _selector(name: str, seeds, ods, targets, cases):
             return False
         if "sensor.od" in a and float(a["sensor.od"]) not in ods:
             return False
-        if a.get("sensor.target", "wooden_door") not in targets and name != "experiment2":
+        if "sensor.target" in a and a["sensor.target"] not in targets:
             return False
+        if name == "baselines" and "wooden_door" not in targets:
+            return False  # the baselines run on the door only
         return not (name == "mismatch" and cases is not None and a["case"] not in cases)
 
     return keep
@@ -99,8 +109,8 @@ def run_matrix(seeds, ods=ODS, targets=TARGETS, experiments=None,
 
 def execute(jobs: list[SweepJob], specs: list[RunSpec], root: Path,
             workers: int | None = None, progress: bool = False) -> dict[RunSpec, str]:
-    """Run the jobs afresh into ``root`` (no result of an earlier reproduction survives) on
-    the sweeps' Dask runner; returns each run's status."""
+    """Run the jobs afresh into ``root`` (their folders are emptied first, so no earlier
+    result of theirs survives) on the sweeps' Dask runner; returns each run's status."""
     for job in jobs:
         shutil.rmtree(root / job.out, ignore_errors=True)
     results = run_sweeps([SweepJob(j.path, root / j.out, j.select) for j in jobs], workers,
