@@ -10,8 +10,6 @@ from cosim.errors import ConfigError
 from cosim.system import check_keys, load_yaml
 from models.closed_loop import Event, LoopConfig
 
-ScenarioError = ConfigError  # one documented error type for every bad input
-
 _KEYS = {f.name for f in fields(LoopConfig)} - {"segments", "events", "ei_weights"} | {"events"}
 _EVENT_KEYS = {"t", "od", "visibility_m"}
 
@@ -25,7 +23,7 @@ def load_loop_scenario(path: str | Path, overrides: dict | None = None) -> LoopC
     events = []
     for i, ev in enumerate(doc.pop("events", None) or []):
         if not isinstance(ev, dict) or "t" not in ev:
-            raise ScenarioError(f"{path}: events[{i}] must be a mapping with a time 't'")
+            raise ConfigError(f"{path}: events[{i}] must be a mapping with a time 't'")
         check_keys(ev, _EVENT_KEYS, f"{path}: events[{i}]")
         events.append(Event(**{k: float(v) for k, v in ev.items()}))
     if "visibility_m" in doc and doc["visibility_m"] in ("inf", None):
@@ -33,7 +31,7 @@ def load_loop_scenario(path: str | Path, overrides: dict | None = None) -> LoopC
     try:
         cfg = LoopConfig(**doc, events=tuple(events))
     except (TypeError, ValueError) as exc:
-        raise ScenarioError(f"{path}: {exc}") from None
+        raise ConfigError(f"{path}: {exc}") from None
     if cfg.duration_s <= 0 or cfg.dt <= 0:
-        raise ScenarioError(f"{path}: duration_s and dt must be positive")
+        raise ConfigError(f"{path}: duration_s and dt must be positive")
     return cfg
