@@ -147,6 +147,8 @@ class Execution:
             w.bind()
             if self.fmi_timer:
                 self.fmi_timer.install(w)
+            # A checkpoint is loaded before any observer starts: one it refuses touches no file.
+            first = 0 if self.restore is None else self._restore(comps, self.restore)
             for o in self.observers:
                 o.start(self.columns, s.n_steps)
             if self.restore is None:
@@ -155,9 +157,9 @@ class Execution:
                         name, s.start_time,
                         lambda n=name: comps[n].call(lambda: w.read(n, publish_now=True))))
                 self._record(s.start_time)
-                first = 0
             else:
-                first = self._restore(comps, self.restore)
+                for o in self.observers:
+                    o.state_restored(first, self.restore["rows"])
             self._k = first
             self._loop(comps, first)
             self._k = s.n_steps
@@ -253,15 +255,22 @@ class Execution:
         os.replace(tmp, self.checkpoint_path)
 
     def _restore(self, comps, doc: dict):
+        from cosim.errors import ConfigError
+
         for name, c in comps.items():
-            c.load_state(base64.b64decode(doc["fmu_states"][name]))
+            try:
+                blob = base64.b64decode(doc["fmu_states"][name])
+                c.call(lambda c=c, blob=blob: c.load_state(blob))  # remembers a fatal status
+            except Exception as exc:  # noqa: BLE001 - a damaged state is bad input, not a crash
+                said = c.last_message() or str(exc).strip().splitlines()[0]
+                raise ConfigError(f"{self.checkpoint_path or 'checkpoint'}: component {name} "
+                                  f"refused its saved state ({said}); the checkpoint is damaged "
+                                  "or from another version") from None
         self._wiring.load(doc["outputs"], doc["pending"])
         # Checkpoints before manipulators were objects saved the events' progress alone.
         progress = doc.get("manipulators", [doc.get("events_done", 0)])
         for m, p in zip(self.manipulators, progress, strict=False):
             m.restore(p)
-        for o in self.observers:
-            o.state_restored(doc["k_next"], doc["rows"])
         return doc["k_next"]
 
     # --- events, rows, failures ----------------------------------------------------------------

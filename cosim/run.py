@@ -149,6 +149,7 @@ def resume_run(out: str | Path, progress: bool = True) -> dict:
                      invocation["stop_time"])
     execution = Execution(scenario, invocation["algorithm"])
     execution.restore = checkpoint
+    execution.checkpoint_path = out / "checkpoint.json"  # named in errors; rewritten if enabled
     writer = CSVWriter(out / "results.csv", keep_rows=checkpoint["rows"])
     kept = (out / "results.csv").read_text().splitlines()[1: 1 + checkpoint["rows"]]
     preload = [[float(v) for v in line.split(",")] for line in kept]

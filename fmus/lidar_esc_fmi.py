@@ -2,15 +2,23 @@
 
 Only the wrappers in fmus/ and this module know about pythonfmu. A wrapper declares its
 variables with ``declare`` and keeps its model in ``self.model``; the FMU state then holds the
-registered variables *and* the model's whole internal state (filters, counters, RNG), pickled so
-that it also survives fmi2SerializeFMUstate.
+registered variables *and* the model's whole internal state (filters, counters, RNG), so that
+it also survives fmi2SerializeFMUstate.
+
+The model's state is JSON data, never a pickle (``encode_state``/``decode_state``): numbers,
+strings, lists and tagged structures for tuples, deques, numpy arrays, numpy random
+generators, enums and the model classes of this FMU's own bundled package. Decoding builds
+only those: it never calls a constructor, ``__reduce__`` or anything a state could name, so a
+tampered state can at worst be refused, never run code.
 """
 
 from __future__ import annotations
 
-import base64
+import collections
+import enum
+import importlib
+import math
 import os
-import pickle
 import sys
 
 from pythonfmu import (
@@ -25,6 +33,114 @@ from pythonfmu import (
 )
 
 KINDS = {float: Real, int: Integer, bool: Boolean, str: String}
+STATE_VERSION = 1
+_MAX_DEPTH = 64
+
+
+def encode_state(obj, depth: int = 0):
+    """JSON data for a model object graph (see the module docstring)."""
+    import numpy as np
+
+    if depth > _MAX_DEPTH:
+        raise ValueError("model state nests too deeply")
+    e = lambda v: encode_state(v, depth + 1)  # noqa: E731
+    if obj is None or isinstance(obj, bool | str):
+        return obj
+    if isinstance(obj, enum.Enum):
+        return {"$enum": f"{type(obj).__module__}:{type(obj).__qualname__}", "v": obj.value}
+    if isinstance(obj, int | np.integer):
+        return int(obj)
+    if isinstance(obj, float | np.floating):
+        v = float(obj)
+        return v if math.isfinite(v) else {"$float": repr(v)}
+    if isinstance(obj, list):
+        return [e(v) for v in obj]
+    if isinstance(obj, tuple):
+        return {"$tuple": [e(v) for v in obj]}
+    if isinstance(obj, collections.deque):
+        return {"$deque": [e(v) for v in obj], "maxlen": obj.maxlen}
+    if isinstance(obj, dict):
+        return {"$dict": [[e(k), e(v)] for k, v in obj.items()]}
+    if isinstance(obj, np.ndarray):
+        return {"$array": [e(v) for v in obj.ravel().tolist()], "shape": list(obj.shape),
+                "dtype": obj.dtype.str}
+    if isinstance(obj, np.random.Generator):
+        return {"$rng": e(obj.bit_generator.state)}
+    cls = type(obj)
+    if not cls.__module__.split(".")[0].endswith("models"):
+        raise TypeError(f"cannot put a {cls.__module__}.{cls.__qualname__} in a model state")
+    fields = obj.__dict__ if hasattr(obj, "__dict__") else {}
+    return {"$obj": f"{cls.__module__}:{cls.__qualname__}",
+            "fields": {k: e(v) for k, v in fields.items()}}
+
+
+def _model_class(ref: str, package: str):
+    module, _, name = ref.partition(":")
+    if module.split(".")[0] != package or not name.isidentifier():
+        raise ValueError(f"model state names {ref!r}, which is not a class of {package}")
+    cls = getattr(importlib.import_module(module), name, None)
+    if not isinstance(cls, type) or cls.__module__ != module:
+        raise ValueError(f"model state names {ref!r}, which is not a class of {package}")
+    return cls
+
+
+def decode_state(doc, package: str, depth: int = 0):
+    """The model object graph from ``encode_state``'s data, built only from the types it
+    allows; anything else raises ValueError."""
+    import numpy as np
+
+    if depth > _MAX_DEPTH:
+        raise ValueError("model state nests too deeply")
+    d = lambda v: decode_state(v, package, depth + 1)  # noqa: E731
+    if doc is None or isinstance(doc, bool | int | float | str):
+        return doc
+    if isinstance(doc, list):
+        return [d(v) for v in doc]
+    if not isinstance(doc, dict) or len(doc) > 3:
+        raise ValueError(f"model state has an unknown entry of type {type(doc).__name__}")
+    if "$float" in doc:
+        if doc["$float"] not in ("inf", "-inf", "nan"):
+            raise ValueError("model state has a bad float")
+        return float(doc["$float"])
+    if "$tuple" in doc:
+        return tuple(d(v) for v in doc["$tuple"])
+    if "$deque" in doc:
+        maxlen = doc.get("maxlen")
+        if maxlen is not None and (not isinstance(maxlen, int) or maxlen < 0):
+            raise ValueError("model state has a bad deque length")
+        return collections.deque((d(v) for v in doc["$deque"]), maxlen)
+    if "$dict" in doc:
+        return {d(k): d(v) for k, v in doc["$dict"]}
+    if "$array" in doc:
+        dtype = np.dtype(doc["dtype"])
+        if dtype.kind not in "biuf":
+            raise ValueError("model state has an array of a non-numeric type")
+        return np.array([d(v) for v in doc["$array"]], dtype=dtype).reshape(doc["shape"])
+    if "$rng" in doc:
+        state = d(doc["$rng"])
+        bits = getattr(np.random, str(state.get("bit_generator")), None)
+        if bits is None or not isinstance(bits, type) or not issubclass(
+                bits, np.random.BitGenerator):
+            raise ValueError("model state names an unknown bit generator")
+        rng = np.random.Generator(bits())
+        rng.bit_generator.state = state
+        return rng
+    if "$enum" in doc:
+        cls = _model_class(doc["$enum"], package)
+        if not issubclass(cls, enum.Enum):
+            raise ValueError(f"model state names {doc['$enum']!r} as an enum")
+        return cls(doc["v"])
+    if "$obj" in doc:
+        cls = _model_class(doc["$obj"], package)
+        if issubclass(cls, BaseException):
+            raise ValueError(f"model state names {doc['$obj']!r}")
+        obj = object.__new__(cls)
+        for k, v in dict(doc.get("fields", {})).items():
+            if not isinstance(k, str) or not k.isidentifier():
+                raise ValueError("model state has a bad field name")
+            object.__setattr__(obj, k, d(v))
+        return obj
+    raise ValueError(f"model state has an unknown entry {sorted(doc)}")
 CAUSALITY = {"input": Fmi2Causality.input, "output": Fmi2Causality.output,
              "parameter": Fmi2Causality.parameter}
 VARIABILITY = {"continuous": Fmi2Variability.continuous, "discrete": Fmi2Variability.discrete,
@@ -122,10 +238,19 @@ class LidarEscSlave(Fmi2Slave):
 
     def _get_fmu_state(self) -> dict:
         state = super()._get_fmu_state()
-        state["__model__"] = base64.b64encode(pickle.dumps(self.model)).decode("ascii")
+        state["__model__"] = {"version": STATE_VERSION, "model": encode_state(self.model)}
         return state
 
     def _set_fmu_state(self, state: dict) -> None:
         state = dict(state)
-        self.model = pickle.loads(base64.b64decode(state.pop("__model__")))
+        model = state.pop("__model__", None)
+        if not isinstance(model, dict) or model.get("version") != STATE_VERSION:
+            raise ValueError(f"an FMU state of another format (version {STATE_VERSION} "
+                             "expected); it was not loaded")
+        names = {n for by_vr in self._names.values() for n in by_vr.values()}
+        unknown = set(state) - names
+        if unknown:
+            raise ValueError(f"an FMU state with unknown variables {sorted(unknown)[:3]}")
+        # Only this FMU's own bundled model package may be named (fmus/build.py names it).
+        self.model = decode_state(model["model"], f"{type(self).__module__}_models")
         super()._set_fmu_state(state)

@@ -184,3 +184,26 @@ def test_ours_run_next_to_an_fmu_that_bundles_a_module_named_models(tmp_path, fm
     assert out.stdout.strip() == "ok", out.stderr[-2000:]
     last = (tmp_path / "o" / "results.csv").read_text().splitlines()[-1]
     assert np.isfinite(float(last.split(",")[1]))
+
+
+def test_model_state_is_json_data_and_refuses_what_it_does_not_know():
+    """The FMU state's model part round-trips through JSON without pickle, and decoding builds
+    only the FMU's own model classes and plain data."""
+    import json
+
+    from fmus.lidar_esc_fmi import decode_state, encode_state
+    from models.features import ScanFeatures
+    from models.model_guided import ESCComponent, ESCSettings
+
+    esc = ESCComponent(ESCSettings(method="improved"))
+    f = ScanFeatures(R=2.0, I=420.0, beta=1680.0, PN=19.0, FOV=0.66, valid=True)
+    for k in range(30):
+        esc.step(f, 3, 0.1, esc.settings, 0.1 * k)
+    twin = decode_state(json.loads(json.dumps(encode_state(esc))), "models")
+    outs = [m.step(f, 3, 0.1, m.settings, 3.0 + 0.1 * k) for m in (esc, twin) for k in range(20)]
+    assert outs[:20] == outs[20:]
+    for bad in ({"$obj": "os:system", "fields": {}}, {"$obj": "models.esc:math", "fields": {}},
+                {"$array": [1], "shape": [1], "dtype": "|O"}, {"$code": "x"},
+                {"$rng": {"bit_generator": "os"}}):
+        with pytest.raises(ValueError):
+            decode_state(bad, "models")

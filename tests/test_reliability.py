@@ -222,6 +222,38 @@ def test_a_killed_run_resumes_from_its_checkpoint_to_identical_results(tmp_path)
     assert resumed["metrics"] == full["metrics"] and resumed["status"] == "completed"
 
 
+@pytest.mark.parametrize("payload", ["pickle", "class"])
+def test_a_tampered_checkpoint_runs_no_code_and_changes_nothing(tmp_path, capsys, payload):
+    """A model state naming code to run (an old-style pickle, or a class outside the FMU's own
+    model package) is refused with one line; nothing runs and the results are untouched."""
+    import base64
+    import os
+    import pickle
+
+    ours()
+    out = tmp_path / "run"
+    assert main(["run", str(REPO / "scenarios" / "default.yaml"), "--stop-time", "25",
+                 "--checkpoint-every", "10", "--out", str(out)]) == 0
+    marker = tmp_path / "PWNED"
+
+    class Evil:
+        def __reduce__(self):
+            return (os.system, (f"touch {marker}",))
+
+    doc = json.loads((out / "checkpoint.json").read_text())
+    state = json.loads(base64.b64decode(doc["fmu_states"]["esc"]))
+    state["__model__"] = (base64.b64encode(pickle.dumps(Evil())).decode() if payload == "pickle"
+                          else {"version": 1, "model": {"$obj": "os:system", "fields": {}}})
+    doc["fmu_states"]["esc"] = base64.b64encode(json.dumps(state).encode()).decode()
+    (out / "checkpoint.json").write_text(json.dumps(doc))
+    before = (out / "results.csv").read_bytes()
+    capsys.readouterr()
+    assert main(["resume", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and "component esc refused its saved state" in err
+    assert not marker.exists() and (out / "results.csv").read_bytes() == before
+
+
 def test_resume_without_a_checkpoint_is_a_clear_error(tmp_path, capsys):
     assert main(["resume", str(tmp_path)]) == 2
     assert "no checkpoint to resume" in capsys.readouterr().err
