@@ -115,8 +115,16 @@ def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = Non
     results file.
     """
     scenario = _load(path, sets, seed, stop_time)
-    if checkpoint_every is not None and checkpoint_every <= 0:
-        raise ConfigError(f"--checkpoint-every must be positive, got {checkpoint_every:g}")
+    if checkpoint_every is not None and not (
+            0 < checkpoint_every <= scenario.stop_time - scenario.start_time):
+        raise ConfigError(f"--checkpoint-every must be positive and at most the run's "
+                          f"{scenario.stop_time - scenario.start_time:g} s, got "
+                          f"{checkpoint_every:g}")
+    out = Path(out)
+    for parent in (out, *out.parents):
+        if parent.exists() and not parent.is_dir():
+            raise ConfigError(f"--out {out}: {parent} is a file, not a folder; choose another "
+                              "--out")
     invocation = {"scenario": str(Path(path).resolve()), "sets": list(sets or []),
                   "seed": seed, "stop_time": stop_time, "algorithm": algorithm,
                   "checkpoint_every": checkpoint_every, "plot": plot}

@@ -170,6 +170,10 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
         raise ConfigError(f"{where}: 'step' must be positive, got {step:g}")
     if stop <= start:
         raise ConfigError(f"{where}: 'stop_time' ({stop:g}) must be after 'start_time' ({start:g})")
+    n = (stop - start) / step
+    if step > stop - start or abs(n - round(n)) > 1e-9 * max(1.0, n):
+        raise ConfigError(f"{where}: 'stop_time' - 'start_time' ({stop - start:g} s) must be a "
+                          f"whole number of steps of {step:g} s")
     steps = {}
     for name, value in (doc.get("steps") or {}).items():
         component(system, name, f"{where}: steps")
@@ -202,8 +206,10 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
             component(system, comp, f"{where}: record").variable(var, f"{where}: record")
             record.append((comp, var))
     seed_value = doc.get("seed", 0)
-    if isinstance(seed_value, bool) or not isinstance(seed_value, int):
-        raise ConfigError(f"{where}: 'seed' must be an integer, got {seed_value!r}")
+    if isinstance(seed_value, bool) or not isinstance(seed_value, int) \
+            or not 0 <= seed_value < 2**32:
+        raise ConfigError(f"{where}: 'seed' must be an integer in [0, 2^32), got "
+                          f"{str(seed_value)[:40]}")
     metrics = doc.get("metrics")
     if metrics is not None:
         from cosim.plugins import names

@@ -68,9 +68,14 @@ def test_a_rejected_parameter_is_an_input_error_with_nothing_written(tmp_path, f
 ])
 def test_our_components_reject_out_of_range_parameters(tmp_path, capsys, setting, message):
     ours()
-    sc = REPO / "scenarios" / "default.yaml"
+    _assert_run_refused(tmp_path, capsys, ["--set", setting], message)
+
+
+def _assert_run_refused(tmp_path, capsys, options: list[str], message: str) -> None:
+    """`run default.yaml OPTIONS` exits 2 with one line holding MESSAGE and writes nothing."""
     out = tmp_path / "o"
-    assert main(["run", str(sc), "--out", str(out), "--set", setting]) == 2
+    assert main(["run", str(REPO / "scenarios" / "default.yaml"), "--out", str(out),
+                 *options]) == 2
     err = capsys.readouterr().err
     assert len(err.splitlines()) == 1 and message in err and "Traceback" not in err
     assert not out.exists()
@@ -272,7 +277,56 @@ BAD_SCENARIOS = [
      "did you mean 'sensor'"),
     ("system: systems/loop.yaml\nstop_time: 10\nparameters: {sensor.odd: 1}\n",
      "did you mean 'od'"),
+    ("system: systems/loop.yaml\nstop_time: 10\nstep: 20\n", "whole number of steps"),
+    ("system: systems/loop.yaml\nstop_time: 19.95\nstep: 0.1\n", "whole number of steps"),
+    ("system: systems/loop.yaml\nstop_time: 10\nseed: 1180591620717411303424\n",
+     "'seed' must be an integer in [0, 2^32)"),
+    ("system: systems/loop.yaml\nstop_time: 10\nseed: 4294967297\n", "in [0, 2^32)"),
+    ("system: systems/loop.yaml\nstop_time: 10\nseed: -1\n", "in [0, 2^32)"),
+    ("system: systems/loop.yaml\nstop_time: 10\nstop_time: 20\n",
+     "line 3: duplicate key 'stop_time' (first at line 2)"),
+    ("system: systems/loop.yaml\nstop_time: 10\na: &a [x, x, x, x, x, x, x, x, x, x]\n"
+     + "".join(f"{c}: &{c} [*{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}]\n"
+               for p, c in zip("abcdefg", "bcdefgh", strict=True))
+     + "description: *h\n", "once its aliases are expanded"),
 ]
+
+
+def test_yaml_1_2_floats_are_numbers_and_non_utf8_is_one_line(tmp_path, capsys):
+    from cosim.scenario import load_scenario
+
+    sc = tmp_path / "s.yaml"
+    sc.write_text(f"system: {REPO / 'scenarios' / 'systems' / 'loop.yaml'}\n"
+                  "stop_time: 1.0e1\nstep: 1e-1\nparameters: {sensor.od: 1e-1}\n")
+    ours()
+    s = load_scenario(sc)
+    assert (s.stop_time, s.step, s.parameters[("sensor", "od")]) == (10.0, 0.1, 0.1)
+    sc.write_bytes(b"system: loop.yaml\nstop_time: 10\ndescription: \xff\xfe\n")
+    assert main(["run", str(sc), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and f"{sc}: not UTF-8 text" in err
+
+
+@pytest.mark.parametrize("option, expected", [
+    (["--checkpoint-every", "inf"], "--checkpoint-every must be positive and at most"),
+    (["--checkpoint-every", "0"], "--checkpoint-every must be positive"),
+    (["--stop-time", "inf"], "'stop_time' must be finite"),
+    (["--seed", str(2**70)], "'seed' must be an integer in [0, 2^32)"),
+])
+def test_bad_run_options_are_one_line(tmp_path, capsys, option, expected):
+    ours()
+    _assert_run_refused(tmp_path, capsys, option, expected)
+
+
+def test_an_out_that_is_a_file_is_one_line_and_the_file_is_kept(tmp_path, capsys):
+    ours()
+    blocker = tmp_path / "results"
+    blocker.write_text("mine")
+    for out in (blocker, blocker / "sub"):
+        assert main(["run", str(REPO / "scenarios" / "default.yaml"), "--stop-time", "1",
+                     "--out", str(out)]) == 2
+        assert "is a file, not a folder" in capsys.readouterr().err
+    assert blocker.read_text() == "mine"
 
 
 @pytest.mark.parametrize("text, expected", BAD_SCENARIOS)

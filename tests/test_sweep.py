@@ -395,3 +395,16 @@ grid: {{sensor.od: [0.6, 1.9], seed: [1, 2, 3, 4, 5, 6]}}
     again = run_sweep(path, out, workers=2, progress=False)
     assert again.count("completed") == 12
     assert set(again.skipped) == kept and again.ran == 12 - len(kept)
+
+
+def test_a_cluster_teardown_race_does_not_fail_a_finished_sweep(capsys):
+    """distributed can raise while a nanny restarts a crashed worker during close."""
+    from cosim.sweep.runner import _close_cluster
+
+    class Racing:
+        def close(self):
+            raise AssertionError("can only join a started process")
+
+    _close_cluster(Racing())
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "can only join a started process" in err

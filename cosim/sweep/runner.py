@@ -15,6 +15,7 @@ import logging
 import os
 import shutil
 import signal
+import sys
 import threading
 import time
 import uuid
@@ -136,7 +137,20 @@ def _client(workers: int | None, scheduler: str | None):
         finally:
             with _sigint_ignored():  # closing waits for the running runs; a 2nd Ctrl-C waits
                 client.close()
-                cluster.close()
+                _close_cluster(cluster)
+
+
+def _close_cluster(cluster) -> None:
+    """Close the local cluster; a teardown race never fails a sweep whose runs are saved.
+
+    A nanny still restarting a worker that a run crashed can make ``close`` raise
+    (distributed's "can only join a started process"); every outcome is on disk by then.
+    """
+    try:
+        cluster.close()
+    except Exception as exc:  # noqa: BLE001 - teardown only, the results are already written
+        print(f"note: the Dask cluster did not shut down cleanly ({type(exc).__name__}: "
+              f"{exc}); the sweep's results are complete", file=sys.stderr)
 
 
 class IgnoreSigint(WorkerPlugin):
