@@ -1,7 +1,7 @@
 """One FMU instance as the master sees it: value references grouped by type, the FMI logger,
 and the instance's life cycle (instantiate, initialize, reset for reuse, free).
 
-This is the master's only use of FMPy (its public API: ``read_model_description``, ``extract``,
+This is the master's only use of FMPy (its public API: ``read_model_description``,
 ``FMU2Slave`` and the ctypes functions on ``FMU2Slave.dll``)."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 
-from fmpy import extract, fmi2, read_model_description
+from fmpy import fmi2, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 from cosim.errors import FMIStatusError
@@ -40,11 +40,12 @@ class Component:
             "Boolean": "setBoolean", "String": "setString"}
 
     def __init__(self, spec, unzipdir: str) -> None:
+        """``unzipdir``: where the FMU is already extracted (``cosim.archive.extract``)."""
         self.name = spec.name
         self.spec = spec
         md = spec.model
         self.vars = {v.name: v for v in md.modelVariables}
-        self.unzipdir = extract(str(spec.fmu), unzipdir=unzipdir)
+        self.unzipdir = unzipdir
         self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzipdir,
                              modelIdentifier=md.coSimulation.modelIdentifier,
                              instanceName=spec.name)

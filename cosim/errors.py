@@ -4,9 +4,24 @@ from __future__ import annotations
 
 import difflib
 
+MAX_MESSAGE = 600  # characters: a message is one readable line, whatever the input held
+
 
 class ConfigError(ValueError):
     """Bad user input (scenario, system, FMU, --set): one line naming the file, key and fix."""
+
+    def __init__(self, message: str) -> None:
+        message = " ".join(str(message).split())  # one line, whatever a value held
+        if len(message) > MAX_MESSAGE:
+            half = MAX_MESSAGE // 2
+            message = f"{message[:half]} ... {message[-half:]}"
+        super().__init__(message)
+
+
+def brief(value, limit: int = 60) -> str:
+    """A value as a message shows it: its repr, cut to ``limit`` characters."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 class FMIStatusError(RuntimeError):

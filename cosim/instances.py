@@ -9,29 +9,35 @@ and the models); a reset costs milliseconds, and pythonfmu leaks memory per inst
 
 from __future__ import annotations
 
-import shutil
-import tempfile
 import threading
-import weakref
 from pathlib import Path
 
+from cosim.archive import extract
 from cosim.component import Component
+from cosim.tempdirs import TempDir
 
 
 class FreshInstances:
-    """New instances for one run, freed when it ends."""
+    """New instances, freed when released; each FMU is extracted once for all of them (a
+    run's preflight and the run share the extraction)."""
 
     def __init__(self) -> None:
-        self.workdir = tempfile.mkdtemp(prefix="cosim_run_")
+        self._tmp = TempDir("run")
+        self.workdir = str(self._tmp.path)
+        self._unzipped: dict[tuple[str, str], str] = {}
 
     def acquire(self, spec) -> Component:
-        return Component(spec, f"{self.workdir}/{spec.name}")
+        key = (str(spec.fmu), spec.name)
+        if key not in self._unzipped:
+            dest = Path(self.workdir) / f"{len(self._unzipped)}_{spec.name}"
+            self._unzipped[key] = str(extract(Path(spec.fmu), dest, f"component {spec.name}"))
+        return Component(spec, self._unzipped[key])
 
     def release(self, comp: Component) -> None:
         comp.free()
 
     def close(self) -> None:
-        shutil.rmtree(self.workdir, ignore_errors=True)
+        self._tmp.cleanup()
 
 
 class InstancePool:
@@ -39,9 +45,9 @@ class InstancePool:
 
     def __init__(self, parent: str | None = None) -> None:
         """``parent``: where to extract the FMUs (default: the system's temporary folder)."""
-        self.workdir = tempfile.mkdtemp(prefix="cosim_pool_", dir=parent)
-        # A Dask worker's pool lives as long as its process; remove the folder when it exits.
-        weakref.finalize(self, shutil.rmtree, self.workdir, True)
+        # A Dask worker's pool lives as long as its process; the folder goes when it exits.
+        self._tmp = TempDir("pool", parent)
+        self.workdir = str(self._tmp.path)
         self._idle: dict[tuple, Component] = {}
         self.instantiated = 0  # how many instances this pool created
         self.reused = 0
@@ -62,7 +68,8 @@ class InstancePool:
             self.reused += 1
             return comp
         self.instantiated += 1
-        comp = Component(spec, f"{self.workdir}/{self.instantiated}_{spec.name}")
+        dest = Path(self.workdir) / f"{self.instantiated}_{spec.name}"
+        comp = Component(spec, str(extract(Path(spec.fmu), dest, f"component {spec.name}")))
         comp.pool_key = key
         return comp
 
@@ -83,7 +90,7 @@ class InstancePool:
         for comp in self._idle.values():
             comp.free()
         self._idle.clear()
-        shutil.rmtree(self.workdir, ignore_errors=True)
+        self._tmp.cleanup()
 
     def __enter__(self) -> InstancePool:
         return self

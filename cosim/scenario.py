@@ -24,7 +24,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from cosim.errors import ConfigError
+from cosim.errors import ConfigError, brief
 from cosim.system import (
     SystemSpec,
     check_keys,
@@ -86,10 +86,11 @@ _SHAPES = {"system": (str, "a file name"), "steps": (dict, "a mapping of compone
 def _check_shapes(doc: dict, where: str) -> None:
     for key, (kind, what) in _SHAPES.items():
         if doc.get(key) is not None and not isinstance(doc[key], kind):
-            raise ConfigError(f"{where}: '{key}' must be {what}, got {doc[key]!r}")
+            raise ConfigError(f"{where}: '{key}' must be {what}, got {brief(doc[key])}")
     for ref in doc.get("record") or []:
         if not isinstance(ref, str):
-            raise ConfigError(f"{where}: record entries must be 'instance.variable', got {ref!r}")
+            raise ConfigError(f"{where}: record entries must be 'instance.variable', got "
+                              f"{brief(ref)}")
 
 
 def _number(doc: dict, key: str, where: str, default=None) -> float:
@@ -97,10 +98,31 @@ def _number(doc: dict, key: str, where: str, default=None) -> float:
     if value is None:
         raise ConfigError(f"{where}: '{key}' is required")
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ConfigError(f"{where}: '{key}' must be a number, got {value!r}")
+        raise ConfigError(f"{where}: '{key}' must be a number, got {brief(value)}")
     if not math.isfinite(value):
-        raise ConfigError(f"{where}: '{key}' must be finite, got {value!r}")
+        raise ConfigError(f"{where}: '{key}' must be finite, got {brief(value)}")
     return float(value)
+
+
+MAX_STEPS = 10**9  # rows of a run; far beyond any scenario, short of exhausting the disk
+
+
+def _check_horizon(where: str, start: float, stop: float, step: float) -> None:
+    """stop after start, a positive step no longer than the run, and a whole number of steps."""
+    if not all(math.isfinite(x) for x in (start, stop, step)):
+        raise ConfigError(f"{where}: start_time, stop_time and step must be finite, got "
+                          f"{start:g}, {stop:g} and {step:g}")
+    if step <= 0:
+        raise ConfigError(f"{where}: 'step' must be positive, got {step:g}")
+    if stop <= start:
+        raise ConfigError(f"{where}: 'stop_time' ({stop:g}) must be after 'start_time' ({start:g})")
+    n = (stop - start) / step
+    if step > stop - start or abs(n - round(n)) > 1e-9 * max(1.0, n):
+        raise ConfigError(f"{where}: 'stop_time' - 'start_time' ({stop - start:g} s) must be a "
+                          f"whole number of steps of {step:g} s")
+    if n > MAX_STEPS:
+        raise ConfigError(f"{where}: {n:.3g} steps is more than {MAX_STEPS:.0e}; use a longer "
+                          "step or a shorter run")
 
 
 def assignments(mapping, where: str, system: SystemSpec, initial: bool) -> dict:
@@ -166,14 +188,7 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
     start = _number(doc, "start_time", where, 0.0)
     stop = _number(doc, "stop_time", where)
     step = _number(doc, "step", where, 0.1)
-    if step <= 0:
-        raise ConfigError(f"{where}: 'step' must be positive, got {step:g}")
-    if stop <= start:
-        raise ConfigError(f"{where}: 'stop_time' ({stop:g}) must be after 'start_time' ({start:g})")
-    n = (stop - start) / step
-    if step > stop - start or abs(n - round(n)) > 1e-9 * max(1.0, n):
-        raise ConfigError(f"{where}: 'stop_time' - 'start_time' ({stop - start:g} s) must be a "
-                          f"whole number of steps of {step:g} s")
+    _check_horizon(where, start, stop, step)
     steps = {}
     for name, value in (doc.get("steps") or {}).items():
         component(system, name, f"{where}: steps")
@@ -210,12 +225,15 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
             or not 0 <= seed_value < 2**32:
         raise ConfigError(f"{where}: 'seed' must be an integer in [0, 2^32), got "
                           f"{str(seed_value)[:40]}")
+    for i, (comp, var) in enumerate(system.seeds):  # the seed must fit where it goes
+        coerce(component(system, comp, f"{where}: seed").variable(var, f"{where}: seed"),
+               seed_value + i, f"{where}: seed {seed_value} as {comp}.{var}")
     metrics = doc.get("metrics")
     if metrics is not None:
         from cosim.plugins import names
 
         if metrics not in names():
-            raise ConfigError(f"{where}: unknown metrics plug-in {metrics!r}; valid: "
+            raise ConfigError(f"{where}: unknown metrics plug-in {brief(metrics)}; valid: "
                               + (", ".join(names()) or "none installed"))
     return Scenario(path, system, start, stop, step, steps, parameters, events, record,
                     seed_value, metrics, doc)
@@ -230,13 +248,22 @@ def load_ssp_scenario(path: str | Path, sets: list[str] | None = None,
     """
     from cosim.ssp import read_ssp
 
-    system, parameters, experiment = read_ssp(path)
+    system, bound, experiment = read_ssp(path)
+    where = f"{path}: SystemStructure.ssd"
+    parameters = {}
+    for (comp, var), value in bound.items():
+        c = component(system, comp, where)
+        check_settable(c, var, value, f"{where}: component {comp}", initial=True)
+        parameters[(comp, var)] = coerce(c.variable(var, where), value,
+                                         f"{where}: component {comp}: parameter {var}")
+    for key in ("start_time", "stop_time"):
+        if experiment[key] is not None and not math.isfinite(experiment[key]):
+            raise ConfigError(f"{where}: DefaultExperiment {key} must be finite")
     stop = stop_time if stop_time is not None else experiment["stop_time"]
     if stop is None:
         raise ConfigError(f"{path}: the SSP has no stop time; pass --stop-time")
     start = experiment["start_time"]
-    if stop <= start:
-        raise ConfigError(f"{path}: stop time {stop:g} must be after the start {start:g}")
+    _check_horizon(str(path), start, stop, step)
     _apply_sets(system, parameters, sets)
     record = [(c.name, v.name) for c in system.components.values()
               for v in c.model.modelVariables if v.causality == "output"]

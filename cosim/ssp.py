@@ -8,9 +8,6 @@ FMPy's SSP runner) can read it.
 
 from __future__ import annotations
 
-import atexit
-import shutil
-import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
@@ -110,51 +107,104 @@ def write_ssp(system: SystemSpec, parameters: dict, path: Path, start: float,
     return path
 
 
-def _parse_value(el: ET.Element) -> object:
-    tag = el.tag.split("}")[1]
+def _parse_value(el: ET.Element, where: str) -> object:
+    tag = el.tag.split("}")[-1]
     text = el.get("value")
-    if tag == "Real":
-        return float(text)
-    if tag == "Integer":
-        return int(text)
-    if tag == "Boolean":
-        return text.strip().lower() in ("true", "1")
+    if text is None:
+        raise ConfigError(f"{where}: ssv:{tag} has no 'value' attribute")
+    try:
+        if tag == "Real":
+            return float(text)
+        if tag == "Integer":
+            return int(text)
+        if tag == "Boolean":
+            if text.strip().lower() not in ("true", "false", "1", "0"):
+                raise ValueError
+            return text.strip().lower() in ("true", "1")
+    except ValueError:
+        raise ConfigError(f"{where}: {text[:40]!r} is not an ssv:{tag} value") from None
     return text
+
+
+_WORKDIRS: list = []  # the extracted archives, removed when the process ends
+
+
+def _extract(path: Path) -> Path:
+    from cosim.archive import extract
+    from cosim.tempdirs import TempDir
+
+    tmp = TempDir("ssp")
+    _WORKDIRS.append(tmp)
+    return extract(path, tmp.path / "ssp", str(path), kind="SSP")
+
+
+def _source(el: ET.Element, workdir: Path, where: str) -> Path:
+    """The component's FMU: a relative path that resolves inside the archive."""
+    source = el.get("source")
+    if not source:
+        raise ConfigError(f"{where}: has no 'source' (the FMU inside the archive)")
+    if "://" in source or source.startswith(("/", "\\")) or ":" in source[:3]:
+        raise ConfigError(f"{where}: source {source!r} must be a path inside the archive")
+    fmu = (workdir / source).resolve()
+    if not fmu.is_relative_to(workdir.resolve()):
+        raise ConfigError(f"{where}: source {source!r} points outside the archive")
+    return fmu
+
+
+def _float_attr(el, name: str, where: str, default):
+    text = el.get(name) if el is not None else None
+    if text is None:
+        return default
+    try:
+        return float(text)
+    except ValueError:
+        raise ConfigError(f"{where}: {name}={text[:40]!r} is not a number") from None
 
 
 def read_ssp(path: str | Path) -> tuple[SystemSpec, dict[tuple[str, str], object], dict]:
     """A system, its bound parameter values and the default experiment from an SSP archive."""
+    from cosim.archive import check_xml
+
     path = Path(path)
-    if not zipfile.is_zipfile(path):
-        raise ConfigError(f"{path}: not an SSP archive (not a zip file)")
-    workdir = Path(tempfile.mkdtemp(prefix="cosim_ssp_"))
-    atexit.register(shutil.rmtree, workdir, True)
-    with zipfile.ZipFile(path) as z:
-        for name in z.namelist():
-            if name.startswith("/") or ".." in Path(name).parts:
-                raise ConfigError(f"{path}: unsafe path {name!r} in the archive")
-        z.extractall(workdir)
-    try:
-        root = ET.parse(workdir / "SystemStructure.ssd").getroot()
-    except (OSError, ET.ParseError) as exc:
-        raise ConfigError(f"{path}: SystemStructure.ssd is missing or invalid ({exc})") from None
+    workdir = _extract(path)
+    ssd = workdir / "SystemStructure.ssd"
+    if not ssd.is_file():
+        raise ConfigError(f"{path}: has no SystemStructure.ssd; it is not an SSP")
+    data = ssd.read_bytes()
+    where = f"{path}: SystemStructure.ssd"
+    check_xml(data, where)
+    root = ET.fromstring(data)
     sys_el = root.find("ssd:System", NS)
+    if sys_el is None:
+        raise ConfigError(f"{where}: has no ssd:System element")
     components, parameters = {}, {}
-    for el in sys_el.findall("ssd:Elements/ssd:Component", NS):
+    for i, el in enumerate(sys_el.findall("ssd:Elements/ssd:Component", NS)):
         name = el.get("name")
-        fmu = workdir / el.get("source")
-        spec = ComponentSpec(name, fmu)
-        spec.model = read_fmu(fmu, f"{path}: component {name}")
+        w = f"{where}: Component[{i}]" + (f" {name!r}" if name else "")
+        if not name:
+            raise ConfigError(f"{w}: has no 'name'")
+        spec = ComponentSpec(name, _source(el, workdir, w))
+        spec.model = read_fmu(spec.fmu, f"{path}: component {name}")
         components[name] = spec
         for p in el.findall(".//ssv:Parameter", NS):
-            parameters[(name, p.get("name"))] = _parse_value(list(p)[0])
-    connections = [Connection(c.get("startElement"), c.get("startConnector"),
-                              c.get("endElement"), c.get("endConnector"))
-                   for c in sys_el.findall("ssd:Connections/ssd:Connection", NS)]
+            values = list(p)
+            if not p.get("name") or not values:
+                raise ConfigError(f"{w}: an ssv:Parameter needs a name and a value element")
+            parameters[(name, p.get("name"))] = _parse_value(
+                values[0], f"{w}: parameter {p.get('name')}")
+    if not components:
+        raise ConfigError(f"{where}: the ssd:System has no ssd:Component")
+    connections = []
+    for i, c in enumerate(sys_el.findall("ssd:Connections/ssd:Connection", NS)):
+        ends = [c.get(k) for k in ("startElement", "startConnector", "endElement",
+                                   "endConnector")]
+        if not all(ends):
+            raise ConfigError(f"{where}: Connection[{i}] needs startElement, startConnector, "
+                              "endElement and endConnector")
+        connections.append(Connection(*ends))
     system = SystemSpec(path, components, connections, seeds=[])
     validate_system(system)
     exp = root.find("ssd:DefaultExperiment", NS)
-    experiment = {"start_time": float(exp.get("startTime", 0.0)) if exp is not None else 0.0,
-                  "stop_time": float(exp.get("stopTime")) if exp is not None and exp.get(
-                      "stopTime") else None}
+    experiment = {"start_time": _float_attr(exp, "startTime", f"{where}: DefaultExperiment", 0.0),
+                  "stop_time": _float_attr(exp, "stopTime", f"{where}: DefaultExperiment", None)}
     return system, parameters, experiment

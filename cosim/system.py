@@ -14,14 +14,14 @@ FMU paths are relative to the system file.
 
 from __future__ import annotations
 
+import math
 import re
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
 
-from cosim.errors import ConfigError, suggest
+from cosim.errors import ConfigError, brief, suggest
 
 
 @dataclass(frozen=True)
@@ -45,7 +45,7 @@ class ComponentSpec:
     def variable(self, var: str, where: str):
         variables = {v.name: v for v in self.model.modelVariables}
         if var not in variables:
-            raise ConfigError(f"{where}: {self.name} ({self.fmu.name}) has no variable {var!r}"
+            raise ConfigError(f"{where}: {self.name} ({self.fmu.name}) has no variable {brief(var)}"
                               + suggest(var, variables, "variables"))
         return variables[var]
 
@@ -142,38 +142,36 @@ def load_yaml(path: Path) -> dict:
 def check_keys(doc: dict, valid: set[str], where: str) -> None:
     for key in doc:
         if key not in valid:
-            raise ConfigError(f"{where}: unknown key {key!r}" + suggest(str(key), valid, "keys"))
+            raise ConfigError(f"{where}: unknown key {brief(key)}"
+                              + suggest(str(key)[:60], valid, "keys"))
 
 
 def split_ref(ref: str, where: str) -> tuple[str, str]:
     parts = str(ref).strip().split(".", 1)
     if len(parts) != 2 or not all(parts):
-        raise ConfigError(f"{where}: {ref!r} must be 'instance.variable'")
+        raise ConfigError(f"{where}: {brief(ref)} must be 'instance.variable'")
     return parts[0], parts[1]
 
 
 def parse_connection(text: str, where: str) -> Connection:
     if not isinstance(text, str) or "->" not in text:
-        raise ConfigError(f"{where}: connection {text!r} must read 'a.out -> b.in'")
+        raise ConfigError(f"{where}: connection {brief(text)} must read 'a.out -> b.in'")
     left, right = (s.strip() for s in text.split("->", 1))
     return Connection(*split_ref(left, where), *split_ref(right, where))
 
 
 def read_fmu(path: Path, where: str):
+    """The FMU's model description, once the archive and its XML passed ``cosim.archive``."""
+    from cosim.archive import check_xml, check_zip, read_member
+
     if not path.is_file():
         raise ConfigError(f"{where}: FMU {path} not found (build it there first, or fix the path, "
                           "which is relative to the system file)")
-    try:
-        if not zipfile.is_zipfile(path):
-            raise ConfigError(f"{where}: {path} is not an FMU (not a zip archive)")
-        with zipfile.ZipFile(path) as z:
-            names = z.namelist()
-    except OSError as exc:
-        raise ConfigError(f"{where}: cannot read {path} ({exc.strerror or exc})") from None
-    unsafe = [n for n in names if n.startswith(("/", "\\")) or ".." in Path(n).parts
-              or (len(n) > 1 and n[1] == ":")]
-    if unsafe:
-        raise ConfigError(f"{where}: {path} holds unsafe paths ({unsafe[0]!r}); refusing it")
+    check_zip(path, where, "FMU")
+    xml = read_member(path, "modelDescription.xml", f"{where}: {path}")
+    if xml is None:
+        raise ConfigError(f"{where}: {path} has no modelDescription.xml; it is not an FMU")
+    check_xml(xml, f"{where}: {path}: modelDescription.xml")
     try:
         from cosim.component import read_model
 
@@ -199,22 +197,40 @@ def load_system(path: str | Path) -> SystemSpec:
         if not isinstance(spec, dict) or "fmu" not in spec:
             raise ConfigError(f"{where}: needs an 'fmu' path")
         check_keys(spec, {"fmu", "parameters"}, where)
-        fmu = (path.parent / str(spec["fmu"])).resolve()
-        c = ComponentSpec(str(name), fmu, dict(spec.get("parameters") or {}))
+        if not isinstance(spec["fmu"], str) or not spec["fmu"]:
+            raise ConfigError(f"{where}.fmu: must be the FMU's path, relative to this file")
+        params = spec.get("parameters") or {}
+        if not isinstance(params, dict) or not all(isinstance(k, str) for k in params):
+            raise ConfigError(f"{where}.parameters: must map variable names to values, "
+                              "like {od: 0.6}")
+        fmu = (path.parent / spec["fmu"]).resolve()
+        c = ComponentSpec(str(name), fmu, dict(params))
         c.model = read_fmu(fmu, where)
         components[c.name] = c
+    lists = {key: _list_of_str(doc, key, path) for key in ("connections", "seeds", "order")}
     connections = [parse_connection(t, f"{path}: connections[{i}]")
-                   for i, t in enumerate(doc.get("connections") or [])]
-    seeds = [split_ref(s, f"{path}: seeds") for s in doc.get("seeds") or []]
-    order = doc.get("order")
-    system = SystemSpec(path, components, connections, seeds, list(order) if order else None)
+                   for i, t in enumerate(lists["connections"])]
+    seeds = [split_ref(s, f"{path}: seeds") for s in lists["seeds"]]
+    system = SystemSpec(path, components, connections, seeds, lists["order"] or None)
     validate_system(system)
     return system
 
 
+_LIST_EXAMPLES = {"connections": "['sensor.R -> esc.R']", "seeds": "[sensor.seed]",
+                  "order": "[sensor, ei, esc]"}
+
+
+def _list_of_str(doc: dict, key: str, path: Path) -> list[str]:
+    value = doc.get(key) or []
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        raise ConfigError(f"{path}: '{key}' must be a list of strings, like "
+                          f"{_LIST_EXAMPLES[key]}")
+    return value
+
+
 def component(system: SystemSpec, name: str, where: str) -> ComponentSpec:
     if name not in system.components:
-        raise ConfigError(f"{where}: unknown component {name!r}"
+        raise ConfigError(f"{where}: unknown component {brief(name)}"
                           + suggest(name, system.components, "components"))
     return system.components[name]
 
@@ -257,26 +273,54 @@ def check_settable(c: ComponentSpec, var: str, value, where: str, initial: bool)
     coerce(v, value, f"{where}: {c.name}.{var}")
 
 
+INT32 = (-(2**31), 2**31 - 1)  # FMI 2.0 fmi2Integer is a C int
+
+
+def _bound(v, side: str):
+    """The variable's declared min or max (its own, else its declared type's), or None."""
+    text = getattr(v, side, None)
+    if text is None and getattr(v, "declaredType", None) is not None:
+        text = getattr(v.declaredType, side, None)
+    try:
+        return None if text is None else float(text)
+    except ValueError:
+        return None
+
+
 def coerce(v, value, where: str):
-    """Convert a YAML or command-line value to the variable's FMI type."""
+    """Convert a YAML or command-line value to the variable's FMI type, and check it against
+    the type's domain (finite Reals, 32-bit Integers) and the declared min and max."""
     try:
         if v.type == "Real":
             if isinstance(value, bool):
                 raise ValueError
-            return float(value)
-        if v.type in ("Integer", "Enumeration"):
+            number = float(value)
+        elif v.type in ("Integer", "Enumeration"):
             if isinstance(value, bool) or (isinstance(value, float) and not value.is_integer()):
                 raise ValueError
-            return int(value)
-        if v.type == "Boolean":
+            number = int(value)
+        elif v.type == "Boolean":
             if isinstance(value, str):
                 if value.lower() not in ("true", "false", "1", "0"):
                     raise ValueError
                 return value.lower() in ("true", "1")
             return bool(value)
-        return str(value)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{where}: {value!r} is not a valid {v.type}") from None
+        else:
+            return str(value)
+    except (TypeError, ValueError, OverflowError):
+        shown = str(value) if len(str(value)) <= 40 else str(value)[:40] + "..."
+        raise ConfigError(f"{where}: {shown!r} is not a valid {v.type}") from None
+    if isinstance(number, float) and not math.isfinite(number):
+        raise ConfigError(f"{where}: {number!r} is not a finite Real")
+    if isinstance(number, int) and not INT32[0] <= number <= INT32[1]:
+        raise ConfigError(f"{where}: {number} does not fit an FMI Integer (32 bits, "
+                          f"{INT32[0]} to {INT32[1]})")
+    lo, hi = _bound(v, "min"), _bound(v, "max")
+    if (lo is not None and number < lo) or (hi is not None and number > hi):
+        allowed = f"[{'-inf' if lo is None else f'{lo:g}'}, {'inf' if hi is None else f'{hi:g}'}]"
+        raise ConfigError(f"{where}: {number:g} is outside the declared range {allowed} of "
+                          f"{v.name}")
+    return number
 
 
 def step_order(system: SystemSpec) -> list[str]:

@@ -61,6 +61,8 @@ def _ssp_pair(repeats: int) -> tuple[float, float]:
 
 _INSTANTIATE = """
 import json, sys, time
+from pathlib import Path
+from cosim.archive import extract
 from cosim.component import Component
 from cosim.scenario import load_scenario
 s = load_scenario(sys.argv[1])
@@ -69,8 +71,8 @@ for (c, v), val in s.initial_values().items():
     init.setdefault(c, {})[v] = val
 out = {}
 for label in ("cold", "warm"):
-    comps = [Component(spec, f"{sys.argv[2]}/{label}/{n}") for n, spec in
-             s.system.components.items()]
+    comps = [Component(spec, str(extract(spec.fmu, Path(sys.argv[2], label, n), n)))
+             for n, spec in s.system.components.items()]
     start = time.perf_counter()
     for c in comps:
         c.initialize(s.start_time, s.stop_time, init.get(c.name, {}))

@@ -59,7 +59,7 @@ def test_a_rejected_parameter_is_an_input_error_with_nothing_written(tmp_path, f
 
 @pytest.mark.parametrize("setting, message", [
     ("sensor.od=-0.5", "od must be a finite optical density >= 0, got -0.5"),
-    ("sensor.od=1e999", "od must be a finite optical density >= 0, got inf"),
+    ("sensor.od=1e999", "sensor.od: inf is not a finite Real"),
     ("sensor.visibility_m=-3", "visibility_m must be > 0 m (inf: clear air), got -3.0"),
     ("sensor.reflectivity=11", "reflectivity must be in [0, 10]"),
     ("sensor.target=cardboard", "unknown target 'cardboard'; valid targets: wooden_door"),
@@ -81,13 +81,13 @@ def _assert_run_refused(tmp_path, capsys, options: list[str], message: str) -> N
     assert not out.exists()
 
 
-def test_a_nan_od_in_a_scenario_file_is_rejected_at_initialization(tmp_path, capsys):
+def test_a_nan_od_in_a_scenario_file_is_rejected_before_the_run(tmp_path, capsys):
     ours()
     sc = tmp_path / "s.yaml"
     sc.write_text(f"system: {REPO / 'scenarios' / 'systems' / 'loop.yaml'}\n"
                   "stop_time: 2.0\nparameters: {sensor.od: .nan}\n")
     assert main(["run", str(sc), "--out", str(tmp_path / "o")]) == 2
-    assert "od must be a finite optical density >= 0, got nan" in capsys.readouterr().err
+    assert "sensor.od: nan is not a finite Real" in capsys.readouterr().err
 
 
 def test_unsafe_unreadable_and_non_zip_fmus_are_refused(tmp_path, faulty, capsys):
@@ -98,7 +98,7 @@ def test_unsafe_unreadable_and_non_zip_fmus_are_refused(tmp_path, faulty, capsys
         dst.writestr("../escape.txt", "x")
     text = tmp_path / "text.fmu"
     text.write_text("not a zip")
-    for fmu, expected in ((evil, "unsafe paths"), (text, "not a zip archive"),
+    for fmu, expected in ((evil, "a '..' component; refusing it"), (text, "not a zip archive"),
                           (tmp_path / "missing.fmu", "not found")):
         out = tmp_path / f"out_{fmu.stem}"
         assert main(["run", str(write(tmp_path, fmu)), "--out", str(out)]) == 2

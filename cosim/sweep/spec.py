@@ -31,13 +31,14 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from cosim.errors import ConfigError, suggest
+from cosim.errors import ConfigError, brief, suggest
 from cosim.scenario import Scenario, assignments, load_scenario
 from cosim.system import check_keys, load_yaml
 
@@ -78,15 +79,17 @@ def _grid_axis(name: str, values, where: str) -> list[tuple[object, dict, int | 
     """(label, parameters, seed) for every value of one grid axis."""
     if name == "seed":
         if not isinstance(values, list) or not values or not all(
-                isinstance(v, int) and not isinstance(v, bool) for v in values):
-            raise ConfigError(f"{where}: grid.seed must be a list of integers, got {values!r}")
+                isinstance(v, int) and not isinstance(v, bool) and 0 <= v < 2**32
+                for v in values):
+            raise ConfigError(f"{where}: grid.seed must be a list of integers in [0, 2^32), "
+                              f"got {str(values)[:60]}")
         return [(v, {}, v) for v in values]
     if isinstance(values, dict):  # a named axis: label -> {variable: value}
         out = []
         for label, sets in values.items():
             if not isinstance(sets, dict) or not sets or not all(map(_is_variable, sets)):
                 raise ConfigError(f"{where}: grid.{name}.{label} must map 'instance.variable' "
-                                  f"to a value, got {sets!r}")
+                                  f"to a value, got {brief(sets)}")
             out.append((label, dict(sets), None))
         return out
     if not _is_variable(name):
@@ -103,26 +106,30 @@ def _check_distribution(name: str, spec, where: str) -> tuple[str, list]:
     w = f"{where}: random.axes.{name}"
     if not isinstance(spec, dict) or len(spec) != 1:
         raise ConfigError(f"{w} must be one of {{{', '.join(sorted(DISTRIBUTIONS))}}}: [...], "
-                          f"got {spec!r}")
+                          f"got {brief(spec)}")
     (kind, args), = spec.items()
     if kind not in DISTRIBUTIONS:
-        raise ConfigError(f"{w}: unknown distribution {kind!r}" + suggest(kind, DISTRIBUTIONS))
+        raise ConfigError(f"{w}: unknown distribution {brief(kind)}" + suggest(kind, DISTRIBUTIONS))
     if not isinstance(args, list) or not args:
-        raise ConfigError(f"{w}.{kind} must be a list, got {args!r}")
+        raise ConfigError(f"{w}.{kind} must be a list, got {brief(args)}")
     if kind != "choice":
         if len(args) != 2 or not all(isinstance(a, int | float) and not isinstance(a, bool)
                                      for a in args):
-            raise ConfigError(f"{w}.{kind} must be two numbers, got {args!r}")
+            raise ConfigError(f"{w}.{kind} must be two numbers, got {brief(args)}")
+        if not all(math.isfinite(a) for a in args):
+            raise ConfigError(f"{w}.{kind} must be two finite numbers, got {brief(args)}")
         lo, hi = args
         if kind in ("uniform", "integers", "loguniform") and not lo < hi:
             raise ConfigError(f"{w}.{kind}: the low bound must be below the high one, got "
                               f"{args!r}")
         if kind == "loguniform" and lo <= 0:
-            raise ConfigError(f"{w}.loguniform: bounds must be positive, got {args!r}")
+            raise ConfigError(f"{w}.loguniform: bounds must be positive, got {brief(args)}")
         if kind == "normal" and hi < 0:
-            raise ConfigError(f"{w}.normal: the standard deviation must be >= 0, got {hi!r}")
+            raise ConfigError(f"{w}.normal: the standard deviation must be >= 0, got {brief(hi)}")
     if name == "seed" and kind not in ("integers", "choice"):
         raise ConfigError(f"{w}: a seed is drawn with integers: [low, high) or choice")
+    if name == "seed" and kind == "integers" and not (0 <= args[0] and args[1] <= 2**32):
+        raise ConfigError(f"{w}.integers: seeds lie in [0, 2^32), got {brief(args)}")
     if not (name == "seed" or _is_variable(name)):
         raise ConfigError(f"{w}: a random axis is 'seed' or 'instance.variable'")
     return kind, args
@@ -172,7 +179,7 @@ def _random_plan(doc, where: str, grid_names: list[str]):
     per = [per] if isinstance(per, str) else per
     for name in per:
         if name not in grid_names:
-            raise ConfigError(f"{where}: random.per names {name!r}, which is not a grid axis"
+            raise ConfigError(f"{where}: random.per names {brief(name)}, which is not a grid axis"
                               + suggest(name, grid_names, "grid axes"))
     axes = doc.get("axes") or {}
     if not isinstance(axes, dict) or not axes:
@@ -262,20 +269,30 @@ def load_sweep(path: str | Path) -> Sweep:
                           "file)")
     stop = doc.get("stop_time")
     if stop is not None and (isinstance(stop, bool) or not isinstance(stop, int | float)
-                             or stop <= 0):
-        raise ConfigError(f"{where}: 'stop_time' must be a positive number, got {stop!r}")
-    base = load_scenario(base_path, stop_time=stop)
+                             or not math.isfinite(stop) or stop <= 0):
+        raise ConfigError(f"{where}: 'stop_time' must be a positive finite number, got "
+                          f"{stop!r}")
+    base = load_scenario(base_path)
+    if stop is not None:
+        try:
+            base = load_scenario(base_path, stop_time=stop)
+        except ConfigError as exc:  # the base is fine alone: the sweep's stop_time is at fault
+            raise ConfigError(f"{where}: stop_time {stop:g} does not suit base {doc['base']}: "
+                              f"{str(exc).removeprefix(str(base_path) + ': ')}") from None
     from cosim.algorithms import ALGORITHMS
 
     algorithm = doc.get("algorithm", "gauss-seidel")
     if algorithm not in ALGORITHMS:
-        raise ConfigError(f"{where}: algorithm: unknown {algorithm!r}"
+        raise ConfigError(f"{where}: algorithm: unknown {brief(algorithm)}"
                           + suggest(str(algorithm), ALGORITHMS))
     # A run's id covers what it shares with the others, so editing the base scenario, the
     # stop time or the algorithm runs everything again instead of reusing other results.
     context = hashlib.sha1(base_path.read_bytes()).hexdigest() + f"|{stop}"
     context += "" if algorithm == "gauss-seidel" else f"|{algorithm}"
     axes, runs = _expand(doc, where, context)
+    if not runs:
+        raise ConfigError(f"{where}: the grid expands to no runs (an axis has no values); "
+                          "give every axis at least one value")
     _check_values(runs, base, where)
     report = doc.get("report") or {}
     if not isinstance(report, dict):
@@ -283,7 +300,7 @@ def load_sweep(path: str | Path) -> Sweep:
     check_keys(report, REPORT_KEYS, f"{where}: report")
     for key in ("x", "group"):
         if key in report and report[key] not in axes:
-            raise ConfigError(f"{where}: report.{key} names {report[key]!r}, which is not an "
+            raise ConfigError(f"{where}: report.{key} names {brief(report[key])}, which is not an "
                               "axis" + suggest(str(report[key]), axes, "axes"))
     return Sweep(path, base_path, None if stop is None else float(stop), axes, runs, report,
                  str(doc.get("description", "")), base.stop_time - base.start_time, algorithm)
