@@ -16,7 +16,7 @@ $(VENV)/.installed: pyproject.toml | $(BIN)/python
 	touch $@
 
 run: fmus
-	$(BIN)/lidar-esc run scenarios/default.yaml --out $(OUT)
+	$(BIN)/lidar-esc run scenarios/default.yaml --out $(OUT) --overwrite
 
 # One test process per core (pytest-xdist); a module's tests stay together (shared fixtures).
 test: fmus

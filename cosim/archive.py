@@ -52,6 +52,11 @@ def check_zip(path: Path, where: str, kind: str) -> list[zipfile.ZipInfo]:
         if stat.S_ISLNK(m.external_attr >> 16):
             raise ConfigError(f"{where}: {path} holds a symbolic link {m.filename!r}; "
                               "refusing it")
+    for m in members:
+        if m.file_size > RATIO_FLOOR_BYTES and m.file_size / max(1, m.compress_size) > MAX_RATIO:
+            raise ConfigError(f"{where}: {path} member {m.filename!r} would unpack "
+                              f"{m.file_size / max(1, m.compress_size):.0f} times its size "
+                              f"(limit {MAX_RATIO}), like a zip bomb; refusing it")
     unpacked = sum(m.file_size for m in members)
     packed = max(1, sum(m.compress_size for m in members))
     if unpacked > MAX_UNPACKED_BYTES:
@@ -96,5 +101,10 @@ def extract(path: Path, dest: Path, where: str, kind: str = "FMU") -> Path:
     dest.mkdir(parents=True, exist_ok=True)
     with zipfile.ZipFile(path) as z:
         for m in members:
-            z.extract(m, dest)
+            try:
+                z.extract(m, dest)
+            except OSError as exc:  # a full disk: name the file that could not be written
+                if exc.filename:
+                    raise
+                raise OSError(exc.errno, exc.strerror, str(dest / m.filename)) from None
     return dest

@@ -18,6 +18,11 @@ class ConfigError(ValueError):
         super().__init__(message)
 
 
+class OutputsLostError(RuntimeError):
+    """The run's summary could not be written (a full disk, a removed folder); the message says
+    how the run itself ended and where its results are."""
+
+
 def brief(value, limit: int = 60) -> str:
     """A value as a message shows it: its repr, cut to ``limit`` characters."""
     text = repr(value)

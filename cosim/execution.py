@@ -19,7 +19,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from cosim import algorithms
+from cosim import algorithms, checkpoint
 from cosim.algorithms import Algorithm
 from cosim.component import Component
 from cosim.errors import FMIStatusError
@@ -92,6 +92,7 @@ class Execution:
         self.checkpoint_every: float | None = None  # simulated seconds between checkpoints
         self.checkpoint_path: Path | None = None
         self.restore: dict | None = None  # a checkpoint to continue from
+        self.fingerprint: dict | None = None  # cosim.checkpoint.fingerprint of this run
         self.fmi_timer: FMITimer | None = None  # set to measure the time spent inside FMUs
         self.loop_seconds = 0.0  # wall time of the macro steps alone
 
@@ -169,10 +170,20 @@ class Execution:
                        "reason": self._explain(comps, exc)}
         except KeyboardInterrupt:
             status = "interrupted"
+        except OSError as exc:  # the master's own files: a full disk, a removed folder
+            status = "failed"
+            failure = {"component": "master", "time_s": s.start_time + self._k * s.step,
+                       "reason": _os_reason(exc)}
         finally:
             self._give_back(instances, comps)
             for o in self.observers:
-                o.finish()
+                try:
+                    o.finish()
+                except OSError as exc:
+                    if failure is None:
+                        status, failure = "failed", {
+                            "component": "master", "time_s": s.start_time + self._k * s.step,
+                            "reason": _os_reason(exc)}
         return RunResult(status, time.perf_counter() - start, self._k, failure)
 
     def _loop(self, comps: dict[str, Component], first: int) -> None:
@@ -241,37 +252,58 @@ class Execution:
 
     # --- checkpoints ---------------------------------------------------------------------------
     def _checkpoint(self, comps, k_next: int) -> None:
-        """Every FMU's serialized state plus the master's own, written atomically."""
+        """Every FMU's serialized state plus the master's own (cosim.checkpoint's format 1),
+        written atomically."""
         states = {name: base64.b64encode(c.save_state()).decode("ascii")
                   for name, c in comps.items()}
+        files: dict = {}
         for o in self.observers:
             o.flush()
-        w = self._wiring
-        doc = {"k_next": k_next, "rows": k_next + 1, "outputs": w.outputs(),
-               "pending": w.pending_named(),
+            files.update(o.checkpoint_data())
+        s, w = self.scenario, self._wiring
+        doc = {"format": checkpoint.FORMAT, "k_next": k_next, "rows": k_next + 1,
+               "n_steps": s.n_steps, "t_next": float(s.start_time + k_next * s.step),
+               "columns": self.columns, "fingerprint": self.fingerprint or {}, "files": files,
+               "outputs": w.outputs(), "pending": w.pending_named(),
                "manipulators": [m.progress() for m in self.manipulators], "fmu_states": states}
         tmp = self.checkpoint_path.with_suffix(".tmp")
-        tmp.write_text(json.dumps(doc))
+        with tmp.open("w") as fh:
+            fh.write(json.dumps(doc))
+            fh.flush()
+            os.fsync(fh.fileno())
         os.replace(tmp, self.checkpoint_path)
 
-    def _restore(self, comps, doc: dict):
+    def _restore(self, comps, doc: dict) -> int:
+        """Check a checkpoint against this run, then load it; a misfit is a ConfigError."""
         from cosim.errors import ConfigError
 
+        s, path = self.scenario, self.checkpoint_path or Path("checkpoint.json")
+        checkpoint.check(doc, path, n_steps=s.n_steps, t0=s.start_time, h=s.step,
+                         columns=self.columns, fingerprint_now=self.fingerprint or {},
+                         components=list(comps))
+        kinds = self._wiring.kinds()
+        checkpoint.check_values(doc["outputs"], kinds, "outputs", path)
+        checkpoint.check_values(doc["pending"], kinds, "pending", path, subset=True)
+        if len(doc["manipulators"]) != len(self.manipulators):
+            raise checkpoint.misfit(path, f"it holds {len(doc['manipulators'])} manipulators' "
+                                    f"progress, this run has {len(self.manipulators)}")
+        k_next = doc["k_next"]
+        for m, p in zip(self.manipulators, doc["manipulators"], strict=True):
+            problem = m.check_progress(p, s.start_time + (k_next - 1) * s.step)
+            if problem:
+                raise checkpoint.misfit(path, problem)
         for name, c in comps.items():
+            blob = checkpoint.fmu_state(doc, name, path)
             try:
-                blob = base64.b64decode(doc["fmu_states"][name])
                 c.call(lambda c=c, blob=blob: c.load_state(blob))  # remembers a fatal status
             except Exception as exc:  # noqa: BLE001 - a damaged state is bad input, not a crash
                 said = c.last_message() or str(exc).strip().splitlines()[0]
-                raise ConfigError(f"{self.checkpoint_path or 'checkpoint'}: component {name} "
-                                  f"refused its saved state ({said}); the checkpoint is damaged "
-                                  "or from another version") from None
+                raise ConfigError(f"{path}: component {name} refused its saved state ({said}); "
+                                  "the checkpoint is damaged or from another version") from None
         self._wiring.load(doc["outputs"], doc["pending"])
-        # Checkpoints before manipulators were objects saved the events' progress alone.
-        progress = doc.get("manipulators", [doc.get("events_done", 0)])
-        for m, p in zip(self.manipulators, progress, strict=False):
+        for m, p in zip(self.manipulators, doc["manipulators"], strict=True):
             m.restore(p)
-        return doc["k_next"]
+        return k_next
 
     # --- events, rows, failures ----------------------------------------------------------------
     def _apply(self, comps: dict[str, Component], values: dict, t: float) -> None:
@@ -305,3 +337,8 @@ class Execution:
         said = comps[failure.component].last_message() if failure.component in comps else None
         return f"{failure.reason}: {said}" if said and said not in failure.reason else \
             failure.reason
+
+
+def _os_reason(exc: OSError) -> str:
+    where = f" ({exc.filename})" if exc.filename else ""
+    return f"{exc.strerror or exc}{where}"

@@ -22,6 +22,11 @@ class Manipulator:
     def restore(self, progress: object) -> None:
         """Continue from a checkpoint's ``progress``; 0 starts over."""
 
+    def check_progress(self, progress: object, t_last: float) -> str | None:
+        """Why a checkpoint's ``progress`` cannot be this manipulator's after the step at
+        ``t_last``; None if it can."""
+        return None
+
 
 class TimedEvents(Manipulator):
     """The scenario's events, each applied before the step at the first t >= its time."""
@@ -40,3 +45,15 @@ class TimedEvents(Manipulator):
 
     def restore(self, progress: object) -> None:
         self.done = int(progress)
+
+    def due(self, t: float) -> int:
+        """How many events apply at or before the step at t."""
+        return sum(e.t <= t + 1e-9 for e in self.events)
+
+    def check_progress(self, progress: object, t_last: float) -> str | None:
+        if not isinstance(progress, int) or isinstance(progress, bool):
+            return f"the event index must be an integer, got {str(progress)[:40]!r}"
+        if progress != self.due(t_last):
+            return (f"event index {progress} does not fit the step at t={t_last:g} s, where "
+                    f"{self.due(t_last)} of the {len(self.events)} events have applied")
+        return None

@@ -3,12 +3,14 @@
 Subclass ``Observer`` and override what you need; an execution calls ``start`` before the first
 row, ``row`` for each recorded row, ``flush`` before a checkpoint is written, ``state_restored``
 after a checkpoint was loaded (the rows before it are already recorded) and ``finish`` at the
-end, however the run ended.
+end, however the run ended. ``checkpoint_data`` is saved with each checkpoint.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import hashlib
 import sys
 import time
 from pathlib import Path
@@ -36,6 +38,10 @@ class Observer:
     def flush(self) -> None:
         """Make what was observed so far durable (a checkpoint is about to be written)."""
 
+    def checkpoint_data(self) -> dict:
+        """JSON data the checkpoint keeps about this observer's files (after ``flush``)."""
+        return {}
+
     def state_restored(self, k_next: int, rows: int) -> None:
         """The run continues from a checkpoint at step ``k_next`` after ``rows`` rows."""
 
@@ -43,43 +49,88 @@ class Observer:
         """The run ended (completed, failed or interrupted)."""
 
 
+class _Digesting:
+    """A text file that also feeds what it writes to a sha256 (the checkpoint's digest of the
+    rows written so far)."""
+
+    def __init__(self, fh, digest) -> None:
+        self.fh, self.digest = fh, digest
+
+    def write(self, text: str) -> int:
+        self.digest.update(text.encode())
+        return self.fh.write(text)
+
+
 class CSVWriter(Observer):
-    """Streams rows to results.csv as they come, flushing every ``flush_every`` rows."""
+    """Streams rows to results.csv as they come, flushing every ``flush_every`` rows.
+
+    If a write fails (a full disk) the file is cut back to its last whole row before the error
+    goes on, so results.csv always ends on a complete row.
+    """
 
     def __init__(self, path: Path, flush_every: int = 200, keep_rows: int | None = None) -> None:
         """``keep_rows``: resume an earlier file, keeping its header and that many rows."""
         self.path, self.flush_every, self.keep_rows = path, flush_every, keep_rows
         self._fh = None
         self._n = 0
+        self._digest = hashlib.sha256()
 
     def start(self, columns: list[str], n_steps: int) -> None:
         if self.keep_rows is not None:
             lines = self.path.read_bytes().splitlines(keepends=True)[: 1 + self.keep_rows]
-            self.path.write_bytes(b"".join(lines))
-            self._fh = self.path.open("a", newline="")
-            self._writer = csv.writer(self._fh, lineterminator="\n")
+            kept = b"".join(lines)
+            self.path.write_bytes(kept)
+            self._digest.update(kept)
+            self._n = self.keep_rows
+            self._open("a")
             return
-        self._fh = self.path.open("w", newline="")
-        self._writer = csv.writer(self._fh, lineterminator="\n")
-        self._writer.writerow(["time", *columns])
+        self._open("w")
+        self._guarded(self._writer.writerow, ["time", *columns])
+
+    def _open(self, mode: str) -> None:
+        self._fh = self.path.open(mode, newline="")
+        self._writer = csv.writer(_Digesting(self._fh, self._digest), lineterminator="\n")
+
+    def _guarded(self, fn, *args) -> None:
+        try:
+            fn(*args)
+        except OSError as exc:
+            self._trim()
+            if exc.filename:
+                raise
+            raise OSError(exc.errno, exc.strerror, str(self.path)) from exc
+
+    def _trim(self) -> None:
+        """Close the file and cut it after its last newline."""
+        fh, self._fh = self._fh, None
+        if fh is not None:
+            with contextlib.suppress(OSError):
+                fh.close()  # flushing again may fail again; the cut below is what counts
+        with contextlib.suppress(OSError), self.path.open("r+b") as raw:
+            data = raw.read()
+            raw.truncate(data.rfind(b"\n") + 1)
 
     def flush(self) -> None:
         if self._fh is not None:
-            self._fh.flush()
+            self._guarded(self._fh.flush)
+
+    def checkpoint_data(self) -> dict:
+        return {self.path.name: {"rows": self._n, "sha256": self._digest.hexdigest()}}
 
     def row(self, row: list) -> None:
         # The master's rows hold floats, ints (FMI Booleans are 0/1) and str: csv writes those
         # exactly (repr for floats); only Python bools need translating.
         if any(type(v) is bool for v in row):
             row = [_cell(v) for v in row]
-        self._writer.writerow(row)
+        self._guarded(self._writer.writerow, row)
         self._n += 1
         if self._n % self.flush_every == 0:
-            self._fh.flush()
+            self._guarded(self._fh.flush)
 
     def finish(self) -> None:
         if self._fh is not None:
-            self._fh.close()
+            self._guarded(self._fh.close)
+            self._fh = None
 
 
 class Collector(Observer):

@@ -4,21 +4,35 @@ memory (``simulate``)."""
 from __future__ import annotations
 
 import contextlib
+import functools
+import hashlib
 import json
+import math
 import platform
 import signal
 import threading
 from importlib.metadata import version
 from pathlib import Path
 
-from cosim.errors import ConfigError
+from cosim import checkpoint, outdir
+from cosim.errors import ConfigError, OutputsLostError
 from cosim.execution import Execution
 from cosim.observers import Collector, CSVWriter, Progress
 from cosim.plugins import plugin
 from cosim.scenario import Scenario, load_scenario, load_ssp_scenario
 
 
+@functools.lru_cache(maxsize=1)
+def _installed_versions() -> tuple:
+    """Scanning the installed distributions costs 0.3 s; they do not change during a process."""
+    return tuple(_scan_versions().items())
+
+
 def _versions() -> dict:
+    return dict(_installed_versions())
+
+
+def _scan_versions() -> dict:
     out = {"python": platform.python_version()}
     from importlib.metadata import packages_distributions
 
@@ -65,6 +79,9 @@ def resolved(s: Scenario, algorithm: str) -> dict:
 
 
 def _load(path, sets, seed, stop_time) -> Scenario:
+    if stop_time is not None and not (isinstance(stop_time, (int, float))
+                                      and math.isfinite(stop_time)):
+        raise ConfigError(f"--stop-time must be a finite number of seconds, got {stop_time}")
     if str(path).endswith(".ssp"):
         if seed is not None:
             raise ConfigError(f"{path}: an SSP declares no seed parameter; use --set "
@@ -105,63 +122,95 @@ def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = Non
                  seed: int | None = None, stop_time: float | None = None,
                  algorithm: str = "gauss-seidel", progress: bool = True,
                  plot: bool = True, checkpoint_every: float | None = None,
-                 instances=None, observers=()) -> dict:
+                 instances=None, observers=(), overwrite: bool = False) -> dict:
     """Run one scenario into ``out``; returns the summary (its 'status' says how it ended).
 
     With ``checkpoint_every`` (simulated seconds) the run saves ``out/checkpoint.json``
     (every FMU's serialized state and the master's) so that ``resume_run(out)`` can continue
     it after a crash or a kill. ``instances`` (an ``InstancePool``) lends FMU instances that
     outlive the run, for many runs in one process. ``observers`` see the run next to the
-    results file.
+    results file. A folder holding an earlier run is refused unless ``overwrite``, which
+    removes that run's files first; a folder another run is writing is always refused.
     """
+    out = Path(out)
+    outdir.check_fresh(out, overwrite)  # cheap, before loading anything
     scenario = _load(path, sets, seed, stop_time)
     if checkpoint_every is not None and not (
             0 < checkpoint_every <= scenario.stop_time - scenario.start_time):
         raise ConfigError(f"--checkpoint-every must be positive and at most the run's "
                           f"{scenario.stop_time - scenario.start_time:g} s, got "
                           f"{checkpoint_every:g}")
-    out = Path(out)
-    for parent in (out, *out.parents):
-        if parent.exists() and not parent.is_dir():
-            raise ConfigError(f"--out {out}: {parent} is a file, not a folder; choose another "
-                              "--out")
     invocation = {"scenario": str(Path(path).resolve()), "sets": list(sets or []),
                   "seed": seed, "stop_time": stop_time, "algorithm": algorithm,
                   "checkpoint_every": checkpoint_every, "plot": plot}
-    return run_loaded(scenario, out, invocation, progress, instances, observers)
+    return run_loaded(scenario, out, invocation, progress, instances, observers, overwrite)
 
 
 def run_loaded(scenario: Scenario, out: str | Path, invocation: dict, progress: bool = False,
-               instances=None, observers=()) -> dict:
+               instances=None, observers=(), overwrite: bool = False) -> dict:
     """Run an already loaded scenario; ``invocation`` goes to run.json (how to run it again)."""
     out = Path(out)
+    outdir.check_path(out)
     execution = Execution(scenario, invocation.get("algorithm", "gauss-seidel"),
                           instances=instances)
-    execution.preflight()
-    out.mkdir(parents=True, exist_ok=True)  # only once the scenario is known to be valid
-    (out / "run.json").write_text(json.dumps(invocation, indent=2) + "\n")
-    return _execute(execution, out, invocation, progress, CSVWriter(out / "results.csv"),
-                    observers=observers)
+    with _stop_on_signals(execution):  # Ctrl-C must not land inside an FMU's Python code
+        execution.preflight()
+    if execution.stop_requested:
+        raise KeyboardInterrupt
+    # The folder is created and claimed only once the scenario is known to be valid.
+    with outdir.OutDir(out).claim(overwrite):
+        outdir.write_atomic(out / "run.json", json.dumps(invocation, indent=2) + "\n")
+        outdir.reserve(out / "summary.json", json.dumps({"status": "running"}))
+        return _execute(execution, out, invocation, progress, CSVWriter(out / "results.csv"),
+                        observers=observers)
 
 
 def resume_run(out: str | Path, progress: bool = True) -> dict:
-    """Continue a run from its last checkpoint; the results equal an uninterrupted run."""
+    """Continue a run from its last checkpoint; the results equal an uninterrupted run.
+
+    Everything is checked before a file changes: run.json's keys, the checkpoint's schema, its
+    fit to the scenario and FMU files (their digests), and the rows results.csv must hold."""
     out = Path(out)
+    fix = "run the scenario again with --overwrite"
+    for name in ("run.json", "checkpoint.json"):
+        if not (out / name).is_file():
+            raise ConfigError(f"{out}: no checkpoint to resume ({name} is missing; run with "
+                              "--checkpoint-every)")
+    with outdir.OutDir(out, flag="resume").lock():
+        invocation = checkpoint.check_invocation(
+            checkpoint.read_json(out / "run.json", "run.json", fix), out / "run.json")
+        doc = checkpoint.read_json(out / "checkpoint.json", "checkpoint", fix)
+        scenario = _load(invocation["scenario"], invocation["sets"], invocation["seed"],
+                         invocation["stop_time"])
+        execution = Execution(scenario, invocation["algorithm"])
+        execution.restore = doc
+        execution.checkpoint_path = out / "checkpoint.json"  # named in errors
+        execution.fingerprint = checkpoint.fingerprint(
+            scenario, resolved(scenario, execution.algorithm.name))
+        preload = _kept_rows(out / "results.csv", doc, out / "checkpoint.json")
+        writer = CSVWriter(out / "results.csv", keep_rows=doc["rows"])
+        return _execute(execution, out, invocation, progress, writer, preload)
+
+
+def _kept_rows(results: Path, doc: dict, path: Path) -> list[list[float]]:
+    """The rows before the checkpoint, checked against its digest of them."""
+    rows = doc.get("rows")
+    saved = doc.get("files", {}).get(results.name) if isinstance(doc.get("files"), dict) \
+        else None
+    if not isinstance(rows, int) or not isinstance(saved, dict) or saved.get("rows") != rows:
+        raise checkpoint.misfit(path, f"it does not record the {results.name} rows it follows")
     try:
-        invocation = json.loads((out / "run.json").read_text())
-        checkpoint = json.loads((out / "checkpoint.json").read_text())
-    except FileNotFoundError as exc:
-        raise ConfigError(f"{out}: no checkpoint to resume ({Path(exc.filename).name} is "
-                          "missing; run with --checkpoint-every)") from None
-    scenario = _load(invocation["scenario"], invocation["sets"], invocation["seed"],
-                     invocation["stop_time"])
-    execution = Execution(scenario, invocation["algorithm"])
-    execution.restore = checkpoint
-    execution.checkpoint_path = out / "checkpoint.json"  # named in errors; rewritten if enabled
-    writer = CSVWriter(out / "results.csv", keep_rows=checkpoint["rows"])
-    kept = (out / "results.csv").read_text().splitlines()[1: 1 + checkpoint["rows"]]
-    preload = [[float(v) for v in line.split(",")] for line in kept]
-    return _execute(execution, out, invocation, progress, writer, preload)
+        with results.open("rb") as fh:
+            lines = [fh.readline() for _ in range(rows + 1)]
+    except OSError as exc:
+        raise checkpoint.misfit(path, f"{results} cannot be read ({exc.strerror})") from None
+    if not lines[-1].endswith(b"\n"):
+        raise checkpoint.misfit(path, f"{results} holds fewer than the {rows} whole rows it "
+                                "follows")
+    if hashlib.sha256(b"".join(lines)).hexdigest() != saved.get("sha256"):
+        raise checkpoint.misfit(path, f"the first {rows} rows of {results} differ from those "
+                                "it was written after")
+    return [[float(v) for v in line.decode().rstrip("\n").split(",")] for line in lines[1:]]
 
 
 def _execute(execution: Execution, out: Path, invocation: dict, progress: bool,
@@ -174,6 +223,9 @@ def _execute(execution: Execution, out: Path, invocation: dict, progress: bool,
     if invocation.get("checkpoint_every"):
         execution.checkpoint_every = invocation["checkpoint_every"]
         execution.checkpoint_path = out / "checkpoint.json"
+        if execution.fingerprint is None:
+            execution.fingerprint = checkpoint.fingerprint(
+                scenario, resolved(scenario, execution.algorithm.name))
     with _stop_on_signals(execution):
         result = execution.run()
     if preload:
@@ -183,11 +235,19 @@ def _execute(execution: Execution, out: Path, invocation: dict, progress: bool,
                "failure": result.failure,
                "scenario": resolved(scenario, execution.algorithm.name),
                "versions": _versions(), "metrics": {}}
-    if scenario.metrics and collector.rows:
-        cols = collector.arrays()
-        extension = plugin(scenario.metrics)
-        summary["metrics"] = extension.metrics(cols, scenario)
-        if invocation.get("plot", True):
-            extension.plot(cols, out / "plot.png", scenario)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    extension = plugin(scenario.metrics) if scenario.metrics and collector.rows else None
+    if extension:
+        summary["metrics"] = extension.metrics(collector.arrays(), scenario)
+    try:
+        outdir.write_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    except OSError as exc:
+        f = result.failure
+        ended = (f"{result.status} ({f['component']} at t={f['time_s']:g} s: {f['reason']})"
+                 if f else result.status)
+        raise OutputsLostError(f"the run {ended}; {out / 'summary.json'} could not be written "
+                               f"({exc.strerror}); the rows so far are in "
+                               f"{out / 'results.csv'}") from None
+    disk_failed = (result.failure or {}).get("component") == "master"
+    if extension and invocation.get("plot", True) and not disk_failed:
+        extension.plot(collector.arrays(), out / "plot.png", scenario)
     return summary

@@ -246,9 +246,17 @@ def load_ssp_scenario(path: str | Path, sets: list[str] | None = None,
     SSP 1.0 has no macro step, events or seed declaration: the step is ``step`` and the seed is
     whatever the bindings set (change it with ``--set``).
     """
-    from cosim.ssp import read_ssp
+    from cosim.ssp import forget, read_ssp
 
     system, bound, experiment = read_ssp(path)
+    try:
+        return _ssp_scenario(path, system, bound, experiment, sets, stop_time, step)
+    except BaseException:
+        forget(system)  # the refused archive's extraction goes now, not at exit
+        raise
+
+
+def _ssp_scenario(path, system, bound, experiment, sets, stop_time, step) -> Scenario:
     where = f"{path}: SystemStructure.ssd"
     parameters = {}
     for (comp, var), value in bound.items():

@@ -129,13 +129,11 @@ def _parse_value(el: ET.Element, where: str) -> object:
 _WORKDIRS: list = []  # the extracted archives, removed when the process ends
 
 
-def _extract(path: Path) -> Path:
-    from cosim.archive import extract
-    from cosim.tempdirs import TempDir
-
-    tmp = TempDir("ssp")
-    _WORKDIRS.append(tmp)
-    return extract(path, tmp.path / "ssp", str(path), kind="SSP")
+def forget(system: SystemSpec) -> None:
+    """Remove the extracted archive of ``system`` now (a scenario using it was refused)."""
+    for tmp in [t for t in _WORKDIRS if system.path == t.archive]:
+        _WORKDIRS.remove(tmp)
+        tmp.cleanup()
 
 
 def _source(el: ET.Element, workdir: Path, where: str) -> Path:
@@ -163,10 +161,24 @@ def _float_attr(el, name: str, where: str, default):
 
 def read_ssp(path: str | Path) -> tuple[SystemSpec, dict[tuple[str, str], object], dict]:
     """A system, its bound parameter values and the default experiment from an SSP archive."""
-    from cosim.archive import check_xml
+    from cosim.archive import extract
+    from cosim.tempdirs import TempDir
 
     path = Path(path)
-    workdir = _extract(path)
+    tmp = TempDir("ssp")
+    try:
+        result = _read(path, extract(path, tmp.path / "ssp", str(path), kind="SSP"))
+    except BaseException:
+        tmp.cleanup()  # a refused archive leaves nothing behind
+        raise
+    tmp.archive = path
+    _WORKDIRS.append(tmp)
+    return result
+
+
+def _read(path: Path, workdir: Path):
+    from cosim.archive import check_xml
+
     ssd = workdir / "SystemStructure.ssd"
     if not ssd.is_file():
         raise ConfigError(f"{path}: has no SystemStructure.ssd; it is not an SSP")

@@ -14,6 +14,7 @@ FMU paths are relative to the system file.
 
 from __future__ import annotations
 
+import difflib
 import math
 import re
 from dataclasses import dataclass, field
@@ -140,6 +141,11 @@ def load_yaml(path: Path) -> dict:
 
 
 def check_keys(doc: dict, valid: set[str], where: str) -> None:
+    if doc and not any(key in valid or difflib.get_close_matches(str(key)[:60], valid)
+                       for key in doc):
+        # Not the kind of file expected (a password file, say): name none of its contents.
+        raise ConfigError(f"{where}: none of its {len(doc)} top-level keys is one of "
+                          f"{', '.join(sorted(valid))}; is this the right file?")
     for key in doc:
         if key not in valid:
             raise ConfigError(f"{where}: unknown key {brief(key)}"

@@ -99,6 +99,11 @@ class Wiring:
         return {n: dict(zip(b.names, self.store[self.base[n]: self.base[n] + b.size],
                             strict=True)) for n, b in self.readers.items()}
 
+    def kinds(self) -> dict[str, dict[str, str]]:
+        """Each read variable's FMI type, by instance."""
+        return {n: {b.names[i]: typ for typ, _, _, a, z in b.groups for i in range(a, z)}
+                for n, b in self.readers.items()}
+
     def pending_named(self) -> dict[str, dict[str, object]]:
         return {n: dict(zip(self.readers[n].names, self.buffers[n], strict=True))
                 for n in self.pending}

@@ -9,11 +9,7 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 from cosim.errors import ConfigError
-from lidar_esc.loop_scenario import load_loop_scenario
-from lidar_esc.reproduce.runs import RunsFailedError
 
 
 def _cmd_collect(args: argparse.Namespace) -> int:
@@ -83,15 +79,17 @@ def _cmd_check_sensor(args: argparse.Namespace) -> int:
 
 
 def _write_run(out: Path, res: dict, summary: dict) -> None:
+    import numpy as np
+
+    from cosim.outdir import write_atomic
     from lidar_esc.plotting import plot_run
 
-    out.mkdir(parents=True, exist_ok=True)
     cols = list(res)
     with (out / "results.csv").open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(cols)
         w.writerows(np.column_stack([res[c] for c in cols]).tolist())
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     plot_run(res["time"], res["R"], res["R_ref"], res["J"], res["EI"], out / "plot.png",
              title=f"{summary['scenario']['method']} on {summary['scenario']['target']}")
 
@@ -99,9 +97,13 @@ def _write_run(out: Path, res: dict, summary: dict) -> None:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from dataclasses import asdict
 
+    from cosim.outdir import OutDir, check_fresh
+    from lidar_esc.loop_scenario import load_loop_scenario
     from models.closed_loop import ClosedLoop
     from models.run_metrics import final_window
 
+    out = Path(args.out)
+    check_fresh(out, args.overwrite)
     overrides = {"seed": args.seed, "duration_s": args.stop_time, "method": args.method,
                  "od": args.od, "target": args.target, "cost": args.cost}
     cfg = load_loop_scenario(args.scenario, overrides)
@@ -116,8 +118,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
                     if valid.any() else None,
                     "final_mean_cost": float(final_window(res["J"]).mean())},
     }
-    out = Path(args.out)
-    _write_run(out, res, summary)
+    with OutDir(out).claim(args.overwrite):
+        _write_run(out, res, summary)
     print(f"simulated {cfg.duration_s:g} s in {wall:.2f} s wall time")
     print(f"results: {out / 'results.csv'}\nsummary: {out / 'summary.json'}\n"
           f"plot:    {out / 'plot.png'}")
@@ -137,7 +139,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     summary = run_scenario(args.scenario, args.out, sets=args.set, seed=args.seed,
                            stop_time=args.stop_time, algorithm=args.algorithm,
-                           checkpoint_every=args.checkpoint_every)
+                           checkpoint_every=args.checkpoint_every, overwrite=args.overwrite)
     return _report(summary, Path(args.out))
 
 
@@ -154,7 +156,7 @@ def _report(summary: dict, out: Path) -> int:
         reason = f" ({f.get('component')} at t={f.get('time_s')} s: {f.get('reason')})" if f else ""
         print(f"lidar-esc: run {summary['status']}{reason}; results so far in {out}",
               file=sys.stderr)
-        return 1
+        return 130 if summary["status"] == "interrupted" else 1
     print(f"completed {summary['scenario']['stop_time']:g} s in {wall:.2f} s wall time")
     print(f"results: {out / 'results.csv'}\nsummary: {out / 'summary.json'}")
     if (out / "plot.png").exists():
@@ -215,11 +217,13 @@ def build_parser() -> argparse.ArgumentParser:
     from lidar_esc import __version__
     from models.model_guided import ESC_PRESETS
 
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="lidar-esc", description=__doc__,
         epilog="Each command has its own --help. Bad input exits 2 with one line.")
     p.add_argument("--version", action="version", version=f"lidar-esc {__version__}")
-    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    p.add_argument("--debug", action="store_true", help="show the traceback of a failure")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND",
+                           parser_class=_Parser)
     costs = ("eq5.1", "deployed")
 
     c = sub.add_parser("collect", help="thesis 5.2 data collection: move out, record scans")
@@ -264,6 +268,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="step algorithm (default: %(default)s)")
     r.add_argument("--checkpoint-every", type=float, metavar="T",
                    help="save a resumable checkpoint every T simulated seconds")
+    r.add_argument("--overwrite", action="store_true",
+                   help="replace an earlier run in --out (refused without it)")
     r.set_defaults(func=_cmd_run)
 
     rs = sub.add_parser("resume", help="continue a run killed after a checkpoint")
@@ -306,17 +312,61 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--od", type=float, help="ND filter optical density")
     s.add_argument("--target", help="target material")
     s.add_argument("--cost", choices=costs, help="cost preset")
+    s.add_argument("--overwrite", action="store_true",
+                   help="replace an earlier run in --out (refused without it)")
     s.set_defaults(func=_cmd_simulate)
     return p
 
 
+class _Parser(argparse.ArgumentParser):
+    """Usage errors in one line, exit 2, like every other bad input."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    """The one error boundary: bad input exits 2 and runtime failures 1, each with one line;
+    Ctrl-C exits 130; a traceback only with --debug."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    debug = "--debug" in argv
     try:
+        try:
+            args = build_parser().parse_args([a for a in argv if a != "--debug"])
+        except SystemExit as exc:  # --help, --version, or a usage error already printed
+            return exc.code if isinstance(exc.code, int) else 2
         return args.func(args)
-    except (ConfigError, ValueError, FileNotFoundError, RunsFailedError) as exc:
-        print(f"lidar-esc: error: {exc}", file=sys.stderr)
-        return 2
+    except KeyboardInterrupt:
+        if debug:
+            raise
+        print("lidar-esc: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # noqa: BLE001 - the boundary: one line, unless --debug
+        if debug:
+            raise
+        code, line = _classify(exc)
+        print(f"lidar-esc: {line}", file=sys.stderr)
+        return code
+
+
+def _classify(exc: Exception) -> tuple[int, str]:
+    from cosim.errors import OutputsLostError
+    from lidar_esc.reproduce.runs import RunsFailedError
+
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    if isinstance(exc, (ConfigError, RunsFailedError)):
+        return 2, f"error: {text}"
+    if isinstance(exc, OutputsLostError):
+        return 1, f"failed: {text}"
+    if isinstance(exc, FileNotFoundError):
+        return 2, f"error: {exc.filename or text}: no such file"
+    if isinstance(exc, OSError):
+        where = f"{exc.filename}: " if exc.filename else ""
+        return 1, f"failed: {where}{exc.strerror or text}"
+    if isinstance(exc, ValueError):
+        return 2, f"error: {text[:600]}"
+    return 1, (f"internal error: {type(exc).__name__}: {text[:300]} (run again with --debug "
+               "for the traceback, and report it)")
 
 
 if __name__ == "__main__":

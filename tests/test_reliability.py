@@ -120,7 +120,7 @@ def test_an_interrupted_run_ends_cleanly_with_its_results(tmp_path, sig):
         time.sleep(0.2)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 1, err
+    assert proc.returncode == 130, err  # interrupted, by SIGINT or SIGTERM
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted"
     rows = (out / "results.csv").read_text().splitlines()
@@ -159,7 +159,8 @@ def test_60_runs_in_one_process_keep_files_and_memory_flat(tmp_path, monkeypatch
 
     before_dirs = set(leftovers())
     for i in range(60):
-        s = run_scenario(sc, tmp_path / "r", stop_time=0.3, progress=False, plot=False)
+        s = run_scenario(sc, tmp_path / "r", stop_time=0.3, progress=False, plot=False,
+                         overwrite=True)
         assert s["status"] == "completed"
         if i == 19:
             fds, rss = len(os.listdir("/proc/self/fd")), _rss_mb()
@@ -219,7 +220,7 @@ def test_a_killed_run_resumes_from_its_checkpoint_to_identical_results(tmp_path)
     proc.wait()
     checkpoint = json.loads((part / "checkpoint.json").read_text())
     assert 0 < checkpoint["k_next"] < 4000
-    assert not (part / "summary.json").exists()
+    assert json.loads((part / "summary.json").read_text()) == {"status": "running"}
     assert main(["resume", str(part)]) == 0
     assert (part / "results.csv").read_bytes() == (tmp_path / "full" / "results.csv").read_bytes()
     full = json.loads((tmp_path / "full" / "summary.json").read_text())
@@ -310,7 +311,7 @@ def test_yaml_1_2_floats_are_numbers_and_non_utf8_is_one_line(tmp_path, capsys):
 @pytest.mark.parametrize("option, expected", [
     (["--checkpoint-every", "inf"], "--checkpoint-every must be positive and at most"),
     (["--checkpoint-every", "0"], "--checkpoint-every must be positive"),
-    (["--stop-time", "inf"], "'stop_time' must be finite"),
+    (["--stop-time", "inf"], "--stop-time must be a finite number"),
     (["--seed", str(2**70)], "'seed' must be an integer in [0, 2^32)"),
 ])
 def test_bad_run_options_are_one_line(tmp_path, capsys, option, expected):

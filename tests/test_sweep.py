@@ -9,6 +9,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 import pytest
 
@@ -204,8 +205,9 @@ def test_a_sweep_on_two_local_workers_equals_single_runs_and_resumes(tmp_path):
     path, out = loop_sweep(tmp_path), tmp_path / "out"
     pools = set(glob.glob(f"{tempfile.gettempdir()}/cosim_pool_*"))
     result = run_sweep(path, out, workers=2, progress=False)
-    # the workers' extracted FMUs are gone with the workers
-    assert set(glob.glob(f"{tempfile.gettempdir()}/cosim_pool_*")) == pools
+    # the workers' extracted FMUs are gone with the workers (other tests' folders may come and
+    # go meanwhile: only new ones count)
+    assert not set(glob.glob(f"{tempfile.gettempdir()}/cosim_pool_*")) - pools
     assert result.workers == 2 and result.ran == 4
     assert result.count("completed") == 4
     pids = {o["worker_pid"] for o in result.outcomes.values()}
@@ -376,7 +378,7 @@ grid: {{sensor.od: [0.6, 1.9], seed: [1, 2, 3, 4, 5, 6]}}
                             start_new_session=True, cwd=REPO,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 120
-    while len(list((out / "runs").glob("*/summary.json"))) < 2 and time.time() < deadline:
+    while len(_completed(out)) < 2 and time.time() < deadline:
         time.sleep(0.2)
     os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does
     _, err = proc.communicate(timeout=120)
@@ -386,9 +388,7 @@ grid: {{sensor.od: [0.6, 1.9], seed: [1, 2, 3, 4, 5, 6]}}
     assert len(rows) == 12 and {r["status"] for r in rows} <= {"completed", "not run"}
     assert any(r["status"] == "not run" for r in rows)
     # every run that finished (before Ctrl-C, or while the cluster closed) is kept
-    kept = {d.name for d in (out / "runs").iterdir()
-            if json.loads((d / "summary.json").read_text() if (d / "summary.json").exists()
-                          else "{}").get("status") == "completed"}
+    kept = _completed(out)
     assert len(kept) >= 2
     # and summary.csv says the same as the run folders, down to the runs that were running
     assert kept == {r["run_id"] for r in rows if r["status"] == "completed"}
@@ -408,3 +408,15 @@ def test_a_cluster_teardown_race_does_not_fail_a_finished_sweep(capsys):
     _close_cluster(Racing())
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "can only join a started process" in err
+
+
+def _completed(out: Path) -> set[str]:
+    """The run folders whose summary says completed (a running run's says running)."""
+    done = set()
+    for summary in (out / "runs").glob("*/summary.json"):
+        try:
+            if json.loads(summary.read_text()).get("status") == "completed":
+                done.add(summary.parent.name)
+        except json.JSONDecodeError:
+            pass  # being replaced this instant
+    return done

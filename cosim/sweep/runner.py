@@ -28,6 +28,7 @@ from distributed.diagnostics.plugin import WorkerPlugin
 
 from cosim.errors import ConfigError
 from cosim.observers import ProgressLine
+from cosim.outdir import OutDir
 from cosim.sweep.spec import RunPlan, Sweep, load_sweep
 from cosim.sweep.worker import run_plan
 
@@ -182,8 +183,9 @@ def _lost(plan: RunPlan, exc: BaseException) -> dict:
 
 
 def _record_failure(directory: Path, plan: RunPlan, outcome: dict) -> None:
-    """A failed run that left no summary gets one, so resuming knows to retry it."""
-    if _read_summary(directory) is None:
+    """A failed run that left no final summary (none, or its 'running' placeholder) gets one,
+    so resuming knows to retry it."""
+    if (_read_summary(directory) or {}).get("status") in (None, "running"):
         directory.mkdir(parents=True, exist_ok=True)
         doc = {"status": "failed", "failure": outcome["failure"], "sweep_run": plan.run_id,
                "axes": plan.axes, "parameters": plan.parameters, "seed": plan.seed,
@@ -244,8 +246,7 @@ def run_sweep(path: str | Path, out: str | Path, workers: int | None = None,
     return run_sweeps([SweepJob(path, out)], workers, scheduler, progress, plot)[0]
 
 
-def _prepare(job: SweepJob) -> tuple[Sweep, Path, dict, list[RunPlan]]:
-    sweep = load_sweep(job.path)
+def _prepare(job: SweepJob, sweep: Sweep) -> tuple[Sweep, Path, dict, list[RunPlan]]:
     if job.select is not None:
         sweep = dataclasses.replace(sweep, runs=[p for p in sweep.runs if job.select(p)])
     out = Path(job.out)
@@ -270,8 +271,17 @@ def _prepare(job: SweepJob) -> tuple[Sweep, Path, dict, list[RunPlan]]:
 
 def run_sweeps(jobs: list[SweepJob], workers: int | None = None, scheduler: str | None = None,
                progress: bool = True, plot: bool = True) -> list[SweepResult]:
-    """Run several sweeps on one cluster, one after the other; a result per sweep."""
-    prepared = [_prepare(job) for job in jobs]
+    """Run several sweeps on one cluster, one after the other; a result per sweep. Each
+    sweep's folder is locked for the whole call: a second sweep into it is refused."""
+    loaded = [(job, load_sweep(job.path)) for job in jobs]  # all valid before a folder exists
+    with contextlib.ExitStack() as locks:
+        for folder in dict.fromkeys(Path(job.out).resolve() for job in jobs):
+            locks.enter_context(OutDir(folder).lock())
+        return _run_sweeps(loaded, workers, scheduler, progress, plot)
+
+
+def _run_sweeps(loaded, workers, scheduler, progress, plot) -> list[SweepResult]:
+    prepared = [_prepare(job, sweep) for job, sweep in loaded]
     start = time.perf_counter()
     n_workers, interrupted = 0, False
     total = sum(len(todo) for *_, todo in prepared)

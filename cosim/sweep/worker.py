@@ -61,7 +61,9 @@ def run_plan(plan: RunPlan, base_path: str, stop_time: float | None, out_root: s
         invocation = {"scenario": base_path, "sweep_run": plan.run_id,
                       "parameters": plan.parameters, "seed": plan.seed, "stop_time": stop_time,
                       "algorithm": algorithm, "plot": plot}
-        summary = run_loaded(scenario, out, invocation, progress=False, instances=_pool())
+        # A retried run (its worker was lost) replaces what the lost attempt wrote.
+        summary = run_loaded(scenario, out, invocation, progress=False, instances=_pool(),
+                             overwrite=True)
     except Exception as exc:  # noqa: BLE001 - one bad run is recorded and the sweep goes on
         reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         outcome["failure"] = {"reason": f"{type(exc).__name__}: {reason}",
