@@ -6,8 +6,11 @@ This is the master's only use of FMPy (its public API: ``read_model_description`
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import ctypes
+import itertools
+import weakref
 
 from fmpy import fmi2, read_model_description
 from fmpy.fmi2 import FMU2Slave
@@ -15,6 +18,8 @@ from fmpy.fmi2 import FMU2Slave
 from cosim.errors import FMIStatusError
 
 _CALLBACKS: list = []
+LOG_KEPT = 1000  # messages kept per instance, the latest (a chatty FMU cannot fill memory)
+STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal", "pending")
 
 
 def read_model(path: str):
@@ -22,15 +27,20 @@ def read_model(path: str):
     return read_model_description(path, validate=True)
 
 
-def _message_keeper(messages: list[str]):
-    """An FMI logger that keeps the messages of fmi2Discard, fmi2Error and fmi2Fatal."""
+# FMPy's C proxy formats the variadic message, but it holds one logger per process; so every
+# instance passes its own componentEnvironment token and this one logger routes by it.
+_ROUTES: weakref.WeakValueDictionary = weakref.WeakValueDictionary()
+_TOKENS = itertools.count(1)
 
-    def log(component, instance, status, category, message) -> None:
-        if status >= 2:
-            text = message.decode(errors="replace") if message else ""
-            messages.append(" - ".join(line.strip() for line in text.splitlines() if line.strip()))
 
-    return log
+def _route(env, instance, status, category, message) -> None:
+    component = _ROUTES.get(env or 0)
+    if component is not None:  # pythonfmu may log after its instance is gone
+        component.logged(status, category.decode(errors="replace") if category else "",
+                         message.decode(errors="replace") if message else "")
+
+
+_LOGGER = fmi2.fmi2CallbackLoggerTYPE(_route)  # referenced for the whole process
 
 
 class Component:
@@ -50,7 +60,11 @@ class Component:
                              modelIdentifier=md.coSimulation.modelIdentifier,
                              instanceName=spec.name)
         self.instantiated = False
-        self.messages: list[str] = []
+        self.messages: list[str] = []  # discard, error and fatal messages, for failure reasons
+        self.log: collections.deque = collections.deque(maxlen=LOG_KEPT)  # (status, cat, text)
+        self.log_sink = None  # called with (instance, status, category, text) for each message
+        self._token = next(_TOKENS)
+        _ROUTES[self._token] = self
         self.worst_status = 0  # the worst fmi2Status a call returned (2 discard .. 4 fatal)
         self.pool_key: tuple | None = None  # set by an InstancePool
 
@@ -82,6 +96,25 @@ class Component:
         finally:
             self.fmu.freeFMUstate(state)
 
+    def asked_to_stop(self) -> bool:
+        """After fmi2Discard: fmi2GetBooleanStatus(fmi2Terminated) (FMI 2.0, 4.2.3). An FMU
+        that cannot answer has not asked."""
+        try:
+            return self.fmu.getBooleanStatus(fmi2.fmi2Terminated)
+        except Exception:  # noqa: BLE001 - fmi2Discard/fmi2Error here: no answer
+            return False
+
+    def last_messages(self, count: int = 3) -> str | None:
+        """The last ``count`` distinct discard/error/fatal messages, oldest first: an FMU's own
+        reason and the wrapper's report of it often come as two."""
+        recent: list[str] = []
+        for text in reversed(self.messages):
+            if text not in recent:
+                recent.insert(0, text)
+            if len(recent) == count:
+                break
+        return " | ".join(recent) if recent else None
+
     def last_message(self) -> str | None:
         return self.messages[-1] if self.messages else None
 
@@ -95,9 +128,19 @@ class Component:
         for typ, (vrs, vals) in by_type.items():
             getattr(self.fmu, self._SET[typ])(vrs, vals)
 
+    def logged(self, status: int, category: str, text: str) -> None:
+        """One message from the FMU's logger (routed here by this instance's token)."""
+        text = " - ".join(line.strip() for line in text.splitlines() if line.strip())
+        self.log.append((status, category, text))
+        if status >= 2:
+            self.messages.append(text)
+        if self.log_sink is not None:
+            self.log_sink(self.name, status, category, text)
+
     def instantiate(self) -> None:
         callbacks = fmi2.fmi2CallbackFunctions()
-        callbacks.logger = fmi2.fmi2CallbackLoggerTYPE(_message_keeper(self.messages))
+        callbacks.logger = _LOGGER
+        callbacks.componentEnvironment = self._token
         callbacks.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmi2.calloc)
         callbacks.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmi2.free)
         try:  # FMPy's C proxy formats the variadic message before it reaches Python

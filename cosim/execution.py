@@ -36,6 +36,17 @@ class ComponentError(RuntimeError):
         self.component, self.t, self.reason = component, t, reason
 
 
+ENDED = frozenset({"completed", "terminated"})  # the statuses of a run that ended normally
+
+
+class StopRequested(Exception):  # noqa: N818 - not an error: a normal end
+    """A component returned fmi2Discard with fmi2Terminated set: the run ends normally."""
+
+    def __init__(self, component: str, t: float) -> None:
+        super().__init__(f"{component} asked to stop at t={t:g} s")
+        self.component, self.t = component, t
+
+
 class FMITimer:
     """Accumulates the wall time spent inside the FMUs' C functions (for benchmarks)."""
 
@@ -63,7 +74,7 @@ class FMITimer:
 
 @dataclass
 class RunResult:
-    status: str  # completed | failed | interrupted
+    status: str  # completed | terminated (a component asked to stop) | failed | interrupted
     wall_time_s: float
     steps_done: int
     failure: dict | None = None
@@ -93,6 +104,8 @@ class Execution:
         self.checkpoint_path: Path | None = None
         self.restore: dict | None = None  # a checkpoint to continue from
         self.fingerprint: dict | None = None  # cosim.checkpoint.fingerprint of this run
+        # Called with (t, instance, status, category, message) for every FMU log message.
+        self.log_sink = None
         self.fmi_timer: FMITimer | None = None  # set to measure the time spent inside FMUs
         self.loop_seconds = 0.0  # wall time of the macro steps alone
 
@@ -140,6 +153,8 @@ class Execution:
         try:
             for name in self.order:
                 comps[name] = instances.acquire(s.system.components[name])
+                if self.log_sink is not None:
+                    comps[name].log_sink = self._log
             initial = self._initial_values()
             for name in self.order:
                 self._guard(name, s.start_time, lambda n=name: comps[n].call(
@@ -168,6 +183,10 @@ class Execution:
             status = "failed"
             failure = {"component": exc.component, "time_s": exc.t,
                        "reason": self._explain(comps, exc)}
+        except StopRequested as exc:
+            status = "terminated"
+            failure = {"component": exc.component, "time_s": exc.t,
+                       "reason": "asked to stop (fmi2Discard with fmi2Terminated)"}
         except KeyboardInterrupt:
             status = "interrupted"
         except OSError as exc:  # the master's own files: a full disk, a removed folder
@@ -199,6 +218,7 @@ class Execution:
         # `name` and `at` say which component an exception belongs to and when; None outside the
         # FMI calls, so a master error (a full disk, say) is not blamed on a component.
         name, at = None, t0
+        stopping: StopRequested | None = None  # who asked to stop, in this macro step
         started = time.perf_counter()
         try:
             for k in range(first, n):
@@ -215,7 +235,11 @@ class Execution:
                     at = t
                     w.set_inputs(name, source)
                     status = do_step(handle, t, m * h, 1)
-                    if status > 1:
+                    if status == 2 and comps[name].asked_to_stop():
+                        # FMI 2.0, 4.2.3: the slave ends the simulation; its outputs and the
+                        # others' steps still complete this communication point.
+                        stopping = stopping or StopRequested(name, t + m * h)
+                    elif status > 1:
                         raise FMIStatusError("fmi2DoStep", status)
                     at = t + m * h
                     self._check(name, at, w.read(name, publish_now=now))
@@ -224,9 +248,12 @@ class Execution:
                     if (k + 1) % m == 0 and late_name in w.pending:
                         w.publish(late_name)
                 self._record(t + h)
+                if stopping:
+                    self._k = k + 1
+                    raise stopping
                 if every and (k + 1) % every == 0 and k + 1 < n:
                     self._checkpoint(comps, k + 1)
-        except (ComponentError, KeyboardInterrupt):
+        except (ComponentError, KeyboardInterrupt, StopRequested):
             raise
         except Exception as exc:
             if name is None:
@@ -244,8 +271,14 @@ class Execution:
         if problem:
             raise ComponentError(name, t, problem)
 
+    def _log(self, name: str, status: int, category: str, text: str) -> None:
+        s = self.scenario
+        self.log_sink(s.start_time + getattr(self, "_k", 0) * s.step, name, status, category,
+                      text)
+
     def _give_back(self, instances, comps: dict[str, Component]) -> None:
         for c in comps.values():
+            c.log_sink = None
             instances.release(c)
         if instances is not self.instances:
             instances.close()
@@ -294,12 +327,15 @@ class Execution:
                 raise checkpoint.misfit(path, problem)
         for name, c in comps.items():
             blob = checkpoint.fmu_state(doc, name, path)
+            sink, c.log_sink = c.log_sink, None  # a refused state must not touch fmu.log
             try:
                 c.call(lambda c=c, blob=blob: c.load_state(blob))  # remembers a fatal status
             except Exception as exc:  # noqa: BLE001 - a damaged state is bad input, not a crash
                 said = c.last_message() or str(exc).strip().splitlines()[0]
                 raise ConfigError(f"{path}: component {name} refused its saved state ({said}); "
                                   "the checkpoint is damaged or from another version") from None
+            finally:
+                c.log_sink = sink
         self._wiring.load(doc["outputs"], doc["pending"])
         for m, p in zip(self.manipulators, doc["manipulators"], strict=True):
             m.restore(p)
@@ -334,7 +370,7 @@ class Execution:
 
     def _explain(self, comps: dict[str, Component], failure: ComponentError) -> str:
         """The FMU's own logged message, if it left one, after fmpy's status text."""
-        said = comps[failure.component].last_message() if failure.component in comps else None
+        said = comps[failure.component].last_messages() if failure.component in comps else None
         return f"{failure.reason}: {said}" if said and said not in failure.reason else \
             failure.reason
 

@@ -2,7 +2,35 @@
 
 from __future__ import annotations
 
+import ctypes
+
 import numpy as np
+
+
+def _samples(observer, slave: int, ref: int, count: int, real: bool):
+    """(times in s, values) of one time series, all ``count`` samples from step 0.
+
+    libcosimpy's ``time_series_*_samples`` trims its arrays by counting zero step numbers, so
+    it always drops one sample (step 0 is a real sample); this calls libcosim's C function
+    the same way and keeps what it says it retrieved.
+    """
+    from libcosimpy._internal import libcosimc, wrap_function
+    from libcosimpy.CosimObserver import CosimObserver
+
+    c_type = ctypes.c_double if real else ctypes.c_int
+    get = wrap_function(
+        lib=libcosimc(),
+        funcname=f"cosim_observer_slave_get_{'real' if real else 'integer'}_samples",
+        argtypes=[ctypes.POINTER(CosimObserver), ctypes.c_int, ctypes.c_uint32, ctypes.c_int64,
+                  ctypes.c_size_t, c_type * count, ctypes.c_int64 * count,
+                  ctypes.c_int64 * count],
+        restype=ctypes.c_int64)
+    values, steps, times = (c_type * count)(), (ctypes.c_int64 * count)(), \
+        (ctypes.c_int64 * count)()
+    got = get(observer._CosimObserver__ptr, slave, ref, 0, count, values, steps, times)
+    if got < 0:
+        raise RuntimeError(f"libcosim returned no samples for slave {slave}, reference {ref}")
+    return np.array(times[:got]) / 1e9, np.array(values[:got], dtype=float)
 
 
 def run_ssp_in_libcosim(ssp: str, stop_time: float, step: float,
@@ -28,11 +56,8 @@ def run_ssp_in_libcosim(ssp: str, stop_time: float, step: float,
     ex.simulate_until(target_time=n * ns)
     out = {}
     for comp, var in variables:
-        steps, times, values = observer.time_series_real_samples(
-            slave_index=index[comp], value_reference=refs[comp][var], from_step=0,
-            sample_count=n + 1)
-        out[f"{comp}.{var}"] = np.array(values)
-        out["time"] = np.array(times) / 1e9
+        out["time"], out[f"{comp}.{var}"] = _samples(observer, index[comp], refs[comp][var],
+                                                     n + 1, real=True)
     return out
 
 
@@ -70,9 +95,6 @@ def run_fmu_in_libcosim(fmu: str, name: str, values: dict[str, object], stop_tim
     ex.simulate_until(target_time=n * ns)
     out = {}
     for var, v in watched.items():
-        sample = (observer.time_series_real_samples if CosimVariableType(v.type)
-                  == CosimVariableType.REAL else observer.time_series_integer_samples)
-        _, _, values_ = sample(slave_index=index, value_reference=v.reference, from_step=0,
-                               sample_count=n + 1)
-        out[f"{name}.{var}"] = np.array(values_, dtype=float)
+        real = CosimVariableType(v.type) == CosimVariableType.REAL
+        out["time"], out[f"{name}.{var}"] = _samples(observer, index, v.reference, n + 1, real)
     return out

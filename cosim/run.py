@@ -15,6 +15,7 @@ from importlib.metadata import version
 from pathlib import Path
 
 from cosim import checkpoint, outdir
+from cosim.component import STATUS_NAMES
 from cosim.errors import ConfigError, OutputsLostError
 from cosim.execution import Execution
 from cosim.observers import Collector, CSVWriter, Progress
@@ -213,9 +214,37 @@ def _kept_rows(results: Path, doc: dict, path: Path) -> list[list[float]]:
     return [[float(v) for v in line.decode().rstrip("\n").split(",")] for line in lines[1:]]
 
 
+class FMULog:
+    """``DIR/fmu.log``: every FMU message, one line each (time, instance, status, category),
+    opened at the first message, so a quiet run writes no file."""
+
+    def __init__(self, path: Path, append: bool = False) -> None:
+        self.path, self.mode, self._fh = path, "a" if append else "w", None
+        self.broken = False  # a write failed (a full disk): the run goes on without the log
+
+    def __call__(self, t: float, name: str, status: int, category: str, text: str) -> None:
+        if self.broken:
+            return
+        label = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
+        try:  # called from inside an FMU's logger callback: nothing may escape
+            if self._fh is None:
+                self._fh = self.path.open(self.mode)
+            self._fh.write(f"t={t:.9g} {name} {label} [{category}] {text}\n")
+        except OSError:
+            self.broken = True
+
+    def close(self) -> None:
+        if self._fh is not None:
+            with contextlib.suppress(OSError):
+                self._fh.close()
+            self._fh = None
+
+
 def _execute(execution: Execution, out: Path, invocation: dict, progress: bool,
              writer: CSVWriter, preload: list | None = None, observers=()) -> dict:
     scenario = execution.scenario
+    log = FMULog(out / "fmu.log", append=preload is not None)
+    execution.log_sink = log
     collector = Collector()
     execution.observers = [writer, collector, *observers]
     if progress:
@@ -227,7 +256,10 @@ def _execute(execution: Execution, out: Path, invocation: dict, progress: bool,
             execution.fingerprint = checkpoint.fingerprint(
                 scenario, resolved(scenario, execution.algorithm.name))
     with _stop_on_signals(execution):
-        result = execution.run()
+        try:
+            result = execution.run()
+        finally:
+            log.close()
     if preload:
         collector.rows[:0] = preload
     summary = {"status": result.status, "seed": scenario.seed,

@@ -6,7 +6,7 @@
     start_time: 0.0
     stop_time: 240.0
     step: 0.1                        # macro step (s)
-    steps: {ei: 0.1}                 # per component, an integer multiple of the macro step
+    steps: {ei: 0.1}                 # per component, a multiple of the macro step dividing the run
     parameters: {sensor.od: 0.0}     # set before initialization
     events:                          # set at a time (tunable parameters and inputs)
       - {t: 60, set: {sensor.od: 0.6}}
@@ -198,6 +198,13 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
             raise ConfigError(f"{where}: steps.{name} ({h:g}) must be a positive multiple of "
                               f"the macro step {step:g}")
         steps[name] = round(ratio)
+        n = round((stop - start) / step)
+        if n % steps[name]:
+            # FMI 2.0 forbids a step past the stopTime given in fmi2SetupExperiment.
+            fits = [f"{start + k * h:g}" for k in (n // steps[name], n // steps[name] + 1)]
+            raise ConfigError(f"{where}: steps.{name} ({h:g} s) must divide the run "
+                              f"({stop - start:g} s), or its last step would end after the stop "
+                              f"time; use stop_time {fits[0]} or {fits[1]}")
     parameters = assignments(doc.get("parameters") or {}, f"{where}: parameters", system, True)
     for ref, value in _apply_sets(system, parameters, sets).items():
         doc.setdefault("parameters", {})[ref] = value

@@ -67,6 +67,11 @@ def _up_to_date(fmu: Path, script: str, tag: str) -> bool:
         return False
 
 
+def _runtime_requirement() -> str:
+    text = (HERE / "lidar_esc_fmi.py").read_text()
+    return re.search(r'^RUNTIME_REQUIREMENT = "([^"]+)"', text, re.M).group(1)
+
+
 def build_fmus(dest: str | Path = "build/fmus", force: bool = False) -> dict[str, Path]:
     """Build every FMU into ``dest`` (skipping those already built from the same sources)."""
     from pythonfmu.builder import FmuBuilder
@@ -81,10 +86,13 @@ def build_fmus(dest: str | Path = "build/fmus", force: bool = False) -> dict[str
             continue
         with tempfile.TemporaryDirectory(prefix="lidar_esc_build_") as tmp:
             wrapper, package, plumbing = _stage(Path(tmp), script, tag)
+            requirements = Path(tmp) / "requirements.txt"
+            requirements.write_text(f"{_runtime_requirement()}\n")
             sys.path.insert(0, tmp)
             try:
                 built[name] = FmuBuilder.build_FMU(
-                    wrapper, dest=dest / f"{name}.fmu", project_files=[package, plumbing],
+                    wrapper, dest=dest / f"{name}.fmu",
+                    project_files=[package, plumbing, requirements],
                     canGetAndSetFMUstate=True, canSerializeFMUstate=True)
             finally:
                 sys.path.remove(tmp)

@@ -147,8 +147,18 @@ VARIABILITY = {"continuous": Fmi2Variability.continuous, "discrete": Fmi2Variabi
                "tunable": Fmi2Variability.tunable, "fixed": Fmi2Variability.fixed}
 
 
+# What the FMUs import at run time besides the standard library (tests block the rest);
+# developed and tested with numpy 2.4.6. Also in each FMU's resources/requirements.txt.
+RUNTIME_REQUIREMENT = "numpy>=2.0,<3"
+
+
 class LidarEscSlave(Fmi2Slave):
     """Base of our slaves: variable declaration and full-state get/set."""
+
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        cls.description = (f"{cls.description}. Runs in Python 3.10+ with "
+                           f"{RUNTIME_REQUIREMENT} only (resources/requirements.txt)")
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)

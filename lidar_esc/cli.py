@@ -151,6 +151,12 @@ def _cmd_resume(args: argparse.Namespace) -> int:
 
 def _report(summary: dict, out: Path) -> int:
     wall = summary["wall_time_s"]
+    if summary["status"] == "terminated":
+        f = summary["failure"]
+        print(f"terminated at t={f['time_s']:g} s: component {f['component']} asked to stop "
+              f"(fmi2Terminated); {wall:.2f} s wall time")
+        print(f"results: {out / 'results.csv'}\nsummary: {out / 'summary.json'}")
+        return 0
     if summary["status"] != "completed":
         f = summary["failure"] or {}
         reason = f" ({f.get('component')} at t={f.get('time_s')} s: {f.get('reason')})" if f else ""
@@ -191,7 +197,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     result = run_sweep(args.sweep, args.out, workers=args.workers, scheduler=args.scheduler,
                        progress=not args.quiet, plot=not args.no_plot)
     total = len(result.outcomes)
-    failed = total - result.count("completed") - result.count("not run")
+    failed = total - result.ended() - result.count("not run")
     print(f"{total} runs ({result.ran} run now, {len(result.skipped)} complete already), "
           f"{failed} failed, {result.wall_time_s:.1f} s on {result.workers} workers; "
           f"{result.out / 'summary.csv'}, {result.out / 'report.md'}")

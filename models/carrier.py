@@ -12,7 +12,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import control
 import numpy as np
 
 from models.stateful import Stateful
@@ -39,9 +38,10 @@ def wheel_matrix(arm: float) -> np.ndarray:
 
 
 def motor_lag(tau: float, h: float) -> tuple[float, float]:
-    """ZOH discretization of 1 / (tau s + 1): w[n+1] = A w[n] + B u[n]."""
-    d = control.c2d(control.ss(control.tf([1.0], [tau, 1.0])), h, method="zoh")
-    return float(d.A[0, 0]), float(d.B[0, 0] * d.C[0, 0])
+    """ZOH discretization of 1 / (tau s + 1): w[n+1] = A w[n] + B u[n], in closed form
+    (A = e^(-h/tau), B = 1 - A); tests check it against python-control's c2d."""
+    a = math.exp(-h / tau)
+    return a, 1.0 - a
 
 
 class OmniCarrier(Stateful):

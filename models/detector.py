@@ -107,7 +107,7 @@ def intensity(log10_s: np.ndarray, R: np.ndarray, gain: float = 1.0,
 def return_probability(mean_intensity: np.ndarray, threshold: float, sigma: float,
                        bound: float) -> np.ndarray:
     """P(I exp(f) > T) for fading f ~ N(0, sigma^2) truncated to [-bound, bound] (in ln)."""
-    from scipy.special import ndtr  # off-line use only: the FMUs never call this
+    from models.normal import ndtr
 
     mean_intensity = np.asarray(mean_intensity, dtype=float)
     with np.errstate(divide="ignore"):

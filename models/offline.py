@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import curve_fit, minimize_scalar
 
 from models.cost import Cost
 from models.detector import intensity_at_od
@@ -20,7 +20,9 @@ def power2(R, a: float, b: float, c: float):
 
 
 def fit_power2(R: np.ndarray, I: np.ndarray) -> tuple[float, float, float]:
-    """Least-squares Power2 fit with scipy's curve_fit."""
+    """Least-squares Power2 fit with scipy's curve_fit (off-line only: no FMU calls it)."""
+    from scipy.optimize import curve_fit
+
     R, I = np.asarray(R, float), np.asarray(I, float)
     p0 = (float(np.interp(1.0, R[np.argsort(R)], I[np.argsort(R)])) - I.min(), -1.0, I.min())
     params, _ = curve_fit(power2, R, I, p0=p0, maxfev=20000,
@@ -111,10 +113,29 @@ def optimal_range(model: PerformanceModel, cost: Cost, r_min: float = 0.5,
     J = model.cost(cost, grid)
     i = int(np.nanargmin(J))
     lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
-    res = minimize_scalar(lambda r: float(model.cost(cost, r)), bounds=(lo, hi), method="bounded",
-                          options={"xatol": 1e-6})
-    R, Jr = (float(res.x), float(res.fun)) if res.fun <= J[i] else (float(grid[i]), float(J[i]))
-    return R, Jr
+    x, fx = golden_section(lambda r: float(model.cost(cost, r)), float(lo), float(hi), 1e-6)
+    return (x, fx) if fx <= J[i] else (float(grid[i]), float(J[i]))
+
+
+def golden_section(f: Callable[[float], float], lo: float, hi: float,
+                   xatol: float) -> tuple[float, float]:
+    """The minimum of a unimodal f on [lo, hi] to within ``xatol`` (golden-section search, in
+    numpy's stead of scipy's bounded Brent so that the ESC FMU needs no scipy)."""
+    inv = (math.sqrt(5.0) - 1.0) / 2.0
+    a, b = lo, hi
+    c, d = b - inv * (b - a), a + inv * (b - a)
+    fc, fd = f(c), f(d)
+    while b - a > xatol:
+        if fc <= fd:
+            b, d, fd = d, c, fc
+            c = b - inv * (b - a)
+            fc = f(c)
+        else:
+            a, c, fc = c, d, fd
+            d = a + inv * (b - a)
+            fd = f(d)
+    x = (a + b) / 2.0
+    return x, f(x)
 
 
 def optimal_ranges(models: Mapping[float, PerformanceModel], cost: Cost, r_min: float = 0.5,

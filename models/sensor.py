@@ -162,7 +162,7 @@ class LidarSensor:
 
     def _in_range_probability(self, ranges: np.ndarray) -> np.ndarray:
         """P(the noisy measured range lies in [min_range, PSD limit]), as ``scan`` decides."""
-        from scipy.special import ndtr  # off-line use only, like return_probability
+        from models.normal import ndtr
 
         p = self.params
         clip, s = p.range_noise_clip_frac, p.range_noise_frac

@@ -64,11 +64,12 @@ def test_libcosim_runs_the_ssp_and_agrees_with_our_jacobi_master(exported, tmp_p
     variables = [("sensor", "R"), ("esc", "R_ref"), ("carrier", "x")]
     theirs = run_ssp_in_libcosim(exported / "lidar_esc.ssp", 120.0, 0.1, variables)
     mine = ours(exported / "lidar_esc.ssp", tmp_path, 120.0, "jacobi")
-    n = len(theirs["carrier.x"])
-    assert n >= 1200
+    # The same communication points, t0 included, compared exactly (in integer nanoseconds).
+    assert np.array_equal(np.round(theirs["time"] * 1e9), np.round(mine["time"] * 1e9))
+    assert len(theirs["time"]) == 1201
     for comp, var in variables:
         ref = f"{comp}.{var}"
-        np.testing.assert_allclose(theirs[ref], mine[ref][:n], rtol=0, atol=1e-6, err_msg=ref)
+        np.testing.assert_allclose(theirs[ref], mine[ref], rtol=0, atol=1e-6, err_msg=ref)
     assert np.ptp(mine["carrier.x"]) > 1.0  # the loop really moved the carrier
 
 
@@ -128,7 +129,7 @@ def test_each_fmu_alone_in_libcosim_matches_our_master(model, tmp_path):
     (tmp_path / "s.yaml").write_text(json.dumps({"system": "sys.yaml", "stop_time": 5.0,
                                                  "step": 0.1}))
     mine = ours(tmp_path / "s.yaml", tmp_path / "out", 5.0, "gauss-seidel")
+    assert np.array_equal(np.round(theirs.pop("time") * 1e9), np.round(mine["time"] * 1e9))
     assert theirs
     for ref, series in theirs.items():
-        np.testing.assert_allclose(series, mine[ref][:len(series)], rtol=0, atol=1e-12,
-                                   err_msg=ref)
+        np.testing.assert_allclose(series, mine[ref], rtol=0, atol=1e-12, err_msg=ref)

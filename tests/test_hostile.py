@@ -203,6 +203,8 @@ CASES = [
         "s.yaml", f"system: {LOOP}\nstop_time: 0.5\nstep: 1.0\n"))], 2, ["s.yaml", "step"]),
     ("scenario-not-whole-steps", lambda ws: ["run", str(ws.scenario(stop="1.95"))], 2,
      ["s.yaml", "stop_time", "whole number of steps"]),
+    ("scenario-slow-step-past-stop", lambda ws: ["run", str(ws.scenario(
+        "steps: {ei: 0.2}\n", stop="8.5"))], 2, ["s.yaml", "steps.ei", "stop_time 8.4 or 8.6"]),
     ("scenario-huge-seed", lambda ws: ["run", str(ws.scenario(f"seed: {2**70}\n"))], 2,
      ["s.yaml", "seed", "2^32"]),
     ("scenario-list-parameters", lambda ws: ["run", str(ws.scenario(

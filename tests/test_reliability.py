@@ -28,8 +28,7 @@ def write(tmp_path, fmu, stop=3.0, **params):
     return tmp_path / "sc.yaml"
 
 
-@pytest.mark.parametrize("mode, reason", [(0, "injected fault"), (1, "fmi2DoStep"),
-                                          (2, "output y is nan")])
+@pytest.mark.parametrize("mode, reason", [(0, "injected fault"), (2, "output y is nan")])
 def test_a_failing_component_stops_the_run_and_keeps_the_rows_before(tmp_path, faulty, capsys,
                                                                        mode, reason):
     out = tmp_path / "out"
@@ -46,6 +45,17 @@ def test_a_failing_component_stops_the_run_and_keeps_the_rows_before(tmp_path, f
     assert rows[0] == "time,f.y"
     assert len(rows) == 1 + 11  # t = 0 and every step up to the fault at t = 1.0
     assert float(rows[-1].split(",")[1]) == pytest.approx(1.0)
+
+
+def test_a_step_returning_false_asks_to_stop_and_the_run_ends_normally(tmp_path, faulty):
+    """pythonfmu answers fmi2Discard with fmi2Terminated set: the FMU ends the simulation."""
+    out = tmp_path / "out"
+    assert main(["run", str(write(tmp_path, faulty, fail_at=1.0, mode=1)), "--out",
+                 str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "terminated" and summary["failure"]["component"] == "f"
+    rows = (out / "results.csv").read_text().splitlines()
+    assert float(rows[-1].split(",")[0]) == pytest.approx(1.1) and len(rows) == 1 + 12
 
 
 def test_a_rejected_parameter_is_an_input_error_with_nothing_written(tmp_path, faulty, capsys):

@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.execution import ENDED
+
 MAX_DEFAULT_METRICS = 8
 
 
@@ -58,7 +60,7 @@ def _series(result, x: str, group: str | None, metric: str):
     data: dict[str, dict[float, list[float]]] = defaultdict(lambda: defaultdict(list))
     missing = 0
     for run_id, o in result.outcomes.items():
-        if o["status"] != "completed":
+        if o["status"] not in ENDED:
             continue
         raw = o["metrics"].get(metric)
         value = math.inf if raw is None and _is_time(metric) else _number(raw)
@@ -119,7 +121,7 @@ def _table(data, metric: str) -> list[str]:
 def write_report(result, plot: bool = True) -> Path:
     sweep = result.sweep
     total = len(result.outcomes)
-    done, not_run = result.count("completed"), result.count("not run")
+    done, not_run = result.ended(), result.count("not run")
     failed = total - done - not_run
     lines = [f"# Sweep {sweep.path.name}", ""]
     if sweep.description:
@@ -134,7 +136,7 @@ def write_report(result, plot: bool = True) -> Path:
               "Every run is in `runs/<run_id>/` (results.csv, summary.json); one row per run "
               "is in `summary.csv`.", ""]
     failures = [(r, o) for r, o in result.outcomes.items()
-                if o["status"] not in ("completed", "not run")]
+                if o["status"] not in (*ENDED, "not run")]
     if failures:
         lines += ["## Failed runs", "", "| run | status | reason |", "|---|---|---|"]
         for run_id, o in failures:

@@ -27,6 +27,7 @@ from pathlib import Path
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from cosim.errors import ConfigError
+from cosim.execution import ENDED
 from cosim.observers import ProgressLine
 from cosim.outdir import OutDir
 from cosim.sweep.spec import RunPlan, Sweep, load_sweep
@@ -49,6 +50,10 @@ class SweepResult:
 
     def count(self, status: str) -> int:
         return sum(o["status"] == status for o in self.outcomes.values())
+
+    def ended(self) -> int:
+        """Runs that ended normally: completed, or stopped by a component (terminated)."""
+        return sum(o["status"] in ENDED for o in self.outcomes.values())
 
 
 class SweepProgress:
@@ -214,11 +219,11 @@ def _run_on(client, sweep: Sweep, todo: list[RunPlan], out: Path, outcomes: dict
                 outcome = fut.result()
             except Exception as exc:  # noqa: BLE001 - a lost run is recorded, not raised
                 outcome = _lost(plan, exc)
-            if outcome["status"] != "completed":
+            if outcome["status"] not in ENDED:
                 _record_failure(out / "runs" / plan.run_id, plan, outcome)
             outcomes[plan.run_id] = outcome
             if bar:
-                bar.update(outcome["status"] == "completed")
+                bar.update(outcome["status"] in ENDED)
     except KeyboardInterrupt:  # keep what finished; the same command resumes the rest
         with _sigint_ignored(), contextlib.suppress(Exception):  # workers may be going too
             client.cancel([f for _, f in by_key.values()])
@@ -255,7 +260,7 @@ def _prepare(job: SweepJob, sweep: Sweep) -> tuple[Sweep, Path, dict, list[RunPl
     todo = []
     for plan in sweep.runs:
         summary = _read_summary(runs_dir / plan.run_id)
-        if summary and summary.get("status") == "completed":
+        if summary and summary.get("status") in ENDED:
             outcomes[plan.run_id] = _outcome_from_summary(plan.run_id, summary)
         else:
             todo.append(plan)
@@ -308,7 +313,7 @@ def _finish(sweep: Sweep, out: Path, outcomes: dict, todo: list[RunPlan], wall: 
             summary = _read_summary(runs_dir / plan.run_id)
             outcomes[plan.run_id] = (
                 _outcome_from_summary(plan.run_id, summary)
-                if summary and summary.get("status") == "completed" else
+                if summary and summary.get("status") in ENDED else
                 {"run_id": plan.run_id, "status": "not run", "wall_time_s": None,
                  "failure": {"reason": "the sweep was interrupted"}, "metrics": {}})
     ran = {p.run_id for p in todo}
@@ -340,7 +345,7 @@ def write_summary_csv(result: SweepResult) -> Path:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(["run_id", "status", "failure", "wall_time_s", *result.sweep.axes, *metrics])
         for run_id, o in result.outcomes.items():
-            reason = (o.get("failure") or {}).get("reason", "") if o["status"] != "completed" \
+            reason = (o.get("failure") or {}).get("reason", "") if o["status"] not in ENDED \
                 else ""
             w.writerow([run_id, o["status"], reason, _cell(o.get("wall_time_s")),
                         *[_cell(plans[run_id].axes.get(a)) for a in result.sweep.axes],
