@@ -8,10 +8,12 @@ Format 1 (``checkpoint.json``)::
      "files": {"results.csv": {"rows": int, "sha256": str}},
      "outputs": {instance: {variable: number | bool | str}},
      "pending": {instance: {variable: ...}}, "manipulators": [json],
-     "fmu_states": {instance: base64 of the FMU's fmi2SerializeFMUstate bytes}}
+     "fmu_states": {instance: base64 of the FMU's fmi2SerializeFMUstate bytes},
+     "sha256": digest of all the above (canonical JSON, sorted keys)}
 
 The fingerprint ties a checkpoint to the scenario, system and FMU files it was written for,
-and the results digest to the rows before it. A checkpoint is data: nothing in it names code
+the results digest to the rows before it, and the body digest catches any edit that does not
+recompute it. A checkpoint is data: nothing in it names code
 (the FMUs' own states are versioned JSON too), so an edited one can at worst be refused.
 Digests catch a changed input and an inconsistent edit; a forgery that recomputes every digest
 is not detectable without a secret, and is not the threat this guards against.
@@ -44,9 +46,14 @@ def sha256_file(path: str | Path) -> str:
 
 
 def fingerprint(scenario, resolved: dict) -> dict:
-    """Digests of what a run depends on: its files and its resolved settings."""
+    """Digests of what a run depends on: its files and its resolved settings. The settings'
+    file paths are left out (the files' own digests cover them, and a path may be relative or
+    a temporary extraction)."""
+    settings = {k: v for k, v in resolved.items() if k not in ("file", "system", "components")}
+    settings["components"] = {n: c.get("parameters") for n, c in
+                              resolved.get("components", {}).items()}
     return {"scenario": sha256_file(scenario.path), "system": sha256_file(scenario.system.path),
-            "resolved": hashlib.sha256(json.dumps(resolved, sort_keys=True).encode())
+            "resolved": hashlib.sha256(json.dumps(settings, sort_keys=True).encode())
             .hexdigest(),
             "fmus": {n: sha256_file(c.fmu) for n, c in scenario.system.components.items()}}
 
@@ -58,7 +65,9 @@ def read_json(path: Path, what: str, fix: str) -> dict:
         if size > MAX_BYTES:
             raise ConfigError(f"{path}: {size} bytes, above the {MAX_BYTES} a {what} may hold; "
                               f"{fix}")
-        doc = json.loads(path.read_bytes().decode("utf-8"))
+        doc = json.loads(path.read_bytes().decode("utf-8"), object_pairs_hook=_unique)
+    except RecursionError:
+        raise ConfigError(f"{path}: nested too deeply to be a {what}; {fix}") from None
     except UnicodeDecodeError:
         raise ConfigError(f"{path}: not UTF-8, so not a {what}; {fix}") from None
     except json.JSONDecodeError as exc:
@@ -67,6 +76,14 @@ def read_json(path: Path, what: str, fix: str) -> dict:
     if not isinstance(doc, dict):
         raise ConfigError(f"{path}: a {what} is a JSON object, got {type(doc).__name__}; {fix}")
     return doc
+
+
+def _unique(pairs: list) -> dict:
+    keys = [k for k, _ in pairs]
+    if len(set(keys)) != len(keys):
+        raise json.JSONDecodeError(f"duplicate key {next(k for k in keys if keys.count(k) > 1)!r}"
+                                   [:80], "", 0)
+    return dict(pairs)
 
 
 def check_invocation(doc: dict, path: Path) -> dict:
@@ -80,6 +97,14 @@ def check_invocation(doc: dict, path: Path) -> dict:
                               "the file was edited; run the scenario again")
     if not all(isinstance(s, str) for s in doc["sets"]):
         raise ConfigError(f"{path}: 'sets' must be a list of INSTANCE.VARIABLE=VALUE strings")
+    every = doc["checkpoint_every"]
+    if every is not None and not (math.isfinite(every) and every > 0):
+        raise ConfigError(f"{path}: 'checkpoint_every' must be positive, got {every!r}")
+    from cosim.algorithms import ALGORITHMS
+
+    if doc["algorithm"] not in ALGORITHMS:
+        raise ConfigError(f"{path}: 'algorithm' {doc['algorithm'][:40]!r} is not one of "
+                          f"{', '.join(ALGORITHMS)}")
     return doc
 
 
@@ -95,12 +120,20 @@ def _int(doc: dict, key: str, path: Path) -> int:
     return value
 
 
+def body_digest(doc: dict) -> str:
+    """sha256 of everything in the checkpoint but this digest (canonical JSON)."""
+    body = {k: v for k, v in doc.items() if k != "sha256"}
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
+
+
 def check(doc: dict, path: Path, *, n_steps: int, t0: float, h: float, columns: list[str],
           fingerprint_now: dict, components: list[str]) -> None:
     """The checkpoint's schema and its fit to the run about to continue."""
     if doc.get("format") != FORMAT:
         raise misfit(path, f"format {doc.get('format')!r}, this version reads format {FORMAT} "
                     "(written by another version, or edited)")
+    if doc.get("sha256") != body_digest(doc):
+        raise misfit(path, "its contents do not match its sha256 (edited or damaged)")
     for key, kind in (("columns", list), ("fingerprint", dict), ("files", dict),
                       ("outputs", dict), ("pending", dict), ("manipulators", list),
                       ("fmu_states", dict)):

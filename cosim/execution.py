@@ -299,6 +299,7 @@ class Execution:
                "columns": self.columns, "fingerprint": self.fingerprint or {}, "files": files,
                "outputs": w.outputs(), "pending": w.pending_named(),
                "manipulators": [m.progress() for m in self.manipulators], "fmu_states": states}
+        doc["sha256"] = checkpoint.body_digest(doc)
         tmp = self.checkpoint_path.with_suffix(".tmp")
         with tmp.open("w") as fh:
             fh.write(json.dumps(doc))

@@ -1,7 +1,8 @@
 """A run's output folder: one writer at a time, no mixing with an earlier run, atomic files.
 
-The lock is an exclusive ``fcntl.flock`` on ``DIR/.lock``, held for the run's whole life; the
-kernel drops it when the process ends, however it ends, so a killed run leaves no stale lock.
+The lock is an exclusive ``fcntl.flock`` on the folder itself (its directory descriptor), held
+for the run's whole life. Nothing in the folder can be removed to defeat it, and the kernel drops
+it when the process ends, however it ends, so a killed run leaves no stale lock.
 """
 
 from __future__ import annotations
@@ -31,14 +32,15 @@ def earlier_run(out: Path) -> list[str]:
 
 
 def _busy_message(out: Path, flag: str) -> str:
-    return (f"{flag} {out}: another run is writing there (it holds {out / '.lock'}); wait for "
-            f"it or choose another {flag}")
+    fix = " or choose another --out" if flag == "--out" else ""
+    where = f"{flag} {out}" if flag == "--out" else str(out)
+    return f"{where}: another run is writing there (it holds the folder's lock); wait for it{fix}"
 
 
 def busy(out: Path) -> bool:
     """Whether another process holds the folder's lock now."""
     try:
-        fd = os.open(out / ".lock", os.O_RDONLY)
+        fd = os.open(out, os.O_RDONLY | os.O_DIRECTORY)
     except OSError:
         return False
     try:
@@ -74,10 +76,11 @@ class OutDir:
         check_path(self.path, self.flag)
         try:
             self.path.mkdir(parents=True, exist_ok=True)
-            fd = os.open(self.path / ".lock", os.O_RDWR | os.O_CREAT, 0o644)
+            fd = os.open(self.path, os.O_RDONLY | os.O_DIRECTORY)
         except OSError as exc:
-            raise ConfigError(f"{self.flag} {self.path}: cannot create it ({exc.strerror}); "
-                              f"choose another {self.flag}") from None
+            fix = f"; choose another {self.flag}" if self.flag == "--out" else ""
+            raise ConfigError(f"{self.path}: cannot create or open it ({exc.strerror}){fix}"
+                              ) from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:

@@ -18,7 +18,7 @@ from cosim import checkpoint, outdir
 from cosim.component import STATUS_NAMES
 from cosim.errors import ConfigError, OutputsLostError
 from cosim.execution import Execution
-from cosim.observers import Collector, CSVWriter, Progress
+from cosim.observers import Collector, CSVWriter, Observer, Progress
 from cosim.plugins import plugin
 from cosim.scenario import Scenario, load_scenario, load_ssp_scenario
 
@@ -136,11 +136,14 @@ def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = Non
     out = Path(out)
     outdir.check_fresh(out, overwrite)  # cheap, before loading anything
     scenario = _load(path, sets, seed, stop_time)
-    if checkpoint_every is not None and not (
-            0 < checkpoint_every <= scenario.stop_time - scenario.start_time):
-        raise ConfigError(f"--checkpoint-every must be positive and at most the run's "
-                          f"{scenario.stop_time - scenario.start_time:g} s, got "
-                          f"{checkpoint_every:g}")
+    if checkpoint_every is not None:
+        span, h = scenario.stop_time - scenario.start_time, scenario.step
+        if not 0 < checkpoint_every <= span:
+            raise ConfigError(f"--checkpoint-every must be positive and at most the run's "
+                              f"{span:g} s, got {checkpoint_every:g}")
+        if abs(checkpoint_every / h - round(checkpoint_every / h)) > 1e-9:
+            raise ConfigError(f"--checkpoint-every must be a whole number of steps of {h:g} s, "
+                              f"got {checkpoint_every:g}")
     invocation = {"scenario": str(Path(path).resolve()), "sets": list(sets or []),
                   "seed": seed, "stop_time": stop_time, "algorithm": algorithm,
                   "checkpoint_every": checkpoint_every, "plot": plot}
@@ -161,7 +164,6 @@ def run_loaded(scenario: Scenario, out: str | Path, invocation: dict, progress: 
     # The folder is created and claimed only once the scenario is known to be valid.
     with outdir.OutDir(out).claim(overwrite):
         outdir.write_atomic(out / "run.json", json.dumps(invocation, indent=2) + "\n")
-        outdir.reserve(out / "summary.json", json.dumps({"status": "running"}))
         return _execute(execution, out, invocation, progress, CSVWriter(out / "results.csv"),
                         observers=observers)
 
@@ -188,6 +190,11 @@ def resume_run(out: str | Path, progress: bool = True) -> dict:
         execution.checkpoint_path = out / "checkpoint.json"  # named in errors
         execution.fingerprint = checkpoint.fingerprint(
             scenario, resolved(scenario, execution.algorithm.name))
+        # The fields that say what to read are checked before anything is read.
+        checkpoint.check(doc, out / "checkpoint.json", n_steps=scenario.n_steps,
+                         t0=scenario.start_time, h=scenario.step, columns=execution.columns,
+                         fingerprint_now=execution.fingerprint,
+                         components=list(scenario.system.components))
         preload = _kept_rows(out / "results.csv", doc, out / "checkpoint.json")
         writer = CSVWriter(out / "results.csv", keep_rows=doc["rows"])
         return _execute(execution, out, invocation, progress, writer, preload)
@@ -212,6 +219,17 @@ def _kept_rows(results: Path, doc: dict, path: Path) -> list[list[float]]:
         raise checkpoint.misfit(path, f"the first {rows} rows of {results} differ from those "
                                 "it was written after")
     return [[float(v) for v in line.decode().rstrip("\n").split(",")] for line in lines[1:]]
+
+
+class _SummaryReservation(Observer):
+    """Once the run is known to start (a resumed checkpoint accepted too), summary.json says
+    'running' and holds the space its final version needs on a full disk."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def start(self, columns: list[str], n_steps: int) -> None:
+        outdir.reserve(self.path, json.dumps({"status": "running"}))
 
 
 class FMULog:
@@ -246,7 +264,8 @@ def _execute(execution: Execution, out: Path, invocation: dict, progress: bool,
     log = FMULog(out / "fmu.log", append=preload is not None)
     execution.log_sink = log
     collector = Collector()
-    execution.observers = [writer, collector, *observers]
+    execution.observers = [_SummaryReservation(out / "summary.json"), writer, collector,
+                           *observers]
     if progress:
         execution.observers.append(Progress())
     if invocation.get("checkpoint_every"):

@@ -72,7 +72,9 @@ class _Loader(yaml.SafeLoader):
 
     def construct_mapping(self, node, deep=False):
         seen = {}
-        for key_node, _ in node.value:
+        own = [k for k, _ in node.value if k.tag != "tag:yaml.org,2002:merge"]
+        self.flatten_mapping(node)  # merge keys (<<) may be overridden: only own keys count
+        for key_node in own:
             key = self.construct_object(key_node, deep=True)
             if isinstance(key, str | int | float | bool) and key in seen:
                 raise ConfigError(f"line {key_node.start_mark.line + 1}: duplicate key "
@@ -130,6 +132,9 @@ def load_yaml(path: Path) -> dict:
         raise ConfigError(text if text.startswith(str(path)) else f"{path}: {text}") from None
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: nested too deeply to be a scenario, system or sweep "
+                          "file") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" line {mark.line + 1}" if mark else ""
@@ -244,8 +249,13 @@ def component(system: SystemSpec, name: str, where: str) -> ComponentSpec:
 def validate_system(system: SystemSpec) -> None:
     """Every connection: both ends exist, output to input, same type; parameters exist."""
     where = str(system.path)
+    fed: dict[tuple[str, str], object] = {}
     for conn in system.connections:
         w = f"{where}: connection '{conn}'"
+        if (conn.dst, conn.dst_var) in fed:
+            raise ConfigError(f"{w}: {conn.dst}.{conn.dst_var} is already fed by "
+                              f"'{fed[(conn.dst, conn.dst_var)]}'; an input takes one source")
+        fed[(conn.dst, conn.dst_var)] = conn
         src = component(system, conn.src, w).variable(conn.src_var, w)
         dst = component(system, conn.dst, w).variable(conn.dst_var, w)
         if src.causality != "output":

@@ -129,12 +129,24 @@ def build_container(scenario: Scenario, path: Path, outputs=CONTAINER_OUTPUTS) -
                            connections=connections, variableMappings=mappings)
     with tempfile.TemporaryDirectory() as tmp:
         create_container_fmu(config, Path(tmp), path)
-    _fix_fmpy_container(path)
+    _fix_fmpy_container(path, [Path(c.fmu) for c in system.components.values()])
     return path
 
 
-def _fix_fmpy_container(path: Path) -> None:
-    """Work around two FMPy 0.3.32 container-FMU defects for FMI 2 components.
+def _platforms(fmu: Path) -> set[str]:
+    import zipfile
+
+    with zipfile.ZipFile(fmu) as z:
+        return {n.split("/")[1] for n in z.namelist()
+                if n.startswith("binaries/") and n.count("/") >= 2 and n.split("/")[2]}
+
+
+def _fix_fmpy_container(path: Path, inner: list[Path]) -> None:
+    """Work around four FMPy 0.3.32 container-FMU defects for FMI 2 components.
+
+    * It packs a stray, empty ``Container.zip`` (not part of an FMU): dropped.
+    * It ships container binaries for every platform FMPy has, also those no inner FMU has
+      (darwin64 here): only the platforms of all inner FMUs are kept.
 
     * container.json: variable types are mapped to the container's names (Real -> Float64)
       but connection types are written unmapped, and the binary refuses 'Real'.
@@ -146,8 +158,12 @@ def _fix_fmpy_container(path: Path) -> None:
     import zipfile
 
     names = {"Real": "Float64", "Integer": "Int32", "Enumeration": "Int32"}
+    platforms = set.intersection(*(_platforms(f) for f in inner))
     with zipfile.ZipFile(path) as z:
-        entries = {i.filename: z.read(i.filename) for i in z.infolist()}
+        entries = {i.filename: z.read(i.filename) for i in z.infolist()
+                   if i.filename != "Container.zip" and not (
+                       i.filename.startswith("binaries/") and i.filename.count("/") >= 2
+                       and i.filename.split("/")[1] not in platforms)}
     config = json.loads(entries["resources/container.json"])
     for c in config["connections"]:
         c["variableType"] = names.get(c["variableType"], c["variableType"])

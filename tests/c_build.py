@@ -74,3 +74,41 @@ def stopper_fmu(tmp: Path) -> Path:
         z.write(so, "binaries/linux64/Stopper.so")
         z.write(HERE / "stopper_fmu2.c", "sources/stopper_fmu2.c")
     return fmu
+
+
+_KIND = {"Real": "r", "Integer": "i", "Enumeration": "i", "Boolean": "b", "String": "s"}
+
+
+def python_env() -> dict[str, str]:
+    """What a non-Python host needs for our FMUs (the export README): libpython preloaded and
+    the environment's packages on the path."""
+    import os
+    import site
+    import sysconfig
+
+    lib = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("LDLIBRARY")
+    return {**os.environ, "LD_PRELOAD": str(lib), "PYTHONPATH": site.getsitepackages()[0]}
+
+
+def run_in_c_host(binary: Path, fmu: Path, start: dict, outputs: list[str], stop: float,
+                  step: float, tmp: Path) -> tuple[subprocess.CompletedProcess, Path]:
+    """Run ``fmu`` in the C host (a fresh process); returns the process and its CSV."""
+    from fmpy import read_model_description
+
+    md = read_model_description(str(fmu))
+    variables = {v.name: v for v in md.modelVariables}
+    unzipped = tmp / f"{fmu.stem}_unzipped"
+    if not unzipped.exists():
+        zipfile.ZipFile(fmu).extractall(unzipped)
+    args = []
+    for name, value in start.items():
+        v = variables[name]
+        text = str(int(value)) if v.type == "Boolean" else str(value)
+        args.append(f"{_KIND[v.type]}:{v.valueReference}={text}")
+    args += [f"out:{_KIND[variables[n].type]}:{variables[n].valueReference}:{n}"
+             for n in outputs]
+    csv_path = tmp / f"{fmu.stem}_c.csv"
+    proc = subprocess.run([str(binary), str(unzipped), md.coSimulation.modelIdentifier, md.guid,
+                           repr(stop), repr(step), str(csv_path), *args],
+                          capture_output=True, text=True, env=python_env(), timeout=300)
+    return proc, csv_path

@@ -94,6 +94,15 @@ def test_container_fmu_validates_and_ends_at_the_five_fmu_range(exported, tmp_pa
 
     container = exported / "lidar_esc_loop.fmu"
     assert validate_fmu(str(container)) == []
+    # Only what FMI 2.0 (2.3) lays out, and only the platforms every inner FMU has.
+    names = zipfile.ZipFile(container).namelist()
+    assert {n.split("/")[0] for n in names} == {"modelDescription.xml", "binaries", "resources"}
+    inner = [{n.split("/")[1] for n in zipfile.ZipFile(f).namelist()
+              if n.startswith("binaries/") and n.count("/") >= 2 and n.split("/")[2]}
+             for f in exported.glob("*.fmu") if f != container]
+    platforms = {n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2
+                 and n.split("/")[2]}
+    assert inner and platforms == set.intersection(*inner)
     r = simulate_fmu(str(container), stop_time=120.0, step_size=0.1, output_interval=0.1,
                      output=["sensor.R", "carrier.x"])
     five = ours(exported / "lidar_esc.ssp", tmp_path, 120.0, "jacobi")

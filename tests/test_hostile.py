@@ -96,11 +96,21 @@ class Workspace:
         return run
 
 
-def _edit_json(name: str, **fields):
+def _resealed(doc: dict) -> str:
+    """A checkpoint edited as a careful forger would: its body digest recomputed, so that the
+    check under test, not the digest, is what refuses it."""
+    from cosim.checkpoint import body_digest
+
+    doc["sha256"] = body_digest(doc)
+    return json.dumps(doc)
+
+
+def _edit_json(name: str, reseal: bool = True, **fields):
     def change(run: Path) -> None:
         doc = json.loads((run / name).read_text())
         doc.update(fields)
-        (run / name).write_text(json.dumps(doc))
+        (run / name).write_text(_resealed(doc) if reseal and name == "checkpoint.json"
+                                else json.dumps(doc))
     return change
 
 
@@ -108,12 +118,21 @@ def _edit_checkpoint(**fields):
     return _edit_json("checkpoint.json", **fields)
 
 
-def _edit_doc(key: str, fn):
+def _edit_doc(key: str, fn, reseal: bool = True):
     def change(run: Path) -> None:
         doc = json.loads((run / "checkpoint.json").read_text())
         fn(doc[key])
-        (run / "checkpoint.json").write_text(json.dumps(doc))
+        (run / "checkpoint.json").write_text(_resealed(doc) if reseal else json.dumps(doc))
     return change
+
+
+def _state_x(states: dict) -> None:
+    """carrier's model state with x = 100 m (a plausible number, base64 JSON inside)."""
+    state = json.loads(base64.b64decode(states["carrier"]))
+    text = json.dumps(state)
+    assert '"x": ' in text
+    states["carrier"] = base64.b64encode(text.replace('"x": ', '"x": 100.0, "x_": ', 1)
+                                         .encode()).decode()
 
 
 def _write(name: str, data: bytes):
@@ -352,6 +371,33 @@ CASES = [
         _edit_run_json(seed="1; rm -rf /")))], 2, ["run.json", "seed", "type"]),
     ("resume-run-json-garbage", lambda ws: ["resume", str(ws.tampered_run(
         _write("run.json", b"{")))], 2, ["run.json", "not a readable"]),
+    ("resume-edited-not-resealed", lambda ws: ["resume", str(ws.tampered_run(
+        _edit_json("checkpoint.json", reseal=False, k_next=100)))], 2,
+     ["checkpoint.json", "sha256"]),
+    ("resume-state-value-edited", lambda ws: ["resume", str(ws.tampered_run(
+        _edit_doc("fmu_states", _state_x, reseal=False)))], 2, ["checkpoint.json", "sha256"]),
+    ("resume-duplicate-json-key", lambda ws: ["resume", str(ws.tampered_run(
+        lambda run: (run / "checkpoint.json").write_text(
+            (run / "checkpoint.json").read_text()[:-1] + ', "k_next": 5}')))], 2,
+     ["checkpoint.json", "duplicate key"]),
+    ("resume-deeply-nested", lambda ws: ["resume", str(ws.tampered_run(
+        _write("checkpoint.json", b"[" * 100_000 + b"]" * 100_000)))], 2,
+     ["checkpoint.json", "nested too deeply"]),
+    ("resume-run-json-bad-algorithm", lambda ws: ["resume", str(ws.tampered_run(
+        _edit_run_json(algorithm="nonexistent")))], 2, ["run.json", "algorithm"]),
+    ("resume-run-json-negative-checkpoint-every", lambda ws: ["resume", str(ws.tampered_run(
+        _edit_run_json(checkpoint_every=-0.1)))], 2, ["run.json", "checkpoint_every"]),
+    ("resume-rows-negative", lambda ws: ["resume", str(ws.tampered_run(
+        _edit_checkpoint(rows=-1)))], 2, ["checkpoint.json", "rows"]),
+    ("scenario-deeply-nested", lambda ws: ["run", str(ws.scenario(
+        "description: " + "[" * 900 + "]" * 900 + "\n"))], 2, ["s.yaml", "nested too deeply"]),
+    ("cli-checkpoint-every-not-whole-steps", lambda ws: ["run", str(ws.scenario()),
+                                                         "--checkpoint-every", "0.15"], 2,
+     ["--checkpoint-every", "whole number of steps"]),
+    ("system-input-fed-twice", lambda ws: ["run", str(ws.scenario(system=str(ws.system(
+        LOOP.read_text().replace("../../build", str(REPO / "build"))
+        .replace("connections:\n", "connections:\n  - carrier.x -> esc.R\n")))))], 2,
+     ["sys.yaml", "esc.R", "already fed"]),
     ("resume-nothing-there", lambda ws: ["resume", str(ws.root / "empty")], 2,
      ["empty", "no checkpoint to resume"]),
 ]
@@ -530,3 +576,22 @@ def test_debug_shows_the_traceback_that_the_boundary_hides(tmp_path):
         _, err = proc.communicate(timeout=60)
         assert ("Traceback" in err) == shown
         assert proc.returncode == (1 if shown else 2)
+
+
+@pytest.mark.parametrize("kind", ["relative-yaml", "ssp"])
+def test_a_run_resumes_however_its_scenario_was_named(tmp_path, monkeypatch, kind):
+    """The checkpoint's settings digest leaves paths out (a relative path, an SSP's temporary
+    extraction): the files' own digests cover them."""
+    ours()
+    monkeypatch.chdir(REPO)
+    if kind == "ssp":
+        assert main(["export", "--out", str(tmp_path / "exp")]) == 0
+        scenario = str(tmp_path / "exp" / "lidar_esc.ssp")
+    else:
+        scenario = "scenarios/default.yaml"
+    out = tmp_path / "run"
+    assert main(["run", scenario, "--stop-time", "20", "--checkpoint-every", "5",
+                 "--out", str(out)]) == 0
+    whole = (out / "results.csv").read_bytes()
+    assert main(["resume", str(out)]) == 0
+    assert (out / "results.csv").read_bytes() == whole

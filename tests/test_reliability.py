@@ -261,6 +261,9 @@ def test_a_tampered_checkpoint_runs_no_code_and_changes_nothing(tmp_path, capsys
     state["__model__"] = (base64.b64encode(pickle.dumps(Evil())).decode() if payload == "pickle"
                           else {"version": 1, "model": {"$obj": "os:system", "fields": {}}})
     doc["fmu_states"]["esc"] = base64.b64encode(json.dumps(state).encode()).decode()
+    from cosim.checkpoint import body_digest
+
+    doc["sha256"] = body_digest(doc)  # as a careful forger would: the FMU itself must refuse
     (out / "checkpoint.json").write_text(json.dumps(doc))
     before = (out / "results.csv").read_bytes()
     capsys.readouterr()

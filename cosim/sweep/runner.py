@@ -29,7 +29,7 @@ from distributed.diagnostics.plugin import WorkerPlugin
 from cosim.errors import ConfigError
 from cosim.execution import ENDED
 from cosim.observers import ProgressLine
-from cosim.outdir import OutDir
+from cosim.outdir import OutDir, busy
 from cosim.sweep.spec import RunPlan, Sweep, load_sweep
 from cosim.sweep.worker import run_plan
 
@@ -270,6 +270,9 @@ def _prepare(job: SweepJob, sweep: Sweep) -> tuple[Sweep, Path, dict, list[RunPl
          "runs": [{"run_id": p.run_id, "axes": p.axes, "parameters": p.parameters,
                    "seed": p.seed} for p in sweep.runs]}, indent=1, default=str) + "\n")
     for plan in todo:  # a retried run starts from an empty directory
+        if busy(runs_dir / plan.run_id):
+            raise ConfigError(f"{runs_dir / plan.run_id}: another run is writing there; wait "
+                              "for it, then run the sweep again")
         shutil.rmtree(runs_dir / plan.run_id, ignore_errors=True)
     return sweep, out, outcomes, todo
 
