@@ -157,12 +157,20 @@ class Component:
 
     def initialize(self, t0: float, stop: float, parameters: dict[str, object]) -> None:
         """Instantiate (unless a pool handed over a reset instance) and initialize."""
+        self.enter_initialization(t0, stop, parameters)
+        self.fmu.exitInitializationMode()
+
+    def enter_initialization(self, t0: float, stop: float, parameters: dict[str, object]) -> None:
+        """Instantiate if needed, fmi2SetupExperiment, fmi2EnterInitializationMode and the
+        start values: the instance is left in Initialization Mode."""
         if not self.instantiated:
             self.instantiate()
         self.fmu.setupExperiment(startTime=t0, stopTime=stop)
         self.fmu.enterInitializationMode()
         if parameters:
             self.set(parameters)
+
+    def exit_initialization(self) -> None:
         self.fmu.exitInitializationMode()
 
     def reset(self) -> bool:

@@ -36,6 +36,7 @@ class ComponentError(RuntimeError):
         self.component, self.t, self.reason = component, t, reason
 
 
+MAX_INIT_PASSES = 20  # fixed-point passes over the connections in Initialization Mode
 ENDED = frozenset({"completed", "terminated"})  # the statuses of a run that ended normally
 
 
@@ -158,9 +159,15 @@ class Execution:
             initial = self._initial_values()
             for name in self.order:
                 self._guard(name, s.start_time, lambda n=name: comps[n].call(
-                    lambda: comps[n].initialize(s.start_time, s.stop_time, initial[n])))
+                    lambda: comps[n].enter_initialization(s.start_time, s.stop_time,
+                                                          initial[n])))
             w = self._wiring = Wiring(s, comps, self.order)
             w.bind()
+            self._propagate_initial_values(comps)
+            for name in self.order:
+                self._guard(name, s.start_time,
+                            lambda n=name: comps[n].call(comps[n].exit_initialization))
+            w.forget_inputs()  # the first step sets every input again
             if self.fmi_timer:
                 self.fmi_timer.install(w)
             # A checkpoint is loaded before any observer starts: one it refuses touches no file.
@@ -265,6 +272,26 @@ class Execution:
             raise ComponentError(name, at, reason) from exc
         finally:
             self.loop_seconds = time.perf_counter() - started
+
+    def _propagate_initial_values(self, comps: dict[str, Component]) -> None:
+        """In Initialization Mode, set every connected input from its source's initial output,
+        in step order, and repeat until no value changes (an algebraic loop over initial
+        values), as FMPy and libcosim do: the t0 row shows the propagated values."""
+        s, w = self.scenario, self._wiring
+        for name in self.order:  # the start values' outputs, before any input is set
+            self._guard(name, s.start_time,
+                        lambda n=name: comps[n].call(lambda: w.read(n, publish_now=True)))
+        for _ in range(MAX_INIT_PASSES):
+            before = list(w.store)
+            for name in self.order:
+                self._guard(name, s.start_time, lambda n=name: comps[n].call(lambda: (
+                    w.set_inputs(n, w.store), w.read(n, publish_now=True))))
+            if w.store == before:
+                return
+        raise ComponentError("master", s.start_time, f"the initial values did not settle in "
+                             f"{MAX_INIT_PASSES} passes over the connections (an algebraic "
+                             "loop without a fixed point); break the loop or give the inputs "
+                             "start values that satisfy it")
 
     @staticmethod
     def _check(name: str, t: float, problem: str | None) -> None:

@@ -55,7 +55,9 @@ SITE=$(python3 -c "import site; print(site.getsitepackages()[0])")
 LD_PRELOAD=$PYLIB PYTHONPATH=$SITE cosim run lidar_esc.ssp
 ```
 
-(`cosim` is libcosim's command-line tool; any FMI host works the same way.)
+(`cosim` is libcosim's command-line tool; any FMI host works the same way.) The FMUs import
+only numpy at run time (`resources/requirements.txt`). pythonfmu 0.7.0's binaries may abort
+the host at process exit, after everything is written: they free their Python state twice.
 """
 
 FMPY_NOTE = """

@@ -14,7 +14,7 @@ HEADERS = Path(__import__("fmpy").__file__).parent / "c-code"  # the standard's 
 STOPPER_GUID = "{5709a7f1-0c8d-4bd8-a3f0-7d3e6d2c3b01}"
 STOPPER_MD = f"""<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="Stopper" guid="{STOPPER_GUID}"
-  description="Hand-written C FMU of the lidar-esc tests: y = t, echo = 2 u, stops at stop_at"
+  description="Hand-written C FMU of the lidar-esc tests: y = t, echo = 2 u + 1, stops at stop_at"
   generationTool="lidar-esc tests (C)" variableNamingConvention="flat"
   numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="Stopper" canHandleVariableCommunicationStepSize="true"/>

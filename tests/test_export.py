@@ -69,7 +69,7 @@ def test_libcosim_runs_the_ssp_and_agrees_with_our_jacobi_master(exported, tmp_p
     assert len(theirs["time"]) == 1201
     for comp, var in variables:
         ref = f"{comp}.{var}"
-        np.testing.assert_allclose(theirs[ref], mine[ref], rtol=0, atol=1e-6, err_msg=ref)
+        np.testing.assert_allclose(theirs[ref], mine[ref], rtol=0, atol=1e-9, err_msg=ref)
     assert np.ptp(mine["carrier.x"]) > 1.0  # the loop really moved the carrier
 
 

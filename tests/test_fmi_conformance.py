@@ -109,3 +109,34 @@ def test_an_fmu_that_asks_to_stop_ends_the_run_normally_as_a_c_host_does(
     assert len(theirs) == len(mine)
     for a, b in zip(mine, theirs, strict=True):
         assert float(a["stopper.y"]) == pytest.approx(float(b["y"]), abs=1e-12)
+
+
+def _two_stoppers(tmp_path, stopper, loop: bool) -> str:
+    connections = ["s1.echo -> s2.u"] + (["s2.echo -> s1.u"] if loop else [])
+    (tmp_path / "sys.yaml").write_text(json.dumps({"components": {
+        "s1": {"fmu": str(stopper)}, "s2": {"fmu": str(stopper)}},
+        "connections": connections}))
+    (tmp_path / "s.yaml").write_text(json.dumps({"system": "sys.yaml", "stop_time": 1.0,
+                                                 "step": 0.1, "parameters": {"s1.u": 0.5}}))
+    return str(tmp_path / "s.yaml")
+
+
+def test_initial_values_propagate_through_connections_in_initialization_mode(tmp_path,
+                                                                             stopper):
+    """s1.u = 0.5 gives s1.echo = 2 in Initialization Mode; s2's input is set from it before
+    the t0 row, so s2.echo = 5 at t0, as FMPy and libcosim do (not 1, its value at u = 0)."""
+    from cosim.run import simulate
+
+    r = simulate(_two_stoppers(tmp_path, stopper, loop=False))
+    assert r["s1.echo"][0] == 2.0 and r["s2.echo"][0] == 5.0
+    assert (r["s2.echo"] == 5.0).all()
+
+
+def test_an_initial_algebraic_loop_without_a_fixed_point_fails_at_t0(tmp_path, stopper,
+                                                                      capsys):
+    """u1 = 4 u1 + 3 by Gauss-Seidel passes diverges: the passes are bounded and the failure
+    names the master."""
+    out = tmp_path / "out"
+    assert main(["run", _two_stoppers(tmp_path, stopper, loop=True), "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "master at t=0" in err and "did not settle in 20 passes" in err

@@ -489,7 +489,10 @@ def test_a_second_writer_is_refused_and_the_first_run_is_intact(tmp_path):
         assert second.returncode == 2 and "another run is writing there" in err, err
         assert len(err.strip().splitlines()) == 1
     _, err = first.communicate(timeout=120)
-    assert first.returncode == 0, err[-2000:]
+    # 0, or rarely SIGABRT after everything was written: pythonfmu 0.7.0 frees its Python state
+    # twice at process exit (tests/test_c_host.py). The lock is what this test is about.
+    assert first.returncode in (0, -signal.SIGABRT), err[-2000:]
+    assert json.loads((out / "summary.json").read_text())["status"] == "completed"
     assert (out / "results.csv").read_bytes() == (alone / "results.csv").read_bytes()
     assert json.loads((out / "summary.json").read_text())["seed"] == 1
 

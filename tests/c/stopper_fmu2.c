@@ -3,7 +3,7 @@
  * Variables (value references):
  *   0 y        output   y = time at the end of the last step
  *   1 u        input    any Real
- *   2 echo     output   echo = 2 u (direct feedthrough, also in Initialization Mode)
+ *   2 echo     output   echo = 2 u + 1 (direct feedthrough, also in Initialization Mode)
  *   3 stop_at  parameter  (tunable) at the first step ending at or after stop_at the FMU asks
  *                         to stop: doStep returns fmi2Discard and fmi2Terminated reads true
  *
@@ -23,7 +23,7 @@ typedef struct {
     int initializing;
 } Instance;
 
-static void update(Instance *s) { s->echo = 2.0 * s->u; }
+static void update(Instance *s) { s->echo = 2.0 * s->u + 1.0; }
 
 FMI2_Export const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 FMI2_Export const char *fmi2GetVersion(void) { return fmi2Version; }
