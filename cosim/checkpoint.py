@@ -211,5 +211,5 @@ def _fits(value: object, fmi_type: str) -> bool:
     if fmi_type == "Real":
         return isinstance(value, (int, float)) and math.isfinite(value)
     if fmi_type in ("Integer", "Boolean", "Enumeration"):
-        return isinstance(value, int)
+        return isinstance(value, int) and -2**31 <= value < 2**31  # fmi2Integer is 32 bits
     return isinstance(value, str)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import hashlib
+import os
 import sys
 import time
 from pathlib import Path
@@ -77,9 +78,11 @@ class CSVWriter(Observer):
 
     def start(self, columns: list[str], n_steps: int) -> None:
         if self.keep_rows is not None:
-            lines = self.path.read_bytes().splitlines(keepends=True)[: 1 + self.keep_rows]
-            kept = b"".join(lines)
-            self.path.write_bytes(kept)
+            # Lines end at "\n" only (as the checkpoint's digest reads them); cut in place, so
+            # a kill here loses no kept row.
+            with self.path.open("rb") as fh:
+                kept = b"".join(fh.readline() for _ in range(1 + self.keep_rows))
+            os.truncate(self.path, len(kept))
             self._digest.update(kept)
             self._n = self.keep_rows
             self._open("a")
@@ -111,8 +114,10 @@ class CSVWriter(Observer):
             raw.truncate(data.rfind(b"\n") + 1)
 
     def flush(self) -> None:
+        """The rows so far on disk (a checkpoint that names them is written next)."""
         if self._fh is not None:
             self._guarded(self._fh.flush)
+            self._guarded(os.fsync, self._fh.fileno())
 
     def checkpoint_data(self) -> dict:
         return {self.path.name: {"rows": self._n, "sha256": self._digest.hexdigest()}}

@@ -16,7 +16,7 @@ from cosim.errors import ConfigError
 
 # What a run writes; an earlier run's copies would mix with the new ones.
 RUN_FILES = ("run.json", "results.csv", "summary.json", "checkpoint.json", "checkpoint.tmp",
-             "plot.png", "fmu.log")
+             "plot.png", "fmu.log", ".run.json.tmp", ".summary.json.tmp")
 
 
 def check_path(out: Path, flag: str = "--out") -> None:

@@ -246,6 +246,11 @@ def component(system: SystemSpec, name: str, where: str) -> ComponentSpec:
     return system.components[name]
 
 
+def _a(word: str) -> str:
+    """'an input', 'a local': the article English wants."""
+    return f"{'an' if word[:1] in 'aeiou' else 'a'} {word}"
+
+
 def validate_system(system: SystemSpec) -> None:
     """Every connection: both ends exist, output to input, same type; parameters exist."""
     where = str(system.path)
@@ -259,10 +264,10 @@ def validate_system(system: SystemSpec) -> None:
         src = component(system, conn.src, w).variable(conn.src_var, w)
         dst = component(system, conn.dst, w).variable(conn.dst_var, w)
         if src.causality != "output":
-            raise ConfigError(f"{w}: {conn.src}.{conn.src_var} is an {src.causality}, not an "
+            raise ConfigError(f"{w}: {conn.src}.{conn.src_var} is {_a(src.causality)}, not an "
                               "output; connections run from an output to an input")
         if dst.causality != "input":
-            raise ConfigError(f"{w}: {conn.dst}.{conn.dst_var} is an {dst.causality}, not an "
+            raise ConfigError(f"{w}: {conn.dst}.{conn.dst_var} is {_a(dst.causality)}, not an "
                               "input; connections run from an output to an input")
         if src.type != dst.type:
             raise ConfigError(f"{w}: type mismatch, {src.type} -> {dst.type}")

@@ -394,6 +394,10 @@ CASES = [
     ("cli-checkpoint-every-not-whole-steps", lambda ws: ["run", str(ws.scenario()),
                                                          "--checkpoint-every", "0.15"], 2,
      ["--checkpoint-every", "whole number of steps"]),
+    ("system-connection-from-a-parameter", lambda ws: ["run", str(ws.scenario(system=str(
+        ws.system(LOOP.read_text().replace("../../build", str(REPO / "build"))
+                  .replace("carrier.x -> sensor.x", "carrier.x0 -> sensor.x")))))], 2,
+     ["sys.yaml", "carrier.x0 is a parameter, not an output"]),
     ("system-input-fed-twice", lambda ws: ["run", str(ws.scenario(system=str(ws.system(
         LOOP.read_text().replace("../../build", str(REPO / "build"))
         .replace("connections:\n", "connections:\n  - carrier.x -> esc.R\n")))))], 2,

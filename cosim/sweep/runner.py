@@ -81,10 +81,14 @@ def _clock(seconds: float) -> str:
 
 
 def _read_summary(directory: Path) -> dict | None:
+    """A run's summary, or None if it has none that this version wrote (missing, damaged)."""
     try:
-        return json.loads((directory / "summary.json").read_text())
-    except (FileNotFoundError, json.JSONDecodeError):
+        doc = json.loads((directory / "summary.json").read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError):
         return None
+    if not isinstance(doc, dict) or not isinstance(doc.get("metrics", {}), dict):
+        return None
+    return doc
 
 
 def _outcome_from_summary(run_id: str, summary: dict) -> dict:
