@@ -4,9 +4,16 @@ It builds on ``models`` (physics and algorithms), ``fmus`` (their FMU wrappers) 
 (the generic co-simulation master).
 """
 
-from importlib.metadata import PackageNotFoundError, version
 
-try:
-    __version__ = version("lidar-esc")
-except PackageNotFoundError:  # a source tree that was never installed
-    __version__ = "0+unknown"
+
+def __getattr__(name: str) -> str:
+    """``__version__``, read from the installed metadata only when asked (importing the
+    package stays instant, so Ctrl-C at start-up lands in the CLI's own handler)."""
+    if name != "__version__":
+        raise AttributeError(name)
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("lidar-esc")
+    except PackageNotFoundError:  # a source tree that was never installed
+        return "0+unknown"

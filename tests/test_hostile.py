@@ -543,12 +543,24 @@ def test_a_full_disk_fails_the_run_with_whole_rows_and_a_summary(tmp_path):
     assert "File too large" in summary["failure"]["reason"]
 
 
-@pytest.mark.parametrize("delay", [0.0, 0.3, 0.8, 1.5, 3.0])
-def test_ctrl_c_at_any_moment_exits_130_without_a_traceback(tmp_path, delay):
+@pytest.mark.parametrize("script, delay", [
+    *[("module", d) for d in (0.0, 0.3, 0.8, 1.5, 3.0)],
+    # The console script: its entry point handles Ctrl-C from its first statement, also while
+    # the CLI is imported. (Within the first ~20 ms CPython itself is still importing `site`,
+    # where an interrupt is its own fatal error: nothing of ours has run yet.)
+    *[("console", d) for d in (0.04, 0.08, 0.15)]])
+def test_ctrl_c_at_any_moment_exits_130_without_a_traceback(tmp_path, script, delay):
     """From interpreter start-up through loading, preflight and the loop."""
     ours()
-    proc = _cli("run", str(REPO / "scenarios" / "default.yaml"), "--stop-time", "100000",
-                "--out", str(tmp_path / "o"))
+    args = ("run", str(REPO / "scenarios" / "default.yaml"), "--stop-time", "100000", "--out",
+            str(tmp_path / "o"))
+    if script == "console":
+        proc = subprocess.Popen([str(Path(sys.executable).parent / "lidar-esc"), *args],
+                                cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True,
+                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    else:
+        proc = _cli(*args)
     time.sleep(delay)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
