@@ -206,10 +206,15 @@ def check_values(saved: object, kinds: dict[str, dict[str, str]], key: str, path
 
 
 def _fits(value: object, fmi_type: str) -> bool:
+    from cosim.fmitypes import INT_RANGE, kind
+
+    if kind(fmi_type) == "Boolean":  # FMI 2 Booleans are stored as 0/1, FMI 3 ones as bool
+        return isinstance(value, bool) or value in (0, 1)
     if isinstance(value, bool):
-        return False  # the master stores FMI Booleans as 0/1
-    if fmi_type == "Real":
+        return False
+    if kind(fmi_type) == "Real":
         return isinstance(value, (int, float)) and math.isfinite(value)
-    if fmi_type in ("Integer", "Boolean", "Enumeration"):
-        return isinstance(value, int) and -2**31 <= value < 2**31  # fmi2Integer is 32 bits
+    if kind(fmi_type) == "Integer":
+        lo, hi = INT_RANGE.get(fmi_type, INT_RANGE["Integer"])
+        return isinstance(value, int) and lo <= value <= hi
     return isinstance(value, str)

@@ -2,7 +2,9 @@
 and the instance's life cycle (instantiate, initialize, reset for reuse, free).
 
 This is the master's only use of FMPy (its public API: ``read_model_description``,
-``FMU2Slave`` and the ctypes functions on ``FMU2Slave.dll``)."""
+``FMU2Slave``/``FMU3Slave`` and the ctypes functions on their ``dll``). FMI 2.0 and FMI 3.0
+co-simulation FMUs are both instances of this class; where the standards differ, ``self.fmi``
+(2 or 3) chooses the call."""
 
 from __future__ import annotations
 
@@ -12,8 +14,9 @@ import ctypes
 import itertools
 import weakref
 
-from fmpy import fmi2, read_model_description
+from fmpy import fmi2, fmi3, read_model_description
 from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
 
 from cosim.errors import FMIStatusError
 
@@ -56,9 +59,12 @@ class Component:
         md = spec.model
         self.vars = {v.name: v for v in md.modelVariables}
         self.unzipdir = unzipdir
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzipdir,
-                             modelIdentifier=md.coSimulation.modelIdentifier,
-                             instanceName=spec.name)
+        self.fmi = 3 if str(md.fmiVersion).startswith("3") else 2
+        slave = FMU3Slave if self.fmi == 3 else FMU2Slave
+        self.fmu = slave(guid=md.guid, unzipDirectory=self.unzipdir,
+                         modelIdentifier=md.coSimulation.modelIdentifier,
+                         instanceName=spec.name)
+        self._terminate_requested = False  # FMI 3: doStep's terminateSimulation
         self.instantiated = False
         self.messages: list[str] = []  # discard, error and fatal messages, for failure reasons
         self.log: collections.deque = collections.deque(maxlen=LOG_KEPT)  # (status, cat, text)
@@ -77,28 +83,56 @@ class Component:
             raise
 
     def step_function(self):
-        """(fmi2DoStep, the instance handle): the raw C call the time loop makes per step."""
-        return self.fmu.dll.fmi2DoStep, self.fmu.component
+        """(do_step, the instance handle): the call the time loop makes per step, as
+        ``do_step(handle, t, h, noSetFMUStatePriorToCurrentPoint) -> status``. For FMI 2 it is
+        the raw fmi2DoStep; for FMI 3 a wrapper that returns fmi3Discard when the FMU set
+        terminateSimulation (so the loop asks ``asked_to_stop``, as for FMI 2)."""
+        if self.fmi == 2:
+            return self.fmu.dll.fmi2DoStep, self.fmu.component
+        raw = self.fmu.dll.fmi3DoStep
+        event, stop, early = fmi3.fmi3Boolean(), fmi3.fmi3Boolean(), fmi3.fmi3Boolean()
+        last = fmi3.fmi3Float64()
+        refs = (ctypes.byref(event), ctypes.byref(stop), ctypes.byref(early),
+                ctypes.byref(last))
+
+        def do_step(handle, t, h, no_set_prior):
+            status = raw(handle, t, h, fmi3.fmi3Boolean(bool(no_set_prior)), *refs)
+            if stop.value and status <= 2:
+                self._terminate_requested = True
+                return 2
+            return status
+
+        return do_step, self.fmu.component
 
     def save_state(self) -> bytes:
-        """The instance's whole state, serialized (fmi2GetFMUstate + fmi2SerializeFMUstate)."""
-        state = self.fmu.getFMUstate()
+        """The instance's whole state, serialized (fmi2GetFMUstate + fmi2SerializeFMUstate,
+        or their FMI 3 twins)."""
+        f = self.fmu
+        get, ser, free = ((f.getFMUstate, f.serializeFMUstate, f.freeFMUstate) if self.fmi == 2
+                          else (f.getFMUState, f.serializeFMUState, f.freeFMUState))
+        state = get()
         try:
-            return bytes(self.fmu.serializeFMUstate(state))
+            return bytes(ser(state))
         finally:
-            self.fmu.freeFMUstate(state)
+            free(state)
 
     def load_state(self, blob: bytes) -> None:
         """Restore a state from ``save_state`` (fmi2DeSerializeFMUstate + fmi2SetFMUstate)."""
-        state = self.fmu.deSerializeFMUstate(blob)
+        f = self.fmu
+        des, put, free = ((f.deSerializeFMUstate, f.setFMUstate, f.freeFMUstate)
+                          if self.fmi == 2 else
+                          (f.deserializeFMUState, f.setFMUState, f.freeFMUState))
+        state = des(blob)
         try:
-            self.fmu.setFMUstate(state)
+            put(state)
         finally:
-            self.fmu.freeFMUstate(state)
+            free(state)
 
     def asked_to_stop(self) -> bool:
-        """After fmi2Discard: fmi2GetBooleanStatus(fmi2Terminated) (FMI 2.0, 4.2.3). An FMU
-        that cannot answer has not asked."""
+        """After fmi2Discard: fmi2GetBooleanStatus(fmi2Terminated) (FMI 2.0, 4.2.3); FMI 3:
+        doStep's terminateSimulation. An FMU that cannot answer has not asked."""
+        if self.fmi == 3:
+            return self._terminate_requested
         try:
             return self.fmu.getBooleanStatus(fmi2.fmi2Terminated)
         except Exception:  # noqa: BLE001 - fmi2Discard/fmi2Error here: no answer
@@ -126,7 +160,8 @@ class Component:
             vrs.append(v.valueReference)
             vals.append(value)
         for typ, (vrs, vals) in by_type.items():
-            getattr(self.fmu, self._SET[typ])(vrs, vals)
+            setter = self._SET[typ] if self.fmi == 2 else f"set{_FMI3_TYPE.get(typ, typ)}"
+            getattr(self.fmu, setter)(vrs, vals)
 
     def logged(self, status: int, category: str, text: str) -> None:
         """One message from the FMU's logger (routed here by this instance's token)."""
@@ -138,6 +173,16 @@ class Component:
             self.log_sink(self.name, status, category, text)
 
     def instantiate(self) -> None:
+        if self.fmi == 3:
+            # FMI 3 messages come formatted (no variadic arguments): one callback per instance.
+            def log3(env, status, category, message) -> None:
+                self.logged(int(status), category.decode(errors="replace") if category else "",
+                            message.decode(errors="replace") if message else "")
+
+            self._log3 = log3  # FMPy keeps the ctypes wrapper; this keeps the function
+            self.fmu.instantiate(visible=False, loggingOn=True, logMessage=log3)
+            self.instantiated = True
+            return
         callbacks = fmi2.fmi2CallbackFunctions()
         callbacks.logger = _LOGGER
         callbacks.componentEnvironment = self._token
@@ -165,8 +210,11 @@ class Component:
         start values: the instance is left in Initialization Mode."""
         if not self.instantiated:
             self.instantiate()
-        self.fmu.setupExperiment(startTime=t0, stopTime=stop)
-        self.fmu.enterInitializationMode()
+        if self.fmi == 3:
+            self.fmu.enterInitializationMode(startTime=t0, stopTime=stop)
+        else:
+            self.fmu.setupExperiment(startTime=t0, stopTime=stop)
+            self.fmu.enterInitializationMode()
         if parameters:
             self.set(parameters)
 
@@ -184,6 +232,7 @@ class Component:
             return False
         self.messages.clear()
         self.worst_status = 0
+        self._terminate_requested = False
         return True
 
     def free(self) -> None:
@@ -202,6 +251,11 @@ _CTYPES = {"Real": fmi2.fmi2Real, "Integer": fmi2.fmi2Integer, "Enumeration": fm
            "Boolean": fmi2.fmi2Boolean}
 _FMI_TYPE = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer",
              "Boolean": "Boolean", "String": "String"}
+# FMI 3: every type keeps its own name and C type (Enumerations travel as Int64).
+_CTYPES3 = {t: getattr(fmi3, f"fmi3{t}") for t in (
+    "Float64", "Float32", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64",
+    "UInt64", "Boolean")}
+_FMI3_TYPE = {**{t: t for t in _CTYPES3}, "Enumeration": "Int64", "String": "String"}
 
 
 class ValueBlock:
@@ -214,17 +268,22 @@ class ValueBlock:
 
     def __init__(self, comp: Component, names: list[str]) -> None:
         self.comp = comp
-        order = {"Real": 0, "Integer": 1, "Boolean": 2, "String": 3}
-        self.names = sorted(names, key=lambda n: order[_FMI_TYPE[comp.vars[n].type]])
+        fmi3_ = comp.fmi == 3
+        of = _FMI3_TYPE if fmi3_ else _FMI_TYPE
+        types = list(dict.fromkeys([*_CTYPES3, "String"] if fmi3_ else
+                                   ("Real", "Integer", "Boolean", "String")))
+        self.names = sorted(names, key=lambda n: types.index(of[comp.vars[n].type]))
         self.groups = []  # (type, vr array, value array or None, start, stop)
+        self._prefix, self._extra = ("fmi3", True) if fmi3_ else ("fmi2", False)
+        c_types = _CTYPES3 if fmi3_ else _CTYPES
         start = 0
-        for typ in ("Real", "Integer", "Boolean", "String"):
-            group = [n for n in self.names if _FMI_TYPE[comp.vars[n].type] == typ]
+        for typ in types:
+            group = [n for n in self.names if of[comp.vars[n].type] == typ]
             if not group:
                 continue
             vrs = (fmi2.fmi2ValueReference * len(group))(
                 *[comp.vars[n].valueReference for n in group])
-            buf = (_CTYPES[typ] * len(group))() if typ != "String" else None
+            buf = (c_types[typ] * len(group))() if typ != "String" else None
             self.groups.append((typ, vrs, buf, start, start + len(group)))
             start += len(group)
         self.size = start
@@ -234,8 +293,12 @@ class ValueBlock:
         fmu = self.comp.fmu
         self._handle = fmu.component
         # FMPy has set these ctypes functions' argtypes on its dll (its public attribute).
-        self._get = {t: getattr(fmu.dll, f"fmi2Get{t}") for t, *_ in self.groups}
-        self._set = {t: getattr(fmu.dll, f"fmi2Set{t}") for t, *_ in self.groups}
+        get = {t: getattr(fmu.dll, f"{self._prefix}Get{t}") for t, *_ in self.groups}
+        put = {t: getattr(fmu.dll, f"{self._prefix}Set{t}") for t, *_ in self.groups}
+        if self._extra:  # FMI 3 functions also take the number of values (no arrays here)
+            get = {t: _with_count(f) for t, f in get.items()}
+            put = {t: _with_count(f) for t, f in put.items()}
+        self._get, self._set = get, put
         self.forget()
 
     def wrap_calls(self, wrap) -> None:
@@ -252,7 +315,7 @@ class ValueBlock:
                 continue
             status = self._get[typ](self._handle, vrs, b - a, buf)
             if status > 1:
-                raise FMIStatusError(f"fmi2Get{typ}", status)
+                raise FMIStatusError(f"{self._prefix}Get{typ}", status)
             store[base + a: base + b] = buf
 
     def forget(self) -> None:
@@ -277,4 +340,11 @@ class ValueBlock:
             buf[:] = group
             status = self._set[typ](self._handle, vrs, b - a, buf)
             if status > 1:
-                raise FMIStatusError(f"fmi2Set{typ}", status)
+                raise FMIStatusError(f"{self._prefix}Set{typ}", status)
+
+
+def _with_count(fn):
+    """An FMI 3 getter or setter called like FMI 2's: (instance, vrs, nvr, values)."""
+    def call(handle, vrs, n, values):
+        return fn(handle, vrs, n, values, n)
+    return call

@@ -23,6 +23,7 @@ from pathlib import Path
 import yaml
 
 from cosim.errors import ConfigError, brief, suggest
+from cosim.fmitypes import INT_RANGE, connectable, kind
 
 
 @dataclass(frozen=True)
@@ -190,8 +191,10 @@ def read_fmu(path: Path, where: str):
     except Exception as exc:  # fmpy raises plain Exceptions for invalid descriptions
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise ConfigError(f"{where}: {path} has an invalid modelDescription.xml: {first}") from None
-    if md.fmiVersion != "2.0" or md.coSimulation is None:
-        raise ConfigError(f"{where}: {path} is not an FMI 2.0 co-simulation FMU")
+    if md.fmiVersion not in ("2.0", "3.0") or md.coSimulation is None:
+        lacks = ", without co-simulation" if md.fmiVersion in ("2.0", "3.0") else ""
+        raise ConfigError(f"{where}: {path} is not an FMI 2.0 or 3.0 co-simulation FMU (it is "
+                          f"FMI {md.fmiVersion}{lacks})")
     return md
 
 
@@ -269,8 +272,9 @@ def validate_system(system: SystemSpec) -> None:
         if dst.causality != "input":
             raise ConfigError(f"{w}: {conn.dst}.{conn.dst_var} is {_a(dst.causality)}, not an "
                               "input; connections run from an output to an input")
-        if src.type != dst.type:
-            raise ConfigError(f"{w}: type mismatch, {src.type} -> {dst.type}")
+        if not connectable(src.type, dst.type):
+            raise ConfigError(f"{w}: type mismatch, {src.type} -> {dst.type} (an FMI 2 Real "
+                              "connects to an FMI 3 Float64, an Integer to an Int32)")
     for c in system.components.values():
         for var, value in c.parameters.items():
             check_settable(c, var, value, f"{where}: components.{c.name}.parameters", initial=True)
@@ -312,15 +316,15 @@ def coerce(v, value, where: str):
     """Convert a YAML or command-line value to the variable's FMI type, and check it against
     the type's domain (finite Reals, 32-bit Integers) and the declared min and max."""
     try:
-        if v.type == "Real":
+        if kind(v.type) == "Real":
             if isinstance(value, bool):
                 raise ValueError
             number = float(value)
-        elif v.type in ("Integer", "Enumeration"):
+        elif kind(v.type) == "Integer":
             if isinstance(value, bool) or (isinstance(value, float) and not value.is_integer()):
                 raise ValueError
             number = int(value)
-        elif v.type == "Boolean":
+        elif kind(v.type) == "Boolean":
             if isinstance(value, str):
                 if value.lower() not in ("true", "false", "1", "0"):
                     raise ValueError
@@ -333,9 +337,10 @@ def coerce(v, value, where: str):
         raise ConfigError(f"{where}: {shown!r} is not a valid {v.type}") from None
     if isinstance(number, float) and not math.isfinite(number):
         raise ConfigError(f"{where}: {number!r} is not a finite Real")
-    if isinstance(number, int) and not INT32[0] <= number <= INT32[1]:
-        raise ConfigError(f"{where}: {number} does not fit an FMI Integer (32 bits, "
-                          f"{INT32[0]} to {INT32[1]})")
+    lo_int, hi_int = INT_RANGE.get(v.type, INT32)
+    if isinstance(number, int) and not lo_int <= number <= hi_int:
+        what = "an FMI Integer (32 bits, " if v.type == "Integer" else f"an FMI {v.type} ("
+        raise ConfigError(f"{where}: {number} does not fit {what}{lo_int} to {hi_int})")
     lo, hi = _bound(v, "min"), _bound(v, "max")
     if (lo is not None and number < lo) or (hi is not None and number > hi):
         allowed = f"[{'-inf' if lo is None else f'{lo:g}'}, {'inf' if hi is None else f'{hi:g}'}]"

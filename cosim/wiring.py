@@ -12,6 +12,7 @@ import math
 from operator import itemgetter
 
 from cosim.component import Component, ValueBlock
+from cosim.fmitypes import kind
 
 
 def _picker(indices: list[int]):
@@ -54,7 +55,7 @@ class Wiring:
             self.writers[name] = (block, _picker([source[v] for v in block.names]))
         self.record = _picker([self.slot[r] for r in scenario.record])
         # Each block's slices of Real values, checked for NaN and infinity after every read.
-        self.reals = {n: [(a, b) for typ, _, _, a, b in block.groups if typ == "Real"]
+        self.reals = {n: [(a, b) for typ, _, _, a, b in block.groups if kind(typ) == "Real"]
                       for n, block in self.readers.items()}
 
     def bind(self) -> None:
