@@ -24,6 +24,7 @@ test: fmus
 
 fmus: $(VENV)/.installed
 	$(BIN)/lidar-esc build-fmus --out build/fmus
+	$(BIN)/lidar-esc build-fmus --fmi-version 3 --out build/fmus3
 
 reproduce: fmus
 	$(BIN)/lidar-esc reproduce --out reports/chapter5

@@ -13,6 +13,7 @@ import zipfile
 from pathlib import Path
 
 from cosim.errors import ConfigError
+from cosim.fmitypes import KIND, kind
 from cosim.system import ComponentSpec, Connection, SystemSpec, read_fmu, validate_system
 
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -20,8 +21,8 @@ NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
 for _prefix, _uri in NS.items():
     ET.register_namespace(_prefix, _uri)
-SSC_TYPES = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer",
-             "Boolean": "Boolean", "String": "String"}
+# SSP 1.0's connector and value types, for FMI 2 and FMI 3 variable types alike.
+SSC_TYPES = dict(KIND)
 
 
 def _q(prefix: str, tag: str) -> str:
@@ -29,11 +30,12 @@ def _q(prefix: str, tag: str) -> str:
 
 
 def _value_text(typ: str, value) -> str:
+    typ = kind(typ) or typ
     if typ == "Boolean":
         return "true" if value else "false"
     if typ == "Real":
         return repr(float(value))
-    return str(int(value)) if typ in ("Integer", "Enumeration") else str(value)
+    return str(int(value)) if typ == "Integer" else str(value)
 
 
 def ssd_document(system: SystemSpec, parameters: dict[tuple[str, str], object],
@@ -86,9 +88,9 @@ def fmpy_parameter_set(system: SystemSpec, parameters: dict) -> ET.Element:
     params = ET.SubElement(pset, _q("ssv", "Parameters"))
     for (comp, var), val in parameters.items():
         typ = {v.name: v for v in system.components[comp].model.modelVariables}[var].type
-        if typ in ("Real", "Integer", "Boolean"):
+        if kind(typ) in ("Real", "Integer", "Boolean"):
             p = ET.SubElement(params, _q("ssv", "Parameter"), name=f"{comp}.{var}")
-            ET.SubElement(p, _q("ssv", typ), value=_value_text(typ, val))
+            ET.SubElement(p, _q("ssv", kind(typ)), value=_value_text(typ, val))
     return pset
 
 

@@ -43,7 +43,7 @@ def _rewrite(text: str, package: str, fmi: str) -> str:
     return _FMI_IMPORT.sub(fmi, text)
 
 
-def _stage(tmp: Path, script: str, tag: str) -> tuple[Path, Path, Path]:
+def _stage(tmp: Path, script: str, tag: str, fmi_version: int = 2) -> tuple[Path, Path, Path]:
     """Copy one FMU's sources under unique names; returns (script, package, plumbing)."""
     stem = Path(script).stem
     package, fmi = f"{stem}_{tag}_models", f"lidar_esc_fmi_{tag}"
@@ -52,9 +52,18 @@ def _stage(tmp: Path, script: str, tag: str) -> tuple[Path, Path, Path]:
     for py in target.rglob("*.py"):
         py.write_text(_rewrite(py.read_text(), package, fmi))
     wrapper = tmp / f"{stem}_{tag}.py"
-    wrapper.write_text(_rewrite((HERE / script).read_text(), package, fmi))
+    text = _rewrite((HERE / script).read_text(), package, fmi)
+    if fmi_version == 3:
+        # pythonfmu3's builder finds the slave class by a base named Fmi3Slave in its source.
+        text = re.sub(r"^class (\w+)\(LidarEscSlave\):", r"class \1(LidarEscSlave, Fmi3Slave):",
+                      text, flags=re.M)
+        text = text.replace("\nclass ", "\nfrom pythonfmu3 import Fmi3Slave\n\n\nclass ", 1)
+    wrapper.write_text(text)
     plumbing = tmp / f"{fmi}.py"
-    plumbing.write_text((HERE / "lidar_esc_fmi.py").read_text())
+    text = (HERE / "lidar_esc_fmi.py").read_text()
+    if fmi_version == 3:
+        text = re.sub(r"^FMI_VERSION = 2$", "FMI_VERSION = 3", text, count=1, flags=re.M)
+    plumbing.write_text(text)
     return wrapper, target, plumbing
 
 
@@ -72,28 +81,35 @@ def _runtime_requirement() -> str:
     return re.search(r'^RUNTIME_REQUIREMENT = "([^"]+)"', text, re.M).group(1)
 
 
-def build_fmus(dest: str | Path = "build/fmus", force: bool = False) -> dict[str, Path]:
-    """Build every FMU into ``dest`` (skipping those already built from the same sources)."""
-    from pythonfmu.builder import FmuBuilder
+def build_fmus(dest: str | Path = "build/fmus", force: bool = False,
+               fmi_version: int = 2) -> dict[str, Path]:
+    """Build every FMU into ``dest`` (skipping those already built from the same sources), as
+    FMI 2.0 (pythonfmu) or FMI 3.0 (pythonfmu3) co-simulation FMUs from the same wrappers."""
+    if fmi_version == 3:
+        from pythonfmu3.builder import FmuBuilder
+        state = {"canGetAndSetFMUState": True, "canSerializeFMUState": True}
+    else:
+        from pythonfmu.builder import FmuBuilder
+        state = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}
 
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
-    tag = source_hash()
+    # The version is part of the modules' names: FMI 2 and 3 builds can share an interpreter.
+    tag = source_hash() + ("f3" if fmi_version == 3 else "")
     built = {}
     for name, script in WRAPPERS.items():
         if not force and _up_to_date(dest / f"{name}.fmu", script, tag):
             built[name] = dest / f"{name}.fmu"
             continue
         with tempfile.TemporaryDirectory(prefix="lidar_esc_build_") as tmp:
-            wrapper, package, plumbing = _stage(Path(tmp), script, tag)
+            wrapper, package, plumbing = _stage(Path(tmp), script, tag, fmi_version)
             requirements = Path(tmp) / "requirements.txt"
             requirements.write_text(f"{_runtime_requirement()}\n")
             sys.path.insert(0, tmp)
             try:
-                built[name] = FmuBuilder.build_FMU(
-                    wrapper, dest=dest / f"{name}.fmu",
-                    project_files=[package, plumbing, requirements],
-                    canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+                built[name] = FmuBuilder.build_FMU(  # pythonfmu3 wants the folder
+                    wrapper, dest=dest / f"{name}.fmu" if fmi_version == 2 else dest,
+                    project_files=[package, plumbing, requirements], **state)
             finally:
                 sys.path.remove(tmp)
                 for mod in [m for m in sys.modules if tag in m]:

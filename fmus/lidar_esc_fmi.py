@@ -21,16 +21,23 @@ import math
 import os
 import sys
 
-from pythonfmu import (
-    Boolean,
-    Fmi2Causality,
-    Fmi2Initial,
-    Fmi2Slave,
-    Fmi2Variability,
-    Integer,
-    Real,
-    String,
-)
+# One declaration, two back-ends: fmus/build.py sets 3 in the copy an FMI 3.0 build bundles.
+FMI_VERSION = 2
+
+if FMI_VERSION == 3:
+    from pythonfmu3 import Boolean, String
+    from pythonfmu3 import Float64 as Real
+    from pythonfmu3 import Fmi3Causality as Causality
+    from pythonfmu3 import Fmi3Initial as Initial
+    from pythonfmu3 import Fmi3Slave as Slave
+    from pythonfmu3 import Fmi3Variability as Variability
+    from pythonfmu3 import Int32 as Integer
+else:
+    from pythonfmu import Boolean, Integer, Real, String
+    from pythonfmu import Fmi2Causality as Causality
+    from pythonfmu import Fmi2Initial as Initial
+    from pythonfmu import Fmi2Slave as Slave
+    from pythonfmu import Fmi2Variability as Variability
 
 KINDS = {float: Real, int: Integer, bool: Boolean, str: String}
 STATE_VERSION = 1
@@ -141,10 +148,10 @@ def decode_state(doc, package: str, depth: int = 0):
             object.__setattr__(obj, k, d(v))
         return obj
     raise ValueError(f"model state has an unknown entry {sorted(doc)}")
-CAUSALITY = {"input": Fmi2Causality.input, "output": Fmi2Causality.output,
-             "parameter": Fmi2Causality.parameter}
-VARIABILITY = {"continuous": Fmi2Variability.continuous, "discrete": Fmi2Variability.discrete,
-               "tunable": Fmi2Variability.tunable, "fixed": Fmi2Variability.fixed}
+CAUSALITY = {"input": Causality.input, "output": Causality.output,
+             "parameter": Causality.parameter}
+VARIABILITY = {"continuous": Variability.continuous, "discrete": Variability.discrete,
+               "tunable": Variability.tunable, "fixed": Variability.fixed}
 
 
 # What the FMUs import at run time besides the standard library (tests block the rest);
@@ -152,7 +159,7 @@ VARIABILITY = {"continuous": Fmi2Variability.continuous, "discrete": Fmi2Variabi
 RUNTIME_REQUIREMENT = "numpy>=2.0,<3"
 
 
-class LidarEscSlave(Fmi2Slave):
+class LidarEscSlave(Slave):
     """Base of our slaves: variable declaration and full-state get/set."""
 
     def __init_subclass__(cls, **kwargs) -> None:
@@ -167,6 +174,12 @@ class LidarEscSlave(Fmi2Slave):
         self.license = "MIT"
         self.model = None
         self._names: dict[type, dict[int, str]] = {k: {} for k in KINDS.values()}
+        if FMI_VERSION == 3:  # FMI 3.0 wants exactly one independent variable
+            self.time = 0.0
+            var = Real("time", causality=Causality.independent,
+                       variability=Variability.continuous)
+            self.register_variable(var)
+            self._names[Real][var.value_reference] = "time"
 
     def _use_own_resources(self) -> None:
         """Make later imports of the bundled package find *this* instance's files.
@@ -191,7 +204,7 @@ class LidarEscSlave(Fmi2Slave):
                 variability = "discrete"
         kind = KINDS[type(value)]
         # Outputs start exactly at their declared value, so they are no initial unknowns.
-        initial = Fmi2Initial.exact if causality == "output" else None
+        initial = Initial.exact if causality == "output" else None
         var = kind(name, causality=CAUSALITY[causality], variability=VARIABILITY[variability],
                    initial=initial, description=description)
         self.register_variable(var)
@@ -245,6 +258,9 @@ class LidarEscSlave(Fmi2Slave):
 
     def set_string(self, vrs, values) -> None:
         self._set(String, vrs, values)
+
+    # pythonfmu3 calls these by FMI 3.0's type names.
+    get_float64, get_int32, set_float64, set_int32 = get_real, get_integer, set_real, set_integer
 
     def _get_fmu_state(self) -> dict:
         state = super()._get_fmu_state()

@@ -129,7 +129,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 def _cmd_build_fmus(args: argparse.Namespace) -> int:
     from fmus.build import build_fmus
 
-    for name, path in build_fmus(args.out).items():
+    out = args.out or ("build/fmus3" if args.fmi_version == 3 else "build/fmus")
+    for name, path in build_fmus(out, fmi_version=args.fmi_version).items():
         print(f"{name}: {path}")
     return 0
 
@@ -211,7 +212,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 def _cmd_export(args: argparse.Namespace) -> int:
     from lidar_esc.export import export
 
-    written = export(args.scenario, args.out, container=args.container)
+    written = export(args.scenario, args.out, container=args.container,
+                     fmi_version=args.fmi_version)
     for name, path in written.items():
         print(f"{name}: {path}")
     print(f"how to run it: {Path(args.out) / 'README.md'}")
@@ -258,8 +260,10 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--seed", type=int, default=11, help="collect seed (default: %(default)s)")
     k.set_defaults(func=_cmd_check_sensor)
 
-    b = sub.add_parser("build-fmus", help="build the five FMUs with pythonfmu")
-    b.add_argument("--out", default="build/fmus", help="folder for the FMUs")
+    b = sub.add_parser("build-fmus", help="build the five FMUs (pythonfmu or pythonfmu3)")
+    b.add_argument("--out", help="folder for the FMUs (default: build/fmus, or build/fmus3)")
+    b.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
+                   help="FMI 2.0 (pythonfmu, the default) or FMI 3.0 (pythonfmu3)")
     b.set_defaults(func=_cmd_build_fmus)
 
     r = sub.add_parser("run", help="co-simulate a scenario with the fmpy master")
@@ -287,6 +291,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="scenario whose system and parameters to export")
     ex.add_argument("--out", required=True, help="folder to write")
     ex.add_argument("--container", action="store_true", help="also the loop as one FMU")
+    ex.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
+                    help="our FMUs as FMI 2.0 (the default) or FMI 3.0")
     ex.set_defaults(func=_cmd_export)
 
     rp = sub.add_parser("reproduce", help="thesis chapter 5 in co-simulation: report.md")

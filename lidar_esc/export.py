@@ -7,6 +7,7 @@ import tempfile
 import uuid
 from pathlib import Path
 
+from cosim.errors import ConfigError
 from cosim.scenario import Scenario, load_scenario
 from cosim.ssp import write_ssp
 
@@ -178,11 +179,22 @@ def _fix_fmpy_container(path: Path, inner: list[Path]) -> None:
             z.writestr(name, data)
 
 
-def export(scenario_path: str | Path, out: str | Path, container: bool = False) -> dict:
+def export(scenario_path: str | Path, out: str | Path, container: bool = False,
+           fmi_version: int = 2) -> dict:
+    """The scenario's FMUs, an SSP of its system and (``container``) the loop as one FMU. With
+    ``fmi_version`` 3 our components are their FMI 3.0 builds (pythonfmu3) in the FMUs and the
+    SSP alike; foreign components stay as they are."""
     from fmus.build import build_fmus
 
-    build_fmus(Path(__file__).resolve().parents[1] / "build" / "fmus")
+    build = Path(__file__).resolve().parents[1] / "build"
+    build_fmus(build / "fmus")
+    if fmi_version == 3 and container:
+        raise ConfigError("--container builds FMPy's FMI 2.0 container FMU; leave it out with "
+                          "--fmi-version 3")
     scenario = load_scenario(scenario_path)
+    if fmi_version == 3:
+        _use_fmi3_builds(scenario, build_fmus(build / "fmus3", fmi_version=3),
+                         {f.resolve() for f in build_fmus(build / "fmus").values()})
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     written = {}
@@ -197,3 +209,13 @@ def export(scenario_path: str | Path, out: str | Path, container: bool = False) 
     (out / "README.md").write_text(README.format(scenario=Path(scenario_path).name,
                                                  container_line=line, fmpy_note=FMPY_NOTE))
     return written
+
+
+def _use_fmi3_builds(scenario: Scenario, fmi3: dict[str, Path], ours: set[Path]) -> None:
+    """Swap each of our FMI 2.0 components for its FMI 3.0 build (same variables)."""
+    from cosim.system import read_fmu
+
+    for comp in scenario.system.components.values():
+        if Path(comp.fmu).resolve() in ours:
+            comp.fmu = fmi3[Path(comp.fmu).stem]
+            comp.model = read_fmu(comp.fmu, f"{scenario.path}: components.{comp.name}")

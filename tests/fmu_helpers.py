@@ -53,6 +53,11 @@ def ours() -> dict[str, Path]:
     return build_fmus(FMU_DIR)
 
 
+def ours3() -> dict[str, Path]:
+    """The same five as FMI 3.0 FMUs (pythonfmu3), in build/fmus3."""
+    return build_fmus(REPO / "build" / "fmus3", fmi_version=3)
+
+
 def build_foreign(tmp: Path, name: str, source: str, project_files=()) -> Path:
     """Build a small pythonfmu FMU from ``source`` (a module defining class ``name``)."""
     from pythonfmu.builder import FmuBuilder

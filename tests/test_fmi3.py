@@ -97,3 +97,89 @@ def test_an_fmi3_integer_parameter_is_checked_against_its_type(tmp_path, stopper
     assert main(["run", str(path), "--set", f"gain.n={2**31}", "--out",
                  str(tmp_path / "o")]) == 2
     assert "does not fit an FMI Int32" in capsys.readouterr().err
+
+
+# --- our five components as FMI 3.0 FMUs ------------------------------------------------------
+def _scenario(tmp_path, system: str, **extra) -> str:
+    import yaml
+
+    from .fmu_helpers import REPO
+
+    doc = yaml.safe_load((REPO / "scenarios" / "default.yaml").read_text())
+    doc.update(system=str(REPO / "scenarios" / "systems" / system), stop_time=90.0, **extra)
+    path = tmp_path / f"{system}.json.yaml"
+    path.write_text(json.dumps(doc))
+    return str(path)
+
+
+def test_our_five_fmi3_fmus_validate_and_can_save_their_state():
+    from fmpy import read_model_description
+    from fmpy.validation import validate_fmu
+
+    from .fmu_helpers import ours3
+
+    for name, fmu in ours3().items():
+        md = read_model_description(str(fmu))
+        assert md.fmiVersion == "3.0" and validate_fmu(str(fmu)) == [], name
+        assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
+        types = {v.type for v in md.modelVariables}
+        assert types <= {"Float64", "Int32", "Boolean", "String"} and "Float64" in types
+
+
+@pytest.mark.parametrize("system", ["loop_fmi3.yaml", "loop_mixed.yaml"])
+def test_the_fmi3_and_mixed_loops_equal_the_fmi2_loop(tmp_path, system):
+    """The same wrappers through pythonfmu and pythonfmu3: every recorded value to 1e-12
+    (in practice they are equal), the ODs' events and EI switches included."""
+    from cosim.run import simulate
+
+    from .fmu_helpers import ours, ours3
+
+    ours(), ours3()
+    fmi2 = simulate(_scenario(tmp_path, "loop.yaml"))
+    other = simulate(_scenario(tmp_path, system))
+    assert fmi2.keys() == other.keys()
+    for name in fmi2:
+        np.testing.assert_allclose(other[name], fmi2[name], rtol=0, atol=1e-12, err_msg=name)
+    assert np.ptp(fmi2["carrier.x"]) > 0.5 and len(set(fmi2["ei.EI"])) > 1
+
+
+def test_a_run_with_fmi3_components_resumes_to_identical_results(tmp_path):
+    from cosim.run import resume_run, run_scenario
+
+    from .fmu_helpers import ours, ours3
+
+    ours(), ours3()
+    path = _scenario(tmp_path, "loop_mixed.yaml")
+    out = tmp_path / "o"
+    assert run_scenario(path, out, progress=False, plot=False,
+                        checkpoint_every=30.0)["status"] == "completed"
+    whole = (out / "results.csv").read_bytes()
+    assert json.loads((out / "checkpoint.json").read_text())["k_next"] == 600
+    assert resume_run(out, progress=False)["status"] == "completed"  # from t = 60 s
+    assert (out / "results.csv").read_bytes() == whole
+
+
+def test_export_fmi_version_3_writes_fmi3_fmus_and_an_ssp_that_runs_like_the_fmi2_one(
+        tmp_path, capsys):
+    import zipfile
+
+    from cosim.run import simulate
+
+    from .fmu_helpers import REPO, ours3
+
+    ours3()
+    sc = str(REPO / "scenarios" / "default.yaml")
+    assert main(["export", "--scenario", sc, "--out", str(tmp_path / "e2")]) == 0
+    assert main(["export", "--scenario", sc, "--out", str(tmp_path / "e3"),
+                 "--fmi-version", "3"]) == 0
+    for fmu in (tmp_path / "e3").glob("*.fmu"):
+        md = zipfile.ZipFile(fmu).read("modelDescription.xml").decode()
+        assert 'fmiVersion="3.0"' in md, fmu.name
+    fmi2 = simulate(tmp_path / "e2" / "lidar_esc.ssp", stop_time=60.0)
+    fmi3 = simulate(tmp_path / "e3" / "lidar_esc.ssp", stop_time=60.0)
+    for name in fmi2:
+        np.testing.assert_allclose(fmi3[name], fmi2[name], rtol=0, atol=1e-12, err_msg=name)
+    capsys.readouterr()
+    assert main(["export", "--scenario", sc, "--out", str(tmp_path / "e4"), "--fmi-version",
+                 "3", "--container"]) == 2
+    assert "--container" in capsys.readouterr().err
