@@ -10,14 +10,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from .c_build import host, run_in_c_host
-from .fmu_helpers import ours
+from .c_build import host, host3, run_in_c_host
+from .fmu_helpers import ours, ours3
 
 RUNS = 20
 STOP, STEP = 60.0, 0.1
-# pythonfmu 0.7.0's export library (the C++ that every pythonfmu FMU carries) frees its Python
-# state twice at process exit: valgrind shows finalizePythonInterpreter reading a block that an
-# exit handler already freed, and glibc then aborts (SIGABRT) in numpy's libgfortran destructor.
+# pythonfmu 0.7.0's export library (the C++ that every pythonfmu FMU carries; pythonfmu3
+# 0.3.4's FMUs abort the same way) frees its Python state twice at process exit: valgrind
+# shows finalizePythonInterpreter reading a block that an exit handler already freed, and
+# glibc then aborts (SIGABRT) in numpy's libgfortran destructor.
 # Whether it aborts depends on the heap's layout (the sensor and ESC FMUs, or the container,
 # abort in most runs here; a hand-written C FMU never does). The results are complete before
 # it. No newer pythonfmu is published and its sdist holds no C++ sources, so the clean-exit
@@ -27,16 +28,21 @@ UNLOAD_DEFECT = pytest.mark.xfail(reason="pythonfmu 0.7.0 frees its Python state
 FMUS = ["LidarSensor", "EIClassifier", "ModelGuidedESC", "SpeedController", "Carrier"]
 
 
+RUNS3 = 5  # the FMI 3.0 builds of the same wrappers, in the host's FMI 3.0 mode
+
+
 @pytest.fixture(scope="module")
-def binary(tmp_path_factory) -> Path:
-    return host(tmp_path_factory.mktemp("host"))
+def binary(tmp_path_factory) -> dict[int, Path]:
+    tmp = tmp_path_factory.mktemp("host")
+    return {2: host(tmp), 3: host3(tmp)}
 
 
 def _outputs(fmu: Path) -> list[str]:
     from fmpy import read_model_description
 
     return [v.name for v in read_model_description(str(fmu)).modelVariables
-            if v.causality == "output" and v.type in ("Real", "Integer", "Boolean")]
+            if v.causality == "output"
+            and v.type in ("Real", "Integer", "Boolean", "Float64", "Int32")]
 
 
 def _fmpy(fmu: Path, outputs: list[str]) -> dict[str, np.ndarray]:
@@ -53,12 +59,12 @@ def _read(path: Path) -> dict[str, np.ndarray]:
     return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
 
 
-def _check(binary: Path, fmu: Path, tmp: Path) -> list[int]:
-    """Run RUNS times; every run's results must equal FMPy's; returns the exit codes."""
+def _check(binary: Path, fmu: Path, tmp: Path, runs: int = RUNS) -> list[int]:
+    """Run ``runs`` times; every run's results must equal FMPy's; returns the exit codes."""
     outputs = _outputs(fmu)
     reference = _fmpy(fmu, outputs)
     codes = []
-    for _ in range(RUNS):
+    for _ in range(runs):
         proc, table = run_in_c_host(binary, fmu, {}, outputs, STOP, STEP, tmp)
         theirs = _read(table)
         assert len(theirs["time"]) == round(STOP / STEP) + 1, proc.stderr[-500:]
@@ -81,7 +87,12 @@ def container(tmp_path_factory) -> Path:
 
 
 def _fmu(name: str, container: Path) -> Path:
+    if name.startswith("fmi3:"):
+        return ours3()[name[5:]]
     return container if name == "container" else ours()[name]
+
+
+NAMES = [*FMUS, "container", *[f"fmi3:{n}" for n in FMUS]]
 
 
 @pytest.fixture(scope="module")
@@ -91,21 +102,25 @@ def exit_codes(binary, container, tmp_path_factory):
 
     def codes(name: str) -> list[int]:
         if name not in done:
-            done[name] = _check(binary, _fmu(name, container), tmp_path_factory.mktemp(name))
+            version = 3 if name.startswith("fmi3:") else 2
+            done[name] = _check(binary[version], _fmu(name, container),
+                                tmp_path_factory.mktemp(name.replace(":", "_")),
+                                RUNS3 if version == 3 else RUNS)
         return done[name]
 
     return codes
 
 
-@pytest.mark.parametrize("name", [*FMUS, "container"])
-def test_20_fresh_c_host_processes_give_fmpys_results(exit_codes, name):
-    """Every run's every output equals FMPy's to 1e-12 (checked inside), and every run wrote
-    all its rows."""
-    assert len(exit_codes(name)) == RUNS
+@pytest.mark.parametrize("name", NAMES)
+def test_fresh_c_host_processes_give_fmpys_results(exit_codes, name):
+    """20 runs of each FMI 2.0 FMU and the container, 5 of each FMI 3.0 build (the host's
+    FMI 3.0 mode): every run's every output equals FMPy's to 1e-12 (checked inside), and
+    every run wrote all its rows."""
+    assert len(exit_codes(name)) == (RUNS3 if name.startswith("fmi3:") else RUNS)
 
 
 @UNLOAD_DEFECT
-@pytest.mark.parametrize("name", [*FMUS, "container"])
+@pytest.mark.parametrize("name", NAMES)
 def test_no_c_host_process_crashes_at_unload(exit_codes, name):
     codes = exit_codes(name)
-    assert codes == [0] * RUNS, f"exit codes {codes} (negative: killed by that signal)"
+    assert codes == [0] * len(codes), f"exit codes {codes} (negative: killed by that signal)"

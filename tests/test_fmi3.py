@@ -3,6 +3,7 @@ pythonfmu3 and the tests' hand-written C FMI 2.0 FMU in one system (a first part
 our own five FMUs are still FMI 2.0 only)."""
 
 import json
+import subprocess
 import textwrap
 
 import numpy as np
@@ -183,3 +184,49 @@ def test_export_fmi_version_3_writes_fmi3_fmus_and_an_ssp_that_runs_like_the_fmi
     assert main(["export", "--scenario", sc, "--out", str(tmp_path / "e4"), "--fmi-version",
                  "3", "--container"]) == 2
     assert "--container" in capsys.readouterr().err
+
+
+@pytest.fixture(scope="module")
+def stopper3(tmp_path_factory):
+    from .c_build import stopper3_fmu
+
+    return stopper3_fmu(tmp_path_factory.mktemp("stopper3"))
+
+
+def test_a_c_fmi3_fmu_that_sets_terminate_simulation_ends_the_run_as_the_c_host_does(
+        tmp_path, stopper, stopper3, gain3, capsys):
+    """Three FMUs of two versions and two makers: the C FMI 2.0 Stopper feeds the C FMI 3.0
+    Stopper3, which feeds the pythonfmu3 Gain3. Stopper3 sets terminateSimulation at 0.6 s:
+    the run ends there as 'terminated', and Stopper3's columns equal the host's FMI 3.0 mode."""
+    import csv
+    import zipfile
+
+    from .c_build import STOPPER3_TOKEN, host3
+
+    (tmp_path / "sys.yaml").write_text(json.dumps({"components": {
+        "stopper": {"fmu": str(stopper), "parameters": {"u": 0.5}},
+        "s3": {"fmu": str(stopper3), "parameters": {"stop_at": 0.55}},
+        "gain": {"fmu": str(gain3), "parameters": {"k": 3.0, "n": 0}}},
+        "connections": ["stopper.echo -> s3.u", "s3.echo -> gain.u"]}))
+    (tmp_path / "s.yaml").write_text(json.dumps({"system": "sys.yaml", "stop_time": 2.0,
+                                                 "step": 0.1}))
+    out = tmp_path / "out"
+    assert main(["run", str(tmp_path / "s.yaml"), "--out", str(out)]) == 0
+    assert "component s3 asked to stop" in capsys.readouterr().out
+    with (out / "results.csv").open() as fh:
+        mine = list(csv.DictReader(fh))
+    assert len(mine) == 7 and float(mine[-1]["time"]) == pytest.approx(0.6)
+    assert float(mine[-1]["s3.echo"]) == 5.0 and float(mine[-1]["gain.y"]) == 16.0
+    assert "s3 warning [logStatusWarning] stepped to t=0.6" in (out / "fmu.log").read_text()
+
+    unzipped = tmp_path / "u"
+    zipfile.ZipFile(stopper3).extractall(unzipped)
+    subprocess.run([str(host3(tmp_path)), str(unzipped), "Stopper3", STOPPER3_TOKEN, "2.0",
+                    "0.1", str(tmp_path / "c.csv"), "r:4=0.55", "r:2=2.0", "out:r:1:y",
+                    "out:r:3:echo"], check=True, capture_output=True)
+    with (tmp_path / "c.csv").open() as fh:
+        theirs = list(csv.DictReader(fh))
+    assert len(theirs) == len(mine)
+    for a, b in zip(mine, theirs, strict=True):
+        assert float(a["s3.y"]) == pytest.approx(float(b["y"]), abs=1e-12)
+        assert float(a["s3.echo"]) == pytest.approx(float(b["echo"]), abs=1e-12)
