@@ -209,7 +209,7 @@ def _fits(value: object, fmi_type: str) -> bool:
     from cosim.fmitypes import INT_RANGE, kind
 
     if kind(fmi_type) == "Boolean":  # FMI 2 Booleans are stored as 0/1, FMI 3 ones as bool
-        return isinstance(value, bool) or value in (0, 1)
+        return isinstance(value, bool) or (isinstance(value, int) and value in (0, 1))
     if isinstance(value, bool):
         return False
     if kind(fmi_type) == "Real":

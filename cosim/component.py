@@ -96,6 +96,7 @@ class Component:
                 ctypes.byref(last))
 
         def do_step(handle, t, h, no_set_prior):
+            stop.value = False  # an FMU that leaves it unwritten has not asked
             status = raw(handle, t, h, fmi3.fmi3Boolean(bool(no_set_prior)), *refs)
             if stop.value and status <= 2:
                 self._terminate_requested = True

@@ -192,8 +192,10 @@ class Execution:
                        "reason": self._explain(comps, exc)}
         except StopRequested as exc:
             status = "terminated"
+            how = ("fmi3DoStep's terminateSimulation" if comps[exc.component].fmi == 3 else
+                   "fmi2Discard with fmi2Terminated")
             failure = {"component": exc.component, "time_s": exc.t,
-                       "reason": "asked to stop (fmi2Discard with fmi2Terminated)"}
+                       "reason": f"asked to stop ({how})"}
         except KeyboardInterrupt:
             status = "interrupted"
         except OSError as exc:  # the master's own files: a full disk, a removed folder
@@ -247,7 +249,7 @@ class Execution:
                         # others' steps still complete this communication point.
                         stopping = stopping or StopRequested(name, t + m * h)
                     elif status > 1:
-                        raise FMIStatusError("fmi2DoStep", status)
+                        raise FMIStatusError(f"fmi{comps[name].fmi}DoStep", status)
                     at = t + m * h
                     self._check(name, at, w.read(name, publish_now=now))
                 name = None
@@ -399,8 +401,8 @@ class Execution:
     def _explain(self, comps: dict[str, Component], failure: ComponentError) -> str:
         """The FMU's own logged message, if it left one, after fmpy's status text."""
         said = comps[failure.component].last_messages() if failure.component in comps else None
-        return f"{failure.reason}: {said}" if said and said not in failure.reason else \
-            failure.reason
+        reason = failure.reason.rstrip(".")
+        return f"{reason}: {said}" if said and said not in reason else reason
 
 
 def _os_reason(exc: OSError) -> str:

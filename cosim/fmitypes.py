@@ -26,3 +26,13 @@ def wire(fmi_type: str) -> str:
 def connectable(src: str, dst: str) -> bool:
     """An output of type ``src`` may feed an input of type ``dst`` (FMI 2 or 3)."""
     return wire(src) == wire(dst)
+
+
+def unsupported(variable) -> str | None:
+    """Why the master cannot exchange this variable (an FMI 3 array, a Binary or Clock), or
+    None. Such variables are left out of the default recording and refused by name."""
+    if getattr(variable, "dimensions", None):
+        return "an array (FMI 3.0 dimensions)"
+    if kind(variable.type) is None:
+        return f"a {variable.type} variable"
+    return None

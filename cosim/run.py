@@ -144,6 +144,13 @@ def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = Non
         if abs(checkpoint_every / h - round(checkpoint_every / h)) > 1e-9:
             raise ConfigError(f"--checkpoint-every must be a whole number of steps of {h:g} s, "
                               f"got {checkpoint_every:g}")
+        for name, c in scenario.system.components.items():
+            cs = c.model.coSimulation
+            if not (cs.canGetAndSetFMUstate and cs.canSerializeFMUstate):
+                raise ConfigError(f"--checkpoint-every: component {name} ({c.fmu.name}) cannot "
+                                  "save its state (its modelDescription does not declare "
+                                  "canGetAndSetFMUstate and canSerializeFMUstate); run without "
+                                  "--checkpoint-every")
     invocation = {"scenario": str(Path(path).resolve()), "sets": list(sets or []),
                   "seed": seed, "stop_time": stop_time, "algorithm": algorithm,
                   "checkpoint_every": checkpoint_every, "plot": plot}

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from cosim.errors import ConfigError, brief
+from cosim.fmitypes import unsupported
 from cosim.system import (
     SystemSpec,
     check_keys,
@@ -220,7 +221,8 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
     record_doc = doc.get("record")
     if record_doc is None:
         record = [(c.name, v.name) for c in system.components.values()
-                  for v in c.model.modelVariables if v.causality == "output"]
+                  for v in c.model.modelVariables
+                  if v.causality == "output" and not unsupported(v)]
     else:
         record = []
         for ref in record_doc:
@@ -281,7 +283,7 @@ def _ssp_scenario(path, system, bound, experiment, sets, stop_time, step) -> Sce
     _check_horizon(str(path), start, stop, step)
     _apply_sets(system, parameters, sets)
     record = [(c.name, v.name) for c in system.components.values()
-              for v in c.model.modelVariables if v.causality == "output"]
+              for v in c.model.modelVariables if v.causality == "output" and not unsupported(v)]
     seed = next((int(v) for (c, var), v in parameters.items() if var == "seed"), 0)
     doc = {"system": str(path), "start_time": start, "stop_time": stop, "step": step}
     return Scenario(Path(path), system, start, stop, step, {}, parameters, [], record, seed,

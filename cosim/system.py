@@ -23,7 +23,7 @@ from pathlib import Path
 import yaml
 
 from cosim.errors import ConfigError, brief, suggest
-from cosim.fmitypes import INT_RANGE, connectable, kind
+from cosim.fmitypes import INT_RANGE, connectable, kind, unsupported
 
 
 @dataclass(frozen=True)
@@ -49,6 +49,10 @@ class ComponentSpec:
         if var not in variables:
             raise ConfigError(f"{where}: {self.name} ({self.fmu.name}) has no variable {brief(var)}"
                               + suggest(var, variables, "variables"))
+        why = unsupported(variables[var])
+        if why:
+            raise ConfigError(f"{where}: {self.name}.{var} ({self.fmu.name}) is {why}, which "
+                              "the master does not exchange")
         return variables[var]
 
 
@@ -290,7 +294,7 @@ def check_settable(c: ComponentSpec, var: str, value, where: str, initial: bool)
     """A value may go to a parameter or input; mid-run only to tunable ones and inputs."""
     v = c.variable(var, where)
     if v.causality not in ("parameter", "input"):
-        raise ConfigError(f"{where}: {c.name}.{var} is an {v.causality}; only parameters and "
+        raise ConfigError(f"{where}: {c.name}.{var} is {_a(v.causality)}; only parameters and "
                           "inputs can be set")
     if not initial and v.causality == "parameter" and v.variability != "tunable":
         raise ConfigError(f"{where}: {c.name}.{var} is a {v.variability} parameter; it can only "

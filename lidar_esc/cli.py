@@ -154,8 +154,8 @@ def _report(summary: dict, out: Path) -> int:
     wall = summary["wall_time_s"]
     if summary["status"] == "terminated":
         f = summary["failure"]
-        print(f"terminated at t={f['time_s']:g} s: component {f['component']} asked to stop "
-              f"(fmi2Terminated); {wall:.2f} s wall time")
+        print(f"terminated at t={f['time_s']:g} s: component {f['component']} "
+              f"{f['reason']}; {wall:.2f} s wall time")
         print(f"results: {out / 'results.csv'}\nsummary: {out / 'summary.json'}")
         return 0
     if summary["status"] != "completed":

@@ -1,6 +1,5 @@
-"""FMI 3.0 co-simulation FMUs in the master, next to FMI 2.0 ones: a foreign FMU built with
-pythonfmu3 and the tests' hand-written C FMI 2.0 FMU in one system (a first part of issue 17;
-our own five FMUs are still FMI 2.0 only)."""
+"""FMI 3.0 co-simulation FMUs in the master, next to FMI 2.0 ones: foreign ones (pythonfmu3,
+and hand-written C) and our own five as FMI 3.0 builds of the same wrappers."""
 
 import json
 import subprocess

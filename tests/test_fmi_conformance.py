@@ -140,3 +140,45 @@ def test_an_initial_algebraic_loop_without_a_fixed_point_fails_at_t0(tmp_path, s
     assert main(["run", _two_stoppers(tmp_path, stopper, loop=True), "--out", str(out)]) == 1
     err = capsys.readouterr().err
     assert "master at t=0" in err and "did not settle in 20 passes" in err
+
+
+def test_checkpoints_are_refused_for_an_fmu_that_cannot_save_its_state(tmp_path, stopper,
+                                                                      capsys):
+    """The C Stopper declares no state support: --checkpoint-every is refused before the
+    run (it used to fail mid-run with fmi2GetFMUstate's error)."""
+    (tmp_path / "sys.yaml").write_text(json.dumps({"components": {
+        "stopper": {"fmu": str(stopper)}}}))
+    (tmp_path / "s.yaml").write_text(json.dumps({"system": "sys.yaml", "stop_time": 1.0,
+                                                 "step": 0.1}))
+    out = tmp_path / "out"
+    assert main(["run", str(tmp_path / "s.yaml"), "--checkpoint-every", "0.5", "--out",
+                 str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "component stopper (Stopper.fmu) cannot save" in err
+    assert not out.exists()
+
+
+def test_a_variable_the_master_cannot_exchange_is_left_out_or_refused_by_name(tmp_path,
+                                                                            capsys):
+    """An FMI 3.0 Binary output: the default recording leaves it out; naming it is one line."""
+    from cosim.run import simulate
+
+    from .c_build import STOPPER3_MD, _package, stopper3_fmu
+
+    stopper3_fmu(tmp_path)  # compiles Stopper3.so with its stubs
+    md = STOPPER3_MD.replace(
+        "  </ModelVariables>",
+        '    <Binary name="blob" valueReference="9" causality="output" '
+        'variability="discrete"/>\n  </ModelVariables>').replace(
+        "  <ModelStructure>\n", '  <ModelStructure>\n    <Output valueReference="9"/>\n')
+    fmu = _package(tmp_path / "Binary3.fmu", md, tmp_path / "Stopper3.so", "x86_64-linux",
+                   "stopper_fmu3.c")
+    (tmp_path / "sys.yaml").write_text(json.dumps({"components": {"s3": {"fmu": str(fmu)}}}))
+    (tmp_path / "s.yaml").write_text(json.dumps({"system": "sys.yaml", "stop_time": 0.5,
+                                                 "step": 0.1}))
+    assert "s3.blob" not in simulate(tmp_path / "s.yaml")
+    (tmp_path / "r.yaml").write_text(json.dumps({"system": "sys.yaml", "stop_time": 0.5,
+                                                 "step": 0.1, "record": ["s3.blob"]}))
+    assert main(["run", str(tmp_path / "r.yaml"), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "s3.blob (Binary3.fmu) is a Binary variable" in err
