@@ -52,7 +52,6 @@ def check_zip(path: Path, where: str, kind: str) -> list[zipfile.ZipInfo]:
         if stat.S_ISLNK(m.external_attr >> 16):
             raise ConfigError(f"{where}: {path} holds a symbolic link {m.filename!r}; "
                               "refusing it")
-    for m in members:
         if m.file_size > RATIO_FLOOR_BYTES and m.file_size / max(1, m.compress_size) > MAX_RATIO:
             raise ConfigError(f"{where}: {path} member {m.filename!r} would unpack "
                               f"{m.file_size / max(1, m.compress_size):.0f} times its size "

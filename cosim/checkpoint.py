@@ -29,6 +29,7 @@ import math
 from pathlib import Path
 
 from cosim.errors import ConfigError
+from cosim.fmitypes import INT_RANGE, kind
 
 FORMAT = 1
 MAX_BYTES = 512 * 1024 * 1024  # far above any real checkpoint (the loop's is about 60 kB)
@@ -88,11 +89,11 @@ def _unique(pairs: list) -> dict:
 
 def check_invocation(doc: dict, path: Path) -> dict:
     """run.json: the keys a resume reads, with their types."""
-    for key, kind in RUN_KEYS.items():
+    for key, expected in RUN_KEYS.items():
         if key not in doc:
             raise ConfigError(f"{path}: '{key}' is missing; this is not a run's run.json")
         value = doc[key]
-        if not isinstance(value, kind) or (isinstance(value, bool) and kind is not bool):
+        if not isinstance(value, expected) or (isinstance(value, bool) and expected is not bool):
             raise ConfigError(f"{path}: '{key}' has the wrong type ({type(value).__name__}); "
                               "the file was edited; run the scenario again")
     if not all(isinstance(s, str) for s in doc["sets"]):
@@ -134,11 +135,11 @@ def check(doc: dict, path: Path, *, n_steps: int, t0: float, h: float, columns: 
                     "(written by another version, or edited)")
     if doc.get("sha256") != body_digest(doc):
         raise misfit(path, "its contents do not match its sha256 (edited or damaged)")
-    for key, kind in (("columns", list), ("fingerprint", dict), ("files", dict),
-                      ("outputs", dict), ("pending", dict), ("manipulators", list),
-                      ("fmu_states", dict)):
-        if not isinstance(doc.get(key), kind):
-            raise misfit(path, f"'{key}' must be a JSON {kind.__name__}")
+    for key, expected in (("columns", list), ("fingerprint", dict), ("files", dict),
+                          ("outputs", dict), ("pending", dict), ("manipulators", list),
+                          ("fmu_states", dict)):
+        if not isinstance(doc.get(key), expected):
+            raise misfit(path, f"'{key}' must be a JSON {expected.__name__}")
     if _int(doc, "n_steps", path) != n_steps:
         raise misfit(path, f"it was written for {doc['n_steps']} steps, the scenario now has "
                     f"{n_steps}")
@@ -206,8 +207,6 @@ def check_values(saved: object, kinds: dict[str, dict[str, str]], key: str, path
 
 
 def _fits(value: object, fmi_type: str) -> bool:
-    from cosim.fmitypes import INT_RANGE, kind
-
     if kind(fmi_type) == "Boolean":  # FMI 2 Booleans are stored as 0/1, FMI 3 ones as bool
         return isinstance(value, bool) or (isinstance(value, int) and value in (0, 1))
     if isinstance(value, bool):

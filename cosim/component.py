@@ -271,8 +271,7 @@ class ValueBlock:
         self.comp = comp
         fmi3_ = comp.fmi == 3
         of = _FMI3_TYPE if fmi3_ else _FMI_TYPE
-        types = list(dict.fromkeys([*_CTYPES3, "String"] if fmi3_ else
-                                   ("Real", "Integer", "Boolean", "String")))
+        types = [*_CTYPES3, "String"] if fmi3_ else ["Real", "Integer", "Boolean", "String"]
         self.names = sorted(names, key=lambda n: types.index(of[comp.vars[n].type]))
         self.groups = []  # (type, vr array, value array or None, start, stop)
         self._prefix, self._extra = ("fmi3", True) if fmi3_ else ("fmi2", False)

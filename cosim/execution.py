@@ -337,13 +337,12 @@ class Execution:
         os.replace(tmp, self.checkpoint_path)
 
     def _restore(self, comps, doc: dict) -> int:
-        """Check a checkpoint against this run, then load it; a misfit is a ConfigError."""
+        """Load a checkpoint whose schema the caller has checked (``checkpoint.check``, as
+        ``resume_run`` does before reading any file), after the checks that need this run's
+        wiring; a misfit is a ConfigError."""
         from cosim.errors import ConfigError
 
         s, path = self.scenario, self.checkpoint_path or Path("checkpoint.json")
-        checkpoint.check(doc, path, n_steps=s.n_steps, t0=s.start_time, h=s.step,
-                         columns=self.columns, fingerprint_now=self.fingerprint or {},
-                         components=list(comps))
         kinds = self._wiring.kinds()
         checkpoint.check_values(doc["outputs"], kinds, "outputs", path)
         checkpoint.check_values(doc["pending"], kinds, "pending", path, subset=True)

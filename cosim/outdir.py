@@ -27,8 +27,13 @@ def check_path(out: Path, flag: str = "--out") -> None:
                               f"{flag}")
 
 
-def earlier_run(out: Path) -> list[str]:
-    return [f for f in RUN_FILES if (out / f).exists()] if out.is_dir() else []
+def earlier_run(out: Path, overwrite: bool, flag: str = "--out") -> list[str]:
+    """The earlier run's files in ``out``; refused unless ``overwrite``."""
+    found = [f for f in RUN_FILES if (out / f).exists()] if out.is_dir() else []
+    if found and not overwrite:
+        raise ConfigError(f"{flag} {out}: holds an earlier run ({', '.join(found)}); add "
+                          f"--overwrite to replace it, or choose another {flag}")
+    return found
 
 
 def _busy_message(out: Path, flag: str) -> str:
@@ -58,10 +63,7 @@ def check_fresh(out: Path, overwrite: bool) -> None:
     check_path(out)
     if busy(out):
         raise ConfigError(_busy_message(out, "--out"))
-    found = earlier_run(out)
-    if found and not overwrite:
-        raise ConfigError(f"--out {out}: holds an earlier run ({', '.join(found)}); add "
-                          "--overwrite to replace it, or choose another --out")
+    earlier_run(out, overwrite)
 
 
 class OutDir:
@@ -93,12 +95,7 @@ class OutDir:
         """Lock, then (under the lock) refuse or remove an earlier run's files."""
         self.lock()
         try:
-            found = earlier_run(self.path)
-            if found and not overwrite:
-                raise ConfigError(f"{self.flag} {self.path}: holds an earlier run "
-                                  f"({', '.join(found)}); add --overwrite to replace it, or "
-                                  f"choose another {self.flag}")
-            for name in found:
+            for name in earlier_run(self.path, overwrite, self.flag):
                 (self.path / name).unlink()
         except BaseException:
             self.release()

@@ -208,11 +208,10 @@ def resume_run(out: str | Path, progress: bool = True) -> dict:
 
 
 def _kept_rows(results: Path, doc: dict, path: Path) -> list[list[float]]:
-    """The rows before the checkpoint, checked against its digest of them."""
-    rows = doc.get("rows")
-    saved = doc.get("files", {}).get(results.name) if isinstance(doc.get("files"), dict) \
-        else None
-    if not isinstance(rows, int) or not isinstance(saved, dict) or saved.get("rows") != rows:
+    """The rows before the checkpoint (whose schema ``checkpoint.check`` passed), checked
+    against its digest of them."""
+    rows, saved = doc["rows"], doc["files"].get(results.name)
+    if not isinstance(saved, dict) or saved.get("rows") != rows:
         raise checkpoint.misfit(path, f"it does not record the {results.name} rows it follows")
     try:
         with results.open("rb") as fh:

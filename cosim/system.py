@@ -302,7 +302,6 @@ def check_settable(c: ComponentSpec, var: str, value, where: str, initial: bool)
     coerce(v, value, f"{where}: {c.name}.{var}")
 
 
-INT32 = (-(2**31), 2**31 - 1)  # FMI 2.0 fmi2Integer is a C int
 
 
 def _bound(v, side: str):
@@ -341,7 +340,7 @@ def coerce(v, value, where: str):
         raise ConfigError(f"{where}: {shown!r} is not a valid {v.type}") from None
     if isinstance(number, float) and not math.isfinite(number):
         raise ConfigError(f"{where}: {number!r} is not a finite Real")
-    lo_int, hi_int = INT_RANGE.get(v.type, INT32)
+    lo_int, hi_int = INT_RANGE.get(v.type, INT_RANGE["Integer"])
     if isinstance(number, int) and not lo_int <= number <= hi_int:
         what = "an FMI Integer (32 bits, " if v.type == "Integer" else f"an FMI {v.type} ("
         raise ConfigError(f"{where}: {number} does not fit {what}{lo_int} to {hi_int})")

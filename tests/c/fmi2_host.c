@@ -2,8 +2,7 @@
  * fixed-step loop, CSV out. It knows nothing of lidar-esc.
  *
  * usage: fmi2_host UNZIPDIR MODEL_IDENTIFIER GUID STOP STEP OUT.csv [ARG ...]
- *   ARG  r:VR=VALUE  i:VR=VALUE  b:VR=0|1  s:VR=TEXT   set before initialization ends
- *        out:r:VR:NAME  out:i:VR:NAME  out:b:VR:NAME    a column of OUT.csv
+ *   ARG  start values and output columns, as host_args.h describes
  * Exit 0 when the run reaches STOP or the FMU asks to stop (fmi2Discard with fmi2Terminated),
  * 1 on any FMI error, 2 on bad arguments.
  */
@@ -15,8 +14,7 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
-
-#define MAX_COLS 256
+#include "host_args.h"
 #define GET(name) (name##TYPE *)load(lib, #name)
 
 static void *load(void *lib, const char *name) {
@@ -48,10 +46,8 @@ static void check(fmi2Status status, const char *what) {
 
 int main(int argc, char **argv) {
     char path[4096], uri[4096];
-    char kinds[MAX_COLS];
-    fmi2ValueReference refs[MAX_COLS];
-    const char *names[MAX_COLS];
-    int ncols = 0, i;
+    static HostArgs args;
+    int i;
     void *lib;
     fmi2Component c;
     fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
@@ -63,6 +59,7 @@ int main(int argc, char **argv) {
         fprintf(stderr, "usage: fmi2_host UNZIPDIR MODEL GUID STOP STEP OUT.csv [ARG ...]\n");
         return 2;
     }
+    if (parse_host_args(argc, argv, 7, &args)) return 2;
     stop = atof(argv[4]);
     step = atof(argv[5]);
     snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", argv[1], argv[2]);
@@ -95,53 +92,40 @@ int main(int argc, char **argv) {
     }
     check(setup(c, fmi2False, 0.0, 0.0, fmi2True, stop), "fmi2SetupExperiment");
     check(enter(c), "fmi2EnterInitializationMode");
-    for (i = 7; i < argc; i++) {
-        char kind = argv[i][0];
-        if (!strncmp(argv[i], "out:", 4)) {
-            char *rest = argv[i] + 6, *colon = strchr(rest, ':');
-            if (ncols == MAX_COLS || !colon) return 2;
-            kinds[ncols] = argv[i][4];
-            refs[ncols] = (fmi2ValueReference)strtoul(rest, NULL, 10);
-            names[ncols++] = colon + 1;
-            continue;
-        }
-        char *eq = strchr(argv[i], '=');
-        if (!eq || argv[i][1] != ':') return 2;
-        fmi2ValueReference vr = (fmi2ValueReference)strtoul(argv[i] + 2, NULL, 10);
-        if (kind == 'r') {
-            fmi2Real v = atof(eq + 1);
+    for (i = 0; i < args.nstarts; i++) {
+        const HostArg *s = &args.starts[i];
+        fmi2ValueReference vr = s->vr;
+        if (s->kind == 'r') {
+            fmi2Real v = atof(s->text);
             check(setReal(c, &vr, 1, &v), "fmi2SetReal");
-        } else if (kind == 'i' || kind == 'b') {
-            int v = atoi(eq + 1);
-            check(kind == 'i' ? setInteger(c, &vr, 1, &v) : setBoolean(c, &vr, 1, &v),
-                  "fmi2SetInteger/Boolean");
-        } else if (kind == 's') {
-            fmi2String v = eq + 1;
+        } else if (s->kind == 's') {
+            fmi2String v = s->text;
             check(setString(c, &vr, 1, &v), "fmi2SetString");
         } else {
-            return 2;
+            int v = atoi(s->text);
+            check(s->kind == 'i' ? setInteger(c, &vr, 1, &v) : setBoolean(c, &vr, 1, &v),
+                  "fmi2SetInteger/Boolean");
         }
     }
     check(exit_init(c), "fmi2ExitInitializationMode");
 
     out = fopen(argv[6], "w");
     if (!out) return 1;
-    fprintf(out, "time");
-    for (i = 0; i < ncols; i++) fprintf(out, ",%s", names[i]);
-    fputc('\n', out);
+    write_header(out, &args);
     n = lround(stop / step);
     for (k = 0;; k++) {
         double t = k * step;
         fprintf(out, "%.17g", t);
-        for (i = 0; i < ncols; i++) {
-            if (kinds[i] == 'r') {
+        for (i = 0; i < args.ncolumns; i++) {
+            fmi2ValueReference vr = args.columns[i].vr;
+            if (args.columns[i].kind == 'r') {
                 fmi2Real v;
-                check(getReal(c, &refs[i], 1, &v), "fmi2GetReal");
+                check(getReal(c, &vr, 1, &v), "fmi2GetReal");
                 fprintf(out, ",%.17g", v);
             } else {
                 fmi2Integer v;
-                check(kinds[i] == 'i' ? getInteger(c, &refs[i], 1, &v)
-                                      : getBoolean(c, &refs[i], 1, &v), "fmi2GetInteger");
+                check(args.columns[i].kind == 'i' ? getInteger(c, &vr, 1, &v)
+                                                  : getBoolean(c, &vr, 1, &v), "fmi2GetInteger");
                 fprintf(out, ",%d", v);
             }
         }

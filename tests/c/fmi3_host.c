@@ -2,8 +2,7 @@
  * loop with fmi3DoStep, CSV out. It knows nothing of lidar-esc.
  *
  * usage: fmi3_host UNZIPDIR MODEL_IDENTIFIER TOKEN STOP STEP OUT.csv [ARG ...]
- *   ARG  r:VR=VALUE (Float64)  i:VR=VALUE (Int32)  b:VR=0|1  s:VR=TEXT   set in Initialization
- *        out:r:VR:NAME  out:i:VR:NAME  out:b:VR:NAME                     a column of OUT.csv
+ *   ARG  start values and output columns, as host_args.h describes (r is Float64, i Int32)
  * Exit 0 at STOP or when the FMU sets terminateSimulation, 1 on an FMI error, 2 bad arguments.
  */
 #include <dlfcn.h>
@@ -13,8 +12,7 @@
 #include <string.h>
 
 #include "fmi3Functions.h"
-
-#define MAX_COLS 256
+#include "host_args.h"
 #define GET(name) (name##TYPE *)load(lib, #name)
 
 static void *load(void *lib, const char *name) {
@@ -41,10 +39,8 @@ static void check(fmi3Status status, const char *what) {
 
 int main(int argc, char **argv) {
     char path[4096], resources[4096];
-    char kinds[MAX_COLS];
-    fmi3ValueReference refs[MAX_COLS];
-    const char *names[MAX_COLS];
-    int ncols = 0, i;
+    static HostArgs args;
+    int i;
     double stop, step;
     long n, k;
     FILE *out;
@@ -53,6 +49,7 @@ int main(int argc, char **argv) {
         fprintf(stderr, "usage: fmi3_host UNZIPDIR MODEL TOKEN STOP STEP OUT.csv [ARG ...]\n");
         return 2;
     }
+    if (parse_host_args(argc, argv, 7, &args)) return 2;
     stop = atof(argv[4]);
     step = atof(argv[5]);
     snprintf(path, sizeof path, "%s/binaries/x86_64-linux/%s.so", argv[1], argv[2]);
@@ -83,58 +80,45 @@ int main(int argc, char **argv) {
         return 1;
     }
     check(enter(c, fmi3False, 0.0, 0.0, fmi3True, stop), "fmi3EnterInitializationMode");
-    for (i = 7; i < argc; i++) {
-        char kind = argv[i][0];
-        if (!strncmp(argv[i], "out:", 4)) {
-            char *rest = argv[i] + 6, *colon = strchr(rest, ':');
-            if (ncols == MAX_COLS || !colon) return 2;
-            kinds[ncols] = argv[i][4];
-            refs[ncols] = (fmi3ValueReference)strtoul(rest, NULL, 10);
-            names[ncols++] = colon + 1;
-            continue;
-        }
-        char *eq = strchr(argv[i], '=');
-        if (!eq || argv[i][1] != ':') return 2;
-        fmi3ValueReference vr = (fmi3ValueReference)strtoul(argv[i] + 2, NULL, 10);
-        if (kind == 'r') {
-            fmi3Float64 v = atof(eq + 1);
+    for (i = 0; i < args.nstarts; i++) {
+        const HostArg *s = &args.starts[i];
+        fmi3ValueReference vr = s->vr;
+        if (s->kind == 'r') {
+            fmi3Float64 v = atof(s->text);
             check(setFloat64(c, &vr, 1, &v, 1), "fmi3SetFloat64");
-        } else if (kind == 'i') {
-            fmi3Int32 v = atoi(eq + 1);
+        } else if (s->kind == 'i') {
+            fmi3Int32 v = atoi(s->text);
             check(setInt32(c, &vr, 1, &v, 1), "fmi3SetInt32");
-        } else if (kind == 'b') {
-            fmi3Boolean v = atoi(eq + 1) ? fmi3True : fmi3False;
+        } else if (s->kind == 'b') {
+            fmi3Boolean v = atoi(s->text) ? fmi3True : fmi3False;
             check(setBoolean(c, &vr, 1, &v, 1), "fmi3SetBoolean");
-        } else if (kind == 's') {
-            fmi3String v = eq + 1;
-            check(setString(c, &vr, 1, &v, 1), "fmi3SetString");
         } else {
-            return 2;
+            fmi3String v = s->text;
+            check(setString(c, &vr, 1, &v, 1), "fmi3SetString");
         }
     }
     check(exit_init(c), "fmi3ExitInitializationMode");
 
     out = fopen(argv[6], "w");
     if (!out) return 1;
-    fprintf(out, "time");
-    for (i = 0; i < ncols; i++) fprintf(out, ",%s", names[i]);
-    fputc('\n', out);
+    write_header(out, &args);
     n = lround(stop / step);
     for (k = 0;; k++) {
         double t = k * step;
         fprintf(out, "%.17g", t);
-        for (i = 0; i < ncols; i++) {
-            if (kinds[i] == 'r') {
+        for (i = 0; i < args.ncolumns; i++) {
+            fmi3ValueReference vr = args.columns[i].vr;
+            if (args.columns[i].kind == 'r') {
                 fmi3Float64 v;
-                check(getFloat64(c, &refs[i], 1, &v, 1), "fmi3GetFloat64");
+                check(getFloat64(c, &vr, 1, &v, 1), "fmi3GetFloat64");
                 fprintf(out, ",%.17g", v);
-            } else if (kinds[i] == 'i') {
+            } else if (args.columns[i].kind == 'i') {
                 fmi3Int32 v;
-                check(getInt32(c, &refs[i], 1, &v, 1), "fmi3GetInt32");
+                check(getInt32(c, &vr, 1, &v, 1), "fmi3GetInt32");
                 fprintf(out, ",%d", v);
             } else {
                 fmi3Boolean v;
-                check(getBoolean(c, &refs[i], 1, &v, 1), "fmi3GetBoolean");
+                check(getBoolean(c, &vr, 1, &v, 1), "fmi3GetBoolean");
                 fprintf(out, ",%d", v ? 1 : 0);
             }
         }
