@@ -1,7 +1,7 @@
 """Carrier FMU: omni-wheel kinematics with motor lags, velocity commands in, pose out."""
 
-from lidar_esc_fmi import LidarEscSlave
-from lidar_esc_models.carrier import OmniCarrier
+from fmus.lidar_esc_fmi import LidarEscSlave
+from models.carrier import OmniCarrier
 
 
 class Carrier(LidarEscSlave):
@@ -10,16 +10,17 @@ class Carrier(LidarEscSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         d = self.declare
-        d("v_x", 0.0, "input")
-        d("v_y", 0.0, "input")
-        d("w_z", 0.0, "input")
+        d("v_x", 0.0, "input", unit="m/s", description="body x velocity command")
+        d("v_y", 0.0, "input", unit="m/s", description="body y velocity command")
+        d("w_z", 0.0, "input", unit="rad/s", description="angular velocity command")
         # Tunable so that --set can change them between runs; read once, at initialization.
-        d("x0", 7.0, "parameter", description="initial x (m), read at initialization")
-        d("y0", 0.0, "parameter", description="initial y (m), read at initialization")
-        d("heading0", 0.0, "parameter", description="initial heading (rad), read at init")
-        d("x", 7.0, "output", description="x (m)")
-        d("y", 0.0, "output", description="y (m)")
-        d("heading", 0.0, "output", description="heading (rad)")
+        d("x0", 7.0, "parameter", unit="m", description="initial x, read at initialization")
+        d("y0", 0.0, "parameter", unit="m", description="initial y, read at initialization")
+        d("heading0", 0.0, "parameter", unit="rad",
+          description="initial heading, read at initialization")
+        d("x", 7.0, "output", unit="m", description="x")
+        d("y", 0.0, "output", unit="m", description="y")
+        d("heading", 0.0, "output", unit="rad", description="heading")
 
     def exit_initialization_mode(self):
         self.model = OmniCarrier(x=self.x0, y=self.y0, heading=self.heading0)

@@ -2,9 +2,10 @@
 
 from pathlib import Path
 
-from lidar_esc_fmi import LidarEscSlave
-from lidar_esc_models.ei_classifier import VotingEI, load_named_weights
-from lidar_esc_models.features import ScanFeatures
+from fmus.lidar_esc_fmi import LidarEscSlave
+from models.ei_classifier import VotingEI, load_named_weights
+from models.features import ScanFeatures
+from models.thesis_tables import EI_OF_OD
 
 
 class EIClassifier(LidarEscSlave):
@@ -16,12 +17,13 @@ class EIClassifier(LidarEscSlave):
         self.declare_feature_inputs()
         d("weights", "lidar-esc", "parameter", "fixed",
           description="'lidar-esc' (trained here) or 'thesis' (deployed on the robot)")
-        d("n_votes", 3, "parameter", "fixed", description="scans per majority vote")
-        d("EI", 0, "output", description="environment index 1..4 (0 before the first vote)")
+        d("n_votes", 3, "parameter", "fixed", min=1, description="scans per majority vote")
+        d("EI", 0, "output", min=0, max=max(EI_OF_OD.values()),
+          description="environment index 1..4 (0 before the first vote)")
 
     def exit_initialization_mode(self):
         # Data files come from this instance's resources, never from a cached module's folder.
-        data = Path(self.resources) / f"{__name__}_models" / "data"
+        data = Path(self.package_data("data"))
         self.model = VotingEI(load_named_weights(self.weights, data), self.n_votes)
 
     def do_step(self, current_time, step_size):

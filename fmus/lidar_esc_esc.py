@@ -1,8 +1,10 @@
 """ModelGuidedESC FMU: cost J, look-up/ESC switching supervisor and the ESC."""
 
-from lidar_esc_fmi import LidarEscSlave
-from lidar_esc_models.features import ScanFeatures
-from lidar_esc_models.model_guided import ESCComponent, ESCSettings
+from fmus.lidar_esc_fmi import LidarEscSlave
+from models.features import ScanFeatures
+from models.model_guided import ESCComponent, ESCSettings
+from models.supervisor import Mode
+from models.thesis_tables import EI_OF_OD
 
 
 class ModelGuidedESC(LidarEscSlave):
@@ -12,21 +14,27 @@ class ModelGuidedESC(LidarEscSlave):
         super().__init__(**kwargs)
         d = self.declare
         self.declare_feature_inputs()
-        d("EI", 0, "input")
+        d("EI", 0, "input", min=0, max=max(EI_OF_OD.values()),
+          description="environment index 1..4 (0: none yet)")
         d("method", "thesis-deployed", "parameter",
           description="thesis-deployed | thesis-0.5s | improved | esc-only | no-lookup "
                       "(a change re-initializes)")
         d("cost", "deployed", "parameter", description="deployed | eq5.1")
-        d("delta0", 0.4, "parameter", description="look-up -> ESC switch error (m)")
-        d("delta1", 1.5, "parameter", description="ESC -> look-up fallback error (m)")
-        d("dither_phase", 0.0, "parameter",
-          description="dither phase at t = 0 (rad); the robot's came from the ROS clock "
+        d("delta0", 0.4, "parameter", unit="m", min=0.0,
+          description="look-up -> ESC switch error")
+        d("delta1", 1.5, "parameter", unit="m", min=0.0,
+          description="ESC -> look-up fallback error")
+        d("dither_phase", 0.0, "parameter", unit="rad",
+          description="dither phase at t = 0; the robot's came from the ROS clock "
                       "(a change re-initializes; the run's clock goes on)")
-        for name, desc in (("R_ref", "range reference (m)"), ("J", "cost (median of 3 scans)"),
-                           ("a", "dither amplitude (m)"), ("R_hat", "ESC estimate (m)"),
-                           ("v_protect", "protection x velocity (m/s)")):
-            d(name, 0.0, "output", description=desc)
-        d("mode", 0, "output", description="0 look-up, 1 ESC, 2 protection")
+        d("R_ref", 0.0, "output", unit="m", description="range reference")
+        d("J", 0.0, "output", unit="1", description="cost (median of 3 scans)")
+        d("a", 0.0, "output", unit="m", min=0.0, description="dither amplitude")
+        d("R_hat", 0.0, "output", unit="m", description="ESC estimate")
+        d("v_protect", 0.0, "output", unit="m/s",
+          description="protection x velocity, + toward the target")
+        d("mode", 0, "output", min=min(Mode), max=max(Mode),
+          description="0 look-up, 1 ESC, 2 protection")
         d("hold_lateral", True, "output",
           description="Experiment II's lateral motion waits (the robot's J counts)")
 

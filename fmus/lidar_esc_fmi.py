@@ -1,9 +1,15 @@
-"""Shared plumbing of the lidar-esc FMUs (bundled into each one under this unique name).
+"""Shared plumbing of the lidar-esc wrappers (each FMU bundles its own copy, renamed).
 
 Only the wrappers in fmus/ and this module know about pythonfmu. A wrapper declares its
-variables with ``declare`` and keeps its model in ``self.model``; the FMU state then holds the
-registered variables *and* the model's whole internal state (filters, counters, RNG), so that
-it also survives fmi2SerializeFMUstate.
+variables with ``declare`` (name, start value, causality, unit, range, description) and keeps
+its model in ``self.model``; the FMU state then holds the registered variables *and* the
+model's whole internal state (filters, counters, RNG), so that it also survives
+fmi2SerializeFMUstate. The wrappers are ordinary modules (``import fmus.lidar_esc_sensor``)
+that the master can also run in-process (``python: fmus.lidar_esc_sensor:LidarSensor``);
+fmus/build.py renames them and the model package only inside each FMU.
+
+pythonfmu 0.7 writes no units, ranges or ``UnitDefinitions``; ``to_xml`` adds them to the model
+description it generates (FMI 2.0 and 3.0 alike), from the declarations.
 
 The model's state is JSON data, never a pickle (``encode_state``/``decode_state``): numbers,
 strings, lists and tagged structures for tuples, deques, numpy arrays, numpy random
@@ -23,6 +29,8 @@ import sys
 
 # One declaration, two back-ends: fmus/build.py sets 3 in the copy an FMI 3.0 build bundles.
 FMI_VERSION = 2
+# The model package the wrappers import; fmus/build.py names each FMU's own renamed copy here.
+MODELS_PACKAGE = "models"
 
 if FMI_VERSION == 3:
     from pythonfmu3 import Boolean, String
@@ -153,10 +161,51 @@ CAUSALITY = {"input": Causality.input, "output": Causality.output,
 VARIABILITY = {"continuous": Variability.continuous, "discrete": Variability.discrete,
                "tunable": Variability.tunable, "fixed": Variability.fixed}
 
+# Every unit a wrapper may declare, as SI base-unit exponents (FMI 2.0 3.6, FMI 3.0 2.4.3).
+# "1" is a dimensionless number: a ratio, a count, a cost, the LiDAR's intensity reading.
+UNITS = {"1": {}, "m": {"m": 1}, "m2": {"m": 2}, "s": {"s": 1}, "rad": {"rad": 1},
+         "m/s": {"m": 1, "s": -1}, "rad/s": {"rad": 1, "s": -1}}
+_RANGED = ("Real", "Integer", "Float64", "Int32")  # the elements that take unit, min and max
+
 
 # What the FMUs import at run time besides the standard library (tests block the rest);
 # developed and tested with numpy 2.4.6. Also in each FMU's resources/requirements.txt.
 RUNTIME_REQUIREMENT = "numpy>=2.0,<3"
+
+
+def _number(value) -> str:
+    return repr(float(value)) if isinstance(value, float) else str(value)
+
+
+def annotate(root, declared: dict[str, dict]) -> None:
+    """Write each declared variable's unit, min and max into a generated model description
+    (pythonfmu's FMI 2.0 ``ScalarVariable/Real`` or pythonfmu3's ``Float64``), and the
+    ``UnitDefinitions`` they use right after the co-simulation element, where both schemas
+    want it."""
+    from xml.etree.ElementTree import Element, SubElement
+
+    used = set()
+    for var in root.iter():
+        extra = declared.get(var.get("name") or "")
+        if extra is None:
+            continue
+        typed = var if var.tag in _RANGED else next((c for c in var if c.tag in _RANGED), None)
+        if typed is None:
+            continue
+        for key in ("unit", "min", "max"):
+            if extra.get(key) is not None and not (key == "unit" and typed.tag.startswith("Int")):
+                typed.set(key, _number(extra[key]) if key != "unit" else extra[key])
+        if extra.get("unit") and not typed.tag.startswith("Int"):
+            used.add(extra["unit"])
+    if not used:
+        return
+    defs = Element("UnitDefinitions")
+    for name in sorted(used):
+        unit = SubElement(defs, "Unit", name=name)
+        SubElement(unit, "BaseUnit", {k: str(v) for k, v in UNITS[name].items()})
+    kinds = ("ModelExchange", "CoSimulation", "ScheduledExecution")
+    at = max(i for i, child in enumerate(root) if child.tag in kinds) + 1
+    root.insert(at, defs)
 
 
 class LidarEscSlave(Slave):
@@ -174,12 +223,14 @@ class LidarEscSlave(Slave):
         self.license = "MIT"
         self.model = None
         self._names: dict[type, dict[int, str]] = {k: {} for k in KINDS.values()}
+        self._declared: dict[str, dict] = {}
         if FMI_VERSION == 3:  # FMI 3.0 wants exactly one independent variable
             self.time = 0.0
             var = Real("time", causality=Causality.independent,
                        variability=Variability.continuous)
             self.register_variable(var)
             self._names[Real][var.value_reference] = "time"
+            self._declared["time"] = {"unit": "s"}
 
     def _use_own_resources(self) -> None:
         """Make later imports of the bundled package find *this* instance's files.
@@ -187,21 +238,35 @@ class LidarEscSlave(Slave):
         The interpreter keeps the package from the first instance, whose extracted folder may
         be gone by now; a lazy import would then fail. Our folder goes first on its path.
         """
-        package = sys.modules.get(f"{type(self).__module__}_models")
+        package = sys.modules.get(MODELS_PACKAGE)
         if package is not None and self.resources:
-            here = os.path.join(self.resources, package.__name__)
-            if here not in package.__path__:
+            here = os.path.join(self.resources, MODELS_PACKAGE)
+            if os.path.isdir(here) and here not in package.__path__:
                 package.__path__.insert(0, here)
 
+    def package_data(self, folder: str) -> str:
+        """A data folder of the model package: this instance's own resources in an FMU, the
+        installed package when the class runs in-process."""
+        if self.resources:
+            here = os.path.join(self.resources, MODELS_PACKAGE, folder)
+            if os.path.isdir(here):
+                return here
+        return os.path.join(os.path.dirname(sys.modules[MODELS_PACKAGE].__file__), folder)
+
     def declare(self, name: str, value, causality: str, variability: str | None = None,
-                description: str = "") -> None:
-        """Register attribute ``name`` (initialised to ``value``) as an FMI variable."""
+                description: str = "", unit: str | None = None, min=None,
+                max=None) -> None:
+        """Register attribute ``name`` (initialised to ``value``) as an FMI variable, with its
+        unit (a key of ``UNITS``; Reals only) and declared range."""
         setattr(self, name, value)
         if variability is None:
             variability = {"input": "continuous", "output": "continuous",
                            "parameter": "tunable"}[causality]
             if not isinstance(value, float) and variability == "continuous":
                 variability = "discrete"
+        if unit is not None and (unit not in UNITS or not isinstance(value, float)):
+            raise ValueError(f"{name}: unit {unit!r} is not declared in UNITS or the variable "
+                             "is not a Real")
         kind = KINDS[type(value)]
         # Outputs start exactly at their declared value, so they are no initial unknowns.
         initial = Initial.exact if causality == "output" else None
@@ -209,12 +274,23 @@ class LidarEscSlave(Slave):
                    initial=initial, description=description)
         self.register_variable(var)
         self._names[kind][var.value_reference] = name
+        self._declared[name] = {"unit": unit, "min": min, "max": max}
+
+    def to_xml(self, model_options: dict | None = None):
+        root = super().to_xml(model_options or {})
+        annotate(root, self._declared)
+        return root
 
     def declare_feature_inputs(self) -> None:
         """The scan features R, I, beta, PN, FOV and valid, as inputs (EI and ESC read them)."""
-        for name in ("R", "I", "beta", "PN", "FOV"):
-            self.declare(name, 0.0, "input")
-        self.declare("valid", False, "input")
+        d = self.declare
+        d("R", 0.0, "input", unit="m", min=0.0, description="mean range of valid returns")
+        d("I", 0.0, "input", unit="1", min=0.0, description="mean intensity of valid returns")
+        d("beta", 0.0, "input", unit="m2", min=0.0, description="R^2 I (thesis Eq. 2.7)")
+        d("PN", 0.0, "input", unit="1", min=0.0, description="number of valid returns")
+        d("FOV", 0.0, "input", unit="m2", min=0.0, description="pi R^2 PN / 360 "
+          "(thesis Eq. 4.1)")
+        d("valid", False, "input", description="the scan has at least one valid return")
 
     # pythonfmu's own get/set call a getter lambda and an isinstance per variable; these read
     # the attributes directly, and raise the same TypeError for a reference of another type.
@@ -278,5 +354,5 @@ class LidarEscSlave(Slave):
         if unknown:
             raise ValueError(f"an FMU state with unknown variables {sorted(unknown)[:3]}")
         # Only this FMU's own bundled model package may be named (fmus/build.py names it).
-        self.model = decode_state(model["model"], f"{type(self).__module__}_models")
+        self.model = decode_state(model["model"], MODELS_PACKAGE)
         super()._set_fmu_state(state)

@@ -1,8 +1,8 @@
 """SpeedController FMU: range error to carrier velocity, with protection and heading hold."""
 
-from lidar_esc_fmi import LidarEscSlave
-from lidar_esc_models.speed_controller import CarrierCommand
-from lidar_esc_models.supervisor import Mode
+from fmus.lidar_esc_fmi import LidarEscSlave
+from models.speed_controller import CarrierCommand
+from models.supervisor import Mode
 
 
 class SpeedController(LidarEscSlave):
@@ -11,19 +11,20 @@ class SpeedController(LidarEscSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         d = self.declare
-        d("R", 0.0, "input")
-        d("R_ref", 0.0, "input")
-        d("v_protect", 0.0, "input")
-        d("heading", 0.0, "input")
-        d("mode", 0, "input")
-        d("hold_lateral", True, "input")
+        d("R", 0.0, "input", unit="m", min=0.0, description="measured range")
+        d("R_ref", 0.0, "input", unit="m", description="range reference")
+        d("v_protect", 0.0, "input", unit="m/s",
+          description="protection x velocity, + toward the target")
+        d("heading", 0.0, "input", unit="rad", description="carrier heading")
+        d("mode", 0, "input", min=min(Mode), max=max(Mode),
+          description="0 look-up, 1 ESC, 2 protection")
+        d("hold_lateral", True, "input", description="hold Experiment II's lateral motion")
         d("controller", "thesis-deployed", "parameter",
-          description="thesis-deployed | thesis-esc-only | pid (a change "
-                      "re-initializes)")
-        d("lateral_speed", 0.0, "parameter", description="Experiment II y speed (m/s)")
-        d("v_x", 0.0, "output", description="x velocity command, + toward the target (m/s)")
-        d("v_y", 0.0, "output", description="y velocity command (m/s)")
-        d("w_z", 0.0, "output", description="angular velocity command (rad/s)")
+          description="thesis-deployed | thesis-esc-only | pid (a change re-initializes)")
+        d("lateral_speed", 0.0, "parameter", unit="m/s", description="Experiment II y speed")
+        d("v_x", 0.0, "output", unit="m/s", description="x velocity command, + toward the target")
+        d("v_y", 0.0, "output", unit="m/s", description="y velocity command")
+        d("w_z", 0.0, "output", unit="rad/s", description="angular velocity command")
 
     def exit_initialization_mode(self):
         self.model = CarrierCommand(self.controller, self.lateral_speed)

@@ -1,7 +1,16 @@
 """LidarSensor FMU: carrier pose and environment in, scan features out."""
 
-from lidar_esc_fmi import LidarEscSlave
-from lidar_esc_models.sensor_component import SensorComponent
+import math
+
+from fmus.lidar_esc_fmi import LidarEscSlave
+from models.detector import MAX_INTENSITY
+from models.environment import MAX_REFLECTIVITY
+from models.sensor import MAX_EXPONENT_SHIFT, MAX_RESPONSE_GAIN, SensorParams
+from models.sensor_component import SensorComponent
+
+_P = SensorParams()
+_R_MAX = _P.psd_range_limit_m  # no valid return lies beyond the PSD limit
+_FOV_MAX = math.pi * _R_MAX**2 * _P.n_beams / 360.0  # thesis Eq. 4.1 at R_MAX, every beam
 
 
 class LidarSensor(LidarEscSlave):
@@ -10,29 +19,35 @@ class LidarSensor(LidarEscSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         d = self.declare
-        d("x", 0.0, "input", description="carrier x (m)")
-        d("y", 0.0, "input", description="carrier y (m)")
-        d("heading", 0.0, "input", description="carrier heading (rad)")
-        d("od", 0.0, "parameter", description="ND filter optical density on the emitter")
-        d("visibility_m", 0.0, "parameter",
-          description="fog/rain meteorological optical range (m); 0 means clear air")
+        d("x", 0.0, "input", unit="m", description="carrier x")
+        d("y", 0.0, "input", unit="m", description="carrier y")
+        d("heading", 0.0, "input", unit="rad", description="carrier heading")
+        d("od", 0.0, "parameter", unit="1", min=0.0,
+          description="ND filter optical density on the emitter")
+        d("visibility_m", 0.0, "parameter", unit="m", min=0.0,
+          description="fog/rain meteorological optical range; 0 means clear air")
         d("target", "wooden_door", "parameter", description="material of the single target")
-        d("target_x", 10.0, "parameter", description="x of the target surface (m)")
-        d("reflectivity", 1.0, "parameter",
-          description="scale on the targets' tabulated reflectivity, 0 to 10 (1: as tabulated)")
-        d("gain", 1.0, "parameter",
-          description="intensity response gain, (0, 10] (1: as calibrated on Table 5.1)")
-        d("exponent_shift", 0.0, "parameter",
-          description="shift of the response curves' exponent b, [-1, 1] (0: Table 5.1)")
+        d("target_x", 10.0, "parameter", unit="m", description="x of the target surface")
+        d("reflectivity", 1.0, "parameter", unit="1", min=0.0, max=MAX_REFLECTIVITY,
+          description="scale on the targets' tabulated reflectivity (1: as tabulated)")
+        d("gain", 1.0, "parameter", unit="1", min=0.0, max=MAX_RESPONSE_GAIN,
+          description="intensity response gain, above 0 (1: as calibrated on Table 5.1)")
+        d("exponent_shift", 0.0, "parameter", unit="1", min=-MAX_EXPONENT_SHIFT,
+          max=MAX_EXPONENT_SHIFT,
+          description="shift of the response curves' exponent b (0: Table 5.1)")
         d("layout", "", "parameter",
           description="Experiment II layout 'x:material:y_min:y_max;...' (empty: one target)")
-        d("seed", 0, "parameter", "fixed", description="noise seed")
-        for name, desc in (("R", "mean range of valid returns (m)"),
-                           ("I", "mean intensity of valid returns"),
-                           ("beta", "R^2 I (thesis Eq. 2.7)"),
-                           ("PN", "number of valid returns"),
-                           ("FOV", "pi R^2 PN / 360 (m^2, thesis Eq. 4.1)")):
-            d(name, 0.0, "output", description=desc)
+        d("seed", 0, "parameter", "fixed", min=0, description="noise seed")
+        d("R", 0.0, "output", unit="m", min=0.0, max=_R_MAX,
+          description="mean range of valid returns (0: none)")
+        d("I", 0.0, "output", unit="1", min=0.0, max=MAX_INTENSITY,
+          description="mean intensity of valid returns (the driver's reading)")
+        d("beta", 0.0, "output", unit="m2", min=0.0, max=_R_MAX**2 * MAX_INTENSITY,
+          description="R^2 I (thesis Eq. 2.7)")
+        d("PN", 0.0, "output", unit="1", min=0.0, max=float(_P.n_beams),
+          description="number of valid returns")
+        d("FOV", 0.0, "output", unit="m2", min=0.0, max=_FOV_MAX,
+          description="pi R^2 PN / 360 (thesis Eq. 4.1)")
         d("valid", False, "output", description="the scan has at least one valid return")
 
     def _settings(self):

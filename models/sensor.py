@@ -28,6 +28,10 @@ from models.environment import Environment
 from models.link_budget import log10_signal
 from models.materials import material
 
+# The mismatch studies' bounds on a sensor off its calibration (a gain of 10 is ten sensors).
+MAX_RESPONSE_GAIN = 10.0
+MAX_EXPONENT_SHIFT = 1.0
+
 
 @dataclass(frozen=True)
 class SensorParams:
@@ -50,12 +54,14 @@ class SensorParams:
     response_exponent_shift: float = 0.0
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.response_gain) and 0.0 < self.response_gain <= 10.0):
-            raise ValueError(f"gain must be in (0, 10] (1: as calibrated), got "
-                             f"{self.response_gain}")
+        if not (math.isfinite(self.response_gain)
+                and 0.0 < self.response_gain <= MAX_RESPONSE_GAIN):
+            raise ValueError(f"gain must be in (0, {MAX_RESPONSE_GAIN:g}] (1: as calibrated), "
+                             f"got {self.response_gain}")
         if not (math.isfinite(self.response_exponent_shift)
-                and abs(self.response_exponent_shift) <= 1.0):
-            raise ValueError(f"exponent_shift must be in [-1, 1] (0: as calibrated), got "
+                and abs(self.response_exponent_shift) <= MAX_EXPONENT_SHIFT):
+            raise ValueError(f"exponent_shift must be in [-{MAX_EXPONENT_SHIFT:g}, "
+                             f"{MAX_EXPONENT_SHIFT:g}] (0: as calibrated), got "
                              f"{self.response_exponent_shift}")
 
     def beam_angles(self) -> np.ndarray:
