@@ -1,4 +1,5 @@
-"""Compiling the tests' C code: a small FMI 2.0 host and a hand-written C FMU (Stopper)."""
+"""Compiling the tests' C code: small FMI 2.0 and 3.0 hosts and hand-written C FMUs (Stopper,
+Stopper3, and SpeedControllerC, the speed controller in C)."""
 
 from __future__ import annotations
 
@@ -54,10 +55,10 @@ def compiler() -> str:
     return cc
 
 
-def compile_c(source: str, out: Path, shared: bool = False) -> Path:
-    cmd = [compiler(), "-O1", "-Wall", "-std=c99" if shared else "-std=gnu99", "-I", str(HEADERS),
-           str(HERE / source), "-o", str(out)]
-    cmd += ["-shared", "-fPIC"] if shared else ["-ldl", "-lm"]
+def compile_c(source: str, out: Path, shared: bool = False, flags: tuple[str, ...] = ()) -> Path:
+    cmd = [compiler(), "-O1", "-Wall", "-std=c99" if shared else "-std=gnu99", *flags, "-I",
+           str(HEADERS), str(HERE / source), "-o", str(out)]
+    cmd += ["-shared", "-fPIC", "-lm"] if shared else ["-ldl", "-lm"]
     subprocess.run(cmd, check=True, capture_output=True, text=True)
     return out
 
@@ -125,6 +126,95 @@ def stopper3_fmu(tmp: Path) -> Path:
 def stopper_fmu(tmp: Path) -> Path:
     so = compile_c("stopper_fmu2.c", tmp / "Stopper.so", shared=True)
     return _package(tmp / "Stopper.fmu", STOPPER_MD, so, "linux64", "stopper_fmu2.c")
+
+
+SPEED_CONTROLLER_GUID = "{3f6b2a1e-8c4d-4e7a-9b15-0d2c6e8f4a71}"
+
+
+def _variable(name: str, vr: int, causality: str, variability: str, description: str,
+              element: str) -> str:
+    initial = ' initial="exact"' if causality == "output" else ""
+    return (f'    <ScalarVariable name="{name}" valueReference="{vr}" causality="{causality}" '
+            f'variability="{variability}"{initial}\n      description="{description}">\n'
+            f"      {element}</ScalarVariable>\n")
+
+
+_QUANTITY = {"m": "Length", "m/s": "Velocity", "rad": "Angle", "rad/s": "AngularVelocity"}
+
+
+def _real(name: str, vr: int, causality: str, unit: str, description: str, extra: str = "",
+          variability: str = "continuous") -> str:
+    return _variable(name, vr, causality, variability, description,
+                     f'<Real quantity="{_QUANTITY[unit]}" unit="{unit}"{extra} start="0"/>')
+
+
+# The variables, value references, causalities, variabilities and start values of
+# fmus/lidar_esc_pid.py, with the units, ranges and descriptions of the pid slot.
+_SC_VARIABLES = "".join([
+    _real("R", 0, "input", "m", "measured range to the target, the mean of the scan's valid "
+          "returns", ' min="0"'),
+    _real("R_ref", 1, "input", "m", "range reference, from the ESC or the look-up table"),
+    _real("v_protect", 2, "input", "m/s", "x velocity that protection asks for, + toward the "
+          "target (v_x in mode 2)"),
+    _real("heading", 3, "input", "rad", "carrier heading; the heading hold steers it to 0"),
+    _variable("mode", 4, "input", "discrete", "who sets R_ref: 0 look-up, 1 ESC, 2 protection "
+              "(then v_x = v_protect); others are an error",
+              '<Integer min="0" max="2" start="0"/>'),
+    _variable("hold_lateral", 5, "input", "discrete", "true: no lateral motion (v_y = 0); false: "
+              "v_y = lateral_speed (Experiment II)", '<Boolean start="true"/>'),
+    _variable("controller", 6, "parameter", "tunable", "thesis-deployed | thesis-esc-only | pid "
+              "(a change re-initializes; others are refused)", '<String start="thesis-deployed"/>'),
+    _real("lateral_speed", 7, "parameter", "m/s", "y speed while hold_lateral is false "
+          "(Experiment II)", variability="tunable"),
+    # No min/max on v_x and v_y: the deployed laws' last tiers (0.1 u, 0.2 u) are unbounded,
+    # protection passes v_protect on, v_y is lateral_speed; the carrier limits its own speed.
+    _real("v_x", 8, "output", "m/s", "x velocity command, + toward the target; unbounded: the "
+          "thesis laws scale the range error and protection passes v_protect on (the PID law "
+          "saturates at 1.2 m/s)"),
+    _real("v_y", 9, "output", "m/s", "y velocity command: lateral_speed or 0"),
+    _real("w_z", 10, "output", "rad/s", "angular velocity command, the heading hold "
+          "-sin(heading / 2)", ' min="-1" max="1"'),
+])
+SPEED_CONTROLLER_MD = f"""<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="SpeedControllerC" guid="{SPEED_CONTROLLER_GUID}"
+  description="The lidar-esc speed controller (the pid slot) in C, as fmus/lidar_esc_pid.py"
+  generationTool="lidar-esc tests (C)" variableNamingConvention="flat"
+  numberOfEventIndicators="0">
+  <CoSimulation modelIdentifier="SpeedControllerC" canHandleVariableCommunicationStepSize="true"
+    canGetAndSetFMUstate="true" canSerializeFMUstate="true"
+    canNotUseMemoryManagementFunctions="true" canBeInstantiatedOnlyOncePerProcess="false">
+    <SourceFiles><File name="speed_controller_fmu2.c"/></SourceFiles>
+  </CoSimulation>
+  <UnitDefinitions>
+    <Unit name="m"><BaseUnit m="1"/></Unit>
+    <Unit name="m/s"><BaseUnit m="1" s="-1"/></Unit>
+    <Unit name="rad"><BaseUnit rad="1"/></Unit>
+    <Unit name="rad/s"><BaseUnit s="-1" rad="1"/></Unit>
+  </UnitDefinitions>
+  <LogCategories>
+    <Category name="logStatusError" description="why a call returned fmi2Error (always on)"/>
+  </LogCategories>
+  <DefaultExperiment startTime="0" stopTime="10" stepSize="0.1"/>
+  <ModelVariables>
+{_SC_VARIABLES}  </ModelVariables>
+  <ModelStructure>
+    <Outputs>
+      <Unknown index="9" dependencies=""/>
+      <Unknown index="10" dependencies=""/>
+      <Unknown index="11" dependencies=""/>
+    </Outputs>
+  </ModelStructure>
+</fmiModelDescription>
+"""
+
+
+def speed_controller_fmu(tmp: Path) -> Path:
+    """SpeedControllerC.fmu: the speed controller of fmus/lidar_esc_pid.py in C. Contraction
+    into fused multiply-adds is off, so its arithmetic rounds as Python's does."""
+    so = compile_c("speed_controller_fmu2.c", tmp / "SpeedControllerC.so", shared=True,
+                   flags=("-ffp-contract=off",))
+    return _package(tmp / "SpeedControllerC.fmu", SPEED_CONTROLLER_MD, so, "linux64",
+                    "speed_controller_fmu2.c")
 
 
 def _package(fmu: Path, model_description: str, so: Path, platform: str, source: str) -> Path:
