@@ -36,7 +36,7 @@ bench: fmus
 	$(BIN)/python -m lidar_esc.bench
 
 lint: $(VENV)/.installed
-	$(BIN)/ruff check models cosim fmus lidar_esc tests scenarios
+	$(BIN)/ruff check models cosim fmus lidar_esc tests scenarios examples
 
 train-ei: $(VENV)/.installed
 	$(BIN)/lidar-esc train-ei --seed 0 --out models/data/ei_mlp.json

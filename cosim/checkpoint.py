@@ -36,6 +36,9 @@ MAX_BYTES = 512 * 1024 * 1024  # far above any real checkpoint (the loop's is ab
 RUN_KEYS = {"scenario": str, "sets": list, "seed": (int, type(None)),
             "stop_time": (int, float, type(None)), "algorithm": str,
             "checkpoint_every": (int, float, type(None)), "plot": bool}
+# Keys a run.json of an older version may lack, with the value they then have.
+OPTIONAL_RUN_KEYS = {"system": ((str, type(None)), None), "swaps": (dict, {}),
+                     "start_values": (dict, {})}
 
 
 def sha256_file(path: str | Path) -> str:
@@ -56,7 +59,21 @@ def fingerprint(scenario, resolved: dict) -> dict:
     return {"scenario": sha256_file(scenario.path), "system": sha256_file(scenario.system.path),
             "resolved": hashlib.sha256(json.dumps(settings, sort_keys=True).encode())
             .hexdigest(),
-            "fmus": {n: sha256_file(c.fmu) for n, c in scenario.system.components.items()}}
+            "fmus": {n: _component_digest(c) for n, c in scenario.system.components.items()}}
+
+
+def _component_digest(c) -> str | None:
+    """An FMU's file, or every source file a python: component's module imports."""
+    if c.fmu is not None:
+        return sha256_file(c.fmu)
+    if c.source is None:
+        return None
+    from cosim.python_component import source_files
+
+    h = hashlib.sha256()
+    for path in source_files(c.source):
+        h.update(path.name.encode() + b"\0" + sha256_file(path).encode())
+    return h.hexdigest()
 
 
 def read_json(path: Path, what: str, fix: str) -> dict:
@@ -98,6 +115,14 @@ def check_invocation(doc: dict, path: Path) -> dict:
                               "the file was edited; run the scenario again")
     if not all(isinstance(s, str) for s in doc["sets"]):
         raise ConfigError(f"{path}: 'sets' must be a list of INSTANCE.VARIABLE=VALUE strings")
+    for key, (expected, default) in OPTIONAL_RUN_KEYS.items():
+        doc.setdefault(key, default)
+        if not isinstance(doc[key], expected):
+            raise ConfigError(f"{path}: '{key}' has the wrong type ({type(doc[key]).__name__})"
+                              "; the file was edited; run the scenario again")
+    if not all(isinstance(k, str) and isinstance(v, str) for k, v in doc["swaps"].items()):
+        raise ConfigError(f"{path}: 'swaps' must map instance names to FMU paths or "
+                          "python:module:Class")
     every = doc["checkpoint_every"]
     if every is not None and not (math.isfinite(every) and every > 0):
         raise ConfigError(f"{path}: 'checkpoint_every' must be positive, got {every!r}")

@@ -1,5 +1,6 @@
-"""One FMU instance as the master sees it: value references grouped by type, the FMI logger,
-and the instance's life cycle (instantiate, initialize, reset for reuse, free).
+"""One FMU instance as the master sees it (``cosim.interface``'s Component, for FMUs): value
+references grouped by type, the FMI logger, and the instance's life cycle (instantiate,
+initialize, reset for reuse, free).
 
 This is the master's only use of FMPy (its public API: ``read_model_description``,
 ``FMU2Slave``/``FMU3Slave`` and the ctypes functions on their ``dll``). FMI 2.0 and FMI 3.0
@@ -8,7 +9,6 @@ co-simulation FMUs are both instances of this class; where the standards differ,
 
 from __future__ import annotations
 
-import collections
 import contextlib
 import ctypes
 import itertools
@@ -19,10 +19,9 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
 from cosim.errors import FMIStatusError
+from cosim.interface import Component, ValueBlock
 
 _CALLBACKS: list = []
-LOG_KEPT = 1000  # messages kept per instance, the latest (a chatty FMU cannot fill memory)
-STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal", "pending")
 
 
 def read_model(path: str):
@@ -46,7 +45,7 @@ def _route(env, instance, status, category, message) -> None:
 _LOGGER = fmi2.fmi2CallbackLoggerTYPE(_route)  # referenced for the whole process
 
 
-class Component:
+class FMUComponent(Component):
     """One FMU instance with value references grouped by type."""
 
     _SET = {"Real": "setReal", "Integer": "setInteger", "Enumeration": "setInteger",
@@ -54,10 +53,8 @@ class Component:
 
     def __init__(self, spec, unzipdir: str) -> None:
         """``unzipdir``: where the FMU is already extracted (``cosim.archive.extract``)."""
-        self.name = spec.name
-        self.spec = spec
+        super().__init__(spec)
         md = spec.model
-        self.vars = {v.name: v for v in md.modelVariables}
         self.unzipdir = unzipdir
         self.fmi = 3 if str(md.fmiVersion).startswith("3") else 2
         slave = FMU3Slave if self.fmi == 3 else FMU2Slave
@@ -65,22 +62,11 @@ class Component:
                          modelIdentifier=md.coSimulation.modelIdentifier,
                          instanceName=spec.name)
         self._terminate_requested = False  # FMI 3: doStep's terminateSimulation
-        self.instantiated = False
-        self.messages: list[str] = []  # discard, error and fatal messages, for failure reasons
-        self.log: collections.deque = collections.deque(maxlen=LOG_KEPT)  # (status, cat, text)
-        self.log_sink = None  # called with (instance, status, category, text) for each message
         self._token = next(_TOKENS)
         _ROUTES[self._token] = self
-        self.worst_status = 0  # the worst fmi2Status a call returned (2 discard .. 4 fatal)
-        self.pool_key: tuple | None = None  # set by an InstancePool
 
-    def call(self, fn):
-        """Run an FMI call, remembering how badly it failed."""
-        try:
-            return fn()
-        except Exception as exc:
-            self.worst_status = max(self.worst_status, int(getattr(exc, "status", 3) or 3))
-            raise
+    def block(self, names: list[str]) -> FMUValueBlock:
+        return FMUValueBlock(self, names)
 
     def step_function(self):
         """(do_step, the instance handle): the call the time loop makes per step, as
@@ -139,20 +125,6 @@ class Component:
         except Exception:  # noqa: BLE001 - fmi2Discard/fmi2Error here: no answer
             return False
 
-    def last_messages(self, count: int = 3) -> str | None:
-        """The last ``count`` distinct discard/error/fatal messages, oldest first: an FMU's own
-        reason and the wrapper's report of it often come as two."""
-        recent: list[str] = []
-        for text in reversed(self.messages):
-            if text not in recent:
-                recent.insert(0, text)
-            if len(recent) == count:
-                break
-        return " | ".join(recent) if recent else None
-
-    def last_message(self) -> str | None:
-        return self.messages[-1] if self.messages else None
-
     def set(self, values: dict[str, object]) -> None:
         by_type: dict[str, tuple[list, list]] = {}
         for var, value in values.items():
@@ -163,15 +135,6 @@ class Component:
         for typ, (vrs, vals) in by_type.items():
             setter = self._SET[typ] if self.fmi == 2 else f"set{_FMI3_TYPE.get(typ, typ)}"
             getattr(self.fmu, setter)(vrs, vals)
-
-    def logged(self, status: int, category: str, text: str) -> None:
-        """One message from the FMU's logger (routed here by this instance's token)."""
-        text = " - ".join(line.strip() for line in text.splitlines() if line.strip())
-        self.log.append((status, category, text))
-        if status >= 2:
-            self.messages.append(text)
-        if self.log_sink is not None:
-            self.log_sink(self.name, status, category, text)
 
     def instantiate(self) -> None:
         if self.fmi == 3:
@@ -201,20 +164,16 @@ class Component:
         self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
         self.instantiated = True
 
-    def initialize(self, t0: float, stop: float, parameters: dict[str, object]) -> None:
-        """Instantiate (unless a pool handed over a reset instance) and initialize."""
-        self.enter_initialization(t0, stop, parameters)
-        self.fmu.exitInitializationMode()
-
-    def enter_initialization(self, t0: float, stop: float, parameters: dict[str, object]) -> None:
-        """Instantiate if needed, fmi2SetupExperiment, fmi2EnterInitializationMode and the
-        start values: the instance is left in Initialization Mode."""
+    def enter_initialization(self, t0: float, stop: float, parameters: dict[str, object],
+                             tolerance: float | None = None) -> None:
+        """Instantiate if needed, fmi2SetupExperiment (or fmi3EnterInitializationMode's own
+        times), fmi2EnterInitializationMode and the start values."""
         if not self.instantiated:
             self.instantiate()
         if self.fmi == 3:
-            self.fmu.enterInitializationMode(startTime=t0, stopTime=stop)
+            self.fmu.enterInitializationMode(tolerance=tolerance, startTime=t0, stopTime=stop)
         else:
-            self.fmu.setupExperiment(startTime=t0, stopTime=stop)
+            self.fmu.setupExperiment(tolerance=tolerance, startTime=t0, stopTime=stop)
             self.fmu.enterInitializationMode()
         if parameters:
             self.set(parameters)
@@ -231,8 +190,7 @@ class Component:
         except Exception:  # noqa: BLE001 - an FMU that cannot reset is freed instead
             self.worst_status = max(self.worst_status, 3)
             return False
-        self.messages.clear()
-        self.worst_status = 0
+        self._reset_record()
         self._terminate_requested = False
         return True
 
@@ -259,15 +217,15 @@ _CTYPES3 = {t: getattr(fmi3, f"fmi3{t}") for t in (
 _FMI3_TYPE = {**{t: t for t in _CTYPES3}, "Enumeration": "Int64", "String": "String"}
 
 
-class ValueBlock:
-    """A fixed list of one component's variables, read or written with one FMI call per type.
+class FMUValueBlock(ValueBlock):
+    """A fixed list of one FMU's variables, read or written with one FMI call per type.
 
     The value references and value buffers are ctypes arrays allocated once, and the calls go
     straight to the FMU's C functions (fmpy's checked wrappers allocate both on every call).
     ``names`` is reordered so that each type is contiguous; ``spans`` gives each type's slice.
     """
 
-    def __init__(self, comp: Component, names: list[str]) -> None:
+    def __init__(self, comp: FMUComponent, names: list[str]) -> None:
         self.comp = comp
         fmi3_ = comp.fmi == 3
         of = _FMI3_TYPE if fmi3_ else _FMI_TYPE

@@ -1,13 +1,19 @@
-"""The execution: owns the time loop, the FMU instances and the run's life cycle.
+"""The execution: owns the time loop, the component instances and the run's life cycle.
 
 The parts are libcosim's: an ``Algorithm`` (``cosim.algorithms``) decides the step order and
 what inputs read, ``Manipulator``s (``cosim.manipulators``, the scenario's events among them)
-change values before a step, and ``Observer``s (``cosim.observers``) see every row.
+change values before a step, and ``Observer``s (``cosim.observers``) see every row; an
+observer whose ``row`` returns False stops the run (status ``stopped``).
 
-Fixed step h, communication points t_k = t0 + k h. A component with its own step m h (m macro
-steps) steps at t_k with k divisible by m and publishes its outputs at t_k + m h; in between,
-others read its previous outputs. A row is recorded at t0 after initialization and at every
-t_k + h after the step.
+Fixed step h, communication points t_k from the integer step index (``cosim.clock``). A
+component with its own step m h (m macro steps) steps at t_k with k divisible by m and
+publishes its outputs at t_k + m h; in between, others read its previous outputs. A row is
+recorded at t0 after initialization and at every t_k + h after the step.
+
+An execution gets everything at construction and runs once: ``initialize()`` instantiates and
+initializes every component with the run's values, so that a component that rejects them is a
+``ConfigError`` before anything is written; ``run()`` (which initializes first if that has not
+happened) then steps to the end and gives every instance back, however it ends.
 """
 
 from __future__ import annotations
@@ -21,9 +27,10 @@ from pathlib import Path
 
 from cosim import algorithms, checkpoint
 from cosim.algorithms import Algorithm
-from cosim.component import Component
-from cosim.errors import FMIStatusError
+from cosim.clock import Clock
+from cosim.errors import ConfigError, FMIStatusError
 from cosim.instances import FreshInstances
+from cosim.interface import Component
 from cosim.manipulators import Manipulator, TimedEvents
 from cosim.scenario import Scenario
 from cosim.system import step_order
@@ -37,7 +44,8 @@ class ComponentError(RuntimeError):
 
 
 MAX_INIT_PASSES = 20  # fixed-point passes over the connections in Initialization Mode
-ENDED = frozenset({"completed", "terminated"})  # the statuses of a run that ended normally
+# completed, terminated (a component asked to stop), stopped (an observer did): normal ends
+ENDED = frozenset({"completed", "terminated", "stopped"})
 
 
 class StopRequested(Exception):  # noqa: N818 - not an error: a normal end
@@ -48,8 +56,14 @@ class StopRequested(Exception):  # noqa: N818 - not an error: a normal end
         self.component, self.t = component, t
 
 
+class _ObserverStop(Exception):  # noqa: N818 - not an error: a normal end
+    def __init__(self, observer: str, t: float) -> None:
+        super().__init__(f"{observer} stopped the run at t={t:g} s")
+        self.observer, self.t = observer, t
+
+
 class FMITimer:
-    """Accumulates the wall time spent inside the FMUs' C functions (for benchmarks)."""
+    """Accumulates the wall time spent inside the components' calls (for benchmarks)."""
 
     def __init__(self) -> None:
         self.seconds = 0.0
@@ -73,42 +87,68 @@ class FMITimer:
             block.wrap_calls(self.wrap)
 
 
+@dataclass(frozen=True)
+class Checkpoints:
+    """Save ``path`` every ``every_s`` simulated seconds, stamped with ``fingerprint``
+    (``cosim.checkpoint.fingerprint``)."""
+
+    every_s: float
+    path: Path
+    fingerprint: dict
+
+
+@dataclass(frozen=True)
+class Restore:
+    """Continue from checkpoint document ``doc`` (its schema checked by
+    ``cosim.checkpoint.check``), read from ``path`` (named in errors)."""
+
+    doc: dict
+    path: Path
+
+
 @dataclass
 class RunResult:
-    status: str  # completed | terminated (a component asked to stop) | failed | interrupted
+    status: str  # completed | terminated | stopped | failed | interrupted
     wall_time_s: float
     steps_done: int
     failure: dict | None = None
+    applied: list | None = None  # [{"t": time, "set": {"instance.variable": value}}]
 
 
 class Execution:
-    """Runs a scenario with an algorithm, manipulators and observers."""
+    """Runs a scenario once with an algorithm, manipulators and observers."""
 
-    def __init__(self, scenario: Scenario, algorithm: str | Algorithm = "gauss-seidel",
-                 observers: list | None = None, instances=None,
-                 manipulators: list[Manipulator] | None = None) -> None:
+    def __init__(self, scenario: Scenario, algorithm: str | Algorithm = "gauss-seidel", *,
+                 observers=(), instances=None, manipulators: list[Manipulator] = (),
+                 log_sink=None, checkpoints: Checkpoints | None = None,
+                 restore: Restore | None = None, timer: FMITimer | None = None) -> None:
+        """``instances``: an InstancePool lends instances that outlive the run (default: the
+        run's own); ``log_sink(t, instance, status, category, message)`` sees every message a
+        component logs; ``timer`` measures the time spent inside the components."""
         self.scenario = scenario
         self.algorithm = algorithms.algorithm(algorithm)
-        self.observers = observers or []
-        # An InstancePool keeps the FMU instances between runs; by default each run has its own.
+        self.observers = list(observers)
         self.instances = instances
         # The scenario's events always apply; a caller may add manipulators of its own.
-        self.manipulators = [TimedEvents(scenario.events), *(manipulators or [])]
+        self.manipulators = [TimedEvents(scenario.events), *manipulators]
+        self.log_sink = log_sink
+        self.checkpoints = checkpoints
+        self.restore = restore
+        self.timer = timer
         default = step_order(scenario.system)
         self.order = self.algorithm.order(default)
         if sorted(self.order) != sorted(default):
             raise ValueError(f"algorithm {self.algorithm.name!r} must order every component "
                              f"once: {default}, got {self.order}")
+        self.clock = Clock(scenario.start_time, scenario.step)
         self.columns = [f"{c}.{v}" for c, v in scenario.record]
         self.stop_requested = False  # set from a signal handler: end cleanly after this step
-        self.checkpoint_every: float | None = None  # simulated seconds between checkpoints
-        self.checkpoint_path: Path | None = None
-        self.restore: dict | None = None  # a checkpoint to continue from
-        self.fingerprint: dict | None = None  # cosim.checkpoint.fingerprint of this run
-        # Called with (t, instance, status, category, message) for every FMU log message.
-        self.log_sink = None
-        self.fmi_timer: FMITimer | None = None  # set to measure the time spent inside FMUs
         self.loop_seconds = 0.0  # wall time of the macro steps alone
+        self.applied: list[dict] = []  # what the manipulators set, when
+        self._comps: dict[str, Component] = {}
+        self._pool = None
+        self._state = "new"  # new -> initialized -> done
+        self._k = 0
 
     def _initial_values(self) -> dict[str, dict[str, object]]:
         values: dict[str, dict[str, object]] = {n: {} for n in self.scenario.system.components}
@@ -116,62 +156,87 @@ class Execution:
             values[comp][var] = value
         return values
 
-    def preflight(self) -> None:
-        """Instantiate and initialize every component with the run's values, then free them.
-
-        A component that rejects its parameters (an out-of-range OD, R_min >= R_max, ...)
-        fails here, before any output exists, as a ConfigError naming it and its reason.
-        """
-        from cosim.errors import ConfigError
-
+    # --- initialization ------------------------------------------------------------------------
+    def initialize(self) -> None:
+        """Instantiate and initialize every component with the run's values and the initial
+        values propagated over the connections. A component that rejects them (an
+        out-of-range OD, R_min >= R_max, ...) is a ConfigError naming it and its reason; its
+        instances are then given back, and nothing exists to clean up."""
+        if self._state != "new":
+            raise RuntimeError("an Execution initializes once")
         s = self.scenario
-        instances = self.instances or FreshInstances()
-        comps: dict[str, Component] = {}
+        self._pool = self.instances or FreshInstances()
+        comps = self._comps
         initial = self._initial_values()
         try:
             for name in self.order:
-                comps[name] = instances.acquire(s.system.components[name])
-                try:
-                    comps[name].call(lambda n=name: comps[n].initialize(
-                        s.start_time, s.stop_time, initial[n]))
-                except Exception as exc:  # noqa: BLE001 - report what the FMU said
-                    reason = comps[name].last_message() or str(exc).strip().splitlines()[0]
-                    values = ", ".join(f"{k}={v!r}" for k, v in initial[name].items())
-                    raise ConfigError(f"{s.path}: component {name} rejected its parameters "
-                                      f"({values}): {reason}") from None
-        finally:
-            self._give_back(instances, comps)
-
-    def run(self) -> RunResult:
-        s = self.scenario
-        instances = self.instances or FreshInstances()
-        comps: dict[str, Component] = {}
-        start = time.perf_counter()
-        self._k = 0
-        status, failure = "completed", None
-        for m in self.manipulators:  # a second run starts over
-            m.restore(0)
-        try:
-            for name in self.order:
-                comps[name] = instances.acquire(s.system.components[name])
+                comps[name] = self._pool.acquire(s.system.components[name])
                 if self.log_sink is not None:
                     comps[name].log_sink = self._log
-            initial = self._initial_values()
             for name in self.order:
-                self._guard(name, s.start_time, lambda n=name: comps[n].call(
-                    lambda: comps[n].enter_initialization(s.start_time, s.stop_time,
-                                                          initial[n])))
+                self._init_call(name, initial[name], lambda n=name: comps[n].enter_initialization(
+                    s.start_time, s.stop_time, initial[n]))
             w = self._wiring = Wiring(s, comps, self.order)
             w.bind()
-            self._propagate_initial_values(comps)
+            try:
+                self._propagate_initial_values(comps)
+            except ComponentError as exc:
+                raise ConfigError(f"{s.path}: initialization failed: {exc.component}: "
+                                  f"{self._explain(comps, exc)}") from None
             for name in self.order:
-                self._guard(name, s.start_time,
-                            lambda n=name: comps[n].call(comps[n].exit_initialization))
+                self._init_call(name, initial[name], comps[name].exit_initialization)
             w.forget_inputs()  # the first step sets every input again
-            if self.fmi_timer:
-                self.fmi_timer.install(w)
+            if self.timer:
+                self.timer.install(w)
+        except BaseException:
+            self.close()
+            raise
+        self._state = "initialized"
+
+    def _init_call(self, name: str, values: dict, fn) -> None:
+        comp = self._comps[name]
+        try:
+            comp.call(fn)
+        except Exception as exc:  # noqa: BLE001 - report what the component said
+            reason = comp.last_message() or str(exc).strip().splitlines()[0]
+            shown = ", ".join(f"{k}={v!r}" for k, v in values.items())
+            raise ConfigError(f"{self.scenario.path}: component {name} rejected its parameters "
+                              f"({shown}): {reason}") from None
+
+    def close(self) -> None:
+        """Give every instance back (freed, or reset into the pool); the run cannot go on."""
+        pool, self._pool = self._pool, None
+        comps, self._comps = self._comps, {}
+        self._state = "done"
+        if pool is None:
+            return
+        for c in comps.values():
+            c.log_sink = None
+            pool.release(c)
+        if pool is not self.instances:
+            pool.close()
+
+    def __enter__(self) -> Execution:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # --- the run -------------------------------------------------------------------------------
+    def run(self) -> RunResult:
+        if self._state == "new":
+            self.initialize()
+        if self._state != "initialized":
+            raise RuntimeError("an Execution runs once")
+        s, comps, w = self.scenario, self._comps, self._wiring
+        start = time.perf_counter()
+        status, failure = "completed", None
+        try:
             # A checkpoint is loaded before any observer starts: one it refuses touches no file.
             first = 0 if self.restore is None else self._restore(comps, self.restore)
+            if first:  # what applied before the checkpoint, as it applied
+                self.applied = [_applied(t, v) for t, v in
+                                self.manipulators[0].applied_before(self.clock.time, first)]
             for o in self.observers:
                 o.start(self.columns, s.n_steps)
             if self.restore is None:
@@ -182,7 +247,7 @@ class Execution:
                 self._record(s.start_time)
             else:
                 for o in self.observers:
-                    o.state_restored(first, self.restore["rows"])
+                    o.state_restored(first, self.restore.doc["rows"])
             self._k = first
             self._loop(comps, first)
             self._k = s.n_steps
@@ -196,73 +261,78 @@ class Execution:
                    "fmi2Discard with fmi2Terminated")
             failure = {"component": exc.component, "time_s": exc.t,
                        "reason": f"asked to stop ({how})"}
+        except _ObserverStop as exc:
+            status = "stopped"
+            failure = {"observer": exc.observer, "time_s": exc.t,
+                       "reason": "an observer stopped the run"}
         except KeyboardInterrupt:
             status = "interrupted"
         except OSError as exc:  # the master's own files: a full disk, a removed folder
             status = "failed"
-            failure = {"component": "master", "time_s": s.start_time + self._k * s.step,
+            failure = {"component": "master", "time_s": self.clock.time(self._k),
                        "reason": _os_reason(exc)}
         finally:
-            self._give_back(instances, comps)
+            self.close()
             for o in self.observers:
                 try:
                     o.finish()
                 except OSError as exc:
                     if failure is None:
                         status, failure = "failed", {
-                            "component": "master", "time_s": s.start_time + self._k * s.step,
+                            "component": "master", "time_s": self.clock.time(self._k),
                             "reason": _os_reason(exc)}
-        return RunResult(status, time.perf_counter() - start, self._k, failure)
+        return RunResult(status, time.perf_counter() - start, self._k, failure, self.applied)
 
     def _loop(self, comps: dict[str, Component], first: int) -> None:
         """The macro steps. An exception inside is the current component's failure."""
-        s, w, alg = self.scenario, self._wiring, self.algorithm
-        h, t0, n = s.step, s.start_time, s.n_steps
-        every = round(self.checkpoint_every / h) if self.checkpoint_every else 0
-        plan = [(name, m, *comps[name].step_function(), alg.publishes_at_once(m))
-                for name in self.order for m in (s.steps.get(name, 1),)]
-        if self.fmi_timer:
-            plan = [(n, m, self.fmi_timer.wrap(f), c, now) for n, m, f, c, now in plan]
-        late = [(name, m) for name, m, *_, now in plan if not now]
+        s, w, alg, clock = self.scenario, self._wiring, self.algorithm, self.clock
+        n = s.n_steps
+        every = round(self.checkpoints.every_s / s.step) if self.checkpoints else 0
+        plan = [(name, m, *comps[name].step_function(), alg.publishes_at_once(m),
+                 clock.span(m)) for name in self.order for m in (s.steps.get(name, 1),)]
+        if self.timer:
+            plan = [(n, m, self.timer.wrap(f), c, now, h) for n, m, f, c, now, h in plan]
+        late = [(name, m) for name, m, *_, now, _h in plan if not now]
         # `name` and `at` say which component an exception belongs to and when; None outside the
-        # FMI calls, so a master error (a full disk, say) is not blamed on a component.
-        name, at = None, t0
+        # component calls, so a master error (a full disk, say) is not blamed on a component.
+        name, at = None, clock.t0
         stopping: StopRequested | None = None  # who asked to stop, in this macro step
         started = time.perf_counter()
+        time_of = clock.time
         try:
             for k in range(first, n):
                 self._k = k
                 if self.stop_requested:
                     raise KeyboardInterrupt
-                t = t0 + k * h
+                t, t_next = time_of(k), time_of(k + 1)
                 for m in self.manipulators:
                     m.before_step(t, lambda values, t=t: self._apply(comps, values, t))
                 source = alg.inputs(w.store)
-                for name, m, do_step, handle, now in plan:
+                for name, m, do_step, handle, now, h in plan:
                     if k % m:
                         continue
                     at = t
                     w.set_inputs(name, source)
-                    status = do_step(handle, t, m * h, 1)
+                    status = do_step(handle, t, h, 1)
                     if status == 2 and comps[name].asked_to_stop():
                         # FMI 2.0, 4.2.3: the slave ends the simulation; its outputs and the
                         # others' steps still complete this communication point.
-                        stopping = stopping or StopRequested(name, t + m * h)
+                        stopping = stopping or StopRequested(name, time_of(k + m))
                     elif status > 1:
                         raise FMIStatusError(f"fmi{comps[name].fmi}DoStep", status)
-                    at = t + m * h
+                    at = time_of(k + m)
                     self._check(name, at, w.read(name, publish_now=now))
                 name = None
                 for late_name, m in late:  # published at the end of its own step
                     if (k + 1) % m == 0 and late_name in w.pending:
                         w.publish(late_name)
-                self._record(t + h)
+                self._record(t_next)
                 if stopping:
                     self._k = k + 1
                     raise stopping
                 if every and (k + 1) % every == 0 and k + 1 < n:
                     self._checkpoint(comps, k + 1)
-        except (ComponentError, KeyboardInterrupt, StopRequested):
+        except (ComponentError, KeyboardInterrupt, StopRequested, _ObserverStop):
             raise
         except Exception as exc:
             if name is None:
@@ -301,16 +371,7 @@ class Execution:
             raise ComponentError(name, t, problem)
 
     def _log(self, name: str, status: int, category: str, text: str) -> None:
-        s = self.scenario
-        self.log_sink(s.start_time + getattr(self, "_k", 0) * s.step, name, status, category,
-                      text)
-
-    def _give_back(self, instances, comps: dict[str, Component]) -> None:
-        for c in comps.values():
-            c.log_sink = None
-            instances.release(c)
-        if instances is not self.instances:
-            instances.close()
+        self.log_sink(self.clock.time(self._k), name, status, category, text)
 
     # --- checkpoints ---------------------------------------------------------------------------
     def _checkpoint(self, comps, k_next: int) -> None:
@@ -324,25 +385,25 @@ class Execution:
             files.update(o.checkpoint_data())
         s, w = self.scenario, self._wiring
         doc = {"format": checkpoint.FORMAT, "k_next": k_next, "rows": k_next + 1,
-               "n_steps": s.n_steps, "t_next": float(s.start_time + k_next * s.step),
-               "columns": self.columns, "fingerprint": self.fingerprint or {}, "files": files,
+               "n_steps": s.n_steps, "t_next": self.clock.time(k_next),
+               "columns": self.columns, "fingerprint": self.checkpoints.fingerprint,
+               "files": files,
                "outputs": w.outputs(), "pending": w.pending_named(),
                "manipulators": [m.progress() for m in self.manipulators], "fmu_states": states}
         doc["sha256"] = checkpoint.body_digest(doc)
-        tmp = self.checkpoint_path.with_suffix(".tmp")
+        path = self.checkpoints.path
+        tmp = path.with_suffix(".tmp")
         with tmp.open("w") as fh:
             fh.write(json.dumps(doc))
             fh.flush()
             os.fsync(fh.fileno())
-        os.replace(tmp, self.checkpoint_path)
+        os.replace(tmp, path)
 
-    def _restore(self, comps, doc: dict) -> int:
+    def _restore(self, comps, restore: Restore) -> int:
         """Load a checkpoint whose schema the caller has checked (``checkpoint.check``, as
         ``resume_run`` does before reading any file), after the checks that need this run's
         wiring; a misfit is a ConfigError."""
-        from cosim.errors import ConfigError
-
-        s, path = self.scenario, self.checkpoint_path or Path("checkpoint.json")
+        doc, path = restore.doc, restore.path
         kinds = self._wiring.kinds()
         checkpoint.check_values(doc["outputs"], kinds, "outputs", path)
         checkpoint.check_values(doc["pending"], kinds, "pending", path, subset=True)
@@ -351,7 +412,7 @@ class Execution:
                                     f"progress, this run has {len(self.manipulators)}")
         k_next = doc["k_next"]
         for m, p in zip(self.manipulators, doc["manipulators"], strict=True):
-            problem = m.check_progress(p, s.start_time + (k_next - 1) * s.step)
+            problem = m.check_progress(p, self.clock.time(k_next - 1))
             if problem:
                 raise checkpoint.misfit(path, problem)
         for name, c in comps.items():
@@ -373,6 +434,7 @@ class Execution:
     # --- events, rows, failures ----------------------------------------------------------------
     def _apply(self, comps: dict[str, Component], values: dict, t: float) -> None:
         """Set ``{(component, variable): value}`` (a manipulator's change) before the step."""
+        self.applied.append(_applied(t, values))
         by_comp: dict[str, dict[str, object]] = {}
         for (comp, var), value in values.items():
             by_comp.setdefault(comp, {})[var] = value
@@ -383,7 +445,8 @@ class Execution:
     def _record(self, t: float) -> None:
         row = [t, *self._wiring.record(self._wiring.store)]
         for o in self.observers:
-            o.row(row)
+            if o.row(row) is False:
+                raise _ObserverStop(type(o).__name__, t)
 
     @staticmethod
     def _guard(name: str, t: float, fn):
@@ -402,6 +465,10 @@ class Execution:
         said = comps[failure.component].last_messages() if failure.component in comps else None
         reason = failure.reason.rstrip(".")
         return f"{reason}: {said}" if said and said not in reason else reason
+
+
+def _applied(t: float, values: dict) -> dict:
+    return {"t": t, "set": {f"{c}.{v}": x for (c, v), x in values.items()}}
 
 
 def _os_reason(exc: OSError) -> str:

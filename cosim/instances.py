@@ -1,6 +1,7 @@
 """Where an execution gets its FMU instances from, and where it gives them back.
 
-``FreshInstances`` extracts and instantiates every FMU for one run and frees it afterwards.
+``FreshInstances`` extracts and instantiates every FMU for one run and frees it afterwards
+(a ``python:`` component needs no extraction: it is a class of this process).
 ``InstancePool`` keeps them for the next run in the same process: each FMU is extracted and
 instantiated once, and fmi2Reset between runs, as FMPy's ``efficient_loops`` example does.
 Instantiating our five Python FMUs costs about a second (the interpreter imports numpy, scipy
@@ -13,7 +14,9 @@ import threading
 from pathlib import Path
 
 from cosim.archive import extract
-from cosim.component import Component
+from cosim.component import FMUComponent
+from cosim.interface import Component
+from cosim.python_component import PythonComponent
 from cosim.tempdirs import TempDir
 
 
@@ -27,11 +30,13 @@ class FreshInstances:
         self._unzipped: dict[tuple[str, str], str] = {}
 
     def acquire(self, spec) -> Component:
+        if spec.fmu is None:
+            return PythonComponent(spec)
         key = (str(spec.fmu), spec.name)
         if key not in self._unzipped:
             dest = Path(self.workdir) / f"{len(self._unzipped)}_{spec.name}"
             self._unzipped[key] = str(extract(Path(spec.fmu), dest, f"component {spec.name}"))
-        return Component(spec, self._unzipped[key])
+        return FMUComponent(spec, self._unzipped[key])
 
     def release(self, comp: Component) -> None:
         comp.free()
@@ -54,6 +59,8 @@ class InstancePool:
 
     @staticmethod
     def _key(spec) -> tuple | None:
+        if spec.fmu is None:
+            return f"python:{spec.python}", id(spec.python_class), spec.name
         path = Path(spec.fmu).resolve()
         try:
             st = path.stat()
@@ -68,8 +75,12 @@ class InstancePool:
             self.reused += 1
             return comp
         self.instantiated += 1
-        dest = Path(self.workdir) / f"{self.instantiated}_{spec.name}"
-        comp = Component(spec, str(extract(Path(spec.fmu), dest, f"component {spec.name}")))
+        if spec.fmu is None:
+            comp = PythonComponent(spec)
+        else:
+            dest = Path(self.workdir) / f"{self.instantiated}_{spec.name}"
+            comp = FMUComponent(spec, str(extract(Path(spec.fmu), dest,
+                                                  f"component {spec.name}")))
         comp.pool_key = key
         return comp
 
@@ -83,7 +94,8 @@ class InstancePool:
         else:
             comp.free()
         if key is not None:  # idle instances of an older build of the same FMU and instance
-            for stale in [k for k in self._idle if (k[0], k[3]) == (key[0], key[3]) and k != key]:
+            for stale in [k for k in self._idle if (k[0], k[-1]) == (key[0], key[-1])
+                          and k != key]:
                 self._idle.pop(stale).free()
 
     def close(self) -> None:

@@ -1,7 +1,8 @@
 """Manipulators: what changes a running simulation from outside its components.
 
 Like libcosim's manipulators, one is asked before every macro step what to set. The scenario's
-timed events are one: at the first t_k >= t_event it sets the event's variables.
+timed events are one: at the first t_k >= t_event (``due``, the one rule) it sets the event's
+variables.
 """
 
 from __future__ import annotations
@@ -28,6 +29,14 @@ class Manipulator:
         return None
 
 
+EVENT_SLACK = 1e-9  # s: an event at 60.0000000001 still applies at the step at 60
+
+
+def due(t_event: float, t: float) -> bool:
+    """The event rule: an event at ``t_event`` applies before the step at ``t``, or earlier."""
+    return t_event <= t + EVENT_SLACK
+
+
 class TimedEvents(Manipulator):
     """The scenario's events, each applied before the step at the first t >= its time."""
 
@@ -36,9 +45,22 @@ class TimedEvents(Manipulator):
         self.done = 0
 
     def before_step(self, t: float, set_values: Callable[[dict], None]) -> None:
-        while self.done < len(self.events) and self.events[self.done].t <= t + 1e-9:
+        while self.done < len(self.events) and due(self.events[self.done].t, t):
             set_values(self.events[self.done].values)
             self.done += 1
+
+    def applied_before(self, time_of: Callable[[int], float], k_next: int) -> list:
+        """(time, values) of the events applied before step ``k_next``, each at the step the
+        rule chose (for a run resumed from a checkpoint)."""
+        out = []
+        for e in self.events:
+            lo, hi = 0, k_next  # the first k with due(e.t, time_of(k)), by bisection
+            while lo < hi:
+                mid = (lo + hi) // 2
+                lo, hi = (lo, mid) if due(e.t, time_of(mid)) else (mid + 1, hi)
+            if lo < k_next:
+                out.append((time_of(lo), e.values))
+        return out
 
     def progress(self) -> int:
         return self.done
@@ -48,7 +70,7 @@ class TimedEvents(Manipulator):
 
     def due(self, t: float) -> int:
         """How many events apply at or before the step at t."""
-        return sum(e.t <= t + 1e-9 for e in self.events)
+        return sum(due(e.t, t) for e in self.events)
 
     def check_progress(self, progress: object, t_last: float) -> str | None:
         if not isinstance(progress, int) or isinstance(progress, bool):

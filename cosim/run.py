@@ -15,12 +15,12 @@ from importlib.metadata import version
 from pathlib import Path
 
 from cosim import checkpoint, outdir
-from cosim.component import STATUS_NAMES
 from cosim.errors import ConfigError, OutputsLostError
-from cosim.execution import Execution
+from cosim.execution import Checkpoints, Execution, Restore
+from cosim.interface import STATUS_NAMES
 from cosim.observers import Collector, CSVWriter, Observer, Progress
 from cosim.plugins import plugin
-from cosim.scenario import Scenario, load_scenario, load_ssp_scenario
+from cosim.scenario import Scenario, adjusted, load_scenario, load_ssp_scenario
 
 
 @functools.lru_cache(maxsize=1)
@@ -74,29 +74,53 @@ def resolved(s: Scenario, algorithm: str) -> dict:
         "events": [{"t": e.t, "set": {f"{c}.{v}": val for (c, v), val in e.values.items()}}
                    for e in s.events],
         "seed": s.seed, "metrics": s.metrics,
-        "components": {n: {"fmu": str(c.fmu), "parameters": c.parameters}
+        "components": {n: {("fmu" if c.fmu else "python"): str(c.fmu or c.python),
+                           "parameters": c.parameters}
                        for n, c in s.system.components.items()},
     }
 
 
-def _load(path, sets, seed, stop_time) -> Scenario:
-    if stop_time is not None and not (isinstance(stop_time, (int, float))
-                                      and math.isfinite(stop_time)):
-        raise ConfigError(f"--stop-time must be a finite number of seconds, got {stop_time}")
+def _load(path, sets, seed, stop_time, system=None, swaps=None) -> Scenario:
     if str(path).endswith(".ssp"):
         if seed is not None:
-            raise ConfigError(f"{path}: an SSP declares no seed parameter; use --set "
-                              "instance.seed=N")
+            raise ConfigError(f"{path}: an SSP declares no seed parameter; set instance.seed "
+                              "instead")
+        if system is not None or swaps:
+            raise ConfigError(f"{path}: an SSP holds its own system; it takes no other system "
+                              "or swaps")
         return load_ssp_scenario(path, sets=sets, stop_time=stop_time)
-    return load_scenario(path, sets=sets, seed=seed, stop_time=stop_time)
+    return load_scenario(path, sets=sets, seed=seed, stop_time=stop_time, system=system,
+                         swaps=swaps)
+
+
+def prepared(scenario: str | Path | Scenario, sets: list[str] | None = None,
+             seed: int | None = None, stop_time: float | None = None,
+             start_values: dict | None = None, system: str | Path | None = None,
+             swaps: dict[str, str] | None = None) -> Scenario:
+    """A scenario (a file, an SSP or a loaded ``Scenario``) with the arguments applied, each
+    checked as if it had been in the file: ``sets`` are 'instance.variable=value' texts of
+    tunable parameters, ``start_values`` {'instance.variable': value} of any parameter,
+    ``system`` another system file and ``swaps`` {instance: FMU path or 'python:module:Class'}
+    (a file only: a loaded scenario has its system already)."""
+    if stop_time is not None and (isinstance(stop_time, bool) or not isinstance(
+            stop_time, int | float) or not math.isfinite(stop_time)):
+        raise ConfigError(f"stop_time={stop_time!r}: must be a finite number of seconds")
+    if isinstance(scenario, Scenario):
+        if system is not None or swaps:
+            raise ConfigError(f"{scenario.path}: a loaded scenario has its system; pass the "
+                              "scenario file to change it")
+        return adjusted(scenario, sets, seed, stop_time, start_values)
+    loaded = _load(scenario, sets, seed, stop_time, system, swaps)
+    return adjusted(loaded, start_values=start_values) if start_values else loaded
 
 
 class SimulationFailedError(RuntimeError):
     """``simulate`` ended before the stop time; ``results`` holds the rows up to the end."""
 
     def __init__(self, status: str, failure: dict | None, results: dict) -> None:
-        where = (f"{failure['component']} failed at t={failure['time_s']:g} s: "
-                 f"{failure['reason']}" if failure else status)
+        who = (failure or {}).get("component") or (failure or {}).get("observer")
+        where = (f"{who} failed at t={failure['time_s']:g} s: {failure['reason']}"
+                 if failure else status)
         super().__init__(where)
         self.status, self.failure, self.results = status, failure, results
 
@@ -104,12 +128,13 @@ class SimulationFailedError(RuntimeError):
 def simulate(scenario: str | Path | Scenario, sets: list[str] | None = None,
              seed: int | None = None, stop_time: float | None = None,
              algorithm="gauss-seidel", observers=(), instances=None,
-             manipulators=None) -> dict:
+             manipulators=(), start_values: dict | None = None,
+             system: str | Path | None = None, swaps: dict[str, str] | None = None) -> dict:
     """Run a scenario (a file, an SSP or a loaded ``Scenario``) in memory, writing nothing;
-    returns {'time' or 'instance.variable': numpy array}. A run that does not complete raises
-    ``SimulationFailedError`` carrying the results so far."""
-    if not isinstance(scenario, Scenario):
-        scenario = _load(scenario, sets, seed, stop_time)
+    returns {'time' or 'instance.variable': numpy array}. Every argument applies to any kind
+    of scenario (see ``prepared``). A run that does not complete (or that an observer stops)
+    raises ``SimulationFailedError`` carrying the results so far."""
+    scenario = prepared(scenario, sets, seed, stop_time, start_values, system, swaps)
     collector = Collector()
     execution = Execution(scenario, algorithm, observers=[collector, *observers],
                           instances=instances, manipulators=manipulators)
@@ -119,41 +144,53 @@ def simulate(scenario: str | Path | Scenario, sets: list[str] | None = None,
     return collector.arrays()
 
 
+def check_checkpoint_every(scenario: Scenario, every: float) -> None:
+    """Checkpoints every ``every`` simulated seconds fit the run and its components."""
+    span, h = scenario.stop_time - scenario.start_time, scenario.step
+    if isinstance(every, bool) or not isinstance(every, int | float) or not 0 < every <= span:
+        raise ConfigError(f"checkpoint_every={every!r}: must be positive and at most the "
+                          f"run's {span:g} s")
+    if abs(every / h - round(every / h)) > 1e-9:
+        raise ConfigError(f"checkpoint_every={every:g}: must be a whole number of steps of "
+                          f"{h:g} s")
+    for name, c in scenario.system.components.items():
+        cs = c.model.coSimulation
+        if not (cs.canGetAndSetFMUstate and cs.canSerializeFMUstate):
+            raise ConfigError(f"checkpoint_every: component {name} ({c.label}) cannot save its "
+                              "state (its modelDescription does not declare "
+                              "canGetAndSetFMUstate and canSerializeFMUstate); run without "
+                              "checkpoints")
+
+
 def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = None,
                  seed: int | None = None, stop_time: float | None = None,
                  algorithm: str = "gauss-seidel", progress: bool = True,
                  plot: bool = True, checkpoint_every: float | None = None,
-                 instances=None, observers=(), overwrite: bool = False) -> dict:
+                 instances=None, observers=(), overwrite: bool = False,
+                 start_values: dict | None = None, system: str | Path | None = None,
+                 swaps: dict[str, str] | None = None) -> dict:
     """Run one scenario into ``out``; returns the summary (its 'status' says how it ended).
 
     With ``checkpoint_every`` (simulated seconds) the run saves ``out/checkpoint.json``
-    (every FMU's serialized state and the master's) so that ``resume_run(out)`` can continue
-    it after a crash or a kill. ``instances`` (an ``InstancePool``) lends FMU instances that
-    outlive the run, for many runs in one process. ``observers`` see the run next to the
+    (every component's serialized state and the master's) so that ``resume_run(out)`` can
+    continue it after a crash or a kill. ``instances`` (an ``InstancePool``) lends instances
+    that outlive the run, for many runs in one process. ``observers`` see the run next to the
     results file. A folder holding an earlier run is refused unless ``overwrite``, which
-    removes that run's files first; a folder another run is writing is always refused.
+    removes that run's files first; a folder another run is writing is always refused. The
+    other arguments are ``prepared``'s.
     """
     out = Path(out)
     outdir.check_fresh(out, overwrite)  # cheap, before loading anything
-    scenario = _load(path, sets, seed, stop_time)
+    scenario = prepared(path, sets, seed, stop_time, start_values, system, swaps)
     if checkpoint_every is not None:
-        span, h = scenario.stop_time - scenario.start_time, scenario.step
-        if not 0 < checkpoint_every <= span:
-            raise ConfigError(f"--checkpoint-every must be positive and at most the run's "
-                              f"{span:g} s, got {checkpoint_every:g}")
-        if abs(checkpoint_every / h - round(checkpoint_every / h)) > 1e-9:
-            raise ConfigError(f"--checkpoint-every must be a whole number of steps of {h:g} s, "
-                              f"got {checkpoint_every:g}")
-        for name, c in scenario.system.components.items():
-            cs = c.model.coSimulation
-            if not (cs.canGetAndSetFMUstate and cs.canSerializeFMUstate):
-                raise ConfigError(f"--checkpoint-every: component {name} ({c.fmu.name}) cannot "
-                                  "save its state (its modelDescription does not declare "
-                                  "canGetAndSetFMUstate and canSerializeFMUstate); run without "
-                                  "--checkpoint-every")
+        check_checkpoint_every(scenario, checkpoint_every)
     invocation = {"scenario": str(Path(path).resolve()), "sets": list(sets or []),
                   "seed": seed, "stop_time": stop_time, "algorithm": algorithm,
-                  "checkpoint_every": checkpoint_every, "plot": plot}
+                  "checkpoint_every": checkpoint_every, "plot": plot,
+                  "system": None if system is None else str(Path(system).resolve()),
+                  "swaps": {k: v if v.startswith("python:") else str(Path(v).resolve())
+                            for k, v in (swaps or {}).items()},
+                  "start_values": dict(start_values or {})}
     return run_loaded(scenario, out, invocation, progress, instances, observers, overwrite)
 
 
@@ -162,49 +199,41 @@ def run_loaded(scenario: Scenario, out: str | Path, invocation: dict, progress: 
     """Run an already loaded scenario; ``invocation`` goes to run.json (how to run it again)."""
     out = Path(out)
     outdir.check_path(out)
-    execution = Execution(scenario, invocation.get("algorithm", "gauss-seidel"),
-                          instances=instances)
-    with _stop_on_signals(execution):  # Ctrl-C must not land inside an FMU's Python code
-        execution.preflight()
-    if execution.stop_requested:
-        raise KeyboardInterrupt
-    # The folder is created and claimed only once the scenario is known to be valid.
-    with outdir.OutDir(out).claim(overwrite):
-        outdir.write_atomic(out / "run.json", json.dumps(invocation, indent=2) + "\n")
-        return _execute(execution, out, invocation, progress, CSVWriter(out / "results.csv"),
-                        observers=observers)
+    return _execute(scenario, out, invocation, progress, CSVWriter(out / "results.csv"),
+                    instances=instances, observers=observers, overwrite=overwrite)
 
 
 def resume_run(out: str | Path, progress: bool = True) -> dict:
     """Continue a run from its last checkpoint; the results equal an uninterrupted run.
 
     Everything is checked before a file changes: run.json's keys, the checkpoint's schema, its
-    fit to the scenario and FMU files (their digests), and the rows results.csv must hold."""
+    fit to the scenario and component files (their digests), and the rows results.csv must
+    hold."""
     out = Path(out)
-    fix = "run the scenario again with --overwrite"
+    fix = "run the scenario again, overwriting this run"
     for name in ("run.json", "checkpoint.json"):
         if not (out / name).is_file():
             raise ConfigError(f"{out}: no checkpoint to resume ({name} is missing; run with "
-                              "--checkpoint-every)")
+                              "checkpoints)")
     with outdir.OutDir(out, flag="resume").lock():
         invocation = checkpoint.check_invocation(
             checkpoint.read_json(out / "run.json", "run.json", fix), out / "run.json")
         doc = checkpoint.read_json(out / "checkpoint.json", "checkpoint", fix)
-        scenario = _load(invocation["scenario"], invocation["sets"], invocation["seed"],
-                         invocation["stop_time"])
-        execution = Execution(scenario, invocation["algorithm"])
-        execution.restore = doc
-        execution.checkpoint_path = out / "checkpoint.json"  # named in errors
-        execution.fingerprint = checkpoint.fingerprint(
-            scenario, resolved(scenario, execution.algorithm.name))
+        scenario = prepared(invocation["scenario"], invocation["sets"], invocation["seed"],
+                            invocation["stop_time"], invocation["start_values"] or None,
+                            invocation["system"], invocation["swaps"] or None)
+        path = out / "checkpoint.json"
+        fingerprint = checkpoint.fingerprint(scenario, resolved(scenario,
+                                                                invocation["algorithm"]))
         # The fields that say what to read are checked before anything is read.
-        checkpoint.check(doc, out / "checkpoint.json", n_steps=scenario.n_steps,
-                         t0=scenario.start_time, h=scenario.step, columns=execution.columns,
-                         fingerprint_now=execution.fingerprint,
+        checkpoint.check(doc, path, n_steps=scenario.n_steps, t0=scenario.start_time,
+                         h=scenario.step, columns=[f"{c}.{v}" for c, v in scenario.record],
+                         fingerprint_now=fingerprint,
                          components=list(scenario.system.components))
-        preload = _kept_rows(out / "results.csv", doc, out / "checkpoint.json")
+        preload = _kept_rows(out / "results.csv", doc, path)
         writer = CSVWriter(out / "results.csv", keep_rows=doc["rows"])
-        return _execute(execution, out, invocation, progress, writer, preload)
+        return _execute(scenario, out, invocation, progress, writer, preload=preload,
+                        restore=Restore(doc, path), fingerprint=fingerprint)
 
 
 def _kept_rows(results: Path, doc: dict, path: Path) -> list[list[float]]:
@@ -264,43 +293,62 @@ class FMULog:
             self._fh = None
 
 
-def _execute(execution: Execution, out: Path, invocation: dict, progress: bool,
-             writer: CSVWriter, preload: list | None = None, observers=()) -> dict:
-    scenario = execution.scenario
+def _execute(scenario: Scenario, out: Path, invocation: dict, progress: bool,
+             writer: CSVWriter, preload: list | None = None, instances=None, observers=(),
+             overwrite: bool = False, restore: Restore | None = None,
+             fingerprint: dict | None = None) -> dict:
+    """Initialize (bad input is refused before any file exists), claim the folder (a new run)
+    or keep its lock (a resume), run, and write the summary and plot."""
+    algorithm = invocation.get("algorithm", "gauss-seidel")
     log = FMULog(out / "fmu.log", append=preload is not None)
-    execution.log_sink = log
     collector = Collector()
-    execution.observers = [_SummaryReservation(out / "summary.json"), writer, collector,
-                           *observers]
-    if progress:
-        execution.observers.append(Progress())
+    checkpoints = None
     if invocation.get("checkpoint_every"):
-        execution.checkpoint_every = invocation["checkpoint_every"]
-        execution.checkpoint_path = out / "checkpoint.json"
-        if execution.fingerprint is None:
-            execution.fingerprint = checkpoint.fingerprint(
-                scenario, resolved(scenario, execution.algorithm.name))
-    with _stop_on_signals(execution):
-        try:
-            result = execution.run()
-        finally:
-            log.close()
+        checkpoints = Checkpoints(invocation["checkpoint_every"], out / "checkpoint.json",
+                                  fingerprint or checkpoint.fingerprint(
+                                      scenario, resolved(scenario, algorithm)))
+    observers = [_SummaryReservation(out / "summary.json"), writer, collector, *observers,
+                 *([Progress()] if progress else [])]
+    execution = Execution(scenario, algorithm, observers=observers, instances=instances,
+                          log_sink=log, checkpoints=checkpoints, restore=restore)
+    with execution, _stop_on_signals(execution):  # Ctrl-C must not land inside an FMU
+        execution.initialize()
+        if execution.stop_requested:
+            raise KeyboardInterrupt
+        if restore is not None:  # resume_run holds the folder's lock already
+            result = _run_logged(execution, log)
+        else:  # the folder is created and claimed only once the scenario initialized
+            with outdir.OutDir(out).claim(overwrite):
+                outdir.write_atomic(out / "run.json", json.dumps(invocation, indent=2) + "\n")
+                result = _run_logged(execution, log)
     if preload:
         collector.rows[:0] = preload
+    return _finish(scenario, out, invocation, execution, result, collector)
+
+
+def _run_logged(execution: Execution, log: FMULog):
+    try:
+        return execution.run()
+    finally:
+        log.close()
+
+
+def _finish(scenario: Scenario, out: Path, invocation: dict, execution: Execution, result,
+            collector: Collector) -> dict:
     summary = {"status": result.status, "seed": scenario.seed,
                "wall_time_s": result.wall_time_s, "steps_done": result.steps_done,
-               "failure": result.failure,
+               "failure": result.failure, "applied": result.applied,
                "scenario": resolved(scenario, execution.algorithm.name),
                "versions": _versions(), "metrics": {}}
     extension = plugin(scenario.metrics) if scenario.metrics and collector.rows else None
     if extension:
-        summary["metrics"] = extension.metrics(collector.arrays(), scenario)
+        summary["metrics"] = extension.metrics(collector.arrays(), scenario, result.applied)
     try:
-        outdir.write_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+        outdir.write_atomic(out / "summary.json", strict_json(summary) + "\n")
     except OSError as exc:
         f = result.failure
-        ended = (f"{result.status} ({f['component']} at t={f['time_s']:g} s: {f['reason']})"
-                 if f else result.status)
+        ended = (f"{result.status} ({f.get('component') or f.get('observer')} at "
+                 f"t={f['time_s']:g} s: {f['reason']})" if f else result.status)
         raise OutputsLostError(f"the run {ended}; {out / 'summary.json'} could not be written "
                                f"({exc.strerror}); the rows so far are in "
                                f"{out / 'results.csv'}") from None
@@ -308,3 +356,18 @@ def _execute(execution: Execution, out: Path, invocation: dict, progress: bool,
     if extension and invocation.get("plot", True) and not disk_failed:
         extension.plot(collector.arrays(), out / "plot.png", scenario)
     return summary
+
+
+def strict_json(doc) -> str:
+    """JSON that any parser reads: NaN and infinities become null (RFC 8259 has neither)."""
+    return json.dumps(_finite(doc), indent=2, allow_nan=False)
+
+
+def _finite(value):
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite(v) for v in value]
+    return value

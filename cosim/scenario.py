@@ -172,16 +172,20 @@ def _apply_sets(system: SystemSpec, parameters: dict, sets: list[str] | None) ->
 
 
 def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | None = None,
-                  stop_time: float | None = None) -> Scenario:
-    """Read, resolve and check a scenario; command-line options win over the file."""
+                  stop_time: float | None = None, system: str | Path | None = None,
+                  swaps: dict[str, str] | None = None) -> Scenario:
+    """Read, resolve and check a scenario; the arguments win over the file: ``system``
+    replaces its system file, ``swaps`` components of it (``cosim.system.load_system``)."""
     path = Path(path)
     doc = load_yaml(path)
     where = str(path)
     check_keys(doc, KEYS, where)
     _check_shapes(doc, where)
-    if "system" not in doc:
+    if "system" not in doc and system is None:
         raise ConfigError(f"{where}: 'system' (the system file) is required")
-    system = load_system(path.parent / str(doc["system"]))
+    if system is not None:
+        doc["system"] = str(Path(system).resolve())
+    system = load_system(path.parent / str(doc["system"]), swaps)
     if stop_time is not None:
         doc["stop_time"] = stop_time
     if seed is not None:
@@ -199,13 +203,7 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
             raise ConfigError(f"{where}: steps.{name} ({h:g}) must be a positive multiple of "
                               f"the macro step {step:g}")
         steps[name] = round(ratio)
-        n = round((stop - start) / step)
-        if n % steps[name]:
-            # FMI 2.0 forbids a step past the stopTime given in fmi2SetupExperiment.
-            fits = [f"{start + k * h:g}" for k in (n // steps[name], n // steps[name] + 1)]
-            raise ConfigError(f"{where}: steps.{name} ({h:g} s) must divide the run "
-                              f"({stop - start:g} s), or its last step would end after the stop "
-                              f"time; use stop_time {fits[0]} or {fits[1]}")
+    _check_steps(where, steps, start, stop, step)
     parameters = assignments(doc.get("parameters") or {}, f"{where}: parameters", system, True)
     for ref, value in _apply_sets(system, parameters, sets).items():
         doc.setdefault("parameters", {})[ref] = value
@@ -230,13 +228,7 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
             component(system, comp, f"{where}: record").variable(var, f"{where}: record")
             record.append((comp, var))
     seed_value = doc.get("seed", 0)
-    if isinstance(seed_value, bool) or not isinstance(seed_value, int) \
-            or not 0 <= seed_value < 2**32:
-        raise ConfigError(f"{where}: 'seed' must be an integer in [0, 2^32), got "
-                          f"{str(seed_value)[:40]}")
-    for i, (comp, var) in enumerate(system.seeds):  # the seed must fit where it goes
-        coerce(component(system, comp, f"{where}: seed").variable(var, f"{where}: seed"),
-               seed_value + i, f"{where}: seed {seed_value} as {comp}.{var}")
+    _check_seed(where, system, seed_value)
     metrics = doc.get("metrics")
     if metrics is not None:
         from cosim.plugins import names
@@ -246,6 +238,51 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
                               + (", ".join(names()) or "none installed"))
     return Scenario(path, system, start, stop, step, steps, parameters, events, record,
                     seed_value, metrics, doc)
+
+
+def _check_steps(where: str, steps: dict[str, int], start: float, stop: float,
+                 step: float) -> None:
+    n = round((stop - start) / step)
+    for name, m in steps.items():
+        if n % m:
+            # FMI 2.0 forbids a step past the stopTime given in fmi2SetupExperiment.
+            h = m * step
+            fits = [f"{start + k * h:g}" for k in (n // m, n // m + 1)]
+            raise ConfigError(f"{where}: steps.{name} ({h:g} s) must divide the run "
+                              f"({stop - start:g} s), or its last step would end after the stop "
+                              f"time; use stop_time {fits[0]} or {fits[1]}")
+
+
+def _check_seed(where: str, system: SystemSpec, seed) -> None:
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**32:
+        raise ConfigError(f"{where}: 'seed' must be an integer in [0, 2^32), got "
+                          f"{str(seed)[:40]}")
+    for i, (comp, var) in enumerate(system.seeds):  # the seed must fit where it goes
+        coerce(component(system, comp, f"{where}: seed").variable(var, f"{where}: seed"),
+               seed + i, f"{where}: seed {seed} as {comp}.{var}")
+
+
+def adjusted(scenario: Scenario, sets: list[str] | None = None, seed: int | None = None,
+             stop_time: float | None = None, start_values: dict | None = None) -> Scenario:
+    """The scenario with another stop time, seed, ``--set`` options and start values
+    ({'instance.variable': value}, set before initialization), each checked as if it had
+    been in the file."""
+    s, where = scenario, str(scenario.path)
+    changes: dict = {}
+    if stop_time is not None:
+        stop = _number({"stop_time": stop_time}, "stop_time", "stop_time")
+        _check_horizon(where, s.start_time, stop, s.step)
+        _check_steps(where, s.steps, s.start_time, stop, s.step)
+        changes["stop_time"] = stop
+    if seed is not None:
+        _check_seed(f"{where} (seed={seed!r})", s.system, seed)
+        changes["seed"] = seed
+    if sets or start_values:
+        params = dict(s.parameters)
+        params.update(assignments(start_values or {}, "start_values", s.system, True))
+        _apply_sets(s.system, params, sets)
+        changes["parameters"] = params
+    return dataclasses.replace(s, **changes) if changes else s
 
 
 def load_ssp_scenario(path: str | Path, sets: list[str] | None = None,

@@ -15,6 +15,7 @@ from pathlib import Path
 from cosim.errors import ConfigError
 from cosim.fmitypes import KIND, kind
 from cosim.system import ComponentSpec, Connection, SystemSpec, read_fmu, validate_system
+from cosim.units import unit_of
 
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
@@ -44,16 +45,24 @@ def ssd_document(system: SystemSpec, parameters: dict[tuple[str, str], object],
     root = ET.Element(_q("ssd", "SystemStructureDescription"), version="1.0", name=name)
     sys_el = ET.SubElement(root, _q("ssd", "System"), name="loop")
     elements = ET.SubElement(sys_el, _q("ssd", "Elements"))
+    units: dict[str, object] = {}  # unit name -> its FMU's definition
     for comp in system.components.values():
+        if comp.fmu is None:
+            raise ConfigError(f"{system.path}: components.{comp.name} runs in-process "
+                              f"({comp.label}); an SSP holds FMUs: build it into one first")
         el = ET.SubElement(elements, _q("ssd", "Component"), name=comp.name,
                            type="application/x-fmu-sharedlibrary",
                            source=f"resources/{comp.fmu.name}")
         connectors = ET.SubElement(el, _q("ssd", "Connectors"))
+        defined = {u.name: u for u in comp.model.unitDefinitions or []}
         for v in comp.model.modelVariables:
             if v.causality in ("input", "output", "parameter"):
                 c = ET.SubElement(connectors, _q("ssd", "Connector"), name=v.name,
                                   kind=v.causality)
-                ET.SubElement(c, _q("ssc", SSC_TYPES[v.type]))
+                unit = unit_of(v) if unit_of(v) in defined else None
+                ET.SubElement(c, _q("ssc", SSC_TYPES[v.type]), **({"unit": unit} if unit else {}))
+                if unit:
+                    units.setdefault(unit, defined[unit])
         values = {var: val for (c, var), val in parameters.items() if c == comp.name}
         if values:
             bindings = ET.SubElement(el, _q("ssd", "ParameterBindings"))
@@ -70,6 +79,18 @@ def ssd_document(system: SystemSpec, parameters: dict[tuple[str, str], object],
     for c in system.connections:
         ET.SubElement(conns, _q("ssd", "Connection"), startElement=c.src,
                       startConnector=c.src_var, endElement=c.dst, endConnector=c.dst_var)
+    if units:  # SSP 1.0 5.3.2: a connector's unit is one of the document's ssd:Units
+        units_el = ET.SubElement(root, _q("ssd", "Units"))
+        for unit_name, unit in sorted(units.items()):
+            u = ET.SubElement(units_el, _q("ssc", "Unit"), name=unit_name)
+            b = unit.baseUnit
+            exps = {e: str(getattr(b, e)) for e in ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+                    if b is not None and getattr(b, e)}
+            if b is not None and b.factor != 1.0:
+                exps["factor"] = repr(float(b.factor))
+            if b is not None and b.offset != 0.0:
+                exps["offset"] = repr(float(b.offset))
+            ET.SubElement(u, _q("ssc", "BaseUnit"), **exps)
     ET.SubElement(root, _q("ssd", "DefaultExperiment"), startTime=repr(start),
                   stopTime=repr(stop))
     return root
@@ -197,7 +218,8 @@ def _read(path: Path, workdir: Path):
         w = f"{where}: Component[{i}]" + (f" {name!r}" if name else "")
         if not name:
             raise ConfigError(f"{w}: has no 'name'")
-        spec = ComponentSpec(name, _source(el, workdir, w))
+        fmu = _source(el, workdir, w)
+        spec = ComponentSpec(name, fmu, source=fmu)
         spec.model = read_fmu(spec.fmu, f"{path}: component {name}")
         components[name] = spec
         for p in el.findall(".//ssv:Parameter", NS):

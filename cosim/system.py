@@ -2,14 +2,19 @@
 
 A system file is YAML data::
 
+    contracts: ../contracts/loop.yaml         # optional: what each slot must expose
     components:
       sensor: {fmu: ../build/fmus/LidarSensor.fmu, parameters: {od: 0.0}}
+      pid: {python: fmus.lidar_esc_pid:SpeedController}   # a Python class, in-process
+      carrier: {fmu: my_carrier.fmu, slot: carrier}       # slot: default, the instance name
       ...
     connections:
       - sensor.R -> esc.R
     seeds: [sensor.seed]        # parameters that receive the scenario's seed
 
-FMU paths are relative to the system file.
+FMU paths, ``python:`` files and the contracts file are relative to the system file. Each
+connection joins an output to an input of a connectable type and the same unit
+(``cosim.units``); a Real without a unit on either end connects with a warning.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ from __future__ import annotations
 import difflib
 import math
 import re
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -24,6 +30,10 @@ import yaml
 
 from cosim.errors import ConfigError, brief, suggest
 from cosim.fmitypes import INT_RANGE, connectable, kind, unsupported
+
+
+class SystemWarning(UserWarning):
+    """Something the master accepts but cannot check (a connection without units)."""
 
 
 @dataclass(frozen=True)
@@ -40,18 +50,27 @@ class Connection:
 @dataclass
 class ComponentSpec:
     name: str
-    fmu: Path
+    fmu: Path | None  # None for a python: component
     parameters: dict = field(default_factory=dict)
     model: object = None  # fmpy ModelDescription, read during validation
+    python: str | None = None  # 'module:Class' or 'file.py:Class'
+    python_class: type | None = None
+    source: Path | None = None  # the file that holds its code: the FMU, or the module's file
+    slot: str | None = None
+
+    @property
+    def label(self) -> str:
+        """How messages name what runs it: the FMU's file name or 'python:module:Class'."""
+        return self.fmu.name if self.fmu is not None else f"python:{self.python}"
 
     def variable(self, var: str, where: str):
         variables = {v.name: v for v in self.model.modelVariables}
         if var not in variables:
-            raise ConfigError(f"{where}: {self.name} ({self.fmu.name}) has no variable {brief(var)}"
+            raise ConfigError(f"{where}: {self.name} ({self.label}) has no variable {brief(var)}"
                               + suggest(var, variables, "variables"))
         why = unsupported(variables[var])
         if why:
-            raise ConfigError(f"{where}: {self.name}.{var} ({self.fmu.name}) is {why}, which "
+            raise ConfigError(f"{where}: {self.name}.{var} ({self.label}) is {why}, which "
                               "the master does not exchange")
         return variables[var]
 
@@ -63,6 +82,8 @@ class SystemSpec:
     connections: list[Connection]
     seeds: list[tuple[str, str]]
     order: list[str] | None = None
+    contracts: dict | None = None  # slot name -> cosim.contracts.Slot
+    warnings: list[str] = field(default_factory=list)  # one line each, for the user
 
 
 MAX_YAML_BYTES = 10 * 1024 * 1024  # no scenario, system or sweep file is anywhere near this
@@ -202,36 +223,132 @@ def read_fmu(path: Path, where: str):
     return md
 
 
-def load_system(path: str | Path) -> SystemSpec:
+COMPONENT_KEYS = {"fmu", "python", "parameters", "slot"}
+
+
+SYSTEM_KEYS = {"base", "components", "connections", "seeds", "order", "contracts"}
+MAX_BASES = 8  # a system derived from a system ... this deep at most
+
+
+def load_system(path: str | Path, swaps: dict[str, str] | None = None,
+                check_contracts: bool = True) -> SystemSpec:
+    """A system file, checked; ``swaps`` replaces components' implementations by instance
+    name with an FMU path (relative to the working folder) or ``python:module:Class``,
+    keeping their parameters and slot. ``check_contracts=False`` loads a system whose
+    components miss their slots (to list the gaps)."""
     path = Path(path)
-    doc = load_yaml(path)
-    check_keys(doc, {"components", "connections", "seeds", "order"}, str(path))
+    doc, homes, comp_homes = _system_document(path, [])
     comps = doc.get("components") or {}
-    if not isinstance(comps, dict) or not comps:
+    if not comps:
         raise ConfigError(f"{path}: 'components' must map instance names to {{fmu: ...}}")
+    for name, source in (swaps or {}).items():
+        if name not in comps:
+            raise ConfigError(f"swap {brief(name)}: {path} has no component of that name"
+                              + suggest(str(name), comps, "components"))
+        entry = {k: v for k, v in comps[name].items() if k in ("parameters", "slot")} \
+            if isinstance(comps[name], dict) else {}
+        kind_, _, ref = str(source).partition(":") if str(source).startswith("python:") \
+            else ("fmu", "", str(Path(source).resolve()))
+        comps[name] = {**entry, kind_: ref}
+        comp_homes[name] = Path.cwd() / "swap"  # a swapped path is relative to where you are
     components = {}
     for name, spec in comps.items():
-        where = f"{path}: components.{name}"
-        if not isinstance(spec, dict) or "fmu" not in spec:
-            raise ConfigError(f"{where}: needs an 'fmu' path")
-        check_keys(spec, {"fmu", "parameters"}, where)
-        if not isinstance(spec["fmu"], str) or not spec["fmu"]:
-            raise ConfigError(f"{where}.fmu: must be the FMU's path, relative to this file")
-        params = spec.get("parameters") or {}
-        if not isinstance(params, dict) or not all(isinstance(k, str) for k in params):
-            raise ConfigError(f"{where}.parameters: must map variable names to values, "
-                              "like {od: 0.6}")
-        fmu = (path.parent / spec["fmu"]).resolve()
-        c = ComponentSpec(str(name), fmu, dict(params))
-        c.model = read_fmu(fmu, where)
+        c = load_component(str(name), spec, comp_homes[name])
         components[c.name] = c
-    lists = {key: _list_of_str(doc, key, path) for key in ("connections", "seeds", "order")}
-    connections = [parse_connection(t, f"{path}: connections[{i}]")
+    lists = {key: _list_of_str(doc, key, homes[key]) for key in ("connections", "seeds", "order")}
+    connections = [parse_connection(t, f"{homes['connections']}: connections[{i}]")
                    for i, t in enumerate(lists["connections"])]
-    seeds = [split_ref(s, f"{path}: seeds") for s in lists["seeds"]]
-    system = SystemSpec(path, components, connections, seeds, lists["order"] or None)
+    seeds = [split_ref(s, f"{homes['seeds']}: seeds") for s in lists["seeds"]]
+    contracts = None
+    if doc.get("contracts") is not None:
+        home = homes["contracts"]
+        if not isinstance(doc["contracts"], str) or not doc["contracts"]:
+            raise ConfigError(f"{home}: 'contracts' must be the contracts file's path, "
+                              "relative to this file")
+        from cosim.contracts import load_contracts
+
+        contracts = load_contracts((home.parent / doc["contracts"]).resolve())
+    system = SystemSpec(path, components, connections, seeds, lists["order"] or None,
+                        contracts)
     validate_system(system)
+    if check_contracts:
+        check_slots(system)
     return system
+
+
+def _system_document(path: Path, chain: list[Path]) -> tuple[dict, dict, dict]:
+    """The system document with its ``base`` chain merged, and for each key and each
+    component the file that gave it (its relative paths are relative to that file).
+
+    A system with ``base: FILE`` takes everything from that system; each key it gives replaces
+    the base's, except ``components``, whose entries replace the base's one by one (so a swap
+    is one line)."""
+    doc = load_yaml(path)
+    check_keys(doc, SYSTEM_KEYS, str(path))
+    here = path.resolve()
+    if here in chain:
+        raise ConfigError(f"{chain[-1]}: 'base' leads back to {path}, a loop")
+    if len(chain) > MAX_BASES:
+        raise ConfigError(f"{path}: its 'base' chain is more than {MAX_BASES} files deep")
+    merged, homes, comp_homes = {}, {}, {}
+    if doc.get("base") is not None:
+        if not isinstance(doc["base"], str) or not doc["base"]:
+            raise ConfigError(f"{path}: 'base' must be a system file's path, relative to this "
+                              "file")
+        merged, homes, comp_homes = _system_document((path.parent / doc["base"]).resolve(),
+                                                     [*chain, here])
+    comps = doc.get("components")
+    if comps is not None and not isinstance(comps, dict):
+        raise ConfigError(f"{path}: 'components' must map instance names to {{fmu: ...}}")
+    merged_comps = dict(merged.get("components") or {})
+    for name, spec in (comps or {}).items():
+        merged_comps[name] = spec
+        comp_homes[name] = path
+    for key in SYSTEM_KEYS - {"base", "components"}:
+        if key in doc:
+            merged[key] = doc[key]
+            homes[key] = path
+        homes.setdefault(key, path)
+    merged["components"] = merged_comps
+    return merged, homes, comp_homes
+
+
+def load_component(name: str, spec, path: Path) -> ComponentSpec:
+    """One entry of ``components``: an FMU (``fmu: PATH``) or an in-process Python class
+    (``python: module:Class``), with its parameters and slot."""
+    where = f"{path}: components.{name}"
+    if not isinstance(spec, dict) or ("fmu" in spec) == ("python" in spec):
+        raise ConfigError(f"{where}: needs either 'fmu: PATH' or 'python: module:Class'")
+    check_keys(spec, COMPONENT_KEYS, where)
+    params = spec.get("parameters") or {}
+    if not isinstance(params, dict) or not all(isinstance(k, str) for k in params):
+        raise ConfigError(f"{where}.parameters: must map variable names to values, "
+                          "like {od: 0.6}")
+    slot = spec.get("slot")
+    if slot is not None and not isinstance(slot, str):
+        raise ConfigError(f"{where}.slot: must be a slot name of the contracts file")
+    if "python" in spec:
+        return python_component(name, spec["python"], path.parent, where, dict(params), slot)
+    if not isinstance(spec["fmu"], str) or not spec["fmu"]:
+        raise ConfigError(f"{where}.fmu: must be the FMU's path, relative to this file")
+    fmu = (path.parent / spec["fmu"]).resolve()
+    c = ComponentSpec(name, fmu, dict(params), source=fmu, slot=slot)
+    c.model = read_fmu(fmu, where)
+    return c
+
+
+def python_component(name: str, ref, base_dir: Path, where: str, parameters: dict | None = None,
+                     slot: str | None = None) -> ComponentSpec:
+    """A ``python: module:Class`` component: the class imported, its model description read."""
+    from cosim.python_component import load_class, model_description
+
+    if not isinstance(ref, str) or not ref:
+        raise ConfigError(f"{where}.python: must read 'package.module:Class' or 'file.py:Class'")
+    cls, source = load_class(ref, base_dir, f"{where}.python")
+    c = ComponentSpec(name, None, parameters or {}, python=ref, python_class=cls,
+                      source=source, slot=slot)
+    c.model = model_description(cls, name, f"{where}.python")
+    return c
 
 
 _LIST_EXAMPLES = {"connections": "['sensor.R -> esc.R']", "seeds": "[sensor.seed]",
@@ -262,6 +379,7 @@ def validate_system(system: SystemSpec) -> None:
     """Every connection: both ends exist, output to input, same type; parameters exist."""
     where = str(system.path)
     fed: dict[tuple[str, str], object] = {}
+    unitless: list[Connection] = []
     for conn in system.connections:
         w = f"{where}: connection '{conn}'"
         if (conn.dst, conn.dst_var) in fed:
@@ -279,6 +397,12 @@ def validate_system(system: SystemSpec) -> None:
         if not connectable(src.type, dst.type):
             raise ConfigError(f"{w}: type mismatch, {src.type} -> {dst.type} (an FMI 2 Real "
                               "connects to an FMI 3 Float64, an Integer to an Int32)")
+        unitless += _check_units(system, conn, src, dst, w)
+    if unitless:
+        shown = ", ".join(f"'{c}'" for c in unitless[:3]) + (" ..." if len(unitless) > 3 else "")
+        system.warnings.append(f"{where}: {len(unitless)} connection(s) join a Real that "
+                               f"declares no unit, so their units are not checked: {shown}")
+        warnings.warn(system.warnings[-1], SystemWarning, stacklevel=2)
     for c in system.components.values():
         for var, value in c.parameters.items():
             check_settable(c, var, value, f"{where}: components.{c.name}.parameters", initial=True)
@@ -288,6 +412,49 @@ def validate_system(system: SystemSpec) -> None:
     if system.order:
         for name in system.order:
             component(system, name, f"{where}: order")
+
+
+def _check_units(system: SystemSpec, conn: Connection, src, dst, w: str) -> list[Connection]:
+    """Refuses different units; returns [conn] if an end declares no unit."""
+    from cosim.units import same_unit, unit_of
+
+    a, b = unit_of(src), unit_of(dst)
+    if kind(src.type) != "Real":
+        return []
+    if a is None or b is None:
+        return [conn]
+    if not same_unit(a, system.components[conn.src].model, b,
+                     system.components[conn.dst].model):
+        raise ConfigError(f"{w}: unit mismatch, {conn.src}.{conn.src_var} is in {a} and "
+                          f"{conn.dst}.{conn.dst_var} in {b}; connect variables of one unit")
+    return []
+
+
+def slot_of(system: SystemSpec, c: ComponentSpec) -> str | None:
+    """The slot a component fills: its own ``slot:``, else the slot of its name, if any."""
+    if c.slot is not None:
+        return c.slot
+    return c.name if system.contracts and c.name in system.contracts else None
+
+
+def check_slots(system: SystemSpec) -> None:
+    """Every component with a slot fulfils its contract (``cosim.contracts``); the first gap
+    is the error."""
+    from cosim.contracts import check
+
+    for c in system.components.values():
+        slot = slot_of(system, c)
+        if slot is None:
+            continue
+        if not system.contracts or slot not in system.contracts:
+            raise ConfigError(f"{system.path}: components.{c.name}.slot: no slot {brief(slot)}"
+                              + (suggest(slot, system.contracts, "slots")
+                                 if system.contracts else " (the system names no contracts)"))
+        gaps, _ = check(c, system.contracts[slot])
+        if gaps:
+            more = f" (and {len(gaps) - 1} more)" if len(gaps) > 1 else ""
+            raise ConfigError(f"{system.path}: components.{c.name} ({c.label}) does not fulfil "
+                              f"slot {slot}: {gaps[0]}{more}")
 
 
 def check_settable(c: ComponentSpec, var: str, value, where: str, initial: bool) -> None:
@@ -304,7 +471,7 @@ def check_settable(c: ComponentSpec, var: str, value, where: str, initial: bool)
 
 
 
-def _bound(v, side: str):
+def declared_bound(v, side: str):
     """The variable's declared min or max (its own, else its declared type's), or None."""
     text = getattr(v, side, None)
     if text is None and getattr(v, "declaredType", None) is not None:
@@ -344,7 +511,7 @@ def coerce(v, value, where: str):
     if isinstance(number, int) and not lo_int <= number <= hi_int:
         what = "an FMI Integer (32 bits, " if v.type == "Integer" else f"an FMI {v.type} ("
         raise ConfigError(f"{where}: {number} does not fit {what}{lo_int} to {hi_int})")
-    lo, hi = _bound(v, "min"), _bound(v, "max")
+    lo, hi = declared_bound(v, "min"), declared_bound(v, "max")
     if (lo is not None and number < lo) or (hi is not None and number > hi):
         allowed = f"[{'-inf' if lo is None else f'{lo:g}'}, {'inf' if hi is None else f'{hi:g}'}]"
         raise ConfigError(f"{where}: {number:g} is outside the declared range {allowed} of "

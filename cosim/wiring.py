@@ -11,8 +11,8 @@ from __future__ import annotations
 import math
 from operator import itemgetter
 
-from cosim.component import Component, ValueBlock
 from cosim.fmitypes import kind
+from cosim.interface import Component, ValueBlock
 
 
 def _picker(indices: list[int]):
@@ -37,7 +37,7 @@ class Wiring:
         self.slot: dict[tuple[str, str], int] = {}
         size = 0
         for name in order:
-            block = ValueBlock(comps[name], sorted(needed[name]))
+            block = comps[name].block(sorted(needed[name]))
             self.readers[name], self.base[name] = block, size
             for i, var in enumerate(block.names):
                 self.slot[(name, var)] = size + i
@@ -50,7 +50,7 @@ class Wiring:
         for name in order:
             links = [(c.dst_var, self.slot[(c.src, c.src_var)])
                      for c in scenario.system.connections if c.dst == name]
-            block = ValueBlock(comps[name], [v for v, _ in links])
+            block = comps[name].block([v for v, _ in links])
             source = dict(links)
             self.writers[name] = (block, _picker([source[v] for v in block.names]))
         self.record = _picker([self.slot[r] for r in scenario.record])

@@ -4,6 +4,8 @@ Every ratio compares two measurements taken side by side in the same process run
 
 * cosim_over_direct: a 300 s Experiment I run through the five FMUs, over the same run in the
   plain-Python loop (both keep rows in memory, neither writes files or computes metrics);
+* inprocess_over_fmu: the same run with the five components in-process (python:, the same
+  results) over the five FMUs: what the FMI round trip costs;
 * cosim_over_libcosim: our master against libcosim on the same exported SSP (120 s);
 * realtime_factor: simulated seconds per wall second of the 300 s five-FMU run;
 * sweep_speedup_2_workers: the throughput of a 40-run sweep on 2 Dask workers over 1 worker;
@@ -63,7 +65,7 @@ _INSTANTIATE = """
 import json, sys, time
 from pathlib import Path
 from cosim.archive import extract
-from cosim.component import Component
+from cosim.component import FMUComponent
 from cosim.scenario import load_scenario
 s = load_scenario(sys.argv[1])
 init = {}
@@ -71,7 +73,7 @@ for (c, v), val in s.initial_values().items():
     init.setdefault(c, {})[v] = val
 out = {}
 for label in ("cold", "warm"):
-    comps = [Component(spec, str(extract(spec.fmu, Path(sys.argv[2], label, n), n)))
+    comps = [FMUComponent(spec, str(extract(spec.fmu, Path(sys.argv[2], label, n), n)))
              for n, spec in s.system.components.items()]
     start = time.perf_counter()
     for c in comps:
@@ -98,8 +100,7 @@ def _instantiate_times() -> dict[str, float]:
 def _overhead(scenario) -> tuple[float, float]:
     """(master time per step in us, share of the loop spent inside the FMUs)."""
     timer = FMITimer()
-    execution = Execution(scenario, observers=[Collector()])
-    execution.fmi_timer = timer
+    execution = Execution(scenario, observers=[Collector()], timer=timer)
     execution.run()
     own = execution.loop_seconds - timer.seconds
     return own / scenario.n_steps * 1e6, timer.seconds / execution.loop_seconds
@@ -124,11 +125,15 @@ def bench(repeats: int = 3) -> dict[str, tuple[float, str]]:
     scenario = load_scenario(EXPERIMENT_I)
     cosim = _best_of(lambda: Execution(scenario, observers=[Collector()]).run(), repeats)
     direct = _best_of(lambda: ClosedLoop(cfg).run(), repeats)
+    in_process = load_scenario(EXPERIMENT_I, system=REPO / "scenarios" / "systems" /
+                               "loop_python.yaml")
+    python = _best_of(lambda: Execution(in_process, observers=[Collector()]).run(), repeats)
     overhead_us, fmi_share = _overhead(scenario)
     ours_ssp, theirs_ssp = _ssp_pair(repeats)
     inst = _instantiate_times()
     one, two = _sweep_throughput(1), _sweep_throughput(2)
     return {"cosim_over_direct": (cosim / direct, "ratio"),
+            "inprocess_over_fmu": (python / cosim, "ratio"),
             "cosim_over_libcosim": (ours_ssp / theirs_ssp, "ratio"),
             "realtime_factor": (300.0 / cosim, "sim_s_per_wall_s"),
             "sweep_speedup_2_workers": (two / one, "ratio"),
@@ -138,6 +143,7 @@ def bench(repeats: int = 3) -> dict[str, tuple[float, str]]:
             "per_step_overhead_us": (overhead_us, "us"),
             "fmi_share_of_loop": (fmi_share, "ratio"),
             "cosim_300s_wall": (cosim, "s"), "direct_300s_wall": (direct, "s"),
+            "inprocess_300s_wall": (python, "s"),
             "ssp_120s_ours_wall": (ours_ssp, "s"), "ssp_120s_libcosim_wall": (theirs_ssp, "s"),
             "sweep_1_worker_throughput": (one, "runs_per_s"),
             "sweep_2_workers_throughput": (two, "runs_per_s"),

@@ -5,11 +5,15 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import re
 import sys
-import time
 from pathlib import Path
 
 from cosim.errors import ConfigError
+
+CHECKS_FAILED = 3  # the command ran, and what it checks does not hold (README, exit codes)
+# Defaults that name the repository's own files work from any working folder.
+REPO = Path(__file__).resolve().parents[1]
 
 
 def _cmd_collect(args: argparse.Namespace) -> int:
@@ -78,61 +82,31 @@ def _cmd_check_sensor(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write_run(out: Path, res: dict, summary: dict) -> None:
-    import numpy as np
-
-    from cosim.outdir import write_atomic
-    from lidar_esc.plotting import plot_run
-
-    cols = list(res)
-    with (out / "results.csv").open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(cols)
-        w.writerows(np.column_stack([res[c] for c in cols]).tolist())
-    write_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
-    plot_run(res["time"], res["R"], res["R_ref"], res["J"], res["EI"], out / "plot.png",
-             title=f"{summary['scenario']['method']} on {summary['scenario']['target']}")
-
-
-def _cmd_simulate(args: argparse.Namespace) -> int:
-    from dataclasses import asdict
-
-    from cosim.outdir import OutDir, check_fresh
-    from lidar_esc.loop_scenario import load_loop_scenario
-    from models.closed_loop import ClosedLoop
-    from models.run_metrics import final_window
-
-    out = Path(args.out)
-    check_fresh(out, args.overwrite)
-    overrides = {"seed": args.seed, "duration_s": args.stop_time, "method": args.method,
-                 "od": args.od, "target": args.target, "cost": args.cost}
-    cfg = load_loop_scenario(args.scenario, overrides)
-    start = time.perf_counter()
-    res = ClosedLoop(cfg).run()
-    wall = time.perf_counter() - start
-    valid = res["valid"] > 0
-    summary = {
-        "status": "completed", "seed": cfg.seed, "wall_time_s": wall,
-        "scenario": {k: v for k, v in asdict(cfg).items() if k != "segments"},
-        "metrics": {"final_mean_range_m": float(final_window(res["R"][valid]).mean())
-                    if valid.any() else None,
-                    "final_mean_cost": float(final_window(res["J"]).mean())},
-    }
-    with OutDir(out).claim(args.overwrite):
-        _write_run(out, res, summary)
-    print(f"simulated {cfg.duration_s:g} s in {wall:.2f} s wall time")
-    print(f"results: {out / 'results.csv'}\nsummary: {out / 'summary.json'}\n"
-          f"plot:    {out / 'plot.png'}")
-    return 0
-
-
 def _cmd_build_fmus(args: argparse.Namespace) -> int:
-    from fmus.build import build_fmus
+    from fmus.build import build_fmu, build_fmus
 
     out = args.out or ("build/fmus3" if args.fmi_version == 3 else "build/fmus")
-    for name, path in build_fmus(out, fmi_version=args.fmi_version).items():
+    if args.wrapper:
+        if not Path(args.wrapper).is_file():
+            raise ConfigError(f"{args.wrapper}: no such wrapper file")
+        built = {Path(args.wrapper).stem: build_fmu(args.wrapper, out,
+                                                    fmi_version=args.fmi_version)}
+    else:
+        built = build_fmus(out, fmi_version=args.fmi_version)
+    for name, path in built.items():
         print(f"{name}: {path}")
     return 0
+
+
+def _swaps(texts: list[str]) -> dict[str, str]:
+    swaps = {}
+    for text in texts:
+        name, sep, source = text.partition("=")
+        if not sep or not name.strip() or not source.strip():
+            raise ConfigError(f"--swap {text!r}: write INSTANCE=FMU_PATH or "
+                              "INSTANCE=python:module:Class")
+        swaps[name.strip()] = source.strip()
+    return swaps
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -140,8 +114,21 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     summary = run_scenario(args.scenario, args.out, sets=args.set, seed=args.seed,
                            stop_time=args.stop_time, algorithm=args.algorithm,
-                           checkpoint_every=args.checkpoint_every, overwrite=args.overwrite)
+                           checkpoint_every=args.checkpoint_every, overwrite=args.overwrite,
+                           system=args.system, swaps=_swaps(args.swap))
     return _report(summary, Path(args.out))
+
+
+def _cmd_check_system(args: argparse.Namespace) -> int:
+    from cosim.describe import contract_report
+    from cosim.system import load_system
+
+    lines, failing = contract_report(load_system(args.system, _swaps(args.swap),
+                                                 check_contracts=False))
+    print("\n".join(lines))
+    if failing:
+        print(f"{failing} component(s) do not fulfil their slot", file=sys.stderr)
+    return CHECKS_FAILED if failing else 0
 
 
 def _cmd_resume(args: argparse.Namespace) -> int:
@@ -152,10 +139,12 @@ def _cmd_resume(args: argparse.Namespace) -> int:
 
 def _report(summary: dict, out: Path) -> int:
     wall = summary["wall_time_s"]
-    if summary["status"] == "terminated":
+    if summary["status"] in ("terminated", "stopped"):
         f = summary["failure"]
-        print(f"terminated at t={f['time_s']:g} s: component {f['component']} "
-              f"{f['reason']}; {wall:.2f} s wall time")
+        who = (f"component {f['component']}" if "component" in f else
+               f"observer {f['observer']}")
+        print(f"{summary['status']} at t={f['time_s']:g} s: {who} {f['reason']}; "
+              f"{wall:.2f} s wall time")
         print(f"results: {out / 'results.csv'}\nsummary: {out / 'summary.json'}")
         return 0
     if summary["status"] != "completed":
@@ -223,7 +212,6 @@ def _cmd_export(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     from cosim.algorithms import ALGORITHMS
     from lidar_esc import __version__
-    from models.model_guided import ESC_PRESETS
 
     p = _Parser(
         prog="lidar-esc", description=__doc__,
@@ -253,7 +241,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     t = sub.add_parser("train-ei", help="regenerate the EI classifier weights from a seed")
     t.add_argument("--seed", type=int, default=0, help="training seed (default: %(default)s)")
-    t.add_argument("--out", default="models/data/ei_mlp.json", help="weights JSON to write")
+    t.add_argument("--out", default=str(REPO / "models" / "data" / "ei_mlp.json"),
+                   help="weights JSON to write (default: the committed models/data/ei_mlp.json)")
     t.set_defaults(func=_cmd_train_ei)
 
     k = sub.add_parser("check-sensor", help="simulated sensor vs Tables 5.1, 5.2, the EI net")
@@ -261,6 +250,9 @@ def build_parser() -> argparse.ArgumentParser:
     k.set_defaults(func=_cmd_check_sensor)
 
     b = sub.add_parser("build-fmus", help="build the five FMUs (pythonfmu or pythonfmu3)")
+    b.add_argument("wrapper", nargs="?",
+                   help="build only this wrapper (a module whose class derives from "
+                        "fmus.lidar_esc_fmi.LidarEscSlave), e.g. examples/my_esc.py")
     b.add_argument("--out", help="folder for the FMUs (default: build/fmus, or build/fmus3)")
     b.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
                    help="FMI 2.0 (pythonfmu, the default) or FMI 3.0 (pythonfmu3)")
@@ -280,14 +272,24 @@ def build_parser() -> argparse.ArgumentParser:
                    help="save a resumable checkpoint every T simulated seconds")
     r.add_argument("--overwrite", action="store_true",
                    help="replace an earlier run in --out (refused without it)")
+    r.add_argument("--system", help="run the scenario on this system file instead of its own")
+    r.add_argument("--swap", action="append", default=[], metavar="INSTANCE=SOURCE",
+                   help="replace a component by an FMU (a path) or python:module:Class, "
+                        "keeping its parameters (repeatable)")
     r.set_defaults(func=_cmd_run)
+
+    cs = sub.add_parser("check-system", help="each component's variables, units and slot")
+    cs.add_argument("system", help="a system file (scenarios/systems/...)")
+    cs.add_argument("--swap", action="append", default=[], metavar="INSTANCE=SOURCE",
+                    help="check with this component replaced, as run --swap does")
+    cs.set_defaults(func=_cmd_check_system)
 
     rs = sub.add_parser("resume", help="continue a run killed after a checkpoint")
     rs.add_argument("dir", help="the run's --out folder, holding checkpoint.json")
     rs.set_defaults(func=_cmd_resume)
 
     ex = sub.add_parser("export", help="FMUs, an SSP of the system and a container FMU")
-    ex.add_argument("--scenario", default="scenarios/default.yaml",
+    ex.add_argument("--scenario", default=str(REPO / "scenarios" / "default.yaml"),
                     help="scenario whose system and parameters to export")
     ex.add_argument("--out", required=True, help="folder to write")
     ex.add_argument("--container", action="store_true", help="also the loop as one FMU")
@@ -314,19 +316,6 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--no-plot", action="store_true", help="no figures in report.md")
     sw.set_defaults(func=_cmd_sweep)
 
-    s = sub.add_parser("simulate", help="run the plain-Python closed loop from a scenario")
-    s.add_argument("--scenario", default="scenarios/plain/default.yaml",
-                   help="a plain-loop scenario (default: %(default)s)")
-    s.add_argument("--out", default="runs/default", help="folder for results and plot")
-    s.add_argument("--seed", type=int, help="noise seed, instead of the scenario's")
-    s.add_argument("--stop-time", type=float, help="simulated seconds, instead of the scenario's")
-    s.add_argument("--method", choices=tuple(ESC_PRESETS), help="ESC preset")
-    s.add_argument("--od", type=float, help="ND filter optical density")
-    s.add_argument("--target", help="target material")
-    s.add_argument("--cost", choices=costs, help="cost preset")
-    s.add_argument("--overwrite", action="store_true",
-                   help="replace an earlier run in --out (refused without it)")
-    s.set_defaults(func=_cmd_simulate)
     return p
 
 
@@ -337,11 +326,19 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
+def _warn(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning is one line on stderr, like an error."""
+    print(f"lidar-esc: warning: {' '.join(str(message).split())}", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
     """The one error boundary: bad input exits 2 and runtime failures 1, each with one line;
     Ctrl-C exits 130; a traceback only with --debug."""
+    import warnings
+
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv
+    warnings.showwarning = _warn
     try:
         try:
             args = build_parser().parse_args([a for a in argv if a != "--debug"])
@@ -361,13 +358,28 @@ def main(argv: list[str] | None = None) -> int:
         return code
 
 
+# The library names its arguments (run_scenario(stop_time=...)); the command line, its flags.
+_CLI_WORDS = [(re.compile(pattern), flag) for pattern, flag in (
+    (r"\bstop_time=", "--stop-time "), (r"\bcheckpoint_every(?=[=:])=?", "--checkpoint-every "),
+    (r"\bpass overwrite=True\b", "add --overwrite"), (r"\boverwrite=True\b", "--overwrite"),
+    (r"\bsets: ", "--set "), (r"\bscheduler=", "--scheduler "), (r"\bworkers=", "--workers "))]
+
+
+def cli_words(text: str) -> str:
+    """A library message in the command line's words: its arguments become flags."""
+    for pattern, flag in _CLI_WORDS:
+        text = pattern.sub(lambda m, f=flag: f if m.group(0).endswith(("=", " ")) else
+                           f.rstrip(), text)
+    return text
+
+
 def _classify(exc: Exception) -> tuple[int, str]:
     from cosim.errors import OutputsLostError
     from lidar_esc.reproduce.runs import RunsFailedError
 
     text = " ".join(str(exc).split()) or type(exc).__name__
     if isinstance(exc, (ConfigError, RunsFailedError)):
-        return 2, f"error: {text}"
+        return 2, f"error: {cli_words(text)}"
     if isinstance(exc, OutputsLostError):
         return 1, f"failed: {text}"
     if isinstance(exc, FileNotFoundError):

@@ -22,21 +22,27 @@ SENSOR_DEFAULTS = {"od": 0.0, "visibility_m": 0.0, "target": "wooden_door", "tar
 RESPONSE_DEFAULTS = {"gain": 1.0, "exponent_shift": 0.0}
 
 
-def _value(scenario, comp: str, var: str, default, at: float | None = None):
-    """A variable's value from the system, the scenario and events up to time ``at``."""
+def _start(scenario, comp: str, var: str, default):
+    """A variable's value at the start: the system's parameters, then the scenario's."""
     value = scenario.system.components[comp].parameters.get(var, default)
-    value = scenario.parameters.get((comp, var), value)
-    for ev in scenario.events:
-        if (comp, var) in ev.values and (at is None or ev.t <= at + 1e-9):
-            value = ev.values[(comp, var)]
+    return scenario.parameters.get((comp, var), value)
+
+
+def _final(scenario, applied: list, comp: str, var: str, default):
+    """Its value at the end: the start value, then every change the run applied."""
+    value = _start(scenario, comp, var, default)
+    for ev in applied:
+        value = ev["set"].get(f"{comp}.{var}", value)
     return value
 
 
-def _od_timeline(scenario, t: np.ndarray) -> np.ndarray:
-    od = np.full(len(t), float(_value(scenario, "sensor", "od", 0.0, at=-1.0)))
-    for ev in scenario.events:
-        if ("sensor", "od") in ev.values:
-            od[t > ev.t + 1e-9] = float(ev.values[("sensor", "od")])
+def _od_timeline(scenario, applied: list, t: np.ndarray) -> np.ndarray:
+    """The OD each recorded row saw: a change applied before the step at t shows from the
+    row after it (t + h) on."""
+    od = np.full(len(t), float(_start(scenario, "sensor", "od", 0.0)))
+    for ev in applied:
+        if "sensor.od" in ev["set"]:
+            od[t > ev["t"]] = float(ev["set"]["sensor.od"])
     return od
 
 
@@ -52,12 +58,13 @@ def _true_optimum(sensor: tuple, response: tuple, cost: str):
         return None
 
 
-def metrics(cols: dict[str, np.ndarray], scenario) -> dict:
+def metrics(cols: dict[str, np.ndarray], scenario, applied: list) -> dict:
     t = cols["time"]
-    sensor = {k: _value(scenario, "sensor", k, d) for k, d in SENSOR_DEFAULTS.items()}
-    response = {k: _value(scenario, "sensor", k, d) for k, d in RESPONSE_DEFAULTS.items()}
-    cost = str(_value(scenario, "esc", "cost", "deployed"))
-    changes = [ev.t for ev in scenario.events if any(c == "sensor" for c, _ in ev.values)]
+    sensor = {k: _final(scenario, applied, "sensor", k, d) for k, d in SENSOR_DEFAULTS.items()}
+    response = {k: _final(scenario, applied, "sensor", k, d)
+                for k, d in RESPONSE_DEFAULTS.items()}
+    cost = str(_final(scenario, applied, "esc", "cost", "deployed"))
+    changes = [ev["t"] for ev in applied if any(k.startswith("sensor.") for k in ev["set"])]
     segment_start = max(changes) if changes else float(t[0])
     opt = None
     if not sensor["layout"]:  # one target: the optimum is defined; a corridor has none
@@ -72,7 +79,7 @@ def metrics(cols: dict[str, np.ndarray], scenario) -> dict:
         t, cols["sensor.R"], cols["sensor.valid"], cols["esc.J"], I, PN, FOV)["final_mean_cost"]
     out["true_optimal_range_m"] = opt.R if opt else None
     out["true_optimal_cost"] = opt.J if opt else None
-    true_ei = np.array([ei_of_od(o) for o in _od_timeline(scenario, t)])
+    true_ei = np.array([ei_of_od(o) for o in _od_timeline(scenario, applied, t)])
     out["ei_accuracy"] = ei_accuracy(cols["ei.EI"], true_ei)
     return out
 
@@ -80,8 +87,8 @@ def metrics(cols: dict[str, np.ndarray], scenario) -> dict:
 def plot(cols: dict[str, np.ndarray], path: Path, scenario) -> None:
     from lidar_esc.plotting import plot_run
 
-    method = _value(scenario, "esc", "method", "thesis-deployed")
-    target = ("a corridor" if _value(scenario, "sensor", "layout", "")
-              else _value(scenario, "sensor", "target", "wooden_door"))
+    method = _start(scenario, "esc", "method", "thesis-deployed")
+    target = ("a corridor" if _start(scenario, "sensor", "layout", "")
+              else _start(scenario, "sensor", "target", "wooden_door"))
     plot_run(cols["time"], cols["sensor.R"], cols["esc.R_ref"], cols["esc.J"], cols["ei.EI"],
              path, title=f"{method} on {target}")

@@ -1,6 +1,5 @@
 import csv
 import json
-import math
 
 import pytest
 
@@ -26,21 +25,16 @@ def test_offline_json(capsys):
     assert doc["per_od"]["1.9"] == pytest.approx(1.56, abs=0.01)
 
 
-def test_simulate_writes_results_summary_and_plot(tmp_path):
-    out = tmp_path / "run"
-    assert main(["simulate", "--scenario", "scenarios/plain/default.yaml", "--stop-time", "30",
-                 "--out", str(out)]) == 0
-    header = (out / "results.csv").open().readline().strip().split(",")
-    assert header[0] == "time" and "R_ref" in header
-    summary = json.loads((out / "summary.json").read_text())
-    assert summary["status"] == "completed" and math.isfinite(summary["wall_time_s"])
-    assert (out / "plot.png").stat().st_size > 10_000
+def test_the_retired_simulate_command_is_gone_in_one_line(capsys):
+    """The plain-Python loop is now the same scenario on python: components (test_swaps)."""
+    assert main(["simulate"]) == 2
+    assert "invalid choice: 'simulate'" in capsys.readouterr().err
 
 
 def test_a_misspelled_scenario_key_is_one_clear_line(tmp_path, capsys):
     bad = tmp_path / "bad.yaml"
-    bad.write_text("methd: improved\n")
-    assert main(["simulate", "--scenario", str(bad), "--out", str(tmp_path / "o")]) == 2
+    bad.write_text("system: x.yaml\nstop_tme: 10\n")
+    assert main(["run", str(bad), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "did you mean 'method'" in err and str(bad) in err
+    assert len(err.splitlines()) == 1 and "did you mean 'stop_time'" in err and str(bad) in err
     assert not (tmp_path / "o").exists()

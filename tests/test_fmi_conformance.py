@@ -134,12 +134,13 @@ def test_initial_values_propagate_through_connections_in_initialization_mode(tmp
 
 def test_an_initial_algebraic_loop_without_a_fixed_point_fails_at_t0(tmp_path, stopper,
                                                                       capsys):
-    """u1 = 4 u1 + 3 by Gauss-Seidel passes diverges: the passes are bounded and the failure
-    names the master."""
+    """u1 = 4 u1 + 3 by Gauss-Seidel passes diverges: the passes are bounded, and the system
+    is refused as bad input before any file exists."""
     out = tmp_path / "out"
-    assert main(["run", _two_stoppers(tmp_path, stopper, loop=True), "--out", str(out)]) == 1
+    assert main(["run", _two_stoppers(tmp_path, stopper, loop=True), "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert "master at t=0" in err and "did not settle in 20 passes" in err
+    assert "initialization failed" in err and "did not settle in 20 passes" in err
+    assert not out.exists()
 
 
 def test_checkpoints_are_refused_for_an_fmu_that_cannot_save_its_state(tmp_path, stopper,

@@ -264,13 +264,15 @@ CASES = [
     ("system-foreign-file-not-echoed", lambda ws: ["run", str(ws.scenario(system=str(ws.file(
         "shadow", "root:$6$SECRETHASH:19000:0:99999:7:::\n"))))], 2, ["shadow", "right file"]),
     ("system-order-nested-list", lambda ws: ["run", str(ws.scenario(system=str(ws.system(
-        LOOP.read_text().replace("../../build", str(REPO / "build")) + "order: [[x]]\n"))))],
+        LOOP.read_text().replace("../../build", str(REPO / "build")).replace(
+            "../contracts", str(REPO / "scenarios" / "contracts")) + "order: [[x]]\n"))))],
      2, ["sys.yaml", "order"]),
     ("system-list-parameters", lambda ws: ["run", str(ws.scenario(system=str(ws.system(
         f"components:\n  carrier: {{fmu: {ws.fmus['Carrier']}, parameters: [1, 2]}}\n"))))],
      2, ["sys.yaml", "parameters"]),
     ("system-bad-connection", lambda ws: ["run", str(ws.scenario(system=str(ws.system(
-        LOOP.read_text().replace("../../build", str(REPO / "build"))
+        LOOP.read_text().replace("../../build", str(REPO / "build")).replace(
+            "../contracts", str(REPO / "scenarios" / "contracts"))
         .replace("carrier.x -> sensor.x", "carrier.xx -> sensor.x")))))], 2,
      ["sys.yaml", "xx"]),
     # --- FMU archives ---------------------------------------------------------------------
@@ -297,7 +299,8 @@ CASES = [
     ("fmu-out-of-declared-range", lambda ws: ["run", str(ws.scenario(
         "parameters: {carrier.x0: -50.0}\n", system=str(ws.one_component_system(
             ws.fmu_copy("Carrier", _md_edit(lambda md: md.replace(
-                '<Real start="7"/>', '<Real start="7" min="0" max="20"/>', 1)))))))], 2,
+                '<Real start="7" unit="m"/>', '<Real start="7" unit="m" min="0" max="20"/>',
+                1)))))))], 2,
      ["s.yaml", "carrier.x0", "declared range"]),
     # --- SSP archives ---------------------------------------------------------------------
     ("ssp-source-outside", lambda ws: ["run", str(ws.ssp(source="../../../etc/x.fmu"))], 2,
@@ -395,11 +398,13 @@ CASES = [
                                                          "--checkpoint-every", "0.15"], 2,
      ["--checkpoint-every", "whole number of steps"]),
     ("system-connection-from-a-parameter", lambda ws: ["run", str(ws.scenario(system=str(
-        ws.system(LOOP.read_text().replace("../../build", str(REPO / "build"))
+        ws.system(LOOP.read_text().replace("../../build", str(REPO / "build")).replace(
+            "../contracts", str(REPO / "scenarios" / "contracts"))
                   .replace("carrier.x -> sensor.x", "carrier.x0 -> sensor.x")))))], 2,
      ["sys.yaml", "carrier.x0 is a parameter, not an output"]),
     ("system-input-fed-twice", lambda ws: ["run", str(ws.scenario(system=str(ws.system(
-        LOOP.read_text().replace("../../build", str(REPO / "build"))
+        LOOP.read_text().replace("../../build", str(REPO / "build")).replace(
+            "../contracts", str(REPO / "scenarios" / "contracts"))
         .replace("connections:\n", "connections:\n  - carrier.x -> esc.R\n")))))], 2,
      ["sys.yaml", "esc.R", "already fed"]),
     ("resume-nothing-there", lambda ws: ["resume", str(ws.root / "empty")], 2,

@@ -173,6 +173,7 @@ def test_bad_connections_are_rejected_before_anything_runs(tmp_path, capsys, edi
     doc = yaml.safe_load(SYSTEM.read_text())
     for comp in doc["components"].values():
         comp["fmu"] = str((SYSTEM.parent / comp["fmu"]).resolve())
+    doc["contracts"] = str((SYSTEM.parent / doc["contracts"]).resolve())
     doc.update(edit)
     (tmp_path / "sys.yaml").write_text(yaml.safe_dump(doc))
     path = scenario(tmp_path, system="sys.yaml")

@@ -68,10 +68,12 @@ def test_a_rejected_parameter_is_an_input_error_with_nothing_written(tmp_path, f
 
 
 @pytest.mark.parametrize("setting, message", [
-    ("sensor.od=-0.5", "od must be a finite optical density >= 0, got -0.5"),
+    # Declared ranges refuse a value before any FMU runs; the models refuse what FMI's ranges
+    # cannot say (delta0 < delta1, names).
+    ("sensor.od=-0.5", "-0.5 is outside the declared range [0, inf] of od"),
     ("sensor.od=1e999", "sensor.od: inf is not a finite Real"),
-    ("sensor.visibility_m=-3", "visibility_m must be > 0 m (inf: clear air), got -3.0"),
-    ("sensor.reflectivity=11", "reflectivity must be in [0, 10]"),
+    ("sensor.visibility_m=-3", "-3 is outside the declared range [0, inf] of visibility_m"),
+    ("sensor.reflectivity=11", "11 is outside the declared range [0, 10] of reflectivity"),
     ("sensor.target=cardboard", "unknown target 'cardboard'; valid targets: wooden_door"),
     ("sensor.layout=10:glass", "unknown target 'glass'"),
     ("esc.delta0=2.0", "delta0 < delta1"),
@@ -322,9 +324,9 @@ def test_yaml_1_2_floats_are_numbers_and_non_utf8_is_one_line(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("option, expected", [
-    (["--checkpoint-every", "inf"], "--checkpoint-every must be positive and at most"),
-    (["--checkpoint-every", "0"], "--checkpoint-every must be positive"),
-    (["--stop-time", "inf"], "--stop-time must be a finite number"),
+    (["--checkpoint-every", "inf"], "--checkpoint-every inf: must be positive and at most"),
+    (["--checkpoint-every", "0"], "--checkpoint-every 0.0: must be positive"),
+    (["--stop-time", "inf"], "--stop-time inf: must be a finite number"),
     (["--seed", str(2**70)], "'seed' must be an integer in [0, 2^32)"),
 ])
 def test_bad_run_options_are_one_line(tmp_path, capsys, option, expected):

@@ -7,7 +7,6 @@ it is meant to exercise (protection, its release, lateral motion, controller cha
 
 from __future__ import annotations
 
-import copy
 import ctypes
 import json
 import math
@@ -47,14 +46,8 @@ def systems(c_pid, tmp_path_factory) -> dict[str, Path]:
     """loop.yaml, and loop.yaml with the C FMU as pid: the one line that differs."""
     ours()
     folder = tmp_path_factory.mktemp("systems")
-    doc = yaml.safe_load(LOOP.read_text())
-    for spec in doc["components"].values():  # the copy lives elsewhere: absolute FMU paths
-        spec["fmu"] = str((LOOP.parent / spec["fmu"]).resolve())
-    swapped = copy.deepcopy(doc)
-    swapped["components"]["pid"]["fmu"] = str(c_pid)
-    paths = {"python": folder / "loop.yaml", "c": folder / "loop_c.yaml"}
-    paths["python"].write_text(yaml.safe_dump(doc))
-    paths["c"].write_text(yaml.safe_dump(swapped))
+    paths = {"python": LOOP, "c": folder / "loop_c.yaml"}
+    paths["c"].write_text(f"base: {LOOP}\ncomponents:\n  pid: {{fmu: {c_pid}}}\n")
     return paths
 
 

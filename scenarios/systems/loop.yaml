@@ -1,5 +1,6 @@
 # The closed loop of five FMUs (thesis Fig. 4.1). FMU paths are relative to this file;
-# build them with `make fmus`.
+# build them with `make fmus`. Each box is the slot of its name in ../contracts/loop.yaml.
+contracts: ../contracts/loop.yaml
 components:
   sensor:  {fmu: ../../build/fmus/LidarSensor.fmu}
   ei:      {fmu: ../../build/fmus/EIClassifier.fmu}

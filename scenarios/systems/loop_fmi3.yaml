@@ -1,36 +1,10 @@
 # The closed loop of loop.yaml as five FMI 3.0 FMUs, built with pythonfmu3 from the same
 # wrappers (`lidar-esc build-fmus --fmi-version 3`, or `make fmus`). Paths are relative to
 # this file.
+base: loop.yaml   # its connections, seeds and contracts
 components:
   sensor:  {fmu: ../../build/fmus3/LidarSensor.fmu}
   ei:      {fmu: ../../build/fmus3/EIClassifier.fmu}
   esc:     {fmu: ../../build/fmus3/ModelGuidedESC.fmu}
   pid:     {fmu: ../../build/fmus3/SpeedController.fmu}
   carrier: {fmu: ../../build/fmus3/Carrier.fmu}
-connections:
-  - carrier.x -> sensor.x
-  - carrier.y -> sensor.y
-  - carrier.heading -> sensor.heading
-  - sensor.R -> ei.R
-  - sensor.I -> ei.I
-  - sensor.beta -> ei.beta
-  - sensor.PN -> ei.PN
-  - sensor.FOV -> ei.FOV
-  - sensor.valid -> ei.valid
-  - sensor.R -> esc.R
-  - sensor.I -> esc.I
-  - sensor.beta -> esc.beta
-  - sensor.PN -> esc.PN
-  - sensor.FOV -> esc.FOV
-  - sensor.valid -> esc.valid
-  - ei.EI -> esc.EI
-  - sensor.R -> pid.R
-  - esc.R_ref -> pid.R_ref
-  - esc.mode -> pid.mode
-  - esc.v_protect -> pid.v_protect
-  - esc.hold_lateral -> pid.hold_lateral
-  - carrier.heading -> pid.heading
-  - pid.v_x -> carrier.v_x
-  - pid.v_y -> carrier.v_y
-  - pid.w_z -> carrier.w_z
-seeds: [sensor.seed]

@@ -1,0 +1,167 @@
+"""Slot contracts: what a component must expose to fill a box of a system, as data.
+
+A contracts file (YAML, ``safe_load``) names slots and, per slot, the variables a component
+in it must have::
+
+    units:                         # optional: unit names with SI base-unit exponents
+      m: {m: 1}
+    slots:
+      carrier:
+        description: the mobile platform
+        variables:
+          v_x: {causality: input, type: Real, unit: m/s}
+          x:   {causality: output, type: Real, unit: m}
+          PN:  {causality: output, type: Real, unit: "1", min: 0}
+
+A system file names its contracts file (``contracts: FILE``) and each component's slot
+(``slot: NAME``; by default the slot of the component's own name, if there is one). A
+component fulfils its slot if every variable exists with that causality, a connectable type,
+the same unit (``cosim.units``), and a declared range inside the contract's: an output may
+promise no more than the contract allows, an input must accept all of it. A Real without a
+unit, or a range left undeclared, is noted, not counted as a gap.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from cosim.errors import ConfigError, brief
+from cosim.fmitypes import KIND, connectable
+from cosim.units import same_unit, unit_of
+
+VARIABLE_KEYS = {"causality", "type", "unit", "min", "max", "description"}
+CAUSALITIES = {"input", "output", "parameter"}
+_EXPONENTS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+
+
+@dataclass(frozen=True)
+class Requirement:
+    name: str
+    causality: str
+    type: str
+    unit: str | None = None
+    min: float | None = None
+    max: float | None = None
+    description: str = ""
+
+
+@dataclass
+class Slot:
+    name: str
+    description: str
+    variables: list[Requirement]
+    path: Path
+    units: dict = field(default_factory=dict)  # name -> {base unit: exponent}
+
+
+class _UnitModel:
+    """The contract's own unit definitions, shaped like an FMPy model's."""
+
+    def __init__(self, units: dict) -> None:
+        from types import SimpleNamespace
+
+        self.unitDefinitions = [
+            SimpleNamespace(name=n, baseUnit=SimpleNamespace(
+                factor=1.0, offset=0.0, **{e: int(exps.get(e, 0)) for e in _EXPONENTS}))
+            for n, exps in units.items()]
+
+
+def load_contracts(path: Path) -> dict[str, Slot]:
+    """Every slot of a contracts file, checked as data."""
+    from cosim.system import check_keys, load_yaml
+
+    doc = load_yaml(path)
+    check_keys(doc, {"slots", "units", "description"}, str(path))
+    units = doc.get("units") or {}
+    if not isinstance(units, dict) or not all(
+            isinstance(v, dict) and set(v) <= set(_EXPONENTS)
+            and all(isinstance(x, int) for x in v.values()) for v in units.values()):
+        raise ConfigError(f"{path}: 'units' must map unit names to SI base-unit exponents, "
+                          "like {m/s: {m: 1, s: -1}}")
+    slots = doc.get("slots")
+    if not isinstance(slots, dict) or not slots:
+        raise ConfigError(f"{path}: 'slots' must map slot names to {{variables: ...}}")
+    return {str(name): _slot(str(name), spec, path, units) for name, spec in slots.items()}
+
+
+def _slot(name: str, spec, path: Path, units: dict) -> Slot:
+    where = f"{path}: slots.{name}"
+    from cosim.system import check_keys
+
+    if not isinstance(spec, dict) or not isinstance(spec.get("variables"), dict):
+        raise ConfigError(f"{where}: needs 'variables', a mapping of names to "
+                          "{causality, type, unit}")
+    check_keys(spec, {"variables", "description"}, where)
+    reqs = []
+    for var, req in spec["variables"].items():
+        w = f"{where}.variables.{var}"
+        if not isinstance(req, dict):
+            raise ConfigError(f"{w}: must be {{causality: ..., type: ...}}")
+        check_keys(req, VARIABLE_KEYS, w)
+        if req.get("causality") not in CAUSALITIES:
+            raise ConfigError(f"{w}.causality: must be one of {', '.join(sorted(CAUSALITIES))}")
+        if req.get("type") not in KIND:
+            raise ConfigError(f"{w}.type: {brief(req.get('type'))} is not an FMI type")
+        for key in ("min", "max"):
+            value = req.get(key)
+            if value is not None and (isinstance(value, bool) or not isinstance(
+                    value, int | float) or not math.isfinite(value)):
+                raise ConfigError(f"{w}.{key}: must be a finite number")
+        unit = req.get("unit")
+        if unit is not None and not isinstance(unit, str):
+            raise ConfigError(f"{w}.unit: must be a unit name (quote \"1\")")
+        reqs.append(Requirement(str(var), req["causality"], req["type"], unit, req.get("min"),
+                                req.get("max"), str(req.get("description") or "")))
+    return Slot(name, str(spec.get("description") or ""), reqs, path, units)
+
+
+def _bound(v, side: str) -> float | None:
+    from cosim.system import declared_bound
+
+    return declared_bound(v, side)
+
+
+def check(spec, slot: Slot) -> tuple[list[str], list[str]]:
+    """(gaps, notes) of a component against its slot: one line each."""
+    gaps: list[str] = []
+    notes: list[str] = []
+    variables = {v.name: v for v in spec.model.modelVariables}
+    units = _UnitModel(slot.units)
+    for req in slot.variables:
+        v = variables.get(req.name)
+        if v is None:
+            gaps.append(f"no {req.causality} {req.name} ({req.type}"
+                        f"{f', {req.unit}' if req.unit else ''})")
+            continue
+        if v.causality != req.causality:
+            gaps.append(f"{req.name} is {v.causality}, the slot needs {req.causality}")
+        if not connectable(v.type, req.type):
+            gaps.append(f"{req.name} is {v.type}, the slot needs {req.type}")
+            continue
+        if req.unit is not None:
+            unit = unit_of(v)
+            if unit is None:
+                notes.append(f"{req.name} declares no unit (the slot's is {req.unit})")
+            elif not same_unit(unit, spec.model, req.unit, units):
+                gaps.append(f"{req.name} is in {unit}, the slot needs {req.unit}")
+        _check_range(req, v, gaps, notes)
+    return gaps, notes
+
+
+def _check_range(req: Requirement, v, gaps: list[str], notes: list[str]) -> None:
+    if req.min is None and req.max is None:
+        return
+    lo, hi = _bound(v, "min"), _bound(v, "max")
+    want = f"[{'-inf' if req.min is None else f'{req.min:g}'}, " \
+           f"{'inf' if req.max is None else f'{req.max:g}'}]"
+    if req.causality == "output":  # it may promise no more than the slot allows
+        if (req.min is not None and lo is None) or (req.max is not None and hi is None):
+            notes.append(f"{req.name} declares no range (the slot's is {want})")
+        if (req.min is not None and lo is not None and lo < req.min) or (
+                req.max is not None and hi is not None and hi > req.max):
+            gaps.append(f"{req.name} may range beyond the slot's {want}")
+    elif (req.min is not None and lo is not None and lo > req.min) or (
+            req.max is not None and hi is not None and hi < req.max):
+        gaps.append(f"{req.name} does not accept the slot's whole range {want}")

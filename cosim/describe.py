@@ -1,0 +1,63 @@
+"""Text reports of a system: its components, their variables with units and ranges, and how
+each fulfils its slot's contract (``cosim.contracts``)."""
+
+from __future__ import annotations
+
+from cosim.contracts import check
+from cosim.fmitypes import kind
+from cosim.system import SystemSpec, declared_bound, slot_of
+from cosim.units import unit_of
+
+
+def _number(x: float) -> str:
+    return f"{x:g}"
+
+
+def variable_text(v) -> str:
+    """'R [m, 0 to 4.9]': the name with its unit and declared range."""
+    unit = unit_of(v)
+    lo, hi = declared_bound(v, "min"), declared_bound(v, "max")
+    parts = [unit] if unit else []
+    if lo is not None or hi is not None:
+        parts.append(f"{'-inf' if lo is None else _number(lo)} to "
+                     f"{'inf' if hi is None else _number(hi)}")
+    if kind(v.type) != "Real":
+        parts.insert(0, v.type)
+    return f"{v.name} [{', '.join(parts)}]" if parts else v.name
+
+
+def component_lines(c) -> list[str]:
+    """Its variables by causality, one line each kind."""
+    lines = []
+    for causality in ("input", "output", "parameter"):
+        shown = [variable_text(v) for v in c.model.modelVariables if v.causality == causality]
+        if shown:
+            lines.append(f"  {causality + 's':<11}{', '.join(shown)}")
+    return lines
+
+
+def contract_report(system: SystemSpec) -> tuple[list[str], int]:
+    """The lines of ``check-system`` and the number of components that miss their slot."""
+    lines = [f"{system.path}: {len(system.components)} components, "
+             f"{len(system.connections)} connections"
+             + (f", slots from {next(iter(system.contracts.values())).path}"
+                if system.contracts else ", no contracts")]
+    failing = 0
+    for c in system.components.values():
+        fmi = f"FMI {c.model.fmiVersion}" if c.fmu is not None else "in-process"
+        slot = slot_of(system, c)
+        if slot is None:
+            verdict = "no slot"
+            gaps, notes = [], []
+        elif not system.contracts or slot not in system.contracts:
+            verdict, gaps, notes = f"slot {slot}: no such slot", [], []
+            failing += 1
+        else:
+            gaps, notes = check(c, system.contracts[slot])
+            verdict = (f"slot {slot}: fulfilled" if not gaps else
+                       f"slot {slot}: {len(gaps)} gap{'s' if len(gaps) > 1 else ''}")
+            failing += bool(gaps)
+        lines.append(f"{c.name} ({c.label}, {fmi}): {verdict}")
+        lines += component_lines(c)
+        lines += [f"  gap: {g}" for g in gaps] + [f"  note: {n}" for n in notes]
+    return lines, failing

@@ -1,0 +1,151 @@
+"""The one interface the execution drives, whatever runs a box of the system.
+
+A component is either an FMU (``cosim.component.FMUComponent``, ctypes calls into the FMU's
+binary) or a Python class run in-process (``cosim.python_component.PythonComponent``, a
+pythonfmu-style slave driven directly), like libcosim's ``slave`` interface. Both describe
+their variables with the same model description (FMPy's ``ModelDescription``), speak FMI 2.0's
+statuses (0 ok, 1 warning, 2 discard, 3 error, 4 fatal) and have the same life cycle:
+
+    instantiate -> enter_initialization -> (set/get) -> exit_initialization
+    -> step ... -> [save_state / load_state] -> reset | free
+
+Values move through ``ValueBlock``s: a fixed list of the component's variables read into or
+written from the execution's flat value store with as few calls as the component allows.
+"""
+
+from __future__ import annotations
+
+import collections
+
+LOG_KEPT = 1000  # messages kept per instance, the latest (a chatty FMU cannot fill memory)
+STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal", "pending")
+
+
+class ValueBlock:
+    """A fixed list of one component's variables (``names``, reordered so that each type is
+    contiguous); ``groups`` holds (type, value references, buffer, start, stop) per type."""
+
+    names: list[str]
+    groups: list[tuple]
+    size: int
+
+    def bind(self) -> None:
+        """Get ready for calls (after instantiation, once per run)."""
+
+    def wrap_calls(self, wrap) -> None:
+        """Pass every call this block makes through ``wrap`` (a timer, say)."""
+
+    def get_into(self, store: list, base: int) -> None:
+        """store[base : base + size] = the current values, in ``names`` order."""
+        raise NotImplementedError
+
+    def set_values(self, values) -> None:
+        """Set the variables to ``values`` (a sequence in ``names`` order)."""
+        raise NotImplementedError
+
+    def forget(self) -> None:
+        """Forget what was set last (after anything else set these variables)."""
+
+
+class Component:
+    """One instance of a box: its variables, its messages and its worst status so far.
+
+    Subclasses implement the life cycle; this class keeps what the execution reads of any of
+    them (messages for failure reasons, the log sink, the worst status)."""
+
+    fmi = 2  # the standard whose statuses and call rules apply (2 or 3)
+
+    def __init__(self, spec) -> None:
+        self.name = spec.name
+        self.spec = spec
+        self.vars = {v.name: v for v in spec.model.modelVariables}
+        self.instantiated = False
+        self.messages: list[str] = []  # discard, error and fatal messages, for failure reasons
+        self.log: collections.deque = collections.deque(maxlen=LOG_KEPT)  # (status, cat, text)
+        self.log_sink = None  # called with (instance, status, category, text) for each message
+        self.worst_status = 0  # the worst status a call returned (2 discard .. 4 fatal)
+        self.pool_key: tuple | None = None  # set by an InstancePool
+
+    def call(self, fn):
+        """Run a call, remembering how badly it failed."""
+        try:
+            return fn()
+        except Exception as exc:
+            self.worst_status = max(self.worst_status, int(getattr(exc, "status", 3) or 3))
+            raise
+
+    def logged(self, status: int, category: str, text: str) -> None:
+        """One message from the component's logger."""
+        text = " - ".join(line.strip() for line in text.splitlines() if line.strip())
+        self.log.append((status, category, text))
+        if status >= 2:
+            self.messages.append(text)
+        if self.log_sink is not None:
+            self.log_sink(self.name, status, category, text)
+
+    def last_messages(self, count: int = 3) -> str | None:
+        """The last ``count`` distinct discard/error/fatal messages, oldest first: an FMU's own
+        reason and the wrapper's report of it often come as two."""
+        recent: list[str] = []
+        for text in reversed(self.messages):
+            if text not in recent:
+                recent.insert(0, text)
+            if len(recent) == count:
+                break
+        return " | ".join(recent) if recent else None
+
+    def last_message(self) -> str | None:
+        return self.messages[-1] if self.messages else None
+
+    # --- the life cycle, implemented by each kind of component ---------------------------------
+    def instantiate(self) -> None:
+        raise NotImplementedError
+
+    def enter_initialization(self, t0: float, stop: float, parameters: dict[str, object],
+                             tolerance: float | None = None) -> None:
+        """Instantiate if needed, set up the experiment, enter Initialization Mode and set the
+        start values: the instance is left in Initialization Mode."""
+        raise NotImplementedError
+
+    def exit_initialization(self) -> None:
+        raise NotImplementedError
+
+    def initialize(self, t0: float, stop: float, parameters: dict[str, object],
+                   tolerance: float | None = None) -> None:
+        """Instantiate (unless a pool handed over a reset instance) and initialize."""
+        self.enter_initialization(t0, stop, parameters, tolerance)
+        self.exit_initialization()
+
+    def block(self, names: list[str]) -> ValueBlock:
+        """A ValueBlock over these variables."""
+        raise NotImplementedError
+
+    def step_function(self):
+        """(do_step, handle): the call the time loop makes per step, as
+        ``do_step(handle, t, h, noSetFMUStatePriorToCurrentPoint) -> status``."""
+        raise NotImplementedError
+
+    def asked_to_stop(self) -> bool:
+        """After a discard: whether the component asked to end the simulation."""
+        return False
+
+    def set(self, values: dict[str, object]) -> None:
+        """Set variables by name (start values, events)."""
+        raise NotImplementedError
+
+    def save_state(self) -> bytes:
+        raise NotImplementedError
+
+    def load_state(self, blob: bytes) -> None:
+        raise NotImplementedError
+
+    def reset(self) -> bool:
+        """Back to its state after instantiation, for the next run; False if unfit for reuse."""
+        return False
+
+    def free(self) -> None:
+        raise NotImplementedError
+
+    def _reset_record(self) -> None:
+        self.messages.clear()
+        self.worst_status = 0

@@ -1,0 +1,331 @@
+"""A box of the system run in-process: a pythonfmu-style slave class, driven directly.
+
+A system file names it as ``python: package.module:Class`` (imported from ``sys.path``, as
+mosaik's ``python:`` simulators are) or ``python: path/to/file.py:Class`` (a file relative to
+the system file, imported under a name of its own). The class must derive from pythonfmu's
+``Fmi2Slave``: the master then calls what pythonfmu's export library calls for an FMU built
+from it (the constructor with ``instance_name`` and ``resources``, ``setup_experiment``,
+``enter_initialization_mode``, ``exit_initialization_mode``, ``do_step``, ``get_*``/``set_*``,
+``_get_fmu_state``/``_set_fmu_state``, ``terminate``), and maps their outcomes to FMI statuses
+the same way: ``do_step`` returning False is fmi2Discard with fmi2Terminated set, and an
+exception is fmi2Fatal with the exception logged. So the class gives the same results in-process
+as the FMU that ``pythonfmu build`` makes of it, without the FMI round trip.
+
+Its model description is the one the FMU would carry: the class's own ``to_xml()``, read and
+validated by FMPy. It declares state support only if the class overrides ``_get_fmu_state``
+(pythonfmu's default saves the registered variables only, not a model's internal state).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import importlib
+import importlib.util
+import io
+import sys
+import zipfile
+from pathlib import Path
+from xml.etree.ElementTree import tostring
+
+from cosim.errors import ConfigError, brief
+from cosim.interface import Component, ValueBlock
+
+_CONVERT = {"Real": float, "Integer": int, "Enumeration": int, "Boolean": bool, "String": str}
+# What a value looks like after the FMI round trip: an fmi2Boolean is an int.
+_READ = {"Real": float, "Integer": int, "Enumeration": int, "Boolean": lambda v: int(bool(v)),
+         "String": str}
+_GET = {"Real": "get_real", "Integer": "get_integer", "Enumeration": "get_integer",
+        "Boolean": "get_boolean", "String": "get_string"}
+_SET = {"Real": "set_real", "Integer": "set_integer", "Enumeration": "set_integer",
+        "Boolean": "set_boolean", "String": "set_string"}
+_TYPES = ("Real", "Integer", "Enumeration", "Boolean", "String")
+
+
+def _slave_base():
+    from pythonfmu import Fmi2Slave
+
+    return Fmi2Slave
+
+
+def load_class(ref: str, base_dir: Path, where: str) -> tuple[type, Path | None]:
+    """The class that ``module:Class`` names, and the file it came from (for digests)."""
+    module_name, _, class_name = str(ref).rpartition(":")
+    if not module_name or not class_name.isidentifier():
+        raise ConfigError(f"{where}: python: {brief(ref)} must read 'package.module:Class' or "
+                          "'file.py:Class'")
+    if module_name.endswith(".py"):
+        module = _module_from_file((base_dir / module_name).resolve(), where)
+    else:
+        top = module_name.split(".")[0]
+        if not all(p.isidentifier() for p in module_name.split(".")):
+            raise ConfigError(f"{where}: python: {brief(module_name)} is not a module name")
+        if top in sys.stdlib_module_names:
+            raise ConfigError(f"{where}: python: {brief(module_name)} is a standard-library "
+                              "module, not a component")
+        if importlib.util.find_spec(top) is None:
+            raise ConfigError(f"{where}: python: no module {brief(module_name)} can be imported "
+                              "(install its package, or give a file: 'path/to/file.py:Class')")
+        module = importlib.import_module(module_name)
+    cls = getattr(module, class_name, None)
+    if not isinstance(cls, type) or not issubclass(cls, _slave_base()):
+        raise ConfigError(f"{where}: python: {brief(ref)} is not a class derived from "
+                          "pythonfmu's Fmi2Slave")
+    source = getattr(module, "__file__", None)
+    return cls, Path(source) if source else None
+
+
+def _module_from_file(path: Path, where: str):
+    if not path.is_file():
+        raise ConfigError(f"{where}: python: {path} not found (the path is relative to the "
+                          "system file)")
+    name = f"cosim_component_{hashlib.sha256(str(path).encode()).hexdigest()[:12]}"
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    try:
+        spec.loader.exec_module(module)
+    except BaseException:
+        del sys.modules[name]
+        raise
+    return module
+
+
+def model_description(cls: type, instance_name: str, where: str):
+    """The class's own model description (``to_xml``), read and validated by FMPy."""
+    from fmpy import read_model_description
+
+    slave = cls(instance_name=instance_name, resources=None)
+    options = {}
+    if _keeps_state(cls):
+        options = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}
+    xml = tostring(slave.to_xml(options), encoding="utf-8")
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w") as z:
+        z.writestr("modelDescription.xml", xml)
+    buffer.seek(0)
+    try:
+        return read_model_description(buffer, validate=True)
+    except Exception as exc:  # fmpy raises plain Exceptions for invalid descriptions
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise ConfigError(f"{where}: the model description of python: {cls.__name__} is "
+                          f"invalid: {first}") from None
+
+
+def source_files(path: Path) -> list[Path]:
+    """The module file and every file it imports, directly or not, that is not installed
+    (the standard library and site-packages are versions, not sources): what a python:
+    component's results depend on, for a checkpoint's fingerprint."""
+    import ast
+    import sysconfig
+
+    installed = {Path(sysconfig.get_paths()[k]).resolve() for k in ("stdlib", "purelib",
+                                                                    "platlib")}
+    seen, todo = {path.resolve()}, [path.resolve()]
+    while todo:
+        tree = ast.parse(todo.pop().read_text())
+        for node in ast.walk(tree):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
+                     [node.module, *(f"{node.module}.{a.name}" for a in node.names)]
+                     if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module
+                     else [])
+            for name in names:
+                origin = _origin(name)
+                if origin and origin not in seen and not any(
+                        origin.is_relative_to(root) for root in installed):
+                    seen.add(origin)
+                    todo.append(origin)
+    return sorted(seen)
+
+
+def _origin(name: str) -> Path | None:
+    try:
+        spec = importlib.util.find_spec(name)
+    except (ImportError, ValueError, AttributeError):
+        return None
+    origin = getattr(spec, "origin", None)
+    return Path(origin).resolve() if origin and origin.endswith(".py") else None
+
+
+def _keeps_state(cls: type) -> bool:
+    return cls._get_fmu_state is not _slave_base()._get_fmu_state
+
+
+class PythonComponent(Component):
+    """A pythonfmu-style slave class, instantiated and stepped in this process."""
+
+    def __init__(self, spec) -> None:
+        super().__init__(spec)
+        self.cls = spec.python_class
+        self.slave = None
+        self._stop = False
+
+    # --- calls, with pythonfmu's export library's outcomes ------------------------------------
+    def _run(self, what: str, fn):
+        try:
+            result = fn()
+        except Exception as exc:
+            self._drain()
+            self.logged(4, "logStatusFatal",
+                        f"Fatal py exception encountered: [{what}]\n{exc!r}")
+            self.worst_status = 4
+            raise _FatalError(what) from exc
+        self._drain()
+        return result
+
+    def _drain(self) -> None:
+        queue = getattr(self.slave, "log_queue", None)
+        while queue:
+            msg = queue.pop(0)
+            self.logged(int(getattr(msg.status, "value", msg.status)), msg.category or "",
+                        str(msg.msg))
+
+    def instantiate(self) -> None:
+        self.slave = self._run("initialize", lambda: self.cls(
+            instance_name=self.name, resources=None, visible=False))
+        self.instantiated = True
+
+    def enter_initialization(self, t0: float, stop: float, parameters: dict[str, object],
+                             tolerance: float | None = None) -> None:
+        if not self.instantiated:
+            self.instantiate()
+        self._run("setupExperiment", lambda: self.slave.setup_experiment(t0, stop, tolerance))
+        self._run("enterInitializationMode", self.slave.enter_initialization_mode)
+        if parameters:
+            self.set(parameters)
+
+    def exit_initialization(self) -> None:
+        self._run("exitInitializationMode", self.slave.exit_initialization_mode)
+
+    def block(self, names: list[str]) -> PythonValueBlock:
+        return PythonValueBlock(self, names)
+
+    def step_function(self):
+        step = self.slave.do_step
+
+        def do_step(handle, t, h, no_set_prior):
+            try:
+                ok = step(t, h)
+            except Exception as exc:
+                self._drain()
+                self.logged(4, "logStatusFatal",
+                            f"Fatal py exception encountered: [doStep]\n{exc!r}")
+                self.worst_status = 4
+                return 4
+            if self.slave.log_queue:
+                self._drain()
+            if ok:
+                return 0
+            self._stop = True
+            return 2
+
+        return do_step, None
+
+    def asked_to_stop(self) -> bool:
+        return self._stop
+
+    def set(self, values: dict[str, object]) -> None:
+        by_type: dict[str, tuple[list, list]] = {}
+        for var, value in values.items():
+            v = self.vars[var]
+            vrs, vals = by_type.setdefault(v.type, ([], []))
+            vrs.append(v.valueReference)
+            vals.append(_CONVERT[v.type](value))
+        for typ, (vrs, vals) in by_type.items():
+            self._run(f"set{typ}", lambda t=typ, r=vrs, x=vals: getattr(self.slave, _SET[t])(r, x))
+
+    def save_state(self) -> bytes:
+        if not _keeps_state(self.cls):
+            raise _FatalError("_get_fmu_state")
+        state = self._run("_get_fmu_state", self.slave._get_fmu_state)
+        return self._run("SerializeFMUstate", lambda: self.cls._fmu_state_to_bytes(state))
+
+    def load_state(self, blob: bytes) -> None:
+        state = self._run("DeSerializeFMUstate", lambda: self.cls._fmu_state_from_bytes(blob))
+        self._run("_set_fmu_state", lambda: self.slave._set_fmu_state(state))
+
+    def reset(self) -> bool:
+        """fmi2Reset as pythonfmu does it: a new instance of the class."""
+        if not self.instantiated or self.worst_status >= 3:
+            return False
+        try:
+            self.instantiate()
+        except _FatalError:
+            return False
+        self._reset_record()
+        self._stop = False
+        return True
+
+    def free(self) -> None:
+        if self.instantiated and self.worst_status < 3:
+            with contextlib.suppress(_FatalError):
+                self._run("terminate", self.slave.terminate)
+        self.slave, self.instantiated = None, False
+
+
+class _FatalError(RuntimeError):
+    """A slave method raised: fmi2Fatal, as pythonfmu's export library reports it."""
+
+    status = 4
+
+    def __init__(self, what: str) -> None:
+        super().__init__(f"{what} failed with status 4 (fatal).")
+
+
+class PythonValueBlock(ValueBlock):
+    """One ``get_*``/``set_*`` call per type, values converted as the FMI round trip would."""
+
+    def __init__(self, comp: PythonComponent, names: list[str]) -> None:
+        self.comp = comp
+        kinds = {n: comp.vars[n].type for n in names}
+        self.names = sorted(names, key=lambda n: _TYPES.index(kinds[n]))
+        self.groups = []
+        start = 0
+        for typ in _TYPES:
+            group = [n for n in self.names if kinds[n] == typ]
+            if group:
+                vrs = [comp.vars[n].valueReference for n in group]
+                self.groups.append((typ, vrs, None, start, start + len(group)))
+                start += len(group)
+        self.size = start
+        self._last: list = []
+
+    def bind(self) -> None:
+        slave = self.comp.slave
+        self._get = [(getattr(slave, _GET[t]), vrs, _READ[t], a, b)
+                     for t, vrs, _, a, b in self.groups]
+        self._put = [(getattr(slave, _SET[t]), vrs, _CONVERT[t], a, b)
+                     for t, vrs, _, a, b in self.groups]
+        self.forget()
+
+    def wrap_calls(self, wrap) -> None:
+        self._get = [(wrap(f), *rest) for f, *rest in self._get]
+        self._put = [(wrap(f), *rest) for f, *rest in self._put]
+
+    def get_into(self, store: list, base: int) -> None:
+        for get, vrs, convert, a, b in self._get:
+            try:
+                values = get(vrs)
+            except Exception as exc:
+                self.comp.logged(4, "logStatusFatal",
+                                 f"Fatal py exception encountered: [get]\n{exc!r}")
+                raise _FatalError("get") from exc
+            store[base + a: base + b] = [convert(v) for v in values]
+
+    def forget(self) -> None:
+        self._last = [None] * len(self.groups)
+
+    def set_values(self, values) -> None:
+        for i, (put, vrs, convert, a, b) in enumerate(self._put):
+            group = values[a:b]
+            if group == self._last[i]:
+                continue
+            self._last[i] = group
+            try:
+                put(vrs, [convert(v) for v in group])
+            except Exception as exc:
+                self.comp.logged(4, "logStatusFatal",
+                                 f"Fatal py exception encountered: [set]\n{exc!r}")
+                raise _FatalError("set") from exc
