@@ -126,13 +126,7 @@ class FMUComponent(Component):
             return False
 
     def set(self, values: dict[str, object]) -> None:
-        by_type: dict[str, tuple[list, list]] = {}
-        for var, value in values.items():
-            v = self.vars[var]
-            vrs, vals = by_type.setdefault(v.type, ([], []))
-            vrs.append(v.valueReference)
-            vals.append(value)
-        for typ, (vrs, vals) in by_type.items():
+        for typ, (vrs, vals) in self.by_type(values).items():
             setter = self._SET[typ] if self.fmi == 2 else f"set{_FMI3_TYPE.get(typ, typ)}"
             getattr(self.fmu, setter)(vrs, vals)
 

@@ -133,6 +133,16 @@ class Component:
         """Set variables by name (start values, events)."""
         raise NotImplementedError
 
+    def by_type(self, values: dict[str, object]) -> dict[str, tuple[list, list]]:
+        """{type: (value references, values)} of named values, for one call per type."""
+        groups: dict[str, tuple[list, list]] = {}
+        for var, value in values.items():
+            v = self.vars[var]
+            vrs, vals = groups.setdefault(v.type, ([], []))
+            vrs.append(v.valueReference)
+            vals.append(value)
+        return groups
+
     def save_state(self) -> bytes:
         raise NotImplementedError
 

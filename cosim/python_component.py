@@ -227,13 +227,8 @@ class PythonComponent(Component):
         return self._stop
 
     def set(self, values: dict[str, object]) -> None:
-        by_type: dict[str, tuple[list, list]] = {}
-        for var, value in values.items():
-            v = self.vars[var]
-            vrs, vals = by_type.setdefault(v.type, ([], []))
-            vrs.append(v.valueReference)
-            vals.append(_CONVERT[v.type](value))
-        for typ, (vrs, vals) in by_type.items():
+        for typ, (vrs, vals) in self.by_type(values).items():
+            vals = [_CONVERT[typ](x) for x in vals]
             self._run(f"set{typ}", lambda t=typ, r=vrs, x=vals: getattr(self.slave, _SET[t])(r, x))
 
     def save_state(self) -> bytes:

@@ -281,6 +281,21 @@ class LidarEscSlave(Slave):
         annotate(root, self._declared)
         return root
 
+    def declare_carrier_variables(self) -> None:
+        """The carrier slot's velocity commands in, pose out, and the initial pose (tunable
+        so that --set can change it between runs; read once, at initialization)."""
+        d = self.declare
+        d("v_x", 0.0, "input", unit="m/s", description="body x velocity command")
+        d("v_y", 0.0, "input", unit="m/s", description="body y velocity command")
+        d("w_z", 0.0, "input", unit="rad/s", description="angular velocity command")
+        d("x0", 7.0, "parameter", unit="m", description="initial x, read at initialization")
+        d("y0", 0.0, "parameter", unit="m", description="initial y, read at initialization")
+        d("heading0", 0.0, "parameter", unit="rad",
+          description="initial heading, read at initialization")
+        d("x", 7.0, "output", unit="m", description="x")
+        d("y", 0.0, "output", unit="m", description="y")
+        d("heading", 0.0, "output", unit="rad", description="heading")
+
     def declare_feature_inputs(self) -> None:
         """The scan features R, I, beta, PN, FOV and valid, as inputs (EI and ESC read them)."""
         d = self.declare
