@@ -38,7 +38,7 @@ RUN_KEYS = {"scenario": str, "sets": list, "seed": (int, type(None)),
             "checkpoint_every": (int, float, type(None)), "plot": bool}
 # Keys a run.json of an older version may lack, with the value they then have.
 OPTIONAL_RUN_KEYS = {"system": ((str, type(None)), None), "swaps": (dict, {}),
-                     "start_values": (dict, {})}
+                     "start_values": (dict, {}), "options": (dict, {})}
 
 
 def sha256_file(path: str | Path) -> str:
@@ -56,10 +56,13 @@ def fingerprint(scenario, resolved: dict) -> dict:
     settings = {k: v for k, v in resolved.items() if k not in ("file", "system", "components")}
     settings["components"] = {n: c.get("parameters") for n, c in
                               resolved.get("components", {}).items()}
-    return {"scenario": sha256_file(scenario.path), "system": sha256_file(scenario.system.path),
-            "resolved": hashlib.sha256(json.dumps(settings, sort_keys=True).encode())
-            .hexdigest(),
-            "fmus": {n: _component_digest(c) for n, c in scenario.system.components.items()}}
+    doc = {"scenario": sha256_file(scenario.path), "system": sha256_file(scenario.system.path),
+           "resolved": hashlib.sha256(json.dumps(settings, sort_keys=True).encode())
+           .hexdigest(),
+           "fmus": {n: _component_digest(c) for n, c in scenario.system.components.items()}}
+    if getattr(scenario, "inputs", None) is not None:
+        doc["inputs"] = sha256_file(scenario.inputs.path)
+    return doc
 
 
 def _component_digest(c) -> str | None:
@@ -120,6 +123,8 @@ def check_invocation(doc: dict, path: Path) -> dict:
         if not isinstance(doc[key], expected):
             raise ConfigError(f"{path}: '{key}' has the wrong type ({type(doc[key]).__name__})"
                               "; the file was edited; run the scenario again")
+    if set(doc["options"]) - {"record", "output_interval", "input_file", "relative_tolerance"}:
+        raise ConfigError(f"{path}: 'options' holds an unknown key; the file was edited")
     if not all(isinstance(k, str) and isinstance(v, str) for k, v in doc["swaps"].items()):
         raise ConfigError(f"{path}: 'swaps' must map instance names to FMU paths or "
                           "python:module:Class")
@@ -153,7 +158,7 @@ def body_digest(doc: dict) -> str:
 
 
 def check(doc: dict, path: Path, *, n_steps: int, t0: float, h: float, columns: list[str],
-          fingerprint_now: dict, components: list[str]) -> None:
+          fingerprint_now: dict, components: list[str], output_every: int = 1) -> None:
     """The checkpoint's schema and its fit to the run about to continue."""
     if doc.get("format") != FORMAT:
         raise misfit(path, f"format {doc.get('format')!r}, this version reads format {FORMAT} "
@@ -171,9 +176,9 @@ def check(doc: dict, path: Path, *, n_steps: int, t0: float, h: float, columns: 
     k_next = _int(doc, "k_next", path)
     if not 1 <= k_next < n_steps:
         raise misfit(path, f"step index k_next={k_next} is outside 1 to {n_steps - 1}")
-    if _int(doc, "rows", path) != k_next + 1:
-        raise misfit(path, f"rows={doc['rows']} does not fit k_next={k_next} (one row per step "
-                    "plus t0)")
+    if _int(doc, "rows", path) != k_next // output_every + 1:
+        raise misfit(path, f"rows={doc['rows']} does not fit k_next={k_next} (a row every "
+                    f"{output_every} step(s), plus t0)")
     t_next = doc.get("t_next")
     if not isinstance(t_next, float) or not math.isclose(t_next, t0 + k_next * h,
                                                          rel_tol=0, abs_tol=1e-9):

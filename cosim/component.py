@@ -274,18 +274,20 @@ class FMUValueBlock(ValueBlock):
         """Forget what was set last (after anything else set these variables)."""
         self._last = [None] * len(self.groups)
 
-    def set_values(self, values) -> None:
+    def set_values(self, values) -> bool:
         """Set the variables to ``values`` (a sequence in ``names`` order).
 
         A type group whose values equal the ones this block set last is skipped: an FMU keeps
         an input's value until it is set again (FMI 2.0), and the discrete inputs (EI, mode,
         valid) rarely change, so this saves most of their calls.
         """
+        called = False
         for i, (typ, vrs, buf, a, b) in enumerate(self.groups):
             group = values[a:b]
             if group == self._last[i]:
                 continue
             self._last[i] = group
+            called = True
             if buf is None:
                 self.comp.fmu.setString(list(vrs), list(group))
                 continue
@@ -293,6 +295,7 @@ class FMUValueBlock(ValueBlock):
             status = self._set[typ](self._handle, vrs, b - a, buf)
             if status > 1:
                 raise FMIStatusError(f"{self._prefix}Set{typ}", status)
+        return called
 
 
 def _with_count(fn):

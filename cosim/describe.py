@@ -61,3 +61,66 @@ def contract_report(system: SystemSpec) -> tuple[list[str], int]:
         lines += component_lines(c)
         lines += [f"  gap: {g}" for g in gaps] + [f"  note: {n}" for n in notes]
     return lines, failing
+
+
+def _start(v) -> str:
+    start = getattr(v, "start", None)
+    return "" if start is None else f" = {start}"
+
+
+def _component_block(c) -> list[str]:
+    lines = []
+    for causality in ("input", "output", "parameter", "local", "calculatedParameter"):
+        shown = [f"{variable_text(v)}{_start(v)}" for v in c.model.modelVariables
+                 if v.causality == causality]
+        if shown:
+            lines.append(f"  {causality}s:")
+            lines += [f"    {text}" for text in shown]
+    return lines
+
+
+def system_lines(system: SystemSpec) -> list[str]:
+    lines = []
+    for c in system.components.values():
+        how = f"FMI {c.model.fmiVersion}" if c.fmu is not None else "in-process"
+        lines.append(f"{c.name} ({c.label}, {how}; {c.model.modelName})")
+        lines += _component_block(c)
+    lines.append(f"connections ({len(system.connections)}):")
+    lines += [f"  {conn}" for conn in system.connections]
+    return lines
+
+
+def info_lines(target) -> list[str]:
+    """``lidar-esc info``: a system, scenario, FMU or SSP, with every variable's causality,
+    type, unit, range and start value, and the connections."""
+    from pathlib import Path
+
+    from cosim.scenario import load_scenario, load_ssp_scenario
+    from cosim.system import ComponentSpec, SystemSpec, load_system, read_fmu, validate_system
+
+    path = Path(target)
+    if path.suffix.lower() == ".fmu":
+        spec = ComponentSpec(path.stem, path.resolve(), source=path.resolve())
+        spec.model = read_fmu(path, str(path))
+        system = SystemSpec(path, {spec.name: spec}, [], [])
+        validate_system(system)
+        return [f"{path}: one FMU"] + system_lines(system)[:-1]
+    if path.suffix.lower() == ".ssp":
+        s = load_ssp_scenario(path)
+        return [f"{path}: an SSP, {s.stop_time - s.start_time:g} s"] + system_lines(s.system)
+
+    from cosim.system import load_yaml
+
+    doc = load_yaml(path)
+    if "system" in doc:
+        s = load_scenario(path)
+        head = [f"{path}: a scenario on {s.system.path}, {s.start_time:g} to {s.stop_time:g} s "
+                f"in steps of {s.step:g} s, seed {s.seed}, {len(s.events)} events, "
+                f"{len(s.record)} recorded variables"]
+        head += [f"  sets {c}.{v} = {x!r} before the run"
+                 for (c, v), x in s.initial_values().items()]
+        head += [f"  at t={e.t:g} s sets " + ", ".join(f"{c}.{v} = {x!r}"
+                                                     for (c, v), x in e.values.items())
+                 for e in s.events]
+        return head + system_lines(s.system)
+    return [f"{path}: a system"] + system_lines(load_system(path, check_contracts=False))

@@ -18,6 +18,10 @@ class ConfigError(ValueError):
         super().__init__(message)
 
 
+class RunsFailedError(RuntimeError):
+    """Runs of a sweep or a reproduction did not complete; nothing is built from them."""
+
+
 class OutputsLostError(RuntimeError):
     """The run's summary could not be written (a full disk, a removed folder); the message says
     how the run itself ended and where its results are."""

@@ -129,8 +129,9 @@ class Execution:
         self.algorithm = algorithms.algorithm(algorithm)
         self.observers = list(observers)
         self.instances = instances
-        # The scenario's events always apply; a caller may add manipulators of its own.
-        self.manipulators = [TimedEvents(scenario.events), *manipulators]
+        # The scenario's events and input signals always apply; a caller may add its own.
+        self.manipulators = [TimedEvents(scenario.events),
+                             *([scenario.inputs] if scenario.inputs else []), *manipulators]
         self.log_sink = log_sink
         self.checkpoints = checkpoints
         self.restore = restore
@@ -151,10 +152,24 @@ class Execution:
         self._k = 0
 
     def _initial_values(self) -> dict[str, dict[str, object]]:
-        values: dict[str, dict[str, object]] = {n: {} for n in self.scenario.system.components}
-        for (comp, var), value in self.scenario.initial_values().items():
+        s = self.scenario
+        values: dict[str, dict[str, object]] = {n: {} for n in s.system.components}
+        initial = s.initial_values()
+        if s.inputs is not None:  # set in Initialization Mode, as FMPy sets them
+            initial.update(s.inputs.initial_values(s.start_time))
+        for (comp, var), value in initial.items():
             values[comp][var] = value
         return values
+
+    def _tolerance(self, name: str) -> float | None:
+        """The scenario's relative tolerance, else the component's own DefaultExperiment
+        tolerance, else none (FMPy's rule)."""
+        if self.scenario.relative_tolerance is not None:
+            return self.scenario.relative_tolerance
+        experiment = getattr(self.scenario.system.components[name].model, "defaultExperiment",
+                             None)
+        tolerance = getattr(experiment, "tolerance", None)
+        return None if tolerance is None else float(tolerance)
 
     # --- initialization ------------------------------------------------------------------------
     def initialize(self) -> None:
@@ -175,7 +190,7 @@ class Execution:
                     comps[name].log_sink = self._log
             for name in self.order:
                 self._init_call(name, initial[name], lambda n=name: comps[n].enter_initialization(
-                    s.start_time, s.stop_time, initial[n]))
+                    s.start_time, s.stop_time, initial[n], self._tolerance(n)))
             w = self._wiring = Wiring(s, comps, self.order)
             w.bind()
             try:
@@ -288,6 +303,7 @@ class Execution:
         s, w, alg, clock = self.scenario, self._wiring, self.algorithm, self.clock
         n = s.n_steps
         every = round(self.checkpoints.every_s / s.step) if self.checkpoints else 0
+        every_row = s.output_every
         plan = [(name, m, *comps[name].step_function(), alg.publishes_at_once(m),
                  clock.span(m)) for name in self.order for m in (s.steps.get(name, 1),)]
         if self.timer:
@@ -306,7 +322,8 @@ class Execution:
                     raise KeyboardInterrupt
                 t, t_next = time_of(k), time_of(k + 1)
                 for m in self.manipulators:
-                    m.before_step(t, lambda values, t=t: self._apply(comps, values, t))
+                    m.before_step(t, lambda values, t=t, m=m: self._apply(comps, values, t,
+                                                                          m.records))
                 source = alg.inputs(w.store)
                 for name, m, do_step, handle, now, h in plan:
                     if k % m:
@@ -326,7 +343,8 @@ class Execution:
                 for late_name, m in late:  # published at the end of its own step
                     if (k + 1) % m == 0 and late_name in w.pending:
                         w.publish(late_name)
-                self._record(t_next)
+                if (k + 1) % every_row == 0 or k + 1 == n:
+                    self._record(t_next)
                 if stopping:
                     self._k = k + 1
                     raise stopping
@@ -348,19 +366,25 @@ class Execution:
     def _propagate_initial_values(self, comps: dict[str, Component]) -> None:
         """In Initialization Mode, set every connected input from its source's initial output,
         in step order, and repeat until no value changes (an algebraic loop over initial
-        values), as FMPy and libcosim do: the t0 row shows the propagated values."""
+        values), as FMPy and libcosim do: the t0 row shows the propagated values. Only the
+        outputs a connection carries are read; a component with none is not read at all."""
         s, w = self.scenario, self._wiring
+        t0 = s.start_time
         for name in self.order:  # the start values' outputs, before any input is set
-            self._guard(name, s.start_time,
-                        lambda n=name: comps[n].call(lambda: w.read(n, publish_now=True)))
+            self._check(name, t0, self._guard(name, t0, lambda n=name: comps[n].call(
+                lambda: w.read_sources(n))))
+        fed = [n for n in self.order if w.writers[n][0].size]
         for _ in range(MAX_INIT_PASSES):
             before = list(w.store)
-            for name in self.order:
-                self._guard(name, s.start_time, lambda n=name: comps[n].call(lambda: (
-                    w.set_inputs(n, w.store), w.read(n, publish_now=True))))
+            for name in fed:
+                changed = self._guard(name, t0, lambda n=name: comps[n].call(
+                    lambda: w.set_inputs(n, w.store)))
+                if changed:  # an FMU whose inputs are as they were has nothing new to say
+                    self._check(name, t0, self._guard(name, t0, lambda n=name: comps[n].call(
+                        lambda: w.read_sources(n))))
             if w.store == before:
                 return
-        raise ComponentError("master", s.start_time, f"the initial values did not settle in "
+        raise ComponentError("master", t0, f"the initial values did not settle in "
                              f"{MAX_INIT_PASSES} passes over the connections (an algebraic "
                              "loop without a fixed point); break the loop or give the inputs "
                              "start values that satisfy it")
@@ -384,7 +408,8 @@ class Execution:
             o.flush()
             files.update(o.checkpoint_data())
         s, w = self.scenario, self._wiring
-        doc = {"format": checkpoint.FORMAT, "k_next": k_next, "rows": k_next + 1,
+        doc = {"format": checkpoint.FORMAT, "k_next": k_next,
+               "rows": k_next // s.output_every + 1,
                "n_steps": s.n_steps, "t_next": self.clock.time(k_next),
                "columns": self.columns, "fingerprint": self.checkpoints.fingerprint,
                "files": files,
@@ -432,15 +457,18 @@ class Execution:
         return k_next
 
     # --- events, rows, failures ----------------------------------------------------------------
-    def _apply(self, comps: dict[str, Component], values: dict, t: float) -> None:
+    def _apply(self, comps: dict[str, Component], values: dict, t: float,
+               record: bool = True) -> None:
         """Set ``{(component, variable): value}`` (a manipulator's change) before the step."""
-        self.applied.append(_applied(t, values))
+        if record:
+            self.applied.append(_applied(t, values))
         by_comp: dict[str, dict[str, object]] = {}
         for (comp, var), value in values.items():
             by_comp.setdefault(comp, {})[var] = value
         for comp, values in by_comp.items():
             self._guard(comp, t, lambda c=comp, v=values: comps[c].call(lambda: comps[c].set(v)))
-        self._wiring.forget_inputs()
+        if record:  # an event may set a connected input; input signals never do
+            self._wiring.forget_inputs()
 
     def _record(self, t: float) -> None:
         row = [t, *self._wiring.record(self._wiring.store)]

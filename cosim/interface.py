@@ -39,8 +39,9 @@ class ValueBlock:
         """store[base : base + size] = the current values, in ``names`` order."""
         raise NotImplementedError
 
-    def set_values(self, values) -> None:
-        """Set the variables to ``values`` (a sequence in ``names`` order)."""
+    def set_values(self, values) -> bool:
+        """Set the variables to ``values`` (a sequence in ``names`` order); False if every
+        value equals what this block set last, so no call was made."""
         raise NotImplementedError
 
     def forget(self) -> None:

@@ -13,6 +13,8 @@ from collections.abc import Callable
 class Manipulator:
     """The interface: ``before_step(t, set_values)`` and, for checkpoints, its progress."""
 
+    records = True  # what it sets goes to summary.json's 'applied' (signal samples do not)
+
     def before_step(self, t: float, set_values: Callable[[dict], None]) -> None:
         """Called before the macro step at t; ``set_values({(comp, var): value})`` applies."""
 

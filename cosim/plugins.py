@@ -1,7 +1,8 @@
 """Named metric-and-plot plug-ins a scenario may ask for (``metrics: NAME``).
 
 The master core knows only this interface: ``metrics(columns, scenario, applied) -> dict``
-and ``plot(columns, path, scenario)``, where ``columns`` maps 'time' and 'instance.variable' to
+and ``plot(columns, path, summary)`` (the run's summary.json as a dict, so that a finished
+run can be plotted again from its folder), where ``columns`` maps 'time' and 'instance.variable' to
 arrays and ``applied`` lists what the run's events set, and when:
 ``[{"t": 60.0, "set": {"sensor.od": 0.6}}, ...]``. Plug-ins register as entry points of the
 group ``cosim.metrics`` (an application declares its own in its pyproject.toml), so the master

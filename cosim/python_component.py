@@ -312,15 +312,18 @@ class PythonValueBlock(ValueBlock):
     def forget(self) -> None:
         self._last = [None] * len(self.groups)
 
-    def set_values(self, values) -> None:
+    def set_values(self, values) -> bool:
+        called = False
         for i, (put, vrs, convert, a, b) in enumerate(self._put):
             group = values[a:b]
             if group == self._last[i]:
                 continue
             self._last[i] = group
+            called = True
             try:
                 put(vrs, [convert(v) for v in group])
             except Exception as exc:
                 self.comp.logged(4, "logStatusFatal",
                                  f"Fatal py exception encountered: [set]\n{exc!r}")
                 raise _FatalError("set") from exc
+        return called

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from cosim import checkpoint, outdir
 from cosim.errors import ConfigError, OutputsLostError
-from cosim.execution import Checkpoints, Execution, Restore
+from cosim.execution import ENDED, Checkpoints, Execution, Restore
 from cosim.interface import STATUS_NAMES
 from cosim.observers import Collector, CSVWriter, Observer, Progress
 from cosim.plugins import plugin
@@ -73,7 +73,10 @@ def resolved(s: Scenario, algorithm: str) -> dict:
         "parameters": {f"{c}.{v}": val for (c, v), val in s.parameters.items()},
         "events": [{"t": e.t, "set": {f"{c}.{v}": val for (c, v), val in e.values.items()}}
                    for e in s.events],
-        "seed": s.seed, "metrics": s.metrics,
+        "seed": s.seed, "metrics": s.metrics, "output_interval": s.output_interval,
+        "description": s.doc.get("description"),
+        "relative_tolerance": s.relative_tolerance,
+        "inputs": None if s.inputs is None else str(s.inputs.path),
         "components": {n: {("fmu" if c.fmu else "python"): str(c.fmu or c.python),
                            "parameters": c.parameters}
                        for n, c in s.system.components.items()},
@@ -96,12 +99,14 @@ def _load(path, sets, seed, stop_time, system=None, swaps=None) -> Scenario:
 def prepared(scenario: str | Path | Scenario, sets: list[str] | None = None,
              seed: int | None = None, stop_time: float | None = None,
              start_values: dict | None = None, system: str | Path | None = None,
-             swaps: dict[str, str] | None = None) -> Scenario:
+             swaps: dict[str, str] | None = None, **options) -> Scenario:
     """A scenario (a file, an SSP or a loaded ``Scenario``) with the arguments applied, each
     checked as if it had been in the file: ``sets`` are 'instance.variable=value' texts of
     tunable parameters, ``start_values`` {'instance.variable': value} of any parameter,
     ``system`` another system file and ``swaps`` {instance: FMU path or 'python:module:Class'}
-    (a file only: a loaded scenario has its system already)."""
+    (a file only: a loaded scenario has its system already). ``options`` are ``record``
+    ('instance.variable' list), ``output_interval`` (s), ``input_file`` (cosim.inputs) and
+    ``relative_tolerance``."""
     if stop_time is not None and (isinstance(stop_time, bool) or not isinstance(
             stop_time, int | float) or not math.isfinite(stop_time)):
         raise ConfigError(f"stop_time={stop_time!r}: must be a finite number of seconds")
@@ -109,9 +114,19 @@ def prepared(scenario: str | Path | Scenario, sets: list[str] | None = None,
         if system is not None or swaps:
             raise ConfigError(f"{scenario.path}: a loaded scenario has its system; pass the "
                               "scenario file to change it")
-        return adjusted(scenario, sets, seed, stop_time, start_values)
+        return adjusted(scenario, sets, seed, stop_time, start_values, **_options(options))
     loaded = _load(scenario, sets, seed, stop_time, system, swaps)
-    return adjusted(loaded, start_values=start_values) if start_values else loaded
+    return adjusted(loaded, start_values=start_values, **_options(options))
+
+
+_OPTIONS = ("record", "output_interval", "input_file", "relative_tolerance")
+
+
+def _options(options: dict) -> dict:
+    unknown = set(options) - set(_OPTIONS)
+    if unknown:
+        raise TypeError(f"unknown argument {sorted(unknown)[0]!r}; valid: {', '.join(_OPTIONS)}")
+    return {k: v for k, v in options.items() if v is not None}
 
 
 class SimulationFailedError(RuntimeError):
@@ -129,12 +144,13 @@ def simulate(scenario: str | Path | Scenario, sets: list[str] | None = None,
              seed: int | None = None, stop_time: float | None = None,
              algorithm="gauss-seidel", observers=(), instances=None,
              manipulators=(), start_values: dict | None = None,
-             system: str | Path | None = None, swaps: dict[str, str] | None = None) -> dict:
+             system: str | Path | None = None, swaps: dict[str, str] | None = None,
+             **options) -> dict:
     """Run a scenario (a file, an SSP or a loaded ``Scenario``) in memory, writing nothing;
     returns {'time' or 'instance.variable': numpy array}. Every argument applies to any kind
     of scenario (see ``prepared``). A run that does not complete (or that an observer stops)
     raises ``SimulationFailedError`` carrying the results so far."""
-    scenario = prepared(scenario, sets, seed, stop_time, start_values, system, swaps)
+    scenario = prepared(scenario, sets, seed, stop_time, start_values, system, swaps, **options)
     collector = Collector()
     execution = Execution(scenario, algorithm, observers=[collector, *observers],
                           instances=instances, manipulators=manipulators)
@@ -168,7 +184,7 @@ def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = Non
                  plot: bool = True, checkpoint_every: float | None = None,
                  instances=None, observers=(), overwrite: bool = False,
                  start_values: dict | None = None, system: str | Path | None = None,
-                 swaps: dict[str, str] | None = None) -> dict:
+                 swaps: dict[str, str] | None = None, **options) -> dict:
     """Run one scenario into ``out``; returns the summary (its 'status' says how it ended).
 
     With ``checkpoint_every`` (simulated seconds) the run saves ``out/checkpoint.json``
@@ -181,7 +197,7 @@ def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = Non
     """
     out = Path(out)
     outdir.check_fresh(out, overwrite)  # cheap, before loading anything
-    scenario = prepared(path, sets, seed, stop_time, start_values, system, swaps)
+    scenario = prepared(path, sets, seed, stop_time, start_values, system, swaps, **options)
     if checkpoint_every is not None:
         check_checkpoint_every(scenario, checkpoint_every)
     invocation = {"scenario": str(Path(path).resolve()), "sets": list(sets or []),
@@ -190,7 +206,9 @@ def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = Non
                   "system": None if system is None else str(Path(system).resolve()),
                   "swaps": {k: v if v.startswith("python:") else str(Path(v).resolve())
                             for k, v in (swaps or {}).items()},
-                  "start_values": dict(start_values or {})}
+                  "start_values": dict(start_values or {}),
+                  "options": {k: str(Path(v).resolve()) if k == "input_file" else v
+                              for k, v in _options(options).items()}}
     return run_loaded(scenario, out, invocation, progress, instances, observers, overwrite)
 
 
@@ -211,6 +229,9 @@ def resume_run(out: str | Path, progress: bool = True) -> dict:
     hold."""
     out = Path(out)
     fix = "run the scenario again, overwriting this run"
+    ended = _ended_summary(out)
+    if ended is not None:  # nothing to continue: say so, change nothing
+        return {**ended, "resumed": False}
     for name in ("run.json", "checkpoint.json"):
         if not (out / name).is_file():
             raise ConfigError(f"{out}: no checkpoint to resume ({name} is missing; run with "
@@ -221,7 +242,8 @@ def resume_run(out: str | Path, progress: bool = True) -> dict:
         doc = checkpoint.read_json(out / "checkpoint.json", "checkpoint", fix)
         scenario = prepared(invocation["scenario"], invocation["sets"], invocation["seed"],
                             invocation["stop_time"], invocation["start_values"] or None,
-                            invocation["system"], invocation["swaps"] or None)
+                            invocation["system"], invocation["swaps"] or None,
+                            **invocation["options"])
         path = out / "checkpoint.json"
         fingerprint = checkpoint.fingerprint(scenario, resolved(scenario,
                                                                 invocation["algorithm"]))
@@ -229,11 +251,21 @@ def resume_run(out: str | Path, progress: bool = True) -> dict:
         checkpoint.check(doc, path, n_steps=scenario.n_steps, t0=scenario.start_time,
                          h=scenario.step, columns=[f"{c}.{v}" for c, v in scenario.record],
                          fingerprint_now=fingerprint,
-                         components=list(scenario.system.components))
+                         components=list(scenario.system.components),
+                         output_every=scenario.output_every)
         preload = _kept_rows(out / "results.csv", doc, path)
         writer = CSVWriter(out / "results.csv", keep_rows=doc["rows"])
         return _execute(scenario, out, invocation, progress, writer, preload=preload,
                         restore=Restore(doc, path), fingerprint=fingerprint)
+
+
+def _ended_summary(out: Path) -> dict | None:
+    """The summary of a run in ``out`` that ended normally (completed, terminated, stopped)."""
+    try:
+        doc = checkpoint.read_json(out / "summary.json", "summary", "")
+    except (ConfigError, OSError):
+        return None
+    return doc if doc.get("status") in ENDED else None
 
 
 def _kept_rows(results: Path, doc: dict, path: Path) -> list[list[float]]:
@@ -354,7 +386,7 @@ def _finish(scenario: Scenario, out: Path, invocation: dict, execution: Executio
                                f"{out / 'results.csv'}") from None
     disk_failed = (result.failure or {}).get("component") == "master"
     if extension and invocation.get("plot", True) and not disk_failed:
-        extension.plot(collector.arrays(), out / "plot.png", scenario)
+        extension.plot(collector.arrays(), out / "plot.png", summary)
     return summary
 
 

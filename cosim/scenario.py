@@ -11,6 +11,9 @@
     events:                          # set at a time (tunable parameters and inputs)
       - {t: 60, set: {sensor.od: 0.6}}
     record: [sensor.R, esc.R_ref]    # default: every output
+    output_interval: 1.0             # optional: a row every this many seconds (default: each step)
+    inputs: signals.csv              # optional input signals (cosim.inputs), relative to this file
+    relative_tolerance: 1e-6         # optional: for FMUs with their own solver (setupExperiment)
     seed: 1
     metrics: lidar-esc               # optional named metrics and plot plug-in
 
@@ -38,6 +41,7 @@ from cosim.system import (
 )
 
 KEYS = {"system", "start_time", "stop_time", "step", "steps", "parameters", "events", "record",
+        "output_interval", "inputs", "relative_tolerance",
         "seed", "metrics", "description"}
 EVENT_KEYS = {"t", "set"}
 
@@ -62,6 +66,13 @@ class Scenario:
     seed: int
     metrics: str | None
     doc: dict = field(default_factory=dict)  # the resolved document, for summary.json
+    inputs: object = None  # cosim.inputs.InputSignals, or None
+    relative_tolerance: float | None = None  # None: each FMU's DefaultExperiment, as FMPy
+    output_every: int = 1  # record a row every this many macro steps
+
+    @property
+    def output_interval(self) -> float:
+        return self.output_every * self.step
 
     @property
     def n_steps(self) -> int:
@@ -81,7 +92,7 @@ _SHAPES = {"system": (str, "a file name"), "steps": (dict, "a mapping of compone
            "parameters": (dict, "a mapping of 'instance.variable' to a value"),
            "events": (list, "a list of {t: ..., set: {...}}"),
            "record": (list, "a list of 'instance.variable'"), "metrics": (str, "a plug-in name"),
-           "description": (str, "text")}
+           "description": (str, "text"), "inputs": (str, "the input file's path")}
 
 
 def _check_shapes(doc: dict, where: str) -> None:
@@ -216,17 +227,14 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
         events.append(Event(_number(ev, "t", w), assignments(ev.get("set") or {}, w, system,
                                                                initial=False)))
     events.sort(key=lambda e: e.t)
-    record_doc = doc.get("record")
-    if record_doc is None:
-        record = [(c.name, v.name) for c in system.components.values()
-                  for v in c.model.modelVariables
-                  if v.causality == "output" and not unsupported(v)]
-    else:
-        record = []
-        for ref in record_doc:
-            comp, var = split_ref(ref, f"{where}: record")
-            component(system, comp, f"{where}: record").variable(var, f"{where}: record")
-            record.append((comp, var))
+    record = _record(system, doc.get("record"), f"{where}: record")
+    inputs = None
+    if doc.get("inputs") is not None:
+        from cosim.inputs import InputSignals
+
+        inputs = InputSignals(path.parent / doc["inputs"], system)
+    tolerance = _tolerance(doc.get("relative_tolerance"), f"{where}: relative_tolerance")
+    every = _output_every(doc.get("output_interval"), step, f"{where}: output_interval")
     seed_value = doc.get("seed", 0)
     _check_seed(where, system, seed_value)
     metrics = doc.get("metrics")
@@ -237,7 +245,45 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
             raise ConfigError(f"{where}: unknown metrics plug-in {brief(metrics)}; valid: "
                               + (", ".join(names()) or "none installed"))
     return Scenario(path, system, start, stop, step, steps, parameters, events, record,
-                    seed_value, metrics, doc)
+                    seed_value, metrics, doc, inputs, tolerance, every)
+
+
+def _record(system: SystemSpec, refs, where: str) -> list[tuple[str, str]]:
+    """What to record: every output the master exchanges, or the listed variables."""
+    if refs is None:
+        return [(c.name, v.name) for c in system.components.values()
+                for v in c.model.modelVariables
+                if v.causality == "output" and not unsupported(v)]
+    record = []
+    for ref in refs:
+        comp, var = split_ref(ref, where)
+        component(system, comp, where).variable(var, where)
+        if (comp, var) not in record:
+            record.append((comp, var))
+    return record
+
+
+def _tolerance(value, where: str) -> float | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float) or not (
+            math.isfinite(value) and 0 < value < 1):
+        raise ConfigError(f"{where}: must be a number between 0 and 1, like 1e-6, got "
+                          f"{brief(value)}")
+    return float(value)
+
+
+def _output_every(value, step: float, where: str) -> int:
+    """Macro steps between recorded rows; the interval must be a whole number of steps."""
+    if value is None:
+        return 1
+    if isinstance(value, bool) or not isinstance(value, int | float) or not (
+            math.isfinite(value) and value > 0):
+        raise ConfigError(f"{where}: must be a positive number of seconds, got {brief(value)}")
+    every = round(value / step)
+    if every < 1 or abs(value / step - every) > 1e-9 * max(1.0, every):
+        raise ConfigError(f"{where}: {value:g} s must be a whole number of steps of {step:g} s")
+    return every
 
 
 def _check_steps(where: str, steps: dict[str, int], start: float, stop: float,
@@ -263,12 +309,27 @@ def _check_seed(where: str, system: SystemSpec, seed) -> None:
 
 
 def adjusted(scenario: Scenario, sets: list[str] | None = None, seed: int | None = None,
-             stop_time: float | None = None, start_values: dict | None = None) -> Scenario:
-    """The scenario with another stop time, seed, ``--set`` options and start values
-    ({'instance.variable': value}, set before initialization), each checked as if it had
-    been in the file."""
+             stop_time: float | None = None, start_values: dict | None = None,
+             record: list[str] | None = None, output_interval: float | None = None,
+             input_file: str | Path | None = None,
+             relative_tolerance: float | None = None) -> Scenario:
+    """The scenario with another stop time, seed, ``--set`` options, start values
+    ({'instance.variable': value}, set before initialization), recorded variables, output
+    interval, input file or tolerance, each checked as if it had been in the file."""
     s, where = scenario, str(scenario.path)
     changes: dict = {}
+    if record is not None:
+        changes["record"] = _record(s.system, record, "record")
+    if output_interval is not None:
+        changes["output_every"] = _output_every(output_interval, s.step,
+                                                f"output_interval={output_interval!r}")
+    if input_file is not None:
+        from cosim.inputs import InputSignals
+
+        changes["inputs"] = InputSignals(Path(input_file), s.system)
+    if relative_tolerance is not None:
+        changes["relative_tolerance"] = _tolerance(
+            relative_tolerance, f"relative_tolerance={relative_tolerance!r}")
     if stop_time is not None:
         stop = _number({"stop_time": stop_time}, "stop_time", "stop_time")
         _check_horizon(where, s.start_time, stop, s.step)

@@ -216,6 +216,12 @@ def read_fmu(path: Path, where: str):
     except Exception as exc:  # fmpy raises plain Exceptions for invalid descriptions
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise ConfigError(f"{where}: {path} has an invalid modelDescription.xml: {first}") from None
+    if md.fmiVersion == "1.0":
+        raise ConfigError(f"{where}: {path} is an FMI 1.0 FMU; the master runs FMI 2.0 and 3.0 "
+                          "co-simulation FMUs, whose Initialization Mode, FMU state and reset "
+                          "its initial-value propagation, checkpoints and instance reuse need; "
+                          "export the model as FMI 2.0 or 3.0, or run it alone with "
+                          "fmpy.simulate_fmu")
     if md.fmiVersion not in ("2.0", "3.0") or md.coSimulation is None:
         lacks = ", without co-simulation" if md.fmiVersion in ("2.0", "3.0") else ""
         raise ConfigError(f"{where}: {path} is not an FMI 2.0 or 3.0 co-simulation FMU (it is "
@@ -412,6 +418,21 @@ def validate_system(system: SystemSpec) -> None:
     if system.order:
         for name in system.order:
             component(system, name, f"{where}: order")
+    _check_once_per_process(system)
+
+
+def _check_once_per_process(system: SystemSpec) -> None:
+    """Two instances of an FMU that declares canBeInstantiatedOnlyOncePerProcess cannot run."""
+    seen: dict[Path, str] = {}
+    for c in system.components.values():
+        cs = getattr(c.model, "coSimulation", None)
+        if c.fmu is None or not getattr(cs, "canBeInstantiatedOnlyOncePerProcess", False):
+            continue
+        if c.fmu in seen:
+            raise ConfigError(f"{system.path}: components {seen[c.fmu]} and {c.name} are both "
+                              f"{c.fmu.name}, which can be instantiated only once per process "
+                              "(its modelDescription says so); give each its own FMU")
+        seen[c.fmu] = c.name
 
 
 def _check_units(system: SystemSpec, conn: Connection, src, dst, w: str) -> list[Connection]:

@@ -54,12 +54,23 @@ class Wiring:
             source = dict(links)
             self.writers[name] = (block, _picker([source[v] for v in block.names]))
         self.record = _picker([self.slot[r] for r in scenario.record])
+        # What initialization reads: only the outputs a connection carries (FMPy and fmusim
+        # read nothing else before exitInitializationMode; some FMUs count such reads).
+        self.sources: dict[str, tuple[ValueBlock, list[int], list]] = {}
+        for name in order:
+            fed = sorted({c.src_var for c in scenario.system.connections if c.src == name})
+            if fed:
+                block = comps[name].block(fed)
+                self.sources[name] = (block, [self.slot[(name, v)] for v in block.names],
+                                      [0.0] * block.size)
         # Each block's slices of Real values, checked for NaN and infinity after every read.
         self.reals = {n: [(a, b) for typ, _, _, a, b in block.groups if kind(typ) == "Real"]
                       for n, block in self.readers.items()}
 
     def bind(self) -> None:
         for block in self.readers.values():
+            block.bind()
+        for block, _, _ in self.sources.values():
             block.bind()
         for block, _ in self.writers.values():
             block.bind()
@@ -69,10 +80,10 @@ class Wiring:
         for block, _ in self.writers.values():
             block.forget()
 
-    def set_inputs(self, name: str, source: list) -> None:
+    def set_inputs(self, name: str, source: list) -> bool:
+        """Set the component's connected inputs; False if none changed (no call made)."""
         block, pick = self.writers[name]
-        if block.size:
-            block.set_values(pick(source))
+        return bool(block.size) and block.set_values(pick(source))
 
     def read(self, name: str, publish_now: bool) -> str | None:
         """Read the component's values; returns the name of a non-finite Real output, if any."""
@@ -88,6 +99,22 @@ class Wiring:
                 for i in range(a, b):
                     if not math.isfinite(target[offset + i]):
                         return f"output {block.names[i]} is {target[offset + i]}"
+        return None
+
+    def read_sources(self, name: str) -> str | None:
+        """Read the component's connected outputs only (in Initialization Mode); returns the
+        name of a non-finite Real among them, if any."""
+        if name not in self.sources:
+            return None
+        block, slots, buffer = self.sources[name]
+        block.get_into(buffer, 0)
+        for i, slot in enumerate(slots):
+            self.store[slot] = buffer[i]
+        for typ, _, _, a, b in block.groups:
+            if kind(typ) == "Real":
+                for i in range(a, b):
+                    if not math.isfinite(buffer[i]):
+                        return f"output {block.names[i]} is {buffer[i]}"
         return None
 
     def publish(self, name: str) -> None:

@@ -7,6 +7,7 @@ import csv
 import json
 import re
 import sys
+import time
 from pathlib import Path
 
 from cosim.errors import ConfigError
@@ -109,14 +110,62 @@ def _swaps(texts: list[str]) -> dict[str, str]:
     return swaps
 
 
+def fresh_out(scenario: str) -> Path:
+    """runs/<scenario>-<UTC time>[-n]: a folder no earlier run holds, so a default --out never
+    traps anyone."""
+    stem = Path(scenario).stem or "run"
+    base = Path("runs") / f"{stem}-{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}"
+    out, n = base, 1
+    while out.exists():
+        n += 1
+        out = base.with_name(f"{base.name}-{n}")
+    return out
+
+
+def _scenario_options(args: argparse.Namespace) -> dict:
+    return {"sets": args.set, "seed": args.seed, "stop_time": args.stop_time,
+            "system": args.system, "swaps": _swaps(args.swap), "record": args.record,
+            "output_interval": args.output_interval, "input_file": args.input_file,
+            "relative_tolerance": args.relative_tolerance}
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from cosim.run import run_scenario
 
-    summary = run_scenario(args.scenario, args.out, sets=args.set, seed=args.seed,
-                           stop_time=args.stop_time, algorithm=args.algorithm,
+    out = Path(args.out) if args.out else fresh_out(args.scenario)
+    summary = run_scenario(args.scenario, out, algorithm=args.algorithm,
                            checkpoint_every=args.checkpoint_every, overwrite=args.overwrite,
-                           system=args.system, swaps=_swaps(args.swap))
-    return _report(summary, Path(args.out))
+                           **_scenario_options(args))
+    return _report(summary, out)
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from cosim.execution import Execution
+    from cosim.run import prepared
+
+    scenario = prepared(args.scenario, **_scenario_options(args))
+    with Execution(scenario, args.algorithm) as execution:
+        execution.initialize()
+    for line in scenario.system.warnings:
+        print(f"warning: {line}", file=sys.stderr)
+    print(f"{args.scenario}: every check passes ({len(scenario.system.components)} components "
+          f"initialized, {len(scenario.system.connections)} connections, "
+          f"{scenario.n_steps} steps of {scenario.step:g} s); nothing was written")
+    return 0
+
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    from cosim.describe import info_lines
+
+    print("\n".join(info_lines(args.target)))
+    return 0
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from lidar_esc.replot import replot
+
+    print(f"plot: {replot(Path(args.run), args.vars, args.out)}")
+    return 0
 
 
 def _cmd_check_system(args: argparse.Namespace) -> int:
@@ -134,7 +183,12 @@ def _cmd_check_system(args: argparse.Namespace) -> int:
 def _cmd_resume(args: argparse.Namespace) -> int:
     from cosim.run import resume_run
 
-    return _report(resume_run(args.dir), Path(args.dir))
+    summary = resume_run(args.dir)
+    if summary.get("resumed") is False:
+        print(f"{args.dir}: the run already {summary['status']}; nothing to resume, nothing "
+              "changed")
+        return 0
+    return _report(summary, Path(args.dir))
 
 
 def _report(summary: dict, out: Path) -> int:
@@ -176,7 +230,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     _, ok = reproduce(Path(args.out), seeds=seeds, ods=ods, targets=targets,
                       workers=args.workers)
     print("all acceptance checks pass" if ok else "some acceptance checks FAIL (see the report)")
-    return 0
+    return 0 if ok else CHECKS_FAILED
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
@@ -209,8 +263,32 @@ def _cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _add_scenario_options(p: argparse.ArgumentParser) -> None:
     from cosim.algorithms import ALGORITHMS
+
+    p.add_argument("--set", action="append", default=[], metavar="INSTANCE.VARIABLE=VALUE",
+                   help="start a tunable parameter or an input at VALUE (repeatable)")
+    p.add_argument("--seed", type=int, help="the run's seed, instead of the scenario's")
+    p.add_argument("--stop-time", type=float, help="simulated seconds, instead of the scenario's")
+    p.add_argument("--algorithm", choices=tuple(ALGORITHMS), default="gauss-seidel",
+                   help="step algorithm (default: %(default)s)")
+    p.add_argument("--system", help="run the scenario on this system file instead of its own")
+    p.add_argument("--swap", action="append", default=[], metavar="INSTANCE=SOURCE",
+                   help="replace a component by an FMU (a path) or python:module:Class, "
+                        "keeping its parameters (repeatable)")
+    p.add_argument("--record", nargs="+", metavar="INSTANCE.VARIABLE",
+                   help="record only these variables (default: the scenario's, or every output)")
+    p.add_argument("--output-interval", type=float, metavar="S",
+                   help="a row every S seconds, a whole number of steps (default: every step)")
+    p.add_argument("--input-file", metavar="CSV",
+                   help="input signals (time, then instance.variable columns), as FMPy reads "
+                        "them: linear for continuous Reals, held for the rest")
+    p.add_argument("--relative-tolerance", type=float, metavar="TOL",
+                   help="for FMUs with their own solver (default: each FMU's DefaultExperiment "
+                        "tolerance, as FMPy)")
+
+
+def build_parser() -> argparse.ArgumentParser:
     from lidar_esc import __version__
 
     p = _Parser(
@@ -260,23 +338,31 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="co-simulate a scenario with the fmpy master")
     r.add_argument("scenario", help="a scenario YAML file or an SSP archive")
-    r.add_argument("--out", default="runs/latest",
-                   help="folder for results.csv, summary.json, plot.png (default: %(default)s)")
-    r.add_argument("--set", action="append", default=[], metavar="INSTANCE.VARIABLE=VALUE",
-                   help="start a tunable parameter or an input at VALUE (repeatable)")
-    r.add_argument("--seed", type=int, help="the run's seed, instead of the scenario's")
-    r.add_argument("--stop-time", type=float, help="simulated seconds, instead of the scenario's")
-    r.add_argument("--algorithm", choices=tuple(ALGORITHMS), default="gauss-seidel",
-                   help="step algorithm (default: %(default)s)")
+    r.add_argument("--out", help="folder for results.csv, summary.json, plot.png (default: a "
+                   "new runs/<scenario>-<time>, printed)")
+    _add_scenario_options(r)
     r.add_argument("--checkpoint-every", type=float, metavar="T",
                    help="save a resumable checkpoint every T simulated seconds")
     r.add_argument("--overwrite", action="store_true",
                    help="replace an earlier run in --out (refused without it)")
-    r.add_argument("--system", help="run the scenario on this system file instead of its own")
-    r.add_argument("--swap", action="append", default=[], metavar="INSTANCE=SOURCE",
-                   help="replace a component by an FMU (a path) or python:module:Class, "
-                        "keeping its parameters (repeatable)")
     r.set_defaults(func=_cmd_run)
+
+    ck = sub.add_parser("check", help="every check a run makes first, nothing written")
+    ck.add_argument("scenario", help="a scenario YAML file or an SSP archive")
+    _add_scenario_options(ck)
+    ck.set_defaults(func=_cmd_check)
+
+    inf = sub.add_parser("info", help="components, variables (causality, type, unit, start) "
+                         "and connections of a system, scenario, FMU or SSP")
+    inf.add_argument("target", help="a system or scenario YAML file, an FMU or an SSP")
+    inf.set_defaults(func=_cmd_info)
+
+    pl = sub.add_parser("plot", help="plot a finished run again from its folder")
+    pl.add_argument("run", help="a run's folder (results.csv, summary.json)")
+    pl.add_argument("--vars", nargs="+", metavar="INSTANCE.VARIABLE",
+                    help="plot these columns against time instead of the run's own plot")
+    pl.add_argument("--out", help="image to write (default: RUN/plot.png, or RUN/vars.png)")
+    pl.set_defaults(func=_cmd_plot)
 
     cs = sub.add_parser("check-system", help="each component's variables, units and slot")
     cs.add_argument("system", help="a system file (scenarios/systems/...)")
@@ -374,21 +460,20 @@ def cli_words(text: str) -> str:
 
 
 def _classify(exc: Exception) -> tuple[int, str]:
-    from cosim.errors import OutputsLostError
-    from lidar_esc.reproduce.runs import RunsFailedError
+    """(exit code, line): 2 bad input, 1 a runtime failure or an internal error. It imports
+    nothing heavy: an error costs no more than --help."""
+    from cosim.errors import OutputsLostError, RunsFailedError
 
     text = " ".join(str(exc).split()) or type(exc).__name__
-    if isinstance(exc, (ConfigError, RunsFailedError)):
+    if isinstance(exc, ConfigError):
         return 2, f"error: {cli_words(text)}"
-    if isinstance(exc, OutputsLostError):
+    if isinstance(exc, (OutputsLostError, RunsFailedError)):
         return 1, f"failed: {text}"
     if isinstance(exc, FileNotFoundError):
         return 2, f"error: {exc.filename or text}: no such file"
     if isinstance(exc, OSError):
         where = f"{exc.filename}: " if exc.filename else ""
         return 1, f"failed: {where}{exc.strerror or text}"
-    if isinstance(exc, ValueError):
-        return 2, f"error: {text[:600]}"
     return 1, (f"internal error: {type(exc).__name__}: {text[:300]} (run again with --debug "
                "for the traceback, and report it)")
 

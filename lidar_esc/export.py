@@ -24,6 +24,8 @@ Python 3 with numpy and scipy importable (the EI classifier needs only numpy).
 
 ```python
 from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+log_output_level(CosimLogLevel.WARNING)  # libcosim logs every step at its default level
 ex = CosimExecution.from_ssp_file(ssp_path="lidar_esc.ssp", step_size=100_000_000)  # 0.1 s in ns
 ex.simulate_until(target_time=120_000_000_000)
 ```

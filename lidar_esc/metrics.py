@@ -58,7 +58,18 @@ def _true_optimum(sensor: tuple, response: tuple, cost: str):
         return None
 
 
+# The columns the metrics and the plot read; a run that records fewer (--record) gets neither.
+NEEDED = ("sensor.R", "sensor.valid", "sensor.I", "sensor.PN", "sensor.FOV", "esc.J",
+          "esc.R_ref", "ei.EI")
+
+
+def _missing(cols) -> list[str]:
+    return [c for c in NEEDED if c not in cols]
+
+
 def metrics(cols: dict[str, np.ndarray], scenario, applied: list) -> dict:
+    if _missing(cols):
+        return {"not_computed": f"the run did not record {', '.join(_missing(cols))}"}
     t = cols["time"]
     sensor = {k: _final(scenario, applied, "sensor", k, d) for k, d in SENSOR_DEFAULTS.items()}
     response = {k: _final(scenario, applied, "sensor", k, d)
@@ -84,11 +95,41 @@ def metrics(cols: dict[str, np.ndarray], scenario, applied: list) -> dict:
     return out
 
 
-def plot(cols: dict[str, np.ndarray], path: Path, scenario) -> None:
+# How a title names the ESC presets: the deployed one is the thesis's model-guided method.
+METHOD_LABELS = {"thesis-deployed": "model-guided (thesis-deployed)",
+                 "thesis-0.5s": "model-guided (updates every 0.5 s)",
+                 "esc-only": "ESC-only (the robot's)", "no-lookup": "ESC without look-up",
+                 "improved": "improved (Newton ESC)"}
+
+
+def _setting(summary: dict, ref: str, default):
+    """A variable's start value from a summary's resolved scenario."""
+    resolved = summary.get("scenario") or {}
+    comp, var = ref.split(".", 1)
+    value = ((resolved.get("components") or {}).get(comp) or {}).get("parameters", {}).get(
+        var, default)
+    return (resolved.get("parameters") or {}).get(ref, value)
+
+
+def plot(cols: dict[str, np.ndarray], path: Path, summary: dict) -> None:
+    """The run plot from its columns and its summary.json (so a finished run can be plotted
+    again from its folder): the title, the OD at each change, carrier y for a corridor."""
     from lidar_esc.plotting import plot_run
 
-    method = _start(scenario, "esc", "method", "thesis-deployed")
-    target = ("a corridor" if _start(scenario, "sensor", "layout", "")
-              else _start(scenario, "sensor", "target", "wooden_door"))
+    if _missing(cols):
+        return
+    od = _setting(summary, "sensor.od", 0.0)
+    steps = [(ev["t"], float(ev["set"]["sensor.od"])) for ev in summary.get("applied") or []
+             if "sensor.od" in ev["set"]]
+    changes = [(t, f"OD {x:g}") for t, x in steps]
+    ods = " -> ".join(f"{x:g}" for x in [float(od), *(x for _, x in steps)])
+    layout = _setting(summary, "sensor.layout", "")
+    method = str(_setting(summary, "esc.method", "thesis-deployed"))
+    where = "a corridor" if layout else _setting(summary, "sensor.target", "wooden_door")
+    title = f"{METHOD_LABELS.get(method, method)} on {where}, OD {ods}"
+    description = ((summary.get("scenario") or {}).get("description") or "").strip()
+    y = cols.get("carrier.y")
+    moves = y is not None and len(y) > 1 and float(np.ptp(y)) > 1e-6
     plot_run(cols["time"], cols["sensor.R"], cols["esc.R_ref"], cols["esc.J"], cols["ei.EI"],
-             path, title=f"{method} on {target}")
+             path, title=f"{description}\n{title}" if description else title, changes=changes,
+             y=y if (layout or moves) else None)

@@ -7,36 +7,73 @@ from pathlib import Path
 import numpy as np
 
 EI_COLOURS = {0: "#bbbbbb", 1: "black", 2: "gold", 3: "green", 4: "red"}  # thesis 5.3
+EI_LABELS = {0: "no EI yet", 1: "EI 1", 2: "EI 2", 3: "EI 3", 4: "EI 4"}
 
 
 def plot_run(time: np.ndarray, R: np.ndarray, R_ref: np.ndarray, J: np.ndarray,
-             EI: np.ndarray, path: str | Path, title: str = "") -> None:
-    """R (light blue *), R_ref (dark blue +), cost (orange triangles), EI band along the top."""
+             EI: np.ndarray, path: str | Path, title: str = "",
+             changes: list[tuple[float, str]] = (), y: np.ndarray | None = None) -> None:
+    """``run_figure``, saved to ``path``."""
+    import matplotlib.pyplot as plt
+
+    fig = run_figure(time, R, R_ref, J, EI, title, changes, y)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def run_figure(time: np.ndarray, R: np.ndarray, R_ref: np.ndarray, J: np.ndarray,
+               EI: np.ndarray, title: str = "", changes: list[tuple[float, str]] = (),
+               y: np.ndarray | None = None):
+    """R (light blue *), R_ref (dark blue +), cost (orange triangles), the EI band along the
+    top with its key, a dashed line at each environment change (``changes``: time, label)
+    and, for a run that moves along y (Experiment II), carrier y in a panel below.
+
+    The first row holds the components' start values, not results (R_ref and J are 0 until
+    the first step), so it is not drawn."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.patches import Patch
 
-    fig, ax = plt.subplots(figsize=(10, 4.5))
+    time, R, R_ref, J, EI = (np.asarray(a)[1:] for a in (time, R, R_ref, J, EI))
+    rows = 2 if y is not None else 1
+    fig, axes = plt.subplots(rows, 1, figsize=(10, 4.8 + 1.6 * (rows - 1)), sharex=True,
+                             squeeze=False, gridspec_kw={"height_ratios": [3, 1][:rows]})
+    ax = axes[0][0]
     valid = R > 0
     ax.plot(time[valid], R[valid], "*", ms=2.5, color="#7fc7ff", label="R (measured)")
     ax.plot(time, R_ref, "+", ms=3, color="#08306b", label="R_ref")
-    ax.set_xlabel("time (s)")
     ax.set_ylabel("range (m)")
     cost_ax = ax.twinx()
     cost_ax.plot(time[::5], J[::5], "^", ms=2.5, color="darkorange", label="cost J")
     cost_ax.set_ylabel("cost J")
-    lo, hi = np.nanpercentile(J, [1, 99]) if len(J) else (0, 1)
-    cost_ax.set_ylim(lo - 0.1 * (hi - lo + 1), hi + 0.1 * (hi - lo + 1))
-    top = ax.get_ylim()[1]
-    band = 0.04 * (top - ax.get_ylim()[0])
-    for ei, colour in EI_COLOURS.items():
-        ax.fill_between(time, top, top + band, where=EI == ei, color=colour, step="post")
-    ax.set_ylim(top=top + band)
-    lines = ax.get_legend_handles_labels()
-    extra = cost_ax.get_legend_handles_labels()
-    ax.legend(lines[0] + extra[0], lines[1] + extra[1], loc="lower right", fontsize=8)
-    ax.set_title(title or "range regulation (EI band: black 1, yellow 2, green 3, red 4)")
+    if len(J):
+        lo, hi = np.nanpercentile(J, [1, 99])
+        cost_ax.set_ylim(lo - 0.1 * (hi - lo + 1), hi + 0.1 * (hi - lo + 1))
+    bottom, top = ax.get_ylim()
+    band = 0.05 * (top - bottom)
+    shown = sorted(set(EI.astype(int).tolist()))
+    for ei in shown:
+        ax.fill_between(time, top, top + band, where=EI == ei, color=EI_COLOURS.get(ei, "m"),
+                        step="post")
+    ax.set_ylim(bottom, top + band)
+    for t, label in changes:
+        ax.axvline(t, ls="--", lw=0.8, color="grey")
+        ax.text(t, top, f"{label} ", rotation=90, va="top", ha="right", fontsize=7,
+                color="dimgrey")
+    handles, labels = ax.get_legend_handles_labels()
+    extra, extra_labels = cost_ax.get_legend_handles_labels()
+    keys = [Patch(color=EI_COLOURS.get(ei, "m"), label=EI_LABELS.get(ei, f"EI {ei}"))
+            for ei in shown]
+    # Beside the axes, never over the data.
+    ax.legend(handles + extra + keys, labels + extra_labels + [k.get_label() for k in keys],
+              loc="upper left", bbox_to_anchor=(1.09, 1.0), fontsize=8, frameon=False)
+    ax.set_title(title or "range regulation")
+    if y is not None:
+        y_ax = axes[1][0]
+        y_ax.plot(time, np.asarray(y)[1:], "-", lw=1.0, color="purple")
+        y_ax.set_ylabel("carrier y (m)")
+    axes[-1][0].set_xlabel("time (s)")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return fig

@@ -65,3 +65,10 @@ def build_foreign(tmp: Path, name: str, source: str, project_files=()) -> Path:
     script = tmp / f"{name.lower()}_slave.py"
     script.write_text(textwrap.dedent(source))
     return FmuBuilder.build_FMU(script, dest=tmp / f"{name}.fmu", project_files=list(project_files))
+
+
+def as_if_killed(run: Path) -> Path:
+    """A finished run's folder as a kill after its last checkpoint leaves it: summary.json
+    still says running (a resume of a run that ended has nothing to do)."""
+    (run / "summary.json").write_text('{"status": "running"}\n')
+    return run

@@ -21,7 +21,7 @@ import pytest
 
 from lidar_esc.cli import main
 
-from .fmu_helpers import REPO, ours
+from .fmu_helpers import REPO, as_if_killed, ours
 
 LOOP = REPO / "scenarios" / "systems" / "loop.yaml"
 SSD_NS = ('xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
@@ -418,7 +418,7 @@ def checkpointed(tmp_path_factory) -> Path:
     run = tmp_path_factory.mktemp("checkpointed") / "run"
     assert main(["run", str(REPO / "scenarios" / "default.yaml"), "--stop-time", "25",
                  "--checkpoint-every", "10", "--out", str(run)]) == 0
-    return run
+    return as_if_killed(run)
 
 
 def _snapshot(root: Path, skip: Path | None) -> dict[str, tuple[int, int]]:
@@ -518,7 +518,7 @@ def test_overwrite_removes_the_earlier_run_and_its_checkpoint(tmp_path, capsys):
     assert not (out / "checkpoint.json").exists()  # it cannot splice the old run on the new
     assert len((out / "results.csv").read_text().splitlines()) == 1 + 51
     capsys.readouterr()
-    assert main(["resume", str(out)]) == 2
+    assert main(["resume", str(as_if_killed(out))]) == 2
     assert "no checkpoint to resume" in capsys.readouterr().err
 
 

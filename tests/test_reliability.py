@@ -12,7 +12,7 @@ import pytest
 
 from lidar_esc.cli import main
 
-from .fmu_helpers import FAULT, REPO, build_foreign, ours
+from .fmu_helpers import FAULT, REPO, as_if_killed, build_foreign, ours
 
 
 @pytest.fixture(scope="module")
@@ -252,6 +252,7 @@ def test_a_tampered_checkpoint_runs_no_code_and_changes_nothing(tmp_path, capsys
     out = tmp_path / "run"
     assert main(["run", str(REPO / "scenarios" / "default.yaml"), "--stop-time", "25",
                  "--checkpoint-every", "10", "--out", str(out)]) == 0
+    as_if_killed(out)
     marker = tmp_path / "PWNED"
 
     class Evil:

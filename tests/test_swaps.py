@@ -19,7 +19,7 @@ from cosim.system import load_system
 from fmus.build import build_fmu
 from lidar_esc.cli import main
 
-from .fmu_helpers import REPO, ours
+from .fmu_helpers import REPO, as_if_killed, ours
 
 SYSTEMS = REPO / "scenarios" / "systems"
 DEFAULT = REPO / "scenarios" / "default.yaml"
@@ -155,7 +155,7 @@ def test_an_observer_stops_a_run_with_status_stopped(tmp_path, pool):
     assert summary["status"] == "stopped" and summary["failure"]["observer"] == "UntilTen"
     rows = (tmp_path / "o" / "results.csv").read_text().splitlines()
     assert rows[-1].startswith("10.0,") and len(rows) == 102
-    assert main(["resume", str(tmp_path / "o")]) == 2  # no checkpoint: nothing to resume
+    assert main(["resume", str(tmp_path / "o")]) == 0  # a run that ended: nothing to resume
 
 
 def test_simulate_honours_every_argument_for_a_loaded_scenario(pool):
@@ -219,5 +219,5 @@ def test_an_in_process_run_resumes_from_its_checkpoint_to_identical_results(tmp_
                  system=SYSTEMS / "loop_python.yaml", checkpoint_every=10.0)
     rows = (cut / "results.csv").read_bytes().splitlines(keepends=True)
     (cut / "results.csv").write_bytes(b"".join(rows[:150]))  # killed at t = 14.8 s
-    assert main(["resume", str(cut)]) == 0
+    assert main(["resume", str(as_if_killed(cut))]) == 0
     assert (cut / "results.csv").read_bytes() == (full / "results.csv").read_bytes()

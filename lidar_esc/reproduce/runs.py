@@ -11,6 +11,7 @@ import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
+from cosim.errors import RunsFailedError  # noqa: F401 - raised by the report
 from cosim.sweep.runner import SweepJob, run_sweeps
 from cosim.sweep.spec import RunPlan, load_sweep
 from models import thesis_tables as tt
@@ -34,10 +35,6 @@ METHODS = ("model-guided", "esc-only", "improved")
 BASELINES = ("no-lookup", "thesis-0.5s")
 TARGETS = ("wooden_door", "white_paper")
 ODS = tt.THESIS_ODS
-
-
-class RunsFailedError(RuntimeError):
-    """Runs of the reproduction did not complete; no report is built from them."""
 
 
 @dataclass(frozen=True)
