@@ -24,6 +24,11 @@ class LidarSensor(LidarEscSlave):
           description="intensity response gain, (0, 10] (1: as calibrated on Table 5.1)")
         d("exponent_shift", 0.0, "parameter",
           description="shift of the response curves' exponent b, [-1, 1] (0: Table 5.1)")
+        d("intensity_noise", 0.05, "parameter",
+          description="beam intensity noise before the driver's steps of 100, relative "
+                      "1-sigma, [0, 1]")
+        d("psd_limit_m", 4.9, "parameter",
+          description="range beyond which a beam returns nothing (the PSD's limit), [1, 10] m")
         d("layout", "", "parameter",
           description="Experiment II layout 'x:material:y_min:y_max;...' (empty: one target)")
         d("seed", 0, "parameter", "fixed", description="noise seed")
@@ -37,7 +42,8 @@ class LidarSensor(LidarEscSlave):
 
     def _settings(self):
         return (self.od, self.visibility_m, self.target, self.target_x, self.layout,
-                self.reflectivity, self.gain, self.exponent_shift)
+                self.reflectivity, self.gain, self.exponent_shift, self.intensity_noise,
+                self.psd_limit_m)
 
     def exit_initialization_mode(self):
         self.model = SensorComponent(self.seed)

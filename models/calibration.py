@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,6 +22,7 @@ class ODCheck:
     thesis_ei_accuracy: float  # the robot's classifier on scans 0.5 to 4.5 m
 
 
+@functools.lru_cache(maxsize=32)  # the report asks twice (data fitting, the classifier)
 def check_od(od: float, seed: int = 11, target: str = "wooden_door") -> ODCheck:
     R, I, PN = valid_arrays(collect(od, target, seed=seed))
     use = PN >= 10

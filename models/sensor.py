@@ -4,10 +4,19 @@ Geometry: the central 20 beams at 1 degree spacing. A flat target normal to the 
 at distance D is seen by beam k at range D / cos(heading + theta_k), at that angle of incidence.
 
 Every beam goes through one link budget (``models.link_budget``): its signal S is the target's
-reflectivity at that beam's incidence (``models.materials``) x 10^-OD x exp(-2 gamma R) x
-(1 m / R)^2. The detector response (``models.detector``, calibrated on Table 5.1) turns S into
-the reported intensity, and a beam returns when that intensity, faded, exceeds the detector
-threshold and its range is inside the position-sensitive detector's limit.
+reflectivity at that beam's incidence (``models.materials``), relative to the door's mean over
+the 20 beams of a scan at normal heading (what Table 5.1's mean intensities saw), x 10^-OD x
+exp(-2 gamma R) x (1 m / R)^2. The detector response (``models.detector``, calibrated on
+Table 5.1) turns S into the reported intensity, and a beam returns when that intensity, faded,
+exceeds the detector threshold and its range is inside the position-sensitive detector's limit.
+
+The driver's arithmetic is the robot's (thesis-facts; its n301n_lidar.cpp and prc_pub.cpp):
+a beam reports its range in whole millimetres and its intensity as 100 x one byte, the width
+of the laser spot on the detector in pixels. A spot of (analog) width w covers floor(w) or
+floor(w) + 1 pixels, as its sub-pixel position falls; that position moves with every scan's
+range noise, so it is drawn uniformly and the count is floor(w + u), u ~ U[0, 1): E[count] = w,
+so the calibration (E[I | valid] = Table 5.1) holds through the steps of 100. The scan's
+features are then formed as prc_pub.cpp forms them (``models.features``).
 
 The detection fading has two parts: a fixed per-beam pattern (the beam-to-beam gain spread,
 drawn once per sensor from the seed as exact Gaussian quantiles) and a temporal part drawn per
@@ -41,8 +50,15 @@ class SensorParams:
     fading_sigma: float = 0.202  # log-normal detection fading, fitted to Table 5.2
     fading_temporal_fraction: float = 0.2  # std share of fading that changes scan to scan
     fading_bound_sigma: float = 4.0  # the temporal fading is clipped at this many of its sigma
-    intensity_noise_frac: float = 0.05  # reported intensity noise, 1-sigma relative
-    psd_range_limit_m: float = 4.9  # thesis 5.2: the PSD limits range to about 4.5 to 5 m
+    # Reported (analog) intensity noise, 1-sigma relative, before the driver's steps of 100.
+    # An unknown: the thesis gives no figure; its in-experiment scatter bounds it
+    # (models.identification.noise_bound).
+    intensity_noise_frac: float = 0.05
+    intensity_step: float = 100.0  # n301n_lidar.cpp: intensities[i] = 100 * intensity_width
+    range_step_m: float = 0.001  # n301n_lidar.cpp: ranges[i] = range / 1000.0 (range in mm)
+    # thesis 5.2: the PSD limits range to about 4.5 to 5 m (Table 5.2 keeps PN = 20 to 4.5 m,
+    # so the outer beams reach 4.5 / cos 9.5 deg = 4.56 m; Appendix A and 5.1: up to 5 m).
+    psd_range_limit_m: float = 4.9
     min_range_m: float = 0.1  # Appendix A
     # A sensor off its calibration (model-mismatch studies): the response times this gain, its
     # curves' exponents b plus this shift. 1 and 0: the calibrated LS02A of Table 5.1.
@@ -57,6 +73,13 @@ class SensorParams:
                 and abs(self.response_exponent_shift) <= 1.0):
             raise ValueError(f"exponent_shift must be in [-1, 1] (0: as calibrated), got "
                              f"{self.response_exponent_shift}")
+        if not (math.isfinite(self.intensity_noise_frac) and 0.0 <= self.intensity_noise_frac
+                <= 1.0):
+            raise ValueError(f"intensity_noise must be in [0, 1] (a relative 1-sigma), got "
+                             f"{self.intensity_noise_frac}")
+        if not (math.isfinite(self.psd_range_limit_m) and 1.0 <= self.psd_range_limit_m
+                <= 10.0):
+            raise ValueError(f"psd_limit_m must be in [1, 10] m, got {self.psd_range_limit_m}")
 
     def beam_angles(self) -> np.ndarray:
         k = np.arange(self.n_beams) - (self.n_beams - 1) / 2.0
@@ -98,6 +121,9 @@ class LidarSensor:
     def __init__(self, params: SensorParams | None = None, seed: int = 0) -> None:
         self.params = params or SensorParams()
         self._theta = self.params.beam_angles()
+        # Table 5.1 is the mean over the 20 beams, each seeing the door at its own incidence:
+        # reflectivities are relative to the door as that calibration scan saw it on average.
+        self._door_scan = float(np.mean(material("wooden_door").reflectivity(self._theta)))
         self.reset(seed)
 
     def reset(self, seed: int) -> None:
@@ -124,7 +150,7 @@ class LidarSensor:
             nearer = (y_hit >= seg.y_min) & (y_hit <= seg.y_max) & (r < ranges)
             ranges = np.where(nearer, r, ranges)
             rho = np.where(nearer, material(seg.material).reflectivity(phi), rho)
-        rho = rho * env.reflectivity
+        rho = rho * (env.reflectivity / self._door_scan)
         hit = np.isfinite(ranges) & (rho > 0.0)
         r = np.where(hit, ranges, 1.0)
         log_s = log10_signal(np.where(hit, rho, 1.0), env.od, env.gamma, r)
@@ -143,9 +169,12 @@ class LidarSensor:
                                  * np.clip(self.rng.standard_normal(p.n_beams), -b, b))
         s = p.intensity_noise_frac
         noise = np.exp(s * self.rng.standard_normal(p.n_beams) - 0.5 * s * s)  # mean 1
-        measured = o.ranges * (1.0 + range_noise)
+        phase = self.rng.random(p.n_beams)  # the spot's sub-pixel position
+        measured = np.round(o.ranges * (1.0 + range_noise) / p.range_step_m) * p.range_step_m
         detection = o.observed * np.exp(fading)
-        intensity = np.minimum(o.observed * noise, detector.MAX_INTENSITY)
+        analog = np.minimum(o.observed * noise, detector.MAX_INTENSITY)
+        intensity = p.intensity_step * np.floor(analog / p.intensity_step + phase)
+        intensity = np.minimum(intensity, detector.MAX_INTENSITY)
         valid = (o.hit & (detection > p.intensity_threshold)
                  & (measured <= p.psd_range_limit_m) & (measured >= p.min_range_m))
         return Scan(ranges=np.where(valid, measured, 0.0),

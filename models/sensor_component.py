@@ -30,19 +30,20 @@ class SensorComponent(Stateful):
 
     def configure(self, od: float, visibility_m: float, target: str, target_x: float,
                   layout: str = "", reflectivity: float = 1.0, gain: float = 1.0,
-                  exponent_shift: float = 0.0) -> None:
-        """Build (and so validate) the environment; only when the parameters changed."""
+                  exponent_shift: float = 0.0, intensity_noise: float = 0.05,
+                  psd_limit_m: float = 4.9) -> None:
+        """Build (and so validate) the environment and the sensor's constants; only what
+        changed."""
         key = (od, visibility_m, target, target_x, layout, reflectivity)
         if key != self._key:
             self._env, self._key = environment(*key), key
         p = self.sensor.params
-        if (gain, exponent_shift) != (p.response_gain, p.response_exponent_shift):
-            self.sensor.params = replace(p, response_gain=gain,
-                                         response_exponent_shift=exponent_shift)
+        wanted = {"response_gain": gain, "response_exponent_shift": exponent_shift,
+                  "intensity_noise_frac": intensity_noise, "psd_range_limit_m": psd_limit_m}
+        if any(getattr(p, k) != v for k, v in wanted.items()):
+            self.sensor.params = replace(p, **wanted)
 
-    def step(self, x: float, y: float, heading: float, od: float, visibility_m: float,
-             target: str, target_x: float, layout: str = "", reflectivity: float = 1.0,
-             gain: float = 1.0, exponent_shift: float = 0.0) -> ScanFeatures:
-        self.configure(od, visibility_m, target, target_x, layout, reflectivity, gain,
-                       exponent_shift)  # every parameter is tunable
+    def step(self, x: float, y: float, heading: float, *settings, **named) -> ScanFeatures:
+        """One scan at the pose; ``settings`` are ``configure``'s (every one is tunable)."""
+        self.configure(*settings, **named)
         return scan_features(self.sensor.scan(x, y, heading, self._env))

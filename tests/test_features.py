@@ -11,9 +11,10 @@ def test_features_follow_thesis_facts():
     intensity = np.r_[np.full(10, 500.0), np.full(5, 300.0), np.zeros(5)]
     f = scan_features(Scan(ranges, intensity, ranges > 0))
     assert f.valid and f.PN == 15
-    assert math.isclose(f.R, 2.0) and math.isclose(f.I, (10 * 500 + 5 * 300) / 15)
+    # prc_pub.cpp: the integer mean of the intensities, 6500 / 15 = 433 (not 433.3)
+    assert math.isclose(f.R, 2.0) and f.I == (10 * 500 + 5 * 300) // 15 == 433
     assert math.isclose(f.beta, f.R**2 * f.I)  # thesis Eq. 2.7
-    assert math.isclose(f.FOV, math.pi * 4.0 * 15 / 360)  # thesis Eq. 4.1
+    assert math.isclose(f.FOV, 3.14 * 4.0 * 15 / 360)  # thesis Eq. 4.1 with prc_pub.cpp's 3.14
 
 
 def test_a_beam_needs_both_range_and_intensity():

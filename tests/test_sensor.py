@@ -97,9 +97,11 @@ def test_fog_enters_the_budget_as_two_way_beer_lambert():
     fog = s.optics(x, 0, 0, env_fog)
     r = fog.ranges
     cos = np.cos(SensorParams().beam_angles())
-    # thesis Eq. 2.4 with Eq. 2.8: S = rho cos(theta) 10^-OD exp(-2 gamma R) / R^2
-    expected = cos * 10**-0.6 * np.exp(-2 * gamma * r) / r**2
-    np.testing.assert_allclose(10 ** log10_signal(cos, 0.6, gamma, r), expected, rtol=1e-12)
+    # thesis Eq. 2.4 with Eq. 2.8: S = rho cos(theta) 10^-OD exp(-2 gamma R) / R^2, rho
+    # relative to the door's mean over the scan (what Table 5.1 calibrated)
+    rho = cos / cos.mean()
+    expected = rho * 10**-0.6 * np.exp(-2 * gamma * r) / r**2
+    np.testing.assert_allclose(10 ** log10_signal(rho, 0.6, gamma, r), expected, rtol=1e-12)
     np.testing.assert_allclose(fog.observed,
                                detector.intensity(np.log10(expected), r), rtol=1e-12)
     clear = s.optics(x, 0, 0, door(3.0, od=0.6)[0])
@@ -206,3 +208,26 @@ def test_readme_materials_table_matches_the_code():
             peak, slope = rows[name][2].split(", m = ")
             assert float(peak) == pytest.approx(m.specular, abs=0.006), name
             assert float(slope) == pytest.approx(m.slope_rms_rad), name
+
+
+def test_the_driver_reports_whole_millimetres_and_intensities_in_steps_of_100():
+    """n301n_lidar.cpp: ranges[i] = mm / 1000.0, intensities[i] = 100 * one byte."""
+    s = LidarSensor(seed=4)
+    env, x = door(2.3, od=0.6)
+    for _ in range(20):
+        scan = s.scan(x, 0.0, 0.0, env)
+        assert np.all(np.mod(scan.intensities, 100.0) == 0.0)
+        mm = scan.ranges * 1000.0
+        assert np.allclose(mm, np.round(mm), atol=1e-6)
+
+
+def test_the_steps_of_100_keep_the_calibrated_mean():
+    """A spot of analog width w covers floor(w) or floor(w) + 1 pixels, with P = frac(w), so the
+    reported mean over many scans is the calibrated response, not a multiple of 100."""
+    s = LidarSensor(SensorParams(intensity_noise_frac=0.0), seed=5)
+    env, x = door(2.0, od=0.6)
+    analog = s.optics(x, 0.0, 0.0, env).observed
+    scans = [s.scan(x, 0.0, 0.0, env) for _ in range(4000)]
+    reported = np.mean([sc.intensities for sc in scans], axis=0)
+    assert np.all(np.abs(np.mod(analog, 100.0) - 50.0) < 49.0)  # not on a step already
+    np.testing.assert_allclose(reported, analog, rtol=0.01)
