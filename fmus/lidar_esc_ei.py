@@ -14,17 +14,24 @@ class EIClassifier(LidarEscSlave):
         super().__init__(**kwargs)
         d = self.declare
         self.declare_feature_inputs()
-        d("weights", "lidar-esc", "parameter", "fixed",
-          description="'lidar-esc' (trained here) or 'thesis' (deployed on the robot)")
+        d("weights", "lidar-esc", "parameter",
+          description="'thesis' (the robot's network) or 'lidar-esc' (trained here); a change "
+                      "takes effect at the next vote")
         d("n_votes", 3, "parameter", "fixed", description="scans per majority vote")
         d("EI", 0, "output", description="environment index 1..4 (0 before the first vote)")
 
-    def exit_initialization_mode(self):
+    def _load(self):
         # Data files come from this instance's resources, never from a cached module's folder.
         data = Path(self.resources) / f"{__name__}_models" / "data"
-        self.model = VotingEI(load_named_weights(self.weights, data), self.n_votes)
+        self._loaded = self.weights
+        return load_named_weights(self.weights, data)
+
+    def exit_initialization_mode(self):
+        self.model = VotingEI(self._load(), self.n_votes)
 
     def do_step(self, current_time, step_size):
+        if self.weights != self._loaded:
+            self.model.weights = self._load()
         f = ScanFeatures(self.R, self.I, self.beta, self.PN, self.FOV, self.valid)
         self.EI = self.model.step(f)
         return True

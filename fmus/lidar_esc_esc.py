@@ -14,11 +14,12 @@ class ModelGuidedESC(LidarEscSlave):
         self.declare_feature_inputs()
         d("EI", 0, "input")
         d("method", "thesis-deployed", "parameter",
-          description="thesis-deployed | thesis-0.5s | improved | esc-only | no-lookup "
-                      "(a change re-initializes)")
+          description="thesis-deployed | algorithm1 | thesis-0.5s | improved | esc-only | "
+                      "no-lookup (a change re-initializes)")
         d("cost", "deployed", "parameter", description="deployed | eq5.1")
         d("delta0", 0.4, "parameter", description="look-up -> ESC switch error (m)")
-        d("delta1", 1.5, "parameter", description="ESC -> look-up fallback error (m)")
+        d("delta1", 0.0, "parameter",
+          description="ESC -> look-up fallback error (m); 0: the method's own (none on the robot)")
         d("dither_phase", 0.0, "parameter",
           description="dither phase at t = 0 (rad); the robot's came from the ROS clock "
                       "(a change re-initializes; the run's clock goes on)")

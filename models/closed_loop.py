@@ -14,10 +14,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from models.carrier import OmniCarrier
-from models.ei_classifier import DEFAULT_WEIGHTS, MLPWeights, VotingEI
+from models.ei_classifier import VotingEI, load_named_weights
 from models.environment import Environment, Segment
 from models.features import scan_features
-from models.model_guided import SPEED_LAW_OF, ModelGuidedESC, esc_preset
+from models.model_guided import EI_WEIGHTS_OF, SPEED_LAW_OF, ModelGuidedESC, esc_preset
 from models.sensor import LidarSensor
 from models.speed_controller import CarrierCommand
 
@@ -46,7 +46,7 @@ class LoopConfig:
     segments: tuple[Segment, ...] | None = None  # Experiment II layout; None: one wall
     lateral_speed_mps: float = 0.0  # Experiment II: carrier speed along y
     events: tuple[Event, ...] = field(default_factory=tuple)
-    ei_weights: str | None = None
+    ei_weights: str | None = None  # a name or a path; None: the method's (EI_WEIGHTS_OF)
     dither_phase: float = 0.0  # rad, at t = 0 (the robot's came from the ROS clock)
 
     def environment(self, od: float | None = None, visibility: float | None = None,
@@ -66,7 +66,7 @@ class ClosedLoop:
         self.cfg = cfg
         self.env = cfg.environment(target_x=self.TARGET_X)
         self.sensor = LidarSensor(seed=cfg.seed)
-        weights = MLPWeights.load(cfg.ei_weights or DEFAULT_WEIGHTS)
+        weights = load_named_weights(cfg.ei_weights or EI_WEIGHTS_OF[cfg.method])
         self.ei = VotingEI(weights)
         self.esc = ModelGuidedESC(esc_preset(cfg.method, dither_phase=cfg.dither_phase),
                                   cost=cfg.cost)

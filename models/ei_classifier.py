@@ -60,7 +60,11 @@ def load_named_weights(name: str, data_dir: str | Path | None = None) -> MLPWeig
     """'lidar-esc' (ours), 'thesis' (the robot's) or a path to a weights JSON."""
     data = Path(data_dir) if data_dir else DEFAULT_WEIGHTS.parent
     named = {"lidar-esc": data / DEFAULT_WEIGHTS.name, "thesis": data / THESIS_WEIGHTS.name}
-    return MLPWeights.load(named.get(name, name))
+    path = Path(named.get(name, name))
+    if not path.is_file():
+        raise ValueError(f"weights must be 'thesis', 'lidar-esc' or a weights JSON file, got "
+                         f"{name!r}")
+    return MLPWeights.load(path)
 
 
 def export_weights(scaler, mlp, path: str | Path, about: str) -> None:

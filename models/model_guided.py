@@ -20,7 +20,7 @@ from models.features import ScanFeatures
 from models.offline import OptimumMap, optimum_map
 from models.rate import Every
 from models.stateful import Stateful
-from models.supervisor import Decision, Mode, Supervisor, SupervisorParams
+from models.supervisor import ALGORITHM_1, Decision, Mode, Supervisor, SupervisorParams
 
 
 @dataclass(frozen=True)
@@ -94,21 +94,31 @@ class ModelGuidedParams:
 
 
 # The robot's ESC runs once per cost message, every 3 scans at 10 Hz (Appendix A), 0.3 s; its
-# decay clock still advances 0.5 per call (controllers.py: delta_t = delta_t + 0.5).
+# decay clock still advances 0.5 per call (controllers.py: delta_t = delta_t + 0.5), and it
+# does not project R_hat onto [R_min, R_max] (controllers.py).
 _ROBOT_ESC = PerturbationESCParams(update_period=0.3, decay_clock_step=0.5,
-                                   dither=DitherParams(robot_counters=True))
+                                   dither=DitherParams(robot_counters=True), project=False)
+# The robot's deployed speed node (its twist.py, callback_Rd): in ESC mode an R_ref <= 0 stops
+# the carrier and one with |R_ref| >= 6 stops it and sends the loop back to its look-up; the ESC
+# node never pauses, so it runs on while protection drives the carrier.
+_ROBOT_LOOP = {"cost_message_scans": 3, "ref_window": (0.0, 6.0), "esc_in_protection": True,
+               "wall_clock_dither": True}
 
 ESC_PRESETS: dict[str, ModelGuidedParams] = {
-    "thesis-deployed": ModelGuidedParams(esc=_ROBOT_ESC, cost_message_scans=3,
-                                         wall_clock_dither=True),
+    # The robot's model-guided code (Model-guided ESC/src: pred.py, controllers.py, twist.py):
+    # the robot's supervisor (SupervisorParams()), no delta_1, no projection, no hysteresis.
+    "thesis-deployed": ModelGuidedParams(esc=_ROBOT_ESC, **_ROBOT_LOOP),
+    # The thesis text's Algorithm 1 on the robot's ESC timing: EI changes re-initialize through
+    # the look-up, a delta_1 fallback (1.5 m, chosen), R_hat projected (thesis 4.2.2).
+    "algorithm1": ModelGuidedParams(esc=replace(_ROBOT_ESC, project=True), cost_message_scans=3,
+                                    supervisor=ALGORITHM_1, wall_clock_dither=True),
     # thesis-facts' reading of the deployed ESC: one update every 0.5 s on a running median.
     "thesis-0.5s": ModelGuidedParams(
-        esc=PerturbationESCParams(dither=DitherParams(robot_counters=True)),
-        wall_clock_dither=True),
+        esc=replace(_ROBOT_ESC, update_period=0.5, decay_clock_step=None),
+        **{**_ROBOT_LOOP, "cost_message_scans": None}),
     # thesis-facts' reading of the ESC-only baseline: the deployed loop without the look-up.
-    "no-lookup": ModelGuidedParams(
-        esc=_ROBOT_ESC, cost_message_scans=3,
-        supervisor=SupervisorParams(use_lookup=False), wall_clock_dither=True),
+    "no-lookup": ModelGuidedParams(esc=_ROBOT_ESC, supervisor=SupervisorParams(use_lookup=False),
+                                   **_ROBOT_LOOP),
     # The robot's own ESC-only baseline (the author's ESC_only/ nodes, which replace the deployed
     # ones): no look-up, a constant dither a0 (its decay and reset are commented out), the ESC
     # started at R_hat = 2 m, no projection of R_hat, and the R_ref window of its speed node.
@@ -116,21 +126,25 @@ ESC_PRESETS: dict[str, ModelGuidedParams] = {
         esc=PerturbationESCParams(update_period=0.3, decay_clock_step=0.5,
                                   dither=DitherParams(decay_rate=0.0), project=False),
         cost_message_scans=3,
-        supervisor=SupervisorParams(use_lookup=False, r_protect_max=5.0,
-                                    protect_hysteresis=0.0),
+        supervisor=SupervisorParams(use_lookup=False, r_protect_max=5.0),
         esc_start="fixed", ref_window=(-2.0, 6.0), esc_in_protection=True,
         wall_clock_dither=True),
     # A misclassified scan triplet must not send the carrier to another table entry: the EI
     # change has to persist for 1.5 s.
     "improved": ModelGuidedParams(esc=NewtonESCParams(), cost_median=1, esc_start="table",
-                                  supervisor=SupervisorParams(ei_debounce=15),
+                                  supervisor=replace(ALGORITHM_1, ei_debounce=15),
                                   model_lookup=True),
 }
 
 
 #: The speed law each ESC preset ran with on the robot (its twist.py next to its controllers.py).
-SPEED_LAW_OF = {"thesis-deployed": "thesis-deployed", "thesis-0.5s": "thesis-deployed",
-                "no-lookup": "thesis-deployed", "esc-only": "thesis-esc-only", "improved": "pid"}
+SPEED_LAW_OF = {"thesis-deployed": "thesis-deployed", "algorithm1": "thesis-deployed",
+                "thesis-0.5s": "thesis-deployed", "no-lookup": "thesis-deployed",
+                "esc-only": "thesis-esc-only", "improved": "pid"}
+#: The EI classifier each preset runs with by default: the robot's own network for the thesis's
+#: methods (shared/reference/thesis_ei_mlp.json), the one trained here for ours.
+EI_WEIGHTS_OF = {"thesis-deployed": "thesis", "algorithm1": "thesis", "thesis-0.5s": "thesis",
+                 "no-lookup": "thesis", "esc-only": "thesis", "improved": "lidar-esc"}
 
 
 def esc_preset(name: str, **overrides) -> ModelGuidedParams:
@@ -202,11 +216,15 @@ class ModelGuidedESC(Stateful):
         return d.R_lookup if p.esc_start == "table" and self.supervisor.ei > 0 else R
 
     def _window(self, d: Decision) -> Decision:
-        """The robot ESC-only speed node's stop on an R_ref outside (lo, hi) (its twist.py)."""
+        """The robot speed node's stop on an R_ref outside (lo, hi) (its twist.py): beyond hi
+        the loop starts again, through the look-up if it has one, else with a new ESC."""
         lo, hi = self.params.ref_window
         if d.mode != Mode.ESC or lo < self.R_ref < hi:
             return d
-        self.restart = self.R_ref >= hi
+        if self.R_ref >= hi and self.supervisor.params.use_lookup:
+            self.supervisor.mode = Mode.LOOKUP
+        else:
+            self.restart = self.R_ref >= hi
         return Decision(Mode.PROTECT, d.R_lookup, False, 0.0)
 
     def _cost(self, f: ScanFeatures) -> bool:
@@ -232,7 +250,11 @@ class ModelGuidedESC(Stateful):
             self.esc.reset(self._esc_start(d, f.R))
             self.esc_rate.reset()
             self.restart = False
-        runs = d.mode == Mode.ESC or (self.params.esc_in_protection and d.mode == Mode.PROTECT)
+        # Through protection the ESC runs on only where it ran before (the robot's ESC node
+        # runs once the look-up has handed over, whatever the speed node does).
+        runs = d.mode == Mode.ESC or (self.params.esc_in_protection and d.mode == Mode.PROTECT
+                                      and (self.supervisor.resume == Mode.ESC
+                                           or not self.supervisor.params.use_lookup))
         if runs and f.valid and self.supervisor.started:
             if message if by_message else self.esc_rate.tick(dt):
                 self._update_esc(f.R)
@@ -262,9 +284,10 @@ def build_model_guided(method: str = "thesis-deployed", cost: str = "deployed",
                        delta0: float | None = None, delta1: float | None = None,
                        dither_phase: float = 0.0, start_time: float = 0.0) -> ModelGuidedESC:
     """A ModelGuidedESC from a preset, with optional supervisor thresholds and dither phase,
-    whose run clock starts at ``start_time``."""
+    whose run clock starts at ``start_time``. A delta1 of None or 0 keeps the preset's own (the
+    robot's presets have none)."""
     params = esc_preset(method, dither_phase=dither_phase)
-    changes = {k: v for k, v in (("delta0", delta0), ("delta1", delta1)) if v is not None}
+    changes = {k: v for k, v in (("delta0", delta0), ("delta1", delta1 or None)) if v is not None}
     if changes:
         params = replace(params, supervisor=replace(params.supervisor, **changes))
     model = ModelGuidedESC(params, cost=cost)
@@ -279,7 +302,7 @@ class ESCSettings:
     method: str = "thesis-deployed"
     cost: str = "deployed"
     delta0: float = 0.4
-    delta1: float = 1.5
+    delta1: float = 0.0  # 0: the preset's own (none for the robot's, 1.5 m for algorithm1)
     dither_phase: float = 0.0
 
 

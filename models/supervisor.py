@@ -1,4 +1,16 @@
-"""Switching supervisor with protection (thesis 4.3.2, Algorithm 1; thesis-facts)."""
+"""Switching supervisor with protection (thesis 4.3.2, Algorithm 1; thesis-facts).
+
+Two readings of the same supervisor:
+
+* ``SupervisorParams()``, the robot's (its twist.py and controllers.py, thesis-facts): look-up
+  follows the latest EI (its ``Lookup()`` appends the same prediction 7 times, so the "majority
+  of 7" is the latest EI); once it has switched to ESC it ignores EI (``flag_initial`` stays
+  set): no new look-up on an EI change and no delta_1 fallback; protection has no hysteresis.
+* ``ALGORITHM_1``, the thesis text's: the initial EI is the majority of 7, an EI change (held for
+  ``ei_debounce`` samples) re-initializes through the look-up (thesis 4.1), and the ESC falls
+  back to the look-up beyond delta_1 (Algorithm 1). The thesis gives no delta_1, no debounce and
+  no hysteresis: their values here are chosen, not the thesis's.
+"""
 
 from __future__ import annotations
 
@@ -20,15 +32,19 @@ class Mode(IntEnum):
 class SupervisorParams:
     lookup: tuple[float, float, float, float] = tuple(DEPLOYED_LOOKUP[e] for e in (1, 2, 3, 4))
     use_lookup: bool = True  # False: the thesis's ESC-only comparison
-    delta0: float = 0.4  # switch lookup -> ESC within this error (m)
-    delta1: float = 1.5  # fall back ESC -> lookup beyond this error (m); not given by the thesis
-    n_initial: int = 7  # the initial EI is the majority of this many EI samples
-    ei_debounce: int = 3  # an EI change must persist this many samples before it re-initializes
+    delta0: float = 0.4  # switch lookup -> ESC within this error (m); the robot's twist.py
+    # Fall back ESC -> lookup beyond this error (m). None: never (the robot has no delta_1).
+    delta1: float | None = None
+    n_initial: int = 1  # the initial EI is the majority of this many EI samples (robot: latest)
+    ei_debounce: int = 1  # an EI change counts once it persists this many samples
+    # A counted EI change after the switch re-initializes through the look-up (thesis 4.1).
+    # False: EI is ignored once the ESC runs (the robot's flag_initial).
+    relookup_on_ei_change: bool = False
     r_protect_max: float = 4.8
     r_protect_min: float = 0.7
     v_protect_in: float = 0.2  # m/s toward the target beyond r_protect_max
     v_protect_out: float = 0.3  # m/s away from the target inside r_protect_min
-    protect_hysteresis: float = 0.1  # m inside the limits before protection releases
+    protect_hysteresis: float = 0.0  # m inside the limits before protection releases
     # A scan with no return: the signal is too weak or the target beyond the PSD limit, so
     # protection approaches, dead-reckoning its own travel from the last valid range, and stops
     # at r_protect_min (lost inside r_protect_min, it backs off to it). Never a return at all:
@@ -37,7 +53,9 @@ class SupervisorParams:
     blind_start_m: float = 5.0
 
     def __post_init__(self) -> None:
-        if not 0.0 < self.delta0 < self.delta1:
+        if not 0.0 < self.delta0:
+            raise ValueError(f"need delta0 > 0, got {self.delta0}")
+        if self.delta1 is not None and not self.delta0 < self.delta1:
             raise ValueError(f"need 0 < delta0 < delta1, got {self.delta0}, {self.delta1}")
         if self.r_protect_min >= self.r_protect_max:
             raise ValueError("r_protect_min must be below r_protect_max")
@@ -138,11 +156,12 @@ class Supervisor(Stateful):
         if not p.use_lookup:
             reinit = not self.started
             self.mode = Mode.ESC
-        elif ei_changed and self.started:
+        elif ei_changed and self.started and p.relookup_on_ei_change:
             self.mode = Mode.LOOKUP
         elif self.mode == Mode.LOOKUP and self.ei > 0 and abs(R - self._target()) <= p.delta0:
             self.mode, reinit = Mode.ESC, True
-        elif self.mode == Mode.ESC and abs(self._target() - R) > p.delta1:
+        elif (self.mode == Mode.ESC and p.delta1 is not None
+              and abs(self._target() - R) > p.delta1):
             self.mode = Mode.LOOKUP
         self.started = True
         return Decision(self.mode, self._lookup_or(R), reinit, 0.0)
@@ -152,3 +171,9 @@ class Supervisor(Stateful):
 
     def _lookup_or(self, R: float) -> float:
         return self._target() if self.ei > 0 else R
+
+
+#: The thesis text's switching (Algorithm 1, thesis 4.1 and 4.3.2). delta_1 = 1.5 m, the EI
+#: debounce of 3 and the 0.1 m protection hysteresis are chosen: the thesis gives none of them.
+ALGORITHM_1 = SupervisorParams(delta1=1.5, n_initial=7, ei_debounce=3,
+                               relookup_on_ei_change=True, protect_hysteresis=0.1)

@@ -85,7 +85,8 @@ def test_the_two_esc_only_readings_neither_uses_the_look_up():
 
 def test_esc_only_protects_beyond_5_m_keeps_its_esc_running_and_uses_its_own_speed_node():
     """The robot's ESC-only nodes: protection only beyond 5 m (the deployed loop: 4.8 m), the
-    ESC integrating while protection drives, and the ESC-only speed law by default."""
+    ESC integrating while protection drives (as the robot's deployed ESC node does too; the
+    thesis text's Algorithm 1 pauses it), and the ESC-only speed law by default."""
     from models.features import ScanFeatures
     from models.model_guided import ModelGuidedESC, esc_preset
     from models.speed_controller import _ESC_ONLY_SCHEDULE
@@ -99,13 +100,46 @@ def test_esc_only_protects_beyond_5_m_keeps_its_esc_running_and_uses_its_own_spe
     assert not (at_4_9["esc-only"]["mode"] == 2).any()
     assert (at_4_9["no-lookup"]["mode"] == 2).any()
     far = ScanFeatures(R=5.2, I=450.0, beta=5.2**2 * 450.0, PN=20, FOV=4.7, valid=True)
-    mid = ScanFeatures(R=3.0, I=550.0, beta=9 * 550.0, PN=20, FOV=1.6, valid=True)
+    mid = ScanFeatures(R=4.5, I=550.0, beta=4.5**2 * 550.0, PN=20, FOV=3.5, valid=True)
     R_hat = {}
-    for method in ("esc-only", "no-lookup"):
+    for method in ("esc-only", "no-lookup", "thesis-deployed", "algorithm1"):
         esc = ModelGuidedESC(esc_preset(method, dither_phase=1.0))
         for _ in range(10):
-            esc.step(mid, 1, 0.1)  # the ESC starts
+            assert esc.step(mid, 1, 0.1).mode == 1  # the ESC starts (EI1's 4.7 m is near)
         outs = [esc.step(far, 1, 0.1) for _ in range(30)]
         assert all(o.mode == 2 for o in outs)
         R_hat[method] = {round(o.R_hat, 9) for o in outs}
-    assert len(R_hat["esc-only"]) > 1 and len(R_hat["no-lookup"]) == 1
+    assert all(len(R_hat[m]) > 1 for m in ("esc-only", "no-lookup", "thesis-deployed"))
+    assert len(R_hat["algorithm1"]) == 1
+
+
+def test_the_deployed_esc_does_not_project_and_an_r_ref_beyond_6_m_sends_it_back_to_look_up():
+    """The robot's controllers.py never clips R_hat; its twist.py stops the carrier on an
+    R_ref with |R_ref| >= 6 and sets flag_initial = 0: the look-up drives again."""
+    from models.features import ScanFeatures
+    from models.model_guided import ModelGuidedESC, esc_preset
+    from models.supervisor import Mode
+
+    near = ScanFeatures(R=4.5, I=450.0, beta=4.5**2 * 450.0, PN=20, FOV=3.5, valid=True)
+    esc = ModelGuidedESC(esc_preset("thesis-deployed", dither_phase=1.0))
+    for _ in range(6):
+        assert esc.step(near, 1, 0.1).mode == Mode.ESC
+    esc.esc.R_hat = 5.5
+    outs = [esc.step(near, 1, 0.1) for _ in range(3)]
+    assert max(o.R_ref for o in outs) > 5.2  # not projected onto 4.7 m
+    esc.esc.R_hat = 6.5
+    out = next(o for o in (esc.step(near, 1, 0.1) for _ in range(6)) if o.mode != Mode.ESC)
+    assert out.mode == Mode.PROTECT and out.v_protect == 0.0  # stop
+    mid = ScanFeatures(R=3.5, I=550.0, beta=3.5**2 * 550.0, PN=20, FOV=2.1, valid=True)
+    again = esc.step(mid, 1, 0.1)
+    assert again.mode == Mode.LOOKUP and again.R_ref == 4.7  # EI1's look-up value
+
+
+def test_the_thesis_methods_run_the_robots_classifier_and_ours_is_the_named_alternative():
+    from models.ei_classifier import THESIS_WEIGHTS, MLPWeights
+
+    thesis = MLPWeights.load(THESIS_WEIGHTS).W1
+    for method in ("thesis-deployed", "esc-only", "algorithm1"):
+        assert np.array_equal(ClosedLoop(LoopConfig(method=method)).ei.weights.W1, thesis)
+    for cfg in (LoopConfig(method="improved"), LoopConfig(ei_weights="lidar-esc")):
+        assert not np.array_equal(ClosedLoop(cfg).ei.weights.W1, thesis)

@@ -11,6 +11,7 @@ import pytest
 from cosim.run import run_scenario
 from lidar_esc.cli import main
 from models.closed_loop import ClosedLoop, LoopConfig
+from models.model_guided import EI_WEIGHTS_OF
 
 from .fmu_helpers import REPO, build_foreign, ours
 
@@ -50,7 +51,8 @@ def test_fmu_cosimulation_equals_the_plain_loop(tmp_path, method, controller, od
                      events=())
     plain = ClosedLoop(cfg).run()
     params = {"sensor.od": od, "sensor.target": "white_paper", "carrier.x0": 10.0 - 3.2,
-              "esc.method": method, "pid.controller": controller, "esc.dither_phase": 1.1}
+              "esc.method": method, "pid.controller": controller, "esc.dither_phase": 1.1,
+              "ei.weights": EI_WEIGHTS_OF[method]}
     path = scenario(tmp_path, stop_time=60.0, seed=4, parameters=params)
     summary = run_scenario(path, tmp_path / "out", progress=False)
     assert summary["status"] == "completed"
@@ -188,6 +190,9 @@ def test_set_overrides_and_rejects_non_tunable(tmp_path, capsys):
     assert main(["run", str(path), "--out", str(tmp_path / "a"), "--set", "sensor.od=1.5"]) == 0
     assert json.loads((tmp_path / "a" / "summary.json").read_text())["scenario"]["parameters"][
         "sensor.od"] == 1.5
+    assert main(["run", str(path), "--out", str(tmp_path / "w"), "--set", "ei.weights=thesis"]) == 0
+    assert json.loads((tmp_path / "w" / "summary.json").read_text())["scenario"]["parameters"][
+        "ei.weights"] == "thesis"
     assert main(["run", str(path), "--out", str(tmp_path / "b"), "--set", "sensor.seed=3"]) == 2
     assert "fixed parameter" in capsys.readouterr().err
     assert main(["run", str(path), "--out", str(tmp_path / "c"), "--set", "sensor.odd=3"]) == 2

@@ -74,7 +74,7 @@ def test_a_rejected_parameter_is_an_input_error_with_nothing_written(tmp_path, f
     ("sensor.reflectivity=11", "reflectivity must be in [0, 10]"),
     ("sensor.target=cardboard", "unknown target 'cardboard'; valid targets: wooden_door"),
     ("sensor.layout=10:glass", "unknown target 'glass'"),
-    ("esc.delta0=2.0", "delta0 < delta1"),
+    ("esc.delta1=0.3", "delta0 < delta1"),
 ])
 def test_our_components_reject_out_of_range_parameters(tmp_path, capsys, setting, message):
     ours()

@@ -1,15 +1,37 @@
+from dataclasses import replace
+
 import pytest
 
-from models.supervisor import Mode, Supervisor, SupervisorParams
+from models.supervisor import ALGORITHM_1, Mode, Supervisor, SupervisorParams
 
 TABLE = (4.7, 3.34, 2.1, 1.56)
 
 
-def started(ei=4, R=3.0, **kw):
-    s = Supervisor(SupervisorParams(lookup=TABLE, **kw))
-    for _ in range(7):  # the initial EI is the majority of 7 samples
+def started(ei=4, R=3.0, params=ALGORITHM_1, **kw):
+    s = Supervisor(replace(params, lookup=TABLE, **kw))
+    for _ in range(7):  # Algorithm 1: the initial EI is the majority of 7 samples
         d = s.step(R, True, ei)
     return s, d
+
+
+def test_the_robot_looks_up_the_latest_ei_and_ignores_ei_once_its_esc_runs():
+    """twist.py/controllers.py: Lookup() takes the latest prediction; flag_initial then stays
+    set, so no EI change and no range error brings the look-up back."""
+    s = Supervisor(SupervisorParams(lookup=TABLE))
+    assert s.step(2.5, True, 4).R_lookup == 1.56
+    assert s.step(2.5, True, 2).R_lookup == 3.34  # one sample moves the target
+    d = s.step(3.2, True, 2)
+    assert d.mode == Mode.ESC and d.reinit_esc
+    for ei, R in ((4, 3.2), (4, 3.2), (4, 3.2), (1, 0.9), (3, 4.7)):  # errors up to 2.4 m
+        d = s.step(R, True, ei)
+        assert d.mode == Mode.ESC and not d.reinit_esc
+
+
+def test_the_robot_protection_releases_without_hysteresis():
+    s = Supervisor(SupervisorParams(lookup=TABLE))
+    s.step(4.5, True, 1)
+    assert s.step(4.85, True, 1).mode == Mode.PROTECT
+    assert s.step(4.79, True, 1).mode == Mode.ESC
 
 
 def test_initial_lookup_then_esc_within_delta0_with_reinit():
@@ -53,12 +75,12 @@ def test_no_return_approaches_by_dead_reckoning_and_stops_at_the_near_limit():
     v = [s.step(0.0, False, 0, dt=0.1).v_protect for _ in range(30)]
     # 0.3 m to go at 0.2 m/s: 15 scans of approach, then it waits at the limit
     assert v[:15] == [0.2] * 15 and set(v[16:]) == {0.0}
-    assert s.step(0.75, True, 4).mode == Mode.PROTECT  # hysteresis: not yet released
+    assert s.step(0.75, True, 4).mode == Mode.PROTECT  # Algorithm 1's hysteresis (chosen)
     assert s.step(1.2, True, 4).mode != Mode.PROTECT
 
 
 def test_esc_only_never_uses_the_table():
-    s = Supervisor(SupervisorParams(lookup=TABLE, use_lookup=False))
+    s = Supervisor(replace(ALGORITHM_1, lookup=TABLE, use_lookup=False))
     d = s.step(3.0, True, 0)
     assert d.mode == Mode.ESC and d.reinit_esc
     for ei in (4, 4, 4, 3, 3, 3, 3):
