@@ -19,7 +19,7 @@ from models.thesis_tables import ei_of_od
 
 SENSOR_DEFAULTS = {"od": 0.0, "visibility_m": 0.0, "target": "wooden_door", "target_x": 10.0,
                    "layout": "", "reflectivity": 1.0}
-RESPONSE_DEFAULTS = {"gain": 1.0, "exponent_shift": 0.0}
+RESPONSE_DEFAULTS = {"gain": 1.0, "exponent_shift": 0.0, "psd_limit_m": 4.9}
 
 
 def _value(scenario, comp: str, var: str, default, at: float | None = None):
@@ -45,7 +45,8 @@ def _true_optimum(sensor: tuple, response: tuple, cost: str):
     """Cached: a sweep scores many runs in the same environment, and the search takes 0.4 s."""
     r = dict(response)
     params = SensorParams(response_gain=float(r["gain"]),
-                          response_exponent_shift=float(r["exponent_shift"]))
+                          response_exponent_shift=float(r["exponent_shift"]),
+                          psd_range_limit_m=float(r["psd_limit_m"]))
     try:
         return true_optimum(environment(**dict(sensor)), cost_preset(cost), sensor_params=params)
     except ValueError:  # an environment where nothing ever returns
@@ -70,11 +71,28 @@ def metrics(cols: dict[str, np.ndarray], scenario) -> dict:
                              segment_start, opt.R if opt else None)
     out["final_mean_esc_cost"] = regulation_metrics(
         t, cols["sensor.R"], cols["sensor.valid"], cols["esc.J"], I, PN, FOV)["final_mean_cost"]
+    out.update(_from_handover(cols, J_scan))
     out["true_optimal_range_m"] = opt.R if opt else None
     out["true_optimal_cost"] = opt.J if opt else None
     true_ei = np.array([ei_of_od(o) for o in _od_timeline(scenario, t)])
     out["ei_accuracy"] = ei_accuracy(cols["ei.EI"], true_ei)
     return out
+
+
+def _from_handover(cols: dict[str, np.ndarray], J: np.ndarray) -> dict:
+    """The time the look-up first handed over to the ESC, and the settling times measured from
+    then on (thesis Table 5.5 may count from there: the thesis does not say)."""
+    t, mode = cols["time"], cols.get("esc.mode")
+    esc = np.flatnonzero(mode == 1) if mode is not None else np.array([], dtype=int)
+    if not len(esc):
+        return {"handover_time_s": None, "handover_range_m": None,
+                "settling_from_handover_s": None, "settling_from_handover_raw_s": None}
+    t0 = float(t[esc[0]])
+    m = regulation_metrics(t, cols["sensor.R"], cols["sensor.valid"], J, cols["sensor.I"],
+                           cols["sensor.PN"], cols["sensor.FOV"], segment_start=t0)
+    return {"handover_time_s": t0, "handover_range_m": float(cols["sensor.R"][esc[0]]),
+            "settling_from_handover_s": m["settling_time_trend_s"],
+            "settling_from_handover_raw_s": m["settling_time_s"]}
 
 
 def plot(cols: dict[str, np.ndarray], path: Path, scenario) -> None:

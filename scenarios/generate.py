@@ -9,42 +9,73 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from models.model_guided import SPEED_LAW_OF
+import numpy as np
+
+from models import identification as idf
+from models.model_guided import EI_WEIGHTS_OF, SPEED_LAW_OF
 from models.thesis_tables import TABLE_5_5_ODS, THESIS_ODS
 
 HERE = Path(__file__).resolve().parent
 TARGET_X = 10.0
-# Experiment I's documented start: every method starts 1.0 m from the target, below every
-# look-up value (1.56 to 4.7 m) by more than delta0 = 0.4 m, outside the 10 % settling band of
-# every final range and 0.3 m clear of the 0.7 m protection limit. The start-range study is
-# scenarios/sweeps/start_range.yaml.
+# One start of Experiment I's scenario files: every method starts 1.0 m from the target, below
+# every look-up value (1.56 to 4.7 m) by more than delta0 = 0.4 m and 0.3 m clear of the 0.7 m
+# protection limit. The thesis gives no start: the reproduction's Tables 5.5 to 5.9 come from
+# the band sweep (bands.yaml), over the start range of models.identification.
 START_M = 1.0
 ODS = THESIS_ODS
 # The scenario label of each ESC preset; its speed law is the one it ran with (SPEED_LAW_OF).
 PRESET_OF = {"model-guided": "thesis-deployed", "esc-only": "esc-only", "no-lookup": "no-lookup",
-             "thesis-0.5s": "thesis-0.5s", "improved": "improved"}
-METHODS = {label: (preset, SPEED_LAW_OF[preset]) for label, preset in PRESET_OF.items()}
+             "thesis-0.5s": "thesis-0.5s", "algorithm1": "algorithm1", "improved": "improved"}
+# (ESC preset, its speed law, its EI network) per scenario label.
+METHODS = {label: (preset, SPEED_LAW_OF[preset], EI_WEIGHTS_OF[preset])
+           for label, preset in PRESET_OF.items()}
 # Experiment II's corridor (thesis 5.3.2, Fig. 5.15: white wall, the matte metal bin, the smooth
 # metal door bottom, then wood board and white wall). The thesis gives no dimensions: the bin
-# (0.5 m wide, 0.4 m proud of the wall) and a 0.9 m door are typical sizes, and the bin starts
-# where the carrier, moving at the robot's 0.15 m/s once its ESC has settled, first sees it
-# near 45 s, the middle of the thesis's "40 s to 50 s".
+# (0.5 m wide, 0.4 m proud of the wall) and a 0.9 m door are typical sizes. The bin's position
+# was chosen (issue 12) from an outcome sentence: it starts where the carrier, moving at the
+# robot's 0.15 m/s once its ESC has settled, first sees it near 45 s, the middle of the thesis's
+# "40 s to 50 s"; the sensitivity sweep moves it by a metre either way.
 CORRIDOR = ("-100:6.4:white_wall@10", "6.4:6.9:matte_metal@9.6", "6.9:8:white_wall@10",
             "8:8.9:smooth_metal@10", "8.9:100:wood_wall_mix@10")
 LATERAL_SPEED = 0.15  # m/s: the robot's twist.py, `self.twist.linear.y = 0#-0.15`
 
 
-def layout() -> str:
+# The corridor's sensitivity cases (experiment2_sensitivity.yaml): each value that was chosen
+# from an outcome sentence, or that a source only brackets, moved to its alternatives. The
+# name*k form scales a material's returned power (models/materials.py).
+SENSITIVITY = {
+    "wall-65%": {"white_wall": "white_wall*0.8125"},  # 65 % of SICK's white: the old choice
+    "wall-100%": {"white_wall": "white_wall*1.25"},  # SICK's white plaster
+    "bin-40%": {"matte_metal": "matte_metal*3.333"},  # the old 40 % (SICK's wood)
+    "smooth-metal-x0.2": {"smooth_metal": "smooth_metal*0.2"},  # haze 5 % (and its lobe)
+    "smooth-metal-x2": {"smooth_metal": "smooth_metal*2"},
+    "bin-1m-earlier": {"shift": -1.0},
+    "bin-1m-later": {"shift": 1.0},
+}
+
+
+def layout(case: dict | None = None) -> str:
+    """The corridor layout string; ``case`` swaps materials or moves the bin (SENSITIVITY)."""
+    case = case or {}
     parts = []
-    for seg in CORRIDOR:
+    for seg in _corridor(case.get("shift", 0.0)):
         y_min, y_max, rest = seg.split(":")
         material, x = rest.split("@")
-        parts.append(f"{x}:{material}:{y_min}:{y_max}")
+        parts.append(f"{x}:{case.get(material, material)}:{y_min}:{y_max}")
     return ";".join(parts)
 
 
+def _corridor(shift: float) -> tuple[str, ...]:
+    """CORRIDOR with the bin (and the wall around it) moved by ``shift`` metres along y."""
+    if not shift:
+        return CORRIDOR
+    lo, hi = 6.4 + shift, 6.9 + shift
+    return (f"-100:{lo:g}:white_wall@10", f"{lo:g}:{hi:g}:matte_metal@9.6",
+            f"{hi:g}:8:white_wall@10") + CORRIDOR[3:]
+
+
 def experiment1(method: str, target: str, od: float) -> str:
-    esc, pid = METHODS[method]
+    esc, pid, weights = METHODS[method]
     name = target.replace("_", " ")
     return f"""# Experiment I (thesis 5.3.1): {method} on the {name} at OD {od:g}.
 description: experiment I, {method}, {target}, OD {od:g}
@@ -55,7 +86,8 @@ parameters:
   sensor.od: {od}
   sensor.target: {target}
   sensor.target_x: 10.0
-  carrier.x0: {TARGET_X - START_M}  # Experiment I's documented start, {START_M} m from the target
+  carrier.x0: {TARGET_X - START_M}  # {START_M} m from the target (the thesis gives no start)
+  ei.weights: {weights}
   esc.method: {esc}
   esc.cost: deployed
   pid.controller: {pid}
@@ -65,7 +97,7 @@ metrics: lidar-esc
 
 
 def experiment2(method: str, od: float = 0.0) -> str:
-    esc, pid = METHODS[method]
+    esc, pid, weights = METHODS[method]
     return f"""# Experiment II (thesis 5.3.2): {method} along a corridor of white wall, a matte
 # metal bin, the smooth metal bottom of a door and a wood/white-wall mix. As on the robot, the
 # carrier moves in y at {LATERAL_SPEED} m/s once 3 cost messages in a row are below 30 in ESC
@@ -79,6 +111,7 @@ parameters:
   sensor.layout: "{layout()}"
   carrier.x0: 7.0
   pid.lateral_speed: {LATERAL_SPEED}
+  ei.weights: {weights}
   esc.method: {esc}
   esc.cost: deployed
   pid.controller: {pid}
@@ -88,7 +121,7 @@ metrics: lidar-esc
 
 
 def envchange(method: str) -> str:
-    esc, pid = METHODS[method]
+    esc, pid, weights = METHODS[method]
     return f"""# Environment change: the ND filter steps OD 0 -> 1.3 -> 1.9 mid-run ({method}).
 description: environment change, {method}, OD 0 -> 1.3 -> 1.9
 system: ../systems/loop.yaml
@@ -98,6 +131,7 @@ parameters:
   sensor.od: 0.0
   sensor.target: wooden_door
   carrier.x0: 7.5
+  ei.weights: {weights}
   esc.method: {esc}
   esc.cost: deployed
   pid.controller: {pid}
@@ -124,18 +158,110 @@ PHASE = """random:
 
 
 def _method_axis(labels) -> str:
-    return "\n".join(f"    {m}: {{esc.method: {METHODS[m][0]}, pid.controller: {METHODS[m][1]}}}"
-                     for m in labels)
+    return "\n".join(f"    {m}: {{esc.method: {METHODS[m][0]}, pid.controller: {METHODS[m][1]}, "
+                     f"ei.weights: {METHODS[m][2]}}}" for m in labels)
 
 
 def _list(values) -> str:
     return "[" + ", ".join(f"{v}" for v in values) + "]"
 
 
+BAND_SEEDS = (1, 2, 3)
+BAND_STARTS = tuple(round(float(v), 3) for v in np.linspace(*idf.START_RANGE_M, 8))
+GAIN_STRATA = (0.25, 0.75)  # quantiles of the identified gain interval (a uniform prior)
+
+
+def _plant_axis(calibrated: bool) -> str:
+    """Each table OD with its identified gain (two strata), or with the calibrated plant."""
+    lines = []
+    for od in TABLE_ODS:
+        if calibrated:
+            lines.append(f"    od{od:g}-calibrated: {{sensor.od: {od}, sensor.gain: 1.0}}")
+            continue
+        g = idf.identified_gain(od)
+        for k, q in enumerate(GAIN_STRATA, 1):
+            lines.append(f"    od{od:g}-identified{k}: {{sensor.od: {od}, "
+                         f"sensor.gain: {g.lo + q * (g.hi - g.lo):.5f}}}")
+    return "\n".join(lines)
+
+
+def _bands(calibrated: bool) -> str:
+    """The band sweep (bands.yaml) or its calibrated-plant twin (bands_calibrated.yaml)."""
+    lo, hi = idf.PSD_LIMIT_RANGE_M
+    seeds = BAND_SEEDS[:1] if calibrated else BAND_SEEDS
+    plants = 1 if calibrated else len(GAIN_STRATA)
+    n = plants * len(TABLE_ODS) * len(BAND_STARTS) * 2 * len(seeds)
+    if calibrated:
+        head = f"""\
+# `lidar-esc reproduce`: the runs of bands.yaml's seed {seeds[0]} again on the calibrated plant
+# (gain 1), with the same draws of the other unknowns: the gain is the only difference, so the
+# pairs measure what the identified plant changes. {n} runs.
+description: Experiment I, the band runs on the calibrated plant.
+"""
+    else:
+        head = f"""\
+# `lidar-esc reproduce`, Experiment I's Tables 5.5 to 5.9 as bands over what the thesis does not
+# give (models/identification.py): the start ({idf.START_RANGE_M[0]:g} to \
+{idf.START_RANGE_M[1]:g} m, {len(BAND_STARTS)} starts), the seed, the dither
+# phase, the beam intensity noise (0 to {idf.INTENSITY_NOISE_MAX:g}), the PSD limit \
+({lo:g} to {hi:g} m) and the plant gain
+# within the interval the ESC-only rows of Tables 5.7 and 5.9 identify (two strata). Both
+# methods see the same draws at each start and seed. {n} runs of 300 s.
+description: Experiment I, Tables 5.5 to 5.9 over their unknowns.
+"""
+    return head + f"""\
+base: ../../experiment1/model-guided_wooden_door_od0.yaml
+grid:
+  plant:
+{_plant_axis(calibrated)}
+  carrier.x0: {_list(round(TARGET_X - v, 3) for v in BAND_STARTS)}
+  method:
+{_method_axis(("model-guided", "esc-only"))}
+  seed: {_list(seeds)}
+random:
+  seed: 2024
+  per: [carrier.x0, seed]
+  axes:
+    esc.dither_phase: {{uniform: [0.0, 6.283185]}}
+    sensor.intensity_noise: {{uniform: [0.0, {idf.INTENSITY_NOISE_MAX:g}]}}
+    sensor.psd_limit_m: {{uniform: [{lo:g}, {hi:g}]}}
+report:
+  x: plant
+  group: method
+  metrics: [settling_time_trend_s, final_mean_esc_cost, final_mean_range_m]
+"""
+
+
+def _sensitivity() -> str:
+    cases = "\n".join(f'    {name}: {{sensor.layout: "{layout(case)}"}}'
+                       for name, case in SENSITIVITY.items())
+    n = len(SENSITIVITY) * len(TABLE_ODS)
+    return f"""\
+# `lidar-esc reproduce`, Experiment II's sensitivity: model-guided in the corridor with each
+# value that was chosen from an outcome sentence, or that a source only brackets, moved (see
+# SENSITIVITY in scenarios/generate.py), at the table ODs, seed 1: {n} runs of 150 s.
+description: Experiment II, how each corridor verdict moves with each chosen value.
+base: ../../experiment2/model-guided_corridor.yaml
+grid:
+  sensor.od: {_list(TABLE_ODS)}
+  method:
+{_method_axis(("model-guided",))}
+  case:
+{cases}
+  seed: [1]
+{PHASE}report:
+  x: sensor.od
+  group: case
+  metrics: [final_mean_cost]
+"""
+
+
 def sweeps() -> dict[str, str]:
     """The reproduction's sweep files (scenarios/sweeps/reproduce/)."""
     ods, table, seeds = _list(ODS), _list(TABLE_ODS), _list(SEEDS)
     return {
+        "bands.yaml": _bands(calibrated=False),
+        "bands_calibrated.yaml": _bands(calibrated=True),
         "experiment1.yaml": f"""\
 # `lidar-esc reproduce`, Experiment I (thesis 5.3.1): three methods x two targets x seven ODs
 # x ten seeds = 420 runs of 300 s from the documented start of the base scenario ({START_M} m).
@@ -155,15 +281,16 @@ grid:
   metrics: [settling_time_trend_s, time_to_optimum_s, final_mean_cost, final_mean_range_m]
 """,
         "baselines.yaml": f"""\
-# `lidar-esc reproduce`, the other readings of the thesis's baselines on the wooden door at the
+# `lidar-esc reproduce`, the other readings of the thesis's methods on the wooden door at the
 # ODs of Tables 5.5 to 5.9: no-lookup (thesis-facts' ESC-only: the deployed loop without its
-# look-up) and thesis-0.5s (the deployed ESC updating every 0.5 s), ten seeds = 80 runs.
+# look-up), thesis-0.5s (the deployed ESC updating every 0.5 s) and algorithm1 (the thesis
+# text's switching, with its chosen delta_1), ten seeds = 120 runs.
 description: Experiment I, the other readings of the baselines.
 base: ../../experiment1/model-guided_wooden_door_od0.yaml
 grid:
   sensor.od: {table}
   method:
-{_method_axis(("no-lookup", "thesis-0.5s"))}
+{_method_axis(("no-lookup", "thesis-0.5s", "algorithm1"))}
   seed: {seeds}
 {PHASE}report:
   x: sensor.od
@@ -185,6 +312,7 @@ grid:
   group: method
   metrics: [final_mean_cost, valid_fraction]
 """,
+        "experiment2_sensitivity.yaml": _sensitivity(),
         "envchange.yaml": f"""\
 # `lidar-esc reproduce`, the environment change (OD 0 -> 1.3 -> 1.9 mid-run): the three
 # methods, ten seeds = 30 runs of 180 s.

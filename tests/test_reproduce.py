@@ -3,31 +3,41 @@ import re
 from lidar_esc.reproduce.report import reproduce
 from lidar_esc.reproduce.runs import METHODS, run_matrix
 
+REDUCED = {"seeds": (1,), "ods": (1.5, 1.9), "targets": ("wooden_door",),
+           "mismatch_cases": ("calibrated", "gain-1.2"), "starts": 2,
+           "sensitivity_cases": ("wall-100%",)}
+
 
 def test_reduced_reproduction_builds_a_report_with_numbers(tmp_path):
-    """Two ODs, one seed: the report builds, every run exists, the tables hold numbers."""
-    path, _ = reproduce(tmp_path, seeds=(1,), ods=(1.5, 1.9), targets=("wooden_door",),
-                        log=lambda *_: None, mismatch_cases=("calibrated", "gain-1.2"))
+    """Two ODs, one seed, two band starts: the report builds, every run exists, the tables
+    hold numbers."""
+    path, _ = reproduce(tmp_path, log=lambda *_: None, **REDUCED)
     text = path.read_text()
     for section in ("## 1. Data fitting", "## 2. Off-line optimum", "## 3. EI classifier",
                     "## 4. Experiment I", "## 5. Experiment II", "## 6. Environment change",
                     "## 7. Model mismatch", "## 8. Discussion", "## Acceptance checks",
-                    "Which definition the thesis follows", "point by point"):
-        assert section in text
+                    "### 4.1 The plant, identified", "### 4.2 Tables 5.5 to 5.9 as bands",
+                    "### 4.5 Which settling reading", "### 4.6 What the identified plant",
+                    "statement by statement", "Sensitivity of each verdict",
+                    "PN beyond Table 5.2's 4.5 m"):
+        assert section in text, section
     assert "| 1.5 | gain-1.2 |" in text  # a mismatch row
-    _, specs = run_matrix([1], ods=(1.5, 1.9), targets=("wooden_door",),
-                          mismatch_cases=("calibrated", "gain-1.2"))
+    _, specs = run_matrix(**REDUCED)
     assert {s.method for s in specs if s.experiment == "experiment1"} >= set(METHODS)
     for spec in specs:
         run = spec.directory(tmp_path)
         assert (run / "results.csv").exists() and (run / "summary.json").exists()
-    settling = next(line for line in text.splitlines() if line.startswith("| model-guided |"))
-    assert re.search(r"\| \d+\.\d \(\d+\.\d to \d+\.\d\) \| 17 \|", settling), settling
+    assert {s.experiment for s in specs} >= {"bands", "corridor_sensitivity"}
+    after = text[text.index("**Table 5.5: settling time"):]
+    settling = next(line for line in after.splitlines() if line.startswith("| model-guided |"))
+    # the Table 5.5 band row at OD 1.9: thesis, median [10 %, 90 %], verdict
+    assert re.search(r"\| 17 \| \d+\.\d \[\d+\.\d, \d+\.\d\] \| (IN|OUT)SIDE \|",
+                     settling), settling
     checks = [line for line in text.splitlines() if line.startswith("| ") and (
         "| PASS |" in line or "| FAIL |" in line or "| no evidence |" in line)]
     assert len(checks) > 20
-    fidelity = [line for line in checks if "of Table 5.5" in line or "5.9 imply" in line]
-    assert len(fidelity) == 4  # settling and final range, model-guided and esc-only
+    goal = [line for line in checks if "of 4 ODs" in line or "of 8 cells" in line]
+    assert len(goal) == 2 and all("| no evidence |" in line for line in goal)  # one OD ran
     failed = [line for line in checks if "| FAIL |" in line or "| no evidence |" in line]
     assert all(line.split("|")[-2].strip() for line in failed)  # each says why
     for fig in ("fig5_7_intensity.png", "fig5_8_pn.png", "fig_envchange.png",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import functools
 import json
 from pathlib import Path
 
@@ -48,6 +49,12 @@ def median_range(values: list[float], fmt: str = "{:.1f}") -> str:
     return f"{f(med)} ({f(lo)} to {f(hi)})"
 
 
+@functools.lru_cache(maxsize=64)
+def _optimum(od: float, target: str) -> float:
+    """The true optimal range on the calibrated plant (every run at this OD asks the same)."""
+    return true_optimum(environment(od, 0.0, target, 10.0), cost_preset("deployed")).R
+
+
 def reconvergence(spec: RunSpec, root: Path, steps) -> list[float]:
     """Seconds after each (time, OD) step until R stays within 0.1 m of that OD's true
     optimum; the last step lasts to the end of the run."""
@@ -57,7 +64,7 @@ def reconvergence(spec: RunSpec, root: Path, steps) -> list[float]:
     out = []
     for i, (t0, od) in enumerate(steps):
         t1 = steps[i + 1][0] if i + 1 < len(steps) else end
-        opt = true_optimum(environment(od, 0.0, spec.target, 10.0), cost_preset("deployed")).R
+        opt = _optimum(od, spec.target)
         m = ok & (t > t0) & (t <= t1)
         hit = stays_within(t[m], R[m], opt, 0.1)
         out.append(np.inf if hit is None else hit - t0)

@@ -21,17 +21,22 @@ SWEEPS = SCENARIOS / "sweeps"
 MISMATCH_SWEEP = SWEEPS / "mismatch.yaml"
 # experiment -> (its sweep file, the experiment label of its runs)
 EXPERIMENTS = {
+    "bands": (SWEEPS / "reproduce" / "bands.yaml", "bands"),
+    "bands_calibrated": (SWEEPS / "reproduce" / "bands_calibrated.yaml", "bands"),
     "experiment1": (SWEEPS / "reproduce" / "experiment1.yaml", "experiment1"),
     "baselines": (SWEEPS / "reproduce" / "baselines.yaml", "experiment1"),
     "experiment2": (SWEEPS / "reproduce" / "experiment2.yaml", "experiment2"),
+    "experiment2_sensitivity": (SWEEPS / "reproduce" / "experiment2_sensitivity.yaml",
+                                "corridor_sensitivity"),
     "envchange": (SWEEPS / "reproduce" / "envchange.yaml", "envchange"),
     "mismatch": (MISMATCH_SWEEP, "mismatch"),
 }
 METHODS = ("model-guided", "esc-only", "improved")
 # Other readings, run on the wooden door at the table's ODs only: thesis-facts' ESC-only (the
-# deployed loop without the look-up; esc-only is the robot's own ESC-only code) and its
-# deployed ESC updating every 0.5 s (the robot's updates once per cost message, every 0.3 s).
-BASELINES = ("no-lookup", "thesis-0.5s")
+# deployed loop without the look-up; esc-only is the robot's own ESC-only code), its deployed
+# ESC updating every 0.5 s (the robot's updates once per cost message, every 0.3 s), and the
+# thesis text's Algorithm 1 (its delta_1 chosen).
+BASELINES = ("no-lookup", "thesis-0.5s", "algorithm1")
 TARGETS = ("wooden_door", "white_paper")
 ODS = tt.THESIS_ODS
 
@@ -44,9 +49,9 @@ class RunsFailedError(RuntimeError):
 class RunSpec:
     """One run of the reproduction, named by what the report asks of it."""
 
-    experiment: str  # experiment1, experiment2, envchange or mismatch
+    experiment: str  # bands, experiment1, experiment2, corridor_sensitivity, envchange, mismatch
     method: str
-    target: str  # a material, "corridor", or a mismatch case
+    target: str  # a material, "corridor", a mismatch or sensitivity case, a band's plant
     od: str  # the OD label: "1.3", or "env" for the environment change
     seed: int
     scenario: Path  # the sweep's base scenario
@@ -63,41 +68,67 @@ def seeds_available() -> list[int]:
     return sorted({p.seed for p in load_sweep(EXPERIMENTS["experiment1"][0]).runs})
 
 
+def _od(plan: RunPlan):
+    """The run's OD: a grid axis, or set by a named axis (the bands' plant); None: the base
+    scenario's own (the environment change)."""
+    return plan.axes.get("sensor.od", plan.parameters.get("sensor.od"))
+
+
 def _spec(plan: RunPlan, folder: str, experiment: str, base: Path) -> RunSpec:
     axes = plan.axes
-    od = axes.get("sensor.od")
-    target = {"mismatch": axes.get("case"), "experiment2": "corridor"}.get(
+    od = _od(plan)
+    plant = str(axes.get("plant", "")).rpartition("-")[2].rstrip("0123456789")
+    target = {"mismatch": axes.get("case"), "experiment2": "corridor", "bands": plant,
+              "corridor_sensitivity": axes.get("case")}.get(
         experiment, axes.get("sensor.target", "wooden_door"))
     return RunSpec(experiment, axes["method"], target, "env" if od is None else f"{od:g}",
                    plan.seed, base, plan.run_id, folder, tuple(plan.parameters.items()))
 
 
-def _selector(name: str, seeds, ods, targets, cases):
+def _selector(name: str, experiment: str, seeds, ods, targets, cases, starts, sensitivity):
     seeds, ods, targets = set(seeds), {float(o) for o in ods}, set(targets)
 
     def keep(plan: RunPlan) -> bool:
         a = plan.axes
         if plan.seed not in seeds:
             return False
-        if "sensor.od" in a and float(a["sensor.od"]) not in ods:
+        if _od(plan) is not None and float(_od(plan)) not in ods:
             return False
         if "sensor.target" in a and a["sensor.target"] not in targets:
             return False
-        if name == "baselines" and "wooden_door" not in targets:
-            return False  # the baselines run on the door only
+        if (name == "baselines" or experiment == "bands") and "wooden_door" not in targets:
+            return False  # the baselines and the bands run on the door only
+        if experiment == "bands" and starts is not None and a["carrier.x0"] not in starts:
+            return False
+        if experiment == "corridor_sensitivity" and sensitivity is not None:
+            return a["case"] in sensitivity
         return not (name == "mismatch" and cases is not None and a["case"] not in cases)
 
     return keep
 
 
-def run_matrix(seeds, ods=ODS, targets=TARGETS, experiments=None,
-               mismatch_cases=None) -> tuple[list[SweepJob], list[RunSpec]]:
+def band_starts(n: int | None) -> tuple[float, ...] | None:
+    """The carrier.x0 values of a reduced band sweep: n of its starts, spread from the nearest
+    to the farthest (None: all)."""
+    if n is None:
+        return None
+    values = sorted({float(p.axes["carrier.x0"]) for p in load_sweep(EXPERIMENTS["bands"][0]).runs})
+    picks = {round(i * (len(values) - 1) / max(n - 1, 1)) for i in range(n)}
+    return tuple(values[i] for i in sorted(picks))
+
+
+def run_matrix(seeds, ods=ODS, targets=TARGETS, experiments=None, mismatch_cases=None,
+               starts: int | None = None, sensitivity_cases=None
+               ) -> tuple[list[SweepJob], list[RunSpec]]:
     """The sweep jobs to run into their folders, and every run they hold, for these seeds,
-    ODs, targets, experiments and mismatch cases (None: all)."""
+    ODs, targets, experiments, mismatch and corridor-sensitivity cases (None: all) and number
+    of band starts (None: all)."""
     jobs, specs = [], []
+    x0s = band_starts(starts)
     for name in experiments or EXPERIMENTS:
         path, experiment = EXPERIMENTS[name]
-        keep = _selector(name, seeds, ods, targets, mismatch_cases)
+        keep = _selector(name, experiment, seeds, ods, targets, mismatch_cases, x0s,
+                         sensitivity_cases)
         sweep = load_sweep(path)
         plans = [p for p in sweep.runs if keep(p)]
         if not plans:

@@ -7,6 +7,7 @@ parameters:
   sensor.od: 0.0
   sensor.target: wooden_door
   carrier.x0: 7.5
+  ei.weights: thesis
   esc.method: thesis-deployed
   esc.cost: deployed
   pid.controller: thesis-deployed

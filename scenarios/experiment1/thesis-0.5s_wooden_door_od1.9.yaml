@@ -7,7 +7,8 @@ parameters:
   sensor.od: 1.9
   sensor.target: wooden_door
   sensor.target_x: 10.0
-  carrier.x0: 9.0  # Experiment I's documented start, 1.0 m from the target
+  carrier.x0: 9.0  # 1.0 m from the target (the thesis gives no start)
+  ei.weights: thesis
   esc.method: thesis-0.5s
   esc.cost: deployed
   pid.controller: thesis-deployed

@@ -4,9 +4,9 @@ description: The environment change, OD 0 -> 1.3 -> 1.9.
 base: ../../envchange/model-guided.yaml
 grid:
   method:
-    model-guided: {esc.method: thesis-deployed, pid.controller: thesis-deployed}
-    esc-only: {esc.method: esc-only, pid.controller: thesis-esc-only}
-    improved: {esc.method: improved, pid.controller: pid}
+    model-guided: {esc.method: thesis-deployed, pid.controller: thesis-deployed, ei.weights: thesis}
+    esc-only: {esc.method: esc-only, pid.controller: thesis-esc-only, ei.weights: thesis}
+    improved: {esc.method: improved, pid.controller: pid, ei.weights: lidar-esc}
   seed: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]
 random:
   seed: 2026

@@ -8,9 +8,9 @@ grid:
   sensor.od: [0.0, 0.2, 0.6, 0.8, 1.3, 1.5, 1.9]
   sensor.target: [wooden_door, white_paper]
   method:
-    model-guided: {esc.method: thesis-deployed, pid.controller: thesis-deployed}
-    esc-only: {esc.method: esc-only, pid.controller: thesis-esc-only}
-    improved: {esc.method: improved, pid.controller: pid}
+    model-guided: {esc.method: thesis-deployed, pid.controller: thesis-deployed, ei.weights: thesis}
+    esc-only: {esc.method: esc-only, pid.controller: thesis-esc-only, ei.weights: thesis}
+    improved: {esc.method: improved, pid.controller: pid, ei.weights: lidar-esc}
   seed: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]
 random:
   seed: 2026

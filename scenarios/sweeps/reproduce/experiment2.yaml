@@ -5,9 +5,9 @@ base: ../../experiment2/model-guided_corridor.yaml
 grid:
   sensor.od: [0.0, 0.2, 0.6, 0.8, 1.3, 1.5, 1.9]
   method:
-    model-guided: {esc.method: thesis-deployed, pid.controller: thesis-deployed}
-    esc-only: {esc.method: esc-only, pid.controller: thesis-esc-only}
-    improved: {esc.method: improved, pid.controller: pid}
+    model-guided: {esc.method: thesis-deployed, pid.controller: thesis-deployed, ei.weights: thesis}
+    esc-only: {esc.method: esc-only, pid.controller: thesis-esc-only, ei.weights: thesis}
+    improved: {esc.method: improved, pid.controller: pid, ei.weights: lidar-esc}
   seed: [1, 2, 3]
 random:
   seed: 2026

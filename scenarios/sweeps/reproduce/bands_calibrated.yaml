@@ -1,0 +1,27 @@
+# `lidar-esc reproduce`: the runs of bands.yaml's seed 1 again on the calibrated plant
+# (gain 1), with the same draws of the other unknowns: the gain is the only difference, so the
+# pairs measure what the identified plant changes. 64 runs.
+description: Experiment I, the band runs on the calibrated plant.
+base: ../../experiment1/model-guided_wooden_door_od0.yaml
+grid:
+  plant:
+    od0-calibrated: {sensor.od: 0.0, sensor.gain: 1.0}
+    od0.6-calibrated: {sensor.od: 0.6, sensor.gain: 1.0}
+    od1.3-calibrated: {sensor.od: 1.3, sensor.gain: 1.0}
+    od1.9-calibrated: {sensor.od: 1.9, sensor.gain: 1.0}
+  carrier.x0: [9.2, 8.643, 8.086, 7.529, 6.971, 6.414, 5.857, 5.3]
+  method:
+    model-guided: {esc.method: thesis-deployed, pid.controller: thesis-deployed, ei.weights: thesis}
+    esc-only: {esc.method: esc-only, pid.controller: thesis-esc-only, ei.weights: thesis}
+  seed: [1]
+random:
+  seed: 2024
+  per: [carrier.x0, seed]
+  axes:
+    esc.dither_phase: {uniform: [0.0, 6.283185]}
+    sensor.intensity_noise: {uniform: [0.0, 0.215]}
+    sensor.psd_limit_m: {uniform: [4.56, 5]}
+report:
+  x: plant
+  group: method
+  metrics: [settling_time_trend_s, final_mean_esc_cost, final_mean_range_m]
