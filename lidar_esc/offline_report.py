@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import functools
+
 from models.collect import collect, valid_arrays
 from models.cost import cost_preset
 from models.offline import fitted_model, optimal_ranges, per_ei, thesis_models
 from models.thesis_tables import EI_OF_OD, TABLE_5_4_PER_EI, TABLE_5_4_PER_OD, THESIS_ODS
 
 
+@functools.lru_cache(maxsize=4)
 def fitted_models(seed: int = 0, target: str = "wooden_door") -> dict:
     """Fit I(R) and PN(R) to a ``collect`` sweep at each OD."""
     models = {}

@@ -98,4 +98,22 @@ def section(specs, root: Path) -> tuple[str, list[Check]]:
         f"network) as a real robot's does; the plan is `scenarios/sweeps/{MISMATCH_SWEEP.name}` "
         "(`lidar-esc sweep` runs it alone). Time to stay within 0.1 m of the true optimum of "
         "the *true* plant: median (min to max) over seeds; final cost: median.",
-        table(header, rows), summary]), checks
+        table(header, rows), summary, _no_ops(specs, root, cases, ods)]), checks
+
+
+def _no_ops(specs, root: Path, cases, ods) -> str:
+    """Which method runs a case without any change from the calibrated plant (measured: every
+    seed's final range and cost identical): such a cell is no evidence about that case."""
+    same = []
+    for case in cases:
+        if case == "calibrated":
+            continue
+        for method in METHODS:
+            pairs = [(_values(specs, root, k, method, case, od),
+                      _values(specs, root, k, method, "calibrated", od))
+                     for od in ods for k in ("final_mean_range_m", "final_mean_cost")]
+            if pairs and all(a == b and a for a, b in pairs):
+                same.append(f"{method} in {case}")
+    return ("Runs identical to the calibrated plant's, seed by seed (the case changes nothing "
+            "for that method, so its cells say nothing about it): "
+            + (", ".join(same) if same else "none") + ".")

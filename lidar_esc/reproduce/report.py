@@ -28,6 +28,7 @@ from models.calibration import check_od, table_5_1_monotone
 from models.collect import collect, valid_arrays
 from models.ei_classifier import THESIS_WEIGHTS, MLPWeights
 from models.ei_training import TRAINING_TARGETS, collect_dataset, vote_accuracy
+from models.environment import Environment
 from models.offline import fitted_model, power2
 
 TABLE_ODS = tt.TABLE_5_5_ODS
@@ -52,14 +53,21 @@ def data_fitting(out: Path) -> tuple[str, list[Check]]:
     checks_od = [check_od(od) for od in ODS]
     fit_rows = [[f"{c.od:g}", f"{c.power2_rms_rel:.2%}", f"{c.power2_rms_rel_monotone:.2%}",
                  f"{c.pn_rms:.2f}"] for c in checks_od]
+    # Both are calibration reproducing its inputs: the detector response is Table 5.1, the
+    # threshold and fading were fitted to Table 5.2. They can fail only through the noise, the
+    # driver's arithmetic or the selection of returns, so their PASS says only that.
     checks = [Check.of(f"Power2 refit within {POWER2_TOL:.0%} RMS of Table 5.1 where it is "
-                       f"monotone, OD {c.od:g}", f"{c.power2_rms_rel_monotone:.2%}",
+                       f"monotone, OD {c.od:g} (its calibration input: by construction, up to "
+                       "noise and arithmetic)", f"{c.power2_rms_rel_monotone:.2%}",
                        c.power2_rms_rel_monotone < POWER2_TOL,
                        f"{c.power2_rms_rel:.2%} over the whole range")
               for c in checks_od]
-    checks += [Check.of(f"PN within {PN_TOL} points RMS of Table 5.2, OD {c.od:g}",
-                        f"{c.pn_rms:.2f}", c.pn_rms < PN_TOL, "the fitted detection law "
-                        "(threshold and fading) misses this OD's tail") for c in checks_od]
+    checks += [Check.of(f"PN within {PN_TOL} points RMS of Table 5.2, OD {c.od:g} (fitted to "
+                        "it: by construction, up to noise)", f"{c.pn_rms:.2f}",
+                        c.pn_rms < PN_TOL, "the fitted detection law (threshold and fading) "
+                        "misses this OD's tail") for c in checks_od]
+    pn_text, pn_checks = pn_beyond_table_5_2()
+    checks += pn_checks
     worst = max(checks_od, key=lambda c: c.power2_rms_rel)
     R = np.linspace(0.5, 4.9, 441)
     crossing = float(R[~table_5_1_monotone(R)].max()) if (~table_5_1_monotone(R)).any() else 0
@@ -76,8 +84,53 @@ def data_fitting(out: Path) -> tuple[str, list[Check]]:
         "meets them halfway, and the refit over the whole range is worst at OD "
         f"{worst.od:g} ({worst.power2_rms_rel:.2%}).",
         table(["OD", "Power2 vs Table 5.1 (RMS)", "where Table 5.1 is monotone",
-               "PN vs Table 5.2 (RMS points)"], fit_rows),
+               "PN vs Table 5.2 (RMS points)"], fit_rows), pn_text,
         "![intensity fits](fig5_7_intensity.png)\n\n![PN fits](fig5_8_pn.png)"]), checks
+
+
+def pn_beyond_table_5_2() -> tuple[str, list[Check]]:
+    """The model's PN where Table 5.2 stops (4.5 m), against the robot's in-experiment PN of
+    Table 5.8 at the ranges it implies, over the PSD limit's documented range."""
+    from dataclasses import replace
+
+    from models.identification import PSD_LIMIT_RANGE_M, final_state
+    from models.optimum import expected_features
+    from models.sensor import LidarSensor, SensorParams
+
+    rows, checks = [], []
+    limits = np.linspace(*PSD_LIMIT_RANGE_M, 12)
+    for method in ("model-guided", "esc-only"):
+        for od in TABLE_ODS:
+            state = final_state(method, od)
+            if state.R.hi <= 4.5:
+                continue
+            env = Environment.wall(10.0, od=od)
+            per_limit = {}
+            for L in limits:
+                sensor = LidarSensor(replace(SensorParams(), psd_range_limit_m=float(L)))
+                k = float(np.mean(1.0 / np.cos(sensor.params.beam_angles())))
+                per_limit[float(L)] = [expected_features(sensor, R / k, env).PN
+                                       for R in (state.R.lo, state.R.hi)]
+            pns = [pn for v in per_limit.values() for pn in v]
+            lo, hi = min(pns), max(pns)
+            fits = [L for L, v in per_limit.items()
+                    if min(v) <= state.PN.hi and state.PN.lo <= max(v)]
+            ok = bool(fits)
+            thesis = tt.TABLE_5_8_PN[method][TABLE_ODS.index(od)]
+            where = f"{min(fits):.2f} to {max(fits):.2f}" if fits else "none"
+            rows.append([method, f"{od:g}", state.R.fmt("{:.2f}"), f"{thesis}",
+                         f"{lo:.1f} to {hi:.1f}", where, "INSIDE" if ok else "OUTSIDE"])
+            checks.append(Check.of(f"PN beyond 4.5 m within reach of Table 5.8, {method} OD "
+                                   f"{od:g}", f"PSD limits {where} m give {thesis}", ok,
+                                   "no PSD limit in its documented range gives that PN"))
+    text = "\n\n".join([
+        "**PN beyond Table 5.2's 4.5 m.** Table 5.2 stops at 4.5 m; the robot's final states "
+        "(Tables 5.8 and 5.9) lie beyond it at OD 0. The noise-free model's PN at those "
+        f"ranges, over the PSD limit's documented range ({PSD_LIMIT_RANGE_M[0]:g} to "
+        f"{PSD_LIMIT_RANGE_M[1]:g} m):",
+        table(["method", "OD", "implied range (m)", "Table 5.8 PN", "model PN",
+               "PSD limits that give it (m)", "verdict"], rows)])
+    return text, checks
 
 
 def offline() -> str:
@@ -100,6 +153,9 @@ def offline() -> str:
                        rows))
     best = min(diffs, key=diffs.get)
     eq = diffs[("thesis", "eq5.1")]
+    per_od = offline_table(*best)["rows"]
+    worst_od = max(ODS, key=lambda od: abs(per_od[str(od)]["R_hat_m"] - tt.TABLE_5_4_PER_OD[od]))
+    w = per_od[str(worst_od)]["R_hat_m"]
     parts.append(
         f"**Which preset reproduces Table 5.4:** the `{best[1]}` cost: its EI2 to EI4 values "
         f"differ from Table 5.4 by at most {diffs[best]:.2f} m ({best[0]} curves); Eq. 5.1 on "
@@ -107,7 +163,10 @@ def offline() -> str:
         f"{tt.TABLE_5_4_PER_EI[1]:g} m, lies beyond the 4.7 m protection limit; "
         + (f"every preset gives {min(ei1.values()):.2f} m there."
            if max(ei1.values()) == min(ei1.values())
-           else f"the presets give {min(ei1.values()):.2f} to {max(ei1.values()):.2f} m there."))
+           else f"the presets give {min(ei1.values()):.2f} to {max(ei1.values()):.2f} m there.")
+        + f" Per OD the `{best[1]}` cost on the {best[0]} curves misses Table 5.4 most at OD "
+        f"{worst_od:g}: {w:.2f} m against {tt.TABLE_5_4_PER_OD[worst_od]:g} m; the per-EI "
+        "agreement hides it because Table 5.4 takes the nearer of each EI's two ODs.")
     return "\n\n".join(parts)
 
 
@@ -133,7 +192,7 @@ def classifier() -> tuple[str, float]:
     ceiling = _thesis_net_on_thesis_curves()
     overall = float(np.mean(list(thesis.values())))
     worst = sorted(thesis, key=thesis.get)[:2]
-    return "\n\n".join([
+    return ("\n\n".join([
         "## 3. EI classifier",
         f"Training data: {len(train.y)} valid simulated scans (collect seeds 1 and 2):",
         table(["target"] + [f"OD {od:g}" for od in ODS], size_rows),
@@ -149,7 +208,8 @@ def classifier() -> tuple[str, float]:
         f"{overall:.1%} of simulated "
         f"door scans correctly (mean over the ODs) and {ceiling:.1%} of points on the "
         f"thesis's own Table 5.1/5.2 curves; its worst ODs here are "
-        f"{worst[0]:g} and {worst[1]:g}."]), overall
+        f"{worst[0]:g} ({thesis[worst[0]]:.1%}) and {worst[1]:g} ({thesis[worst[1]]:.1%})."]),
+            thesis)
 
 
 def _od_steps(spec) -> tuple[tuple[float, float], ...]:
@@ -212,40 +272,19 @@ def improved_checks(c: experiment1.Cells, ods, targets) -> list[Check]:
     return checks
 
 
-def discussion(c: experiment1.Cells, ods, net_accuracy: float, checks: list[Check]) -> str:
-    from models.model_guided import esc_preset
-
-    table_ods = [od for od in TABLE_ODS if od in ods]
-    bullets = [f"- **Simulated scans look real to the robot's network:** it labels "
-               f"{net_accuracy:.1%} of simulated door scans with their true EI (section 3)."]
-    if table_ods:
-        moves, robot, dj = {}, {}, {}
-        for od in table_ods:
-            sw = an.median([an.switch_range(s, c.root) for s in c.runs("model-guided", od)])
-            fin = c.median("final_mean_range_m", "model-guided", od)
-            moves[od] = fin - sw
-            robot[od] = (tt.implied_final_range("model-guided", od)
-                         - tt.DEPLOYED_LOOKUP[tt.EI_OF_OD[od]])
-            dj[od] = an.expected_cost(od, fin) - an.expected_cost(od, sw)
-        flat = min(moves, key=lambda od: abs(moves[od]))
-        more = [f"{od:g}" for od in table_ods if abs(robot[od]) > abs(moves[od])]
-        bullets.append(
-            "- **Where the deployed ESC moves.** Once it takes over, model-guided moves "
-            + ", ".join(f"{moves[od]:+.2f} m at OD {od:g}" for od in table_ods)
-            + f" (median). It moves least at OD {flat:g}, where the calibrated plant's cost "
-            f"changes by {dj[flat]:+.2f} over that move. The robot moved further from its "
-            f"look-up value than we move from our switch at OD {', '.join(more) or 'none'} "
-            "(the fidelity rows give the measured reasons).")
-        eo = esc_preset("esc-only")
-        od0 = table_ods[0]
-        j_start = an.expected_cost(od0, eo.esc_start_m)
-        bullets.append(
-            f"- **Why esc-only is slow.** The robot's ESC-only code starts its estimate at "
-            f"{eo.esc_start_m:g} m, where the calibrated plant's cost at OD {od0:g} is "
-            f"{j_start:.0f}; its law steps by {eo.esc.gain:g} J a sin(wt) per update with no "
-            "washout, so its first steps are long (final cost "
-            f"{c.median('final_mean_cost', 'esc-only', od0):.1f} at that OD against the "
-            f"thesis's {tt.TABLE_5_6_COST['esc-only'][0]}).")
+def discussion(net: dict[float, float], checks: list[Check]) -> str:
+    """What the report measured, in three lines: the classifier, the goal, the acceptance."""
+    low = {od: a for od, a in net.items() if a < 0.8}
+    bullets = [
+        "- **The robot's network on simulated door scans:** "
+        + ", ".join(f"OD {od:g} {a:.0%}" for od, a in net.items()) + "; below 80 % at OD "
+        + (", ".join(f"{od:g}" for od in low) or "none") + " (section 3). A mean over the "
+        "ODs would hide those."]
+    goal = [c for c in checks if "of 4 ODs" in c.name or "of 8 cells" in c.name]
+    if goal:
+        bullets.append("- **Issue 24's goal** (identified plant, robot preset, thesis "
+                       "classifier): " + "; ".join(f"{c.name}: {c.measured}, {c.verdict}"
+                                                    for c in goal) + " (section 4.3).")
     failed = [ch for ch in checks if ch.verdict == "FAIL"]
     reasoned = sum(bool(ch.reason) for ch in failed)
     bullets.append(f"- **Acceptance:** {sum(ch.verdict == 'PASS' for ch in checks)} checks pass, "
@@ -257,7 +296,8 @@ def discussion(c: experiment1.Cells, ods, net_accuracy: float, checks: list[Chec
 
 def reproduce(out: Path, seeds=tuple(range(1, 11)), ods=ODS, targets=TARGETS,
               workers: int | None = None, log=print,
-              mismatch_cases=None) -> tuple[Path, bool]:
+              mismatch_cases=None, starts: int | None = None,
+              sensitivity_cases=None) -> tuple[Path, bool]:
     """Run everything into ``out`` and write ``out/report.md``; returns (path, all passed)."""
     from fmus.build import build_fmus
 
@@ -265,7 +305,8 @@ def reproduce(out: Path, seeds=tuple(range(1, 11)), ods=ODS, targets=TARGETS,
     out.mkdir(parents=True, exist_ok=True)
     build_fmus(Path(__file__).resolve().parents[2] / "build" / "fmus")
     jobs, specs = run_matrix(list(seeds), ods=ods, targets=targets,
-                             mismatch_cases=mismatch_cases)
+                             mismatch_cases=mismatch_cases, starts=starts,
+                             sensitivity_cases=sensitivity_cases)
     timings = {}
 
     def timed(name, fn):
@@ -305,7 +346,7 @@ def reproduce(out: Path, seeds=tuple(range(1, 11)), ods=ODS, targets=TARGETS,
     head = ["# Thesis chapter 5, reproduced in co-simulation",
             f"Generated by `lidar-esc reproduce` in {wall:.0f} s of wall time.",
             "## Acceptance checks", checks_table(checks)]
-    tail = [discussion(cells, ods, net, checks), "## Wall time",
+    tail = [discussion(net, checks), "## Wall time",
             table(["part", "seconds"], timing_rows)]
     path = out / "report.md"
     path.write_text("\n\n".join(head + [s for s in sections if s] + tail) + "\n")
