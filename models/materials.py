@@ -16,9 +16,14 @@ reflectivities at that beam's own incidence.
 
 Reflectance sources: SICK LD-LRS operating instructions (8016506/1G07/2020-11-08) section 3.4.4,
 Table 3, typical remission relative to SICK's white standard: untreated wood 40 %, matte white
-paper 80 %, white plaster 100 %, shiny stainless steel 120 to 150 % (at normal incidence). The
-door's own remission at 792 nm is not published; varnished light wood is brighter in the near
-infrared than untreated, soiled fir, and we take it as 65 % of SICK's white.
+paper 80 %, white plaster 100 %, shiny stainless steel 120 to 150 % (at normal incidence); and
+the USGS spectral library splib05a (Clark et al. 2003, USGS Open File Report 03-395), sample
+GDS334, galvanized sheet metal measured off its glint: "a low reflectance of about 12 %" (near
+0.8 um). The door's own remission at 792 nm is not published; varnished light wood is brighter
+in the near infrared than untreated, soiled fir, and we take it as 65 % of SICK's white.
+
+A name ``material*k`` (in a layout, say) is that material with k times its returned power: the
+sensitivity of a result to one material's value.
 """
 
 from __future__ import annotations
@@ -69,20 +74,24 @@ MATERIALS: dict[str, Material | Mixture] = {
         Material("wooden_door", 1.0, source="the calibration target of Tables 5.1 and 5.2"),
         Material("white_paper", 0.80 / DOOR_REMISSION,
                  source="SICK Table 3: matte white paper 80 %"),
-        # A painted corridor wall, well below SICK's brilliant plaster (100 %): along it the
-        # thesis found the cost "already small" at OD 0 (5.3.2). A wall brighter than the door
-        # gives J above J_stab = 30 at the 4.7 m look-up range, so we take it as the door.
-        Material("white_wall", 0.65 / DOOR_REMISSION,
-                 source="thesis 5.3.2: the cost along it was already small at OD 0"),
-        Material("matte_metal", 0.40 / DOOR_REMISSION,
-                 source="matte silver metal (the bin of 5.3.2), diffuse like SICK's wood, 40 %"),
-        # Shiny stainless steel returns 120 to 150 % at normal incidence (SICK). The thesis saw
-        # little response to it at OD 0, 0.6 and 1.3 (5.3.2); a mirror finish, which returns
-        # nothing off its lobe, cannot give that, so the plate keeps a brushed finish's diffuse
-        # haze of 26 % of SICK's white and a 3-degree (m = 0.05) lobe for the rest.
+        # A matte white painted wall: SICK's matte white paper (80 %) is the nearest measured
+        # matte white; its plaster (100 %) bounds it from above (the corridor's sensitivity
+        # rows run both that and the 65 % once chosen from 5.3.2's outcome).
+        Material("white_wall", 0.80 / DOOR_REMISSION,
+                 source="SICK Table 3: matte white paper 80 % (plaster 100 %)"),
+        # The bin of 5.3.2, "matte silver metal": a matte steel surface off its glint, USGS
+        # splib05a GDS334 (galvanized sheet metal, about 12 %). A bin is curved, so its glint
+        # reaches few beams; it is left out.
+        Material("matte_metal", 0.12 / DOOR_REMISSION,
+                 source="USGS splib05a GDS334: galvanized sheet metal off its glint, about 12 %"),
+        # Shiny stainless steel returns 120 to 150 % at normal incidence (SICK), in a lobe of
+        # m = 0.05 (3 degrees). Its diffuse haze has no measured source here: 26 % of SICK's
+        # white was chosen (issue 12) from 5.3.2's "little responses"; the corridor's
+        # sensitivity rows show what it decides.
         Material("smooth_metal", 0.26 / DOOR_REMISSION, specular=(1.35 - 0.26) / DOOR_REMISSION,
                  slope_rms_rad=0.05,
-                 source="SICK Table 3: shiny stainless 120 to 150 % at normal incidence"),
+                 source="SICK Table 3: shiny stainless 120 to 150 % at normal incidence; haze "
+                        "26 % chosen"),
     )
 }
 MATERIALS["wood_wall_mix"] = Mixture(
@@ -90,10 +99,39 @@ MATERIALS["wood_wall_mix"] = Mixture(
     source="thesis 5.3.2: the beam's height is at the junction of wood board and white wall")
 
 
-def material(name: str) -> Material | Mixture:
-    """Look a material up by name, with the valid names in the error."""
+@dataclass(frozen=True)
+class Scaled:
+    """A material with k times its returned power (``material*k``)."""
+
+    base: Material | Mixture
+    factor: float
+
+    @property
+    def name(self) -> str:
+        return f"{self.base.name}*{self.factor:g}"
+
+    def reflectivity(self, incidence_rad: np.ndarray) -> np.ndarray:
+        return self.factor * self.base.reflectivity(incidence_rad)
+
+
+MAX_SCALE = 10.0
+
+
+def material(name: str) -> Material | Mixture | Scaled:
+    """Look a material up by name (``name*k`` scales it), with the valid names in the error."""
+    base, star, k = name.partition("*")
     try:
-        return MATERIALS[name]
+        m = MATERIALS[base]
     except KeyError:
         valid = ", ".join(MATERIALS)
-        raise ValueError(f"unknown target {name!r}; valid targets: {valid}") from None
+        raise ValueError(f"unknown target {base!r}; valid targets: {valid}") from None
+    if not star:
+        return m
+    try:
+        factor = float(k)
+    except ValueError:
+        factor = float("nan")
+    if not 0.0 <= factor <= MAX_SCALE:  # also rejects NaN
+        raise ValueError(f"target {name!r}: the scale after '*' must be a number in [0, "
+                         f"{MAX_SCALE:g}]")
+    return Scaled(m, factor)

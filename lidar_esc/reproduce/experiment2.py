@@ -1,7 +1,9 @@
-"""Experiment II of the reproduction (thesis 5.3.2): the corridor, point by point."""
+"""Experiment II of the reproduction (thesis 5.3.2): the corridor, each statement of the thesis a
+prediction with a verdict, and how each verdict moves with each value that was chosen."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -9,48 +11,144 @@ import yaml
 
 from lidar_esc.reproduce import analysis as an
 from lidar_esc.reproduce import figures
-from lidar_esc.reproduce.checks import FAIL, NO_EVIDENCE, Check, table
+from lidar_esc.reproduce.checks import NO_EVIDENCE, Check, table
 from lidar_esc.reproduce.runs import METHODS, RunSpec
 from models.corridor import segment_views
-from models.model_guided import LateralHoldParams
+from models.model_guided import LateralHoldParams, esc_preset
 
-COLUMNS = ["time", "carrier.x", "carrier.y", "esc.J", "ei.EI"]
+COLUMNS = ["time", "carrier.x", "carrier.y", "esc.J", "ei.EI", "sensor.valid"]
 LITTLE = 0.10  # "little response": J above J_abn for less than this share of the time in view
-QUIET_ODS = (0.0, 0.6, 1.3)  # thesis: "OD=0, 0.6 and 1.3 had little responses" (smooth metal)
 BIN_SEEN_S = (40.0, 50.0)  # thesis: "the LiDAR detected the garbage bin in 40s to 50s"
+BIN_HIT_ODS = (0.0, 0.2, 1.9)  # thesis: "in OD=0, 0.2 and 0.9 ... especially in OD=1.9"
+QUIET_ODS = (0.0, 0.6, 1.3)  # thesis: "OD=0, 0.6 and 1.3 had little responses" (smooth metal)
+SMALL_ODS = (0.0, 1.3)  # thesis: "unless the cost value was already small like OD=0, 1.3"
+EI_WINDOW_S = 5.0  # EI before and after the central beam moves onto the next surface
+COST_WINDOW_S = 10.0  # the first and the last seconds of a run, for "reduces J"
+TUNED = ("the bin's position (first seen near 45 s) was chosen from this statement", )
 
 
 def _layout(spec: RunSpec) -> str:
+    p = dict(spec.params)
+    if "sensor.layout" in p:
+        return str(p["sensor.layout"])
     return yaml.safe_load(spec.scenario.read_text())["parameters"]["sensor.layout"]
 
 
-def _views(spec: RunSpec, root: Path):
+@dataclass(frozen=True)
+class Corridor:
+    """One corridor run's measures for the statements of 5.3.2."""
+
+    od: float
+    bin_seen: float | None
+    bin_abnormal: float | None
+    metal_abnormal: float | None
+    mix_reached: float | None
+    stop: float
+    ei_followed: list[bool]  # per target change the central beam met: did EI change?
+    J_first: float
+    J_last: float
+
+
+def measure(spec: RunSpec, root: Path) -> Corridor:
     c = an.columns(spec, root, COLUMNS)
-    views = segment_views(c["time"], c["carrier.x"], c["carrier.y"], c["esc.J"], _layout(spec),
+    t, J, ei = c["time"], c["esc.J"], c["ei.EI"]
+    views = segment_views(t, c["carrier.x"], c["carrier.y"], J, _layout(spec),
                           LateralHoldParams().J_stop)
-    return c, views
+
+    def first(name):
+        return next(v for v in views if v.material.partition("*")[0] == name)
+
+    followed = []
+    for prev, nxt in zip(views, views[1:], strict=False):
+        t0 = nxt.centre_reached_s
+        if t0 is None or prev.material.partition("*")[0] == nxt.material.partition("*")[0]:
+            continue
+        before = ei[(t > t0 - EI_WINDOW_S) & (t <= t0) & (ei > 0)]
+        after = ei[(t > t0) & (t <= t0 + EI_WINDOW_S) & (ei > 0)]
+        if len(before) and len(after):
+            followed.append(bool(np.any(np.isin(after, before, invert=True))))
+    ok = (c["sensor.valid"] > 0) & (J != 0.0)
+    start = t[ok][0] if ok.any() else t[0]
+    J_first = J[ok & (t <= start + COST_WINDOW_S)]
+    J_last = J[ok & (t > t[-1] - COST_WINDOW_S)]
+    return Corridor(float(spec.od), first("matte_metal").first_seen_s,
+                    first("matte_metal").abnormal_fraction, first("smooth_metal").abnormal_fraction,
+                    first("wood_wall_mix").centre_reached_s, float(t[-1]), followed,
+                    float(np.mean(J_first)) if len(J_first) else np.nan,
+                    float(np.mean(J_last)) if len(J_last) else np.nan)
 
 
-def _per_od(specs, root, method, ods) -> dict[float, list]:
-    return {od: [_views(s, root) for s in specs if s.experiment == "experiment2"
-                 and s.method == method and s.od == f"{od:g}"] for od in ods}
+def _med(values) -> float:
+    vals = [np.nan if v is None else v for v in values]
+    return an.median(vals) if vals else np.nan
 
 
-def _first(views, material):
-    return next(v for v in views if v.material == material)
+@dataclass(frozen=True)
+class Statement:
+    quote: str
+    prediction: str
+    tuned: str = ""  # what was chosen from this very statement (its verdict is then no evidence)
 
 
-def _med(values, missing: float = np.inf) -> float:
-    """Median over seeds; a time that never came is inf, a share of no time in view nan."""
-    return an.median([missing if v is None else v for v in values])
+STATEMENTS = (
+    Statement("the LiDAR detected the garbage bin in 40s to 50s",
+              f"the bin first comes into view {BIN_SEEN_S[0]:g} to {BIN_SEEN_S[1]:g} s in, at "
+              "every OD (median over seeds)", TUNED[0]),
+    Statement("in OD=0, 0.2 and 0.9 the first disturbance had a noticeable effect ... "
+              "especially in OD=1.9",
+              f"with the bin in view J exceeds J_abn for {LITTLE:.0%} or more of the time at OD "
+              + ", ".join(f"{od:g}" for od in BIN_HIT_ODS) + " (0.9 is no OD of the thesis's "
+              "filters)"),
+    Statement("OD=0, 0.6 and 1.3 had little responses to this disturbance (the smooth metal)",
+              f"with the smooth metal in view J exceeds J_abn for less than {LITTLE:.0%} of the "
+              "time at OD " + ", ".join(f"{od:g}" for od in QUIET_ODS)),
+    Statement("When the detection target changed, EI changed accordingly in most cases",
+              f"the published EI takes a new value within {EI_WINDOW_S:g} s after the central "
+              "beam moves onto another material, in more than half of those moves"),
+    Statement("the model-guided ESC succeeds in reducing the cost value J, unless the cost "
+              "value was already small like OD=0, 1.3",
+              f"J's mean over the last {COST_WINDOW_S:g} s is below its mean over the first "
+              f"{COST_WINDOW_S:g} s at every OD but " + ", ".join(f"{od:g}" for od in SMALL_ODS)
+              + ", where it starts below J_stab"),
+)
 
 
-def _share(views) -> float:
-    return _med([v.abnormal_fraction for v in views], missing=np.nan)
+def verdicts(runs: list[Corridor]) -> list[tuple[str, bool | None]]:
+    """(measured, holds) for each statement, over runs of one method (any ODs)."""
+    ods = sorted({r.od for r in runs})
+    by = {od: [r for r in runs if r.od == od] for od in ods}
+    seen = {od: _med(r.bin_seen for r in by[od]) for od in ods}
+    ok1 = all(BIN_SEEN_S[0] <= v <= BIN_SEEN_S[1] for v in seen.values())
+    hit = [od for od in ods if od in BIN_HIT_ODS]
+    bin_share = {od: _med(r.bin_abnormal for r in by[od]) for od in ods}
+    ok2 = all(bin_share[od] >= LITTLE for od in hit if bin_share[od] == bin_share[od]) \
+        if hit else None
+    quiet = [od for od in ods if od in QUIET_ODS]
+    metal = {od: _med(r.metal_abnormal for r in by[od]) for od in ods}
+    ok3 = all(metal[od] < LITTLE for od in quiet if metal[od] == metal[od]) if quiet else None
+    moves = [f for r in runs for f in r.ei_followed]
+    ok4 = (sum(moves) > len(moves) / 2) if moves else None
+    j_stab = esc_preset("thesis-deployed").esc.J_stab
+    first = {od: _med(r.J_first for r in by[od]) for od in ods}
+    last = {od: _med(r.J_last for r in by[od]) for od in ods}
+    known = [od for od in ods if first[od] == first[od] and last[od] == last[od]]
+    ok5 = all((first[od] < j_stab) if od in SMALL_ODS else (last[od] < first[od])
+              for od in known) if known else None
+    return [
+        (", ".join(f"OD {od:g} {an.fmt(v)} s" for od, v in seen.items()), ok1),
+        (", ".join(f"OD {od:g} {_pct(bin_share[od])}" for od in hit) or "no such OD ran", ok2),
+        (", ".join(f"OD {od:g} {_pct(metal[od])}" for od in quiet) or "no such OD ran", ok3),
+        (f"{sum(moves)} of {len(moves)} moves", ok4),
+        (", ".join(f"OD {od:g} {an.fmt(first[od])} -> {an.fmt(last[od])}" for od in ods)
+         + ("" if len(known) == len(ods) else " (no valid cost at the end: left out)"), ok5)]
 
 
-def _pct(value: float) -> str:
-    return "-" if value != value else f"{value:.0%}"
+def _pct(value: float | None) -> str:
+    return "-" if value is None or value != value else f"{value:.0%}"
+
+
+def _word(ok: bool | None) -> str:
+    return "no evidence" if ok is None else "holds" if ok else "does not hold"
 
 
 def section(specs, root: Path, out: Path, ods) -> tuple[str, list[Check]]:
@@ -59,57 +157,33 @@ def section(specs, root: Path, out: Path, ods) -> tuple[str, list[Check]]:
                 "these seeds and ODs (its sweep file lists its own seeds)."), []
     hold = LateralHoldParams()
     parts = ["## 5. Experiment II (thesis 5.3.2): the corridor",
-             f"White wall, the matte metal bin, the smooth metal door bottom and a wood/white-wall "
-             f"mix along y. As on the robot the carrier moves along y at the scenario's lateral "
-             f"speed once {hold.n} cost messages in a row are below {hold.J_go:g} in ESC mode, "
-             f"and stops after {hold.n} above {hold.J_stop:g}. A segment is in view while any "
-             "beam can hit it. Medians over the corridor seeds."]
-    checks, rows = [], []
-    per_method = {m: _per_od(specs, root, m, ods) for m in METHODS}
-    for method, per_od in per_method.items():
-        for od, runs in per_od.items():
-            if not runs:
-                continue
-            bins = [_first(v, "matte_metal") for _, v in runs]
-            metal = [_first(v, "smooth_metal") for _, v in runs]
-            mix = [_first(v, "wood_wall_mix") for _, v in runs]
-            stop = float(runs[0][0]["time"][-1])
-            rows.append([method, f"{od:g}", an.fmt(_med([b.first_seen_s for b in bins])),
-                         _pct(_share(bins)), an.fmt(_med([m.in_view_s for m in metal])),
-                         _pct(_share(metal)),
-                         an.fmt(_med([m.centre_reached_s for m in mix])),
-                         f"{an.median([float(c['carrier.y'][-1]) for c, _ in runs]):.2f}"])
-            if method != "model-guided":
-                continue
-            seen = _med([b.first_seen_s for b in bins])
-            inside = BIN_SEEN_S[0] <= seen <= BIN_SEEN_S[1]
-            checks.append(Check(
-                f"corridor meets the bin at {BIN_SEEN_S[0]:g} to {BIN_SEEN_S[1]:g} s, OD {od:g}",
-                f"{an.fmt(seen)} s", NO_EVIDENCE if inside else FAIL,
-                "the bin's position was chosen from this statement (first seen near 45 s)"
-                + ("" if inside else "; the loop's approach at this OD moves it out")))
-            if od in QUIET_ODS:
-                share = _share(metal)
-                if share != share:
-                    checks.append(Check(
-                        f"smooth metal: J > J_abn under {LITTLE:.0%} of its time in view, OD "
-                        f"{od:g}", "never in view", NO_EVIDENCE,
-                        "the carrier never reached the smooth metal"))
-                else:
-                    checks.append(Check.of(
-                        f"smooth metal: J > J_abn under {LITTLE:.0%} of its time in view, OD "
-                        f"{od:g}", _pct(share), bool(share < LITTLE),
-                        f"the lateral motion waits while J is above J_abn: "
-                        f"{_med([m.in_view_s for m in metal]):.0f} s in view"))
-                reach = _med([m.centre_reached_s for m in mix])
-                checks.append(Check.of(
-                    f"the carrier reaches the wood/wall mix before the stop, OD {od:g}",
-                    f"{an.fmt(reach)} s of {stop:g} s", bool(reach < stop),
-                    f"final y {an.median([float(c['carrier.y'][-1]) for c, _ in runs]):.2f} m"))
+             "White wall, the matte metal bin, the smooth metal door bottom and a wood/white-wall "
+             f"mix along y (`models/materials.py` gives each remission's source). As on the "
+             f"robot the carrier moves along y once {hold.n} cost messages in a row are below "
+             f"{hold.J_go:g} in ESC mode, and stops after {hold.n} above {hold.J_stop:g}. A "
+             "segment is in view while any beam can hit it. Medians over the corridor seeds."]
+    measured = {m: [measure(s, root) for s in specs if s.experiment == "experiment2"
+                    and s.method == m] for m in METHODS}
+    rows = [[m, f"{od:g}", an.fmt(_med(r.bin_seen for r in rs)),
+             _pct(_med(r.bin_abnormal for r in rs)), _pct(_med(r.metal_abnormal for r in rs)),
+             an.fmt(_med(r.mix_reached for r in rs)),
+             f"{sum(f for r in rs for f in r.ei_followed)} of "
+             f"{sum(len(r.ei_followed) for r in rs)}"]
+            for m, runs in measured.items() for od in sorted({r.od for r in runs})
+            for rs in [[r for r in runs if r.od == od]]]
     parts.append(table(["method", "OD", "bin first seen (s)", "J > J_abn with bin in view",
-                        "smooth metal in view (s)", "J > J_abn with it in view",
-                        "centre on wood/wall at (s)", "final y (m)"], rows))
-    parts.append(_comparison(per_method["model-guided"], ods))
+                        "J > J_abn with smooth metal in view", "centre on wood/wall at (s)",
+                        "EI changed at a target change"], rows))
+    checks = []
+    lines = ["**Section 5.3.2, statement by statement, as predictions for model-guided:**"]
+    for st, (value, ok) in zip(STATEMENTS, verdicts(measured["model-guided"]), strict=True):
+        verdict = NO_EVIDENCE if st.tuned or ok is None else ("PASS" if ok else "FAIL")
+        checks.append(Check(f"5.3.2: \"{st.quote}\"", value, verdict,
+                            st.tuned or ("" if ok else f"predicted: {st.prediction}")))
+        lines.append(f"- *\"{st.quote}\"*. Prediction: {st.prediction}. Measured: {value}. "
+                     f"Verdict: {_word(ok)}" + (f" ({st.tuned}, so no evidence either way)"
+                                                if st.tuned else "") + ".")
+    parts += ["\n".join(lines), sensitivity(specs, root, measured["model-guided"])]
     for method in METHODS:
         panels = [(f"OD {s.od}", an.columns(s, root, ["time", "sensor.R", "sensor.valid",
                                                       "esc.R_ref", "ei.EI"]))
@@ -117,38 +191,29 @@ def section(specs, root: Path, out: Path, ods) -> tuple[str, list[Check]]:
                   and s.seed == min(x.seed for x in specs if x.experiment == "experiment2")]
         figures.runs(panels, out / f"fig5_16_{method}.png")
         parts.append(f"![{method} in the corridor](fig5_16_{method}.png)")
-    return "\n\n".join(parts), checks
+    return "\n\n".join(p for p in parts if p), checks
 
 
-def _comparison(per_od: dict[float, list], ods) -> str:
-    """Section 5.3.2's statements next to what the model-guided runs show."""
-    def share(od, material):
-        return _share([_first(v, material) for _, v in per_od[od]])
-
-    seen = {od: _med([_first(v, "matte_metal").first_seen_s for _, v in per_od[od]])
-            for od in ods if per_od[od]}
-    bin_hit = [f"{od:g}" for od in seen if share(od, "matte_metal") >= LITTLE]
-    metal_hit = [f"{od:g}" for od in seen if share(od, "smooth_metal") >= LITTLE]
-    lo, hi = min(seen.values()), max(seen.values())
-    ei = {od: _ei_changes(per_od[od]) for od in seen}
-    return "\n".join([
-        "**Section 5.3.2, point by point (model-guided):**",
-        f"- *\"the LiDAR detected the garbage bin in 40s to 50s\"*: first seen at "
-        f"{an.fmt(lo)} to {an.fmt(hi)} s over the ODs (the bin's position was chosen for about "
-        "45 s; the spread is the loop's own).",
-        "- *\"in OD=0, 0.2 and 0.9 the first disturbance had a noticeable effect ... especially "
-        "in OD=1.9 the mobile carrier oscillate much time\"*: J stays above J_abn for "
-        f"{LITTLE:.0%} or more of the bin's time in view at OD "
-        f"{', '.join(bin_hit) if bin_hit else 'none'}.",
-        "- *\"OD=0, 0.6 and 1.3 had little responses to this disturbance\"* (the smooth metal): "
-        f"J above J_abn for {LITTLE:.0%} or more of its time in view at OD "
-        f"{', '.join(metal_hit) if metal_hit else 'none'}; "
-        + ", ".join(f"OD {od:g} {_pct(share(od, 'smooth_metal'))}" for od in seen) + ".",
-        "- *\"When the detection target changed, EI changed accordingly in most cases\"*: EI "
-        "changes per run (median): " + ", ".join(f"OD {od:g} {n:g}" for od, n in ei.items())
-        + "."])
-
-
-def _ei_changes(runs) -> float:
-    return an.median([float(np.count_nonzero(np.diff(c["ei.EI"][c["ei.EI"] > 0])))
-                      for c, _ in runs])
+def sensitivity(specs, root: Path, base: list[Corridor]) -> str:
+    """Each statement's verdict with each chosen corridor value moved (seed 1 runs)."""
+    runs = [s for s in specs if s.experiment == "corridor_sensitivity"]
+    if not runs:
+        return ""
+    ods = sorted({float(s.od) for s in runs})
+    seed = min(s.seed for s in runs)
+    base_spec = [s for s in specs if s.experiment == "experiment2" and s.method == "model-guided"
+                 and s.seed == seed and float(s.od) in ods]
+    cases = {"as built": [measure(s, root) for s in base_spec]}
+    for case in dict.fromkeys(s.target for s in runs):
+        cases[case] = [measure(s, root) for s in runs if s.target == case]
+    rows = [[case] + [f"{value}: {_word(ok)}" for value, ok in verdicts(rs)]
+            for case, rs in cases.items()]
+    header = ["case"] + [f"\"{st.quote[:40]}...\"" for st in STATEMENTS]
+    return "\n\n".join([
+        f"**Sensitivity of each verdict** (model-guided, seed {seed}, OD "
+        + ", ".join(f"{od:g}" for od in ods) + "): the corridor as built, then each value that "
+        "was chosen from an outcome sentence or that its source only brackets moved to an "
+        "alternative (`SENSITIVITY` in `scenarios/generate.py`: the wall at 65 % (the earlier "
+        "choice) and 100 % (plaster) of SICK's white, the bin at the earlier 40 %, the smooth "
+        "metal's returned power x0.2 and x2, the bin a metre earlier and later).",
+        table(header, rows)])
