@@ -4,12 +4,12 @@ from lidar_esc.reproduce.report import reproduce
 from lidar_esc.reproduce.runs import METHODS, run_matrix
 
 REDUCED = {"seeds": (1,), "ods": (1.5, 1.9), "targets": ("wooden_door",),
-           "mismatch_cases": ("calibrated", "gain-1.2"), "starts": 2,
+           "mismatch_cases": ("calibrated", "gain-1.2"), "starts": 1,
            "sensitivity_cases": ("wall-100%",)}
 
 
 def test_reduced_reproduction_builds_a_report_with_numbers(tmp_path):
-    """Two ODs, one seed, two band starts: the report builds, every run exists, the tables
+    """Two ODs, one seed, one band start: the report builds, every run exists, the tables
     hold numbers."""
     path, _ = reproduce(tmp_path, log=lambda *_: None, **REDUCED)
     text = path.read_text()

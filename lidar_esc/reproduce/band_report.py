@@ -87,7 +87,7 @@ def goal(cs: list[bd.Cell], ods) -> list[Check]:
 
 
 def consistent_starts(runs, ods) -> str:
-    rows = []
+    rows, none = [], []
     for method in bd.ROW:
         for od in ods:
             thesis = idf.printed(tt.TABLE_5_5_SETTLING_S[method][bd.ODS.index(od)])
@@ -97,6 +97,8 @@ def consistent_starts(runs, ods) -> str:
             implied = idf.final_state(method, od).R
             both = bd.consistent_starts(runs, method, od, metric, thesis, also=lambda r, iv=implied:
                                        r.value("final_mean_range_m") in iv)
+            if not ok:
+                none.append(f"{method} OD {od:g}")
             rows.append([method, f"{od:g}", f"{thesis.mid:g}",
                          " / ".join(f"{b.fmt('{:.0f}')}" for b in per.values()),
                          ", ".join(f"{s:g}" for s in ok) or "none",
@@ -110,7 +112,9 @@ def consistent_starts(runs, ods) -> str:
         "(+/- 0.5 s); the last column asks the same of its runs that also end inside the "
         "range Tables 5.8 and 5.9 imply.",
         table(["method", "OD", "Table 5.5 (s)", "settling per start (s)", "consistent starts",
-               "and final range too"], rows)])
+               "and final range too"], rows),
+        "Table 5.5 entries that no start in the range admits: "
+        + (", ".join(none) if none else "none") + "."])
 
 
 def definitions(runs, ods) -> str:
@@ -169,20 +173,26 @@ def why_outside(runs, cs: list[bd.Cell]) -> str:
         name, (cut, low, high) = max(sens.items(), key=lambda kv: abs(kv[1][2] - kv[1][1])
                                      if np.isfinite(kv[1][2] - kv[1][1]) else np.inf)
         f = c.entry.fmt
+        values = [r.value(c.entry.metric) for r in bd.select(runs, c.method, c.od)]
+        reached = sum(v in c.thesis for v in values)
+        beyond = (f"{reached} of {len(values)} runs inside it" if reached else
+                  f"no run: {an.fmt(min(values), f)} to {an.fmt(max(values), f)}")
         rows.append([c.entry.table.split(":")[0], c.method, f"{c.od:g}",
                      c.thesis.fmt(f) if c.entry.thesis is None else f"{c.thesis.mid:g}",
-                     c.band.fmt(f), name, f"{an.fmt(low, f)} / {an.fmt(high, f)} (split at "
-                     f"{cut:.3g})"])
+                     c.band.fmt(f), beyond, name, f"{an.fmt(low, f)} / {an.fmt(high, f)} "
+                     f"(split at {cut:.3g})"])
     if not rows:
         return ""
     return "\n\n".join([
         "### 4.7 Why an entry lies outside its band",
-        "For each entry outside, the unknown that moves it most: the cell's runs split at that "
-        "unknown's median, the metric's median in each half. An unknown whose halves both miss "
-        "the thesis value cannot bring the band there within its range; none of these is a "
-        "fitted cause, each is a measured split of the band's own runs.",
-        table(["table", "method", "OD", "thesis", "model band", "unknown that moves it most",
-               "median below / above the split"], rows), _trapped(runs)])
+        "For each entry outside its band: how many of the cell's runs reach the thesis value "
+        "at all (if none, none of the sampled combinations of the unknowns gives it: the runs' "
+        "full span is shown), and the unknown that moves the entry most, measured by "
+        "splitting the cell's runs at that unknown's median (the metric's median in each "
+        "half). Neither is a fitted cause: both are measurements on the band's own runs.",
+        table(["table", "method", "OD", "thesis", "model band", "runs that reach it",
+               "unknown that moves it most", "median below / above the split"], rows),
+        _trapped(runs)])
 
 
 def _trapped(runs) -> str:
