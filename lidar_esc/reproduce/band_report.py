@@ -13,7 +13,7 @@ from models import identification as idf
 from models import thesis_tables as tt
 from models.model_guided import esc_preset
 
-GOAL_RANGE_ODS, GOAL_SETTLING_CELLS = 3, 6  # issue 24's goal: of 4 ODs, of 8 cells
+GOAL_RANGE_ODS, GOAL_SETTLING_CELLS = 3, 6  # the reproduction's goal: of 4 ODs, of 8 cells
 
 
 def identification() -> str:
@@ -62,9 +62,10 @@ def identification() -> str:
 def _counts(runs) -> str:
     n = {(m, od): len(bd.select(runs, m, od)) for m in bd.ROW for od in bd.ODS}
     starts = sorted({r.start for r in runs})
-    return (f"{min(n.values())} to {max(n.values())} runs per cell ({len(starts)} starts from "
-            f"{starts[0]:g} to {starts[-1]:g} m"
-            if starts else "no runs")
+    lo, hi = min(n.values()), max(n.values())
+    count = f"{lo}" if lo == hi else f"{lo} to {hi}"
+    return (f"{count} runs per cell ({len(starts)} starts from {starts[0]:g} to "
+            f"{starts[-1]:g} m" if starts else "no runs (")
 
 
 def goal(cs: list[bd.Cell], ods) -> list[Check]:

@@ -282,7 +282,7 @@ def discussion(net: dict[float, float], checks: list[Check]) -> str:
         "ODs would hide those."]
     goal = [c for c in checks if "of 4 ODs" in c.name or "of 8 cells" in c.name]
     if goal:
-        bullets.append("- **Issue 24's goal** (identified plant, robot preset, thesis "
+        bullets.append("- **The goal** (the robot's presets, the identified plant, the thesis's "
                        "classifier): " + "; ".join(f"{c.name}: {c.measured}, {c.verdict}"
                                                     for c in goal) + " (section 4.3).")
     failed = [ch for ch in checks if ch.verdict == "FAIL"]
