@@ -14,7 +14,7 @@ class EIClassifier(LidarEscSlave):
         super().__init__(**kwargs)
         d = self.declare
         self.declare_feature_inputs()
-        d("weights", "lidar-esc", "parameter",
+        d("weights", "thesis", "parameter",
           description="'thesis' (the robot's network) or 'lidar-esc' (trained here); a change "
                       "takes effect at the next vote")
         d("n_votes", 3, "parameter", "fixed", description="scans per majority vote")

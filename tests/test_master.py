@@ -190,9 +190,10 @@ def test_set_overrides_and_rejects_non_tunable(tmp_path, capsys):
     assert main(["run", str(path), "--out", str(tmp_path / "a"), "--set", "sensor.od=1.5"]) == 0
     assert json.loads((tmp_path / "a" / "summary.json").read_text())["scenario"]["parameters"][
         "sensor.od"] == 1.5
-    assert main(["run", str(path), "--out", str(tmp_path / "w"), "--set", "ei.weights=thesis"]) == 0
+    assert main(["run", str(path), "--out", str(tmp_path / "w"), "--set",
+                 "ei.weights=lidar-esc"]) == 0
     assert json.loads((tmp_path / "w" / "summary.json").read_text())["scenario"]["parameters"][
-        "ei.weights"] == "thesis"
+        "ei.weights"] == "lidar-esc"
     assert main(["run", str(path), "--out", str(tmp_path / "b"), "--set", "sensor.seed=3"]) == 2
     assert "fixed parameter" in capsys.readouterr().err
     assert main(["run", str(path), "--out", str(tmp_path / "c"), "--set", "sensor.odd=3"]) == 2

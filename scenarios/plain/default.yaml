@@ -1,8 +1,8 @@
-# The default scenario for the plain-Python loop (`lidar-esc simulate`): model-guided ESC with
-# the thesis text's switching (Algorithm 1), on the wooden door, while the ND filter steps
-# OD 0 -> 0.6 -> 1.3 -> 1.9. One run shows the EI switching and the ESC re-converging at each
-# environment (the robot's deployed code, thesis-deployed, ignores EI once its ESC runs).
-method: algorithm1          # thesis-deployed | algorithm1 | esc-only | no-lookup | improved
+# The default scenario for the plain-Python loop (`lidar-esc simulate`): model-guided ESC as the
+# robot ran it, on the wooden door, while the ND filter steps OD 0 -> 0.6 -> 1.3 -> 1.9. Its
+# code looks the EI up once and then ignores it; `method: algorithm1` re-initializes through
+# the look-up at each EI change (the thesis text's switching).
+method: thesis-deployed     # thesis-deployed | algorithm1 | esc-only | no-lookup | improved
 cost: deployed              # deployed | eq5.1
 target: wooden_door
 od: 0.0
