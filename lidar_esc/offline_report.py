@@ -10,13 +10,16 @@ from models.offline import fitted_model, optimal_ranges, per_ei, thesis_models
 from models.thesis_tables import EI_OF_OD, TABLE_5_4_PER_EI, TABLE_5_4_PER_OD, THESIS_ODS
 
 
+@functools.lru_cache(maxsize=32)
+def door_sweep(od: float, seed: int = 0, target: str = "wooden_door") -> tuple:
+    """(R, I, PN) of a ``collect`` sweep's valid scans (the report fits the same sweeps twice)."""
+    return valid_arrays(collect(od, target, seed=seed))
+
+
 @functools.lru_cache(maxsize=4)
 def fitted_models(seed: int = 0, target: str = "wooden_door") -> dict:
     """Fit I(R) and PN(R) to a ``collect`` sweep at each OD."""
-    models = {}
-    for od in THESIS_ODS:
-        models[od] = fitted_model(*valid_arrays(collect(od, target, seed=seed)))[0]
-    return models
+    return {od: fitted_model(*door_sweep(od, seed, target))[0] for od in THESIS_ODS}
 
 
 def offline_table(source: str, cost: str, r_min: float = 0.5, r_max: float = 4.7,

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lidar_esc.offline_report import offline_table
+from lidar_esc.offline_report import door_sweep, offline_table
 from lidar_esc.reproduce import analysis as an
 from lidar_esc.reproduce import experiment1, experiment2, figures, mismatch
 from lidar_esc.reproduce.checks import Check, checks_table, table
@@ -25,8 +25,7 @@ from lidar_esc.reproduce.runs import (
 )
 from models import thesis_tables as tt
 from models.calibration import check_od, table_5_1_monotone
-from models.collect import collect, valid_arrays
-from models.ei_classifier import THESIS_WEIGHTS, MLPWeights
+from models.ei_classifier import DEFAULT_WEIGHTS, THESIS_WEIGHTS, MLPWeights
 from models.ei_training import TRAINING_TARGETS, collect_dataset, vote_accuracy
 from models.environment import Environment
 from models.offline import fitted_model, power2
@@ -38,7 +37,7 @@ POWER2_TOL, PN_TOL = 0.01, 1.5  # calibration: refit RMS where Table 5.1 is mono
 def data_fitting(out: Path) -> tuple[str, list[Check]]:
     intensity, pn, rows = {}, {}, []
     for od in ODS:
-        R, I, PN = valid_arrays(collect(od, "wooden_door", seed=0))
+        R, I, PN = door_sweep(od, seed=0)
         model, p, pnfit = fitted_model(R, I, PN)
         a, b, c = tt.TABLE_5_1[od]
         rows.append([f"{od:g}", f"{p[0]:.1f} / {a}", f"{p[1]:.3f} / {b}", f"{p[2]:.1f} / {c}",
@@ -183,18 +182,21 @@ def _thesis_net_on_thesis_curves() -> float:
 
 
 def classifier() -> tuple[str, float]:
-    train = collect_dataset(seeds=(1, 2))
+    import json
+
     held = collect_dataset(seeds=(7,))
     acc, cm, per_od = vote_accuracy(MLPWeights.load().predict, held)
-    size_rows = [[t] + [int(((train.target == t) & (train.od == od)).sum()) for od in ODS]
+    size_rows = [[t] + [int(((held.target == t) & (held.od == od)).sum()) for od in ODS]
                  for t in TRAINING_TARGETS]
+    about = json.loads(DEFAULT_WEIGHTS.read_text())["about"]
     thesis = {od: check_od(od).thesis_ei_accuracy for od in ODS}
     ceiling = _thesis_net_on_thesis_curves()
     overall = float(np.mean(list(thesis.values())))
     worst = sorted(thesis, key=thesis.get)[:2]
     return ("\n\n".join([
         "## 3. EI classifier",
-        f"Training data: {len(train.y)} valid simulated scans (collect seeds 1 and 2):",
+        f"Our network, as its weights file records it: \"{about}\" (collect seeds 1 and 2). "
+        f"The held-out set, {len(held.y)} valid scans of collect seed 7:",
         table(["target"] + [f"OD {od:g}" for od in ODS], size_rows),
         f"Held-out (seed 7) accuracy after the 3-scan vote: **{acc:.2%}**. Confusion matrix "
         "(rows: true EI1..4, columns: predicted):",
