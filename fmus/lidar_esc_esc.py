@@ -17,13 +17,13 @@ class ModelGuidedESC(LidarEscSlave):
         d("EI", 0, "input", min=0, max=max(EI_OF_OD.values()),
           description="environment index 1..4 (0: none yet)")
         d("method", "thesis-deployed", "parameter",
-          description="thesis-deployed | thesis-0.5s | improved | esc-only | no-lookup "
-                      "(a change re-initializes)")
+          description="thesis-deployed | algorithm1 | thesis-0.5s | improved | esc-only | "
+                      "no-lookup (a change re-initializes)")
         d("cost", "deployed", "parameter", description="deployed | eq5.1")
         d("delta0", 0.4, "parameter", unit="m", min=0.0,
           description="look-up -> ESC switch error")
-        d("delta1", 1.5, "parameter", unit="m", min=0.0,
-          description="ESC -> look-up fallback error")
+        d("delta1", 0.0, "parameter", unit="m", min=0.0,
+          description="ESC -> look-up fallback error; 0: the method's own (none on the robot)")
         d("dither_phase", 0.0, "parameter", unit="rad",
           description="dither phase at t = 0; the robot's came from the ROS clock "
                       "(a change re-initializes; the run's clock goes on)")

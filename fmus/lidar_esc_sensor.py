@@ -5,11 +5,17 @@ import math
 from fmus.lidar_esc_fmi import LidarEscSlave
 from models.detector import MAX_INTENSITY
 from models.environment import MAX_REFLECTIVITY
-from models.sensor import MAX_EXPONENT_SHIFT, MAX_RESPONSE_GAIN, SensorParams
+from models.sensor import (
+    MAX_EXPONENT_SHIFT,
+    MAX_INTENSITY_NOISE,
+    MAX_RESPONSE_GAIN,
+    PSD_LIMITS_M,
+    SensorParams,
+)
 from models.sensor_component import SensorComponent
 
 _P = SensorParams()
-_R_MAX = _P.psd_range_limit_m  # no valid return lies beyond the PSD limit
+_R_MAX = PSD_LIMITS_M[1]  # no valid return lies beyond the PSD limit, which is at most this
 _FOV_MAX = math.pi * _R_MAX**2 * _P.n_beams / 360.0  # thesis Eq. 4.1 at R_MAX, every beam
 
 
@@ -35,6 +41,12 @@ class LidarSensor(LidarEscSlave):
         d("exponent_shift", 0.0, "parameter", unit="1", min=-MAX_EXPONENT_SHIFT,
           max=MAX_EXPONENT_SHIFT,
           description="shift of the response curves' exponent b (0: Table 5.1)")
+        d("intensity_noise", _P.intensity_noise_frac, "parameter", unit="1", min=0.0,
+          max=MAX_INTENSITY_NOISE,
+          description="beam intensity noise before the driver's steps of 100, relative 1-sigma")
+        d("psd_limit_m", _P.psd_range_limit_m, "parameter", unit="m", min=PSD_LIMITS_M[0],
+          max=PSD_LIMITS_M[1],
+          description="range beyond which a beam returns nothing (the PSD's limit)")
         d("layout", "", "parameter",
           description="Experiment II layout 'x:material:y_min:y_max;...' (empty: one target)")
         d("seed", 0, "parameter", "fixed", min=0, description="noise seed")
@@ -52,7 +64,8 @@ class LidarSensor(LidarEscSlave):
 
     def _settings(self):
         return (self.od, self.visibility_m, self.target, self.target_x, self.layout,
-                self.reflectivity, self.gain, self.exponent_shift)
+                self.reflectivity, self.gain, self.exponent_shift, self.intensity_noise,
+                self.psd_limit_m)
 
     def exit_initialization_mode(self):
         self.model = SensorComponent(self.seed)

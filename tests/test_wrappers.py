@@ -72,7 +72,7 @@ def test_every_real_declares_a_defined_unit_and_every_variable_a_description(fmi
 def test_declared_ranges_reach_the_model_description():
     md = read_model_description(str(ours()["LidarSensor"]))
     v = {x.name: x for x in md.modelVariables}
-    assert (v["R"].unit, float(v["R"].min), float(v["R"].max)) == ("m", 0.0, 4.9)
+    assert (v["R"].unit, float(v["R"].min), float(v["R"].max)) == ("m", 0.0, 10.0)
     assert (float(v["PN"].min), float(v["PN"].max)) == (0.0, 20.0)
     assert (float(v["gain"].min), float(v["gain"].max)) == (0.0, 10.0)
     m = {x.name: x for x in read_model_description(str(ours()["ModelGuidedESC"])).modelVariables}
