@@ -9,14 +9,22 @@ just the variable) of an input or tunable parameter that no connection drives. A
   after the last;
 * a discrete or tunable variable, an Integer, Enumeration or Boolean keeps the previous
   sample's value;
-* a repeated time stamp is an event: before it the earlier row holds, from it the later one.
+* a repeated time stamp is an event: before it the earlier row holds, from it the later one;
+  at the first time stamp the first row holds (FMPy's interpolation returns it for any time
+  not after it, so an event there takes effect only from the next communication point on);
+* a Float32 column is rounded to 32 bits before it is interpolated, as FMPy and fmusim store
+  it; an integer column is read exactly (an Int64 beyond 2^53 too) and must fit its type and
+  declared range: FMPy would wrap 2^63 - 1 around to -2^63, the master refuses such a file.
 
-The values at t0 (before the event at t0, if any) are set in Initialization Mode, and before
-every step those at its communication point, after any event there.
+The values at t0 are set in Initialization Mode, and before every step those at its
+communication point, after any event there. The master's steps are fixed: an event off the
+step grid applies at the next communication point, where FMPy and fmusim shorten a step to
+reach it (FMUs that can handle a variable step size).
 """
 
 from __future__ import annotations
 
+import array
 import bisect
 import csv
 import math
@@ -25,6 +33,7 @@ from pathlib import Path
 from cosim.errors import ConfigError, brief
 from cosim.fmitypes import kind
 from cosim.manipulators import Manipulator
+from cosim.system import coerce
 
 MAX_BYTES = 256 << 20  # an input file of a long run at 1 kHz is a few MB
 MAX_ROWS = 10_000_000
@@ -73,7 +82,7 @@ class InputSignals(Manipulator):
     def __init__(self, path: Path, system) -> None:
         self.path = Path(path)
         header, rows = _read(self.path)
-        times = [r[0] for r in rows]
+        times = [float(r[0]) for r in rows]
         if any(b < a for a, b in zip(times, times[1:], strict=False)):
             raise ConfigError(f"{path}: the time column must not decrease")
         self.signals: dict[tuple[str, str], tuple[Signal, str]] = {}
@@ -89,7 +98,7 @@ class InputSignals(Manipulator):
                                   f"{'a ' + v.variability} {v.causality}; an input file feeds "
                                   "inputs and tunable parameters")
             typ = kind(v.type)
-            values = [_value(r[i], typ, path, name, n) for n, r in enumerate(rows, start=2)]
+            values = _column([r[i] for r in rows], v, path, name)
             continuous = typ == "Real" and v.variability == "continuous"
             self.signals[ref] = (Signal(times, values, continuous), typ)
 
@@ -120,11 +129,37 @@ def _target(name: str, system, path: Path) -> tuple[str, str]:
     return comp, var
 
 
-def _value(text: float, typ: str, path: Path, name: str, line: int) -> float:
-    if typ == "Integer" and not float(text).is_integer():
-        raise ConfigError(f"{path}: line {line}, column {brief(name)}: {text!r} is not a whole "
-                          "number, and the variable is an Integer")
-    return text
+def _column(values: list, v, path: Path, name: str) -> list:
+    """A column's samples as the variable holds them: a Float32's rounded to 32 bits, as FMPy
+    and fmusim store them before interpolating; whole numbers for an Integer. Its least and
+    greatest sample must fit the type and the declared min and max (``coerce``), so that no
+    value wraps around in the FMU's C type."""
+    typ = kind(v.type)
+    if typ == "Integer":
+        for line, x in enumerate(values, start=2):
+            if not float(x).is_integer():
+                raise ConfigError(f"{path}: line {line}, column {brief(name)}: {x!r} is not a "
+                                  f"whole number, and the variable is an {v.type}")
+        values = [int(x) for x in values]
+    elif typ == "Real":
+        values = [float(x) for x in values]
+        if v.type == "Float32":
+            values = _float32(values, path, name)
+    if typ in ("Integer", "Real"):
+        for x in (min(values), max(values)):
+            coerce(v, x, f"{path}: line {values.index(x) + 2}, column {brief(name)}")
+    return values
+
+
+FLOAT32_MAX = 3.4028234663852886e38
+
+
+def _float32(values: list[float], path: Path, name: str) -> list[float]:
+    big = [i for i, x in enumerate(values) if abs(x) > FLOAT32_MAX]
+    if big:
+        raise ConfigError(f"{path}: line {big[0] + 2}, column {brief(name)}: "
+                          f"{values[big[0]]!r} does not fit an FMI Float32")
+    return array.array("f", values).tolist()
 
 
 def _read(path: Path) -> tuple[list[str], list[list[float]]]:
@@ -155,12 +190,24 @@ def _read(path: Path) -> tuple[list[str], list[list[float]]]:
     return header, rows
 
 
-def _row(row: list[str], header, path: Path, line: int) -> list[float]:
+def _number(text: str) -> float | int:
+    """A sample as a float, or as the exact int it spells beyond a float's 53 bits (an Int64
+    or UInt64 such as 9223372036854775807)."""
+    x = float(text)
+    if abs(x) >= 2.0**53:
+        try:
+            return int(text)
+        except ValueError:
+            pass
+    return x
+
+
+def _row(row: list[str], header, path: Path, line: int) -> list[float | int]:
     if header is None or len(row) != len(header):
         raise ConfigError(f"{path}: line {line} has {len(row)} values, the header "
                           f"{len(header or [])}")
     try:
-        values = [float(x) for x in row]
+        values = [_number(x) for x in row]
     except ValueError:
         raise ConfigError(f"{path}: line {line}: every value must be a number") from None
     if not all(math.isfinite(x) for x in values):
