@@ -157,7 +157,7 @@ def test_info_lists_variables_with_units_and_starts_and_the_connections(capsys):
     ours()
     assert main(["info", str(REPO / "scenarios" / "default.yaml")]) == 0
     out = capsys.readouterr().out
-    assert "R [m, 0 to 4.9] = 0" in out and "carrier.x -> sensor.x" in out
+    assert "R [m, 0 to 10] = 0" in out and "carrier.x -> sensor.x" in out
     assert "at t=60 s sets sensor.od = 0.6" in out
 
 
@@ -167,7 +167,7 @@ def test_check_runs_every_preflight_check_and_writes_nothing(tmp_path, capsys, m
     assert main(["check", str(REPO / "scenarios" / "default.yaml")]) == 0
     assert "every check passes" in capsys.readouterr().out and not list(tmp_path.iterdir())
     assert main(["check", str(REPO / "scenarios" / "default.yaml"), "--set",
-                 "esc.delta0=2.0"]) == 2
+                 "sensor.target=cardboard"]) == 2
     assert "rejected its parameters" in capsys.readouterr().err
 
 

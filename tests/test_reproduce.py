@@ -54,17 +54,17 @@ def test_a_run_that_fails_stops_the_report_and_leaves_no_stale_results(tmp_path,
     from lidar_esc.reproduce import runs
     from lidar_esc.reproduce.runs import RunsFailedError
 
-    bad = tmp_path / "bad.yaml"  # one run the ESC rejects at initialization (delta0 < delta1)
+    bad = tmp_path / "bad.yaml"  # one run the sensor rejects at initialization
     bad.write_text(json.dumps({
         "base": str(runs.SWEEPS / "reproduce" / "../../experiment1/"
                     "model-guided_wooden_door_od0.yaml"),
-        "grid": {"sensor.od": [1.9], "esc.delta0": [0.4, 2.0],
+        "grid": {"sensor.od": [1.9], "sensor.target": ["wooden_door", "cardboard"],
                  "method": {"model-guided": {"esc.method": "thesis-deployed"}}, "seed": [1]}}))
     monkeypatch.setattr(runs, "EXPERIMENTS", {"experiment1": (bad, "experiment1")})
     stale = tmp_path / "out" / "experiment1" / "runs" / "an-old-run"
     stale.mkdir(parents=True)
     (stale / "summary.json").write_text("{}")
-    with pytest.raises(RunsFailedError, match="1 of 2 runs did not complete.*delta0"):
+    with pytest.raises(RunsFailedError, match="1 of 2 runs did not complete.*cardboard"):
         reproduce(tmp_path / "out", seeds=(1,), ods=(1.9,), targets=("wooden_door",),
                   workers=1, log=lambda *_: None)
     assert not stale.exists()

@@ -94,7 +94,7 @@ def test_the_default_scenario_with_the_c_pid_equals_the_python_pid(systems, pool
     py, c, worst = both(systems, pool, "default.yaml", tmp_path)
     assert worst <= TOLERANCE
     # The run exercises the deployed law in both schedules, and the carrier moves.
-    assert set(np.unique(c["esc.mode"])) == {Mode.LOOKUP, Mode.ESC}
+    assert set(np.unique(c["esc.mode"])) >= {Mode.LOOKUP, Mode.ESC}
     assert np.ptp(c["carrier.x"]) > 0.5 and np.abs(c["pid.v_x"]).max() > 0.1
 
 
@@ -110,7 +110,7 @@ def _episodes(mode: np.ndarray) -> tuple[int, int]:
     # The designed PID restarts after protection, and saturates at 1.2 m/s.
     ("experiment1/esc-only_wooden_door_od0.yaml", ["pid.controller=pid"], 16.0),
     # The deployed law restarts after protection.
-    ("experiment1/no-lookup_wooden_door_od0.yaml", [], 8.0),
+    ("experiment1/no-lookup_wooden_door_od0.yaml", [], 30.0),
 ])
 def test_runs_through_protection_equal_the_python_pid(systems, pool, tmp_path, name, sets,
                                                      stop):
@@ -129,31 +129,34 @@ def test_lateral_motion_and_controller_changes_mid_run_equal_the_python_pid(syst
     changes = [{"t": 8, "set": {"pid.controller": "pid"}},
                {"t": 13, "set": {"pid.controller": "thesis-esc-only", "pid.lateral_speed": 0.3}},
                {"t": 18, "set": {"pid.controller": "thesis-deployed"}}]
+    # At OD 0.6 the carrier starts along the corridor within a second (at OD 0, after 12 s).
     py, c, worst = both(systems, pool, "experiment2/model-guided_corridor.yaml", tmp_path,
-                        events=changes, stop_time=24.0)
+                        events=changes, stop_time=24.0, sets=["sensor.od=0.6"])
     assert worst <= TOLERANCE
     v_y = c["pid.v_y"]
     assert set(np.round(np.unique(v_y), 9)) >= {0.0, 0.15, 0.3}  # held, moving, retuned
 
 
-@pytest.mark.parametrize("controller", ["thesis-esc-only", "pid"])
+@pytest.mark.parametrize("controller, every", [("thesis-esc-only", 4.0), ("pid", 6.5)])
 def test_a_run_resumed_from_a_checkpoint_through_the_c_pid_equals_one_uninterrupted(
-        systems, tmp_path, controller):
-    """The last checkpoint (12 s) falls just after a protection episode ends (11.7 s); the
-    resumed run meets protection again with the C FMU's restored state."""
+        systems, tmp_path, controller, every):
+    """The last checkpoint falls just after a protection episode ends (11.7 s, and 12.9 s for
+    the PID); the resumed run meets protection again with the C FMU's restored state."""
     path = scenario_file(systems["c"], "experiment1/esc-only_wooden_door_od0.yaml", tmp_path,
                          stop_time=16.0, metrics=None)  # the rows are the point here
     out = tmp_path / "out"
     assert run_scenario(path, out, sets=[f"pid.controller={controller}"], progress=False,
-                        plot=False, checkpoint_every=4.0)["status"] == "completed"
+                        plot=False, checkpoint_every=every)["status"] == "completed"
     whole = (out / "results.csv").read_bytes()
     doc = json.loads((out / "checkpoint.json").read_text())
-    assert doc["k_next"] == 120
-    assert resume_run(out, progress=False)["status"] == "completed"  # from t = 12 s
+    k = doc["k_next"]
+    assert doc["t_next"] == pytest.approx(max(j * every for j in range(1, 9) if j * every < 16))
+    (out / "summary.json").write_text('{"status": "running"}\n')  # as a kill leaves it
+    assert resume_run(out, progress=False)["status"] == "completed"
     assert (out / "results.csv").read_bytes() == whole
     rows = [line.split(",") for line in whole.decode().splitlines()]
     mode = np.array([float(r[rows[0].index("esc.mode")]) for r in rows[1:]])
-    assert mode[120] != Mode.PROTECT and _episodes(mode[120:])[0] >= 1
+    assert mode[k] != Mode.PROTECT and _episodes(mode[k:])[0] >= 1
 
 
 # --- the FMU alone -------------------------------------------------------------------------

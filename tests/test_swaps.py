@@ -103,7 +103,7 @@ def test_a_foreign_variable_without_a_unit_connects_with_one_warning(tmp_path):
 def test_check_system_lists_every_slot_and_every_gap(tmp_path, capsys):
     assert main(["check-system", str(SYSTEMS / "loop.yaml")]) == 0
     out = capsys.readouterr().out
-    assert out.count(": fulfilled") == 5 and "R [m, 0 to 4.9]" in out
+    assert out.count(": fulfilled") == 5 and "R [m, 0 to 10]" in out
     # The sensor in the carrier's slot: it has neither the carrier's inputs nor its outputs.
     assert main(["check-system", str(SYSTEMS / "loop.yaml"), "--swap",
                  f"carrier={ours()['LidarSensor']}"]) == 2  # the connections fail first
