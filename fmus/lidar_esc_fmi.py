@@ -10,6 +10,8 @@ strings, lists and tagged structures for tuples, deques, numpy arrays, numpy ran
 generators, enums and the model classes of this FMU's own bundled package. Decoding builds
 only those: it never calls a constructor, ``__reduce__`` or anything a state could name, so a
 tampered state can at worst be refused, never run code.
+
+At instantiation each FMU also guards its binary's exit (``guard_exit``, which explains why).
 """
 
 from __future__ import annotations
@@ -20,6 +22,8 @@ import importlib
 import math
 import os
 import sys
+import threading
+from pathlib import Path
 
 # One declaration, two back-ends: fmus/build.py sets 3 in the copy an FMI 3.0 build bundles.
 FMI_VERSION = 2
@@ -159,6 +163,68 @@ VARIABILITY = {"continuous": Variability.continuous, "discrete": Variability.dis
 RUNTIME_REQUIREMENT = "numpy>=2.0,<3"
 
 
+# The exit guard. pythonfmu 0.6.4 to 0.7.0 and pythonfmu3 0.3.4 share an export library that
+# keeps the interpreter state in a namespace-scope ``std::shared_ptr<PyState> pyState`` and
+# also resets it from an ELF destructor (``onLibraryUnload`` calls the exported
+# ``finalizePythonInterpreter``, i.e. ``pyState = nullptr``). The library has GNU-unique
+# symbols, so dlclose never unloads it and both run at exit(): first the pointer's static
+# destructor (registered with __cxa_atexit when the binary was loaded) frees its control
+# block, then _dl_fini runs onLibraryUnload, which decrements a counter inside the freed
+# block. glibc notices at a later free() (in libgfortran's close_units: "free(): corrupted
+# unsorted chunks", SIGABRT) or not at all, as the heap's layout decides.
+# The guard registers the binary's own finalizePythonInterpreter with __cxa_atexit once the
+# binary is loaded and instantiating. Exit handlers run last in, first out, so it resets
+# the pointer while its block is alive; the destructor and onLibraryUnload then find it empty.
+_guarded: set[int] = set()  # dlopen handles of the binaries already guarded
+_guard_lock = threading.Lock()
+
+
+def _glibc() -> bool:
+    try:
+        return sys.platform.startswith("linux") and os.confstr(
+            "CS_GNU_LIBC_VERSION").startswith("glibc")
+    except (ValueError, OSError, AttributeError):
+        return False
+
+
+def guard_exit(resources: str | None, model_identifier: str) -> bool:
+    """Register the exit guard (above) for this FMU's binary, once per binary.
+
+    The binary is ``binaries/<platform>/<model_identifier>.so`` next to ``resources``; dlopen
+    with RTLD_NOLOAD returns it only if this process loaded that file (glibc compares the
+    file's identity, so any path to it works, and a copy or another FMU is never taken).
+    Each extracted FMU is its own binary and gets its own guard. RTLD_NODELETE pins the binary
+    so the handler's code stays mapped; the handler is registered under the main program's
+    dso handle (NULL), which glibc runs only at exit, in order. Under a library's handle
+    glibc would run it when that library is unloaded, which for any library but the binary
+    itself is the wrong moment. Returns True if this call registered a guard; a binary
+    without the symbol, a process without glibc or an FMU not loaded from its folder is left
+    alone.
+    """
+    if not resources or not _glibc():
+        return False
+    import ctypes
+
+    mode = os.RTLD_NOLOAD | os.RTLD_NODELETE | os.RTLD_LAZY
+    for binary in sorted(Path(resources).parent.glob(f"binaries/*/{model_identifier}.so")):
+        try:
+            lib = ctypes.CDLL(str(binary), mode=mode)
+            finalize = lib["finalizePythonInterpreter"]
+        except (OSError, AttributeError):
+            continue  # not loaded by this process, or not a binary with the defect
+        with _guard_lock:
+            if lib._handle in _guarded:
+                return False
+            register = ctypes.CDLL(None)["__cxa_atexit"]
+            register.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
+            register.restype = ctypes.c_int
+            if register(ctypes.cast(finalize, ctypes.c_void_p), None, None) != 0:
+                return False  # exit() has begun: glibc takes no more handlers
+            _guarded.add(lib._handle)
+            return True
+    return False
+
+
 class LidarEscSlave(Slave):
     """Base of our slaves: variable declaration and full-state get/set."""
 
@@ -169,6 +235,7 @@ class LidarEscSlave(Slave):
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
+        guard_exit(self.resources, self.modelName)
         self._use_own_resources()
         self.author = "lidar-esc"
         self.license = "MIT"

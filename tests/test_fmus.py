@@ -207,3 +207,21 @@ def test_model_state_is_json_data_and_refuses_what_it_does_not_know():
                 {"$rng": {"bit_generator": "os"}}):
         with pytest.raises(ValueError):
             decode_state(bad, "models")
+
+
+def test_the_exit_guard_takes_only_a_loaded_binary_of_this_fmu_and_each_once(fmus, tmp_path):
+    """guard_exit finds the binary by file identity (a symlinked path to it works), registers
+    once per binary, and leaves alone an extraction nobody loaded and an FMU without one."""
+    import ctypes
+
+    from fmus.lidar_esc_fmi import guard_exit
+
+    loaded, other = tmp_path / "loaded", tmp_path / "other"
+    for folder in (loaded, other):
+        zipfile.ZipFile(fmus["LidarSensor"]).extractall(folder)
+    ctypes.CDLL(str(loaded / "binaries" / "linux64" / "LidarSensor.so"))
+    (tmp_path / "link").symlink_to(loaded)
+    assert guard_exit(str(other / "resources"), "LidarSensor") is False
+    assert guard_exit(str(tmp_path / "link" / "resources"), "LidarSensor") is True
+    assert guard_exit(str(loaded / "resources"), "LidarSensor") is False  # already guarded
+    assert guard_exit(None, "LidarSensor") is False
