@@ -151,9 +151,9 @@ def python_env() -> dict[str, str]:
     return {**os.environ, "LD_PRELOAD": str(lib), "PYTHONPATH": site.getsitepackages()[0]}
 
 
-def run_in_c_host(binary: Path, fmu: Path, start: dict, outputs: list[str], stop: float,
-                  step: float, tmp: Path) -> tuple[subprocess.CompletedProcess, Path]:
-    """Run ``fmu`` in the C host (a fresh process); returns the process and its CSV."""
+def c_host_args(fmu: Path, start: dict, outputs: list[str], stop: float, step: float,
+                tmp: Path) -> tuple[list[str], Path]:
+    """The C hosts' argument list for ``fmu`` (unzipped into ``tmp`` once) and its CSV."""
     from fmpy import read_model_description
 
     md = read_model_description(str(fmu))
@@ -169,7 +169,14 @@ def run_in_c_host(binary: Path, fmu: Path, start: dict, outputs: list[str], stop
     args += [f"out:{_KIND[variables[n].type]}:{variables[n].valueReference}:{n}"
              for n in outputs]
     csv_path = tmp / f"{fmu.stem}_c.csv"
-    proc = subprocess.run([str(binary), str(unzipped), md.coSimulation.modelIdentifier, md.guid,
-                           repr(stop), repr(step), str(csv_path), *args],
-                          capture_output=True, text=True, env=python_env(), timeout=300)
+    return [str(unzipped), md.coSimulation.modelIdentifier, md.guid, repr(stop), repr(step),
+            str(csv_path), *args], csv_path
+
+
+def run_in_c_host(binary: Path, fmu: Path, start: dict, outputs: list[str], stop: float,
+                  step: float, tmp: Path) -> tuple[subprocess.CompletedProcess, Path]:
+    """Run ``fmu`` in the C host (a fresh process); returns the process and its CSV."""
+    args, csv_path = c_host_args(fmu, start, outputs, stop, step, tmp)
+    proc = subprocess.run([str(binary), *args], capture_output=True, text=True,
+                          env=python_env(), timeout=300)
     return proc, csv_path

@@ -2,7 +2,9 @@
  * fixed-step loop, CSV out. It knows nothing of lidar-esc.
  *
  * usage: fmi2_host UNZIPDIR MODEL_IDENTIFIER GUID STOP STEP OUT.csv [ARG ...]
- *   ARG  start values and output columns, as host_args.h describes
+ *        [-- UNZIPDIR MODEL_IDENTIFIER GUID STOP STEP OUT.csv [ARG ...]] ...
+ *   ARG  start values and output columns, as host_args.h describes; after each "--" another
+ *        FMU, run in the same process once the one before has ended
  * Exit 0 when the run reaches STOP or the FMU asks to stop (fmi2Discard with fmi2Terminated),
  * 1 on any FMI error, 2 on bad arguments.
  */
@@ -44,7 +46,7 @@ static void check(fmi2Status status, const char *what) {
     }
 }
 
-int main(int argc, char **argv) {
+static int run(int argc, char **argv) {
     char path[4096], uri[4096];
     static HostArgs args;
     int i;
@@ -147,3 +149,5 @@ int main(int argc, char **argv) {
     dlclose(lib);
     return 0;
 }
+
+int main(int argc, char **argv) { return run_each(argc, argv, run); }

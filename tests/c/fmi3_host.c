@@ -2,7 +2,9 @@
  * loop with fmi3DoStep, CSV out. It knows nothing of lidar-esc.
  *
  * usage: fmi3_host UNZIPDIR MODEL_IDENTIFIER TOKEN STOP STEP OUT.csv [ARG ...]
- *   ARG  start values and output columns, as host_args.h describes (r is Float64, i Int32)
+ *        [-- UNZIPDIR MODEL_IDENTIFIER TOKEN STOP STEP OUT.csv [ARG ...]] ...
+ *   ARG  start values and output columns, as host_args.h describes (r is Float64, i Int32);
+ *        after each "--" another FMU, run in the same process once the one before has ended
  * Exit 0 at STOP or when the FMU sets terminateSimulation, 1 on an FMI error, 2 bad arguments.
  */
 #include <dlfcn.h>
@@ -37,7 +39,7 @@ static void check(fmi3Status status, const char *what) {
     }
 }
 
-int main(int argc, char **argv) {
+static int run(int argc, char **argv) {
     char path[4096], resources[4096];
     static HostArgs args;
     int i;
@@ -135,3 +137,5 @@ int main(int argc, char **argv) {
     dlclose(lib);
     return 0;
 }
+
+int main(int argc, char **argv) { return run_each(argc, argv, run); }

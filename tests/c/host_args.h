@@ -1,6 +1,7 @@
 /* What the tests' two C hosts (FMI 2.0 and FMI 3.0) share: their command-line arguments.
  *   r:VR=VALUE  i:VR=VALUE  b:VR=0|1  s:VR=TEXT   a start value (set in Initialization Mode)
  *   out:r:VR:NAME  out:i:VR:NAME  out:b:VR:NAME    a column of OUT.csv
+ * and "--" between the argument lists of several FMUs that one process runs in turn.
  */
 #ifndef HOST_ARGS_H
 #define HOST_ARGS_H
@@ -47,6 +48,19 @@ static void write_header(FILE *out, const HostArgs *a) {
     fprintf(out, "time");
     for (i = 0; i < a->ncolumns; i++) fprintf(out, ",%s", a->columns[i].text);
     fputc('\n', out);
+}
+
+/* Run each "--"-separated argument list with run() (its argv[0] is the program or the "--"),
+ * in order, in this process; stops at the first that does not return 0. */
+static int run_each(int argc, char **argv, int (*run)(int, char **)) {
+    int start = 0, i, rc;
+    for (i = 1; i <= argc; i++) {
+        if (i < argc && strcmp(argv[i], "--")) continue;
+        rc = run(i - start, argv + start);
+        if (rc) return rc;
+        start = i;
+    }
+    return 0;
 }
 
 #endif
