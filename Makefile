@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 OUT ?= runs/default
 
-.PHONY: run test lint fmus bench reproduce sweep train-ei clean
+.PHONY: run test test-tools lint fmus bench reproduce sweep train-ei clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -19,8 +19,15 @@ run: fmus
 	$(BIN)/lidar-esc run scenarios/default.yaml --out $(OUT) --overwrite
 
 # One test process per core (pytest-xdist); a module's tests stay together (shared fixtures).
-test: fmus
+test: fmus test-tools
 	$(BIN)/python -m pytest -n auto --dist loadfile
+
+# valgrind, for tests/test_c_host.py, from Debian where it is missing; where it cannot be
+# installed (no root, no apt-get) those tests skip and say why.
+APT = $(if $(filter 0,$(shell id -u)),,sudo -n) env DEBIAN_FRONTEND=noninteractive apt-get
+test-tools:
+	@command -v valgrind >/dev/null || { $(APT) install -y -qq valgrind || { $(APT) update -qq \
+	  && $(APT) install -y -qq valgrind; }; } >/dev/null 2>&1 || echo "valgrind: not installed"
 
 fmus: $(VENV)/.installed
 	$(BIN)/lidar-esc build-fmus --out build/fmus
