@@ -12,7 +12,6 @@ import signal
 import subprocess
 import sys
 import tempfile
-import time
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +21,7 @@ import pytest
 from lidar_esc.cli import main
 
 from .fmu_helpers import REPO, ours
+from .processes import PATIENCE, default_sigint, rows_written, stop_at, wait_stopped, wait_until
 
 LOOP = REPO / "scenarios" / "systems" / "loop.yaml"
 SSD_NS = ('xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
@@ -465,37 +465,30 @@ def test_hostile_input(case, build, code, needles, tmp_path, checkpointed, capsy
 # --- whole processes: concurrency, a full disk, Ctrl-C, stale folders ---------------------------
 def _cli(*args: str, **kw) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "lidar_esc.cli", *args], cwd=REPO,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
-
-
-def _wait_for(path: Path, proc: subprocess.Popen, timeout: float = 60) -> None:
-    deadline = time.time() + timeout
-    while not path.exists():
-        assert time.time() < deadline and proc.poll() is None, proc.poll()
-        time.sleep(0.02)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=default_sigint, **kw)
 
 
 def test_a_second_writer_is_refused_and_the_first_run_is_intact(tmp_path):
     """Two runs into one --out: the second exits 2 naming the lock, with or without
-    --overwrite, and the first's results equal the same run alone."""
+    --overwrite, and the first's results equal the same run alone. The first stops itself
+    holding the lock, just before it opens results.csv, so the two always overlap."""
     ours()
     sc = str(REPO / "scenarios" / "default.yaml")
     alone = tmp_path / "alone"
     assert main(["run", sc, "--stop-time", "240", "--out", str(alone)]) == 0
     out = tmp_path / "shared"
-    first = _cli("run", sc, "--stop-time", "240", "--out", str(out))
-    _wait_for(out / "results.csv", first)
+    first = _cli("run", sc, "--stop-time", "240", "--out", str(out),
+                 env=stop_at("open:results.csv"))
+    wait_stopped(first)
     for extra in ([], ["--overwrite"]):
         second = _cli("run", sc, "--seed", "2", "--stop-time", "20", "--out", str(out), *extra)
-        _, err = second.communicate(timeout=120)
-        if first.poll() is not None:
-            pytest.skip("the first run ended before the second started (a very fast machine)")
+        _, err = second.communicate(timeout=PATIENCE)
         assert second.returncode == 2 and "another run is writing there" in err, err
         assert len(err.strip().splitlines()) == 1
-    _, err = first.communicate(timeout=120)
-    # 0, or rarely SIGABRT after everything was written: pythonfmu 0.7.0 frees its Python state
-    # twice at process exit (tests/test_c_host.py). The lock is what this test is about.
-    assert first.returncode in (0, -signal.SIGABRT), err[-2000:]
+    first.send_signal(signal.SIGCONT)
+    _, err = first.communicate(timeout=PATIENCE)
+    assert first.returncode == 0, err[-2000:]
     assert json.loads((out / "summary.json").read_text())["status"] == "completed"
     assert (out / "results.csv").read_bytes() == (alone / "results.csv").read_bytes()
     assert json.loads((out / "summary.json").read_text())["seed"] == 1
@@ -531,7 +524,7 @@ def test_a_full_disk_fails_the_run_with_whole_rows_and_a_summary(tmp_path):
 
     proc = _cli("run", str(REPO / "scenarios" / "default.yaml"), "--stop-time", "2000",
                 "--out", str(out), preexec_fn=limit)
-    _, err = proc.communicate(timeout=120)
+    _, err = proc.communicate(timeout=PATIENCE)
     assert proc.returncode == 1 and len(err.strip().splitlines()) == 1, err
     assert "Traceback" not in err and "results.csv" in err
     data = (out / "results.csv").read_bytes()
@@ -543,31 +536,56 @@ def test_a_full_disk_fails_the_run_with_whole_rows_and_a_summary(tmp_path):
     assert "File too large" in summary["failure"]["reason"]
 
 
-@pytest.mark.parametrize("script, delay", [
-    *[("module", d) for d in (0.0, 0.3, 0.8, 1.5, 3.0)],
-    # The console script: its entry point handles Ctrl-C from its first statement, also while
-    # the CLI is imported. (Within the first ~20 ms CPython itself is still importing `site`,
-    # where an interrupt is its own fatal error: nothing of ours has run yet.)
-    *[("console", d) for d in (0.04, 0.08, 0.15)]])
-def test_ctrl_c_at_any_moment_exits_130_without_a_traceback(tmp_path, script, delay):
-    """From interpreter start-up through loading, preflight and the loop."""
+# Where each case stops itself (tests/stop_at) for its Ctrl-C; None: once rows are written.
+PHASES = {
+    "importing-the-cli": "import:lidar_esc.cli",  # the console script's handler only
+    "reading-the-scenario": "open:default.yaml",
+    "in-an-fmus-python-code": "import:lidar_esc_sensor_",  # the preflight instantiates it
+    "the-loop": None,
+}
+
+
+@pytest.mark.parametrize("script, phase", [
+    *[("console", p) for p in PHASES],
+    *[("module", p) for p in PHASES if p != "importing-the-cli"]])
+def test_ctrl_c_at_any_moment_exits_130_without_a_traceback(tmp_path, script, phase):
+    """From the console script's first statement through loading, preflight and the loop.
+
+    Each case's process stops itself at its phase, says where on stderr, and then takes the
+    Ctrl-C there. (Before the console script's first statement CPython owns Ctrl-C: while it
+    imports `site` an interrupt is its own fatal error, and nothing of ours has run yet; as
+    `python -m lidar_esc.cli` the handler is there from main() on.)"""
     ours()
+    out = tmp_path / "o"
     args = ("run", str(REPO / "scenarios" / "default.yaml"), "--stop-time", "100000", "--out",
-            str(tmp_path / "o"))
-    if script == "console":
-        proc = subprocess.Popen([str(Path(sys.executable).parent / "lidar-esc"), *args],
-                                cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                text=True,
-                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+            str(out))
+    cmd = ([str(Path(sys.executable).parent / "lidar-esc")] if script == "console"
+           else [sys.executable, "-m", "lidar_esc.cli"])
+    spec = PHASES[phase]
+    proc = subprocess.Popen([*cmd, *args], cwd=REPO, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, preexec_fn=default_sigint,
+                            env=stop_at(spec) if spec else None)
+    if spec:
+        wait_stopped(proc)
+        proc.send_signal(signal.SIGINT)
+        proc.send_signal(signal.SIGCONT)
     else:
-        proc = _cli(*args)
-    time.sleep(delay)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
-    # Before Python installs its handler the default action ends the process by the signal,
-    # which a shell reports as 130 too.
-    assert proc.returncode in (130, -signal.SIGINT), err
-    assert "Traceback" not in err and len(err.strip().splitlines()) <= 1, err
+        wait_until(lambda: rows_written(out / "results.csv") >= 2, proc, "the loop's rows")
+        proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=PATIENCE)
+    lines = err.strip().splitlines()
+    if spec:
+        event, _, needle = spec.partition(":")
+        assert lines and lines[0].startswith(f"stop-at: {event} ") and needle in lines[0], err
+        lines = lines[1:]
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and len(lines) == 1, err
+    if spec:  # interrupted before the folder was claimed: nothing was written
+        assert lines == ["lidar-esc: interrupted"] and not out.exists()
+    else:
+        summary = json.loads((out / "summary.json").read_text())
+        assert summary["status"] == "interrupted" and summary["steps_done"] >= 1
+        assert lines[0].startswith("lidar-esc: run interrupted")
 
 
 def test_folders_a_killed_master_left_are_removed_at_the_next_start(tmp_path):
@@ -578,21 +596,21 @@ def test_folders_a_killed_master_left_are_removed_at_the_next_start(tmp_path):
     env = {**os.environ, "TMPDIR": str(private)}
     proc = _cli("run", str(REPO / "scenarios" / "default.yaml"), "--stop-time", "100000",
                 "--out", str(tmp_path / "o"), env=env)
-    _wait_for(tmp_path / "o" / "results.csv", proc)
+    wait_until((tmp_path / "o" / "results.csv").exists, proc, "results.csv")
     proc.kill()
     proc.wait()
     left = [p for p in private.iterdir() if p.name.startswith("cosim_")]
     assert left  # what the kill left behind
     again = _cli("run", str(REPO / "scenarios" / "default.yaml"), "--stop-time", "1",
                  "--out", str(tmp_path / "o2"), env=env)
-    assert again.wait(timeout=120) == 0
+    assert again.wait(timeout=PATIENCE) == 0
     assert not [p for p in private.iterdir() if p.name.startswith("cosim_")]
 
 
 def test_debug_shows_the_traceback_that_the_boundary_hides(tmp_path):
     for extra, shown in (([], False), (["--debug"], True)):
         proc = _cli(*extra, "run", str(tmp_path / "missing.yaml"))
-        _, err = proc.communicate(timeout=60)
+        _, err = proc.communicate(timeout=PATIENCE)
         assert ("Traceback" in err) == shown
         assert proc.returncode == (1 if shown else 2)
 

@@ -5,7 +5,6 @@ import json
 import signal
 import subprocess
 import sys
-import time
 import zipfile
 
 import pytest
@@ -13,6 +12,7 @@ import pytest
 from lidar_esc.cli import main
 
 from .fmu_helpers import FAULT, REPO, build_foreign, ours
+from .processes import PATIENCE, default_sigint, rows_written, stop_at, wait_stopped, wait_until
 
 
 @pytest.fixture(scope="module")
@@ -123,13 +123,11 @@ def test_an_interrupted_run_ends_cleanly_with_its_results(tmp_path, sig):
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "lidar_esc.cli", "run",
                              str(REPO / "scenarios" / "default.yaml"), "--stop-time", "100000",
-                             "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    deadline = time.time() + 60
-    while not (out / "results.csv").exists() or (out / "results.csv").stat().st_size < 20_000:
-        assert time.time() < deadline and proc.poll() is None
-        time.sleep(0.2)
+                             "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            preexec_fn=default_sigint)
+    wait_until(lambda: rows_written(out / "results.csv") >= 100, proc, "100 rows of results")
     proc.send_signal(sig)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=PATIENCE)
     assert proc.returncode == 130, err  # interrupted, by SIGINT or SIGTERM
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted"
@@ -218,18 +216,17 @@ def test_a_killed_run_resumes_from_its_checkpoint_to_identical_results(tmp_path)
     sc = str(tmp_path / "s.yaml")
     assert main(["run", sc, "--stop-time", "400", "--out", str(tmp_path / "full")]) == 0
     part = tmp_path / "part"
+    # It stops itself as it is about to put its second checkpoint in place: the first is
+    # there, and 200 rows after it that the resumed run must replace.
     proc = subprocess.Popen([sys.executable, "-m", "lidar_esc.cli", "run", sc, "--stop-time", "400",
                              "--checkpoint-every", "20", "--out", str(part)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 60
-    while not (part / "checkpoint.json").exists():
-        assert time.time() < deadline and proc.poll() is None
-        time.sleep(0.05)
-    time.sleep(0.3)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            env=stop_at("os.rename:checkpoint.tmp:2"))
+    wait_stopped(proc)
     proc.kill()  # SIGKILL: no handler runs, nothing is tidied up
     proc.wait()
     checkpoint = json.loads((part / "checkpoint.json").read_text())
-    assert 0 < checkpoint["k_next"] < 4000
+    assert checkpoint["k_next"] == 200 and rows_written(part / "results.csv") == 401
     assert json.loads((part / "summary.json").read_text()) == {"status": "running"}
     assert main(["resume", str(part)]) == 0
     assert (part / "results.csv").read_bytes() == (tmp_path / "full" / "results.csv").read_bytes()

@@ -8,7 +8,6 @@ import os
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import pytest
@@ -20,6 +19,7 @@ from cosim.sweep.spec import load_sweep
 from lidar_esc.cli import main
 
 from .fmu_helpers import FAULT, REPO, build_foreign, ours
+from .processes import PATIENCE, default_sigint, stop_at, wait_until
 
 BASE = REPO / "scenarios" / "experiment1" / "model-guided_wooden_door_od1.3.yaml"
 METHODS = """
@@ -292,9 +292,7 @@ def dask_cluster(tmp_path):
                                "--port", "0", "--no-dashboard", "--scheduler-file",
                                str(sched_file)], env=env, stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL)]
-    deadline = time.time() + 60
-    while not sched_file.exists() and time.time() < deadline:
-        time.sleep(0.2)
+    wait_until(sched_file.exists, procs[0], "the scheduler's address file")
     address = json.loads(sched_file.read_text())["address"]
     for _ in range(2):
         procs.append(subprocess.Popen([f"{bin_dir}/dask", "worker", address, "--nthreads", "1",
@@ -303,12 +301,12 @@ def dask_cluster(tmp_path):
     from distributed import Client
 
     with Client(address) as client:
-        client.wait_for_workers(2, timeout=60)
+        client.wait_for_workers(2, timeout=PATIENCE)
     yield address
     for p in reversed(procs):
         p.terminate()
     for p in procs:
-        p.wait(timeout=30)
+        p.wait(timeout=PATIENCE)
 
 
 def test_the_same_sweep_runs_on_a_running_scheduler(tmp_path, dask_cluster):
@@ -373,15 +371,15 @@ grid: {{sensor.od: [0.6, 1.9], seed: [1, 2, 3, 4, 5, 6]}}
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "lidar_esc.cli", "sweep", str(path), "--out", str(out),
            "--workers", "2"]
-    # As from a terminal: SIGINT at its default even if this test runs in a background job.
+    # Each worker process stops itself as it starts its second run, so Ctrl-C always finds
+    # runs done and runs to do, however fast the machine.
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True, cwd=REPO,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    deadline = time.time() + 120
-    while len(_completed(out)) < 2 and time.time() < deadline:
-        time.sleep(0.2)
+                            start_new_session=True, cwd=REPO, preexec_fn=default_sigint,
+                            env=stop_at("open:results.csv:2"))
+    wait_until(lambda: len(_completed(out)) >= 2, proc, "two completed runs")
     os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does
-    _, err = proc.communicate(timeout=120)
+    os.killpg(proc.pid, signal.SIGCONT)
+    _, err = proc.communicate(timeout=PATIENCE)
     assert proc.returncode == 130
     assert "Traceback" not in err and "the same command resumes them" in err
     rows = _rows(out / "summary.csv")
