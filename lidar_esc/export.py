@@ -17,8 +17,19 @@ This folder holds the five FMUs of the lidar-esc loop, `lidar_esc.ssp` (an SSP 1
 the system: components, connections and the parameter values of `{scenario}`, with the FMUs
 under `resources/`){container_line}.
 
-The FMUs are pythonfmu FMUs: their binaries embed CPython. The running process must provide
-Python 3 with numpy and scipy importable (the EI classifier needs only numpy).
+## What a host needs
+
+The FMUs are pythonfmu FMUs: their binaries run Python through CPython's C API, and at run
+time they import only numpy (`{requirement}`, also in each FMU's `resources/requirements.txt`).
+So a host needs Python 3.10+ with numpy importable and, if the host is not itself a Python
+process, libpython preloaded ("A tool outside Python" below). Nothing else.
+
+The binaries of pythonfmu 0.6.4 to 0.7.0 and pythonfmu3 0.3.4 reset their Python state twice
+at process exit (a static shared pointer's destructor frees it, then the library's ELF
+destructor resets it again, inside the freed memory), which can abort the host with SIGABRT
+after every result is written. Each of these FMUs therefore registers, when instantiated, its own binary's
+`finalizePythonInterpreter` as an exit handler: it runs before the two, and they find nothing
+left to free (glibc only; elsewhere the FMUs leave exit as it is).
 
 ## libcosim (Open Simulation Platform)
 
@@ -56,9 +67,7 @@ SITE=$(python3 -c "import site; print(site.getsitepackages()[0])")
 LD_PRELOAD=$PYLIB PYTHONPATH=$SITE cosim run lidar_esc.ssp
 ```
 
-(`cosim` is libcosim's command-line tool; any FMI host works the same way.) The FMUs import
-only numpy at run time (`resources/requirements.txt`). pythonfmu 0.7.0's binaries may abort
-the host at process exit, after everything is written: they free their Python state twice.
+(`cosim` is libcosim's command-line tool; any FMI host works the same way.)
 """
 
 FMPY_NOTE = """
@@ -184,7 +193,7 @@ def export(scenario_path: str | Path, out: str | Path, container: bool = False,
     """The scenario's FMUs, an SSP of its system and (``container``) the loop as one FMU. With
     ``fmi_version`` 3 our components are their FMI 3.0 builds (pythonfmu3) in the FMUs and the
     SSP alike; foreign components stay as they are."""
-    from fmus.build import build_fmus
+    from fmus.build import _runtime_requirement, build_fmus
 
     build = Path(__file__).resolve().parents[1] / "build"
     build_fmus(build / "fmus")
@@ -207,7 +216,8 @@ def export(scenario_path: str | Path, out: str | Path, container: bool = False,
         written["container"] = build_container(scenario, out / "lidar_esc_loop.fmu")
         line = ", and `lidar_esc_loop.fmu`, the whole loop as one container FMU"
     (out / "README.md").write_text(README.format(scenario=Path(scenario_path).name,
-                                                 container_line=line, fmpy_note=FMPY_NOTE))
+                                                 container_line=line, fmpy_note=FMPY_NOTE,
+                                                 requirement=_runtime_requirement()))
     return written
 
 

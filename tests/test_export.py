@@ -40,6 +40,15 @@ def test_export_writes_fmus_ssp_and_readme(exported):
     assert "from_ssp_file" in readme and "simulate_ssp" in readme and "LD_PRELOAD" in readme
 
 
+def test_the_readme_says_once_what_a_host_needs_and_why_the_fmus_guard_their_exit(exported):
+    readme = (exported / "README.md").read_text()
+    with zipfile.ZipFile(exported / "LidarSensor.fmu") as z:
+        requirement = z.read("resources/requirements.txt").decode().strip()
+    assert readme.count(requirement) == 1 and "scipy" not in readme  # numpy only, said once
+    assert readme.count("## What a host needs") == 1 and "libpython" in readme
+    assert "finalizePythonInterpreter" in readme and "SIGABRT" in readme
+
+
 def test_ssp_and_fmus_validate_against_the_schemas_fmpy_ships(exported):
     with zipfile.ZipFile(exported / "lidar_esc.ssp") as z:
         ssd = etree.fromstring(z.read("SystemStructure.ssd"))
