@@ -166,16 +166,18 @@ RUNTIME_REQUIREMENT = "numpy>=2.0,<3"
 # The exit guard. pythonfmu 0.6.4 to 0.7.0 and pythonfmu3 0.3.4 share an export library that
 # keeps the interpreter state in a namespace-scope ``std::shared_ptr<PyState> pyState`` and
 # also resets it from an ELF destructor (``onLibraryUnload`` calls the exported
-# ``finalizePythonInterpreter``, i.e. ``pyState = nullptr``). The library has GNU-unique
-# symbols, so dlclose never unloads it and both run at exit(): first the pointer's static
-# destructor (registered with __cxa_atexit when the binary was loaded) frees its control
-# block, then _dl_fini runs onLibraryUnload, which decrements a counter inside the freed
+# ``finalizePythonInterpreter``, i.e. ``pyState = nullptr``). At exit() glibc first runs the
+# __cxa_atexit handlers, the pointer's static destructor among them, which frees its control
+# block; then _dl_fini runs onLibraryUnload, which decrements a counter inside the freed
 # block. glibc notices at a later free() (in libgfortran's close_units: "free(): corrupted
-# unsorted chunks", SIGABRT) or not at all, as the heap's layout decides.
-# The guard registers the binary's own finalizePythonInterpreter with __cxa_atexit once the
-# binary is loaded and instantiating. Exit handlers run last in, first out, so it resets
-# the pointer while its block is alive; the destructor and onLibraryUnload then find it empty.
-_guarded: set[int] = set()  # dlopen handles of the binaries already guarded
+# unsorted chunks", SIGABRT) or not at all, as the heap's layout decides. (The first such
+# binary in a process is never unloaded: its GNU-unique symbols make it NODELETE. A dlclose
+# that does unload one runs onLibraryUnload before the destructors, which is harmless.)
+# The guard registers the binary's finalizePythonInterpreter with __cxa_atexit once the
+# binary is loaded and instantiating: handlers run last in, first out, so it empties the
+# pointer while its block is alive, and the destructor and onLibraryUnload find nothing.
+_guarded: set[int] = set()  # the dso handles guarded since the process last unloaded a library
+_unloads_seen = [0]
 _guard_lock = threading.Lock()
 
 
@@ -187,42 +189,115 @@ def _glibc() -> bool:
         return False
 
 
+def _elf_symbols(path: Path, names: tuple[bytes, ...]) -> dict[bytes, int]:
+    """The values of ``names`` in a 64-bit little-endian ELF file's symbol table (.symtab,
+    where the hidden ``__dso_handle`` is), each only if it lies in writable or executable
+    loaded memory; {} for another file."""
+    import struct
+
+    data = path.read_bytes()
+    if data[:6] != b"\x7fELF\x02\x01":
+        return {}
+    shoff, = struct.unpack_from("<Q", data, 0x28)
+    shentsize, shnum = struct.unpack_from("<HH", data, 0x3A)
+    sections = [struct.unpack_from("<IIQQQQIIQQ", data, shoff + i * shentsize)
+                for i in range(shnum)]
+    found = {}
+    for _, kind, _, _, offset, size, link, _, _, entsize in sections:
+        if kind != 2 or entsize != 24:  # SHT_SYMTAB of Elf64_Sym
+            continue
+        strings = sections[link][4]
+        for name, _, _, index, value, _ in struct.iter_unpack("<IBBHQQ",
+                                                             data[offset:offset + size]):
+            flags = sections[index][2] if 0 < index < shnum else 0
+            if flags & 2 and flags & 5:  # SHF_ALLOC, and SHF_WRITE or SHF_EXECINSTR
+                for wanted in names:
+                    if data.startswith(wanted + b"\0", strings + name):
+                        found[wanted] = value
+    return found
+
+
+def _unloads() -> int:
+    """How many libraries this process has unloaded so far (dl_iterate_phdr's dlpi_subs)."""
+    import ctypes
+
+    class Info(ctypes.Structure):
+        _fields_ = [("addr", ctypes.c_void_p), ("name", ctypes.c_char_p),
+                    ("phdr", ctypes.c_void_p), ("phnum", ctypes.c_uint16),
+                    ("adds", ctypes.c_ulonglong), ("subs", ctypes.c_ulonglong)]
+
+    seen = []
+
+    @ctypes.CFUNCTYPE(ctypes.c_int, ctypes.POINTER(Info), ctypes.c_size_t, ctypes.c_void_p)
+    def first(info, size, data):
+        seen.append(info.contents.subs)
+        return 1
+
+    ctypes.CDLL(None).dl_iterate_phdr(first, None)
+    return seen[0]
+
+
 def guard_exit(resources: str | None, model_identifier: str) -> bool:
-    """Register the exit guard (above) for this FMU's binary, once per binary.
+    """Register the exit guard (above) for this FMU's binary, once per loaded binary.
 
     The binary is ``binaries/<platform>/<model_identifier>.so`` next to ``resources``; dlopen
-    with RTLD_NOLOAD returns it only if this process loaded that file (glibc compares the
-    file's identity, so any path to it works, and a copy or another FMU is never taken).
-    Each extracted FMU is its own binary and gets its own guard. RTLD_NODELETE pins the binary
-    so the handler's code stays mapped; the handler is registered under the main program's
-    dso handle (NULL), which glibc runs only at exit, in order. Under a library's handle
-    glibc would run it when that library is unloaded, which for any library but the binary
-    itself is the wrong moment. Returns True if this call registered a guard; a binary
-    without the symbol, a process without glibc or an FMU not loaded from its folder is left
-    alone.
+    with RTLD_NOLOAD returns it only if this process loaded that very file (glibc compares
+    the file's identity, so any path to it works, and a copy or another FMU is never taken).
+    Each extracted FMU is a binary of its own and gets a guard of its own.
+
+    The handler is registered under the binary's own dso handle (the hidden ``__dso_handle``,
+    found through the file's symbol table and checked in memory: it points to itself). So
+    glibc runs it at exit, in order, if the binary is still loaded, and with the binary's own
+    destructors if a dlclose unloads it first; then it is gone, and no handler is left
+    pointing into unmapped code. (The main program's handle would leave one, and another
+    library's handle would run it when that library goes.) Nothing is pinned: an unloaded
+    binary's memory is returned. Once a library has been unloaded, an address may hold another
+    binary, so the record of what is guarded starts again (a second handler is harmless).
+
+    Returns True if this call registered a guard; a binary without the symbols, a process
+    without glibc or an FMU that was not loaded from its folder is left alone.
     """
     if not resources or not _glibc():
         return False
     import ctypes
 
-    mode = os.RTLD_NOLOAD | os.RTLD_NODELETE | os.RTLD_LAZY
+    libc = ctypes.CDLL(None)
     for binary in sorted(Path(resources).parent.glob(f"binaries/*/{model_identifier}.so")):
         try:
-            lib = ctypes.CDLL(str(binary), mode=mode)
-            finalize = lib["finalizePythonInterpreter"]
-        except (OSError, AttributeError):
-            continue  # not loaded by this process, or not a binary with the defect
-        with _guard_lock:
-            if lib._handle in _guarded:
-                return False
-            register = ctypes.CDLL(None)["__cxa_atexit"]
-            register.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
-            register.restype = ctypes.c_int
-            if register(ctypes.cast(finalize, ctypes.c_void_p), None, None) != 0:
-                return False  # exit() has begun: glibc takes no more handlers
-            _guarded.add(lib._handle)
-            return True
+            lib = ctypes.CDLL(str(binary), mode=os.RTLD_NOLOAD | os.RTLD_LAZY)
+        except OSError:
+            continue  # not loaded by this process
+        try:
+            return _register(libc, lib, binary)
+        finally:
+            libc.dlclose(ctypes.c_void_p(lib._handle))  # the reference RTLD_NOLOAD took
     return False
+
+
+def _register(libc, lib, binary: Path) -> bool:
+    import ctypes
+
+    symbols = (b"finalizePythonInterpreter", b"__dso_handle")
+    values = _elf_symbols(binary, symbols)
+    if len(values) < 2 or not hasattr(lib, "finalizePythonInterpreter"):
+        return False  # not a binary with the defect, or one we cannot see into
+    finalize = ctypes.cast(lib.finalizePythonInterpreter, ctypes.c_void_p).value
+    handle = finalize - values[symbols[0]] + values[symbols[1]]
+    if ctypes.c_void_p.from_address(handle).value != handle:  # crtstuff: h = &h
+        return False
+    with _guard_lock:
+        unloads = _unloads()
+        if unloads != _unloads_seen[0]:
+            _guarded.clear()
+            _unloads_seen[0] = unloads
+        if handle in _guarded:
+            return False
+        register = libc["__cxa_atexit"]
+        register.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
+        if register(finalize, None, handle) != 0:
+            return False  # exit() has begun: glibc takes no more handlers
+        _guarded.add(handle)
+        return True
 
 
 class LidarEscSlave(Slave):

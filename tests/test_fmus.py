@@ -1,3 +1,4 @@
+import json
 import subprocess
 import sys
 import textwrap
@@ -209,19 +210,32 @@ def test_model_state_is_json_data_and_refuses_what_it_does_not_know():
             decode_state(bad, "models")
 
 
-def test_the_exit_guard_takes_only_a_loaded_binary_of_this_fmu_and_each_once(fmus, tmp_path):
-    """guard_exit finds the binary by file identity (a symlinked path to it works), registers
-    once per binary, and leaves alone an extraction nobody loaded and an FMU without one."""
-    import ctypes
+GUARD = """
+import _ctypes, ctypes, json, sys
+from fmus.lidar_esc_fmi import guard_exit
 
-    from fmus.lidar_esc_fmi import guard_exit
+first, second, idle, link = sys.argv[1:]
+a, b = (ctypes.CDLL(f"{d}/binaries/linux64/LidarSensor.so") for d in (first, second))
+took = [guard_exit(f"{d}/resources", "LidarSensor") for d in (idle, link, first, second)]
+took.append(guard_exit(None, "LidarSensor"))
+_ctypes.dlclose(b._handle)  # the first binary is NODELETE (GNU-unique symbols), not this one
+mapped = any(second in line for line in open("/proc/self/maps"))
+took.append(guard_exit(f"{first}/resources", "LidarSensor"))
+print(json.dumps([took, mapped]))
+"""
 
-    loaded, other = tmp_path / "loaded", tmp_path / "other"
-    for folder in (loaded, other):
+
+def test_the_exit_guard_takes_only_a_loaded_binary_of_this_fmu_each_once_and_pins_none(
+        fmus, tmp_path):
+    """In a fresh process: an extraction nobody loaded is left alone; a loaded binary is found
+    by file identity (here through a symlink) and guarded once; an unloaded binary leaves no
+    handler behind (the process exits 0), and after an unload the record starts again."""
+    dirs = [tmp_path / name for name in ("first", "second", "idle")]
+    for folder in dirs:
         zipfile.ZipFile(fmus["LidarSensor"]).extractall(folder)
-    ctypes.CDLL(str(loaded / "binaries" / "linux64" / "LidarSensor.so"))
-    (tmp_path / "link").symlink_to(loaded)
-    assert guard_exit(str(other / "resources"), "LidarSensor") is False
-    assert guard_exit(str(tmp_path / "link" / "resources"), "LidarSensor") is True
-    assert guard_exit(str(loaded / "resources"), "LidarSensor") is False  # already guarded
-    assert guard_exit(None, "LidarSensor") is False
+    (tmp_path / "link").symlink_to(dirs[0])
+    proc = subprocess.run([sys.executable, "-c", GUARD, *map(str, dirs), str(tmp_path / "link")],
+                          capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    took, mapped = json.loads(proc.stdout)
+    assert took == [False, True, False, True, False, True] and mapped is False
