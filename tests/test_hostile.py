@@ -464,9 +464,9 @@ def test_hostile_input(case, build, code, needles, tmp_path, checkpointed, capsy
 
 # --- whole processes: concurrency, a full disk, Ctrl-C, stale folders ---------------------------
 def _cli(*args: str, **kw) -> subprocess.Popen:
+    kw.setdefault("preexec_fn", default_sigint)
     return subprocess.Popen([sys.executable, "-m", "lidar_esc.cli", *args], cwd=REPO,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=default_sigint, **kw)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
 
 
 def test_a_second_writer_is_refused_and_the_first_run_is_intact(tmp_path):
