@@ -27,8 +27,9 @@ RUNS = 20
 LONG, SHORT, STEP = 60.0, 1.0, 0.1
 FMUS = ["LidarSensor", "EIClassifier", "ModelGuidedESC", "SpeedController", "Carrier"]
 NAMES = [*FMUS, "container", *[f"fmi3:{n}" for n in FMUS]]
-# One valgrind process per group: each FMU of a group is loaded, run, freed and (at the
-# process's exit) unloaded in that process, its own binary's exit path included.
+# One valgrind process per group: it loads, runs and frees each FMU of the group in turn and
+# keeps them all loaded, so that every binary's own exit path runs at the process's exit
+# (without the guard valgrind finds an invalid access in each of the five binaries).
 GROUPS = {"fmi2": FMUS, "fmi3": [f"fmi3:{n}" for n in FMUS], "container": ["container"]}
 
 

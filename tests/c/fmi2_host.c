@@ -4,7 +4,7 @@
  * usage: fmi2_host UNZIPDIR MODEL_IDENTIFIER GUID STOP STEP OUT.csv [ARG ...]
  *        [-- UNZIPDIR MODEL_IDENTIFIER GUID STOP STEP OUT.csv [ARG ...]] ...
  *   ARG  start values and output columns, as host_args.h describes; after each "--" another
- *        FMU, run in the same process once the one before has ended
+ *        FMU, run in the same process once the one before has ended (and all stay loaded)
  * Exit 0 when the run reaches STOP or the FMU asks to stop (fmi2Discard with fmi2Terminated),
  * 1 on any FMI error, 2 on bad arguments.
  */
@@ -46,7 +46,7 @@ static void check(fmi2Status status, const char *what) {
     }
 }
 
-static int run(int argc, char **argv) {
+static int run(int argc, char **argv, int keep) {
     char path[4096], uri[4096];
     static HostArgs args;
     int i;
@@ -146,7 +146,7 @@ static int run(int argc, char **argv) {
     fclose(out);
     check(terminate(c), "fmi2Terminate");
     freeInstance(c);
-    dlclose(lib);
+    if (!keep) dlclose(lib);
     return 0;
 }
 

@@ -5,6 +5,7 @@
  *        [-- UNZIPDIR MODEL_IDENTIFIER TOKEN STOP STEP OUT.csv [ARG ...]] ...
  *   ARG  start values and output columns, as host_args.h describes (r is Float64, i Int32);
  *        after each "--" another FMU, run in the same process once the one before has ended
+ *        (and all stay loaded)
  * Exit 0 at STOP or when the FMU sets terminateSimulation, 1 on an FMI error, 2 bad arguments.
  */
 #include <dlfcn.h>
@@ -39,7 +40,7 @@ static void check(fmi3Status status, const char *what) {
     }
 }
 
-static int run(int argc, char **argv) {
+static int run(int argc, char **argv, int keep) {
     char path[4096], resources[4096];
     static HostArgs args;
     int i;
@@ -134,7 +135,7 @@ static int run(int argc, char **argv) {
     fclose(out);
     check(terminate(c), "fmi3Terminate");
     freeInstance(c);
-    dlclose(lib);
+    if (!keep) dlclose(lib);
     return 0;
 }
 

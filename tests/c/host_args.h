@@ -51,12 +51,15 @@ static void write_header(FILE *out, const HostArgs *a) {
 }
 
 /* Run each "--"-separated argument list with run() (its argv[0] is the program or the "--"),
- * in order, in this process; stops at the first that does not return 0. */
-static int run_each(int argc, char **argv, int (*run)(int, char **)) {
-    int start = 0, i, rc;
+ * in order, in this process; stops at the first that does not return 0. With more than one,
+ * run() keeps each FMU loaded (keep = 1), as a master that holds them all does: every
+ * binary is then still loaded when the process exits. */
+static int run_each(int argc, char **argv, int (*run)(int, char **, int)) {
+    int start = 0, i, rc, keep = 0;
+    for (i = 1; i < argc; i++) keep |= !strcmp(argv[i], "--");
     for (i = 1; i <= argc; i++) {
         if (i < argc && strcmp(argv[i], "--")) continue;
-        rc = run(i - start, argv + start);
+        rc = run(i - start, argv + start, keep);
         if (rc) return rc;
         start = i;
     }
