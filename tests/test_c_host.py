@@ -1,11 +1,12 @@
 """Our FMUs and the container FMU in non-Python hosts: the C hosts of tests/c, with libpython
 preloaded as the export README says, and FMPy in a fresh Python process.
 
-pythonfmu's export library used to free its Python state twice at exit and abort the host
-(fmus/lidar_esc_fmi.py, ``guard_exit``). Here every FMU runs in 20 fresh C-host processes,
-each of which must exit 0 with every output equal to FMPy's to 1e-12. The defect is at exit,
-not in the run, so one run is the 60 s comparison and the other 19 are 1 s long. valgrind then
-checks, layout-independently, that no process makes an invalid read or write.
+pythonfmu's export library frees its Python state twice at exit, which aborted the host until
+our FMUs guarded their exit (fmus/lidar_esc_fmi.py). Here every FMU runs in 20 fresh C-host
+processes, each of which must exit 0 with every output equal to FMPy's to 1e-12. The defect is
+at exit, not in the run, so one run is the 60 s comparison and the other 19 are 1 s long.
+valgrind then checks, whatever the heap's layout, that no process makes an invalid read or
+write.
 """
 
 from __future__ import annotations
