@@ -27,9 +27,9 @@ process, libpython preloaded ("A tool outside Python" below). Nothing else.
 The binaries of pythonfmu 0.6.4 to 0.7.0 and pythonfmu3 0.3.4 reset their Python state twice
 at process exit (a static shared pointer's destructor frees it, then the library's ELF
 destructor resets it again, inside the freed memory), which can abort the host with SIGABRT
-after every result is written. Each of these FMUs therefore registers, when instantiated, its own binary's
-`finalizePythonInterpreter` as an exit handler: it runs before the two, and they find nothing
-left to free (glibc only; elsewhere the FMUs leave exit as it is).
+after every result is written. Each of these FMUs therefore registers, when instantiated,
+its own binary's `finalizePythonInterpreter` as an exit handler: it runs before the two, and
+they find nothing left to free (glibc only; elsewhere the FMUs leave exit as it is).
 
 ## libcosim (Open Simulation Platform)
 
