@@ -1,3 +1,4 @@
+import json
 import subprocess
 import sys
 import textwrap
@@ -207,3 +208,34 @@ def test_model_state_is_json_data_and_refuses_what_it_does_not_know():
                 {"$rng": {"bit_generator": "os"}}):
         with pytest.raises(ValueError):
             decode_state(bad, "models")
+
+
+GUARD = """
+import _ctypes, ctypes, json, sys
+from fmus.lidar_esc_fmi import guard_exit
+
+first, second, idle, link = sys.argv[1:]
+a, b = (ctypes.CDLL(f"{d}/binaries/linux64/LidarSensor.so") for d in (first, second))
+took = [guard_exit(f"{d}/resources", "LidarSensor") for d in (idle, link, first, second)]
+took.append(guard_exit(None, "LidarSensor"))
+_ctypes.dlclose(b._handle)  # the first binary is NODELETE (GNU-unique symbols), not this one
+mapped = any(second in line for line in open("/proc/self/maps"))
+took.append(guard_exit(f"{first}/resources", "LidarSensor"))
+print(json.dumps([took, mapped]))
+"""
+
+
+def test_the_exit_guard_takes_only_a_loaded_binary_of_this_fmu_each_once_and_pins_none(
+        fmus, tmp_path):
+    """In a fresh process: an extraction nobody loaded is left alone; a loaded binary is found
+    by file identity (here through a symlink) and guarded once; an unloaded binary leaves no
+    handler behind (the process exits 0), and after an unload the record starts again."""
+    dirs = [tmp_path / name for name in ("first", "second", "idle")]
+    for folder in dirs:
+        zipfile.ZipFile(fmus["LidarSensor"]).extractall(folder)
+    (tmp_path / "link").symlink_to(dirs[0])
+    proc = subprocess.run([sys.executable, "-c", GUARD, *map(str, dirs), str(tmp_path / "link")],
+                          capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    took, mapped = json.loads(proc.stdout)
+    assert took == [False, True, False, True, False, True] and mapped is False

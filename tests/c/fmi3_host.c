@@ -2,7 +2,10 @@
  * loop with fmi3DoStep, CSV out. It knows nothing of lidar-esc.
  *
  * usage: fmi3_host UNZIPDIR MODEL_IDENTIFIER TOKEN STOP STEP OUT.csv [ARG ...]
- *   ARG  start values and output columns, as host_args.h describes (r is Float64, i Int32)
+ *        [-- UNZIPDIR MODEL_IDENTIFIER TOKEN STOP STEP OUT.csv [ARG ...]] ...
+ *   ARG  start values and output columns, as host_args.h describes (r is Float64, i Int32);
+ *        after each "--" another FMU, run in the same process once the one before has ended
+ *        (and all stay loaded)
  * Exit 0 at STOP or when the FMU sets terminateSimulation, 1 on an FMI error, 2 bad arguments.
  */
 #include <dlfcn.h>
@@ -37,7 +40,7 @@ static void check(fmi3Status status, const char *what) {
     }
 }
 
-int main(int argc, char **argv) {
+static int run(int argc, char **argv, int keep) {
     char path[4096], resources[4096];
     static HostArgs args;
     int i;
@@ -132,6 +135,8 @@ int main(int argc, char **argv) {
     fclose(out);
     check(terminate(c), "fmi3Terminate");
     freeInstance(c);
-    dlclose(lib);
+    if (!keep) dlclose(lib);
     return 0;
 }
+
+int main(int argc, char **argv) { return run_each(argc, argv, run); }
