@@ -65,7 +65,7 @@ def test_a_run_that_fails_stops_the_report_and_leaves_no_stale_results(tmp_path,
     stale.mkdir(parents=True)
     (stale / "summary.json").write_text("{}")
     with pytest.raises(RunsFailedError, match="1 of 2 runs did not complete.*cardboard"):
-        reproduce(tmp_path / "out", seeds=(1,), ods=(1.9,), targets=("wooden_door",),
+        reproduce(tmp_path / "out", seeds=(1,), ods=(1.9,), targets=("wooden_door", "cardboard"),
                   workers=1, log=lambda *_: None)
     assert not stale.exists()
     assert not (tmp_path / "out" / "report.md").exists()

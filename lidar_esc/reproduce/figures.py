@@ -48,6 +48,8 @@ def fits(data: dict, path: Path, quantity: str) -> None:
 
 def runs(panels: list[tuple[str, dict]], path: Path) -> None:
     """Figs. 5.11 to 5.16: R and R_ref over time per run, with the EI colour band on top."""
+    if not panels:  # a subset (--ods, --targets) may hold none of the figure's runs
+        return
     plt, fig, axes = _grid(len(panels))
     for ax, (title, c) in zip(axes, panels, strict=True):
         t = c["time"]
