@@ -19,11 +19,14 @@ from models.stateful import Stateful
 
 @dataclass(frozen=True)
 class CarrierParams:
-    side_m: float = 0.26
+    side_m: float = 0.26  # thesis 5.1.1: each side 260 mm
+    # An unknown: the thesis says four PID loops make the wheels track their commands
+    # (5.1.1) but gives no time constant for them. 0.12 s is a chosen value, not a sourced
+    # one, and the reproduction does not band it.
     motor_tau_s: tuple[float, float, float, float] = (0.12, 0.12, 0.12, 0.12)
-    v_max: float = 1.2  # m/s
-    w_max: float = 5.3  # rad/s
-    substep_s: float = 0.01
+    v_max: float = 1.2  # m/s, thesis 5.1.1 and the robot's code (thesis-facts)
+    w_max: float = 5.3  # rad/s, thesis 5.1.1 and the robot's code (thesis-facts)
+    substep_s: float = 0.01  # numerical: the carrier's integration step inside one macro step
 
     @property
     def arm_m(self) -> float:
