@@ -94,12 +94,20 @@ def check_xml(data: bytes, where: str) -> None:
         raise ConfigError(f"{where}: not well-formed XML ({exc})") from None
 
 
-def extract(path: Path, dest: Path, where: str, kind: str = "FMU") -> Path:
-    """Extract a checked archive into ``dest`` (created), member by member."""
+def extract(path: Path, dest: Path, where: str, kind: str = "FMU",
+            inside: Path | None = None) -> Path:
+    """Extract a checked archive into ``dest`` (created; it must lie inside ``inside`` if
+    given), member by member, each checked to land inside ``dest``."""
     members = check_zip(path, where, kind)
+    if inside is not None and not dest.resolve().is_relative_to(inside.resolve()):
+        raise ConfigError(f"{where}: {dest} lies outside {inside}; refusing to extract there")
     dest.mkdir(parents=True, exist_ok=True)
+    root = dest.resolve()
     with zipfile.ZipFile(path) as z:
         for m in members:
+            if not (root / m.filename).resolve().is_relative_to(root):
+                raise ConfigError(f"{where}: {path} member {m.filename!r} would land outside "
+                                  "its folder; refusing it")
             try:
                 z.extract(m, dest)
             except OSError as exc:  # a full disk: name the file that could not be written

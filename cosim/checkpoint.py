@@ -1,22 +1,26 @@
-"""Checkpoint files: versioned JSON data, validated before anything in them is used.
+"""Checkpoint files: versioned JSON data, sealed with this account's key, validated before
+anything in them is used.
 
-Format 1 (``checkpoint.json``)::
+Format 2 (``checkpoint.json``)::
 
-    {"format": 1, "k_next": int, "rows": int, "n_steps": int, "t_next": float,
+    {"format": 2, "k_next": int, "rows": int, "n_steps": int, "t_next": float,
      "columns": [str], "fingerprint": {"scenario": sha256, "system": sha256,
-                                       "resolved": sha256, "fmus": {instance: sha256}},
+                                       "resolved": sha256, "fmus": {instance: sha256},
+                                       "paths": {"scenario": str, "system": str,
+                                                 "fmus": {instance: str}},
+                                       "invocation": {run.json's keys}},
      "files": {"results.csv": {"rows": int, "sha256": str}},
      "outputs": {instance: {variable: number | bool | str}},
      "pending": {instance: {variable: ...}}, "manipulators": [json],
      "fmu_states": {instance: base64 of the FMU's fmi2SerializeFMUstate bytes},
-     "sha256": digest of all the above (canonical JSON, sorted keys)}
+     "sha256": HMAC-SHA256 of all the above (canonical JSON, sorted keys)}
 
-The fingerprint ties a checkpoint to the scenario, system and FMU files it was written for,
-the results digest to the rows before it, and the body digest catches any edit that does not
-recompute it. A checkpoint is data: nothing in it names code
-(the FMUs' own states are versioned JSON too), so an edited one can at worst be refused.
-Digests catch a changed input and an inconsistent edit; a forgery that recomputes every digest
-is not detectable without a secret, and is not the threat this guards against.
+The seal is an HMAC keyed with a secret of this account (``cosim.seal``), so a checkpoint
+that anyone else wrote or edited is refused before anything in it is used; resume takes what
+to run only from the sealed record (``fingerprint.invocation`` and ``paths``) and checks every
+file it names against its digest before an FMU is loaded. The fingerprint ties a checkpoint
+to those files, the results digest to the rows before it. A checkpoint is data: nothing in it
+names code (the FMUs' own states are versioned JSON too).
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ from __future__ import annotations
 import base64
 import binascii
 import hashlib
+import hmac
 import json
 import math
 from pathlib import Path
@@ -31,11 +36,11 @@ from pathlib import Path
 from cosim.errors import ConfigError
 from cosim.fmitypes import INT_RANGE, kind
 
-FORMAT = 1
+FORMAT = 2
 MAX_BYTES = 512 * 1024 * 1024  # far above any real checkpoint (the loop's is about 60 kB)
 RUN_KEYS = {"scenario": str, "sets": list, "seed": (int, type(None)),
             "stop_time": (int, float, type(None)), "algorithm": str,
-            "checkpoint_every": (int, float, type(None)), "plot": bool}
+            "checkpoint_every": (int, float, type(None)), "plot": bool, "allow_large": bool}
 
 
 def sha256_file(path: str | Path) -> str:
@@ -46,27 +51,44 @@ def sha256_file(path: str | Path) -> str:
     return h.hexdigest()
 
 
-def fingerprint(scenario, resolved: dict) -> dict:
-    """Digests of what a run depends on: its files and its resolved settings. The settings'
-    file paths are left out (the files' own digests cover them, and a path may be relative or
-    a temporary extraction)."""
+def key() -> bytes:
+    """This account's sealing key (created on first use)."""
+    from cosim.seal import key as account_key
+
+    return account_key()
+
+
+def fingerprint(scenario, resolved: dict, invocation: dict | None = None) -> dict:
+    """Digests and paths of what a run depends on: its files and its resolved settings, and
+    the invocation that runs it again. The settings' digest leaves file paths out (a path may
+    be relative or a temporary extraction); ``paths`` records where the files were."""
     settings = {k: v for k, v in resolved.items() if k not in ("file", "system", "components")}
     settings["components"] = {n: c.get("parameters") for n, c in
                               resolved.get("components", {}).items()}
+    comps = scenario.system.components
     return {"scenario": sha256_file(scenario.path), "system": sha256_file(scenario.system.path),
             "resolved": hashlib.sha256(json.dumps(settings, sort_keys=True).encode())
             .hexdigest(),
-            "fmus": {n: sha256_file(c.fmu) for n, c in scenario.system.components.items()}}
+            "fmus": {n: sha256_file(c.fmu) for n, c in comps.items()},
+            "paths": {"scenario": str(Path(scenario.path).resolve()),
+                      "system": str(Path(scenario.system.path).resolve()),
+                      "fmus": {n: c.origin or str(Path(c.fmu).resolve())
+                               for n, c in comps.items()}},
+            "invocation": {k: (invocation or {}).get(k) for k in RUN_KEYS}}
 
 
-def read_json(path: Path, what: str, fix: str) -> dict:
-    """A bounded JSON object from ``path``; one line naming the file otherwise."""
+def read_json(folder, name: str, what: str, fix: str) -> dict:
+    """A bounded JSON object from the file ``name`` of ``folder`` (a ``cosim.safefs.Folder``,
+    never through a link); one line naming the file otherwise."""
+    path = folder.path / name
     try:
-        size = path.stat().st_size
-        if size > MAX_BYTES:
-            raise ConfigError(f"{path}: {size} bytes, above the {MAX_BYTES} a {what} may hold; "
-                              f"{fix}")
-        doc = json.loads(path.read_bytes().decode("utf-8"), object_pairs_hook=_unique)
+        data = folder.read_bytes(name, MAX_BYTES)
+        doc = json.loads(data.decode("utf-8"), object_pairs_hook=_unique)
+    except ConfigError:
+        raise ConfigError(f"{path}: above the {MAX_BYTES} bytes a {what} may hold; {fix}"
+                          ) from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot be read ({exc.strerror}); {fix}") from None
     except RecursionError:
         raise ConfigError(f"{path}: nested too deeply to be a {what}; {fix}") from None
     except UnicodeDecodeError:
@@ -88,7 +110,10 @@ def _unique(pairs: list) -> dict:
 
 
 def check_invocation(doc: dict, path: Path) -> dict:
-    """run.json: the keys a resume reads, with their types."""
+    """An invocation (the checkpoint's record of run.json): the keys a resume reads, with
+    their types."""
+    if not isinstance(doc, dict):
+        raise misfit(path, "it records no invocation")
     for key, expected in RUN_KEYS.items():
         if key not in doc:
             raise ConfigError(f"{path}: '{key}' is missing; this is not a run's run.json")
@@ -109,6 +134,29 @@ def check_invocation(doc: dict, path: Path) -> dict:
     return doc
 
 
+def check_sealed(doc: dict, path: Path) -> dict:
+    """The format and the seal, before anything else is read; returns the sealed invocation."""
+    if doc.get("format") != FORMAT:
+        raise misfit(path, f"format {str(doc.get('format'))[:20]!r}, this version reads format "
+                     f"{FORMAT} (written by another version, or edited)")
+    if doc.get("sha256") != body_digest(doc):
+        raise misfit(path, "its contents do not match its sha256 seal, keyed with this "
+                     "account's checkpoint key (edited, damaged, or written by someone else)")
+    record = doc.get("fingerprint")
+    return check_invocation(record.get("invocation") if isinstance(record, dict) else None,
+                            path)
+
+
+def same_invocation(on_disk: dict, sealed: dict, path: Path) -> None:
+    """run.json must say what the sealed record says."""
+    check_invocation(on_disk, path)
+    changed = [k for k in RUN_KEYS if on_disk.get(k) != sealed.get(k)]
+    if changed:
+        raise ConfigError(f"{path}: '{changed[0]}' differs from the run its sealed checkpoint "
+                          "records (run.json was edited); resume runs only what the "
+                          "checkpoint records; run the scenario again with --overwrite")
+
+
 def misfit(path: Path, what: str) -> ConfigError:
     return ConfigError(f"{path}: {what}; it cannot continue this run (run it again, with "
                        "--overwrite)")
@@ -122,19 +170,16 @@ def _int(doc: dict, key: str, path: Path) -> int:
 
 
 def body_digest(doc: dict) -> str:
-    """sha256 of everything in the checkpoint but this digest (canonical JSON)."""
+    """The seal: HMAC-SHA256, keyed with this account's key, of everything in the checkpoint
+    but the seal itself (canonical JSON)."""
     body = {k: v for k, v in doc.items() if k != "sha256"}
-    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
+    return hmac.new(key(), json.dumps(body, sort_keys=True).encode(), "sha256").hexdigest()
 
 
 def check(doc: dict, path: Path, *, n_steps: int, t0: float, h: float, columns: list[str],
           fingerprint_now: dict, components: list[str]) -> None:
     """The checkpoint's schema and its fit to the run about to continue."""
-    if doc.get("format") != FORMAT:
-        raise misfit(path, f"format {doc.get('format')!r}, this version reads format {FORMAT} "
-                    "(written by another version, or edited)")
-    if doc.get("sha256") != body_digest(doc):
-        raise misfit(path, "its contents do not match its sha256 (edited or damaged)")
+    check_sealed(doc, path)
     for key, expected in (("columns", list), ("fingerprint", dict), ("files", dict),
                           ("outputs", dict), ("pending", dict), ("manipulators", list),
                           ("fmu_states", dict)):
@@ -174,6 +219,14 @@ def _changed(then: dict, now: dict) -> str | None:
     for name, digest in now["fmus"].items():
         if fmus[name] != digest:
             return f"component {name}'s FMU"
+    paths = then.get("paths") if isinstance(then.get("paths"), dict) else {}
+    for key in ("scenario", "system"):
+        if paths.get(key) != now["paths"][key]:
+            return f"the {key} file's path (now {now['paths'][key]})"
+    saved = paths.get("fmus") if isinstance(paths.get("fmus"), dict) else {}
+    for name, where in now["paths"]["fmus"].items():
+        if saved.get(name) != where:
+            return f"component {name}'s FMU path (now {where})"
     return None
 
 

@@ -30,7 +30,8 @@ class FreshInstances:
         key = (str(spec.fmu), spec.name)
         if key not in self._unzipped:
             dest = Path(self.workdir) / f"{len(self._unzipped)}_{spec.name}"
-            self._unzipped[key] = str(extract(Path(spec.fmu), dest, f"component {spec.name}"))
+            self._unzipped[key] = str(extract(Path(spec.fmu), dest, f"component {spec.name}",
+                                              inside=Path(self.workdir)))
         return Component(spec, self._unzipped[key])
 
     def release(self, comp: Component) -> None:
@@ -69,7 +70,8 @@ class InstancePool:
             return comp
         self.instantiated += 1
         dest = Path(self.workdir) / f"{self.instantiated}_{spec.name}"
-        comp = Component(spec, str(extract(Path(spec.fmu), dest, f"component {spec.name}")))
+        comp = Component(spec, str(extract(Path(spec.fmu), dest, f"component {spec.name}",
+                                           inside=Path(self.workdir))))
         comp.pool_key = key
         return comp
 

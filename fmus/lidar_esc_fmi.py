@@ -146,6 +146,8 @@ def decode_state(doc, package: str, depth: int = 0):
             if not isinstance(k, str) or not k.isidentifier():
                 raise ValueError("model state has a bad field name")
             object.__setattr__(obj, k, d(v))
+        if hasattr(cls, "check_state"):  # its numbers in range, like every other input
+            obj.check_state()
         return obj
     raise ValueError(f"model state has an unknown entry {sorted(doc)}")
 CAUSALITY = {"input": Causality.input, "output": Causality.output,

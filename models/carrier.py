@@ -30,6 +30,17 @@ class CarrierParams:
         """Distance from the centre to each wheel."""
         return self.side_m / math.sqrt(2.0)
 
+    def check_state(self) -> None:
+        """A restored state's parameters in range: the sub-step bounds a step's work."""
+        numbers = {"side_m": self.side_m, "v_max": self.v_max, "w_max": self.w_max,
+                   **{f"motor_tau_s[{i}]": t for i, t in enumerate(self.motor_tau_s)}}
+        if len(self.motor_tau_s) != 4 or not all(
+                isinstance(v, float | int) and math.isfinite(v) and v > 0
+                for v in numbers.values()):
+            raise ValueError(f"carrier parameters out of range: {numbers}")
+        if not (isinstance(self.substep_s, float | int) and 1e-4 <= self.substep_s <= 0.1):
+            raise ValueError(f"carrier substep_s={self.substep_s!r} is outside [1e-4, 0.1] s")
+
 
 def wheel_matrix(arm: float) -> np.ndarray:
     """Inverse kinematics: wheel rim speeds = M @ (vx, vy, wz), body frame (Fig. 5.6)."""

@@ -3,6 +3,10 @@
 An FMU's state (fmi2GetFMUstate, fmi2SerializeFMUstate) holds the wrapper's registered
 variables and its model object, so a model must keep nothing outside its own attributes: no
 module-level caches of run state, no open files, and every random generator on ``self``.
+
+A restored state is input like any other: a model (or a part of it) whose numbers bound the
+work of a step defines ``check_state()``, which raises ValueError for a value out of range;
+the FMU then refuses the state.
 """
 
 from __future__ import annotations

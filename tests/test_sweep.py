@@ -16,6 +16,7 @@ import pytest
 from cosim.errors import ConfigError
 from cosim.run import run_scenario
 from cosim.sweep.runner import run_sweep
+from cosim.sweep.scheduler import Scheduler
 from cosim.sweep.spec import load_sweep
 from lidar_esc.cli import main
 
@@ -315,7 +316,8 @@ def test_the_same_sweep_runs_on_a_running_scheduler(tmp_path, dask_cluster):
     ours()
     path = loop_sweep(tmp_path, stop=10)
     local = run_sweep(path, tmp_path / "local", workers=1, progress=False)
-    remote = run_sweep(path, tmp_path / "remote", scheduler=dask_cluster, progress=False)
+    remote = run_sweep(path, tmp_path / "remote", progress=False,
+                       scheduler=Scheduler(dask_cluster, trust=True))  # our own, on loopback
     assert remote.workers == 2 and remote.count("completed") == 4
     assert len({o["worker_pid"] for o in remote.outcomes.values()}) == 2
     for run_id in local.outcomes:
@@ -328,7 +330,7 @@ def test_an_unreachable_scheduler_is_one_clear_line(tmp_path, capsys):
     ours()
     path = loop_sweep(tmp_path)
     assert main(["sweep", str(path), "--out", str(tmp_path / "o"), "--scheduler",
-                 "tcp://127.0.0.1:9"]) == 2
+                 "tcp://127.0.0.1:9", "--trust-scheduler"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "cannot connect" in err
 
