@@ -14,7 +14,6 @@ import hashlib
 import os
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -62,36 +61,58 @@ class _Digesting:
         return self.fh.write(text)
 
 
+def read_records(fh, count: int) -> list[bytes]:
+    """The first ``count`` CSV records of a binary file, each with its "\\n": a record ends
+    at a newline outside quotes (csv doubles a quote inside a quoted field), so a String value
+    holding a newline stays inside its row."""
+    records: list[bytes] = []
+    while len(records) < count:
+        line = fh.readline()
+        if not line:
+            break
+        while line.count(b'"') % 2:  # inside a quoted field: the record goes on
+            more = fh.readline()
+            if not more:
+                break
+            line += more
+        records.append(line)
+    return records
+
+
 class CSVWriter(Observer):
-    """Streams rows to results.csv as they come, flushing every ``flush_every`` rows.
+    """Streams rows to results.csv as they come, flushing every ``flush_every`` rows. The file
+    is created (``O_EXCL``) or reopened in the run's folder (a ``cosim.safefs.Folder``).
 
     If a write fails (a full disk) the file is cut back to its last whole row before the error
     goes on, so results.csv always ends on a complete row.
     """
 
-    def __init__(self, path: Path, flush_every: int = 200, keep_rows: int | None = None) -> None:
+    def __init__(self, folder, name: str = "results.csv", flush_every: int = 200,
+                 keep_rows: int | None = None) -> None:
         """``keep_rows``: resume an earlier file, keeping its header and that many rows."""
-        self.path, self.flush_every, self.keep_rows = path, flush_every, keep_rows
+        self.folder, self.name = folder, name
+        self.path = folder.path / name
+        self.flush_every, self.keep_rows = flush_every, keep_rows
         self._fh = None
         self._n = 0
         self._digest = hashlib.sha256()
 
     def start(self, columns: list[str], n_steps: int) -> None:
         if self.keep_rows is not None:
-            # Lines end at "\n" only (as the checkpoint's digest reads them); cut in place, so
+            # Records end at "\n" (as the checkpoint's digest reads them); cut in place, so
             # a kill here loses no kept row.
-            with self.path.open("rb") as fh:
-                kept = b"".join(fh.readline() for _ in range(1 + self.keep_rows))
-            os.truncate(self.path, len(kept))
+            with self.folder.open_file(self.name, "rb") as fh:
+                kept = b"".join(read_records(fh, 1 + self.keep_rows))
+            self.folder.truncate(self.name, len(kept))
             self._digest.update(kept)
             self._n = self.keep_rows
-            self._open("a")
+            self._attach(self.folder.open_file(self.name, "a"))
             return
-        self._open("w")
+        self._attach(self.folder.create(self.name))
         self._guarded(self._writer.writerow, ["time", *columns])
 
-    def _open(self, mode: str) -> None:
-        self._fh = self.path.open(mode, newline="")
+    def _attach(self, fh) -> None:
+        self._fh = fh
         self._writer = csv.writer(_Digesting(self._fh, self._digest), lineterminator="\n")
 
     def _guarded(self, fn, *args) -> None:
@@ -109,7 +130,7 @@ class CSVWriter(Observer):
         if fh is not None:
             with contextlib.suppress(OSError):
                 fh.close()  # flushing again may fail again; the cut below is what counts
-        with contextlib.suppress(OSError), self.path.open("r+b") as raw:
+        with contextlib.suppress(OSError), self.folder.open_file(self.name, "r+b") as raw:
             data = raw.read()
             raw.truncate(data.rfind(b"\n") + 1)
 
@@ -120,7 +141,7 @@ class CSVWriter(Observer):
             self._guarded(os.fsync, self._fh.fileno())
 
     def checkpoint_data(self) -> dict:
-        return {self.path.name: {"rows": self._n, "sha256": self._digest.hexdigest()}}
+        return {self.name: {"rows": self._n, "sha256": self._digest.hexdigest()}}
 
     def row(self, row: list) -> None:
         # The master's rows hold floats, ints (FMI Booleans are 0/1) and str: csv writes those
@@ -138,21 +159,68 @@ class CSVWriter(Observer):
             self._fh = None
 
 
+def _number(value) -> float:
+    """A recorded value as a float: a Boolean 0/1, a String NaN."""
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            return float("nan")
+    return float(value)
+
+
 class Collector(Observer):
-    """Keeps the rows in memory for metrics and plots."""
+    """Keeps the rows in memory for metrics and plots: float64 blocks of ``BLOCK`` rows, 8
+    bytes a value (a String value is NaN)."""
+
+    BLOCK = 4096
 
     def __init__(self) -> None:
         self.columns: list[str] = []
-        self.rows: list[list] = []
+        self.clear()
+
+    def clear(self) -> None:
+        self._head = np.zeros((0, len(self.columns)))  # rows recorded before (resume)
+        self._blocks: list[np.ndarray] = []
+        self._fill = 0
 
     def start(self, columns: list[str], n_steps: int) -> None:
         self.columns = ["time", *columns]
+        self.clear()
+
+    def __len__(self) -> int:
+        blocks = (len(self._blocks) - 1) * self.BLOCK + self._fill if self._blocks else 0
+        return len(self._head) + blocks
 
     def row(self, row: list) -> None:
-        self.rows.append(row)
+        if not self._blocks or self._fill == self.BLOCK:
+            self._blocks.append(np.empty((self.BLOCK, len(self.columns))))
+            self._fill = 0
+        try:
+            self._blocks[-1][self._fill] = row
+        except (TypeError, ValueError):  # a String value
+            self._blocks[-1][self._fill] = [_number(v) for v in row]
+        self._fill += 1
+
+    def prepend(self, rows: list[list]) -> None:
+        """Rows recorded before (a resumed run's, as numbers): they go first."""
+        if not rows or not self.columns:
+            return
+        head = np.array(rows, dtype=float).reshape(len(rows), len(self.columns))
+        self._head = np.concatenate([head, self._head])
+
+    @property
+    def rows(self) -> list[list[float]]:
+        """The rows as lists (for small runs and tests; ``arrays`` is the cheap view)."""
+        data = self._data()
+        return data.tolist()
+
+    def _data(self) -> np.ndarray:
+        tail = [self._blocks[-1][: self._fill]] if self._blocks else []
+        return np.concatenate([self._head, *self._blocks[:-1], *tail])
 
     def arrays(self) -> dict[str, np.ndarray]:
-        data = np.array(self.rows, dtype=float) if self.rows else np.zeros((0, len(self.columns)))
+        data = self._data()
         return {c: data[:, i] for i, c in enumerate(self.columns)}
 
 

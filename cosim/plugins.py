@@ -1,9 +1,10 @@
 """Named metric-and-plot plug-ins a scenario may ask for (``metrics: NAME``).
 
 The master core knows only this interface: ``metrics(columns, scenario) -> dict`` and
-``plot(columns, path, scenario)``, where ``columns`` maps 'time' and 'instance.variable' to
-arrays. Plug-ins register as entry points of the group ``cosim.metrics`` (an application
-declares its own in its pyproject.toml), so the master names none of them.
+``plot(columns, out, scenario)``, where ``columns`` maps 'time' and 'instance.variable' to
+arrays and ``out`` is a binary file to write the PNG to (the run puts it in its folder).
+Plug-ins register as entry points of the group ``cosim.metrics`` (an application declares
+its own in its pyproject.toml), so the master names none of them.
 """
 
 from __future__ import annotations

@@ -6,7 +6,6 @@ It expects the instance names of ``scenarios/systems/loop.yaml`` (sensor, ei, es
 from __future__ import annotations
 
 import functools
-from pathlib import Path
 
 import numpy as np
 
@@ -77,7 +76,7 @@ def metrics(cols: dict[str, np.ndarray], scenario) -> dict:
     return out
 
 
-def plot(cols: dict[str, np.ndarray], path: Path, scenario) -> None:
+def plot(cols: dict[str, np.ndarray], path, scenario) -> None:
     from lidar_esc.plotting import plot_run
 
     method = _value(scenario, "esc", "method", "thesis-deployed")

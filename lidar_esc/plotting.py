@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 
@@ -10,8 +11,9 @@ EI_COLOURS = {0: "#bbbbbb", 1: "black", 2: "gold", 3: "green", 4: "red"}  # thes
 
 
 def plot_run(time: np.ndarray, R: np.ndarray, R_ref: np.ndarray, J: np.ndarray,
-             EI: np.ndarray, path: str | Path, title: str = "") -> None:
-    """R (light blue *), R_ref (dark blue +), cost (orange triangles), EI band along the top."""
+             EI: np.ndarray, path: str | Path | BinaryIO, title: str = "") -> None:
+    """R (light blue *), R_ref (dark blue +), cost (orange triangles), EI band along the top;
+    a PNG written to ``path`` (a file name, or a binary file such as ``io.BytesIO``)."""
     import matplotlib
 
     matplotlib.use("Agg")

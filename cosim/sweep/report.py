@@ -9,6 +9,7 @@ ranges) as a line and every run as a dot, so the spread over seeds is visible to
 from __future__ import annotations
 
 import math
+import re
 from collections import defaultdict
 from pathlib import Path
 
@@ -73,7 +74,7 @@ def _series(result, x: str, group: str | None, metric: str):
     return data, missing
 
 
-def _plot(data, x: str, metric: str, path: Path, horizon: float) -> None:
+def _plot(data, x: str, metric: str, folder, name: str, horizon: float) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -97,7 +98,7 @@ def _plot(data, x: str, metric: str, path: Path, horizon: float) -> None:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    folder.save_figure(name, fig, dpi=90)
     plt.close(fig)
 
 
@@ -118,7 +119,14 @@ def _table(data, metric: str) -> list[str]:
     return lines
 
 
-def write_report(result, plot: bool = True) -> Path:
+def write_report(result, plot: bool = True, folder=None, figures: list | None = None) -> Path:
+    """report.md and its figures, written in ``folder`` (the sweep's ``cosim.safefs.Folder``;
+    by default ``result.out`` opened as one); the figures' names are added to ``figures``."""
+    if folder is None:
+        from cosim.safefs import Folder
+
+        with Folder.open(result.out) as own:
+            return write_report(result, plot, own, figures)
     sweep = result.sweep
     total = len(result.outcomes)
     done, not_run = result.ended(), result.count("not run")
@@ -157,9 +165,10 @@ def write_report(result, plot: bool = True) -> Path:
         if missing:
             lines += [f"{missing} completed runs have no value for it.", ""]
         if plot:
-            name = f"{metric}_vs_{x}.png".replace("/", "-")
-            _plot(data, x, metric, result.out / name, result.sweep.horizon)
+            name = re.sub(r"[^A-Za-z0-9_.+-]", "-", f"{metric}_vs_{x}.png")
+            _plot(data, x, metric, folder, name, result.sweep.horizon)
+            if figures is not None:
+                figures.append(name)
             lines += [f"![{metric}]({name})", ""]
-    path = result.out / "report.md"
-    path.write_text("\n".join(lines))
-    return path
+    folder.write_atomic("report.md", "\n".join(lines))
+    return result.out / "report.md"

@@ -52,7 +52,8 @@ def scenario_for(plan: RunPlan, base: Scenario) -> Scenario:
 
 def run_plan(plan: RunPlan, base_path: str, stop_time: float | None, out_root: str,
              plot: bool = False, algorithm: str = "gauss-seidel") -> dict:
-    """Run one plan into ``out_root/runs/<run_id>``; returns its outcome (never raises)."""
+    """Run one plan into ``out_root/runs/<run_id>`` (opened link by link from ``out_root``,
+    which the sweep holds); returns its outcome (never raises)."""
     out = Path(out_root) / "runs" / plan.run_id
     outcome = {"run_id": plan.run_id, "status": "failed", "failure": None, "wall_time_s": None,
                "metrics": {}, "worker_pid": os.getpid()}
@@ -63,7 +64,7 @@ def run_plan(plan: RunPlan, base_path: str, stop_time: float | None, out_root: s
                       "algorithm": algorithm, "plot": plot}
         # A retried run (its worker was lost) replaces what the lost attempt wrote.
         summary = run_loaded(scenario, out, invocation, progress=False, instances=_pool(),
-                             overwrite=True)
+                             overwrite=True, root=out_root)
     except Exception as exc:  # noqa: BLE001 - one bad run is recorded and the sweep goes on
         reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         outcome["failure"] = {"reason": f"{type(exc).__name__}: {reason}",
