@@ -1,39 +1,37 @@
-"""A run's output folder: one writer at a time, no mixing with an earlier run, atomic files.
+"""A run's output folder: one writer at a time, no mixing with an earlier run, and nothing
+touched that the program did not write.
 
 The lock is an exclusive ``fcntl.flock`` on the folder itself (its directory descriptor), held
 for the run's whole life. Nothing in the folder can be removed to defeat it, and the kernel drops
 it when the process ends, however it ends, so a killed run leaves no stale lock.
+
+A run's marker is ``run.json``, which lists the files the run may write (``RUN_FILES``); every
+file is written through the folder's descriptor (``cosim.safefs``). ``--overwrite`` removes only
+the files an earlier ``run.json`` lists (and its temporary files); a file of one of those names
+that no ``run.json`` lists, or a link, is refused by name.
 """
 
 from __future__ import annotations
 
-import contextlib
-import fcntl
-import os
+import json
 from pathlib import Path
 
+from cosim import safefs
 from cosim.errors import ConfigError
 
+MARKER = "run.json"
 # What a run writes; an earlier run's copies would mix with the new ones.
-RUN_FILES = ("run.json", "results.csv", "summary.json", "checkpoint.json", "checkpoint.tmp",
-             "plot.png", "fmu.log", ".run.json.tmp", ".summary.json.tmp")
+RUN_FILES = ("run.json", "results.csv", "summary.json", "checkpoint.json", "plot.png", "fmu.log")
+_LEGACY_TEMPORARIES = ("checkpoint.tmp", ".run.json.tmp", ".summary.json.tmp")  # before format 2
+MAX_MARKER_BYTES = 1 << 20
 
 
 def check_path(out: Path, flag: str = "--out") -> None:
     """``out`` can be a folder: neither it nor a parent is a file."""
     for parent in (out, *out.parents):
-        if parent.exists() and not parent.is_dir():
+        if (parent.exists() or parent.is_symlink()) and not parent.is_dir():
             raise ConfigError(f"{flag} {out}: {parent} is a file, not a folder; choose another "
                               f"{flag}")
-
-
-def earlier_run(out: Path, overwrite: bool, flag: str = "--out") -> list[str]:
-    """The earlier run's files in ``out``; refused unless ``overwrite``."""
-    found = [f for f in RUN_FILES if (out / f).exists()] if out.is_dir() else []
-    if found and not overwrite:
-        raise ConfigError(f"{flag} {out}: holds an earlier run ({', '.join(found)}); add "
-                          f"--overwrite to replace it, or choose another {flag}")
-    return found
 
 
 def _busy_message(out: Path, flag: str) -> str:
@@ -45,67 +43,155 @@ def _busy_message(out: Path, flag: str) -> str:
 def busy(out: Path) -> bool:
     """Whether another process holds the folder's lock now."""
     try:
-        fd = os.open(out, os.O_RDONLY | os.O_DIRECTORY)
+        folder = safefs.Folder.open(out)
     except OSError:
         return False
+    with folder:
+        return not folder.try_lock()
+
+
+def refuse_if_held_above(out: Path, flag: str = "--out", stop: Path | None = None) -> None:
+    """A folder inside one that another process holds (a running sweep's or reproduction's)
+    is theirs to write."""
+    held = safefs.held_above(out, stop)
+    if held is not None:
+        raise ConfigError(f"{flag} {out}: inside {held}, which another process is writing (a "
+                          f"sweep or a reproduction holds its lock); wait for it, or choose "
+                          f"another {flag}")
+
+
+def read_marker(folder: safefs.Folder, name: str, what: str) -> dict:
+    """A marker JSON object (run.json, sweep.json, ...), or a ConfigError naming it."""
+    path = folder.path / name
     try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        return False
-    except BlockingIOError:
-        return True
-    finally:
-        os.close(fd)
+        doc = json.loads(folder.read_bytes(name, MAX_MARKER_BYTES))
+    except (OSError, ValueError, RecursionError):
+        doc = None
+    if not isinstance(doc, dict):
+        raise ConfigError(f"{path}: not {what} this program wrote; the folder is not one of "
+                          "its outputs; choose another folder")
+    return doc
+
+
+def marked(folder: safefs.Folder, marker: str, who: str, flag: str = "--out") -> dict | None:
+    """The marker of ``who`` (a sweep, an export, ...) in the folder, or None if the folder is
+    empty; a folder holding anything without that marker is not ``who``'s and is refused."""
+    names = folder.names()
+    if not names:
+        return None
+    if marker not in names:
+        shown = ", ".join(names[:4]) + (" ..." if len(names) > 4 else "")
+        raise ConfigError(f"{flag} {folder.path}: holds {shown}, which no {who} of this "
+                          f"program wrote (no {marker}); choose a new or empty folder")
+    return read_marker(folder, marker, f"a {who}'s {marker}")
+
+
+def listed(doc: dict, allowed) -> list[str]:
+    """The plain file names a marker lists as its own, among ``allowed``."""
+    files = doc.get("files", list(allowed))
+    return [n for n in files if isinstance(n, str) and n in allowed] if isinstance(
+        files, list) else []
+
+
+def survey(folder: safefs.Folder) -> tuple[list[str], list[str]]:
+    """(the earlier run's own files, files of the run's names that no run.json lists)."""
+    folder.refuse_links()
+    names = folder.names()
+    ours: list[str] = []
+    if MARKER in names:
+        doc = read_marker(folder, MARKER, "a run's run.json")
+        own = set(listed(doc, RUN_FILES)) | {MARKER}
+        if "files" not in doc:  # written before runs listed their files
+            own |= set(_LEGACY_TEMPORARIES)
+        ours = [n for n in names if n in own or any(safefs.is_temporary(n, f) for f in own)]
+    reserved = [n for n in names if n in RUN_FILES or any(safefs.is_temporary(n, f)
+                                                          for f in RUN_FILES)]
+    return ours, [n for n in reserved if n not in ours]
+
+
+def _check(folder: safefs.Folder, path: Path, overwrite: bool, flag: str) -> list[str]:
+    ours, foreign = survey(folder)
+    where, fix = (f"{flag} {path}", f", or choose another {flag}") if flag else (str(path), "")
+    if foreign:
+        raise ConfigError(f"{where}: holds {', '.join(foreign)}, which no run of this program "
+                          f"wrote (no run.json lists them); move them{fix}")
+    if ours and not overwrite:
+        raise ConfigError(f"{where}: holds an earlier run ({', '.join(ours)}); add "
+                          f"--overwrite to replace it{fix}")
+    return ours
 
 
 def check_fresh(out: Path, overwrite: bool) -> None:
-    """Before loading anything: refuse a folder another run is writing, or one holding an
-    earlier run unless overwriting."""
+    """Before loading anything: refuse a folder another run is writing, one inside a folder
+    another process holds, or one holding an earlier run unless overwriting."""
     check_path(out)
-    if busy(out):
-        raise ConfigError(_busy_message(out, "--out"))
-    earlier_run(out, overwrite)
+    refuse_if_held_above(out)
+    try:
+        folder = safefs.Folder.open(out)
+    except FileNotFoundError:
+        return
+    except OSError as exc:
+        raise _unopenable(out, exc, "--out") from None
+    with folder:
+        if not folder.try_lock():
+            raise ConfigError(_busy_message(out, "--out"))
+        _check(folder, out, overwrite, "--out")
+
+
+def _unopenable(path: Path, exc: OSError, flag: str) -> ConfigError:
+    if path.is_symlink():
+        return safefs.planted(path, "a symbolic link")
+    fix = f"; choose another {flag}" if flag == "--out" else ""
+    return ConfigError(f"{path}: cannot create or open it ({exc.strerror}){fix}")
 
 
 class OutDir:
-    """The locked folder of one run (``with OutDir(path).claim(...)``)."""
+    """The locked folder of one run (``with OutDir(path).claim(...)``); ``folder`` writes in it.
 
-    def __init__(self, path: str | Path, flag: str = "--out") -> None:
+    ``root``: a folder above ``path`` (a sweep's --out) from which every component of the path
+    is opened without following a link, and whose holder (the sweep) this run belongs to."""
+
+    def __init__(self, path: str | Path, flag: str = "--out", root: str | Path | None = None,
+                 ) -> None:
         self.path, self.flag = Path(path), flag
-        self._fd: int | None = None
+        self.root = Path(root) if root is not None else None
+        self.folder: safefs.Folder | None = None
+
+    def _open(self) -> safefs.Folder:
+        if self.root is None:
+            return safefs.Folder.open(self.path, create=True)
+        with safefs.Folder.open(self.root, create=True) as root:
+            return safefs.open_under(root, self.path.relative_to(self.root).parts, create=True)
 
     def lock(self) -> OutDir:
         """Create the folder and take its lock, or refuse: another process is writing."""
         check_path(self.path, self.flag)
+        refuse_if_held_above(self.path, self.flag, self.root)
         try:
-            self.path.mkdir(parents=True, exist_ok=True)
-            fd = os.open(self.path, os.O_RDONLY | os.O_DIRECTORY)
+            folder = self._open()
         except OSError as exc:
-            fix = f"; choose another {self.flag}" if self.flag == "--out" else ""
-            raise ConfigError(f"{self.path}: cannot create or open it ({exc.strerror}){fix}"
-                              ) from None
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            os.close(fd)
-            raise ConfigError(_busy_message(self.path, self.flag)) from None
-        self._fd = fd
+            raise _unopenable(self.path, exc, self.flag) from None
+        if not folder.try_lock():
+            folder.close()
+            raise ConfigError(_busy_message(self.path, self.flag))
+        self.folder = folder
         return self
 
     def claim(self, overwrite: bool) -> OutDir:
         """Lock, then (under the lock) refuse or remove an earlier run's files."""
         self.lock()
         try:
-            for name in earlier_run(self.path, overwrite, self.flag):
-                (self.path / name).unlink()
+            for name in _check(self.folder, self.path, overwrite, self.flag):
+                self.folder.remove(name)
         except BaseException:
             self.release()
             raise
         return self
 
     def release(self) -> None:
-        if self._fd is not None:
-            os.close(self._fd)  # closing the descriptor drops the flock
-            self._fd = None
+        if self.folder is not None:
+            self.folder.close()  # closing the descriptor drops the flock
+            self.folder = None
 
     def __enter__(self) -> OutDir:
         return self
@@ -117,35 +203,24 @@ class OutDir:
 RESERVED = 64 * 1024  # bytes kept for summary.json: a full disk can still say the run failed
 
 
-def reserve(path: Path, text: str, size: int = RESERVED) -> None:
-    """Write the JSON ``text`` padded with blanks to ``size`` bytes, so that ``write_atomic``
-    can fall back to overwriting these blocks when the disk has filled up meanwhile."""
-    write_atomic(path, text.ljust(size))
+def reserve(folder: safefs.Folder, name: str, text: str, size: int = RESERVED) -> None:
+    """Write the JSON ``text`` padded with blanks to ``size`` bytes, so that a later
+    ``write_atomic`` can fall back to overwriting these blocks when the disk has filled up."""
+    folder.write_atomic(name, text.ljust(size))
 
 
-def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` so that ``path`` holds the old or the new content, never a part. If the
-    disk is full and ``path`` was reserved large enough, its blocks are overwritten in place
-    (JSON padded with blanks), which needs no new space."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
-        with tmp.open("w") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except OSError:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-        data = text.encode()
-        size = path.stat().st_size if path.is_file() else 0
-        if size < len(data):
-            raise
-        with path.open("r+b") as fh:
-            fh.write(data.ljust(size))  # the same length: no new block is needed
-            fh.flush()
-            os.fsync(fh.fileno())
-    except BaseException:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-        raise
+def mark_run(folder: safefs.Folder, invocation: dict) -> None:
+    """run.json: how to run it again, and the files this run may write (its own)."""
+    doc = {**invocation, "files": list(RUN_FILES)}
+    folder.write_atomic(MARKER, json.dumps(doc, indent=2) + "\n")
+
+
+def is_run_folder(folder: safefs.Folder) -> bool:
+    return folder.is_file(MARKER)
+
+
+def remove_run(folder: safefs.Folder) -> None:
+    """Remove the files of the run in ``folder`` (its run.json lists them); a file that no
+    run.json lists, or a link, is refused by name."""
+    for name in _check(folder, folder.path, True, ""):
+        folder.remove(name)

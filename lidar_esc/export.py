@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import shutil
 import tempfile
 import uuid
@@ -10,6 +11,7 @@ from pathlib import Path
 from cosim.errors import ConfigError
 from cosim.scenario import Scenario, load_scenario
 from cosim.ssp import write_ssp
+from cosim.tempdirs import TempDir
 
 README = """# lidar-esc export
 
@@ -179,35 +181,114 @@ def _fix_fmpy_container(path: Path, inner: list[Path]) -> None:
             z.writestr(name, data)
 
 
+MARKER = "export.json"
+
+
 def export(scenario_path: str | Path, out: str | Path, container: bool = False,
-           fmi_version: int = 2) -> dict:
+           fmi_version: int = 2, overwrite: bool = False) -> dict:
     """The scenario's FMUs, an SSP of its system and (``container``) the loop as one FMU. With
     ``fmi_version`` 3 our components are their FMI 3.0 builds (pythonfmu3) in the FMUs and the
-    SSP alike; foreign components stay as they are."""
+    SSP alike; foreign components stay as they are.
+
+    ``out`` must be new, empty, or an earlier export (``export.json`` lists its files), which
+    ``overwrite`` replaces. Everything is built in a private temporary folder first and then
+    written into ``out`` file by file (never through a link); an export that fails or is
+    interrupted removes what it wrote."""
+    from cosim import outdir
     from fmus.build import build_fmus
 
-    build = Path(__file__).resolve().parents[1] / "build"
-    build_fmus(build / "fmus")
+    out = Path(out)
+    outdir.check_path(out)
+    outdir.refuse_if_held_above(out)
     if fmi_version == 3 and container:
         raise ConfigError("--container builds FMPy's FMI 2.0 container FMU; leave it out with "
                           "--fmi-version 3")
+    build = Path(__file__).resolve().parents[1] / "build"
+    build_fmus(build / "fmus")
     scenario = load_scenario(scenario_path)
     if fmi_version == 3:
         _use_fmi3_builds(scenario, build_fmus(build / "fmus3", fmi_version=3),
                          {f.resolve() for f in build_fmus(build / "fmus").values()})
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    written = {}
-    for comp in scenario.system.components.values():
-        written[comp.name] = Path(shutil.copy2(comp.fmu, out / comp.fmu.name))
-    written["ssp"] = write_ssp(scenario.system, scenario.initial_values(),
-                               out / "lidar_esc.ssp", scenario.start_time, scenario.stop_time)
-    line = ""
-    if container:
-        written["container"] = build_container(scenario, out / "lidar_esc_loop.fmu")
-        line = ", and `lidar_esc_loop.fmu`, the whole loop as one container FMU"
-    (out / "README.md").write_text(README.format(scenario=Path(scenario_path).name,
-                                                 container_line=line, fmpy_note=FMPY_NOTE))
+    created = not out.exists()
+    try:
+        with outdir.OutDir(out).lock() as claimed:
+            _claim(claimed.folder, overwrite)
+            return _publish(claimed.folder, *_build(scenario, scenario_path, container))
+    except BaseException:
+        if created:
+            with contextlib.suppress(OSError):
+                out.rmdir()  # only if empty: it was ours, and it holds nothing now
+        raise
+
+
+def _claim(folder, overwrite: bool) -> None:
+    """A new or empty folder, or an earlier export's (replaced only with ``overwrite``)."""
+    from cosim import outdir
+
+    folder.refuse_links()
+    doc = outdir.marked(folder, MARKER, "export")
+    if doc is None:
+        return
+    files = outdir.listed(doc, [n for n in folder.names() if n != MARKER])
+    if not overwrite:
+        raise ConfigError(f"--out {folder.path}: holds an earlier export ({', '.join(files)}); "
+                          "add --overwrite to replace it, or choose another --out")
+    for name in [*files, MARKER]:
+        if folder.is_file(name):
+            folder.remove(name)
+
+
+def _build(scenario: Scenario, scenario_path, container: bool) -> tuple[TempDir, dict]:
+    """Every file of the export, in a private temporary folder; and each component's FMU
+    file name there."""
+    from cosim.ssp import fmu_members
+
+    staging = TempDir("export")
+    try:
+        root = staging.path / "export"  # beside the folder's own .owner file
+        root.mkdir()
+        members = fmu_members(scenario.system)
+        for comp in scenario.system.components.values():
+            if not (root / members[comp.name]).exists():
+                shutil.copy2(comp.fmu, root / members[comp.name])
+        write_ssp(scenario.system, scenario.initial_values(), root / "lidar_esc.ssp",
+                  scenario.start_time, scenario.stop_time)
+        line = ""
+        if container:
+            build_container(scenario, root / "lidar_esc_loop.fmu")
+            line = ", and `lidar_esc_loop.fmu`, the whole loop as one container FMU"
+        (root / "README.md").write_text(README.format(scenario=Path(scenario_path).name,
+                                                      container_line=line, fmpy_note=FMPY_NOTE))
+        return staging, members
+    except BaseException:
+        staging.cleanup()
+        raise
+
+
+def _publish(folder, staging: TempDir, members: dict[str, str]) -> dict:
+    """Copy the built files into the export folder (new files only), then export.json."""
+    import json
+
+    written, names = {}, []
+    try:
+        built = staging.path / "export"
+        for name in sorted(p.name for p in built.iterdir() if p.is_file()):
+            with (built / name).open("rb") as src, folder.create(name, binary=True) as dst:
+                shutil.copyfileobj(src, dst)
+            names.append(name)
+        folder.write_atomic(MARKER, json.dumps({"lidar_esc": "export", "files": names},
+                                               indent=1) + "\n", replace=False)
+    except BaseException:
+        for name in names:
+            folder.remove(name)
+        raise
+    finally:
+        staging.cleanup()
+    for comp, name in members.items():
+        written[comp] = folder.path / name
+    written["ssp"] = folder.path / "lidar_esc.ssp"
+    if "lidar_esc_loop.fmu" in names:
+        written["container"] = folder.path / "lidar_esc_loop.fmu"
     return written
 
 

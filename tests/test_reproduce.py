@@ -35,12 +35,14 @@ def test_reduced_reproduction_builds_a_report_with_numbers(tmp_path):
         assert (tmp_path / fig).stat().st_size > 5_000
 
 
-def test_a_run_that_fails_stops_the_report_and_leaves_no_stale_results(tmp_path, monkeypatch):
-    """A failed run must not let an old result of the same run into the report."""
+def test_a_run_that_fails_stops_the_report_and_a_foreign_folder_is_kept(tmp_path, monkeypatch):
+    """A failed run stops the report; a folder holding results that no reproduction wrote is
+    refused, and kept as it was (it is not ours to empty)."""
     import json
 
     import pytest
 
+    from cosim.errors import ConfigError
     from lidar_esc.reproduce import runs
     from lidar_esc.reproduce.runs import RunsFailedError
 
@@ -54,11 +56,14 @@ def test_a_run_that_fails_stops_the_report_and_leaves_no_stale_results(tmp_path,
     stale = tmp_path / "out" / "experiment1" / "runs" / "an-old-run"
     stale.mkdir(parents=True)
     (stale / "summary.json").write_text("{}")
-    with pytest.raises(RunsFailedError, match="1 of 2 runs did not complete.*reflectivity"):
+    with pytest.raises(ConfigError, match="no reproduction of this program wrote"):
         reproduce(tmp_path / "out", seeds=(1,), ods=(1.9,), targets=("wooden_door",),
                   workers=1, log=lambda *_: None)
-    assert not stale.exists()
-    assert not (tmp_path / "out" / "report.md").exists()
+    assert (stale / "summary.json").read_text() == "{}"
+    with pytest.raises(RunsFailedError, match="1 of 2 runs did not complete.*reflectivity"):
+        reproduce(tmp_path / "new", seeds=(1,), ods=(1.9,), targets=("wooden_door",),
+                  workers=1, log=lambda *_: None)
+    assert not (tmp_path / "new" / "report.md").exists()
 
 
 def test_the_mismatch_plan_covers_every_case_the_study_needs():

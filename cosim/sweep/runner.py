@@ -10,10 +10,10 @@ from __future__ import annotations
 import contextlib
 import csv
 import dataclasses
+import io
 import json
 import logging
 import os
-import shutil
 import signal
 import sys
 import threading
@@ -26,10 +26,13 @@ from pathlib import Path
 
 from distributed.diagnostics.plugin import WorkerPlugin
 
+from cosim import outdir
 from cosim.errors import ConfigError
 from cosim.execution import ENDED
 from cosim.observers import ProgressLine
-from cosim.outdir import OutDir, busy
+from cosim.outdir import OutDir
+from cosim.sweep import folder as sweep_folder
+from cosim.sweep.scheduler import Scheduler, check_settings, session
 from cosim.sweep.spec import RunPlan, Sweep, load_sweep
 from cosim.sweep.worker import run_plan
 
@@ -80,17 +83,6 @@ def _clock(seconds: float) -> str:
     return f"{m}m{s:02d}s"
 
 
-def _read_summary(directory: Path) -> dict | None:
-    """A run's summary, or None if it has none that this version wrote (missing, damaged)."""
-    try:
-        doc = json.loads((directory / "summary.json").read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError):
-        return None
-    if not isinstance(doc, dict) or not isinstance(doc.get("metrics", {}), dict):
-        return None
-    return doc
-
-
 def _outcome_from_summary(run_id: str, summary: dict) -> dict:
     return {"run_id": run_id, "status": summary.get("status", "failed"),
             "failure": summary.get("failure"), "wall_time_s": summary.get("wall_time_s"),
@@ -112,22 +104,10 @@ def _sigint_ignored():
 
 
 @contextlib.contextmanager
-def _client(workers: int | None, scheduler: str | None):
+def _local_client(workers: int | None):
     import dask
     from distributed import Client, LocalCluster
 
-    if scheduler:
-        try:
-            client = Client(scheduler, timeout="5s")
-        except OSError as exc:
-            raise ConfigError(f"--scheduler {scheduler}: cannot connect ({exc}); start one "
-                              "with `dask scheduler` and `dask worker ADDRESS --nthreads 1`") \
-                from None
-        try:
-            yield client
-        finally:
-            client.close()
-        return
     n = workers or os.cpu_count() or 1
     # worker-saturation 1: a worker holds only the run it is running, so a worker that dies
     # counts against that run alone, not against runs merely queued on it.
@@ -191,18 +171,23 @@ def _lost(plan: RunPlan, exc: BaseException) -> dict:
             "wall_time_s": None, "metrics": {}}
 
 
-def _record_failure(directory: Path, plan: RunPlan, outcome: dict) -> None:
+def _record_failure(runs, plan: RunPlan, outcome: dict) -> None:
     """A failed run that left no final summary (none, or its 'running' placeholder) gets one,
-    so resuming knows to retry it."""
-    if (_read_summary(directory) or {}).get("status") in (None, "running"):
-        directory.mkdir(parents=True, exist_ok=True)
-        doc = {"status": "failed", "failure": outcome["failure"], "sweep_run": plan.run_id,
-               "axes": plan.axes, "parameters": plan.parameters, "seed": plan.seed,
-               "metrics": {}}
-        (directory / "summary.json").write_text(json.dumps(doc, indent=2, default=str) + "\n")
+    so resuming knows to retry it. A folder the run never made gets a run.json too, so that
+    the retry (and --overwrite) knows the summary for the sweep's own."""
+    if (sweep_folder.read_summary(runs, plan.run_id) or {}).get("status") not in (None,
+                                                                                "running"):
+        return
+    doc = {"status": "failed", "failure": outcome["failure"], "sweep_run": plan.run_id,
+           "axes": plan.axes, "parameters": plan.parameters, "seed": plan.seed, "metrics": {}}
+    with contextlib.suppress(OSError, ConfigError), runs.sub(plan.run_id, create=True) as run:
+        if not outdir.is_run_folder(run):
+            outdir.mark_run(run, {"sweep_run": plan.run_id,
+                                  "note": "written by the sweep: the run never started"})
+        run.write_atomic("summary.json", json.dumps(doc, indent=2, default=str) + "\n")
 
 
-def _run_on(client, sweep: Sweep, todo: list[RunPlan], out: Path, outcomes: dict,
+def _run_on(client, sweep: Sweep, todo: list[RunPlan], out: Path, runs, outcomes: dict,
             bar: SweepProgress | None) -> bool:
     """Submit the runs and record each as it ends; returns True if Ctrl-C stopped it."""
     from distributed import as_completed
@@ -224,7 +209,7 @@ def _run_on(client, sweep: Sweep, todo: list[RunPlan], out: Path, outcomes: dict
             except Exception as exc:  # noqa: BLE001 - a lost run is recorded, not raised
                 outcome = _lost(plan, exc)
             if outcome["status"] not in ENDED:
-                _record_failure(out / "runs" / plan.run_id, plan, outcome)
+                _record_failure(runs, plan, outcome)
             outcomes[plan.run_id] = outcome
             if bar:
                 bar.update(outcome["status"] in ENDED)
@@ -245,79 +230,104 @@ class SweepJob:
 
 
 def run_sweep(path: str | Path, out: str | Path, workers: int | None = None,
-              scheduler: str | None = None, progress: bool = True,
-              plot: bool = True) -> SweepResult:
+              scheduler: str | Scheduler | None = None, progress: bool = True,
+              plot: bool = True, overwrite: bool = False,
+              allow_large: bool = False) -> SweepResult:
     """Run every run of the sweep that is not complete in ``out`` yet, then summarize all.
 
     Runs write results.csv and summary.json but no per-run plot (thousands of PNGs would cost
-    more than the runs); ``plot`` is about the report's figures.
+    more than the runs); ``plot`` is about the report's figures. ``out`` must be new, empty or
+    an earlier sweep's; ``overwrite`` removes that sweep's files and runs first.
     """
-    return run_sweeps([SweepJob(path, out)], workers, scheduler, progress, plot)[0]
+    return run_sweeps([SweepJob(path, out)], workers, scheduler, progress, plot, overwrite,
+                      allow_large)[0]
 
 
-def _prepare(job: SweepJob, sweep: Sweep) -> tuple[Sweep, Path, dict, list[RunPlan]]:
+def _prepare(job: SweepJob, sweep: Sweep, folder, earlier: dict | None):
     if job.select is not None:
         sweep = dataclasses.replace(sweep, runs=[p for p in sweep.runs if job.select(p)])
     out = Path(job.out)
-    runs_dir = out / "runs"
+    runs = folder.sub(sweep_folder.RUNS, create=True)
     outcomes: dict[str, dict] = {}
     todo = []
     for plan in sweep.runs:
-        summary = _read_summary(runs_dir / plan.run_id)
+        summary = sweep_folder.read_summary(runs, plan.run_id)
         if summary and summary.get("status") in ENDED:
             outcomes[plan.run_id] = _outcome_from_summary(plan.run_id, summary)
         else:
             todo.append(plan)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "sweep.json").write_text(json.dumps(
-        {"sweep": str(sweep.path.resolve()), "base": str(sweep.base), "axes": sweep.axes,
-         "runs": [{"run_id": p.run_id, "axes": p.axes, "parameters": p.parameters,
-                   "seed": p.seed} for p in sweep.runs]}, indent=1, default=str) + "\n")
-    for plan in todo:  # a retried run starts from an empty directory
-        if busy(runs_dir / plan.run_id):
-            raise ConfigError(f"{runs_dir / plan.run_id}: another run is writing there; wait "
-                              "for it, then run the sweep again")
-        shutil.rmtree(runs_dir / plan.run_id, ignore_errors=True)
-    return sweep, out, outcomes, todo
+    files = sweep_folder.own_files(earlier or {}) + ["summary.csv", "report.md"]
+    sweep_folder.mark(folder, {
+        "sweep": str(sweep.path.resolve()), "base": str(sweep.base), "axes": sweep.axes,
+        "runs": [{"run_id": p.run_id, "axes": p.axes, "parameters": p.parameters,
+                  "seed": p.seed} for p in sweep.runs]}, files)
+    for plan in todo:  # a retried run replaces its own files (run.json lists them), no others
+        if runs.is_dir(plan.run_id):
+            with runs.sub(plan.run_id) as run:
+                if not run.try_lock():
+                    raise ConfigError(f"{run.path}: another run is writing there; wait for "
+                                      "it, then run the sweep again")
+    return sweep, out, runs, outcomes, todo
 
 
-def run_sweeps(jobs: list[SweepJob], workers: int | None = None, scheduler: str | None = None,
-               progress: bool = True, plot: bool = True) -> list[SweepResult]:
+def run_sweeps(jobs: list[SweepJob], workers: int | None = None,
+               scheduler: str | Scheduler | None = None, progress: bool = True,
+               plot: bool = True, overwrite: bool = False,
+               allow_large: bool = False) -> list[SweepResult]:
     """Run several sweeps on one cluster, one after the other; a result per sweep. Each
-    sweep's folder is locked for the whole call: a second sweep into it is refused."""
-    loaded = [(job, load_sweep(job.path)) for job in jobs]  # all valid before a folder exists
-    with contextlib.ExitStack() as locks:
-        for folder in dict.fromkeys(Path(job.out).resolve() for job in jobs):
-            locks.enter_context(OutDir(folder).lock())
-        return _run_sweeps(loaded, workers, scheduler, progress, plot)
+    sweep's folder is locked for the whole call: a second sweep into it is refused. Nothing
+    is written before the sweep files, Dask's settings and the scheduler (its security, its
+    connection) are known to be good."""
+    if isinstance(scheduler, str):
+        scheduler = Scheduler(scheduler)
+    # all valid (and within their sizes) before a folder exists
+    loaded = [(job, load_sweep(job.path, allow_large=allow_large)) for job in jobs]
+    check_settings()
+    with contextlib.ExitStack() as stack:
+        client = stack.enter_context(session(scheduler)) if scheduler else None
+        folders = {}
+        for job in jobs:
+            key = Path(job.out).resolve()
+            if key not in folders:
+                claimed = stack.enter_context(OutDir(key).lock())
+                folders[key] = (claimed.folder,
+                                sweep_folder.claim(claimed.folder, overwrite))
+        prepared = [_prepare(job, sweep, *folders[Path(job.out).resolve()])
+                    for job, sweep in loaded]
+        for *_, runs, _, _ in prepared:
+            stack.callback(runs.close)
+        return _run_sweeps(prepared, [folders[Path(j.out).resolve()][0] for j in jobs],
+                           workers, client, progress, plot)
 
 
-def _run_sweeps(loaded, workers, scheduler, progress, plot) -> list[SweepResult]:
-    prepared = [_prepare(job, sweep) for job, sweep in loaded]
+def _run_sweeps(prepared, folders, workers, client, progress, plot) -> list[SweepResult]:
+    """Run what is left to run, on ``client`` (a scheduler's) or a local cluster started
+    only if anything is left."""
     start = time.perf_counter()
     n_workers, interrupted = 0, False
     total = sum(len(todo) for *_, todo in prepared)
     if total:
         bar = SweepProgress(total) if progress else None
         try:
-            with _client(workers, scheduler) as client:
-                n_workers = _worker_count(client)
-                for sweep, out, outcomes, todo in prepared:
+            with contextlib.nullcontext(client) if client else _local_client(workers) as c:
+                n_workers = _worker_count(c)
+                for sweep, out, runs, outcomes, todo in prepared:
                     if todo and not interrupted:
-                        interrupted = _run_on(client, sweep, todo, out, outcomes, bar)
+                        interrupted = _run_on(c, sweep, todo, out, runs, outcomes, bar)
         except KeyboardInterrupt:  # while the cluster started or the client connected
             interrupted = True
     wall = time.perf_counter() - start
-    return [_finish(sweep, out, outcomes, todo, wall, n_workers, interrupted, plot)
-            for sweep, out, outcomes, todo in prepared]
+    return [_finish(sweep, out, runs, folder, outcomes, todo, wall, n_workers, interrupted,
+                    plot)
+            for (sweep, out, runs, outcomes, todo), folder in zip(prepared, folders,
+                                                                   strict=True)]
 
 
-def _finish(sweep: Sweep, out: Path, outcomes: dict, todo: list[RunPlan], wall: float,
-            n_workers: int, interrupted: bool, plot: bool) -> SweepResult:
-    runs_dir = out / "runs"
+def _finish(sweep: Sweep, out: Path, runs, folder, outcomes: dict, todo: list[RunPlan],
+            wall: float, n_workers: int, interrupted: bool, plot: bool) -> SweepResult:
     for plan in todo:  # after Ctrl-C: runs that were running finished while the cluster closed
         if plan.run_id not in outcomes:
-            summary = _read_summary(runs_dir / plan.run_id)
+            summary = sweep_folder.read_summary(runs, plan.run_id)
             outcomes[plan.run_id] = (
                 _outcome_from_summary(plan.run_id, summary)
                 if summary and summary.get("status") in ENDED else
@@ -328,10 +338,13 @@ def _finish(sweep: Sweep, out: Path, outcomes: dict, todo: list[RunPlan], wall: 
     result = SweepResult(sweep, out, {p.run_id: outcomes[p.run_id] for p in sweep.runs},
                          finished, wall, n_workers,
                          [p.run_id for p in sweep.runs if p.run_id not in ran], interrupted)
-    write_summary_csv(result)
+    write_summary_csv(result, folder)
     from cosim.sweep.report import write_report
 
-    write_report(result, plot=plot)
+    figures: list[str] = []
+    write_report(result, plot=plot, folder=folder, figures=figures)
+    earlier = outdir.read_marker(folder, sweep_folder.MARKER, "a sweep's sweep.json")
+    sweep_folder.mark(folder, earlier, sweep_folder.own_files(earlier) + figures)
     return result
 
 
@@ -343,18 +356,18 @@ def _cell(value) -> object:
     return value
 
 
-def write_summary_csv(result: SweepResult) -> Path:
+def write_summary_csv(result: SweepResult, folder) -> Path:
     """One row per run: its id, status, the axis values and every metric."""
     metrics = sorted({k for o in result.outcomes.values() for k in o["metrics"]})
-    path = result.out / "summary.csv"
     plans = {p.run_id: p for p in result.sweep.runs}
-    with path.open("w", newline="") as f:
-        w = csv.writer(f, lineterminator="\n")
-        w.writerow(["run_id", "status", "failure", "wall_time_s", *result.sweep.axes, *metrics])
-        for run_id, o in result.outcomes.items():
-            reason = (o.get("failure") or {}).get("reason", "") if o["status"] not in ENDED \
-                else ""
-            w.writerow([run_id, o["status"], reason, _cell(o.get("wall_time_s")),
-                        *[_cell(plans[run_id].axes.get(a)) for a in result.sweep.axes],
-                        *[_cell(o["metrics"].get(m)) for m in metrics]])
-    return path
+    text = io.StringIO()
+    w = csv.writer(text, lineterminator="\n")
+    w.writerow(["run_id", "status", "failure", "wall_time_s", *result.sweep.axes, *metrics])
+    for run_id, o in result.outcomes.items():
+        reason = (o.get("failure") or {}).get("reason", "") if o["status"] not in ENDED \
+            else ""
+        w.writerow([run_id, o["status"], reason, _cell(o.get("wall_time_s")),
+                    *[_cell(plans[run_id].axes.get(a)) for a in result.sweep.axes],
+                    *[_cell(o["metrics"].get(m)) for m in metrics]])
+    folder.write_atomic("summary.csv", text.getvalue())
+    return result.out / "summary.csv"

@@ -19,6 +19,7 @@ from lidar_esc.reproduce.runs import (
     ODS,
     TARGETS,
     RunsFailedError,
+    check_selection,
     execute,
     failure,
     run_matrix,
@@ -256,16 +257,48 @@ def discussion(c: experiment1.Cells, ods, net_accuracy: float, checks: list[Chec
 
 
 def reproduce(out: Path, seeds=tuple(range(1, 11)), ods=ODS, targets=TARGETS,
-              workers: int | None = None, log=print,
-              mismatch_cases=None) -> tuple[Path, bool]:
-    """Run everything into ``out`` and write ``out/report.md``; returns (path, all passed)."""
-    from fmus.build import build_fmus
+              workers: int | None = None, log=print, mismatch_cases=None,
+              overwrite: bool = False) -> tuple[Path, bool]:
+    """Run everything into ``out`` and write ``out/report.md``; returns (path, all passed).
 
+    ``out`` is new, empty or an earlier reproduction's (``folder.claim``): made by the same
+    code, its complete runs are kept; ``overwrite`` starts afresh, removing its files only."""
+    from cosim import outdir
+    from cosim.tempdirs import TempDir
+    from fmus.build import build_fmus
+    from lidar_esc.reproduce import folder as rfolder
+
+    out = Path(out)
+    check_selection(ods, targets)
+    outdir.check_path(out)
+    outdir.refuse_if_held_above(out)
     start = time.perf_counter()
-    out.mkdir(parents=True, exist_ok=True)
     build_fmus(Path(__file__).resolve().parents[2] / "build" / "fmus")
     jobs, specs = run_matrix(list(seeds), ods=ods, targets=targets,
                              mismatch_cases=mismatch_cases)
+    made_by = rfolder.fingerprint()
+    with outdir.OutDir(out).lock() as claimed:
+        folder = claimed.folder
+        earlier = rfolder.claim(folder, overwrite, made_by)
+        experiments = [str(j.out) for j in jobs] + rfolder.listed_names(earlier, "experiments")
+        files = rfolder.listed_names(earlier, "files")
+        rfolder.mark(folder, made_by, experiments, files, complete=False)
+        staging = TempDir("report")
+        try:
+            figs = staging.path / "report"  # beside the folder's own .owner file
+            figs.mkdir()
+            path, ok = _report(out, figs, jobs, specs, seeds, ods, targets, workers, log, start)
+            files += rfolder.publish(folder, figs, files)
+        finally:
+            staging.cleanup()
+        rfolder.mark(folder, made_by, experiments, files, complete=True)
+    log(f"report: {path} ({time.perf_counter() - start:.0f} s wall time)")
+    return path, ok
+
+
+def _report(out: Path, figs: Path, jobs, specs, seeds, ods, targets, workers, log,
+            start: float) -> tuple[Path, bool]:
+    """Run the matrix into ``out`` and write the report and its figures into ``figs``."""
     timings = {}
 
     def timed(name, fn):
@@ -285,16 +318,17 @@ def reproduce(out: Path, seeds=tuple(range(1, 11)), ods=ODS, targets=TARGETS,
         raise RunsFailedError(f"{len(failed)} of {len(specs)} runs did not complete (first: "
                               f"{first.directory(out)}: {failure(first, out)}); no report was "
                               "written")
-    fitting, checks = timed("data fitting", lambda: data_fitting(out))
+    fitting, checks = timed("data fitting", lambda: data_fitting(figs))
     sections = [fitting, timed("off-line optimum", offline)]
     text, net = timed("EI classifier", classifier)
     sections.append(text)
     text, exp1, cells = timed("experiment I report", lambda: experiment1.section(
-        specs, out, out, list(seeds), ods, targets))
+        specs, out, figs, list(seeds), ods, targets))
     sections.append(text)
-    text, exp2 = timed("experiment II report", lambda: experiment2.section(specs, out, out, ods))
+    text, exp2 = timed("experiment II report", lambda: experiment2.section(specs, out, figs,
+                                                                            ods))
     sections.append(text)
-    text, env = timed("environment change", lambda: envchange(specs, out, out))
+    text, env = timed("environment change", lambda: envchange(specs, out, figs))
     sections.append(text)
     text, mis = timed("model mismatch", lambda: mismatch.section(specs, out))
     sections.append(text)
@@ -307,7 +341,6 @@ def reproduce(out: Path, seeds=tuple(range(1, 11)), ods=ODS, targets=TARGETS,
             "## Acceptance checks", checks_table(checks)]
     tail = [discussion(cells, ods, net, checks), "## Wall time",
             table(["part", "seconds"], timing_rows)]
-    path = out / "report.md"
-    path.write_text("\n\n".join(head + [s for s in sections if s] + tail) + "\n")
-    log(f"report: {path} ({wall:.0f} s wall time)")
-    return path, ok
+    (figs / "report.md").write_text("\n\n".join(head + [s for s in sections if s] + tail)
+                                    + "\n")
+    return out / "report.md", ok

@@ -7,7 +7,6 @@ runs. Every run lands in ``<out>/<experiment>/runs/<run-id>/`` as a sweep's runs
 
 from __future__ import annotations
 
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -107,12 +106,24 @@ def run_matrix(seeds, ods=ODS, targets=TARGETS, experiments=None,
     return jobs, specs
 
 
+def check_selection(ods, targets) -> None:
+    """ODs and targets the reproduction's sweep files hold (a ConfigError naming the rest)."""
+    from cosim.errors import ConfigError
+
+    unknown = [f"{od:g}" for od in ods if float(od) not in {float(o) for o in ODS}]
+    if unknown:
+        raise ConfigError(f"--od {', '.join(unknown)}: the reproduction runs the thesis's ODs "
+                          f"only: {', '.join(f'{o:g}' for o in ODS)}")
+    unknown = [str(t) for t in targets if t not in TARGETS]
+    if unknown:
+        raise ConfigError(f"--target {', '.join(unknown)}: the reproduction's targets are "
+                          f"{', '.join(TARGETS)}")
+
+
 def execute(jobs: list[SweepJob], specs: list[RunSpec], root: Path,
             workers: int | None = None, progress: bool = False) -> dict[RunSpec, str]:
-    """Run the jobs afresh into ``root`` (their folders are emptied first, so no earlier
-    result of theirs survives) on the sweeps' Dask runner; returns each run's status."""
-    for job in jobs:
-        shutil.rmtree(root / job.out, ignore_errors=True)
+    """Run the jobs into ``root`` on the sweeps' Dask runner (each job's folder is a sweep's,
+    so the runs already complete there are kept); returns each run's status."""
     results = run_sweeps([SweepJob(j.path, root / j.out, j.select) for j in jobs], workers,
                          progress=progress, plot=False)
     status = {(str(j.out), rid): o["status"]
