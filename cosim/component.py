@@ -13,6 +13,7 @@ import contextlib
 import ctypes
 import itertools
 import weakref
+from pathlib import Path
 
 from fmpy import fmi2, fmi3, read_model_description
 from fmpy.fmi2 import FMU2Slave
@@ -22,6 +23,8 @@ from cosim.errors import FMIStatusError
 
 _CALLBACKS: list = []
 LOG_KEPT = 1000  # messages kept per instance, the latest (a chatty FMU cannot fill memory)
+MESSAGES_KEPT = 100  # discard, error and fatal messages kept for failure reasons, the latest
+MAX_KEPT_CHARS = 2000  # of one message, in memory (fmu.log keeps more)
 STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal", "pending")
 
 
@@ -61,12 +64,24 @@ class Component:
         self.unzipdir = unzipdir
         self.fmi = 3 if str(md.fmiVersion).startswith("3") else 2
         slave = FMU3Slave if self.fmi == 3 else FMU2Slave
-        self.fmu = slave(guid=md.guid, unzipDirectory=self.unzipdir,
-                         modelIdentifier=md.coSimulation.modelIdentifier,
-                         instanceName=spec.name)
+        try:  # FMPy loads the shared library here
+            self.fmu = slave(guid=md.guid, unzipDirectory=self.unzipdir,
+                             modelIdentifier=md.coSimulation.modelIdentifier,
+                             instanceName=spec.name)
+        except Exception as exc:  # noqa: BLE001 - FMPy raises plain Exceptions
+            from cosim.errors import ConfigError
+            from cosim.system import binary_member
+
+            platform, member = binary_member(md)
+            said = str(exc).strip().rsplit(": ", 1)[-1] if str(exc).strip() else \
+                type(exc).__name__  # the loader's reason, after FMPy's paths
+            raise ConfigError(f"component {spec.name}: {Path(str(spec.fmu)).name}'s binary "
+                              f"{member} cannot be loaded on {platform} ({said[-160:]}); "
+                              f"rebuild the FMU for {platform}") from None
         self._terminate_requested = False  # FMI 3: doStep's terminateSimulation
         self.instantiated = False
-        self.messages: list[str] = []  # discard, error and fatal messages, for failure reasons
+        # discard, error and fatal messages, for failure reasons (bounded, like ``log``)
+        self.messages: collections.deque = collections.deque(maxlen=MESSAGES_KEPT)
         self.log: collections.deque = collections.deque(maxlen=LOG_KEPT)  # (status, cat, text)
         self.log_sink = None  # called with (instance, status, category, text) for each message
         self._token = next(_TOKENS)
@@ -167,9 +182,11 @@ class Component:
     def logged(self, status: int, category: str, text: str) -> None:
         """One message from the FMU's logger (routed here by this instance's token)."""
         text = " - ".join(line.strip() for line in text.splitlines() if line.strip())
-        self.log.append((status, category, text))
+        kept = text if len(text) <= MAX_KEPT_CHARS else \
+            f"{text[:MAX_KEPT_CHARS]} ... ({len(text)} characters)"
+        self.log.append((status, category, kept))
         if status >= 2:
-            self.messages.append(text)
+            self.messages.append(kept)
         if self.log_sink is not None:
             self.log_sink(self.name, status, category, text)
 

@@ -3,19 +3,34 @@
 from __future__ import annotations
 
 import difflib
+import re
 
 MAX_MESSAGE = 600  # characters: a message is one readable line, whatever the input held
+# C0 and C1 control characters and DEL (terminal escapes: a title, a cleared screen) and the
+# bidirectional overrides that reorder what a terminal shows.
+_CONTROL = re.compile("[\x00-\x1f\x7f-\x9f\u202a-\u202e\u2066-\u2069]")
+
+
+def printable(text: str) -> str:
+    """``text`` with every control character escaped (\\x1b, \\u202e): safe on a terminal."""
+    return _CONTROL.sub(lambda m: f"\\x{ord(m[0]):02x}" if ord(m[0]) < 0x100
+                        else f"\\u{ord(m[0]):04x}", text)
 
 
 class ConfigError(ValueError):
     """Bad user input (scenario, system, FMU, --set): one line naming the file, key and fix."""
 
     def __init__(self, message: str) -> None:
-        message = " ".join(str(message).split())  # one line, whatever a value held
+        message = printable(" ".join(str(message).split()))  # one line, whatever it held
         if len(message) > MAX_MESSAGE:
             half = MAX_MESSAGE // 2
             message = f"{message[:half]} ... {message[-half:]}"
         super().__init__(message)
+
+
+class PeerFailedError(RuntimeError):
+    """A peer the run depends on (a Dask scheduler) failed after it was reached; the message
+    names it and says what is kept (exit 1, a runtime failure)."""
 
 
 class OutputsLostError(RuntimeError):

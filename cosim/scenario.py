@@ -32,6 +32,7 @@ from cosim.system import (
     check_settable,
     coerce,
     component,
+    file_value,
     load_system,
     load_yaml,
     split_ref,
@@ -106,6 +107,11 @@ def _number(doc: dict, key: str, where: str, default=None) -> float:
 
 
 MAX_STEPS = 10**9  # rows of a run; far beyond any scenario, short of exhausting the disk
+# Above these a run needs an explicit flag (--allow-large): 10^7 steps of 0.1 s are 11.6 days
+# simulated and about an hour of the loop; results.csv is estimated at BYTES_PER_VALUE a value.
+LARGE_STEPS = 10**7
+LARGE_BYTES = 4 << 30
+BYTES_PER_VALUE = 20
 
 
 def _check_horizon(where: str, start: float, stop: float, step: float) -> None:
@@ -126,6 +132,18 @@ def _check_horizon(where: str, start: float, stop: float, step: float) -> None:
                           "step or a shorter run")
 
 
+def check_size(scenario: Scenario, allow_large: bool, flag: str = "--allow-large") -> None:
+    """More than ``LARGE_STEPS`` steps or about ``LARGE_BYTES`` of results.csv needs a flag."""
+    steps = scenario.n_steps
+    size = (steps + 1) * (len(scenario.record) + 1) * BYTES_PER_VALUE
+    if allow_large or (steps <= LARGE_STEPS and size <= LARGE_BYTES):
+        return
+    raise ConfigError(f"{scenario.path}: {steps:.3g} steps, about {size / 2**30:.3g} GiB of "
+                      f"results.csv; a run above {LARGE_STEPS:.0e} steps or "
+                      f"{LARGE_BYTES >> 30} GiB needs {flag} (or a shorter run, a longer step, "
+                      "fewer recorded variables)")
+
+
 def assignments(mapping, where: str, system: SystemSpec, initial: bool) -> dict:
     """{(component, variable): value} from {'instance.variable': value}, each checked and
     converted to its FMI type; ``initial`` allows fixed parameters (set before the run)."""
@@ -136,7 +154,7 @@ def assignments(mapping, where: str, system: SystemSpec, initial: bool) -> dict:
         comp, var = split_ref(ref, where)
         c = component(system, comp, where)
         check_settable(c, var, value, where, initial)
-        out[(comp, var)] = coerce(c.variable(var, where), value, f"{where}: {ref}")
+        out[(comp, var)] = coerce(c.variable(var, where), value, f"{where}: {ref}", c.fmi)
     return out
 
 
@@ -167,8 +185,15 @@ def _apply_sets(system: SystemSpec, parameters: dict, sets: list[str] | None) ->
         c = component(system, comp, f"--set {text}")
         check_settable(c, var, value, f"--set {text}", initial=False)
         parameters[(comp, var)] = applied[ref] = coerce(c.variable(var, "--set"), value,
-                                                        f"--set {text}")
+                                                        f"--set {text}", c.fmi)
     return applied
+
+
+def check_seed(system: SystemSpec, seed: int, where: str) -> None:
+    """The seed (plus i for the i-th seeded variable) must fit every variable it goes to."""
+    for i, (comp, var) in enumerate(system.seeds):
+        c = component(system, comp, where)
+        coerce(c.variable(var, where), seed + i, f"{where} as {comp}.{var}", c.fmi)
 
 
 def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | None = None,
@@ -181,7 +206,7 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
     _check_shapes(doc, where)
     if "system" not in doc:
         raise ConfigError(f"{where}: 'system' (the system file) is required")
-    system = load_system(path.parent / str(doc["system"]))
+    system = load_system(path.parent / file_value(doc["system"], f"{where}: system"))
     if stop_time is not None:
         doc["stop_time"] = stop_time
     if seed is not None:
@@ -234,9 +259,7 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
             or not 0 <= seed_value < 2**32:
         raise ConfigError(f"{where}: 'seed' must be an integer in [0, 2^32), got "
                           f"{str(seed_value)[:40]}")
-    for i, (comp, var) in enumerate(system.seeds):  # the seed must fit where it goes
-        coerce(component(system, comp, f"{where}: seed").variable(var, f"{where}: seed"),
-               seed_value + i, f"{where}: seed {seed_value} as {comp}.{var}")
+    check_seed(system, seed_value, f"{where}: seed {seed_value}")
     metrics = doc.get("metrics")
     if metrics is not None:
         from cosim.plugins import names
@@ -272,7 +295,7 @@ def _ssp_scenario(path, system, bound, experiment, sets, stop_time, step) -> Sce
         c = component(system, comp, where)
         check_settable(c, var, value, f"{where}: component {comp}", initial=True)
         parameters[(comp, var)] = coerce(c.variable(var, where), value,
-                                         f"{where}: component {comp}: parameter {var}")
+                                         f"{where}: component {comp}: parameter {var}", c.fmi)
     for key in ("start_time", "stop_time"):
         if experiment[key] is not None and not math.isfinite(experiment[key]):
             raise ConfigError(f"{where}: DefaultExperiment {key} must be finite")

@@ -23,7 +23,7 @@ from pathlib import Path
 import yaml
 
 from cosim.errors import ConfigError, brief, suggest
-from cosim.fmitypes import INT_RANGE, connectable, kind, unsupported
+from cosim.fmitypes import connectable, int_range, kind, unsupported
 
 
 @dataclass(frozen=True)
@@ -43,6 +43,11 @@ class ComponentSpec:
     fmu: Path
     parameters: dict = field(default_factory=dict)
     model: object = None  # fmpy ModelDescription, read during validation
+    origin: str | None = None  # where the FMU came from, if not ``fmu`` (an SSP's member)
+
+    @property
+    def fmi(self) -> int:
+        return 3 if str(getattr(self.model, "fmiVersion", "2")).startswith("3") else 2
 
     def variable(self, var: str, where: str):
         variables = {v.name: v for v in self.model.modelVariables}
@@ -66,14 +71,33 @@ class SystemSpec:
 
 
 MAX_YAML_BYTES = 10 * 1024 * 1024  # no scenario, system or sweep file is anywhere near this
-MAX_YAML_NODES = 200_000  # nodes after alias expansion: an alias bomb is refused, not built
+MAX_YAML_NODES = 200_000  # values, before and after alias expansion: a bomb is never built
+# An instance name: an identifier of at most 64 characters (letters, digits, '_', not
+# starting with a digit), so it reads the same in 'instance.variable', in a CSV column, in a
+# folder name and in an SSD, and can never name a path.
+NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,63}")
 # YAML 1.2's floats (1e-2, 1.0e9, .5): PyYAML's 1.1 resolver reads 1e-2 as a string.
 _FLOAT_1_2 = re.compile(r"^[-+]?(\.[0-9]+|[0-9]+(\.[0-9]*)?)([eE][-+]?[0-9]+)?$"
                         r"|^[-+]?\.(inf|Inf|INF)$|^\.(nan|NaN|NAN)$")
 
 
 class _Loader(yaml.SafeLoader):
-    """SafeLoader with YAML 1.2 floats, duplicate keys refused and alias expansion bounded."""
+    """SafeLoader with YAML 1.2 floats, duplicate keys refused, the number of values bounded
+    while composing (so a huge list is refused before it is built) and after alias expansion,
+    and a value that cannot be built (a 5,000-digit integer, a 13th month) named by its line
+    and key."""
+
+    def __init__(self, stream) -> None:
+        super().__init__(stream)
+        self._nodes = 0
+        self._keys: dict[int, str] = {}  # id(value node) -> its key, for messages
+
+    def compose_node(self, parent, index):
+        self._nodes += 1
+        if self._nodes > MAX_YAML_NODES:
+            raise ConfigError(f"more than {MAX_YAML_NODES} values; refusing it (a scenario, "
+                              "system or sweep file holds a few hundred)")
+        return super().compose_node(parent, index)
 
     def construct_mapping(self, node, deep=False):
         seen = {}
@@ -83,10 +107,25 @@ class _Loader(yaml.SafeLoader):
             key = self.construct_object(key_node, deep=True)
             if isinstance(key, str | int | float | bool) and key in seen:
                 raise ConfigError(f"line {key_node.start_mark.line + 1}: duplicate key "
-                                  f"{key!r} (first at line {seen[key] + 1})")
+                                  f"{brief(key)} (first at line {seen[key] + 1})")
             if isinstance(key, str | int | float | bool):
                 seen[key] = key_node.start_mark.line
+        for key_node, value_node in node.value:
+            if isinstance(key_node, yaml.ScalarNode):
+                self._keys[id(value_node)] = key_node.value
         return super().construct_mapping(node, deep)
+
+    def construct_object(self, node, deep=False):
+        try:
+            return super().construct_object(node, deep)
+        except (ValueError, OverflowError) as exc:
+            if isinstance(exc, ConfigError):
+                raise
+            key = self._keys.get(id(node))
+            what = f"key {brief(key)}: " if key is not None else ""
+            shown = brief(node.value) if isinstance(node, yaml.ScalarNode) else "a value"
+            raise ConfigError(f"line {node.start_mark.line + 1}: {what}cannot read {shown} "
+                              f"({str(exc).split(';')[0][:80]})") from None
 
 
 _Loader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_1_2,
@@ -107,6 +146,13 @@ def _expanded_size(node, memo: dict) -> int:
 
 
 def _safe_load(text: str):
+    # Each value but the first needs a separator (',', ':', '- ' or a new line): a text with
+    # more of them than the limit allows values would be refused while composing, but only
+    # after a pure-Python parse of all of them; this is the same refusal, at C speed.
+    separators = text.count(",") + text.count(":") + text.count("\n")
+    if separators > 4 * MAX_YAML_NODES:
+        raise ConfigError(f"more than {MAX_YAML_NODES} values (it has {separators} separators); "
+                          "refusing it (a scenario, system or sweep file holds a few hundred)")
     loader = _Loader(text)
     try:
         node = loader.get_single_node()
@@ -118,6 +164,24 @@ def _safe_load(text: str):
         return loader.construct_document(node)
     finally:
         loader.dispose()
+
+
+def file_value(value, where: str) -> str:
+    """A file name from a YAML value: text without NUL or control characters."""
+    if not isinstance(value, str) or not value:
+        raise ConfigError(f"{where}: must be a file name, got {brief(value)}")
+    if any(ord(c) < 32 or ord(c) == 127 for c in value):
+        raise ConfigError(f"{where}: the file name {brief(value)} holds a control character "
+                          "(a NUL byte, an escape); file names cannot")
+    return value
+
+
+def check_name(name, where: str) -> str:
+    """An instance name (``NAME``); anything else is refused before it names a folder."""
+    if not isinstance(name, str) or not NAME.fullmatch(name):
+        raise ConfigError(f"{where}: instance name {brief(name)} must be letters, digits and "
+                          "'_', not starting with a digit, at most 64 characters")
+    return name
 
 
 def load_yaml(path: Path) -> dict:
@@ -199,7 +263,32 @@ def read_fmu(path: Path, where: str):
         lacks = ", without co-simulation" if md.fmiVersion in ("2.0", "3.0") else ""
         raise ConfigError(f"{where}: {path} is not an FMI 2.0 or 3.0 co-simulation FMU (it is "
                           f"FMI {md.fmiVersion}{lacks})")
+    _check_binary(path, md, where)
     return md
+
+
+def binary_member(md) -> tuple[str, str]:
+    """(the platform, the archive member of the shared library) FMPy loads for ``md`` here."""
+    import fmpy
+
+    fmi3 = str(md.fmiVersion).startswith("3")
+    platform = fmpy.platform_tuple if fmi3 else fmpy.platform
+    suffix = fmpy.sharedLibraryExtension
+    return platform, f"binaries/{platform}/{md.coSimulation.modelIdentifier}{suffix}"
+
+
+def _check_binary(path: Path, md, where: str) -> None:
+    import zipfile
+
+    platform, member = binary_member(md)
+    with zipfile.ZipFile(path) as z:
+        names = z.namelist()
+    if member not in names:
+        built = sorted({n.split("/")[1] for n in names
+                        if n.startswith("binaries/") and n.count("/") >= 2 and n.split("/")[2]})
+        has = f"it has binaries for {', '.join(built)} only" if built else "it has no binaries"
+        raise ConfigError(f"{where}: {path} has no binary for this platform ({platform}: "
+                          f"{member}); {has}; build it for {platform}")
 
 
 def load_system(path: str | Path) -> SystemSpec:
@@ -211,12 +300,14 @@ def load_system(path: str | Path) -> SystemSpec:
         raise ConfigError(f"{path}: 'components' must map instance names to {{fmu: ...}}")
     components = {}
     for name, spec in comps.items():
+        check_name(name, f"{path}: components")
         where = f"{path}: components.{name}"
         if not isinstance(spec, dict) or "fmu" not in spec:
             raise ConfigError(f"{where}: needs an 'fmu' path")
         check_keys(spec, {"fmu", "parameters"}, where)
         if not isinstance(spec["fmu"], str) or not spec["fmu"]:
             raise ConfigError(f"{where}.fmu: must be the FMU's path, relative to this file")
+        file_value(spec["fmu"], f"{where}.fmu")
         params = spec.get("parameters") or {}
         if not isinstance(params, dict) or not all(isinstance(k, str) for k in params):
             raise ConfigError(f"{where}.parameters: must map variable names to values, "
@@ -276,9 +367,12 @@ def validate_system(system: SystemSpec) -> None:
         if dst.causality != "input":
             raise ConfigError(f"{w}: {conn.dst}.{conn.dst_var} is {_a(dst.causality)}, not an "
                               "input; connections run from an output to an input")
-        if not connectable(src.type, dst.type):
-            raise ConfigError(f"{w}: type mismatch, {src.type} -> {dst.type} (an FMI 2 Real "
-                              "connects to an FMI 3 Float64, an Integer to an Int32)")
+        a, b = system.components[conn.src].fmi, system.components[conn.dst].fmi
+        if not connectable(src.type, dst.type, a, b):
+            note = ("an FMI 3 Enumeration holds 64 bits, an FMI 2 one 32" if "Enumeration" in
+                    (src.type, dst.type) and a != b else "an FMI 2 Real connects to an FMI 3 "
+                    "Float64, an Integer to an Int32")
+            raise ConfigError(f"{w}: type mismatch, {src.type} -> {dst.type} ({note})")
     for c in system.components.values():
         for var, value in c.parameters.items():
             check_settable(c, var, value, f"{where}: components.{c.name}.parameters", initial=True)
@@ -299,7 +393,7 @@ def check_settable(c: ComponentSpec, var: str, value, where: str, initial: bool)
     if not initial and v.causality == "parameter" and v.variability != "tunable":
         raise ConfigError(f"{where}: {c.name}.{var} is a {v.variability} parameter; it can only "
                           "be set before the run (put it under parameters)")
-    coerce(v, value, f"{where}: {c.name}.{var}")
+    coerce(v, value, f"{where}: {c.name}.{var}", c.fmi)
 
 
 
@@ -315,9 +409,13 @@ def _bound(v, side: str):
         return None
 
 
-def coerce(v, value, where: str):
-    """Convert a YAML or command-line value to the variable's FMI type, and check it against
-    the type's domain (finite Reals, 32-bit Integers) and the declared min and max."""
+FLOAT32_MAX = 3.4028234663852886e38
+
+
+def coerce(v, value, where: str, fmi: int = 2):
+    """Convert a YAML or command-line value to the variable's FMI type (of FMI version
+    ``fmi``), and check it against the type's domain (finite Reals, a Float32's range, each
+    integer type's bits, an Enumeration's items) and the declared min and max."""
     try:
         if kind(v.type) == "Real":
             if isinstance(value, bool):
@@ -340,16 +438,38 @@ def coerce(v, value, where: str):
         raise ConfigError(f"{where}: {shown!r} is not a valid {v.type}") from None
     if isinstance(number, float) and not math.isfinite(number):
         raise ConfigError(f"{where}: {number!r} is not a finite Real")
-    lo_int, hi_int = INT_RANGE.get(v.type, INT_RANGE["Integer"])
+    if v.type == "Float32" and abs(number) > FLOAT32_MAX:
+        raise ConfigError(f"{where}: {number:g} does not fit an FMI Float32 (at most "
+                          f"{FLOAT32_MAX:.8g} in size)")
+    lo_int, hi_int = int_range(v.type, fmi)
     if isinstance(number, int) and not lo_int <= number <= hi_int:
-        what = "an FMI Integer (32 bits, " if v.type == "Integer" else f"an FMI {v.type} ("
+        what = {"Integer": "an FMI Integer (32 bits, ",
+                "Enumeration": f"an FMI {fmi} Enumeration ("}.get(v.type, f"an FMI {v.type} (")
         raise ConfigError(f"{where}: {number} does not fit {what}{lo_int} to {hi_int})")
+    items = _items(v)
+    if items and number not in items:
+        shown = ", ".join(f"{name}={value}" for value, name in list(items.items())[:8])
+        raise ConfigError(f"{where}: {number} is not one of the items of {v.name}'s "
+                          f"enumeration ({shown})")
     lo, hi = _bound(v, "min"), _bound(v, "max")
     if (lo is not None and number < lo) or (hi is not None and number > hi):
         allowed = f"[{'-inf' if lo is None else f'{lo:g}'}, {'inf' if hi is None else f'{hi:g}'}]"
         raise ConfigError(f"{where}: {number:g} is outside the declared range {allowed} of "
                           f"{v.name}")
     return number
+
+
+def _items(v) -> dict[int, str]:
+    """An Enumeration's items, value -> name (empty if it declares none)."""
+    if v.type != "Enumeration" or getattr(v, "declaredType", None) is None:
+        return {}
+    out = {}
+    for item in getattr(v.declaredType, "items", None) or []:
+        try:
+            out[int(item.value)] = item.name
+        except (TypeError, ValueError):
+            continue
+    return out
 
 
 def step_order(system: SystemSpec) -> list[str]:

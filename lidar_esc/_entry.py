@@ -1,6 +1,6 @@
-"""The ``lidar-esc`` console script's entry point. Its first statement makes Ctrl-C exit 130
-without a traceback, also while the CLI's modules are still being imported; ``main`` hands
-Ctrl-C back to Python (KeyboardInterrupt) once the CLI's own error boundary is in place."""
+"""The ``lidar-esc`` console script's entry point. Its first statement makes Ctrl-C and SIGTERM
+exit 130 without a traceback, also while the CLI's modules are still being imported; ``main``
+hands both back to Python (KeyboardInterrupt) once the CLI's own error boundary is in place."""
 
 import signal
 import sys
@@ -12,6 +12,7 @@ def _interrupted(signum, frame):
 
 
 signal.signal(signal.SIGINT, _interrupted)
+signal.signal(signal.SIGTERM, _interrupted)
 
 
 def main() -> int:

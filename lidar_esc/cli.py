@@ -9,7 +9,7 @@ import sys
 import time
 from pathlib import Path
 
-from cosim.errors import ConfigError
+from cosim.errors import ConfigError, printable
 
 
 def _cmd_collect(args: argparse.Namespace) -> int:
@@ -78,35 +78,50 @@ def _cmd_check_sensor(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write_run(out: Path, res: dict, summary: dict) -> None:
+def _write_run(folder, res: dict, summary: dict) -> None:
+    import io
+
     import numpy as np
 
-    from cosim.outdir import write_atomic
     from lidar_esc.plotting import plot_run
 
     cols = list(res)
-    with (out / "results.csv").open("w", newline="") as fh:
-        w = csv.writer(fh)
+    with folder.create("results.csv") as fh:
+        w = csv.writer(fh, lineterminator="\n")
         w.writerow(cols)
         w.writerows(np.column_stack([res[c] for c in cols]).tolist())
-    write_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
-    plot_run(res["time"], res["R"], res["R_ref"], res["J"], res["EI"], out / "plot.png",
+    folder.write_atomic("summary.json", json.dumps(summary, indent=2) + "\n")
+    png = io.BytesIO()
+    plot_run(res["time"], res["R"], res["R_ref"], res["J"], res["EI"], png,
              title=f"{summary['scenario']['method']} on {summary['scenario']['target']}")
+    folder.write_atomic("plot.png", png.getvalue())
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
+    import math
     from dataclasses import asdict
 
-    from cosim.outdir import OutDir, check_fresh
+    from cosim.outdir import OutDir, check_fresh, mark_run
+    from cosim.scenario import LARGE_STEPS, MAX_STEPS
     from lidar_esc.loop_scenario import load_loop_scenario
     from models.closed_loop import ClosedLoop
     from models.run_metrics import final_window
 
     out = Path(args.out)
+    if args.stop_time is not None and not math.isfinite(args.stop_time):
+        raise ConfigError(f"--stop-time must be a finite number of seconds, got "
+                          f"{args.stop_time}")
     check_fresh(out, args.overwrite)
     overrides = {"seed": args.seed, "duration_s": args.stop_time, "method": args.method,
                  "od": args.od, "target": args.target, "cost": args.cost}
     cfg = load_loop_scenario(args.scenario, overrides)
+    steps = cfg.duration_s / cfg.dt
+    limit = MAX_STEPS if args.allow_large else LARGE_STEPS
+    if steps > limit:
+        fix = "" if args.allow_large else " (add --allow-large to go up to " \
+            f"{MAX_STEPS:.0e})"
+        raise ConfigError(f"--stop-time {cfg.duration_s:g}: {steps:.3g} steps of {cfg.dt:g} s, "
+                          f"more than {limit:.0e}{fix}")
     start = time.perf_counter()
     res = ClosedLoop(cfg).run()
     wall = time.perf_counter() - start
@@ -118,8 +133,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
                     if valid.any() else None,
                     "final_mean_cost": float(final_window(res["J"]).mean())},
     }
-    with OutDir(out).claim(args.overwrite):
-        _write_run(out, res, summary)
+    with OutDir(out).claim(args.overwrite) as claimed:
+        mark_run(claimed.folder, {"simulate": str(Path(args.scenario).resolve()),
+                                  **{k: v for k, v in overrides.items()}})
+        _write_run(claimed.folder, res, summary)
     print(f"simulated {cfg.duration_s:g} s in {wall:.2f} s wall time")
     print(f"results: {out / 'results.csv'}\nsummary: {out / 'summary.json'}\n"
           f"plot:    {out / 'plot.png'}")
@@ -140,7 +157,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     summary = run_scenario(args.scenario, args.out, sets=args.set, seed=args.seed,
                            stop_time=args.stop_time, algorithm=args.algorithm,
-                           checkpoint_every=args.checkpoint_every, overwrite=args.overwrite)
+                           checkpoint_every=args.checkpoint_every, overwrite=args.overwrite,
+                           allow_large=args.allow_large)
     return _report(summary, Path(args.out))
 
 
@@ -154,14 +172,14 @@ def _report(summary: dict, out: Path) -> int:
     wall = summary["wall_time_s"]
     if summary["status"] == "terminated":
         f = summary["failure"]
-        print(f"terminated at t={f['time_s']:g} s: component {f['component']} "
-              f"{f['reason']}; {wall:.2f} s wall time")
+        print(printable(f"terminated at t={f['time_s']:g} s: component {f['component']} "
+                        f"{f['reason']}; {wall:.2f} s wall time"))
         print(f"results: {out / 'results.csv'}\nsummary: {out / 'summary.json'}")
         return 0
     if summary["status"] != "completed":
         f = summary["failure"] or {}
         reason = f" ({f.get('component')} at t={f.get('time_s')} s: {f.get('reason')})" if f else ""
-        print(f"lidar-esc: run {summary['status']}{reason}; results so far in {out}",
+        print(printable(f"lidar-esc: run {summary['status']}{reason}; results so far in {out}"),
               file=sys.stderr)
         return 130 if summary["status"] == "interrupted" else 1
     print(f"completed {summary['scenario']['stop_time']:g} s in {wall:.2f} s wall time")
@@ -171,32 +189,55 @@ def _report(summary: dict, out: Path) -> int:
     return 0
 
 
+def _workers(value: int | None, flag: str = "--workers") -> int | None:
+    """``--workers``: at least 1, at most twice the cores this process may use (more only
+    compete for the same cores, and each holds its own FMU instances in memory)."""
+    import os
+
+    if value is None:
+        return None
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else \
+        (os.cpu_count() or 1)
+    if not 1 <= value <= 2 * cores:
+        raise ConfigError(f"{flag} must be 1 to {2 * cores} (twice the {cores} usable cores), "
+                          f"got {value}")
+    return value
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from lidar_esc.reproduce.report import reproduce
-    from lidar_esc.reproduce.runs import ODS, TARGETS
+    from lidar_esc.reproduce.runs import ODS, TARGETS, check_selection, seeds_available
 
     ods = tuple(args.od) if args.od else ODS
     targets = tuple(args.target) if args.target else TARGETS
-    from lidar_esc.reproduce.runs import seeds_available
-
+    workers = _workers(args.workers)
+    check_selection(ods, targets)
     available = seeds_available()
     if not 1 <= args.seeds <= len(available):
         raise ConfigError(f"--seeds {args.seeds}: the reproduction's sweep files list "
                           f"{len(available)} seeds; choose 1 to {len(available)}")
     seeds = tuple(available[: args.seeds])
     _, ok = reproduce(Path(args.out), seeds=seeds, ods=ods, targets=targets,
-                      workers=args.workers)
+                      workers=workers, overwrite=args.overwrite)
     print("all acceptance checks pass" if ok else "some acceptance checks FAIL (see the report)")
     return 0
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from cosim.sweep.runner import run_sweep
+    from cosim.sweep.scheduler import Scheduler
 
-    if args.workers is not None and args.workers < 1:
-        raise ConfigError(f"--workers must be at least 1, got {args.workers}")
-    result = run_sweep(args.sweep, args.out, workers=args.workers, scheduler=args.scheduler,
-                       progress=not args.quiet, plot=not args.no_plot)
+    workers = _workers(args.workers)
+    scheduler = None
+    if args.scheduler:
+        scheduler = Scheduler(args.scheduler, args.tls_ca_file, args.tls_cert, args.tls_key,
+                              args.trust_scheduler)
+    elif any((args.tls_ca_file, args.tls_cert, args.tls_key, args.trust_scheduler)):
+        raise ConfigError("--tls-ca-file, --tls-cert, --tls-key and --trust-scheduler are for "
+                          "--scheduler")
+    result = run_sweep(args.sweep, args.out, workers=workers, scheduler=scheduler,
+                       progress=not args.quiet, plot=not args.no_plot,
+                       overwrite=args.overwrite, allow_large=args.allow_large)
     total = len(result.outcomes)
     failed = total - result.ended() - result.count("not run")
     print(f"{total} runs ({result.ran} run now, {len(result.skipped)} complete already), "
@@ -213,7 +254,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
     from lidar_esc.export import export
 
     written = export(args.scenario, args.out, container=args.container,
-                     fmi_version=args.fmi_version)
+                     fmi_version=args.fmi_version, overwrite=args.overwrite)
     for name, path in written.items():
         print(f"{name}: {path}")
     print(f"how to run it: {Path(args.out) / 'README.md'}")
@@ -280,6 +321,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="save a resumable checkpoint every T simulated seconds")
     r.add_argument("--overwrite", action="store_true",
                    help="replace an earlier run in --out (refused without it)")
+    r.add_argument("--allow-large", action="store_true",
+                   help="allow a run above 10^7 steps or about 4 GiB of results")
     r.set_defaults(func=_cmd_run)
 
     rs = sub.add_parser("resume", help="continue a run killed after a checkpoint")
@@ -293,6 +336,8 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--container", action="store_true", help="also the loop as one FMU")
     ex.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
                     help="our FMUs as FMI 2.0 (the default) or FMI 3.0")
+    ex.add_argument("--overwrite", action="store_true",
+                    help="replace an earlier export in --out (refused without it)")
     ex.set_defaults(func=_cmd_export)
 
     rp = sub.add_parser("reproduce", help="thesis chapter 5 in co-simulation: report.md")
@@ -301,6 +346,9 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--od", type=float, action="append", help="limit to these ODs (repeatable)")
     rp.add_argument("--target", action="append", help="limit to these targets (repeatable)")
     rp.add_argument("--workers", type=int, help="worker processes (default: one per core)")
+    rp.add_argument("--overwrite", action="store_true",
+                    help="start afresh over an earlier reproduction in --out (by default one "
+                    "made by the same code resumes)")
     rp.set_defaults(func=_cmd_reproduce)
 
     sw = sub.add_parser("sweep", help="run a sweep of scenarios on Dask: summary.csv, report.md")
@@ -309,9 +357,20 @@ def build_parser() -> argparse.ArgumentParser:
     where = sw.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, help="local worker processes (default: one per "
                        "core)")
-    where.add_argument("--scheduler", help="a running Dask scheduler, tcp://HOST:PORT")
+    where.add_argument("--scheduler", help="a running Dask scheduler, tls://HOST:PORT (or "
+                       "tcp://HOST:PORT with --trust-scheduler)")
+    sw.add_argument("--tls-ca-file", metavar="FILE", help="the CA that signed the scheduler's "
+                    "certificate (tls://)")
+    sw.add_argument("--tls-cert", metavar="FILE", help="this client's certificate (tls://)")
+    sw.add_argument("--tls-key", metavar="FILE", help="this client's private key (tls://)")
+    sw.add_argument("--trust-scheduler", action="store_true",
+                    help="connect to a plain tcp:// scheduler: it can run code as you")
     sw.add_argument("--quiet", action="store_true", help="no progress bar")
     sw.add_argument("--no-plot", action="store_true", help="no figures in report.md")
+    sw.add_argument("--overwrite", action="store_true",
+                    help="start afresh over an earlier sweep in --out (by default it resumes)")
+    sw.add_argument("--allow-large", action="store_true",
+                    help="allow runs above 10^7 steps or about 4 GiB of results each")
     sw.set_defaults(func=_cmd_sweep)
 
     s = sub.add_parser("simulate", help="run the plain-Python closed loop from a scenario")
@@ -326,6 +385,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--cost", choices=costs, help="cost preset")
     s.add_argument("--overwrite", action="store_true",
                    help="replace an earlier run in --out (refused without it)")
+    s.add_argument("--allow-large", action="store_true",
+                   help="allow a run above 10^7 steps")
     s.set_defaults(func=_cmd_simulate)
     return p
 
@@ -339,15 +400,16 @@ class _Parser(argparse.ArgumentParser):
 
 def main(argv: list[str] | None = None) -> int:
     """The one error boundary: bad input exits 2 and runtime failures 1, each with one line;
-    Ctrl-C exits 130; a traceback only with --debug."""
+    Ctrl-C and SIGTERM exit 130; a traceback only with --debug."""
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv
     try:
-        try:
-            args = build_parser().parse_args([a for a in argv if a != "--debug"])
-        except SystemExit as exc:  # --help, --version, or a usage error already printed
-            return exc.code if isinstance(exc.code, int) else 2
-        return args.func(args)
+        with _sigterm_interrupts():
+            try:
+                args = build_parser().parse_args([a for a in argv if a != "--debug"])
+            except SystemExit as exc:  # --help, --version, or a usage error already printed
+                return exc.code if isinstance(exc.code, int) else 2
+            return args.func(args)
     except KeyboardInterrupt:
         if debug:
             raise
@@ -357,19 +419,45 @@ def main(argv: list[str] | None = None) -> int:
         if debug:
             raise
         code, line = _classify(exc)
-        print(f"lidar-esc: {line}", file=sys.stderr)
+        print(printable(f"lidar-esc: {line}"), file=sys.stderr)
         return code
 
 
+def _sigterm_interrupts():
+    """SIGTERM ends the command as Ctrl-C does (KeyboardInterrupt: each command cleans up as
+    for Ctrl-C, then exit 130); the previous handler comes back after."""
+    import contextlib
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return contextlib.nullcontext()
+
+    @contextlib.contextmanager
+    def installed():
+        def interrupt(signum, frame):
+            raise KeyboardInterrupt
+
+        previous = signal.signal(signal.SIGTERM, interrupt)
+        try:
+            yield
+        finally:
+            signal.signal(signal.SIGTERM, previous)
+
+    return installed()
+
+
 def _classify(exc: Exception) -> tuple[int, str]:
-    from cosim.errors import OutputsLostError
+    from cosim.errors import OutputsLostError, PeerFailedError
     from lidar_esc.reproduce.runs import RunsFailedError
 
     text = " ".join(str(exc).split()) or type(exc).__name__
     if isinstance(exc, (ConfigError, RunsFailedError)):
         return 2, f"error: {text}"
-    if isinstance(exc, OutputsLostError):
+    if isinstance(exc, OutputsLostError | PeerFailedError):
         return 1, f"failed: {text}"
+    if isinstance(exc, MemoryError):
+        return 1, "failed: out of memory (a smaller run, or fewer recorded variables)"
     if isinstance(exc, FileNotFoundError):
         return 2, f"error: {exc.filename or text}: no such file"
     if isinstance(exc, OSError):

@@ -39,10 +39,11 @@ from pathlib import Path
 import numpy as np
 
 from cosim.errors import ConfigError, brief, suggest
-from cosim.scenario import Scenario, assignments, load_scenario
-from cosim.system import check_keys, load_yaml
+from cosim.scenario import Scenario, assignments, check_seed, check_size, load_scenario
+from cosim.system import check_keys, file_value, load_yaml
 
 KEYS = {"description", "base", "stop_time", "algorithm", "grid", "random", "report"}
+MAX_RUNS = 100_000  # runs of one sweep, counted before the grid is expanded
 RANDOM_KEYS = {"seed", "samples", "per", "axes"}
 REPORT_KEYS = {"x", "group", "metrics"}
 DISTRIBUTIONS = {"uniform", "loguniform", "normal", "integers", "choice"}
@@ -203,10 +204,20 @@ def _expand(doc: dict, where: str, context: str = "") -> tuple[list[str], list[R
     if not isinstance(grid, dict):
         raise ConfigError(f"{where}: 'grid' must map axis names to values")
     names = list(grid)
+    for name in names:
+        if isinstance(grid[name], list | dict) and len(grid[name]) > MAX_RUNS:
+            raise ConfigError(f"{where}: grid.{brief(name)} has {len(grid[name])} values; a "
+                              f"sweep holds at most {MAX_RUNS} runs")
     options = [_grid_axis(n, grid[n], where) for n in names]
     random = _random_plan(doc.get("random"), where, names)
     if not options and random is None:
         raise ConfigError(f"{where}: a sweep needs a 'grid' or 'random' section")
+    total = math.prod(len(o) for o in options) * (random[1] if random else 1)
+    if total > MAX_RUNS:
+        sizes = " x ".join([str(len(o)) for o in options]
+                           + ([f"{random[1]} samples"] if random else []))
+        raise ConfigError(f"{where}: {sizes} = {total:.3g} runs; a sweep holds at most "
+                          f"{MAX_RUNS} runs; split it, or use fewer values")
     axes_names = names + (list(random[3]) if random else [])
     runs, seen = [], set()
     for choice in itertools.product(*[range(len(o)) for o in options]):
@@ -245,7 +256,10 @@ def _expand(doc: dict, where: str, context: str = "") -> tuple[list[str], list[R
 
 
 def _check_values(runs: list[RunPlan], base: Scenario, where: str) -> None:
-    """Every (variable, value) pair the sweep sets must be settable on the base system."""
+    """Every (variable, value) pair the sweep sets must be settable on the base system, and
+    every seed must fit the variables it goes to."""
+    for seed in sorted({p.seed for p in runs if p.seed is not None}):
+        check_seed(base.system, seed, f"{where}: seed {seed}")
     checked = set()
     for plan in runs:
         for ref, value in plan.parameters.items():
@@ -255,15 +269,16 @@ def _check_values(runs: list[RunPlan], base: Scenario, where: str) -> None:
             checked.add((ref, repr(value)))
 
 
-def load_sweep(path: str | Path) -> Sweep:
-    """Read and check a sweep file, and expand it into its runs (nothing runs yet)."""
+def load_sweep(path: str | Path, allow_large: bool = False) -> Sweep:
+    """Read and check a sweep file, and expand it into its runs (nothing runs yet); a run
+    above the size limits of ``cosim.scenario.check_size`` needs ``allow_large``."""
     path = Path(path)
     doc = load_yaml(path)
     where = str(path)
     check_keys(doc, KEYS, where)
     if not isinstance(doc.get("base"), str):
         raise ConfigError(f"{where}: 'base' (the base scenario file) is required")
-    base_path = (path.parent / doc["base"]).resolve()
+    base_path = (path.parent / file_value(doc["base"], f"{where}: base")).resolve()
     if not base_path.exists():
         raise ConfigError(f"{where}: base: {doc['base']} does not exist (relative to the sweep "
                           "file)")
@@ -279,6 +294,7 @@ def load_sweep(path: str | Path) -> Sweep:
         except ConfigError as exc:  # the base is fine alone: the sweep's stop_time is at fault
             raise ConfigError(f"{where}: stop_time {stop:g} does not suit base {doc['base']}: "
                               f"{str(exc).removeprefix(str(base_path) + ': ')}") from None
+    check_size(base, allow_large)
     from cosim.algorithms import ALGORITHMS
 
     algorithm = doc.get("algorithm", "gauss-seidel")
