@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import base64
 import json
-import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,7 +35,11 @@ class ComponentError(RuntimeError):
         self.component, self.t, self.reason = component, t, reason
 
 
-MAX_INIT_PASSES = 20  # fixed-point passes over the connections in Initialization Mode
+MAX_INIT_PASSES = 100  # fixed-point passes over the connections in Initialization Mode
+# The passes repeat until no value changes at all (a contracting loop gets there, to the last
+# bit, long before the limit); if the last pass still moved, it is accepted when every Real
+# moved by at most this much relative to its size (absolutely, below 1) and nothing else did.
+INIT_TOLERANCE = 1e-12
 ENDED = frozenset({"completed", "terminated"})  # the statuses of a run that ended normally
 
 
@@ -102,7 +105,8 @@ class Execution:
         self.columns = [f"{c}.{v}" for c, v in scenario.record]
         self.stop_requested = False  # set from a signal handler: end cleanly after this step
         self.checkpoint_every: float | None = None  # simulated seconds between checkpoints
-        self.checkpoint_path: Path | None = None
+        self.checkpoint_path: Path | None = None  # named in messages
+        self.checkpoint_sink = None  # called with each checkpoint's JSON text; writes it
         self.restore: dict | None = None  # a checkpoint to continue from
         self.fingerprint: dict | None = None  # cosim.checkpoint.fingerprint of this run
         # Called with (t, instance, status, category, message) for every FMU log message.
@@ -202,6 +206,11 @@ class Execution:
             status = "failed"
             failure = {"component": "master", "time_s": s.start_time + self._k * s.step,
                        "reason": _os_reason(exc)}
+        except MemoryError:
+            status = "failed"
+            failure = {"component": "master", "time_s": s.start_time + self._k * s.step,
+                       "reason": "out of memory (the recorded rows and the FMUs need more "
+                                 "than this process may have)"}
         finally:
             self._give_back(instances, comps)
             for o in self.observers:
@@ -277,23 +286,30 @@ class Execution:
 
     def _propagate_initial_values(self, comps: dict[str, Component]) -> None:
         """In Initialization Mode, set every connected input from its source's initial output,
-        in step order, and repeat until no value changes (an algebraic loop over initial
-        values), as FMPy and libcosim do: the t0 row shows the propagated values."""
+        in step order, and repeat until no value changes (or, after ``MAX_INIT_PASSES``, the
+        last two passes agree within ``INIT_TOLERANCE``) over an algebraic loop of initial
+        values, as FMPy and libcosim do: the t0 row shows the propagated values. A NaN or
+        infinite output stops the run, naming its component."""
         s, w = self.scenario, self._wiring
+        t0 = s.start_time
         for name in self.order:  # the start values' outputs, before any input is set
-            self._guard(name, s.start_time,
-                        lambda n=name: comps[n].call(lambda: w.read(n, publish_now=True)))
+            self._check(name, t0, self._guard(
+                name, t0, lambda n=name: comps[n].call(lambda: w.read(n, publish_now=True))))
+        before = None
         for _ in range(MAX_INIT_PASSES):
             before = list(w.store)
             for name in self.order:
-                self._guard(name, s.start_time, lambda n=name: comps[n].call(lambda: (
-                    w.set_inputs(n, w.store), w.read(n, publish_now=True))))
+                self._check(name, t0, self._guard(name, t0, lambda n=name: comps[n].call(
+                    lambda: (w.set_inputs(n, w.store), w.read(n, publish_now=True))[1])))
             if w.store == before:
                 return
-        raise ComponentError("master", s.start_time, f"the initial values did not settle in "
+        if _settled(before, w.store):
+            return
+        raise ComponentError("master", t0, f"the initial values did not settle in "
                              f"{MAX_INIT_PASSES} passes over the connections (an algebraic "
-                             "loop without a fixed point); break the loop or give the inputs "
-                             "start values that satisfy it")
+                             f"loop whose values still change by more than {INIT_TOLERANCE:g} "
+                             "relative); break the loop or give the inputs start values that "
+                             "satisfy it")
 
     @staticmethod
     def _check(name: str, t: float, problem: str | None) -> None:
@@ -329,12 +345,7 @@ class Execution:
                "outputs": w.outputs(), "pending": w.pending_named(),
                "manipulators": [m.progress() for m in self.manipulators], "fmu_states": states}
         doc["sha256"] = checkpoint.body_digest(doc)
-        tmp = self.checkpoint_path.with_suffix(".tmp")
-        with tmp.open("w") as fh:
-            fh.write(json.dumps(doc))
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, self.checkpoint_path)
+        self.checkpoint_sink(json.dumps(doc))  # written atomically, in the run's own folder
 
     def _restore(self, comps, doc: dict) -> int:
         """Load a checkpoint whose schema the caller has checked (``checkpoint.check``, as
@@ -402,6 +413,18 @@ class Execution:
         said = comps[failure.component].last_messages() if failure.component in comps else None
         reason = failure.reason.rstrip(".")
         return f"{reason}: {said}" if said and said not in reason else reason
+
+
+def _settled(before: list, after: list) -> bool:
+    """Two passes agree: every float within ``INIT_TOLERANCE`` (relative, or absolute below
+    1), every other value equal."""
+    for a, b in zip(before, after, strict=True):
+        if a == b:
+            continue
+        if not (isinstance(a, float) and isinstance(b, float)) or \
+                abs(a - b) > INIT_TOLERANCE * max(1.0, abs(a), abs(b)):
+            return False
+    return True
 
 
 def _os_reason(exc: OSError) -> str:

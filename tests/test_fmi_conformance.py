@@ -139,7 +139,9 @@ def test_an_initial_algebraic_loop_without_a_fixed_point_fails_at_t0(tmp_path, s
     out = tmp_path / "out"
     assert main(["run", _two_stoppers(tmp_path, stopper, loop=True), "--out", str(out)]) == 1
     err = capsys.readouterr().err
-    assert "master at t=0" in err and "did not settle in 20 passes" in err
+    from cosim.execution import MAX_INIT_PASSES
+
+    assert "master at t=0" in err and f"did not settle in {MAX_INIT_PASSES} passes" in err
 
 
 def test_checkpoints_are_refused_for_an_fmu_that_cannot_save_its_state(tmp_path, stopper,
