@@ -14,7 +14,14 @@ from pathlib import Path
 
 from cosim.errors import ConfigError
 from cosim.fmitypes import KIND, kind
-from cosim.system import ComponentSpec, Connection, SystemSpec, read_fmu, validate_system
+from cosim.system import (
+    ComponentSpec,
+    Connection,
+    SystemSpec,
+    check_name,
+    read_fmu,
+    validate_system,
+)
 
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
@@ -44,10 +51,11 @@ def ssd_document(system: SystemSpec, parameters: dict[tuple[str, str], object],
     root = ET.Element(_q("ssd", "SystemStructureDescription"), version="1.0", name=name)
     sys_el = ET.SubElement(root, _q("ssd", "System"), name="loop")
     elements = ET.SubElement(sys_el, _q("ssd", "Elements"))
+    members = fmu_members(system)
     for comp in system.components.values():
         el = ET.SubElement(elements, _q("ssd", "Component"), name=comp.name,
                            type="application/x-fmu-sharedlibrary",
-                           source=f"resources/{comp.fmu.name}")
+                           source=f"resources/{members[comp.name]}")
         connectors = ET.SubElement(el, _q("ssd", "Connectors"))
         for v in comp.model.modelVariables:
             if v.causality in ("input", "output", "parameter"):
@@ -99,13 +107,32 @@ def _xml(root: ET.Element) -> bytes:
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
+def fmu_members(system: SystemSpec) -> dict[str, str]:
+    """Each component's FMU file name in an export (``resources/`` of the SSP, the export
+    folder): its own name, unless another FMU of that name came first, then
+    ``<stem>_<instance>.fmu``. Components sharing one FMU file share its member."""
+    names: dict[str, str] = {}
+    taken: dict[str, Path] = {}
+    for comp in system.components.values():
+        where = Path(comp.fmu).resolve()
+        name = comp.fmu.name
+        if taken.get(name, where) != where:
+            name = f"{comp.fmu.stem}_{comp.name}{comp.fmu.suffix}"
+        taken.setdefault(name, where)
+        names[comp.name] = name
+    return names
+
+
 def write_ssp(system: SystemSpec, parameters: dict, path: Path, start: float,
               stop: float) -> Path:
+    members = fmu_members(system)
     with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr("SystemStructure.ssd", _xml(ssd_document(system, parameters, start, stop)))
         z.writestr(FMPY_SSV, _xml(fmpy_parameter_set(system, parameters)))
         for comp in system.components.values():
-            z.write(comp.fmu, f"resources/{comp.fmu.name}")
+            member = f"resources/{members[comp.name]}"
+            if member not in z.namelist():
+                z.write(comp.fmu, member)
     return path
 
 
@@ -194,10 +221,15 @@ def _read(path: Path, workdir: Path):
     components, parameters = {}, {}
     for i, el in enumerate(sys_el.findall("ssd:Elements/ssd:Component", NS)):
         name = el.get("name")
-        w = f"{where}: Component[{i}]" + (f" {name!r}" if name else "")
+        w = f"{where}: Component[{i}]"
         if not name:
             raise ConfigError(f"{w}: has no 'name'")
+        check_name(name, w)
+        if name in components:
+            raise ConfigError(f"{w}: a second component named {name}; names are unique")
+        w += f" {name!r}"
         spec = ComponentSpec(name, _source(el, workdir, w))
+        spec.origin = f"{Path(path).resolve()}!/{el.get('source')}"
         spec.model = read_fmu(spec.fmu, f"{path}: component {name}")
         components[name] = spec
         for p in el.findall(".//ssv:Parameter", NS):
