@@ -5,22 +5,31 @@ VENV := .venv
 BIN := $(VENV)/bin
 OUT ?= runs/default
 
-.PHONY: run test lint fmus bench reproduce sweep train-ei clean
+.PHONY: run test test-tools lint fmus bench reproduce sweep train-ei clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
+# setuptools' notice that an editable install imports from this folder is what we want.
 $(VENV)/.installed: pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	PYTHONWARNINGS="ignore:Editable installation:UserWarning" \
+	    $(BIN)/python -m pip install --quiet -e '.[dev]'
 	touch $@
 
 run: fmus
 	$(BIN)/lidar-esc run scenarios/default.yaml --out $(OUT) --overwrite
 
 # One test process per core (pytest-xdist); a module's tests stay together (shared fixtures).
-test: fmus
+test: fmus test-tools
 	$(BIN)/python -m pytest -n auto --dist loadfile
+
+# valgrind, for tests/test_c_host.py, from Debian where it is missing; where it cannot be
+# installed (no root, no apt-get) those tests skip and say why.
+APT = $(if $(filter 0,$(shell id -u)),,sudo -n) env DEBIAN_FRONTEND=noninteractive apt-get
+test-tools:
+	@command -v valgrind >/dev/null || { $(APT) install -y -qq valgrind || { $(APT) update -qq \
+	  && $(APT) install -y -qq valgrind; }; } >/dev/null 2>&1 || echo "valgrind: not installed"
 
 fmus: $(VENV)/.installed
 	$(BIN)/lidar-esc build-fmus --out build/fmus
@@ -36,7 +45,7 @@ bench: fmus
 	$(BIN)/python -m lidar_esc.bench
 
 lint: $(VENV)/.installed
-	$(BIN)/ruff check models cosim fmus lidar_esc tests scenarios
+	$(BIN)/ruff check models cosim fmus lidar_esc tests scenarios examples
 
 train-ei: $(VENV)/.installed
 	$(BIN)/lidar-esc train-ei --seed 0 --out models/data/ei_mlp.json

@@ -6,8 +6,11 @@ Format 2 (``checkpoint.json``)::
     {"format": 2, "k_next": int, "rows": int, "n_steps": int, "t_next": float,
      "columns": [str], "fingerprint": {"scenario": sha256, "system": sha256,
                                        "resolved": sha256, "fmus": {instance: sha256},
+                                       "inputs": sha256 (with an input file),
                                        "paths": {"scenario": str, "system": str,
-                                                 "fmus": {instance: str}},
+                                                 "fmus": {instance: str or "python:REF"},
+                                                 "sources": {instance: [str]},
+                                                 "inputs": str},
                                        "invocation": {run.json's keys}},
      "files": {"results.csv": {"rows": int, "sha256": str}},
      "outputs": {instance: {variable: number | bool | str}},
@@ -18,7 +21,9 @@ Format 2 (``checkpoint.json``)::
 The seal is an HMAC keyed with a secret of this account (``cosim.seal``), so a checkpoint
 that anyone else wrote or edited is refused before anything in it is used; resume takes what
 to run only from the sealed record (``fingerprint.invocation`` and ``paths``) and checks every
-file it names against its digest before an FMU is loaded. The fingerprint ties a checkpoint
+file it names against its digest before an FMU is loaded or a python: component's module is
+imported (``check_unchanged_code``; the digest of a python: component covers its module and
+every module of the project it imports). The fingerprint ties a checkpoint
 to those files, the results digest to the rows before it. A checkpoint is data: nothing in it
 names code (the FMUs' own states are versioned JSON too).
 """
@@ -41,6 +46,9 @@ MAX_BYTES = 512 * 1024 * 1024  # far above any real checkpoint (the loop's is ab
 RUN_KEYS = {"scenario": str, "sets": list, "seed": (int, type(None)),
             "stop_time": (int, float, type(None)), "algorithm": str,
             "checkpoint_every": (int, float, type(None)), "plot": bool, "allow_large": bool}
+# Keys a run.json of an older version may lack, with the value they then have.
+OPTIONAL_RUN_KEYS = {"system": ((str, type(None)), None), "swaps": (dict, {}),
+                     "start_values": (dict, {}), "options": (dict, {})}
 
 
 def sha256_file(path: str | Path) -> str:
@@ -66,15 +74,83 @@ def fingerprint(scenario, resolved: dict, invocation: dict | None = None) -> dic
     settings["components"] = {n: c.get("parameters") for n, c in
                               resolved.get("components", {}).items()}
     comps = scenario.system.components
-    return {"scenario": sha256_file(scenario.path), "system": sha256_file(scenario.system.path),
-            "resolved": hashlib.sha256(json.dumps(settings, sort_keys=True).encode())
-            .hexdigest(),
-            "fmus": {n: sha256_file(c.fmu) for n, c in comps.items()},
-            "paths": {"scenario": str(Path(scenario.path).resolve()),
-                      "system": str(Path(scenario.system.path).resolve()),
-                      "fmus": {n: c.origin or str(Path(c.fmu).resolve())
-                               for n, c in comps.items()}},
-            "invocation": {k: (invocation or {}).get(k) for k in RUN_KEYS}}
+    doc = {"scenario": sha256_file(scenario.path), "system": sha256_file(scenario.system.path),
+           "resolved": hashlib.sha256(json.dumps(settings, sort_keys=True).encode())
+           .hexdigest(),
+           "fmus": {n: _component_digest(c) for n, c in comps.items()},
+           "paths": {"scenario": str(Path(scenario.path).resolve()),
+                     "system": str(Path(scenario.system.path).resolve()),
+                     "fmus": {n: _component_origin(c) for n, c in comps.items()},
+                     "sources": {n: [str(p) for p in _sources(c)] for n, c in comps.items()
+                                 if c.fmu is None}},
+           "invocation": {**{k: None for k in RUN_KEYS},
+                          **{k: d for k, (_, d) in OPTIONAL_RUN_KEYS.items()},
+                          **{k: v for k, v in (invocation or {}).items()
+                             if k in RUN_KEYS or k in OPTIONAL_RUN_KEYS}}}
+    if getattr(scenario, "inputs", None) is not None:
+        doc["inputs"] = sha256_file(scenario.inputs.path)
+        doc["paths"]["inputs"] = str(Path(scenario.inputs.path).resolve())
+    return doc
+
+
+def _component_origin(c) -> str:
+    """Where a component's code came from: its FMU (an SSP's member) or its python: class."""
+    if c.fmu is None:
+        return f"python:{c.python}"
+    return c.origin or str(Path(c.fmu).resolve())
+
+
+def _sources(c) -> list[Path]:
+    if c.source is None:
+        return []
+    from cosim.python_component import source_files
+
+    return source_files(c.source)
+
+
+def _component_digest(c) -> str | None:
+    """An FMU's file, or every source file a python: component's module imports."""
+    if c.fmu is not None:
+        return sha256_file(c.fmu)
+    return _sources_digest(_sources(c)) if c.source is not None else None
+
+
+def _sources_digest(paths: list[Path]) -> str:
+    h = hashlib.sha256()
+    for path in paths:
+        h.update(path.name.encode() + b"\0" + sha256_file(path).encode())
+    return h.hexdigest()
+
+
+def check_unchanged_code(doc: dict, path: Path) -> None:
+    """Before the scenario is loaded again (loading a system imports its python: classes), the
+    scenario, system and python: source files the sealed record names still have its digests:
+    a resume runs no code that the original run did not run."""
+    record = doc.get("fingerprint")
+    paths = record.get("paths") if isinstance(record, dict) else None
+    if not isinstance(paths, dict) or not isinstance(paths.get("sources"), dict):
+        raise misfit(path, "it records no file paths")
+    for key in ("scenario", "system"):
+        if not isinstance(paths.get(key), str) or _digest_or_none(paths[key]) != record.get(key):
+            raise misfit(path, f"the {key} file {paths.get(key)} changed since it was written")
+    fmus = record.get("fmus") if isinstance(record.get("fmus"), dict) else {}
+    for name, files in paths["sources"].items():
+        if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
+            raise misfit(path, f"component {name}'s source files must be a list of paths")
+        try:
+            digest = _sources_digest([Path(f) for f in files])
+        except OSError:
+            digest = None
+        if digest is None or digest != fmus.get(name):
+            raise misfit(path, f"component {name}'s python: source files changed since it "
+                         "was written")
+
+
+def _digest_or_none(path: str) -> str | None:
+    try:
+        return sha256_file(path)
+    except OSError:
+        return None
 
 
 def read_json(folder, name: str, what: str, fix: str) -> dict:
@@ -123,6 +199,16 @@ def check_invocation(doc: dict, path: Path) -> dict:
                               "the file was edited; run the scenario again")
     if not all(isinstance(s, str) for s in doc["sets"]):
         raise ConfigError(f"{path}: 'sets' must be a list of INSTANCE.VARIABLE=VALUE strings")
+    for key, (expected, default) in OPTIONAL_RUN_KEYS.items():
+        doc.setdefault(key, default)
+        if not isinstance(doc[key], expected):
+            raise ConfigError(f"{path}: '{key}' has the wrong type ({type(doc[key]).__name__})"
+                              "; the file was edited; run the scenario again")
+    if set(doc["options"]) - {"record", "output_interval", "input_file", "relative_tolerance"}:
+        raise ConfigError(f"{path}: 'options' holds an unknown key; the file was edited")
+    if not all(isinstance(k, str) and isinstance(v, str) for k, v in doc["swaps"].items()):
+        raise ConfigError(f"{path}: 'swaps' must map instance names to FMU paths or "
+                          "python:module:Class")
     every = doc["checkpoint_every"]
     if every is not None and not (math.isfinite(every) and every > 0):
         raise ConfigError(f"{path}: 'checkpoint_every' must be positive, got {every!r}")
@@ -150,7 +236,7 @@ def check_sealed(doc: dict, path: Path) -> dict:
 def same_invocation(on_disk: dict, sealed: dict, path: Path) -> None:
     """run.json must say what the sealed record says."""
     check_invocation(on_disk, path)
-    changed = [k for k in RUN_KEYS if on_disk.get(k) != sealed.get(k)]
+    changed = [k for k in (*RUN_KEYS, *OPTIONAL_RUN_KEYS) if on_disk.get(k) != sealed.get(k)]
     if changed:
         raise ConfigError(f"{path}: '{changed[0]}' differs from the run its sealed checkpoint "
                           "records (run.json was edited); resume runs only what the "
@@ -177,7 +263,7 @@ def body_digest(doc: dict) -> str:
 
 
 def check(doc: dict, path: Path, *, n_steps: int, t0: float, h: float, columns: list[str],
-          fingerprint_now: dict, components: list[str]) -> None:
+          fingerprint_now: dict, components: list[str], output_every: int = 1) -> None:
     """The checkpoint's schema and its fit to the run about to continue."""
     check_sealed(doc, path)
     for key, expected in (("columns", list), ("fingerprint", dict), ("files", dict),
@@ -191,9 +277,9 @@ def check(doc: dict, path: Path, *, n_steps: int, t0: float, h: float, columns: 
     k_next = _int(doc, "k_next", path)
     if not 1 <= k_next < n_steps:
         raise misfit(path, f"step index k_next={k_next} is outside 1 to {n_steps - 1}")
-    if _int(doc, "rows", path) != k_next + 1:
-        raise misfit(path, f"rows={doc['rows']} does not fit k_next={k_next} (one row per step "
-                    "plus t0)")
+    if _int(doc, "rows", path) != k_next // output_every + 1:
+        raise misfit(path, f"rows={doc['rows']} does not fit k_next={k_next} (a row every "
+                    f"{output_every} step(s), plus t0)")
     t_next = doc.get("t_next")
     if not isinstance(t_next, float) or not math.isclose(t_next, t0 + k_next * h,
                                                          rel_tol=0, abs_tol=1e-9):
@@ -218,7 +304,8 @@ def _changed(then: dict, now: dict) -> str | None:
         return "the system's components"
     for name, digest in now["fmus"].items():
         if fmus[name] != digest:
-            return f"component {name}'s FMU"
+            python = str(now.get("paths", {}).get("fmus", {}).get(name, "")).startswith("python:")
+            return f"component {name}'s {'python: source files' if python else 'FMU'}"
     paths = then.get("paths") if isinstance(then.get("paths"), dict) else {}
     for key in ("scenario", "system"):
         if paths.get(key) != now["paths"][key]:
@@ -227,6 +314,11 @@ def _changed(then: dict, now: dict) -> str | None:
     for name, where in now["paths"]["fmus"].items():
         if saved.get(name) != where:
             return f"component {name}'s FMU path (now {where})"
+    if paths.get("sources") != now["paths"]["sources"]:
+        return "the python: components' source files"
+    if then.get("inputs") != now.get("inputs") or paths.get("inputs") != now["paths"].get(
+            "inputs"):
+        return "the input file"
     return None
 
 

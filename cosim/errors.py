@@ -33,6 +33,10 @@ class PeerFailedError(RuntimeError):
     names it and says what is kept (exit 1, a runtime failure)."""
 
 
+class RunsFailedError(RuntimeError):
+    """Runs of a sweep or a reproduction did not complete; nothing is built from them."""
+
+
 class OutputsLostError(RuntimeError):
     """The run's summary could not be written (a full disk, a removed folder); the message says
     how the run itself ended and where its results are."""

@@ -87,15 +87,22 @@ class CSVWriter(Observer):
     goes on, so results.csv always ends on a complete row.
     """
 
-    def __init__(self, folder, name: str = "results.csv", flush_every: int = 200,
+    def __init__(self, folder=None, name: str = "results.csv", flush_every: int = 200,
                  keep_rows: int | None = None) -> None:
-        """``keep_rows``: resume an earlier file, keeping its header and that many rows."""
+        """``keep_rows``: resume an earlier file, keeping its header and that many rows.
+        ``folder`` may be bound later (``bind``), once the run has claimed it."""
         self.folder, self.name = folder, name
-        self.path = folder.path / name
         self.flush_every, self.keep_rows = flush_every, keep_rows
         self._fh = None
         self._n = 0
         self._digest = hashlib.sha256()
+
+    def bind(self, folder) -> None:
+        self.folder = folder
+
+    @property
+    def path(self):
+        return self.folder.path / self.name
 
     def start(self, columns: list[str], n_steps: int) -> None:
         if self.keep_rows is not None:

@@ -17,15 +17,16 @@ from importlib.metadata import version
 from pathlib import Path
 
 from cosim import checkpoint, outdir
-from cosim.component import STATUS_NAMES
 from cosim.errors import ConfigError, OutputsLostError
-from cosim.execution import Execution
+from cosim.execution import ENDED, Checkpoints, Execution, Restore
+from cosim.interface import STATUS_NAMES
 from cosim.observers import Collector, CSVWriter, Observer, Progress, read_records
 from cosim.plugins import plugin
-from cosim.scenario import Scenario, check_size, load_scenario, load_ssp_scenario
+from cosim.scenario import Scenario, adjusted, check_size, load_scenario, load_ssp_scenario
 
 MAX_LOG_LINE = 4000  # characters of one FMU message in fmu.log
 MAX_LOG_BYTES = 100 << 20  # fmu.log's size; later messages are counted, not written
+MAX_EARLY_LINES = 1000  # fmu.log lines kept in memory until the run's folder exists
 
 
 @functools.lru_cache(maxsize=1)
@@ -79,30 +80,69 @@ def resolved(s: Scenario, algorithm: str) -> dict:
         "parameters": {f"{c}.{v}": val for (c, v), val in s.parameters.items()},
         "events": [{"t": e.t, "set": {f"{c}.{v}": val for (c, v), val in e.values.items()}}
                    for e in s.events],
-        "seed": s.seed, "metrics": s.metrics,
-        "components": {n: {"fmu": str(c.fmu), "parameters": c.parameters}
+        "seed": s.seed, "metrics": s.metrics, "output_interval": s.output_interval,
+        "description": s.doc.get("description"),
+        "relative_tolerance": s.relative_tolerance,
+        "inputs": None if s.inputs is None else str(s.inputs.path),
+        "components": {n: {("fmu" if c.fmu else "python"): str(c.fmu or c.python),
+                           "parameters": c.parameters}
                        for n, c in s.system.components.items()},
     }
 
 
-def _load(path, sets, seed, stop_time) -> Scenario:
-    if stop_time is not None and not (isinstance(stop_time, (int, float))
-                                      and math.isfinite(stop_time)):
-        raise ConfigError(f"--stop-time must be a finite number of seconds, got {stop_time}")
+def _load(path, sets, seed, stop_time, system=None, swaps=None) -> Scenario:
     if str(path).endswith(".ssp"):
         if seed is not None:
-            raise ConfigError(f"{path}: an SSP declares no seed parameter; use --set "
-                              "instance.seed=N")
+            raise ConfigError(f"{path}: an SSP declares no seed parameter; set instance.seed "
+                              "instead")
+        if system is not None or swaps:
+            raise ConfigError(f"{path}: an SSP holds its own system; it takes no other system "
+                              "or swaps")
         return load_ssp_scenario(path, sets=sets, stop_time=stop_time)
-    return load_scenario(path, sets=sets, seed=seed, stop_time=stop_time)
+    return load_scenario(path, sets=sets, seed=seed, stop_time=stop_time, system=system,
+                         swaps=swaps)
+
+
+def prepared(scenario: str | Path | Scenario, sets: list[str] | None = None,
+             seed: int | None = None, stop_time: float | None = None,
+             start_values: dict | None = None, system: str | Path | None = None,
+             swaps: dict[str, str] | None = None, **options) -> Scenario:
+    """A scenario (a file, an SSP or a loaded ``Scenario``) with the arguments applied, each
+    checked as if it had been in the file: ``sets`` are 'instance.variable=value' texts of
+    tunable parameters, ``start_values`` {'instance.variable': value} of any parameter,
+    ``system`` another system file and ``swaps`` {instance: FMU path or 'python:module:Class'}
+    (a file only: a loaded scenario has its system already). ``options`` are ``record``
+    ('instance.variable' list), ``output_interval`` (s), ``input_file`` (cosim.inputs) and
+    ``relative_tolerance``."""
+    if stop_time is not None and (isinstance(stop_time, bool) or not isinstance(
+            stop_time, int | float) or not math.isfinite(stop_time)):
+        raise ConfigError(f"stop_time={stop_time!r}: must be a finite number of seconds")
+    if isinstance(scenario, Scenario):
+        if system is not None or swaps:
+            raise ConfigError(f"{scenario.path}: a loaded scenario has its system; pass the "
+                              "scenario file to change it")
+        return adjusted(scenario, sets, seed, stop_time, start_values, **_options(options))
+    loaded = _load(scenario, sets, seed, stop_time, system, swaps)
+    return adjusted(loaded, start_values=start_values, **_options(options))
+
+
+_OPTIONS = ("record", "output_interval", "input_file", "relative_tolerance")
+
+
+def _options(options: dict) -> dict:
+    unknown = set(options) - set(_OPTIONS)
+    if unknown:
+        raise TypeError(f"unknown argument {sorted(unknown)[0]!r}; valid: {', '.join(_OPTIONS)}")
+    return {k: v for k, v in options.items() if v is not None}
 
 
 class SimulationFailedError(RuntimeError):
     """``simulate`` ended before the stop time; ``results`` holds the rows up to the end."""
 
     def __init__(self, status: str, failure: dict | None, results: dict) -> None:
-        where = (f"{failure['component']} failed at t={failure['time_s']:g} s: "
-                 f"{failure['reason']}" if failure else status)
+        who = (failure or {}).get("component") or (failure or {}).get("observer")
+        where = (f"{who} failed at t={failure['time_s']:g} s: {failure['reason']}"
+                 if failure else status)
         super().__init__(where)
         self.status, self.failure, self.results = status, failure, results
 
@@ -110,12 +150,14 @@ class SimulationFailedError(RuntimeError):
 def simulate(scenario: str | Path | Scenario, sets: list[str] | None = None,
              seed: int | None = None, stop_time: float | None = None,
              algorithm="gauss-seidel", observers=(), instances=None,
-             manipulators=None) -> dict:
+             manipulators=(), start_values: dict | None = None,
+             system: str | Path | None = None, swaps: dict[str, str] | None = None,
+             **options) -> dict:
     """Run a scenario (a file, an SSP or a loaded ``Scenario``) in memory, writing nothing;
-    returns {'time' or 'instance.variable': numpy array}. A run that does not complete raises
-    ``SimulationFailedError`` carrying the results so far."""
-    if not isinstance(scenario, Scenario):
-        scenario = _load(scenario, sets, seed, stop_time)
+    returns {'time' or 'instance.variable': numpy array}. Every argument applies to any kind
+    of scenario (see ``prepared``). A run that does not complete (or that an observer stops)
+    raises ``SimulationFailedError`` carrying the results so far."""
+    scenario = prepared(scenario, sets, seed, stop_time, start_values, system, swaps, **options)
     collector = Collector()
     execution = Execution(scenario, algorithm, observers=[collector, *observers],
                           instances=instances, manipulators=manipulators)
@@ -125,46 +167,60 @@ def simulate(scenario: str | Path | Scenario, sets: list[str] | None = None,
     return collector.arrays()
 
 
+def check_checkpoint_every(scenario: Scenario, every: float) -> None:
+    """Checkpoints every ``every`` simulated seconds fit the run and its components."""
+    span, h = scenario.stop_time - scenario.start_time, scenario.step
+    if isinstance(every, bool) or not isinstance(every, int | float) or not 0 < every <= span:
+        raise ConfigError(f"checkpoint_every={every!r}: must be positive and at most the "
+                          f"run's {span:g} s")
+    if abs(every / h - round(every / h)) > 1e-9:
+        raise ConfigError(f"checkpoint_every={every:g}: must be a whole number of steps of "
+                          f"{h:g} s")
+    for name, c in scenario.system.components.items():
+        cs = c.model.coSimulation
+        if not (cs.canGetAndSetFMUstate and cs.canSerializeFMUstate):
+            raise ConfigError(f"checkpoint_every: component {name} ({c.label}) cannot save its "
+                              "state (its modelDescription does not declare "
+                              "canGetAndSetFMUstate and canSerializeFMUstate); run without "
+                              "checkpoints")
+
+
 def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = None,
                  seed: int | None = None, stop_time: float | None = None,
                  algorithm: str = "gauss-seidel", progress: bool = True,
                  plot: bool = True, checkpoint_every: float | None = None,
                  instances=None, observers=(), overwrite: bool = False,
-                 allow_large: bool = False) -> dict:
+                 start_values: dict | None = None, system: str | Path | None = None,
+                 swaps: dict[str, str] | None = None, allow_large: bool = False,
+                 **options) -> dict:
     """Run one scenario into ``out``; returns the summary (its 'status' says how it ended).
 
     With ``checkpoint_every`` (simulated seconds) the run saves ``out/checkpoint.json``
-    (every FMU's serialized state and the master's) so that ``resume_run(out)`` can continue
-    it after a crash or a kill. ``instances`` (an ``InstancePool``) lends FMU instances that
-    outlive the run, for many runs in one process. ``observers`` see the run next to the
+    (every component's serialized state and the master's) so that ``resume_run(out)`` can
+    continue it after a crash or a kill. ``instances`` (an ``InstancePool``) lends instances
+    that outlive the run, for many runs in one process. ``observers`` see the run next to the
     results file. A folder holding an earlier run is refused unless ``overwrite``, which
     removes that run's files first; a folder another run is writing is always refused. A run
     of more than ``LARGE_STEPS`` steps or ``LARGE_BYTES`` of results needs ``allow_large``.
+    The other arguments are ``prepared``'s.
     """
     out = Path(out)
     outdir.check_fresh(out, overwrite)  # cheap, before loading anything
-    scenario = _load(path, sets, seed, stop_time)
+    scenario = prepared(path, sets, seed, stop_time, start_values, system, swaps, **options)
     check_size(scenario, allow_large)
     if checkpoint_every is not None:
-        span, h = scenario.stop_time - scenario.start_time, scenario.step
-        if not 0 < checkpoint_every <= span:
-            raise ConfigError(f"--checkpoint-every must be positive and at most the run's "
-                              f"{span:g} s, got {checkpoint_every:g}")
-        if abs(checkpoint_every / h - round(checkpoint_every / h)) > 1e-9:
-            raise ConfigError(f"--checkpoint-every must be a whole number of steps of {h:g} s, "
-                              f"got {checkpoint_every:g}")
-        for name, c in scenario.system.components.items():
-            cs = c.model.coSimulation
-            if not (cs.canGetAndSetFMUstate and cs.canSerializeFMUstate):
-                raise ConfigError(f"--checkpoint-every: component {name} ({c.fmu.name}) cannot "
-                                  "save its state (its modelDescription does not declare "
-                                  "canGetAndSetFMUstate and canSerializeFMUstate); run without "
-                                  "--checkpoint-every")
+        check_checkpoint_every(scenario, checkpoint_every)
         checkpoint.key()  # the sealing key exists and is this account's, before the run starts
     invocation = {"scenario": str(Path(path).resolve()), "sets": list(sets or []),
                   "seed": seed, "stop_time": stop_time, "algorithm": algorithm,
                   "checkpoint_every": checkpoint_every, "plot": plot,
-                  "allow_large": allow_large}
+                  "allow_large": allow_large,
+                  "system": None if system is None else str(Path(system).resolve()),
+                  "swaps": {k: v if v.startswith("python:") else str(Path(v).resolve())
+                            for k, v in (swaps or {}).items()},
+                  "start_values": dict(start_values or {}),
+                  "options": {k: str(Path(v).resolve()) if k == "input_file" else v
+                              for k, v in _options(options).items()}}
     return run_loaded(scenario, out, invocation, progress, instances, observers, overwrite)
 
 
@@ -175,34 +231,27 @@ def run_loaded(scenario: Scenario, out: str | Path, invocation: dict, progress: 
     ``root``: a folder above ``out`` (a sweep's) from which ``out`` is opened link by link."""
     out = Path(out)
     outdir.check_path(out)
-    execution = Execution(scenario, invocation.get("algorithm", "gauss-seidel"),
-                          instances=instances)
-    with _stop_on_signals(execution):  # Ctrl-C must not land inside an FMU's Python code
-        execution.preflight()
-    if execution.stop_requested:
-        raise KeyboardInterrupt
-    # The folder is created and claimed only once the scenario is known to be valid.
-    with outdir.OutDir(out, root=root).claim(overwrite) as claimed:
-        folder = claimed.folder
-        outdir.mark_run(folder, invocation)
-        return _execute(execution, folder, invocation, progress, CSVWriter(folder),
-                        observers=observers)
+    return _execute(scenario, out, invocation, progress, CSVWriter(),
+                    instances=instances, observers=observers, overwrite=overwrite, root=root)
 
 
 def resume_run(out: str | Path, progress: bool = True) -> dict:
     """Continue a run from its last checkpoint; the results equal an uninterrupted run.
 
     What runs comes only from the checkpoint's own record (sealed with this account's key,
-    ``cosim.checkpoint``): the scenario, system and FMU files it names, each checked against
-    its digest before any FMU is loaded. Everything is checked before a file changes: the
-    seal, run.json against the record, the checkpoint's schema and its fit, and the rows
-    results.csv must hold."""
+    ``cosim.checkpoint``): the scenario, system, component and input files it names, each
+    checked against its digest before any FMU is loaded or any python: module imported.
+    Everything is checked before a file changes: the seal, run.json against the record, the
+    checkpoint's schema and its fit, and the rows results.csv must hold."""
     out = Path(out)
-    fix = "run the scenario again with --overwrite"
+    fix = "run the scenario again, overwriting this run"
+    ended = _ended_summary(out)
+    if ended is not None:  # nothing to continue: say so, change nothing
+        return {**ended, "resumed": False}
     for name in ("run.json", "checkpoint.json"):
         if not (out / name).is_file():
             raise ConfigError(f"{out}: no checkpoint to resume ({name} is missing; run with "
-                              "--checkpoint-every)")
+                              "checkpoints)")
     with outdir.OutDir(out, flag="resume").lock() as claimed:
         folder = claimed.folder
         folder.refuse_links()
@@ -212,22 +261,37 @@ def resume_run(out: str | Path, progress: bool = True) -> dict:
         checkpoint.same_invocation(
             checkpoint.read_json(folder, "run.json", "run.json", fix), invocation,
             out / "run.json")
-        scenario = _load(invocation["scenario"], invocation["sets"], invocation["seed"],
-                         invocation["stop_time"])
-        execution = Execution(scenario, invocation["algorithm"])
-        execution.restore = doc
-        execution.checkpoint_path = path  # named in errors
-        execution.fingerprint = checkpoint.fingerprint(
-            scenario, resolved(scenario, execution.algorithm.name), invocation)
+        checkpoint.check_unchanged_code(doc, path)  # before a system imports its classes
+        scenario = prepared(invocation["scenario"], invocation["sets"], invocation["seed"],
+                            invocation["stop_time"], invocation["start_values"] or None,
+                            invocation["system"], invocation["swaps"] or None,
+                            **invocation["options"])
+        check_size(scenario, invocation["allow_large"])
+        fingerprint = checkpoint.fingerprint(
+            scenario, resolved(scenario, invocation["algorithm"]), invocation)
         # The fields that say what to read are checked before anything is read, and the
         # files that say what to run before any FMU is loaded.
-        checkpoint.check(doc, path, n_steps=scenario.n_steps,
-                         t0=scenario.start_time, h=scenario.step, columns=execution.columns,
-                         fingerprint_now=execution.fingerprint,
-                         components=list(scenario.system.components))
+        checkpoint.check(doc, path, n_steps=scenario.n_steps, t0=scenario.start_time,
+                         h=scenario.step, columns=[f"{c}.{v}" for c, v in scenario.record],
+                         fingerprint_now=fingerprint,
+                         components=list(scenario.system.components),
+                         output_every=scenario.output_every)
         preload = _kept_rows(folder, doc, path, bool(scenario.metrics))
-        writer = CSVWriter(folder, keep_rows=doc["rows"])
-        return _execute(execution, folder, invocation, progress, writer, preload)
+        return _execute(scenario, out, invocation, progress, CSVWriter(keep_rows=doc["rows"]),
+                        preload=preload, restore=Restore(doc, path), fingerprint=fingerprint,
+                        folder=folder)
+
+
+def _ended_summary(out: Path) -> dict | None:
+    """The summary of a run in ``out`` that ended normally (completed, terminated, stopped)."""
+    from cosim.safefs import Folder
+
+    try:
+        with Folder.open(out) as folder:
+            doc = checkpoint.read_json(folder, "summary.json", "summary", "")
+    except (ConfigError, OSError):
+        return None
+    return doc if doc.get("status") in ENDED else None
 
 
 def _kept_rows(folder, doc: dict, path: Path, keep: bool) -> list[list]:
@@ -266,8 +330,8 @@ class _SummaryReservation(Observer):
     """Once the run is known to start (a resumed checkpoint accepted too), summary.json says
     'running' and holds the space its final version needs on a full disk."""
 
-    def __init__(self, folder) -> None:
-        self.folder = folder
+    def __init__(self) -> None:
+        self.folder = None  # the run's folder, bound once it is claimed
 
     def start(self, columns: list[str], n_steps: int) -> None:
         outdir.reserve(self.folder, "summary.json", json.dumps({"status": "running"}))
@@ -275,29 +339,50 @@ class _SummaryReservation(Observer):
 
 class FMULog:
     """``DIR/fmu.log``: every FMU message, one line each (time, instance, status, category),
-    opened at the first message, so a quiet run writes no file. A line holds at most
-    ``MAX_LOG_LINE`` characters of a message, and the file at most ``MAX_LOG_BYTES``."""
+    opened at the first message, so a quiet run writes no file. Messages logged before the
+    run's folder exists (during initialization) wait in memory, at most ``MAX_EARLY_LINES``.
+    A line holds at most ``MAX_LOG_LINE`` characters of a message, and the file at most
+    ``MAX_LOG_BYTES``."""
 
-    def __init__(self, folder, append: bool = False, name: str = "fmu.log") -> None:
+    def __init__(self, folder=None, append: bool = False, name: str = "fmu.log") -> None:
         self.folder, self.name, self.append, self._fh = folder, name, append, None
         self.broken = False  # a write failed (a full disk): the run goes on without the log
         self.written, self.left_out = 0, 0
+        self._early: list[str] = []
+
+    def bind(self, folder) -> None:
+        """The run's folder is claimed: the messages so far go to its fmu.log."""
+        self.folder = folder
+        early, self._early = self._early, []
+        for line in early:
+            self._write(line)
 
     def __call__(self, t: float, name: str, status: int, category: str, text: str) -> None:
+        if self.broken:
+            return
+        label = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
+        if len(text) > MAX_LOG_LINE:
+            text = f"{text[:MAX_LOG_LINE]} ... ({len(text)} characters)"
+        line = f"t={t:.9g} {name} {label} [{category}] {text}\n"
+        if self.folder is None:
+            if len(self._early) < MAX_EARLY_LINES:
+                self._early.append(line)
+            else:
+                self.left_out += 1
+            return
+        self._write(line)
+
+    def _write(self, line: str) -> None:
         if self.broken:
             return
         if self.written >= MAX_LOG_BYTES:
             self.left_out += 1
             return
-        label = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
-        if len(text) > MAX_LOG_LINE:
-            text = f"{text[:MAX_LOG_LINE]} ... ({len(text)} characters)"
         try:  # called from inside an FMU's logger callback: nothing may escape
             if self._fh is None:
                 self._fh = (self.folder.open_file(self.name, "a")
                             if self.append and self.folder.is_file(self.name)
                             else self.folder.create(self.name))
-            line = f"t={t:.9g} {name} {label} [{category}] {text}\n"
             self._fh.write(line)
             self.written += len(line)
         except OSError:
@@ -307,59 +392,101 @@ class FMULog:
         if self._fh is not None:
             with contextlib.suppress(OSError):
                 if self.left_out:
-                    self._fh.write(f"fmu.log reached {MAX_LOG_BYTES >> 20} MB; "
-                                   f"{self.left_out} further messages are not in it\n")
+                    self._fh.write(f"fmu.log reached its bound; {self.left_out} further "
+                                   "messages are not in it\n")
                 self._fh.close()
             self._fh = None
 
 
-def _execute(execution: Execution, folder, invocation: dict, progress: bool,
-             writer: CSVWriter, preload: list | None = None, observers=()) -> dict:
-    scenario, out = execution.scenario, folder.path
-    log = FMULog(folder, append=preload is not None)
-    execution.log_sink = log
-    collector = Collector() if bool(scenario.metrics) else None
-    execution.observers = [_SummaryReservation(folder), writer,
-                           *([collector] if collector is not None else []), *observers]
-    if progress:
-        execution.observers.append(Progress())
+def _execute(scenario: Scenario, out: Path, invocation: dict, progress: bool,
+             writer: CSVWriter, preload: list | None = None, instances=None, observers=(),
+             overwrite: bool = False, restore: Restore | None = None,
+             fingerprint: dict | None = None, folder=None, root=None) -> dict:
+    """Initialize (bad input is refused before any file exists), claim the folder (a new run)
+    or keep its lock (a resume: ``folder`` is the locked one), run, and write the summary and
+    plot. Every file is opened in the locked folder (``cosim.safefs``), never through a link."""
+    algorithm = invocation.get("algorithm", "gauss-seidel")
+    log = FMULog(append=preload is not None)
+    collector = Collector() if scenario.metrics else None
+    checkpoints = None
+    reservation = _SummaryReservation()
     if invocation.get("checkpoint_every"):
-        execution.checkpoint_every = invocation["checkpoint_every"]
-        execution.checkpoint_path = out / "checkpoint.json"
-        execution.checkpoint_sink = lambda text: folder.write_atomic("checkpoint.json", text)
-        if execution.fingerprint is None:
-            execution.fingerprint = checkpoint.fingerprint(
-                scenario, resolved(scenario, execution.algorithm.name), invocation)
-    with _stop_on_signals(execution):
-        try:
-            result = execution.run()
-        finally:
-            log.close()
-    if collector is not None and preload:
-        collector.prepend(preload)
-    out_of_memory = (result.failure or {}).get("reason", "").startswith("out of memory")
-    if out_of_memory and collector is not None:
-        collector.clear()  # what is left of memory goes to writing the summary
+        checkpoints = Checkpoints(invocation["checkpoint_every"], out / "checkpoint.json",
+                                  fingerprint or checkpoint.fingerprint(
+                                      scenario, resolved(scenario, algorithm), invocation),
+                                  lambda text: reservation.folder.write_atomic(
+                                      "checkpoint.json", text))
+    observers = [reservation, writer, *([collector] if collector is not None else []),
+                 *observers, *([Progress()] if progress else [])]
+    execution = Execution(scenario, algorithm, observers=observers, instances=instances,
+                          log_sink=log, checkpoints=checkpoints, restore=restore)
+    with contextlib.ExitStack() as held:  # the folder stays claimed until the summary is in
+        with execution, _stop_on_signals(execution):  # Ctrl-C must not land inside an FMU
+            execution.initialize()
+            if execution.stop_requested:
+                raise KeyboardInterrupt
+            if folder is None:  # a new run: the folder is claimed once the scenario initialized
+                folder = held.enter_context(outdir.OutDir(out, root=root).claim(overwrite)).folder
+                outdir.mark_run(folder, invocation)
+            # (a resume: resume_run holds the folder's lock already)
+            result = _run_logged(execution, log, folder, writer, reservation)
+        if collector is not None and preload:
+            collector.prepend(preload)
+        out_of_memory = (result.failure or {}).get("reason", "").startswith("out of memory")
+        if out_of_memory and collector is not None:
+            collector.clear()  # what is left of memory goes to writing the summary
+        return _finish(scenario, folder, invocation, execution, result, collector)
+
+
+def _run_logged(execution: Execution, log: FMULog, folder, writer: CSVWriter,
+                reservation: _SummaryReservation):
+    writer.bind(folder)
+    reservation.folder = folder
+    log.bind(folder)
+    try:
+        return execution.run()
+    finally:
+        log.close()
+
+
+def _finish(scenario: Scenario, folder, invocation: dict, execution: Execution, result,
+            collector: Collector | None) -> dict:
+    out = folder.path
     summary = {"status": result.status, "seed": scenario.seed,
                "wall_time_s": result.wall_time_s, "steps_done": result.steps_done,
-               "failure": result.failure,
+               "failure": result.failure, "applied": result.applied,
                "scenario": resolved(scenario, execution.algorithm.name),
                "versions": versions(), "metrics": {}}
     extension = plugin(scenario.metrics) if collector is not None and len(collector) else None
     if extension:
-        summary["metrics"] = extension.metrics(collector.arrays(), scenario)
+        summary["metrics"] = extension.metrics(collector.arrays(), scenario, result.applied)
     try:
-        folder.write_atomic("summary.json", json.dumps(summary, indent=2) + "\n")
+        folder.write_atomic("summary.json", strict_json(summary) + "\n")
     except OSError as exc:
         f = result.failure
-        ended = (f"{result.status} ({f['component']} at t={f['time_s']:g} s: {f['reason']})"
-                 if f else result.status)
+        ended = (f"{result.status} ({f.get('component') or f.get('observer')} at "
+                 f"t={f['time_s']:g} s: {f['reason']})" if f else result.status)
         raise OutputsLostError(f"the run {ended}; {out / 'summary.json'} could not be written "
                                f"({exc.strerror}); the rows so far are in "
                                f"{out / 'results.csv'}") from None
     disk_failed = (result.failure or {}).get("component") == "master"
     if extension and invocation.get("plot", True) and not disk_failed:
         png = io.BytesIO()
-        extension.plot(collector.arrays(), png, scenario)
+        extension.plot(collector.arrays(), png, summary)
         folder.write_atomic("plot.png", png.getvalue())
     return summary
+
+
+def strict_json(doc) -> str:
+    """JSON that any parser reads: NaN and infinities become null (RFC 8259 has neither)."""
+    return json.dumps(_finite(doc), indent=2, allow_nan=False)
+
+
+def _finite(value):
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite(v) for v in value]
+    return value

@@ -11,6 +11,9 @@
     events:                          # set at a time (tunable parameters and inputs)
       - {t: 60, set: {sensor.od: 0.6}}
     record: [sensor.R, esc.R_ref]    # default: every output
+    output_interval: 1.0             # optional: a row every this many seconds (default: each step)
+    inputs: signals.csv              # optional input signals (cosim.inputs), relative to this file
+    relative_tolerance: 1e-6         # optional: for FMUs with their own solver (setupExperiment)
     seed: 1
     metrics: lidar-esc               # optional named metrics and plot plug-in
 
@@ -39,6 +42,7 @@ from cosim.system import (
 )
 
 KEYS = {"system", "start_time", "stop_time", "step", "steps", "parameters", "events", "record",
+        "output_interval", "inputs", "relative_tolerance",
         "seed", "metrics", "description"}
 EVENT_KEYS = {"t", "set"}
 
@@ -63,6 +67,13 @@ class Scenario:
     seed: int
     metrics: str | None
     doc: dict = field(default_factory=dict)  # the resolved document, for summary.json
+    inputs: object = None  # cosim.inputs.InputSignals, or None
+    relative_tolerance: float | None = None  # None: each FMU's DefaultExperiment, as FMPy
+    output_every: int = 1  # record a row every this many macro steps
+
+    @property
+    def output_interval(self) -> float:
+        return self.output_every * self.step
 
     @property
     def n_steps(self) -> int:
@@ -82,7 +93,7 @@ _SHAPES = {"system": (str, "a file name"), "steps": (dict, "a mapping of compone
            "parameters": (dict, "a mapping of 'instance.variable' to a value"),
            "events": (list, "a list of {t: ..., set: {...}}"),
            "record": (list, "a list of 'instance.variable'"), "metrics": (str, "a plug-in name"),
-           "description": (str, "text")}
+           "description": (str, "text"), "inputs": (str, "the input file's path")}
 
 
 def _check_shapes(doc: dict, where: str) -> None:
@@ -135,7 +146,8 @@ def _check_horizon(where: str, start: float, stop: float, step: float) -> None:
 def check_size(scenario: Scenario, allow_large: bool, flag: str = "--allow-large") -> None:
     """More than ``LARGE_STEPS`` steps or about ``LARGE_BYTES`` of results.csv needs a flag."""
     steps = scenario.n_steps
-    size = (steps + 1) * (len(scenario.record) + 1) * BYTES_PER_VALUE
+    rows = steps // max(1, getattr(scenario, "output_every", 1)) + 1  # output_interval thins
+    size = rows * (len(scenario.record) + 1) * BYTES_PER_VALUE
     if allow_large or (steps <= LARGE_STEPS and size <= LARGE_BYTES):
         return
     raise ConfigError(f"{scenario.path}: {steps:.3g} steps, about {size / 2**30:.3g} GiB of "
@@ -197,16 +209,20 @@ def check_seed(system: SystemSpec, seed: int, where: str) -> None:
 
 
 def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | None = None,
-                  stop_time: float | None = None) -> Scenario:
-    """Read, resolve and check a scenario; command-line options win over the file."""
+                  stop_time: float | None = None, system: str | Path | None = None,
+                  swaps: dict[str, str] | None = None) -> Scenario:
+    """Read, resolve and check a scenario; the arguments win over the file: ``system``
+    replaces its system file, ``swaps`` components of it (``cosim.system.load_system``)."""
     path = Path(path)
     doc = load_yaml(path)
     where = str(path)
     check_keys(doc, KEYS, where)
     _check_shapes(doc, where)
-    if "system" not in doc:
+    if "system" not in doc and system is None:
         raise ConfigError(f"{where}: 'system' (the system file) is required")
-    system = load_system(path.parent / file_value(doc["system"], f"{where}: system"))
+    if system is not None:
+        doc["system"] = str(Path(system).resolve())
+    system = load_system(path.parent / file_value(doc["system"], f"{where}: system"), swaps)
     if stop_time is not None:
         doc["stop_time"] = stop_time
     if seed is not None:
@@ -224,13 +240,7 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
             raise ConfigError(f"{where}: steps.{name} ({h:g}) must be a positive multiple of "
                               f"the macro step {step:g}")
         steps[name] = round(ratio)
-        n = round((stop - start) / step)
-        if n % steps[name]:
-            # FMI 2.0 forbids a step past the stopTime given in fmi2SetupExperiment.
-            fits = [f"{start + k * h:g}" for k in (n // steps[name], n // steps[name] + 1)]
-            raise ConfigError(f"{where}: steps.{name} ({h:g} s) must divide the run "
-                              f"({stop - start:g} s), or its last step would end after the stop "
-                              f"time; use stop_time {fits[0]} or {fits[1]}")
+    _check_steps(where, steps, start, stop, step)
     parameters = assignments(doc.get("parameters") or {}, f"{where}: parameters", system, True)
     for ref, value in _apply_sets(system, parameters, sets).items():
         doc.setdefault("parameters", {})[ref] = value
@@ -243,23 +253,16 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
         events.append(Event(_number(ev, "t", w), assignments(ev.get("set") or {}, w, system,
                                                                initial=False)))
     events.sort(key=lambda e: e.t)
-    record_doc = doc.get("record")
-    if record_doc is None:
-        record = [(c.name, v.name) for c in system.components.values()
-                  for v in c.model.modelVariables
-                  if v.causality == "output" and not unsupported(v)]
-    else:
-        record = []
-        for ref in record_doc:
-            comp, var = split_ref(ref, f"{where}: record")
-            component(system, comp, f"{where}: record").variable(var, f"{where}: record")
-            record.append((comp, var))
+    record = _record(system, doc.get("record"), f"{where}: record")
+    inputs = None
+    if doc.get("inputs") is not None:
+        from cosim.inputs import InputSignals
+
+        inputs = InputSignals(path.parent / doc["inputs"], system)
+    tolerance = _tolerance(doc.get("relative_tolerance"), f"{where}: relative_tolerance")
+    every = _output_every(doc.get("output_interval"), step, f"{where}: output_interval")
     seed_value = doc.get("seed", 0)
-    if isinstance(seed_value, bool) or not isinstance(seed_value, int) \
-            or not 0 <= seed_value < 2**32:
-        raise ConfigError(f"{where}: 'seed' must be an integer in [0, 2^32), got "
-                          f"{str(seed_value)[:40]}")
-    check_seed(system, seed_value, f"{where}: seed {seed_value}")
+    _check_seed(where, system, seed_value)
     metrics = doc.get("metrics")
     if metrics is not None:
         from cosim.plugins import names
@@ -268,7 +271,103 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
             raise ConfigError(f"{where}: unknown metrics plug-in {brief(metrics)}; valid: "
                               + (", ".join(names()) or "none installed"))
     return Scenario(path, system, start, stop, step, steps, parameters, events, record,
-                    seed_value, metrics, doc)
+                    seed_value, metrics, doc, inputs, tolerance, every)
+
+
+def _record(system: SystemSpec, refs, where: str) -> list[tuple[str, str]]:
+    """What to record: every output the master exchanges, or the listed variables."""
+    if refs is None:
+        return [(c.name, v.name) for c in system.components.values()
+                for v in c.model.modelVariables
+                if v.causality == "output" and not unsupported(v)]
+    record = []
+    for ref in refs:
+        comp, var = split_ref(ref, where)
+        component(system, comp, where).variable(var, where)
+        if (comp, var) not in record:
+            record.append((comp, var))
+    return record
+
+
+def _tolerance(value, where: str) -> float | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float) or not (
+            math.isfinite(value) and 0 < value < 1):
+        raise ConfigError(f"{where}: must be a number between 0 and 1, like 1e-6, got "
+                          f"{brief(value)}")
+    return float(value)
+
+
+def _output_every(value, step: float, where: str) -> int:
+    """Macro steps between recorded rows; the interval must be a whole number of steps."""
+    if value is None:
+        return 1
+    if isinstance(value, bool) or not isinstance(value, int | float) or not (
+            math.isfinite(value) and value > 0):
+        raise ConfigError(f"{where}: must be a positive number of seconds, got {brief(value)}")
+    every = round(value / step)
+    if every < 1 or abs(value / step - every) > 1e-9 * max(1.0, every):
+        raise ConfigError(f"{where}: {value:g} s must be a whole number of steps of {step:g} s")
+    return every
+
+
+def _check_steps(where: str, steps: dict[str, int], start: float, stop: float,
+                 step: float) -> None:
+    n = round((stop - start) / step)
+    for name, m in steps.items():
+        if n % m:
+            # FMI 2.0 forbids a step past the stopTime given in fmi2SetupExperiment.
+            h = m * step
+            fits = [f"{start + k * h:g}" for k in (n // m, n // m + 1)]
+            raise ConfigError(f"{where}: steps.{name} ({h:g} s) must divide the run "
+                              f"({stop - start:g} s), or its last step would end after the stop "
+                              f"time; use stop_time {fits[0]} or {fits[1]}")
+
+
+def _check_seed(where: str, system: SystemSpec, seed) -> None:
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**32:
+        raise ConfigError(f"{where}: 'seed' must be an integer in [0, 2^32), got "
+                          f"{str(seed)[:40]}")
+    check_seed(system, seed, f"{where}: seed {seed}")
+
+
+def adjusted(scenario: Scenario, sets: list[str] | None = None, seed: int | None = None,
+             stop_time: float | None = None, start_values: dict | None = None,
+             record: list[str] | None = None, output_interval: float | None = None,
+             input_file: str | Path | None = None,
+             relative_tolerance: float | None = None) -> Scenario:
+    """The scenario with another stop time, seed, ``--set`` options, start values
+    ({'instance.variable': value}, set before initialization), recorded variables, output
+    interval, input file or tolerance, each checked as if it had been in the file."""
+    s, where = scenario, str(scenario.path)
+    changes: dict = {}
+    if record is not None:
+        changes["record"] = _record(s.system, record, "record")
+    if output_interval is not None:
+        changes["output_every"] = _output_every(output_interval, s.step,
+                                                f"output_interval={output_interval!r}")
+    if input_file is not None:
+        from cosim.inputs import InputSignals
+
+        changes["inputs"] = InputSignals(Path(input_file), s.system)
+    if relative_tolerance is not None:
+        changes["relative_tolerance"] = _tolerance(
+            relative_tolerance, f"relative_tolerance={relative_tolerance!r}")
+    if stop_time is not None:
+        stop = _number({"stop_time": stop_time}, "stop_time", "stop_time")
+        _check_horizon(where, s.start_time, stop, s.step)
+        _check_steps(where, s.steps, s.start_time, stop, s.step)
+        changes["stop_time"] = stop
+    if seed is not None:
+        _check_seed(f"{where} (seed={seed!r})", s.system, seed)
+        changes["seed"] = seed
+    if sets or start_values:
+        params = dict(s.parameters)
+        params.update(assignments(start_values or {}, "start_values", s.system, True))
+        _apply_sets(s.system, params, sets)
+        changes["parameters"] = params
+    return dataclasses.replace(s, **changes) if changes else s
 
 
 def load_ssp_scenario(path: str | Path, sets: list[str] | None = None,

@@ -5,11 +5,16 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import re
 import sys
 import time
 from pathlib import Path
 
 from cosim.errors import ConfigError, printable
+
+CHECKS_FAILED = 3  # the command ran, and what it checks does not hold (README, exit codes)
+# Defaults that name the repository's own files work from any working folder.
+REPO = Path(__file__).resolve().parents[1]
 
 
 def _cmd_collect(args: argparse.Namespace) -> int:
@@ -78,102 +83,122 @@ def _cmd_check_sensor(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write_run(folder, res: dict, summary: dict) -> None:
-    import io
-
-    import numpy as np
-
-    from lidar_esc.plotting import plot_run
-
-    cols = list(res)
-    with folder.create("results.csv") as fh:
-        w = csv.writer(fh, lineterminator="\n")
-        w.writerow(cols)
-        w.writerows(np.column_stack([res[c] for c in cols]).tolist())
-    folder.write_atomic("summary.json", json.dumps(summary, indent=2) + "\n")
-    png = io.BytesIO()
-    plot_run(res["time"], res["R"], res["R_ref"], res["J"], res["EI"], png,
-             title=f"{summary['scenario']['method']} on {summary['scenario']['target']}")
-    folder.write_atomic("plot.png", png.getvalue())
-
-
-def _cmd_simulate(args: argparse.Namespace) -> int:
-    import math
-    from dataclasses import asdict
-
-    from cosim.outdir import OutDir, check_fresh, mark_run
-    from cosim.scenario import LARGE_STEPS, MAX_STEPS
-    from lidar_esc.loop_scenario import load_loop_scenario
-    from models.closed_loop import ClosedLoop
-    from models.run_metrics import final_window
-
-    out = Path(args.out)
-    if args.stop_time is not None and not math.isfinite(args.stop_time):
-        raise ConfigError(f"--stop-time must be a finite number of seconds, got "
-                          f"{args.stop_time}")
-    check_fresh(out, args.overwrite)
-    overrides = {"seed": args.seed, "duration_s": args.stop_time, "method": args.method,
-                 "od": args.od, "target": args.target, "cost": args.cost}
-    cfg = load_loop_scenario(args.scenario, overrides)
-    steps = cfg.duration_s / cfg.dt
-    limit = MAX_STEPS if args.allow_large else LARGE_STEPS
-    if steps > limit:
-        fix = "" if args.allow_large else " (add --allow-large to go up to " \
-            f"{MAX_STEPS:.0e})"
-        raise ConfigError(f"--stop-time {cfg.duration_s:g}: {steps:.3g} steps of {cfg.dt:g} s, "
-                          f"more than {limit:.0e}{fix}")
-    start = time.perf_counter()
-    res = ClosedLoop(cfg).run()
-    wall = time.perf_counter() - start
-    valid = res["valid"] > 0
-    summary = {
-        "status": "completed", "seed": cfg.seed, "wall_time_s": wall,
-        "scenario": {k: v for k, v in asdict(cfg).items() if k != "segments"},
-        "metrics": {"final_mean_range_m": float(final_window(res["R"][valid]).mean())
-                    if valid.any() else None,
-                    "final_mean_cost": float(final_window(res["J"]).mean())},
-    }
-    with OutDir(out).claim(args.overwrite) as claimed:
-        mark_run(claimed.folder, {"simulate": str(Path(args.scenario).resolve()),
-                                  **{k: v for k, v in overrides.items()}})
-        _write_run(claimed.folder, res, summary)
-    print(f"simulated {cfg.duration_s:g} s in {wall:.2f} s wall time")
-    print(f"results: {out / 'results.csv'}\nsummary: {out / 'summary.json'}\n"
-          f"plot:    {out / 'plot.png'}")
-    return 0
-
-
 def _cmd_build_fmus(args: argparse.Namespace) -> int:
-    from fmus.build import build_fmus
+    from fmus.build import build_fmu, build_fmus
 
     out = args.out or ("build/fmus3" if args.fmi_version == 3 else "build/fmus")
-    for name, path in build_fmus(out, fmi_version=args.fmi_version).items():
+    if args.wrapper:
+        if not Path(args.wrapper).is_file():
+            raise ConfigError(f"{args.wrapper}: no such wrapper file")
+        built = {Path(args.wrapper).stem: build_fmu(args.wrapper, out,
+                                                    fmi_version=args.fmi_version)}
+    else:
+        built = build_fmus(out, fmi_version=args.fmi_version)
+    for name, path in built.items():
         print(f"{name}: {path}")
     return 0
+
+
+def _swaps(texts: list[str]) -> dict[str, str]:
+    swaps = {}
+    for text in texts:
+        name, sep, source = text.partition("=")
+        if not sep or not name.strip() or not source.strip():
+            raise ConfigError(f"--swap {text!r}: write INSTANCE=FMU_PATH or "
+                              "INSTANCE=python:module:Class")
+        swaps[name.strip()] = source.strip()
+    return swaps
+
+
+def fresh_out(scenario: str) -> Path:
+    """runs/<scenario>-<UTC time>[-n]: a folder no earlier run holds, so a default --out never
+    traps anyone."""
+    stem = Path(scenario).stem or "run"
+    base = Path("runs") / f"{stem}-{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}"
+    out, n = base, 1
+    while out.exists():
+        n += 1
+        out = base.with_name(f"{base.name}-{n}")
+    return out
+
+
+def _scenario_options(args: argparse.Namespace) -> dict:
+    return {"sets": args.set, "seed": args.seed, "stop_time": args.stop_time,
+            "system": args.system, "swaps": _swaps(args.swap), "record": args.record,
+            "output_interval": args.output_interval, "input_file": args.input_file,
+            "relative_tolerance": args.relative_tolerance}
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from cosim.run import run_scenario
 
-    summary = run_scenario(args.scenario, args.out, sets=args.set, seed=args.seed,
-                           stop_time=args.stop_time, algorithm=args.algorithm,
+    out = Path(args.out) if args.out else fresh_out(args.scenario)
+    summary = run_scenario(args.scenario, out, algorithm=args.algorithm,
                            checkpoint_every=args.checkpoint_every, overwrite=args.overwrite,
-                           allow_large=args.allow_large)
-    return _report(summary, Path(args.out))
+                           allow_large=args.allow_large, **_scenario_options(args))
+    return _report(summary, out)
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from cosim.execution import Execution
+    from cosim.run import prepared
+
+    scenario = prepared(args.scenario, **_scenario_options(args))
+    with Execution(scenario, args.algorithm) as execution:
+        execution.initialize()
+    for line in scenario.system.warnings:
+        print(f"warning: {line}", file=sys.stderr)
+    print(f"{args.scenario}: every check passes ({len(scenario.system.components)} components "
+          f"initialized, {len(scenario.system.connections)} connections, "
+          f"{scenario.n_steps} steps of {scenario.step:g} s); nothing was written")
+    return 0
+
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    from cosim.describe import info_lines
+
+    print("\n".join(info_lines(args.target)))
+    return 0
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from lidar_esc.replot import replot
+
+    print(f"plot: {replot(Path(args.run), args.vars, args.out)}")
+    return 0
+
+
+def _cmd_check_system(args: argparse.Namespace) -> int:
+    from cosim.describe import contract_report
+    from cosim.system import load_system
+
+    lines, failing = contract_report(load_system(args.system, _swaps(args.swap),
+                                                 check_contracts=False))
+    print("\n".join(lines))
+    if failing:
+        print(f"{failing} component(s) do not fulfil their slot", file=sys.stderr)
+    return CHECKS_FAILED if failing else 0
 
 
 def _cmd_resume(args: argparse.Namespace) -> int:
     from cosim.run import resume_run
 
-    return _report(resume_run(args.dir), Path(args.dir))
+    summary = resume_run(args.dir)
+    if summary.get("resumed") is False:
+        print(f"{args.dir}: the run already {summary['status']}; nothing to resume, nothing "
+              "changed")
+        return 0
+    return _report(summary, Path(args.dir))
 
 
 def _report(summary: dict, out: Path) -> int:
     wall = summary["wall_time_s"]
-    if summary["status"] == "terminated":
+    if summary["status"] in ("terminated", "stopped"):
         f = summary["failure"]
-        print(printable(f"terminated at t={f['time_s']:g} s: component {f['component']} "
-                        f"{f['reason']}; {wall:.2f} s wall time"))
+        who = (f"component {f['component']}" if "component" in f else
+               f"observer {f['observer']}")
+        print(printable(f"{summary['status']} at t={f['time_s']:g} s: {who} {f['reason']}; "
+                        f"{wall:.2f} s wall time"))
         print(f"results: {out / 'results.csv'}\nsummary: {out / 'summary.json'}")
         return 0
     if summary["status"] != "completed":
@@ -220,7 +245,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     _, ok = reproduce(Path(args.out), seeds=seeds, ods=ods, targets=targets,
                       workers=workers, overwrite=args.overwrite)
     print("all acceptance checks pass" if ok else "some acceptance checks FAIL (see the report)")
-    return 0
+    return 0 if ok else CHECKS_FAILED
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
@@ -261,10 +286,33 @@ def _cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _add_scenario_options(p: argparse.ArgumentParser) -> None:
     from cosim.algorithms import ALGORITHMS
+
+    p.add_argument("--set", action="append", default=[], metavar="INSTANCE.VARIABLE=VALUE",
+                   help="start a tunable parameter or an input at VALUE (repeatable)")
+    p.add_argument("--seed", type=int, help="the run's seed, instead of the scenario's")
+    p.add_argument("--stop-time", type=float, help="simulated seconds, instead of the scenario's")
+    p.add_argument("--algorithm", choices=tuple(ALGORITHMS), default="gauss-seidel",
+                   help="step algorithm (default: %(default)s)")
+    p.add_argument("--system", help="run the scenario on this system file instead of its own")
+    p.add_argument("--swap", action="append", default=[], metavar="INSTANCE=SOURCE",
+                   help="replace a component by an FMU (a path) or python:module:Class, "
+                        "keeping its parameters (repeatable)")
+    p.add_argument("--record", nargs="+", metavar="INSTANCE.VARIABLE",
+                   help="record only these variables (default: the scenario's, or every output)")
+    p.add_argument("--output-interval", type=float, metavar="S",
+                   help="a row every S seconds, a whole number of steps (default: every step)")
+    p.add_argument("--input-file", metavar="CSV",
+                   help="input signals (time, then instance.variable columns), as FMPy reads "
+                        "them: linear for continuous Reals, held for the rest")
+    p.add_argument("--relative-tolerance", type=float, metavar="TOL",
+                   help="for FMUs with their own solver (default: each FMU's DefaultExperiment "
+                        "tolerance, as FMPy)")
+
+
+def build_parser() -> argparse.ArgumentParser:
     from lidar_esc import __version__
-    from models.model_guided import ESC_PRESETS
 
     p = _Parser(
         prog="lidar-esc", description=__doc__,
@@ -294,7 +342,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     t = sub.add_parser("train-ei", help="regenerate the EI classifier weights from a seed")
     t.add_argument("--seed", type=int, default=0, help="training seed (default: %(default)s)")
-    t.add_argument("--out", default="models/data/ei_mlp.json", help="weights JSON to write")
+    t.add_argument("--out", default=str(REPO / "models" / "data" / "ei_mlp.json"),
+                   help="weights JSON to write (default: the committed models/data/ei_mlp.json)")
     t.set_defaults(func=_cmd_train_ei)
 
     k = sub.add_parser("check-sensor", help="simulated sensor vs Tables 5.1, 5.2, the EI net")
@@ -302,6 +351,9 @@ def build_parser() -> argparse.ArgumentParser:
     k.set_defaults(func=_cmd_check_sensor)
 
     b = sub.add_parser("build-fmus", help="build the five FMUs (pythonfmu or pythonfmu3)")
+    b.add_argument("wrapper", nargs="?",
+                   help="build only this wrapper (a module whose class derives from "
+                        "fmus.lidar_esc_fmi.LidarEscSlave), e.g. examples/my_esc.py")
     b.add_argument("--out", help="folder for the FMUs (default: build/fmus, or build/fmus3)")
     b.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
                    help="FMI 2.0 (pythonfmu, the default) or FMI 3.0 (pythonfmu3)")
@@ -309,14 +361,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="co-simulate a scenario with the fmpy master")
     r.add_argument("scenario", help="a scenario YAML file or an SSP archive")
-    r.add_argument("--out", default="runs/latest",
-                   help="folder for results.csv, summary.json, plot.png (default: %(default)s)")
-    r.add_argument("--set", action="append", default=[], metavar="INSTANCE.VARIABLE=VALUE",
-                   help="start a tunable parameter or an input at VALUE (repeatable)")
-    r.add_argument("--seed", type=int, help="the run's seed, instead of the scenario's")
-    r.add_argument("--stop-time", type=float, help="simulated seconds, instead of the scenario's")
-    r.add_argument("--algorithm", choices=tuple(ALGORITHMS), default="gauss-seidel",
-                   help="step algorithm (default: %(default)s)")
+    r.add_argument("--out", help="folder for results.csv, summary.json, plot.png (default: a "
+                   "new runs/<scenario>-<time>, printed)")
+    _add_scenario_options(r)
     r.add_argument("--checkpoint-every", type=float, metavar="T",
                    help="save a resumable checkpoint every T simulated seconds")
     r.add_argument("--overwrite", action="store_true",
@@ -325,12 +372,35 @@ def build_parser() -> argparse.ArgumentParser:
                    help="allow a run above 10^7 steps or about 4 GiB of results")
     r.set_defaults(func=_cmd_run)
 
+    ck = sub.add_parser("check", help="every check a run makes first, nothing written")
+    ck.add_argument("scenario", help="a scenario YAML file or an SSP archive")
+    _add_scenario_options(ck)
+    ck.set_defaults(func=_cmd_check)
+
+    inf = sub.add_parser("info", help="components, variables (causality, type, unit, start) "
+                         "and connections of a system, scenario, FMU or SSP")
+    inf.add_argument("target", help="a system or scenario YAML file, an FMU or an SSP")
+    inf.set_defaults(func=_cmd_info)
+
+    pl = sub.add_parser("plot", help="plot a finished run again from its folder")
+    pl.add_argument("run", help="a run's folder (results.csv, summary.json)")
+    pl.add_argument("--vars", nargs="+", metavar="INSTANCE.VARIABLE",
+                    help="plot these columns against time instead of the run's own plot")
+    pl.add_argument("--out", help="image to write (default: RUN/plot.png, or RUN/vars.png)")
+    pl.set_defaults(func=_cmd_plot)
+
+    cs = sub.add_parser("check-system", help="each component's variables, units and slot")
+    cs.add_argument("system", help="a system file (scenarios/systems/...)")
+    cs.add_argument("--swap", action="append", default=[], metavar="INSTANCE=SOURCE",
+                    help="check with this component replaced, as run --swap does")
+    cs.set_defaults(func=_cmd_check_system)
+
     rs = sub.add_parser("resume", help="continue a run killed after a checkpoint")
     rs.add_argument("dir", help="the run's --out folder, holding checkpoint.json")
     rs.set_defaults(func=_cmd_resume)
 
     ex = sub.add_parser("export", help="FMUs, an SSP of the system and a container FMU")
-    ex.add_argument("--scenario", default="scenarios/default.yaml",
+    ex.add_argument("--scenario", default=str(REPO / "scenarios" / "default.yaml"),
                     help="scenario whose system and parameters to export")
     ex.add_argument("--out", required=True, help="folder to write")
     ex.add_argument("--container", action="store_true", help="also the loop as one FMU")
@@ -373,21 +443,6 @@ def build_parser() -> argparse.ArgumentParser:
                     help="allow runs above 10^7 steps or about 4 GiB of results each")
     sw.set_defaults(func=_cmd_sweep)
 
-    s = sub.add_parser("simulate", help="run the plain-Python closed loop from a scenario")
-    s.add_argument("--scenario", default="scenarios/plain/default.yaml",
-                   help="a plain-loop scenario (default: %(default)s)")
-    s.add_argument("--out", default="runs/default", help="folder for results and plot")
-    s.add_argument("--seed", type=int, help="noise seed, instead of the scenario's")
-    s.add_argument("--stop-time", type=float, help="simulated seconds, instead of the scenario's")
-    s.add_argument("--method", choices=tuple(ESC_PRESETS), help="ESC preset")
-    s.add_argument("--od", type=float, help="ND filter optical density")
-    s.add_argument("--target", help="target material")
-    s.add_argument("--cost", choices=costs, help="cost preset")
-    s.add_argument("--overwrite", action="store_true",
-                   help="replace an earlier run in --out (refused without it)")
-    s.add_argument("--allow-large", action="store_true",
-                   help="allow a run above 10^7 steps")
-    s.set_defaults(func=_cmd_simulate)
     return p
 
 
@@ -398,11 +453,19 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
+def _warn(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning is one line on stderr, like an error."""
+    print(f"lidar-esc: warning: {' '.join(str(message).split())}", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
     """The one error boundary: bad input exits 2 and runtime failures 1, each with one line;
     Ctrl-C and SIGTERM exit 130; a traceback only with --debug."""
+    import warnings
+
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv
+    warnings.showwarning = _warn
     try:
         with _sigterm_interrupts():
             try:
@@ -447,14 +510,30 @@ def _sigterm_interrupts():
     return installed()
 
 
+# The library names its arguments (run_scenario(stop_time=...)); the command line, its flags.
+_CLI_WORDS = [(re.compile(pattern), flag) for pattern, flag in (
+    (r"\bstop_time=", "--stop-time "), (r"\bcheckpoint_every(?=[=:])=?", "--checkpoint-every "),
+    (r"\bpass overwrite=True\b", "add --overwrite"), (r"\boverwrite=True\b", "--overwrite"),
+    (r"\bsets: ", "--set "), (r"\bscheduler=", "--scheduler "), (r"\bworkers=", "--workers "))]
+
+
+def cli_words(text: str) -> str:
+    """A library message in the command line's words: its arguments become flags."""
+    for pattern, flag in _CLI_WORDS:
+        text = pattern.sub(lambda m, f=flag: f if m.group(0).endswith(("=", " ")) else
+                           f.rstrip(), text)
+    return text
+
+
 def _classify(exc: Exception) -> tuple[int, str]:
-    from cosim.errors import OutputsLostError, PeerFailedError
-    from lidar_esc.reproduce.runs import RunsFailedError
+    """(exit code, line): 2 bad input, 1 a runtime failure or an internal error. It imports
+    nothing heavy: an error costs no more than --help."""
+    from cosim.errors import OutputsLostError, PeerFailedError, RunsFailedError
 
     text = " ".join(str(exc).split()) or type(exc).__name__
-    if isinstance(exc, (ConfigError, RunsFailedError)):
-        return 2, f"error: {text}"
-    if isinstance(exc, OutputsLostError | PeerFailedError):
+    if isinstance(exc, ConfigError):
+        return 2, f"error: {cli_words(text)}"
+    if isinstance(exc, (OutputsLostError, RunsFailedError, PeerFailedError)):
         return 1, f"failed: {text}"
     if isinstance(exc, MemoryError):
         return 1, "failed: out of memory (a smaller run, or fewer recorded variables)"
@@ -463,8 +542,6 @@ def _classify(exc: Exception) -> tuple[int, str]:
     if isinstance(exc, OSError):
         where = f"{exc.filename}: " if exc.filename else ""
         return 1, f"failed: {where}{exc.strerror or text}"
-    if isinstance(exc, ValueError):
-        return 2, f"error: {text[:600]}"
     return 1, (f"internal error: {type(exc).__name__}: {text[:300]} (run again with --debug "
                "for the traceback, and report it)")
 

@@ -19,13 +19,26 @@ This folder holds the five FMUs of the lidar-esc loop, `lidar_esc.ssp` (an SSP 1
 the system: components, connections and the parameter values of `{scenario}`, with the FMUs
 under `resources/`){container_line}.
 
-The FMUs are pythonfmu FMUs: their binaries embed CPython. The running process must provide
-Python 3 with numpy and scipy importable (the EI classifier needs only numpy).
+## What a host needs
+
+The FMUs are pythonfmu FMUs: their binaries run Python through CPython's C API, and at run
+time they import only numpy (`{requirement}`, also in each FMU's `resources/requirements.txt`).
+So a host needs Python 3.10+ with numpy importable and, if the host is not itself a Python
+process, libpython preloaded ("A tool outside Python" below). Nothing else.
+
+The binaries of pythonfmu 0.6.4 to 0.7.0 and pythonfmu3 0.3.4 reset their Python state twice
+at process exit (a static shared pointer's destructor frees it, then the library's ELF
+destructor resets it again, inside the freed memory), which can abort the host with SIGABRT
+after every result is written. Each of these FMUs therefore registers, when instantiated,
+its own binary's `finalizePythonInterpreter` as an exit handler: it runs before the two, and
+they find nothing left to free (glibc only; elsewhere the FMUs leave exit as it is).
 
 ## libcosim (Open Simulation Platform)
 
 ```python
 from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+log_output_level(CosimLogLevel.WARNING)  # libcosim logs every step at its default level
 ex = CosimExecution.from_ssp_file(ssp_path="lidar_esc.ssp", step_size=100_000_000)  # 0.1 s in ns
 ex.simulate_until(target_time=120_000_000_000)
 ```
@@ -58,9 +71,7 @@ SITE=$(python3 -c "import site; print(site.getsitepackages()[0])")
 LD_PRELOAD=$PYLIB PYTHONPATH=$SITE cosim run lidar_esc.ssp
 ```
 
-(`cosim` is libcosim's command-line tool; any FMI host works the same way.) The FMUs import
-only numpy at run time (`resources/requirements.txt`). pythonfmu 0.7.0's binaries may abort
-the host at process exit, after everything is written: they free their Python state twice.
+(`cosim` is libcosim's command-line tool; any FMI host works the same way.)
 """
 
 FMPY_NOTE = """
@@ -242,6 +253,7 @@ def _build(scenario: Scenario, scenario_path, container: bool) -> tuple[TempDir,
     """Every file of the export, in a private temporary folder; and each component's FMU
     file name there."""
     from cosim.ssp import fmu_members
+    from fmus.build import _runtime_requirement
 
     staging = TempDir("export")
     try:
@@ -249,6 +261,10 @@ def _build(scenario: Scenario, scenario_path, container: bool) -> tuple[TempDir,
         root.mkdir()
         members = fmu_members(scenario.system)
         for comp in scenario.system.components.values():
+            if comp.fmu is None:
+                raise ConfigError(f"{scenario.system.path}: components.{comp.name} runs "
+                                  f"in-process ({comp.label}); an export holds FMUs: build it "
+                                  "into one first")
             if not (root / members[comp.name]).exists():
                 shutil.copy2(comp.fmu, root / members[comp.name])
         write_ssp(scenario.system, scenario.initial_values(), root / "lidar_esc.ssp",
@@ -257,8 +273,9 @@ def _build(scenario: Scenario, scenario_path, container: bool) -> tuple[TempDir,
         if container:
             build_container(scenario, root / "lidar_esc_loop.fmu")
             line = ", and `lidar_esc_loop.fmu`, the whole loop as one container FMU"
-        (root / "README.md").write_text(README.format(scenario=Path(scenario_path).name,
-                                                      container_line=line, fmpy_note=FMPY_NOTE))
+        (root / "README.md").write_text(README.format(
+            scenario=Path(scenario_path).name, container_line=line, fmpy_note=FMPY_NOTE,
+            requirement=_runtime_requirement()))
         return staging, members
     except BaseException:
         staging.cleanup()

@@ -6,6 +6,8 @@ It expects the instance names of ``scenarios/systems/loop.yaml`` (sensor, ei, es
 from __future__ import annotations
 
 import functools
+from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 
@@ -18,24 +20,30 @@ from models.thesis_tables import ei_of_od
 
 SENSOR_DEFAULTS = {"od": 0.0, "visibility_m": 0.0, "target": "wooden_door", "target_x": 10.0,
                    "layout": "", "reflectivity": 1.0}
-RESPONSE_DEFAULTS = {"gain": 1.0, "exponent_shift": 0.0}
+RESPONSE_DEFAULTS = {"gain": 1.0, "exponent_shift": 0.0, "psd_limit_m": 4.9}
 
 
-def _value(scenario, comp: str, var: str, default, at: float | None = None):
-    """A variable's value from the system, the scenario and events up to time ``at``."""
+def _start(scenario, comp: str, var: str, default):
+    """A variable's value at the start: the system's parameters, then the scenario's."""
     value = scenario.system.components[comp].parameters.get(var, default)
-    value = scenario.parameters.get((comp, var), value)
-    for ev in scenario.events:
-        if (comp, var) in ev.values and (at is None or ev.t <= at + 1e-9):
-            value = ev.values[(comp, var)]
+    return scenario.parameters.get((comp, var), value)
+
+
+def _final(scenario, applied: list, comp: str, var: str, default):
+    """Its value at the end: the start value, then every change the run applied."""
+    value = _start(scenario, comp, var, default)
+    for ev in applied:
+        value = ev["set"].get(f"{comp}.{var}", value)
     return value
 
 
-def _od_timeline(scenario, t: np.ndarray) -> np.ndarray:
-    od = np.full(len(t), float(_value(scenario, "sensor", "od", 0.0, at=-1.0)))
-    for ev in scenario.events:
-        if ("sensor", "od") in ev.values:
-            od[t > ev.t + 1e-9] = float(ev.values[("sensor", "od")])
+def _od_timeline(scenario, applied: list, t: np.ndarray) -> np.ndarray:
+    """The OD each recorded row saw: a change applied before the step at t shows from the
+    row after it (t + h) on."""
+    od = np.full(len(t), float(_start(scenario, "sensor", "od", 0.0)))
+    for ev in applied:
+        if "sensor.od" in ev["set"]:
+            od[t > ev["t"]] = float(ev["set"]["sensor.od"])
     return od
 
 
@@ -44,19 +52,32 @@ def _true_optimum(sensor: tuple, response: tuple, cost: str):
     """Cached: a sweep scores many runs in the same environment, and the search takes 0.4 s."""
     r = dict(response)
     params = SensorParams(response_gain=float(r["gain"]),
-                          response_exponent_shift=float(r["exponent_shift"]))
+                          response_exponent_shift=float(r["exponent_shift"]),
+                          psd_range_limit_m=float(r["psd_limit_m"]))
     try:
         return true_optimum(environment(**dict(sensor)), cost_preset(cost), sensor_params=params)
     except ValueError:  # an environment where nothing ever returns
         return None
 
 
-def metrics(cols: dict[str, np.ndarray], scenario) -> dict:
+# The columns the metrics and the plot read; a run that records fewer (--record) gets neither.
+NEEDED = ("sensor.R", "sensor.valid", "sensor.I", "sensor.PN", "sensor.FOV", "esc.J",
+          "esc.R_ref", "ei.EI")
+
+
+def _missing(cols) -> list[str]:
+    return [c for c in NEEDED if c not in cols]
+
+
+def metrics(cols: dict[str, np.ndarray], scenario, applied: list) -> dict:
+    if _missing(cols):
+        return {"not_computed": f"the run did not record {', '.join(_missing(cols))}"}
     t = cols["time"]
-    sensor = {k: _value(scenario, "sensor", k, d) for k, d in SENSOR_DEFAULTS.items()}
-    response = {k: _value(scenario, "sensor", k, d) for k, d in RESPONSE_DEFAULTS.items()}
-    cost = str(_value(scenario, "esc", "cost", "deployed"))
-    changes = [ev.t for ev in scenario.events if any(c == "sensor" for c, _ in ev.values)]
+    sensor = {k: _final(scenario, applied, "sensor", k, d) for k, d in SENSOR_DEFAULTS.items()}
+    response = {k: _final(scenario, applied, "sensor", k, d)
+                for k, d in RESPONSE_DEFAULTS.items()}
+    cost = str(_final(scenario, applied, "esc", "cost", "deployed"))
+    changes = [ev["t"] for ev in applied if any(k.startswith("sensor.") for k in ev["set"])]
     segment_start = max(changes) if changes else float(t[0])
     opt = None
     if not sensor["layout"]:  # one target: the optimum is defined; a corridor has none
@@ -69,18 +90,66 @@ def metrics(cols: dict[str, np.ndarray], scenario) -> dict:
                              segment_start, opt.R if opt else None)
     out["final_mean_esc_cost"] = regulation_metrics(
         t, cols["sensor.R"], cols["sensor.valid"], cols["esc.J"], I, PN, FOV)["final_mean_cost"]
+    out.update(_from_handover(cols, J_scan))
     out["true_optimal_range_m"] = opt.R if opt else None
     out["true_optimal_cost"] = opt.J if opt else None
-    true_ei = np.array([ei_of_od(o) for o in _od_timeline(scenario, t)])
+    true_ei = np.array([ei_of_od(o) for o in _od_timeline(scenario, applied, t)])
     out["ei_accuracy"] = ei_accuracy(cols["ei.EI"], true_ei)
     return out
 
 
-def plot(cols: dict[str, np.ndarray], path, scenario) -> None:
+def _from_handover(cols: dict[str, np.ndarray], J: np.ndarray) -> dict:
+    """The time the look-up first handed over to the ESC, and the settling times measured from
+    then on (thesis Table 5.5 may count from there: the thesis does not say)."""
+    t, mode = cols["time"], cols.get("esc.mode")
+    esc = np.flatnonzero(mode == 1) if mode is not None else np.array([], dtype=int)
+    if not len(esc):
+        return {"handover_time_s": None, "handover_range_m": None,
+                "settling_from_handover_s": None, "settling_from_handover_raw_s": None}
+    t0 = float(t[esc[0]])
+    m = regulation_metrics(t, cols["sensor.R"], cols["sensor.valid"], J, cols["sensor.I"],
+                           cols["sensor.PN"], cols["sensor.FOV"], segment_start=t0)
+    return {"handover_time_s": t0, "handover_range_m": float(cols["sensor.R"][esc[0]]),
+            "settling_from_handover_s": m["settling_time_trend_s"],
+            "settling_from_handover_raw_s": m["settling_time_s"]}
+
+
+# How a title names the ESC presets: the deployed one is the thesis's model-guided method.
+METHOD_LABELS = {"thesis-deployed": "model-guided (thesis-deployed)",
+                 "algorithm1": "model-guided (thesis Algorithm 1)",
+                 "thesis-0.5s": "model-guided (updates every 0.5 s)",
+                 "esc-only": "ESC-only (the robot's)", "no-lookup": "ESC without look-up",
+                 "improved": "improved (Newton ESC)"}
+
+
+def _setting(summary: dict, ref: str, default):
+    """A variable's start value from a summary's resolved scenario."""
+    resolved = summary.get("scenario") or {}
+    comp, var = ref.split(".", 1)
+    value = ((resolved.get("components") or {}).get(comp) or {}).get("parameters", {}).get(
+        var, default)
+    return (resolved.get("parameters") or {}).get(ref, value)
+
+
+def plot(cols: dict[str, np.ndarray], path: Path | BinaryIO, summary: dict) -> None:
+    """The run plot from its columns and its summary.json (so a finished run can be plotted
+    again from its folder): the title, the OD at each change, carrier y for a corridor."""
     from lidar_esc.plotting import plot_run
 
-    method = _value(scenario, "esc", "method", "thesis-deployed")
-    target = ("a corridor" if _value(scenario, "sensor", "layout", "")
-              else _value(scenario, "sensor", "target", "wooden_door"))
+    if _missing(cols):
+        return
+    od = _setting(summary, "sensor.od", 0.0)
+    steps = [(ev["t"], float(ev["set"]["sensor.od"])) for ev in summary.get("applied") or []
+             if "sensor.od" in ev["set"]]
+    changes = [(t, f"OD {x:g}") for t, x in steps]
+    ods = " -> ".join(f"{x:g}" for x in [float(od), *(x for _, x in steps)])
+    layout = _setting(summary, "sensor.layout", "")
+    method = str(_setting(summary, "esc.method", "thesis-deployed"))
+    where = "a corridor" if layout else _setting(summary, "sensor.target", "wooden_door")
+    title = f"{METHOD_LABELS.get(method, method)} on {where}, OD {ods}"
+    description = ((summary.get("scenario") or {}).get("description") or "").strip()
+    y = cols.get("carrier.y")
+    moves = y is not None and len(y) > 1 and float(np.ptp(y)) > 1e-6
     plot_run(cols["time"], cols["sensor.R"], cols["esc.R_ref"], cols["esc.J"], cols["ei.EI"],
-             path, title=f"{method} on {target}")
+             path, title=f"{description}\n{title}" if description else title, changes=changes,
+             y=y if (layout or moves) else None)

@@ -88,6 +88,9 @@ class Workspace:
     def run_copy(self, change=lambda run: None) -> Path:
         run = self.root / "run"
         shutil.copytree(self.finished, run)
+        # as a run killed after its last checkpoint leaves it (a completed run has nothing to
+        # resume, and resume then reads nothing else)
+        (run / "summary.json").write_text('{"status": "running"}')
         change(run)
         return run
 
@@ -136,7 +139,7 @@ def _forge_evil(ws: Workspace):
         fp.update(scenario=_sha(run / "evil_s.yaml"), system=_sha(run / "evil_sys.yaml"),
                   fmus={"p": _sha(run / "evil.fmu")},
                   paths={"scenario": str(run / "evil_s.yaml"),
-                         "system": str(run / "evil_sys.yaml"),
+                         "system": str(run / "evil_sys.yaml"), "sources": {},
                          "fmus": {"p": str(run / "evil.fmu")}})
         fp["invocation"]["scenario"] = str(run / "evil_s.yaml")
         assert old["scenario"] == scenario
@@ -216,7 +219,6 @@ def _reproduce_over_user(ws: Workspace, *extra: str) -> list[str]:
 
 
 LOOP = REPO / "scenarios" / "default.yaml"
-PLAIN = REPO / "scenarios" / "plain" / "default.yaml"
 
 # (id, build(ws) -> argv, exit code, substrings the one line must hold)
 CASES = [
@@ -309,11 +311,12 @@ CASES = [
                                       "--workers", "200"], 2, ["--workers", "usable cores"]),
     ("run-of-a-billion-steps", lambda ws: ["run", str(ws.scenario()), "--stop-time", "1e8"],
      2, ["s.yaml", "1e+09 steps", "--allow-large"]),
-    ("simulate-of-1e12-seconds", lambda ws: ["simulate", "--stop-time", "1e12", "--out",
-                                             str(ws.root / "o"), "--scenario", str(PLAIN)], 2,
-     ["--stop-time", "--allow-large"]),
-    ("simulate-stop-time-nan", lambda ws: ["simulate", "--stop-time", "nan", "--out",
-                                           str(ws.root / "o"), "--scenario", str(PLAIN)], 2,
+    # (the audit's `simulate` command is gone: `run` is the one run path; the same values)
+    ("run-of-1e12-seconds", lambda ws: ["run", str(ws.scenario()), "--stop-time", "1e12",
+                                        "--allow-large", "--out", str(ws.root / "o")], 2,
+     ["s.yaml", "steps is more than 1e+09"]),
+    ("run-stop-time-nan", lambda ws: ["run", str(ws.scenario()), "--stop-time", "nan",
+                                      "--out", str(ws.root / "o")], 2,
      ["--stop-time", "finite"]),
     ("yaml-of-a-4.9-million-item-list", lambda ws: ["run", str(ws.file(
         "s.yaml", "description: [" + "1," * 4_900_000 + "1]\n"))], 2,
@@ -477,18 +480,24 @@ def test_a_loop_that_does_not_settle_still_fails_at_t0_naming_master(workspace, 
     """y = -u + 1 fed back: it swings between 0 and 1 for ever, far outside the tolerance."""
     ws = workspace
     sc = ws.scenario("parameters: {p.a: -1.0}\n", system=ws.system(conns=["p.y -> p.u"]))
-    assert _run(ws, str(sc), "--out", str(ws.root / "o")) == 1
-    assert "master at t=0" in capsys.readouterr().err.replace("t=0.0", "t=0")
+    assert _run(ws, str(sc), "--out", str(ws.root / "o")) == 2  # bad input: nothing written
+    assert "initialization failed: master: the initial values did not settle" in \
+        capsys.readouterr().err
+    assert not (ws.root / "o").exists()
 
 
-@pytest.mark.parametrize("comps, conns", [({"p": "probe"}, []),
-                                          ({"p": "probe", "q": "probe"}, ["p.y -> q.u"])])
-def test_a_nan_at_t0_names_the_component_that_produced_it(workspace, capsys, comps, conns):
+@pytest.mark.parametrize("comps, conns, code, said", [
+    # unconnected: read first for the t0 row, so the run fails there (its folder says so)
+    ({"p": "probe"}, [], 1, "(p at t=0 s: output y is nan)"),
+    # connected: read in Initialization Mode, so the scenario is refused before any file
+    ({"p": "probe", "q": "probe"}, ["p.y -> q.u"], 2, "initialization failed: p: output y is nan")])
+def test_a_nan_at_t0_names_the_component_that_produced_it(workspace, capsys, comps, conns, code,
+                                                         said):
     ws = workspace
     sc = ws.scenario("parameters: {p.mode: 1}\n", system=ws.system(comps, conns))
-    assert _run(ws, str(sc), "--out", str(ws.root / "o")) == 1
+    assert _run(ws, str(sc), "--out", str(ws.root / "o")) == code
     err = capsys.readouterr().err
-    assert "(p at t=0 s: output y is nan)" in err.replace("t=0.0", "t=0") and "loop" not in err
+    assert said in err.replace("t=0.0", "t=0") and "loop" not in err
 
 
 def test_fmi3_enumerations_strings_and_float32_round_trip_through_a_checkpoint(workspace):
@@ -687,6 +696,7 @@ def test_the_checkpoint_key_is_this_accounts_alone(tmp_path, monkeypatch, capsys
     monkeypatch.setenv("XDG_STATE_HOME", str(tmp_path / "other"))
     run = tmp_path / "run"
     shutil.copytree(finished, run)
+    (run / "summary.json").write_text('{"status": "running"}')  # as a killed run leaves it
     assert main(["resume", str(run)]) == 2
     assert "seal" in capsys.readouterr().err
     seal.key_path().chmod(0o644)
@@ -838,3 +848,4 @@ def test_reproduce_resumes_its_own_folder_and_overwrite_removes_only_its_files(t
     left = sorted(str(p.relative_to(out)) for p in out.rglob("*"))
     assert left == ["experiment1", "experiment1/runs", "experiment1/runs/r1",
                     "experiment1/runs/r1/mine.txt", "notes.md"]
+

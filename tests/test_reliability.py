@@ -5,14 +5,14 @@ import json
 import signal
 import subprocess
 import sys
-import time
 import zipfile
 
 import pytest
 
 from lidar_esc.cli import main
 
-from .fmu_helpers import FAULT, REPO, build_foreign, ours
+from .fmu_helpers import FAULT, REPO, as_if_killed, build_foreign, ours
+from .processes import PATIENCE, default_sigint, rows_written, stop_at, wait_stopped, wait_until
 
 
 @pytest.fixture(scope="module")
@@ -68,13 +68,15 @@ def test_a_rejected_parameter_is_an_input_error_with_nothing_written(tmp_path, f
 
 
 @pytest.mark.parametrize("setting, message", [
-    ("sensor.od=-0.5", "od must be a finite optical density >= 0, got -0.5"),
+    # Declared ranges refuse a value before any FMU runs; the models refuse what FMI's ranges
+    # cannot say (delta0 < delta1, names).
+    ("sensor.od=-0.5", "-0.5 is outside the declared range [0, inf] of od"),
     ("sensor.od=1e999", "sensor.od: inf is not a finite Real"),
-    ("sensor.visibility_m=-3", "visibility_m must be > 0 m (inf: clear air), got -3.0"),
-    ("sensor.reflectivity=11", "reflectivity must be in [0, 10]"),
+    ("sensor.visibility_m=-3", "-3 is outside the declared range [0, inf] of visibility_m"),
+    ("sensor.reflectivity=11", "11 is outside the declared range [0, 10] of reflectivity"),
     ("sensor.target=cardboard", "unknown target 'cardboard'; valid targets: wooden_door"),
     ("sensor.layout=10:glass", "unknown target 'glass'"),
-    ("esc.delta0=2.0", "delta0 < delta1"),
+    ("esc.delta1=0.3", "delta0 < delta1"),
 ])
 def test_our_components_reject_out_of_range_parameters(tmp_path, capsys, setting, message):
     ours()
@@ -123,13 +125,11 @@ def test_an_interrupted_run_ends_cleanly_with_its_results(tmp_path, sig):
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "lidar_esc.cli", "run",
                              str(REPO / "scenarios" / "default.yaml"), "--stop-time", "100000",
-                             "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    deadline = time.time() + 60
-    while not (out / "results.csv").exists() or (out / "results.csv").stat().st_size < 20_000:
-        assert time.time() < deadline and proc.poll() is None
-        time.sleep(0.2)
+                             "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            preexec_fn=default_sigint)
+    wait_until(lambda: rows_written(out / "results.csv") >= 100, proc, "100 rows of results")
     proc.send_signal(sig)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=PATIENCE)
     assert proc.returncode == 130, err  # interrupted, by SIGINT or SIGTERM
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted"
@@ -218,18 +218,17 @@ def test_a_killed_run_resumes_from_its_checkpoint_to_identical_results(tmp_path)
     sc = str(tmp_path / "s.yaml")
     assert main(["run", sc, "--stop-time", "400", "--out", str(tmp_path / "full")]) == 0
     part = tmp_path / "part"
+    # It stops itself as it is about to put its second checkpoint in place: the first is
+    # there, and 200 rows after it that the resumed run must replace.
     proc = subprocess.Popen([sys.executable, "-m", "lidar_esc.cli", "run", sc, "--stop-time", "400",
                              "--checkpoint-every", "20", "--out", str(part)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 60
-    while not (part / "checkpoint.json").exists():
-        assert time.time() < deadline and proc.poll() is None
-        time.sleep(0.05)
-    time.sleep(0.3)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            env=stop_at("os.rename:.checkpoint.json.:2"))
+    wait_stopped(proc)
     proc.kill()  # SIGKILL: no handler runs, nothing is tidied up
     proc.wait()
     checkpoint = json.loads((part / "checkpoint.json").read_text())
-    assert 0 < checkpoint["k_next"] < 4000
+    assert checkpoint["k_next"] == 200 and rows_written(part / "results.csv") == 401
     assert json.loads((part / "summary.json").read_text()) == {"status": "running"}
     assert main(["resume", str(part)]) == 0
     assert (part / "results.csv").read_bytes() == (tmp_path / "full" / "results.csv").read_bytes()
@@ -250,6 +249,7 @@ def test_a_tampered_checkpoint_runs_no_code_and_changes_nothing(tmp_path, capsys
     out = tmp_path / "run"
     assert main(["run", str(REPO / "scenarios" / "default.yaml"), "--stop-time", "25",
                  "--checkpoint-every", "10", "--out", str(out)]) == 0
+    as_if_killed(out)
     marker = tmp_path / "PWNED"
 
     class Evil:
@@ -322,9 +322,9 @@ def test_yaml_1_2_floats_are_numbers_and_non_utf8_is_one_line(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("option, expected", [
-    (["--checkpoint-every", "inf"], "--checkpoint-every must be positive and at most"),
-    (["--checkpoint-every", "0"], "--checkpoint-every must be positive"),
-    (["--stop-time", "inf"], "--stop-time must be a finite number"),
+    (["--checkpoint-every", "inf"], "--checkpoint-every inf: must be positive and at most"),
+    (["--checkpoint-every", "0"], "--checkpoint-every 0.0: must be positive"),
+    (["--stop-time", "inf"], "--stop-time inf: must be a finite number"),
     (["--seed", str(2**70)], "'seed' must be an integer in [0, 2^32)"),
 ])
 def test_bad_run_options_are_one_line(tmp_path, capsys, option, expected):
