@@ -849,3 +849,42 @@ def test_reproduce_resumes_its_own_folder_and_overwrite_removes_only_its_files(t
     assert left == ["experiment1", "experiment1/runs", "experiment1/runs/r1",
                     "experiment1/runs/r1/mine.txt", "notes.md"]
 
+# --- python: components: a resume imports no module the original run did not ----------------
+def _python_run(tmp_path: Path) -> tuple[Path, Path, Path]:
+    """A run whose pid is a python: class in a file of its own, with checkpoints; its folder
+    left as a run killed after its last checkpoint leaves it."""
+    ours()
+    module = tmp_path / "comp.py"
+    module.write_text("from fmus.lidar_esc_pid import SpeedController\n\n\n"
+                      "class Pid(SpeedController):\n    pass\n")
+    out = tmp_path / "run"
+    assert main(["run", str(REPO / "scenarios" / "default.yaml"), "--stop-time", "2",
+                 "--checkpoint-every", "1", "--swap", f"pid=python:{module}:Pid",
+                 "--out", str(out)]) == 0
+    (out / "summary.json").write_text('{"status": "running"}')
+    return module, out, tmp_path / "MARKER"
+
+
+def test_resume_refuses_an_edited_python_component_before_importing_it(tmp_path, capsys):
+    module, out, marker = _python_run(tmp_path)
+    module.write_text(module.read_text() + f"\nopen({str(marker)!r}, 'w').close()\n")
+    sys.modules.pop(next((n for n in sys.modules if n.startswith("cosim_component_")), ""),
+                    None)  # as a new process would import it
+    capsys.readouterr()
+    assert main(["resume", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "checkpoint.json" in err and "python: source files changed" in err
+    assert len(err.strip().splitlines()) == 1 and not marker.exists()
+
+
+def test_resume_refuses_a_run_json_that_swaps_in_other_code(tmp_path, capsys):
+    module, out, marker = _python_run(tmp_path)
+    evil = tmp_path / "evil.py"
+    evil.write_text(f"open({str(marker)!r}, 'w').close()\n" + module.read_text())
+    doc = json.loads((out / "run.json").read_text())
+    doc["swaps"] = {"pid": f"python:{evil}:Pid"}
+    (out / "run.json").write_text(json.dumps(doc))
+    capsys.readouterr()
+    assert main(["resume", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "'swaps' differs" in err and "sealed" in err and not marker.exists()
