@@ -21,7 +21,8 @@ from cosim.errors import ConfigError
 
 MARKER = "run.json"
 # What a run writes; an earlier run's copies would mix with the new ones.
-RUN_FILES = ("run.json", "results.csv", "summary.json", "checkpoint.json", "plot.png", "fmu.log")
+RUN_FILES = ("run.json", "results.csv", "summary.json", "checkpoint.json", "plot.png", "fmu.log",
+             "vars.png")  # vars.png: ``lidar-esc plot --vars``, later
 _LEGACY_TEMPORARIES = ("checkpoint.tmp", ".run.json.tmp", ".summary.json.tmp")  # before format 2
 MAX_MARKER_BYTES = 1 << 20
 

@@ -164,7 +164,7 @@ def _cmd_info(args: argparse.Namespace) -> int:
 def _cmd_plot(args: argparse.Namespace) -> int:
     from lidar_esc.replot import replot
 
-    print(f"plot: {replot(Path(args.run), args.vars, args.out)}")
+    print(f"plot: {replot(Path(args.run), args.vars, args.out, args.overwrite)}")
     return 0
 
 
@@ -386,7 +386,10 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("run", help="a run's folder (results.csv, summary.json)")
     pl.add_argument("--vars", nargs="+", metavar="INSTANCE.VARIABLE",
                     help="plot these columns against time instead of the run's own plot")
-    pl.add_argument("--out", help="image to write (default: RUN/plot.png, or RUN/vars.png)")
+    pl.add_argument("--out", help="PNG to write (default: RUN/plot.png, or RUN/vars.png)")
+    pl.add_argument("--overwrite", action="store_true",
+                    help="replace an existing --out file (the run's own plots are replaced "
+                    "anyway)")
     pl.set_defaults(func=_cmd_plot)
 
     cs = sub.add_parser("check-system", help="each component's variables, units and slot")

@@ -1,35 +1,63 @@
-"""``lidar-esc plot RUN_DIR``: a finished run's plot again, from the files in its folder."""
+"""``lidar-esc plot RUN_DIR``: a finished run's plot again, from the files in its folder.
+
+The run's folder is read and written through its descriptor (``cosim.safefs``): a planted link
+is refused by name, and a file is replaced only if the run's own run.json lists it (plot.png,
+vars.png) or, for ``--out FILE``, with ``--overwrite``; a folder another run is writing is
+refused."""
 
 from __future__ import annotations
 
 import csv
-import json
+import io
+import math
 from pathlib import Path
 
 import numpy as np
 
+from cosim import outdir, safefs
 from cosim.errors import ConfigError
 from cosim.plugins import plugin
 
 MAX_RESULTS_BYTES = 2 << 30  # a results.csv this large is plotted from a narrower --record
+MAX_SUMMARY_BYTES = 64 << 20
 
 
-def read_results(path: Path, wanted: list[str] | None = None) -> dict[str, np.ndarray]:
-    """results.csv as columns of floats; ``wanted`` limits them (time always comes)."""
-    if not path.is_file():
+def read_results(folder: safefs.Folder, wanted: list[str] | None = None
+                 ) -> dict[str, np.ndarray]:
+    """The folder's results.csv as columns of floats (a String value as NaN); ``wanted``
+    limits them (time always comes)."""
+    path = folder.path / "results.csv"
+    st = folder.lstat("results.csv")
+    if st is None:
         raise ConfigError(f"{path}: no results.csv here; is this a run's folder?")
-    if path.stat().st_size > MAX_RESULTS_BYTES:
+    if not folder.is_file("results.csv"):
+        raise safefs.planted(path, "not a regular file")
+    if st.st_size > MAX_RESULTS_BYTES:
         raise ConfigError(f"{path}: larger than {MAX_RESULTS_BYTES >> 30} GB; plot --vars of it")
-    with path.open(newline="") as fh:
-        reader = csv.reader(fh)
-        header = next(reader, [])
-        if not header or header[0] != "time":
-            raise ConfigError(f"{path}: its header does not start with 'time'; not a results.csv")
-        keep = list(range(len(header))) if wanted is None else [0] + [
-            _column(header, name, path) for name in wanted]
-        rows = [[float(row[i]) for i in keep] for row in reader if len(row) == len(header)]
+    try:
+        with folder.open_file("results.csv", "r") as fh:
+            reader = csv.reader(fh)
+            header = next(reader, [])
+            if not header or header[0] != "time":
+                raise ConfigError(f"{path}: its header does not start with 'time'; not a "
+                                  "results.csv")
+            keep = list(range(len(header))) if wanted is None else [0] + [
+                _column(header, name, path) for name in wanted]
+            rows = [[_number(row[i]) for i in keep] for row in reader
+                    if len(row) == len(header)]
+    except csv.Error as exc:
+        raise ConfigError(f"{path}: not a results.csv ({exc})") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{path}: not UTF-8 text, so not a results.csv") from None
     data = np.array(rows, dtype=float).reshape(-1, len(keep))
     return {header[i]: data[:, j] for j, i in enumerate(keep)}
+
+
+def _number(text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        return math.nan
 
 
 def _column(header: list[str], name: str, path: Path) -> int:
@@ -40,28 +68,68 @@ def _column(header: list[str], name: str, path: Path) -> int:
     return header.index(name)
 
 
-def replot(run: Path, variables: list[str] | None = None, out: str | None = None) -> Path:
+def replot(run: Path, variables: list[str] | None = None, out: str | None = None,
+           overwrite: bool = False) -> Path:
     """The run's own plot (its metrics plug-in, from results.csv and summary.json), or
-    ``variables`` against time."""
-    if variables:
-        target = Path(out) if out else run / "vars.png"
-        _plot_vars(read_results(run / "results.csv", variables), target)
-        return target
+    ``variables`` against time; a PNG, into the run's folder or to ``out``."""
+    run = Path(run)
+    if outdir.busy(run):
+        raise ConfigError(f"{run}: a run is writing there (it holds the folder's lock); plot "
+                          "it once it ends")
     try:
-        summary = json.loads((run / "summary.json").read_text())
-    except (OSError, ValueError):
-        raise ConfigError(f"{run}: no readable summary.json; plot --vars works without one"
-                          ) from None
-    name = (summary.get("scenario") or {}).get("metrics")
-    if not name:
-        raise ConfigError(f"{run}: the scenario names no metrics plug-in, so it has no plot of "
-                          "its own; use --vars")
-    target = Path(out) if out else run / "plot.png"
-    plugin(name).plot(read_results(run / "results.csv"), target, summary)
-    return target
+        folder = safefs.Folder.open(run)
+    except OSError as exc:
+        raise ConfigError(f"{run}: not a run's folder ({exc.strerror})") from None
+    with folder:
+        if variables:
+            png = _plot_vars(read_results(folder, variables))
+            return _write(folder, "vars.png", out, png, overwrite)
+        from cosim.checkpoint import read_json
+
+        summary = read_json(folder, "summary.json", "summary",
+                            "plot --vars works without one")
+        name = (summary.get("scenario") or {}).get("metrics")
+        if not name or not isinstance(name, str):
+            raise ConfigError(f"{run}: the scenario names no metrics plug-in, so it has no plot "
+                              "of its own; use --vars")
+        png = io.BytesIO()
+        plugin(name).plot(read_results(folder), png, summary)
+        return _write(folder, "plot.png", out, png.getvalue(), overwrite)
 
 
-def _plot_vars(cols: dict[str, np.ndarray], path: Path) -> None:
+def _write(folder: safefs.Folder, name: str, out: str | None, png: bytes,
+           overwrite: bool) -> Path:
+    """Into the run's folder (replacing only a file its run.json lists), or to ``out``."""
+    if out is None:
+        own = outdir.is_run_folder(folder) and name in outdir.listed(
+            outdir.read_marker(folder, outdir.MARKER, "a run's run.json"), outdir.RUN_FILES)
+        return _put(folder, name, png, own or overwrite, "--out FILE, or --overwrite")
+    target = Path(out)
+    if target.suffix.lower() != ".png":
+        raise ConfigError(f"--out {out}: the plot is a PNG; name a .png file")
+    outdir.check_path(target.parent)
+    try:
+        parent = safefs.Folder.open(target.parent)
+    except OSError as exc:
+        raise ConfigError(f"--out {out}: its folder cannot be opened ({exc.strerror})") from None
+    with parent:
+        return _put(parent, target.name, png, overwrite, "--overwrite, or another --out")
+
+
+def _put(folder: safefs.Folder, name: str, data: bytes, replace: bool, fix: str) -> Path:
+    path = folder.path / name
+    st = folder.lstat(name)
+    if st is not None and not folder.is_file(name):
+        raise safefs.planted(path, "a symbolic link" if path.is_symlink() else
+                             "not a regular file")
+    if st is not None and not replace:
+        raise ConfigError(f"{path}: exists, and this program did not write it for this run; "
+                          f"add {fix}")
+    folder.write_atomic(name, data)
+    return path
+
+
+def _plot_vars(cols: dict[str, np.ndarray]) -> bytes:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -75,5 +143,7 @@ def _plot_vars(cols: dict[str, np.ndarray], path: Path) -> None:
         ax.set_ylabel(name)
     axes[-1, 0].set_xlabel("time (s)")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    png = io.BytesIO()
+    fig.savefig(png, format="png", dpi=110)
     plt.close(fig)
+    return png.getvalue()

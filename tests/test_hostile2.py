@@ -169,6 +169,13 @@ def _plant(*names: str, target: str = "victim.txt"):
     return change
 
 
+def _no_run(ws: Workspace) -> Path:
+    """A folder of the user's: a finished run's results.csv beside their own vars.png."""
+    folder = ws.user_files("mine", "vars.png")
+    shutil.copy(ws.finished / "results.csv", folder / "results.csv")
+    return folder
+
+
 def _results_elsewhere(run: Path) -> None:
     shutil.move(run / "results.csv", run.parent / "elsewhere.csv")
     os.symlink(run.parent / "elsewhere.csv", run / "results.csv")
@@ -258,6 +265,13 @@ CASES = [
         _plant("checkpoint.tmp")))], 2, ["checkpoint.tmp", "symbolic link"]),
     ("resume-with-results-a-link", lambda ws: ["resume", str(ws.run_copy(_results_elsewhere))],
      2, ["results.csv", "symbolic link"]),
+    ("plot-through-a-planted-link", lambda ws: ["plot", str(ws.run_copy(_plant("vars.png"))),
+                                                "--vars", "p.y"], 2, ["vars.png", "symbolic link"]),
+    ("plot-out-over-a-users-file", lambda ws: ["plot", str(ws.run_copy()), "--vars", "p.y",
+                                               "--out", str(ws.file("mine.png", "mine\n"))], 2,
+     ["mine.png", "did not write", "--overwrite"]),
+    ("plot-into-a-folder-no-run-wrote", lambda ws: ["plot", str(_no_run(ws)), "--vars", "p.y"],
+     2, ["vars.png", "did not write"]),
     ("sweep-with-a-run-folder-a-link", _sweep_with_planted_run, 2, ["runs/", "symbolic link"]),
     ("out-itself-a-link", lambda ws: ["run", str(ws.scenario()), "--out", str(_linked_out(ws))],
      2, ["out", "symbolic link"]),
