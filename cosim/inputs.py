@@ -37,6 +37,8 @@ from cosim.system import coerce
 
 MAX_BYTES = 256 << 20  # an input file of a long run at 1 kHz is a few MB
 MAX_ROWS = 10_000_000
+MAX_COLUMNS = 10_000
+MAX_VALUES = 20_000_000  # samples in all (rows x columns): about 0.7 GB as Python numbers
 
 
 def _close(a: float, b: float) -> bool:
@@ -167,16 +169,23 @@ def _read(path: Path) -> tuple[list[str], list[list[float]]]:
         if path.stat().st_size > MAX_BYTES:
             raise ConfigError(f"{path}: larger than {MAX_BYTES >> 20} MB; an input file is a "
                               "table of samples")
-        with path.open(newline="") as fh:
+        with path.open(newline="", encoding="utf-8") as fh:
             reader = csv.reader(fh)
             header = next(reader, None)
+            if header is not None and len(header) > MAX_COLUMNS:
+                raise ConfigError(f"{path}: {len(header)} columns, more than {MAX_COLUMNS}")
+            rows_at_most = min(MAX_ROWS, MAX_VALUES // max(1, len(header or ())))
             rows = []
             for line, row in enumerate(reader, start=2):
-                if len(rows) >= MAX_ROWS:
-                    raise ConfigError(f"{path}: more than {MAX_ROWS} rows")
+                if len(rows) >= rows_at_most:
+                    raise ConfigError(f"{path}: more than {rows_at_most} rows of "
+                                      f"{len(header)} columns (at most {MAX_ROWS} rows, "
+                                      f"{MAX_VALUES} values); thin the samples")
                 if not row:
                     continue
                 rows.append(_row(row, header, path, line))
+    except csv.Error as exc:
+        raise ConfigError(f"{path}: line {reader.line_num}: not CSV ({exc})") from None
     except FileNotFoundError:
         raise ConfigError(f"{path}: input file not found") from None
     except UnicodeDecodeError:

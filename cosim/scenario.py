@@ -258,7 +258,8 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
     if doc.get("inputs") is not None:
         from cosim.inputs import InputSignals
 
-        inputs = InputSignals(path.parent / doc["inputs"], system)
+        inputs = InputSignals(path.parent / file_value(doc["inputs"], f"{where}: inputs"),
+                              system)
     tolerance = _tolerance(doc.get("relative_tolerance"), f"{where}: relative_tolerance")
     every = _output_every(doc.get("output_interval"), step, f"{where}: output_interval")
     seed_value = doc.get("seed", 0)

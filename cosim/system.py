@@ -363,7 +363,8 @@ def load_system(path: str | Path, swaps: dict[str, str] | None = None,
                               "relative to this file")
         from cosim.contracts import load_contracts
 
-        contracts = load_contracts((home.parent / doc["contracts"]).resolve())
+        contracts = load_contracts(
+            (home.parent / file_value(doc["contracts"], f"{home}: contracts")).resolve())
     system = SystemSpec(path, components, connections, seeds, lists["order"] or None,
                         contracts)
     validate_system(system)
@@ -391,6 +392,7 @@ def _system_document(path: Path, chain: list[Path]) -> tuple[dict, dict, dict]:
         if not isinstance(doc["base"], str) or not doc["base"]:
             raise ConfigError(f"{path}: 'base' must be a system file's path, relative to this "
                               "file")
+        file_value(doc["base"], f"{path}: base")
         merged, homes, comp_homes = _system_document((path.parent / doc["base"]).resolve(),
                                                      [*chain, here])
     comps = doc.get("components")

@@ -147,7 +147,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
     with Execution(scenario, args.algorithm) as execution:
         execution.initialize()
     for line in scenario.system.warnings:
-        print(f"warning: {line}", file=sys.stderr)
+        print(printable(f"warning: {line}"), file=sys.stderr)
     print(f"{args.scenario}: every check passes ({len(scenario.system.components)} components "
           f"initialized, {len(scenario.system.connections)} connections, "
           f"{scenario.n_steps} steps of {scenario.step:g} s); nothing was written")
@@ -157,7 +157,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
 def _cmd_info(args: argparse.Namespace) -> int:
     from cosim.describe import info_lines
 
-    print("\n".join(info_lines(args.target)))
+    print("\n".join(printable(line) for line in info_lines(args.target)))  # FMUs' own text
     return 0
 
 
@@ -174,7 +174,7 @@ def _cmd_check_system(args: argparse.Namespace) -> int:
 
     lines, failing = contract_report(load_system(args.system, _swaps(args.swap),
                                                  check_contracts=False))
-    print("\n".join(lines))
+    print("\n".join(printable(line) for line in lines))  # FMUs' own text, escaped
     if failing:
         print(f"{failing} component(s) do not fulfil their slot", file=sys.stderr)
     return CHECKS_FAILED if failing else 0
@@ -458,7 +458,7 @@ class _Parser(argparse.ArgumentParser):
 
 def _warn(message, category, filename, lineno, file=None, line=None) -> None:
     """A warning is one line on stderr, like an error."""
-    print(f"lidar-esc: warning: {' '.join(str(message).split())}", file=sys.stderr)
+    print(printable(f"lidar-esc: warning: {' '.join(str(message).split())}"), file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:

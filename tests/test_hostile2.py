@@ -335,6 +335,16 @@ CASES = [
     ("yaml-of-a-4.9-million-item-list", lambda ws: ["run", str(ws.file(
         "s.yaml", "description: [" + "1," * 4_900_000 + "1]\n"))], 2,
      ["s.yaml", "more than 200000 values"]),
+    ("input-file-with-a-huge-field", lambda ws: ["run", str(ws.scenario()), "--input-file", str(
+        ws.file("in.csv", "time,p.u\n0," + "1" * 200_000 + "\n")), "--out", str(ws.root / "o")],
+     2, ["in.csv", "line 2", "not CSV"]),
+    ("input-file-of-too-many-columns", lambda ws: ["run", str(ws.scenario()), "--input-file",
+                                                   str(ws.file("in.csv", "time" + ",p.u" * 10_001
+                                                               + "\n")), "--out",
+                                                   str(ws.root / "o")], 2,
+     ["in.csv", "more than 10000"]),
+    ("system-base-with-a-control-character", lambda ws: ["run", str(ws.scenario(system=ws.file(
+        "sys.yaml", 'base: "a\\e.yaml"\n')))], 2, ["sys.yaml", "base", "control character"]),
     ("yaml-key-with-terminal-escapes", lambda ws: ["run", str(ws.scenario(system=ws.file(
         "sys.yaml", 'components:\n  "\\e]0;pwned\\a": {fmu: x.fmu}\n')))], 2,
      ["sys.yaml", "\\x1b]0;pwned\\x07"]),
@@ -902,3 +912,17 @@ def test_resume_refuses_a_run_json_that_swaps_in_other_code(tmp_path, capsys):
     assert main(["resume", str(out)]) == 2
     err = capsys.readouterr().err
     assert "'swaps' differs" in err and "sealed" in err and not marker.exists()
+
+
+def test_info_escapes_what_an_fmu_says(workspace, capsys):
+    """An FMU's own text (a right-to-left override in a variable's name) is printed escaped."""
+    ws = workspace
+    src = ws.fmus["probe"]
+    with zipfile.ZipFile(src) as z:
+        md = z.read("modelDescription.xml").decode()
+    fmu = _zip_edit(src, ws.root / "rtl.fmu", drop=lambda n: n == "modelDescription.xml",
+                    extra={"modelDescription.xml": md.replace(
+                        'name="a"', 'name="\u202ea"').encode()})
+    assert main(["info", str(fmu)]) == 0
+    out = capsys.readouterr().out
+    assert "\u202e" not in out and "\\u202e" in out
