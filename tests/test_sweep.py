@@ -201,14 +201,16 @@ def _rows(path):
         return list(csv.DictReader(f))
 
 
-def test_a_sweep_on_two_local_workers_equals_single_runs_and_resumes(tmp_path):
+def test_a_sweep_on_two_local_workers_equals_single_runs_and_resumes(tmp_path, monkeypatch):
     ours()
     path, out = loop_sweep(tmp_path), tmp_path / "out"
-    pools = set(glob.glob(f"{tempfile.gettempdir()}/cosim_pool_*"))
+    private = tmp_path / "tmp"  # the workers' own temporary folder: no other process uses it
+    private.mkdir()
+    monkeypatch.setenv("TMPDIR", str(private))
+    monkeypatch.setattr(tempfile, "tempdir", None)
     result = run_sweep(path, out, workers=2, progress=False)
-    # the workers' extracted FMUs are gone with the workers (other tests' folders may come and
-    # go meanwhile: only new ones count)
-    assert not set(glob.glob(f"{tempfile.gettempdir()}/cosim_pool_*")) - pools
+    # the workers' extracted FMUs are gone with the workers
+    assert not glob.glob(f"{private}/cosim_pool_*")
     assert result.workers == 2 and result.ran == 4
     assert result.count("completed") == 4
     pids = {o["worker_pid"] for o in result.outcomes.values()}
