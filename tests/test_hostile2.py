@@ -135,14 +135,16 @@ def _forge_evil(ws: Workspace):
         text = (run / "checkpoint.json").read_text()
         doc = json.loads(text)
         fp = doc["fingerprint"]
-        old = fp["paths"]
+        old = fp.get("paths")  # (a format 1 checkpoint, of tests/hostile_table.py's "before",
+        # records no paths and no invocation)
         fp.update(scenario=_sha(run / "evil_s.yaml"), system=_sha(run / "evil_sys.yaml"),
-                  fmus={"p": _sha(run / "evil.fmu")},
-                  paths={"scenario": str(run / "evil_s.yaml"),
-                         "system": str(run / "evil_sys.yaml"), "sources": {},
-                         "fmus": {"p": str(run / "evil.fmu")}})
-        fp["invocation"]["scenario"] = str(run / "evil_s.yaml")
-        assert old["scenario"] == scenario
+                  fmus={"p": _sha(run / "evil.fmu")})
+        if old is not None:
+            fp["paths"] = {"scenario": str(run / "evil_s.yaml"),
+                           "system": str(run / "evil_sys.yaml"), "sources": {},
+                           "fmus": {"p": str(run / "evil.fmu")}}
+            fp["invocation"]["scenario"] = str(run / "evil_s.yaml")
+            assert old["scenario"] == scenario
         body = {k: v for k, v in doc.items() if k != "sha256"}
         import hashlib
 
