@@ -18,6 +18,7 @@ import importlib
 import importlib.util
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -95,6 +96,8 @@ def run(tree: Path, out: Path, only: list[str] = ()) -> None:
         ws = th.Workspace(root, made, fin / "run")
         ws.file("victim.txt", "victim\n")
         ws.file("home/.bashrc", "the user's own\n")
+        (top / "home").mkdir(exist_ok=True)  # where the climbing names lead: HOME/.bashrc
+        (top / "home" / ".bashrc").write_text("the user's own\n")
         marker = top / "MARKER"
         env = {**env0, "TMPDIR": str(top / "tmp"), "PROBE_MARKER": str(marker)}
         if case.startswith("dask"):
@@ -108,14 +111,15 @@ def run(tree: Path, out: Path, only: list[str] = ()) -> None:
             continue
         finally:
             os.chdir(cwd)
-        before = th._snapshot(root)
+        before = th._snapshot(top)  # the workspace, the user's home and the temporary folder
         exit_code, err = _cli(tree, argv, root, env)
         while th._HOLDERS:
             th._HOLDERS.pop().release()
-        after = th._snapshot(root)
-        changed = sorted(k for k in set(before) | set(after) if before.get(k) != after.get(k))
+        after = th._snapshot(top)
+        changed = sorted(k for k in set(before) | set(after)
+                         if before.get(k) != after.get(k) and k != "MARKER")
         lines = [line for line in err.strip().splitlines() if line.strip()]
-        rows[case] = {"exit": exit_code, "expected": code, "line": lines[-1][:160] if lines else "",
+        rows[case] = {"exit": exit_code, "expected": code, "line": lines[-1][:400] if lines else "",
                       "lines": len(lines), "traceback": "Traceback" in err,
                       "outside_changed": changed[:3] + (["..."] if len(changed) > 3 else []),
                       "code_ran": marker.exists()}
@@ -134,7 +138,8 @@ def _cell(row: dict) -> str:
         notes.append("changed: " + ", ".join(row["outside_changed"]))
     if row["code_ran"]:
         notes.append("FMU code ran")
-    text = row["line"].replace("|", "\\|")
+    text = re.sub(r"/\S*/hostile_table_[^/]+/(finished/|c_fmus/|[^/]+/(ws/)?)", "",
+                  row["line"]).replace("|", "\\|")[:120]
     return f"exit {row['exit']}: {text}" + (f" [{'; '.join(notes)}]" if notes else "")
 
 
