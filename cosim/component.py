@@ -13,6 +13,7 @@ import contextlib
 import ctypes
 import itertools
 import weakref
+from pathlib import Path
 
 from fmpy import fmi2, fmi3, read_model_description
 from fmpy.fmi2 import FMU2Slave
@@ -58,9 +59,20 @@ class FMUComponent(Component):
         self.unzipdir = unzipdir
         self.fmi = 3 if str(md.fmiVersion).startswith("3") else 2
         slave = FMU3Slave if self.fmi == 3 else FMU2Slave
-        self.fmu = slave(guid=md.guid, unzipDirectory=self.unzipdir,
-                         modelIdentifier=md.coSimulation.modelIdentifier,
-                         instanceName=spec.name)
+        try:  # FMPy loads the shared library here
+            self.fmu = slave(guid=md.guid, unzipDirectory=self.unzipdir,
+                             modelIdentifier=md.coSimulation.modelIdentifier,
+                             instanceName=spec.name)
+        except Exception as exc:  # noqa: BLE001 - FMPy raises plain Exceptions
+            from cosim.errors import ConfigError
+            from cosim.system import binary_member
+
+            platform, member = binary_member(md)
+            said = str(exc).strip().rsplit(": ", 1)[-1] if str(exc).strip() else \
+                type(exc).__name__  # the loader's reason, after FMPy's paths
+            raise ConfigError(f"component {spec.name}: {Path(str(spec.fmu)).name}'s binary "
+                              f"{member} cannot be loaded on {platform} ({said[-160:]}); "
+                              f"rebuild the FMU for {platform}") from None
         self._terminate_requested = False  # FMI 3: doStep's terminateSimulation
         self._token = next(_TOKENS)
         _ROUTES[self._token] = self

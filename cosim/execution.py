@@ -20,8 +20,8 @@ from __future__ import annotations
 
 import base64
 import json
-import os
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -43,7 +43,11 @@ class ComponentError(RuntimeError):
         self.component, self.t, self.reason = component, t, reason
 
 
-MAX_INIT_PASSES = 20  # fixed-point passes over the connections in Initialization Mode
+MAX_INIT_PASSES = 100  # fixed-point passes over the connections in Initialization Mode
+# The passes repeat until no value changes at all (a contracting loop gets there, to the last
+# bit, long before the limit); if the last pass still moved, it is accepted when every Real
+# moved by at most this much relative to its size (absolutely, below 1) and nothing else did.
+INIT_TOLERANCE = 1e-12
 # completed, terminated (a component asked to stop), stopped (an observer did): normal ends
 ENDED = frozenset({"completed", "terminated", "stopped"})
 
@@ -89,12 +93,14 @@ class FMITimer:
 
 @dataclass(frozen=True)
 class Checkpoints:
-    """Save ``path`` every ``every_s`` simulated seconds, stamped with ``fingerprint``
-    (``cosim.checkpoint.fingerprint``)."""
+    """Save a checkpoint every ``every_s`` simulated seconds, stamped with ``fingerprint``
+    (``cosim.checkpoint.fingerprint``): ``write`` is called with its JSON text and writes it
+    atomically (in the run's locked folder); ``path`` names it in messages."""
 
     every_s: float
     path: Path
     fingerprint: dict
+    write: Callable[[str], None]
 
 
 @dataclass(frozen=True)
@@ -286,6 +292,11 @@ class Execution:
             status = "failed"
             failure = {"component": "master", "time_s": self.clock.time(self._k),
                        "reason": _os_reason(exc)}
+        except MemoryError:
+            status = "failed"
+            failure = {"component": "master", "time_s": s.start_time + self._k * s.step,
+                       "reason": "out of memory (the recorded rows and the FMUs need more "
+                                 "than this process may have)"}
         finally:
             self.close()
             for o in self.observers:
@@ -365,9 +376,11 @@ class Execution:
 
     def _propagate_initial_values(self, comps: dict[str, Component]) -> None:
         """In Initialization Mode, set every connected input from its source's initial output,
-        in step order, and repeat until no value changes (an algebraic loop over initial
-        values), as FMPy and libcosim do: the t0 row shows the propagated values. Only the
-        outputs a connection carries are read; a component with none is not read at all."""
+        in step order, and repeat until no value changes (or, after ``MAX_INIT_PASSES``, the
+        last two passes agree within ``INIT_TOLERANCE``) over an algebraic loop of initial
+        values, as FMPy and libcosim do: the t0 row shows the propagated values. Only the
+        outputs a connection carries are read; a component with none is not read at all. A
+        NaN or infinite output stops the run, naming its component."""
         s, w = self.scenario, self._wiring
         t0 = s.start_time
         for name in self.order:  # the start values' outputs, before any input is set
@@ -384,10 +397,13 @@ class Execution:
                         lambda: w.read_sources(n))))
             if w.store == before:
                 return
+        if _settled(before, w.store):
+            return
         raise ComponentError("master", t0, f"the initial values did not settle in "
                              f"{MAX_INIT_PASSES} passes over the connections (an algebraic "
-                             "loop without a fixed point); break the loop or give the inputs "
-                             "start values that satisfy it")
+                             f"loop whose values still change by more than {INIT_TOLERANCE:g} "
+                             "relative); break the loop or give the inputs start values that "
+                             "satisfy it")
 
     @staticmethod
     def _check(name: str, t: float, problem: str | None) -> None:
@@ -399,7 +415,7 @@ class Execution:
 
     # --- checkpoints ---------------------------------------------------------------------------
     def _checkpoint(self, comps, k_next: int) -> None:
-        """Every FMU's serialized state plus the master's own (cosim.checkpoint's format 1),
+        """Every FMU's serialized state plus the master's own (cosim.checkpoint's format),
         written atomically."""
         states = {name: base64.b64encode(c.save_state()).decode("ascii")
                   for name, c in comps.items()}
@@ -416,13 +432,7 @@ class Execution:
                "outputs": w.outputs(), "pending": w.pending_named(),
                "manipulators": [m.progress() for m in self.manipulators], "fmu_states": states}
         doc["sha256"] = checkpoint.body_digest(doc)
-        path = self.checkpoints.path
-        tmp = path.with_suffix(".tmp")
-        with tmp.open("w") as fh:
-            fh.write(json.dumps(doc))
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
+        self.checkpoints.write(json.dumps(doc))  # atomically, in the run's own locked folder
 
     def _restore(self, comps, restore: Restore) -> int:
         """Load a checkpoint whose schema the caller has checked (``checkpoint.check``, as
@@ -493,6 +503,18 @@ class Execution:
         said = comps[failure.component].last_messages() if failure.component in comps else None
         reason = failure.reason.rstrip(".")
         return f"{reason}: {said}" if said and said not in reason else reason
+
+
+def _settled(before: list, after: list) -> bool:
+    """Two passes agree: every float within ``INIT_TOLERANCE`` (relative, or absolute below
+    1), every other value equal."""
+    for a, b in zip(before, after, strict=True):
+        if a == b:
+            continue
+        if not (isinstance(a, float) and isinstance(b, float)) or \
+                abs(a - b) > INIT_TOLERANCE * max(1.0, abs(a), abs(b)):
+            return False
+    return True
 
 
 def _applied(t: float, values: dict) -> dict:

@@ -17,6 +17,7 @@ from cosim.archive import extract
 from cosim.component import FMUComponent
 from cosim.interface import Component
 from cosim.python_component import PythonComponent
+from cosim.system import check_binary
 from cosim.tempdirs import TempDir
 
 
@@ -34,8 +35,10 @@ class FreshInstances:
             return PythonComponent(spec)
         key = (str(spec.fmu), spec.name)
         if key not in self._unzipped:
+            check_binary(Path(spec.fmu), spec.model, f"component {spec.name}")
             dest = Path(self.workdir) / f"{len(self._unzipped)}_{spec.name}"
-            self._unzipped[key] = str(extract(Path(spec.fmu), dest, f"component {spec.name}"))
+            self._unzipped[key] = str(extract(Path(spec.fmu), dest, f"component {spec.name}",
+                                              inside=Path(self.workdir)))
         return FMUComponent(spec, self._unzipped[key])
 
     def release(self, comp: Component) -> None:
@@ -78,9 +81,11 @@ class InstancePool:
         if spec.fmu is None:
             comp = PythonComponent(spec)
         else:
+            check_binary(Path(spec.fmu), spec.model, f"component {spec.name}")
             dest = Path(self.workdir) / f"{self.instantiated}_{spec.name}"
             comp = FMUComponent(spec, str(extract(Path(spec.fmu), dest,
-                                                  f"component {spec.name}")))
+                                                  f"component {spec.name}",
+                                                  inside=Path(self.workdir))))
         comp.pool_key = key
         return comp
 

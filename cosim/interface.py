@@ -18,6 +18,8 @@ from __future__ import annotations
 import collections
 
 LOG_KEPT = 1000  # messages kept per instance, the latest (a chatty FMU cannot fill memory)
+MESSAGES_KEPT = 100  # discard, error and fatal messages kept for failure reasons, the latest
+MAX_KEPT_CHARS = 2000  # of one message, in memory (fmu.log keeps more)
 STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal", "pending")
 
 
@@ -61,7 +63,8 @@ class Component:
         self.spec = spec
         self.vars = {v.name: v for v in spec.model.modelVariables}
         self.instantiated = False
-        self.messages: list[str] = []  # discard, error and fatal messages, for failure reasons
+        # discard, error and fatal messages, for failure reasons (bounded, like ``log``)
+        self.messages: collections.deque = collections.deque(maxlen=MESSAGES_KEPT)
         self.log: collections.deque = collections.deque(maxlen=LOG_KEPT)  # (status, cat, text)
         self.log_sink = None  # called with (instance, status, category, text) for each message
         self.worst_status = 0  # the worst status a call returned (2 discard .. 4 fatal)
@@ -78,9 +81,11 @@ class Component:
     def logged(self, status: int, category: str, text: str) -> None:
         """One message from the component's logger."""
         text = " - ".join(line.strip() for line in text.splitlines() if line.strip())
-        self.log.append((status, category, text))
+        kept = text if len(text) <= MAX_KEPT_CHARS else \
+            f"{text[:MAX_KEPT_CHARS]} ... ({len(text)} characters)"
+        self.log.append((status, category, kept))
         if status >= 2:
-            self.messages.append(text)
+            self.messages.append(kept)
         if self.log_sink is not None:
             self.log_sink(self.name, status, category, text)
 

@@ -4,8 +4,10 @@ memory (``simulate``)."""
 from __future__ import annotations
 
 import contextlib
+import csv
 import functools
 import hashlib
+import io
 import json
 import math
 import platform
@@ -18,9 +20,13 @@ from cosim import checkpoint, outdir
 from cosim.errors import ConfigError, OutputsLostError
 from cosim.execution import ENDED, Checkpoints, Execution, Restore
 from cosim.interface import STATUS_NAMES
-from cosim.observers import Collector, CSVWriter, Observer, Progress
+from cosim.observers import Collector, CSVWriter, Observer, Progress, read_records
 from cosim.plugins import plugin
-from cosim.scenario import Scenario, adjusted, load_scenario, load_ssp_scenario
+from cosim.scenario import Scenario, adjusted, check_size, load_scenario, load_ssp_scenario
+
+MAX_LOG_LINE = 4000  # characters of one FMU message in fmu.log
+MAX_LOG_BYTES = 100 << 20  # fmu.log's size; later messages are counted, not written
+MAX_EARLY_LINES = 1000  # fmu.log lines kept in memory until the run's folder exists
 
 
 @functools.lru_cache(maxsize=1)
@@ -29,7 +35,8 @@ def _installed_versions() -> tuple:
     return tuple(_scan_versions().items())
 
 
-def _versions() -> dict:
+def versions() -> dict:
+    """The versions of Python and of the packages a run depends on."""
     return dict(_installed_versions())
 
 
@@ -184,7 +191,8 @@ def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = Non
                  plot: bool = True, checkpoint_every: float | None = None,
                  instances=None, observers=(), overwrite: bool = False,
                  start_values: dict | None = None, system: str | Path | None = None,
-                 swaps: dict[str, str] | None = None, **options) -> dict:
+                 swaps: dict[str, str] | None = None, allow_large: bool = False,
+                 **options) -> dict:
     """Run one scenario into ``out``; returns the summary (its 'status' says how it ended).
 
     With ``checkpoint_every`` (simulated seconds) the run saves ``out/checkpoint.json``
@@ -192,17 +200,21 @@ def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = Non
     continue it after a crash or a kill. ``instances`` (an ``InstancePool``) lends instances
     that outlive the run, for many runs in one process. ``observers`` see the run next to the
     results file. A folder holding an earlier run is refused unless ``overwrite``, which
-    removes that run's files first; a folder another run is writing is always refused. The
-    other arguments are ``prepared``'s.
+    removes that run's files first; a folder another run is writing is always refused. A run
+    of more than ``LARGE_STEPS`` steps or ``LARGE_BYTES`` of results needs ``allow_large``.
+    The other arguments are ``prepared``'s.
     """
     out = Path(out)
     outdir.check_fresh(out, overwrite)  # cheap, before loading anything
     scenario = prepared(path, sets, seed, stop_time, start_values, system, swaps, **options)
+    check_size(scenario, allow_large)
     if checkpoint_every is not None:
         check_checkpoint_every(scenario, checkpoint_every)
+        checkpoint.key()  # the sealing key exists and is this account's, before the run starts
     invocation = {"scenario": str(Path(path).resolve()), "sets": list(sets or []),
                   "seed": seed, "stop_time": stop_time, "algorithm": algorithm,
                   "checkpoint_every": checkpoint_every, "plot": plot,
+                  "allow_large": allow_large,
                   "system": None if system is None else str(Path(system).resolve()),
                   "swaps": {k: v if v.startswith("python:") else str(Path(v).resolve())
                             for k, v in (swaps or {}).items()},
@@ -213,20 +225,24 @@ def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = Non
 
 
 def run_loaded(scenario: Scenario, out: str | Path, invocation: dict, progress: bool = False,
-               instances=None, observers=(), overwrite: bool = False) -> dict:
-    """Run an already loaded scenario; ``invocation`` goes to run.json (how to run it again)."""
+               instances=None, observers=(), overwrite: bool = False,
+               root: str | Path | None = None) -> dict:
+    """Run an already loaded scenario; ``invocation`` goes to run.json (how to run it again).
+    ``root``: a folder above ``out`` (a sweep's) from which ``out`` is opened link by link."""
     out = Path(out)
     outdir.check_path(out)
-    return _execute(scenario, out, invocation, progress, CSVWriter(out / "results.csv"),
-                    instances=instances, observers=observers, overwrite=overwrite)
+    return _execute(scenario, out, invocation, progress, CSVWriter(),
+                    instances=instances, observers=observers, overwrite=overwrite, root=root)
 
 
 def resume_run(out: str | Path, progress: bool = True) -> dict:
     """Continue a run from its last checkpoint; the results equal an uninterrupted run.
 
-    Everything is checked before a file changes: run.json's keys, the checkpoint's schema, its
-    fit to the scenario and component files (their digests), and the rows results.csv must
-    hold."""
+    What runs comes only from the checkpoint's own record (sealed with this account's key,
+    ``cosim.checkpoint``): the scenario, system, component and input files it names, each
+    checked against its digest before any FMU is loaded or any python: module imported.
+    Everything is checked before a file changes: the seal, run.json against the record, the
+    checkpoint's schema and its fit, and the rows results.csv must hold."""
     out = Path(out)
     fix = "run the scenario again, overwriting this run"
     ended = _ended_summary(out)
@@ -236,91 +252,148 @@ def resume_run(out: str | Path, progress: bool = True) -> dict:
         if not (out / name).is_file():
             raise ConfigError(f"{out}: no checkpoint to resume ({name} is missing; run with "
                               "checkpoints)")
-    with outdir.OutDir(out, flag="resume").lock():
-        invocation = checkpoint.check_invocation(
-            checkpoint.read_json(out / "run.json", "run.json", fix), out / "run.json")
-        doc = checkpoint.read_json(out / "checkpoint.json", "checkpoint", fix)
+    with outdir.OutDir(out, flag="resume").lock() as claimed:
+        folder = claimed.folder
+        folder.refuse_links()
+        path = out / "checkpoint.json"
+        doc = checkpoint.read_json(folder, "checkpoint.json", "checkpoint", fix)
+        invocation = checkpoint.check_sealed(doc, path)
+        checkpoint.same_invocation(
+            checkpoint.read_json(folder, "run.json", "run.json", fix), invocation,
+            out / "run.json")
+        checkpoint.check_unchanged_code(doc, path)  # before a system imports its classes
         scenario = prepared(invocation["scenario"], invocation["sets"], invocation["seed"],
                             invocation["stop_time"], invocation["start_values"] or None,
                             invocation["system"], invocation["swaps"] or None,
                             **invocation["options"])
-        path = out / "checkpoint.json"
-        fingerprint = checkpoint.fingerprint(scenario, resolved(scenario,
-                                                                invocation["algorithm"]))
-        # The fields that say what to read are checked before anything is read.
+        check_size(scenario, invocation["allow_large"])
+        fingerprint = checkpoint.fingerprint(
+            scenario, resolved(scenario, invocation["algorithm"]), invocation)
+        # The fields that say what to read are checked before anything is read, and the
+        # files that say what to run before any FMU is loaded.
         checkpoint.check(doc, path, n_steps=scenario.n_steps, t0=scenario.start_time,
                          h=scenario.step, columns=[f"{c}.{v}" for c, v in scenario.record],
                          fingerprint_now=fingerprint,
                          components=list(scenario.system.components),
                          output_every=scenario.output_every)
-        preload = _kept_rows(out / "results.csv", doc, path)
-        writer = CSVWriter(out / "results.csv", keep_rows=doc["rows"])
-        return _execute(scenario, out, invocation, progress, writer, preload=preload,
-                        restore=Restore(doc, path), fingerprint=fingerprint)
+        preload = _kept_rows(folder, doc, path, bool(scenario.metrics))
+        return _execute(scenario, out, invocation, progress, CSVWriter(keep_rows=doc["rows"]),
+                        preload=preload, restore=Restore(doc, path), fingerprint=fingerprint,
+                        folder=folder)
 
 
 def _ended_summary(out: Path) -> dict | None:
     """The summary of a run in ``out`` that ended normally (completed, terminated, stopped)."""
+    from cosim.safefs import Folder
+
     try:
-        doc = checkpoint.read_json(out / "summary.json", "summary", "")
+        with Folder.open(out) as folder:
+            doc = checkpoint.read_json(folder, "summary.json", "summary", "")
     except (ConfigError, OSError):
         return None
     return doc if doc.get("status") in ENDED else None
 
 
-def _kept_rows(results: Path, doc: dict, path: Path) -> list[list[float]]:
+def _kept_rows(folder, doc: dict, path: Path, keep: bool) -> list[list]:
     """The rows before the checkpoint (whose schema ``checkpoint.check`` passed), checked
-    against its digest of them."""
-    rows, saved = doc["rows"], doc["files"].get(results.name)
+    against its digest of them; returned (as numbers, a String as NaN) only if ``keep``."""
+    name = "results.csv"
+    rows, saved = doc["rows"], doc["files"].get(name)
     if not isinstance(saved, dict) or saved.get("rows") != rows:
-        raise checkpoint.misfit(path, f"it does not record the {results.name} rows it follows")
+        raise checkpoint.misfit(path, f"it does not record the {name} rows it follows")
     try:
-        with results.open("rb") as fh:
-            lines = [fh.readline() for _ in range(rows + 1)]
+        with folder.open_file(name, "rb") as fh:
+            records = read_records(fh, rows + 1)
     except OSError as exc:
-        raise checkpoint.misfit(path, f"{results} cannot be read ({exc.strerror})") from None
-    if not lines[-1].endswith(b"\n"):
-        raise checkpoint.misfit(path, f"{results} holds fewer than the {rows} whole rows it "
-                                "follows")
-    if hashlib.sha256(b"".join(lines)).hexdigest() != saved.get("sha256"):
-        raise checkpoint.misfit(path, f"the first {rows} rows of {results} differ from those "
-                                "it was written after")
-    return [[float(v) for v in line.decode().rstrip("\n").split(",")] for line in lines[1:]]
+        raise checkpoint.misfit(path, f"{folder.path / name} cannot be read ({exc.strerror})"
+                                ) from None
+    if len(records) < rows + 1 or not records[-1].endswith(b"\n"):
+        raise checkpoint.misfit(path, f"{folder.path / name} holds fewer than the {rows} whole "
+                                "rows it follows")
+    if hashlib.sha256(b"".join(records)).hexdigest() != saved.get("sha256"):
+        raise checkpoint.misfit(path, f"the first {rows} rows of {folder.path / name} differ "
+                                "from those it was written after")
+    if not keep:
+        return []
+    text = b"".join(records[1:]).decode("utf-8", errors="replace")
+    return [[_number(v) for v in cells] for cells in csv.reader(io.StringIO(text))]
+
+
+def _number(text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        return math.nan
 
 
 class _SummaryReservation(Observer):
     """Once the run is known to start (a resumed checkpoint accepted too), summary.json says
     'running' and holds the space its final version needs on a full disk."""
 
-    def __init__(self, path: Path) -> None:
-        self.path = path
+    def __init__(self) -> None:
+        self.folder = None  # the run's folder, bound once it is claimed
 
     def start(self, columns: list[str], n_steps: int) -> None:
-        outdir.reserve(self.path, json.dumps({"status": "running"}))
+        outdir.reserve(self.folder, "summary.json", json.dumps({"status": "running"}))
 
 
 class FMULog:
     """``DIR/fmu.log``: every FMU message, one line each (time, instance, status, category),
-    opened at the first message, so a quiet run writes no file."""
+    opened at the first message, so a quiet run writes no file. Messages logged before the
+    run's folder exists (during initialization) wait in memory, at most ``MAX_EARLY_LINES``.
+    A line holds at most ``MAX_LOG_LINE`` characters of a message, and the file at most
+    ``MAX_LOG_BYTES``."""
 
-    def __init__(self, path: Path, append: bool = False) -> None:
-        self.path, self.mode, self._fh = path, "a" if append else "w", None
+    def __init__(self, folder=None, append: bool = False, name: str = "fmu.log") -> None:
+        self.folder, self.name, self.append, self._fh = folder, name, append, None
         self.broken = False  # a write failed (a full disk): the run goes on without the log
+        self.written, self.left_out = 0, 0
+        self._early: list[str] = []
+
+    def bind(self, folder) -> None:
+        """The run's folder is claimed: the messages so far go to its fmu.log."""
+        self.folder = folder
+        early, self._early = self._early, []
+        for line in early:
+            self._write(line)
 
     def __call__(self, t: float, name: str, status: int, category: str, text: str) -> None:
         if self.broken:
             return
         label = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
+        if len(text) > MAX_LOG_LINE:
+            text = f"{text[:MAX_LOG_LINE]} ... ({len(text)} characters)"
+        line = f"t={t:.9g} {name} {label} [{category}] {text}\n"
+        if self.folder is None:
+            if len(self._early) < MAX_EARLY_LINES:
+                self._early.append(line)
+            else:
+                self.left_out += 1
+            return
+        self._write(line)
+
+    def _write(self, line: str) -> None:
+        if self.broken:
+            return
+        if self.written >= MAX_LOG_BYTES:
+            self.left_out += 1
+            return
         try:  # called from inside an FMU's logger callback: nothing may escape
             if self._fh is None:
-                self._fh = self.path.open(self.mode)
-            self._fh.write(f"t={t:.9g} {name} {label} [{category}] {text}\n")
+                self._fh = (self.folder.open_file(self.name, "a")
+                            if self.append and self.folder.is_file(self.name)
+                            else self.folder.create(self.name))
+            self._fh.write(line)
+            self.written += len(line)
         except OSError:
             self.broken = True
 
     def close(self) -> None:
         if self._fh is not None:
             with contextlib.suppress(OSError):
+                if self.left_out:
+                    self._fh.write(f"fmu.log reached its bound; {self.left_out} further "
+                                   "messages are not in it\n")
                 self._fh.close()
             self._fh = None
 
@@ -328,55 +401,67 @@ class FMULog:
 def _execute(scenario: Scenario, out: Path, invocation: dict, progress: bool,
              writer: CSVWriter, preload: list | None = None, instances=None, observers=(),
              overwrite: bool = False, restore: Restore | None = None,
-             fingerprint: dict | None = None) -> dict:
+             fingerprint: dict | None = None, folder=None, root=None) -> dict:
     """Initialize (bad input is refused before any file exists), claim the folder (a new run)
-    or keep its lock (a resume), run, and write the summary and plot."""
+    or keep its lock (a resume: ``folder`` is the locked one), run, and write the summary and
+    plot. Every file is opened in the locked folder (``cosim.safefs``), never through a link."""
     algorithm = invocation.get("algorithm", "gauss-seidel")
-    log = FMULog(out / "fmu.log", append=preload is not None)
-    collector = Collector()
+    log = FMULog(append=preload is not None)
+    collector = Collector() if scenario.metrics else None
     checkpoints = None
+    reservation = _SummaryReservation()
     if invocation.get("checkpoint_every"):
         checkpoints = Checkpoints(invocation["checkpoint_every"], out / "checkpoint.json",
                                   fingerprint or checkpoint.fingerprint(
-                                      scenario, resolved(scenario, algorithm)))
-    observers = [_SummaryReservation(out / "summary.json"), writer, collector, *observers,
-                 *([Progress()] if progress else [])]
+                                      scenario, resolved(scenario, algorithm), invocation),
+                                  lambda text: reservation.folder.write_atomic(
+                                      "checkpoint.json", text))
+    observers = [reservation, writer, *([collector] if collector is not None else []),
+                 *observers, *([Progress()] if progress else [])]
     execution = Execution(scenario, algorithm, observers=observers, instances=instances,
                           log_sink=log, checkpoints=checkpoints, restore=restore)
-    with execution, _stop_on_signals(execution):  # Ctrl-C must not land inside an FMU
-        execution.initialize()
-        if execution.stop_requested:
-            raise KeyboardInterrupt
-        if restore is not None:  # resume_run holds the folder's lock already
-            result = _run_logged(execution, log)
-        else:  # the folder is created and claimed only once the scenario initialized
-            with outdir.OutDir(out).claim(overwrite):
-                outdir.write_atomic(out / "run.json", json.dumps(invocation, indent=2) + "\n")
-                result = _run_logged(execution, log)
-    if preload:
-        collector.rows[:0] = preload
-    return _finish(scenario, out, invocation, execution, result, collector)
+    with contextlib.ExitStack() as held:  # the folder stays claimed until the summary is in
+        with execution, _stop_on_signals(execution):  # Ctrl-C must not land inside an FMU
+            execution.initialize()
+            if execution.stop_requested:
+                raise KeyboardInterrupt
+            if folder is None:  # a new run: the folder is claimed once the scenario initialized
+                folder = held.enter_context(outdir.OutDir(out, root=root).claim(overwrite)).folder
+                outdir.mark_run(folder, invocation)
+            # (a resume: resume_run holds the folder's lock already)
+            result = _run_logged(execution, log, folder, writer, reservation)
+        if collector is not None and preload:
+            collector.prepend(preload)
+        out_of_memory = (result.failure or {}).get("reason", "").startswith("out of memory")
+        if out_of_memory and collector is not None:
+            collector.clear()  # what is left of memory goes to writing the summary
+        return _finish(scenario, folder, invocation, execution, result, collector)
 
 
-def _run_logged(execution: Execution, log: FMULog):
+def _run_logged(execution: Execution, log: FMULog, folder, writer: CSVWriter,
+                reservation: _SummaryReservation):
+    writer.bind(folder)
+    reservation.folder = folder
+    log.bind(folder)
     try:
         return execution.run()
     finally:
         log.close()
 
 
-def _finish(scenario: Scenario, out: Path, invocation: dict, execution: Execution, result,
-            collector: Collector) -> dict:
+def _finish(scenario: Scenario, folder, invocation: dict, execution: Execution, result,
+            collector: Collector | None) -> dict:
+    out = folder.path
     summary = {"status": result.status, "seed": scenario.seed,
                "wall_time_s": result.wall_time_s, "steps_done": result.steps_done,
                "failure": result.failure, "applied": result.applied,
                "scenario": resolved(scenario, execution.algorithm.name),
-               "versions": _versions(), "metrics": {}}
-    extension = plugin(scenario.metrics) if scenario.metrics and collector.rows else None
+               "versions": versions(), "metrics": {}}
+    extension = plugin(scenario.metrics) if collector is not None and len(collector) else None
     if extension:
         summary["metrics"] = extension.metrics(collector.arrays(), scenario, result.applied)
     try:
-        outdir.write_atomic(out / "summary.json", strict_json(summary) + "\n")
+        folder.write_atomic("summary.json", strict_json(summary) + "\n")
     except OSError as exc:
         f = result.failure
         ended = (f"{result.status} ({f.get('component') or f.get('observer')} at "
@@ -386,7 +471,9 @@ def _finish(scenario: Scenario, out: Path, invocation: dict, execution: Executio
                                f"{out / 'results.csv'}") from None
     disk_failed = (result.failure or {}).get("component") == "master"
     if extension and invocation.get("plot", True) and not disk_failed:
-        extension.plot(collector.arrays(), out / "plot.png", summary)
+        png = io.BytesIO()
+        extension.plot(collector.arrays(), png, summary)
+        folder.write_atomic("plot.png", png.getvalue())
     return summary
 
 

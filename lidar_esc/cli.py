@@ -10,7 +10,7 @@ import sys
 import time
 from pathlib import Path
 
-from cosim.errors import ConfigError
+from cosim.errors import ConfigError, printable
 
 CHECKS_FAILED = 3  # the command ran, and what it checks does not hold (README, exit codes)
 # Defaults that name the repository's own files work from any working folder.
@@ -135,7 +135,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else fresh_out(args.scenario)
     summary = run_scenario(args.scenario, out, algorithm=args.algorithm,
                            checkpoint_every=args.checkpoint_every, overwrite=args.overwrite,
-                           **_scenario_options(args))
+                           allow_large=args.allow_large, **_scenario_options(args))
     return _report(summary, out)
 
 
@@ -147,7 +147,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
     with Execution(scenario, args.algorithm) as execution:
         execution.initialize()
     for line in scenario.system.warnings:
-        print(f"warning: {line}", file=sys.stderr)
+        print(printable(f"warning: {line}"), file=sys.stderr)
     print(f"{args.scenario}: every check passes ({len(scenario.system.components)} components "
           f"initialized, {len(scenario.system.connections)} connections, "
           f"{scenario.n_steps} steps of {scenario.step:g} s); nothing was written")
@@ -157,14 +157,14 @@ def _cmd_check(args: argparse.Namespace) -> int:
 def _cmd_info(args: argparse.Namespace) -> int:
     from cosim.describe import info_lines
 
-    print("\n".join(info_lines(args.target)))
+    print("\n".join(printable(line) for line in info_lines(args.target)))  # FMUs' own text
     return 0
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
     from lidar_esc.replot import replot
 
-    print(f"plot: {replot(Path(args.run), args.vars, args.out)}")
+    print(f"plot: {replot(Path(args.run), args.vars, args.out, args.overwrite)}")
     return 0
 
 
@@ -174,7 +174,7 @@ def _cmd_check_system(args: argparse.Namespace) -> int:
 
     lines, failing = contract_report(load_system(args.system, _swaps(args.swap),
                                                  check_contracts=False))
-    print("\n".join(lines))
+    print("\n".join(printable(line) for line in lines))  # FMUs' own text, escaped
     if failing:
         print(f"{failing} component(s) do not fulfil their slot", file=sys.stderr)
     return CHECKS_FAILED if failing else 0
@@ -197,14 +197,14 @@ def _report(summary: dict, out: Path) -> int:
         f = summary["failure"]
         who = (f"component {f['component']}" if "component" in f else
                f"observer {f['observer']}")
-        print(f"{summary['status']} at t={f['time_s']:g} s: {who} {f['reason']}; "
-              f"{wall:.2f} s wall time")
+        print(printable(f"{summary['status']} at t={f['time_s']:g} s: {who} {f['reason']}; "
+                        f"{wall:.2f} s wall time"))
         print(f"results: {out / 'results.csv'}\nsummary: {out / 'summary.json'}")
         return 0
     if summary["status"] != "completed":
         f = summary["failure"] or {}
         reason = f" ({f.get('component')} at t={f.get('time_s')} s: {f.get('reason')})" if f else ""
-        print(f"lidar-esc: run {summary['status']}{reason}; results so far in {out}",
+        print(printable(f"lidar-esc: run {summary['status']}{reason}; results so far in {out}"),
               file=sys.stderr)
         return 130 if summary["status"] == "interrupted" else 1
     print(f"completed {summary['scenario']['stop_time']:g} s in {wall:.2f} s wall time")
@@ -214,32 +214,55 @@ def _report(summary: dict, out: Path) -> int:
     return 0
 
 
+def _workers(value: int | None, flag: str = "--workers") -> int | None:
+    """``--workers``: at least 1, at most twice the cores this process may use (more only
+    compete for the same cores, and each holds its own FMU instances in memory)."""
+    import os
+
+    if value is None:
+        return None
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else \
+        (os.cpu_count() or 1)
+    if not 1 <= value <= 2 * cores:
+        raise ConfigError(f"{flag} must be 1 to {2 * cores} (twice the {cores} usable cores), "
+                          f"got {value}")
+    return value
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from lidar_esc.reproduce.report import reproduce
-    from lidar_esc.reproduce.runs import ODS, TARGETS
+    from lidar_esc.reproduce.runs import ODS, TARGETS, check_selection, seeds_available
 
     ods = tuple(args.od) if args.od else ODS
     targets = tuple(args.target) if args.target else TARGETS
-    from lidar_esc.reproduce.runs import seeds_available
-
+    workers = _workers(args.workers)
+    check_selection(ods, targets)
     available = seeds_available()
     if not 1 <= args.seeds <= len(available):
         raise ConfigError(f"--seeds {args.seeds}: the reproduction's sweep files list "
                           f"{len(available)} seeds; choose 1 to {len(available)}")
     seeds = tuple(available[: args.seeds])
     _, ok = reproduce(Path(args.out), seeds=seeds, ods=ods, targets=targets,
-                      workers=args.workers)
+                      workers=workers, overwrite=args.overwrite)
     print("all acceptance checks pass" if ok else "some acceptance checks FAIL (see the report)")
     return 0 if ok else CHECKS_FAILED
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from cosim.sweep.runner import run_sweep
+    from cosim.sweep.scheduler import Scheduler
 
-    if args.workers is not None and args.workers < 1:
-        raise ConfigError(f"--workers must be at least 1, got {args.workers}")
-    result = run_sweep(args.sweep, args.out, workers=args.workers, scheduler=args.scheduler,
-                       progress=not args.quiet, plot=not args.no_plot)
+    workers = _workers(args.workers)
+    scheduler = None
+    if args.scheduler:
+        scheduler = Scheduler(args.scheduler, args.tls_ca_file, args.tls_cert, args.tls_key,
+                              args.trust_scheduler)
+    elif any((args.tls_ca_file, args.tls_cert, args.tls_key, args.trust_scheduler)):
+        raise ConfigError("--tls-ca-file, --tls-cert, --tls-key and --trust-scheduler are for "
+                          "--scheduler")
+    result = run_sweep(args.sweep, args.out, workers=workers, scheduler=scheduler,
+                       progress=not args.quiet, plot=not args.no_plot,
+                       overwrite=args.overwrite, allow_large=args.allow_large)
     total = len(result.outcomes)
     failed = total - result.ended() - result.count("not run")
     print(f"{total} runs ({result.ran} run now, {len(result.skipped)} complete already), "
@@ -256,7 +279,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
     from lidar_esc.export import export
 
     written = export(args.scenario, args.out, container=args.container,
-                     fmi_version=args.fmi_version)
+                     fmi_version=args.fmi_version, overwrite=args.overwrite)
     for name, path in written.items():
         print(f"{name}: {path}")
     print(f"how to run it: {Path(args.out) / 'README.md'}")
@@ -345,6 +368,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="save a resumable checkpoint every T simulated seconds")
     r.add_argument("--overwrite", action="store_true",
                    help="replace an earlier run in --out (refused without it)")
+    r.add_argument("--allow-large", action="store_true",
+                   help="allow a run above 10^7 steps or about 4 GiB of results")
     r.set_defaults(func=_cmd_run)
 
     ck = sub.add_parser("check", help="every check a run makes first, nothing written")
@@ -361,7 +386,10 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("run", help="a run's folder (results.csv, summary.json)")
     pl.add_argument("--vars", nargs="+", metavar="INSTANCE.VARIABLE",
                     help="plot these columns against time instead of the run's own plot")
-    pl.add_argument("--out", help="image to write (default: RUN/plot.png, or RUN/vars.png)")
+    pl.add_argument("--out", help="PNG to write (default: RUN/plot.png, or RUN/vars.png)")
+    pl.add_argument("--overwrite", action="store_true",
+                    help="replace an existing --out file (the run's own plots are replaced "
+                    "anyway)")
     pl.set_defaults(func=_cmd_plot)
 
     cs = sub.add_parser("check-system", help="each component's variables, units and slot")
@@ -381,6 +409,8 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--container", action="store_true", help="also the loop as one FMU")
     ex.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
                     help="our FMUs as FMI 2.0 (the default) or FMI 3.0")
+    ex.add_argument("--overwrite", action="store_true",
+                    help="replace an earlier export in --out (refused without it)")
     ex.set_defaults(func=_cmd_export)
 
     rp = sub.add_parser("reproduce", help="thesis chapter 5 in co-simulation: report.md")
@@ -389,6 +419,9 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--od", type=float, action="append", help="limit to these ODs (repeatable)")
     rp.add_argument("--target", action="append", help="limit to these targets (repeatable)")
     rp.add_argument("--workers", type=int, help="worker processes (default: one per core)")
+    rp.add_argument("--overwrite", action="store_true",
+                    help="start afresh over an earlier reproduction in --out (by default one "
+                    "made by the same code resumes)")
     rp.set_defaults(func=_cmd_reproduce)
 
     sw = sub.add_parser("sweep", help="run a sweep of scenarios on Dask: summary.csv, report.md")
@@ -397,9 +430,20 @@ def build_parser() -> argparse.ArgumentParser:
     where = sw.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, help="local worker processes (default: one per "
                        "core)")
-    where.add_argument("--scheduler", help="a running Dask scheduler, tcp://HOST:PORT")
+    where.add_argument("--scheduler", help="a running Dask scheduler, tls://HOST:PORT (or "
+                       "tcp://HOST:PORT with --trust-scheduler)")
+    sw.add_argument("--tls-ca-file", metavar="FILE", help="the CA that signed the scheduler's "
+                    "certificate (tls://)")
+    sw.add_argument("--tls-cert", metavar="FILE", help="this client's certificate (tls://)")
+    sw.add_argument("--tls-key", metavar="FILE", help="this client's private key (tls://)")
+    sw.add_argument("--trust-scheduler", action="store_true",
+                    help="connect to a plain tcp:// scheduler: it can run code as you")
     sw.add_argument("--quiet", action="store_true", help="no progress bar")
     sw.add_argument("--no-plot", action="store_true", help="no figures in report.md")
+    sw.add_argument("--overwrite", action="store_true",
+                    help="start afresh over an earlier sweep in --out (by default it resumes)")
+    sw.add_argument("--allow-large", action="store_true",
+                    help="allow runs above 10^7 steps or about 4 GiB of results each")
     sw.set_defaults(func=_cmd_sweep)
 
     return p
@@ -414,23 +458,24 @@ class _Parser(argparse.ArgumentParser):
 
 def _warn(message, category, filename, lineno, file=None, line=None) -> None:
     """A warning is one line on stderr, like an error."""
-    print(f"lidar-esc: warning: {' '.join(str(message).split())}", file=sys.stderr)
+    print(printable(f"lidar-esc: warning: {' '.join(str(message).split())}"), file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:
     """The one error boundary: bad input exits 2 and runtime failures 1, each with one line;
-    Ctrl-C exits 130; a traceback only with --debug."""
+    Ctrl-C and SIGTERM exit 130; a traceback only with --debug."""
     import warnings
 
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv
     warnings.showwarning = _warn
     try:
-        try:
-            args = build_parser().parse_args([a for a in argv if a != "--debug"])
-        except SystemExit as exc:  # --help, --version, or a usage error already printed
-            return exc.code if isinstance(exc.code, int) else 2
-        return args.func(args)
+        with _sigterm_interrupts():
+            try:
+                args = build_parser().parse_args([a for a in argv if a != "--debug"])
+            except SystemExit as exc:  # --help, --version, or a usage error already printed
+                return exc.code if isinstance(exc.code, int) else 2
+            return args.func(args)
     except KeyboardInterrupt:
         if debug:
             raise
@@ -440,8 +485,32 @@ def main(argv: list[str] | None = None) -> int:
         if debug:
             raise
         code, line = _classify(exc)
-        print(f"lidar-esc: {line}", file=sys.stderr)
+        print(printable(f"lidar-esc: {line}"), file=sys.stderr)
         return code
+
+
+def _sigterm_interrupts():
+    """SIGTERM ends the command as Ctrl-C does (KeyboardInterrupt: each command cleans up as
+    for Ctrl-C, then exit 130); the previous handler comes back after."""
+    import contextlib
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return contextlib.nullcontext()
+
+    @contextlib.contextmanager
+    def installed():
+        def interrupt(signum, frame):
+            raise KeyboardInterrupt
+
+        previous = signal.signal(signal.SIGTERM, interrupt)
+        try:
+            yield
+        finally:
+            signal.signal(signal.SIGTERM, previous)
+
+    return installed()
 
 
 # The library names its arguments (run_scenario(stop_time=...)); the command line, its flags.
@@ -462,13 +531,15 @@ def cli_words(text: str) -> str:
 def _classify(exc: Exception) -> tuple[int, str]:
     """(exit code, line): 2 bad input, 1 a runtime failure or an internal error. It imports
     nothing heavy: an error costs no more than --help."""
-    from cosim.errors import OutputsLostError, RunsFailedError
+    from cosim.errors import OutputsLostError, PeerFailedError, RunsFailedError
 
     text = " ".join(str(exc).split()) or type(exc).__name__
     if isinstance(exc, ConfigError):
         return 2, f"error: {cli_words(text)}"
-    if isinstance(exc, (OutputsLostError, RunsFailedError)):
+    if isinstance(exc, (OutputsLostError, RunsFailedError, PeerFailedError)):
         return 1, f"failed: {text}"
+    if isinstance(exc, MemoryError):
+        return 1, "failed: out of memory (a smaller run, or fewer recorded variables)"
     if isinstance(exc, FileNotFoundError):
         return 2, f"error: {exc.filename or text}: no such file"
     if isinstance(exc, OSError):

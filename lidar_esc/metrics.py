@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import functools
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 
@@ -130,7 +131,7 @@ def _setting(summary: dict, ref: str, default):
     return (resolved.get("parameters") or {}).get(ref, value)
 
 
-def plot(cols: dict[str, np.ndarray], path: Path, summary: dict) -> None:
+def plot(cols: dict[str, np.ndarray], path: Path | BinaryIO, summary: dict) -> None:
     """The run plot from its columns and its summary.json (so a finished run can be plotted
     again from its folder): the title, the OD at each change, carrier y for a corridor."""
     from lidar_esc.plotting import plot_run

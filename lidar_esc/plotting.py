@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 
@@ -11,9 +12,10 @@ EI_LABELS = {0: "no EI yet", 1: "EI 1", 2: "EI 2", 3: "EI 3", 4: "EI 4"}
 
 
 def plot_run(time: np.ndarray, R: np.ndarray, R_ref: np.ndarray, J: np.ndarray,
-             EI: np.ndarray, path: str | Path, title: str = "",
+             EI: np.ndarray, path: str | Path | BinaryIO, title: str = "",
              changes: list[tuple[float, str]] = (), y: np.ndarray | None = None) -> None:
-    """``run_figure``, saved to ``path``."""
+    """``run_figure``, saved as a PNG to ``path`` (a file name, or a binary file such as one
+    the run opened in its locked folder)."""
     import matplotlib.pyplot as plt
 
     fig = run_figure(time, R, R_ref, J, EI, title, changes, y)

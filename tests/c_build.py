@@ -134,6 +134,123 @@ def stopper_fmu(tmp: Path) -> Path:
     return _package(tmp / "Stopper.fmu", STOPPER_MD, so, "linux64", "stopper_fmu2.c")
 
 
+PROBE_GUID = "{0d9c4a4e-77a1-4b8e-9c55-1f3f0e5a2b17}"
+PROBE_MD = f"""<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="Probe" guid="{PROBE_GUID}"
+  description="Hand-written C FMU of the lidar-esc tests: y = a u + b, z = 2 y, s = ok"
+  generationTool="lidar-esc tests (C)" variableNamingConvention="flat"
+  numberOfEventIndicators="0">
+  <CoSimulation modelIdentifier="Probe" canHandleVariableCommunicationStepSize="true"
+    canGetAndSetFMUstate="true" canSerializeFMUstate="true"/>
+  <TypeDefinitions>
+    <SimpleType name="Level"><Enumeration><Item name="one" value="1"/><Item name="two" value="2"/>
+    </Enumeration></SimpleType>
+  </TypeDefinitions>
+  <LogCategories>
+    <Category name="logStatusError"/>
+  </LogCategories>
+  <DefaultExperiment startTime="0" stopTime="10" stepSize="0.1"/>
+  <ModelVariables>
+    <ScalarVariable name="y" valueReference="0" causality="output" variability="continuous"
+      initial="calculated"><Real/></ScalarVariable>
+    <ScalarVariable name="u" valueReference="1" causality="input" variability="continuous">
+      <Real start="0"/></ScalarVariable>
+    <ScalarVariable name="a" valueReference="2" causality="parameter" variability="tunable">
+      <Real start="0.5"/></ScalarVariable>
+    <ScalarVariable name="b" valueReference="3" causality="parameter" variability="tunable">
+      <Real start="1"/></ScalarVariable>
+    <ScalarVariable name="mode" valueReference="4" causality="parameter" variability="tunable">
+      <Integer start="0"/></ScalarVariable>
+    <ScalarVariable name="s" valueReference="5" causality="output" variability="discrete"
+      initial="exact"><String start="ok"/></ScalarVariable>
+    <ScalarVariable name="z" valueReference="6" causality="output" variability="continuous"
+      initial="calculated"><Real/></ScalarVariable>
+    <ScalarVariable name="e_in" valueReference="7" causality="input" variability="discrete">
+      <Enumeration declaredType="Level" start="1"/></ScalarVariable>
+    <ScalarVariable name="e_echo" valueReference="8" causality="output" variability="discrete"
+      initial="calculated"><Enumeration declaredType="Level"/></ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs>
+      <Unknown index="1" dependencies="2"/>
+      <Unknown index="6" dependencies=""/>
+      <Unknown index="7" dependencies="2"/>
+      <Unknown index="9" dependencies="8"/>
+    </Outputs>
+    <InitialUnknowns>
+      <Unknown index="1" dependencies="2"/>
+      <Unknown index="7" dependencies="2"/>
+      <Unknown index="9" dependencies="8"/>
+    </InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>
+"""
+
+
+def probe_fmu(tmp: Path, evil: bool = False) -> Path:
+    """The Probe FMU; ``evil``: its fmi2Instantiate writes the file $PROBE_MARKER names."""
+    name = "Evil" if evil else "Probe"
+    so = tmp / f"{name}_build" / "Probe.so"
+    so.parent.mkdir(parents=True, exist_ok=True)
+    cmd = [compiler(), "-O1", "-Wall", "-std=c99", "-I", str(HEADERS), "-shared", "-fPIC",
+           *(["-DPROBE_EVIL"] if evil else []), str(HERE / "probe_fmu2.c"), "-o", str(so)]
+    subprocess.run(cmd, check=True, capture_output=True, text=True)
+    return _package(tmp / f"{name}.fmu", PROBE_MD, so, "linux64", "probe_fmu2.c")
+
+
+PROBE3_TOKEN = "{4e1f7c2a-93b5-4d7e-8a61-5c0b2f9d3e48}"
+PROBE3_MD = f"""<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="3.0" modelName="Probe3" instantiationToken="{PROBE3_TOKEN}"
+  description="Hand-written C FMI 3.0 FMU of the lidar-esc tests: Int64 Enumerations, Float32,
+  Strings" generationTool="lidar-esc tests (C)">
+  <CoSimulation modelIdentifier="Probe3" canHandleVariableCommunicationStepSize="true"
+    canGetAndSetFMUState="true" canSerializeFMUState="true"/>
+  <TypeDefinitions>
+    <EnumerationType name="Big">
+      <Item name="one" value="1"/>
+      <Item name="two" value="2"/>
+      <Item name="big" value="1099511627781"/>
+    </EnumerationType>
+  </TypeDefinitions>
+  <DefaultExperiment startTime="0" stopTime="10" stepSize="0.1"/>
+  <ModelVariables>
+    <Float64 name="time" valueReference="0" causality="independent" variability="continuous"/>
+    <Enumeration name="e_param" valueReference="1" declaredType="Big" causality="parameter"
+      variability="tunable" start="1099511627781"/>
+    <Enumeration name="e_out" valueReference="2" declaredType="Big" causality="output"
+      variability="discrete"/>
+    <Enumeration name="e_in" valueReference="3" declaredType="Big" causality="input"
+      variability="discrete" start="1"/>
+    <Enumeration name="e_echo" valueReference="4" declaredType="Big" causality="output"
+      variability="discrete"/>
+    <Float32 name="f" valueReference="5" causality="parameter" variability="tunable" start="1"/>
+    <Float32 name="f_out" valueReference="6" causality="output" variability="continuous"/>
+    <String name="label" valueReference="7" causality="parameter" variability="tunable">
+      <Start value="ok"/></String>
+    <String name="s" valueReference="8" causality="output" variability="discrete"/>
+    <Float64 name="x" valueReference="9" causality="output" variability="continuous"/>
+  </ModelVariables>
+  <ModelStructure>
+    <Output valueReference="2" dependencies=""/>
+    <Output valueReference="4" dependencies="3"/>
+    <Output valueReference="6" dependencies=""/>
+    <Output valueReference="8" dependencies=""/>
+    <Output valueReference="9" dependencies=""/>
+    <InitialUnknown valueReference="2" dependencies=""/>
+    <InitialUnknown valueReference="4" dependencies="3"/>
+    <InitialUnknown valueReference="6" dependencies=""/>
+    <InitialUnknown valueReference="8" dependencies=""/>
+    <InitialUnknown valueReference="9" dependencies=""/>
+  </ModelStructure>
+</fmiModelDescription>
+"""
+
+
+def probe3_fmu(tmp: Path) -> Path:
+    so = _with_stubs("probe_fmu3.c", tmp / "Probe3.so", 3)
+    return _package(tmp / "Probe3.fmu", PROBE3_MD, so, "x86_64-linux", "probe_fmu3.c")
+
+
 LAG_GUID = "{0b7e2c4a-91d3-4f6e-8a25-6c1f3d9e7b42}"
 LAG_MD = f"""<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="Lag" guid="{LAG_GUID}"

@@ -223,7 +223,7 @@ def test_a_killed_run_resumes_from_its_checkpoint_to_identical_results(tmp_path)
     proc = subprocess.Popen([sys.executable, "-m", "lidar_esc.cli", "run", sc, "--stop-time", "400",
                              "--checkpoint-every", "20", "--out", str(part)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            env=stop_at("os.rename:checkpoint.tmp:2"))
+                            env=stop_at("os.rename:.checkpoint.json.:2"))
     wait_stopped(proc)
     proc.kill()  # SIGKILL: no handler runs, nothing is tidied up
     proc.wait()

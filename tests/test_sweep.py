@@ -15,6 +15,7 @@ import pytest
 from cosim.errors import ConfigError
 from cosim.run import run_scenario
 from cosim.sweep.runner import run_sweep
+from cosim.sweep.scheduler import Scheduler
 from cosim.sweep.spec import load_sweep
 from lidar_esc.cli import main
 
@@ -203,14 +204,13 @@ def _rows(path):
 def test_a_sweep_on_two_local_workers_equals_single_runs_and_resumes(tmp_path, monkeypatch):
     ours()
     path, out = loop_sweep(tmp_path), tmp_path / "out"
-    # the workers' temporary folders in a folder of this test's own, so that other processes'
-    # folders, coming and going on a busy machine, cannot enter the count
-    (tmp_path / "tmp").mkdir()
-    monkeypatch.setenv("TMPDIR", str(tmp_path / "tmp"))
+    private = tmp_path / "tmp"  # the workers' own temporary folder: no other process uses it
+    private.mkdir()
+    monkeypatch.setenv("TMPDIR", str(private))
     monkeypatch.setattr(tempfile, "tempdir", None)
     result = run_sweep(path, out, workers=2, progress=False)
     # the workers' extracted FMUs are gone with the workers
-    assert not glob.glob(str(tmp_path / "tmp" / "cosim_pool_*"))
+    assert not glob.glob(f"{private}/cosim_pool_*")
     assert result.workers == 2 and result.ran == 4
     assert result.count("completed") == 4
     pids = {o["worker_pid"] for o in result.outcomes.values()}
@@ -316,7 +316,8 @@ def test_the_same_sweep_runs_on_a_running_scheduler(tmp_path, dask_cluster):
     ours()
     path = loop_sweep(tmp_path, stop=10)
     local = run_sweep(path, tmp_path / "local", workers=1, progress=False)
-    remote = run_sweep(path, tmp_path / "remote", scheduler=dask_cluster, progress=False)
+    remote = run_sweep(path, tmp_path / "remote", progress=False,
+                       scheduler=Scheduler(dask_cluster, trust=True))  # our own, on loopback
     assert remote.workers == 2 and remote.count("completed") == 4
     assert len({o["worker_pid"] for o in remote.outcomes.values()}) == 2
     for run_id in local.outcomes:
@@ -329,7 +330,7 @@ def test_an_unreachable_scheduler_is_one_clear_line(tmp_path, capsys):
     ours()
     path = loop_sweep(tmp_path)
     assert main(["sweep", str(path), "--out", str(tmp_path / "o"), "--scheduler",
-                 "tcp://127.0.0.1:9"]) == 2
+                 "tcp://127.0.0.1:9", "--trust-scheduler"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "cannot connect" in err
 
