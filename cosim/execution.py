@@ -57,9 +57,10 @@ class StopRequested(Exception):  # noqa: N818 - not an error: a normal end
 
 
 class _ObserverStop(Exception):  # noqa: N818 - not an error: a normal end
-    def __init__(self, observer: str, t: float) -> None:
+    def __init__(self, observer: str, t: float, reason: str | None = None) -> None:
         super().__init__(f"{observer} stopped the run at t={t:g} s")
         self.observer, self.t = observer, t
+        self.reason = reason or "an observer stopped the run"
 
 
 class FMITimer:
@@ -278,8 +279,7 @@ class Execution:
                        "reason": f"asked to stop ({how})"}
         except _ObserverStop as exc:
             status = "stopped"
-            failure = {"observer": exc.observer, "time_s": exc.t,
-                       "reason": "an observer stopped the run"}
+            failure = {"observer": exc.observer, "time_s": exc.t, "reason": exc.reason}
         except KeyboardInterrupt:
             status = "interrupted"
         except OSError as exc:  # the master's own files: a full disk, a removed folder
@@ -344,6 +344,7 @@ class Execution:
                     if (k + 1) % m == 0 and late_name in w.pending:
                         w.publish(late_name)
                 if (k + 1) % every_row == 0 or k + 1 == n:
+                    self._k = k + 1  # an observer that stops the run here saw this step done
                     self._record(t_next)
                 if stopping:
                     self._k = k + 1
@@ -473,8 +474,8 @@ class Execution:
     def _record(self, t: float) -> None:
         row = [t, *self._wiring.record(self._wiring.store)]
         for o in self.observers:
-            if o.row(row) is False:
-                raise _ObserverStop(type(o).__name__, t)
+            if o.row(row) is False:  # its ``stop_reason``, if it gives one, says why
+                raise _ObserverStop(type(o).__name__, t, getattr(o, "stop_reason", None))
 
     @staticmethod
     def _guard(name: str, t: float, fn):

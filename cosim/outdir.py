@@ -16,7 +16,8 @@ from cosim.errors import ConfigError
 
 # What a run writes; an earlier run's copies would mix with the new ones.
 RUN_FILES = ("run.json", "results.csv", "summary.json", "checkpoint.json", "checkpoint.tmp",
-             "plot.png", "fmu.log", ".run.json.tmp", ".summary.json.tmp")
+             "plot.png", "fmu.log", ".run.json.tmp", ".summary.json.tmp", "session.yaml",
+             ".session.yaml.tmp")
 
 
 def check_path(out: Path, flag: str = "--out") -> None:

@@ -200,25 +200,38 @@ def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = Non
     scenario = prepared(path, sets, seed, stop_time, start_values, system, swaps, **options)
     if checkpoint_every is not None:
         check_checkpoint_every(scenario, checkpoint_every)
-    invocation = {"scenario": str(Path(path).resolve()), "sets": list(sets or []),
-                  "seed": seed, "stop_time": stop_time, "algorithm": algorithm,
-                  "checkpoint_every": checkpoint_every, "plot": plot,
-                  "system": None if system is None else str(Path(system).resolve()),
-                  "swaps": {k: v if v.startswith("python:") else str(Path(v).resolve())
-                            for k, v in (swaps or {}).items()},
-                  "start_values": dict(start_values or {}),
-                  "options": {k: str(Path(v).resolve()) if k == "input_file" else v
-                              for k, v in _options(options).items()}}
-    return run_loaded(scenario, out, invocation, progress, instances, observers, overwrite)
+    how = invocation(path, sets, seed, stop_time, algorithm, checkpoint_every, plot,
+                     start_values, system, swaps, **options)
+    return run_loaded(scenario, out, how, progress, instances, observers, overwrite)
+
+
+def invocation(path: str | Path, sets: list[str] | None = None, seed: int | None = None,
+               stop_time: float | None = None, algorithm: str = "gauss-seidel",
+               checkpoint_every: float | None = None, plot: bool = True,
+               start_values: dict | None = None, system: str | Path | None = None,
+               swaps: dict[str, str] | None = None, **options) -> dict:
+    """run.json's record of ``run_scenario``'s arguments: how to run the scenario again."""
+    return {"scenario": str(Path(path).resolve()), "sets": list(sets or []),
+            "seed": seed, "stop_time": stop_time, "algorithm": algorithm,
+            "checkpoint_every": checkpoint_every, "plot": plot,
+            "system": None if system is None else str(Path(system).resolve()),
+            "swaps": {k: v if v.startswith("python:") else str(Path(v).resolve())
+                      for k, v in (swaps or {}).items()},
+            "start_values": dict(start_values or {}),
+            "options": {k: str(Path(v).resolve()) if k == "input_file" else v
+                        for k, v in _options(options).items()}}
 
 
 def run_loaded(scenario: Scenario, out: str | Path, invocation: dict, progress: bool = False,
-               instances=None, observers=(), overwrite: bool = False) -> dict:
-    """Run an already loaded scenario; ``invocation`` goes to run.json (how to run it again)."""
+               instances=None, observers=(), overwrite: bool = False,
+               manipulators=()) -> dict:
+    """Run an already loaded scenario; ``invocation`` goes to run.json (how to run it again).
+    ``manipulators`` change the run after the scenario's own events."""
     out = Path(out)
     outdir.check_path(out)
     return _execute(scenario, out, invocation, progress, CSVWriter(out / "results.csv"),
-                    instances=instances, observers=observers, overwrite=overwrite)
+                    instances=instances, observers=observers, overwrite=overwrite,
+                    manipulators=manipulators)
 
 
 def resume_run(out: str | Path, progress: bool = True) -> dict:
@@ -328,7 +341,7 @@ class FMULog:
 def _execute(scenario: Scenario, out: Path, invocation: dict, progress: bool,
              writer: CSVWriter, preload: list | None = None, instances=None, observers=(),
              overwrite: bool = False, restore: Restore | None = None,
-             fingerprint: dict | None = None) -> dict:
+             fingerprint: dict | None = None, manipulators=()) -> dict:
     """Initialize (bad input is refused before any file exists), claim the folder (a new run)
     or keep its lock (a resume), run, and write the summary and plot."""
     algorithm = invocation.get("algorithm", "gauss-seidel")
@@ -342,7 +355,8 @@ def _execute(scenario: Scenario, out: Path, invocation: dict, progress: bool,
     observers = [_SummaryReservation(out / "summary.json"), writer, collector, *observers,
                  *([Progress()] if progress else [])]
     execution = Execution(scenario, algorithm, observers=observers, instances=instances,
-                          log_sink=log, checkpoints=checkpoints, restore=restore)
+                          log_sink=log, checkpoints=checkpoints, restore=restore,
+                          manipulators=list(manipulators))
     with execution, _stop_on_signals(execution):  # Ctrl-C must not land inside an FMU
         execution.initialize()
         if execution.stop_requested:

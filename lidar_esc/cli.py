@@ -168,6 +168,24 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_live(args: argparse.Namespace) -> int:
+    from cosim.live.run import live
+    from cosim.live.session import FILE
+
+    def say(url: str) -> None:
+        print(f"live page: {url}\n(the run starts when the page connects; Ctrl-C or closing "
+              "the page stops it; nothing is opened for you)", flush=True)
+
+    out = Path(args.out) if args.out else fresh_out(args.scenario)
+    summary = live(args.scenario, out, algorithm=args.algorithm, overwrite=args.overwrite,
+                   host=args.host, port=args.port, pace=args.pace, paused=args.paused,
+                   view=args.view, say=say, **_scenario_options(args))
+    code = _report(summary, out)
+    algorithm = "" if args.algorithm == "gauss-seidel" else f" --algorithm {args.algorithm}"
+    print(f"session: {out / FILE} (replay: lidar-esc run {out / FILE}{algorithm} --out DIR)")
+    return code
+
+
 def _cmd_check_system(args: argparse.Namespace) -> int:
     from cosim.describe import contract_report
     from cosim.system import load_system
@@ -347,6 +365,26 @@ def build_parser() -> argparse.ArgumentParser:
                    help="replace an earlier run in --out (refused without it)")
     r.set_defaults(func=_cmd_run)
 
+    lv = sub.add_parser("live", help="run a scenario while a local web page watches and "
+                        "steers it")
+    lv.add_argument("scenario", help="a scenario YAML file or an SSP archive")
+    lv.add_argument("--out", help="folder for the run and its session.yaml (default: a new "
+                    "runs/<scenario>-<time>, printed)")
+    lv.add_argument("--port", type=_port, default=0,
+                    help="port to listen on (default: any free one; the URL says which)")
+    lv.add_argument("--host", default="127.0.0.1",
+                    help="address to listen on (default: %(default)s, this machine only)")
+    lv.add_argument("--pace", choices=("x1", "x10", "max"), default="x1",
+                    help="simulated seconds per wall second at the start: x1, x10 or max "
+                         "(as fast as it can); the page changes it (default: %(default)s)")
+    lv.add_argument("--paused", action="store_true", help="start paused")
+    lv.add_argument("--view", help="live-view plug-in (default: the scenario's metrics "
+                    "plug-in's, if installed; none: plots from the outputs only)")
+    _add_scenario_options(lv)
+    lv.add_argument("--overwrite", action="store_true",
+                    help="replace an earlier run in --out (refused without it)")
+    lv.set_defaults(func=_cmd_live)
+
     ck = sub.add_parser("check", help="every check a run makes first, nothing written")
     ck.add_argument("scenario", help="a scenario YAML file or an SSP archive")
     _add_scenario_options(ck)
@@ -403,6 +441,16 @@ def build_parser() -> argparse.ArgumentParser:
     sw.set_defaults(func=_cmd_sweep)
 
     return p
+
+
+def _port(text: str) -> int:
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text[:20]!r} is not a port number") from None
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"{port} is not a port (0 to 65535; 0: any free one)")
+    return port
 
 
 class _Parser(argparse.ArgumentParser):

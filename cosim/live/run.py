@@ -1,0 +1,131 @@
+"""``live``: run a scenario into its folder while a local page watches and steers it.
+
+The run is ``cosim.run``'s (its folder, lock, results.csv, summary.json, plot and the same
+checks), in a thread of its own, with two more parts: ``LiveFeed`` and ``PageChanges``
+(``cosim.live.control``). The server runs in the calling thread. The run waits for the first
+page; closing every page (and not reopening one within ``GRACE_S``), the page's stop button
+and Ctrl-C end it with status ``stopped``. ``session.yaml`` (``cosim.live.session``) is
+rewritten after every change, so the folder replays the session however it ended.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import signal
+import threading
+from pathlib import Path
+
+from cosim import outdir
+from cosim.instances import FreshInstances
+from cosim.live import session
+from cosim.live.control import LiveControl, LiveFeed, PageChanges, Probe
+from cosim.live.server import GRACE_S, LiveServer
+from cosim.live.views import view as find_view
+from cosim.run import invocation, prepared, run_loaded
+
+
+class _Run(threading.Thread):
+    """The run in its own thread; its summary or its exception, for the caller."""
+
+    def __init__(self, target) -> None:
+        super().__init__(name="live-run", daemon=True)
+        self._target_fn, self.summary, self.error = target, None, None
+
+    def run(self) -> None:
+        try:
+            self.summary = self._target_fn()
+        except BaseException as exc:  # noqa: BLE001 - handed to the caller's thread
+            self.error = exc
+
+
+def live(scenario_path: str | Path, out: str | Path, *, algorithm: str = "gauss-seidel",
+         overwrite: bool = False, host: str = "127.0.0.1", port: int = 0, pace: str = "x1",
+         paused: bool = False, view: str | None = None, say=print, on_ready=None,
+         grace_s: float = GRACE_S, **options) -> dict:
+    """Serve the page, run the scenario as it asks, and return the run's summary.
+
+    ``options`` are ``cosim.run.run_scenario``'s (sets, seed, stop_time, system, swaps,
+    record, output_interval, input_file, relative_tolerance). ``say(text)`` gets the URL;
+    ``on_ready(server)``, if given, is called once the page can be opened (tests and
+    benchmarks connect there); ``grace_s``: how long a run waits for a page to come back after
+    the last one closed. Bad input is refused before anything listens or is written, as
+    ``run_scenario`` refuses it."""
+    out = Path(out)
+    outdir.check_fresh(out, overwrite)
+    scenario = prepared(scenario_path, **options)
+    plugin = find_view(view, scenario)
+    how = invocation(scenario_path, algorithm=algorithm, **options)
+    pool = FreshInstances()
+    control = LiveControl(scenario, pace, paused, Probe(scenario, pool))
+
+    def record() -> None:
+        stopped = control.rows[-1][0] if control.stop_reason is not None and control.rows \
+            else None
+        session.write(out, scenario, control.events, algorithm, stopped)
+
+    def run() -> dict:
+        try:
+            summary = run_loaded(scenario, out, how, instances=pool, overwrite=overwrite,
+                                 observers=[LiveFeed(control, on_start=record)],
+                                 manipulators=[PageChanges(control, on_applied=record)])
+        except BaseException:
+            control.finish("not run")
+            raise
+        control.note("ended", status=summary["status"], failure=summary["failure"],
+                     out=str(out))
+        control.finish(summary["status"])
+        return summary
+
+    try:
+        server = LiveServer(control, scenario, plugin, host, port, grace_s=grace_s)
+        return asyncio.run(_serve(control, server, _Run(run), say, on_ready))
+    finally:
+        pool.close()
+
+
+async def _serve(control: LiveControl, server: LiveServer, thread: _Run, say,
+                 on_ready) -> dict:
+    """Listen, start the run, offer the URL once it initialized, and end when the run has
+    ended and the server is told to close (the pages closed, or Ctrl-C)."""
+    loop = asyncio.get_running_loop()
+    news = asyncio.Event()  # the run became ready, or ended
+    control.listeners.append(lambda: loop.call_soon_threadsafe(news.set))
+    await server.start()
+    interrupts = 0
+
+    def interrupt() -> None:
+        nonlocal interrupts
+        interrupts += 1
+        if interrupts > 1:  # a second one: do not wait for the run's current step
+            raise KeyboardInterrupt
+        control.stop("interrupted (Ctrl-C or SIGTERM)")
+        server.closed.set()
+
+    handlers = []
+    try:
+        thread.start()
+        while not (control.ready.is_set() or control.ended.is_set()):
+            await news.wait()
+            news.clear()
+        if not control.ready.is_set():
+            await loop.run_in_executor(None, thread.join)
+            raise thread.error or RuntimeError("the run ended before it started")
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                loop.add_signal_handler(sig, interrupt)
+                handlers.append(sig)
+        say(server.url())
+        if on_ready:
+            on_ready(server)
+        await server.closed.wait()
+        while not control.ended.is_set():
+            await news.wait()
+            news.clear()
+        await loop.run_in_executor(None, thread.join)
+        if thread.error is not None:
+            raise thread.error
+        return thread.summary
+    finally:
+        for sig in handlers:
+            loop.remove_signal_handler(sig)
+        await server.close()

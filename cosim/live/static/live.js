@@ -1,0 +1,317 @@
+// The live page: plots, a top view, current values and controls over one websocket.
+// Everything it shows comes from the server (cosim/live/server.py); it fetches nothing else.
+"use strict";
+(() => {
+  const token = document.body.dataset.token;
+  const $ = (id) => document.getElementById(id);
+  const COLOURS = ["#1f77b4", "#08306b", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd",
+                   "#8c564b", "#e377c2", "#7f7f7f", "#17becf"];
+  const MAX_POINTS = 20000;  // per trace: the plots' window
+  const stats = { messages: 0, rowMessages: 0, redraws: 0, drawMs: 0, rowTimes: [], lastT: null };
+  window.liveStats = stats;  // read by the browser test
+  let hello = null, col = {}, traces = [], pending = [], scheduled = false, latest = null;
+  let current = {}, controlsByRef = {}, nextClientId = 1, ended = false;
+
+  const ws = new WebSocket(`ws://${location.host}/ws?token=${encodeURIComponent(token)}`);
+  ws.onmessage = (ev) => {
+    const msg = JSON.parse(ev.data);
+    stats.messages += 1;
+    (handlers[msg.type] || (() => {}))(msg);
+  };
+  ws.onclose = () => { if (!ended) setStatus("disconnected"); };
+  const send = (obj) => ws.readyState === 1 && ws.send(JSON.stringify(obj));
+
+  const handlers = {
+    hello(msg) {
+      hello = msg;
+      document.title = `live: ${msg.title}`;
+      $("title").textContent = msg.title;
+      msg.columns.forEach((c, i) => { col[c] = i; });
+      current = msg.values;
+      buildPlots(msg);
+      buildControls(msg);
+      buildTransport(msg);
+      $("scene-box").hidden = !msg.has_scene;
+      msg.events.forEach((e) => addEvent(e.t, e.set, "scenario"));
+      msg.notes.forEach(onNote);
+      onState(msg.state);
+      if (msg.rows.length) addRows(msg.rows);
+      if (msg.scene) drawScene(msg.scene);
+    },
+    update(msg) {
+      if (msg.rows.length) {
+        stats.rowMessages += 1;
+        stats.rowTimes.push(msg.rows[msg.rows.length - 1][0]);
+        addRows(msg.rows);
+      }
+      msg.notes.forEach(onNote);
+      onState(msg.state);
+      if (msg.scene) drawScene(msg.scene);
+    },
+    queued(msg) { feedback(msg.client_id, "queued for the next step", ""); },
+    rejected(msg) {
+      feedback(msg.client_id, msg.reason, "rejected");
+      showMessage(`refused: ${msg.reason}`);
+      resetControls(msg.set);
+    },
+    error(msg) { showMessage(msg.reason); },
+  };
+
+  // --- status, transport, messages ----------------------------------------------------------
+  function setStatus(text) { const s = $("status"); s.textContent = text; s.className = `badge ${text}`; }
+  function onState(state) {
+    if (!ended) setStatus(state.run);
+    $("pace").value = state.pace;
+    $("pause").disabled = state.paused || ended;
+    $("resume").disabled = !state.paused || ended;
+    $("step").disabled = ended;
+    $("stop").disabled = ended || state.stopping;
+  }
+  function buildTransport(msg) {
+    const pace = $("pace");
+    msg.paces.forEach((p) => pace.add(new Option(p === "max" ? "as fast as it can" : p, p)));
+    pace.onchange = () => send({ cmd: "pace", pace: pace.value });
+    $("pause").onclick = () => send({ cmd: "pause" });
+    $("resume").onclick = () => send({ cmd: "resume" });
+    $("step").onclick = () => send({ cmd: "step" });
+    $("stop").onclick = () => send({ cmd: "stop" });
+  }
+  function showMessage(text, kind) {
+    const m = $("message");
+    m.textContent = text; m.className = kind || ""; m.hidden = false;
+  }
+  function fmt(v) {
+    if (typeof v === "number") return Number.isInteger(v) ? String(v) : v.toPrecision(5);
+    return String(v);
+  }
+
+  // --- plots ----------------------------------------------------------------------------------
+  function buildPlots(msg) {
+    const n = msg.panels.length, data = [], layout = {
+      margin: { l: 60, r: 20, t: 10, b: 40 }, showlegend: true, hovermode: "x",
+      legend: { orientation: "h", y: -0.06 }, uirevision: "keep",
+      xaxis: { title: { text: "time (s)" }, range: [msg.start_time, msg.stop_time],
+               anchor: `y${n}` },
+    };
+    const weights = msg.panels.map((p) => (p.band ? 0.35 : 1));
+    const total = weights.reduce((a, b) => a + b, 0), gap = 0.025;
+    let top = 1;
+    msg.panels.forEach((p, i) => {
+      const axis = `yaxis${i + 1}`, h = weights[i] / total, y = `y${i + 1}`;
+      layout[axis] = { domain: [Math.max(0, top - h + gap), top], title: { text: p.title },
+                       automargin: true };
+      top -= h;
+      if (p.ticks) {
+        layout[axis].tickvals = Object.keys(p.ticks).map(Number);
+        layout[axis].ticktext = Object.values(p.ticks);
+      }
+      if (p.band) {  // one filled step trace per value: a colour band, drawn as paths
+        Object.assign(layout[axis], { range: [0, 1], showticklabels: false, fixedrange: true });
+        if (!(p.band in col)) return;
+        Object.entries(p.colors || {}).forEach(([value, colour]) => {
+          data.push({ x: [], y: [], type: "scatter", mode: "lines", yaxis: y, fill: "tozeroy",
+                      fillcolor: colour, line: { width: 0, shape: "hv", color: colour },
+                      name: `${p.title} ${value}`, showlegend: false, hoverinfo: "skip" });
+          traces.push({ col: col[p.band], level: value });
+        });
+        return;
+      }
+      (p.series || []).filter((s) => s.ref in col).forEach((s) => {
+        const colour = s.color || COLOURS[traces.length % COLOURS.length];
+        data.push({ x: [], y: [], type: "scatter", yaxis: y, name: s.label || s.ref,
+                    mode: "lines", line: { color: colour, width: 1.5, shape: p.shape || "linear" } });
+        traces.push({ col: col[s.ref] });
+      });
+    });
+    Plotly.newPlot("plots", data, layout, { responsive: true, displaylogo: false });
+  }
+  function addRows(rows) {
+    for (const r of rows) pending.push(r);
+    latest = rows[rows.length - 1];
+    stats.lastT = latest[0];
+    if (!scheduled) { scheduled = true; requestAnimationFrame(draw); }
+  }
+  function draw() {
+    const began = performance.now();
+    scheduled = false;
+    const rows = pending; pending = [];
+    if (!rows.length) return;
+    const x = [], y = [];
+    for (const t of traces) {
+      const xs = new Array(rows.length), ys = new Array(rows.length);
+      rows.forEach((r, i) => {
+        const v = r[t.col];
+        xs[i] = r[0];
+        ys[i] = t.level !== undefined ? Number(String(v) === t.level)
+          : typeof v === "boolean" ? Number(v) : v;
+      });
+      x.push(xs); y.push(ys);
+    }
+    const t0 = performance.now();
+    if (traces.length) Plotly.extendTraces("plots", { x, y }, traces.map((_, i) => i), MAX_POINTS);
+    stats.plotMs = (stats.plotMs || 0) + performance.now() - t0;
+    showValues(latest);
+    stats.redraws += 1;
+    stats.drawMs += performance.now() - began;
+  }
+  function showValues(row) {
+    const t = row[0];
+    $("clock").textContent = `t = ${t.toFixed(2)} s of ${hello.stop_time} s`;
+    $("progress").value = (t - hello.start_time) / (hello.stop_time - hello.start_time);
+    const body = $("values").tBodies[0];
+    if (!body.rows.length) {
+      hello.outputs.forEach((o) => {
+        const tr = body.insertRow();
+        tr.insertCell().textContent = o.ref;
+        tr.insertCell();
+        tr.insertCell().textContent = o.unit || "";
+      });
+    }
+    hello.outputs.forEach((o, i) => { body.rows[i].cells[1].textContent = fmt(row[i + 1]); });
+  }
+
+  // --- top view -------------------------------------------------------------------------------
+  function drawScene(scene) {
+    const cv = $("scene"), g = cv.getContext("2d"), W = cv.width, H = cv.height;
+    const [x0, x1, y0, y1] = scene.bounds;
+    const s = Math.min(W / (x1 - x0), H / (y1 - y0));
+    const ox = (W - s * (x1 - x0)) / 2, oy = (H - s * (y1 - y0)) / 2;
+    const P = ([x, y]) => [ox + (x - x0) * s, H - oy - (y - y0) * s];
+    g.clearRect(0, 0, W, H);
+    for (const sh of scene.shapes) {
+      g.save();
+      g.strokeStyle = sh.color || "#333"; g.fillStyle = sh.fill || sh.color || "#333";
+      g.lineWidth = sh.width || 1; g.setLineDash(sh.dash || []);
+      if (sh.kind === "line" || sh.kind === "polygon") {
+        g.beginPath();
+        sh.points.forEach((p, i) => { const [u, v] = P(p); i ? g.lineTo(u, v) : g.moveTo(u, v); });
+        if (sh.kind === "polygon") { g.closePath(); g.fill(); }
+        g.stroke();
+      } else if (sh.kind === "circle") {
+        const [u, v] = P(sh.center);
+        g.beginPath(); g.arc(u, v, Math.max(1, sh.radius * s), 0, 2 * Math.PI);
+        if (sh.fill) g.fill();
+        g.stroke();
+      } else if (sh.kind === "text") {
+        const [u, v] = P(sh.at);
+        g.font = "12px system-ui, sans-serif"; g.fillText(sh.text, u, v);
+      }
+      g.restore();
+    }
+    const bar = P([x0, y0]);  // a 1 m scale bar
+    g.fillStyle = "#333"; g.fillRect(bar[0] + 8, bar[1] - 10, s, 3);
+    g.font = "11px system-ui, sans-serif"; g.fillText("1 m", bar[0] + 8, bar[1] - 14);
+    $("legend").innerHTML = "";
+    (scene.legend || []).forEach((l) => {
+      const span = document.createElement("span"), box = document.createElement("i");
+      box.style.background = l.color; span.append(box, l.label); $("legend").append(span);
+    });
+    $("scene-note").textContent = scene.note || "";
+  }
+
+  // --- controls -------------------------------------------------------------------------------
+  function buildControls(msg) {
+    const byRef = Object.fromEntries(msg.controls.map((c) => [c.ref, c]));
+    msg.featured.filter((f) => f.ref in byRef).forEach((f) =>
+      $("featured").append(control({ ...byRef[f.ref], ...f, declared: byRef[f.ref] })));
+    msg.controls.forEach((c) => $("all-controls").append(control({ ...c, declared: c })));
+  }
+  function control(c) {
+    const row = document.createElement("div"), id = `c-${Math.random().toString(36).slice(2)}`;
+    row.className = "control"; row.dataset.ref = c.ref;
+    const label = document.createElement("label");
+    label.textContent = c.label || c.ref; label.htmlFor = id; label.title = c.description;
+    const widget = document.createElement("div"); widget.className = "widget";
+    const info = document.createElement("div"); info.className = "info";
+    const fb = document.createElement("div"); fb.className = "feedback";
+    const d = c.declared;
+    const range = (d.min !== null || d.max !== null)
+      ? `, declared range ${d.min ?? "-inf"} to ${d.max ?? "inf"}` : "";
+    info.textContent = `${d.fmi_type} ${d.causality}${d.unit ? `, unit ${d.unit}` : ""}${range}`
+      + (c.disabled ? ` (${c.disabled})` : "") + (d.description ? `: ${d.description}` : "");
+    let inputs = [];
+    const value = () => current[c.ref];
+    if (c.choices) {
+      const sel = document.createElement("select");
+      c.choices.forEach((ch) => sel.add(new Option(ch, ch)));
+      if (!c.choices.includes(value())) sel.add(new Option(value(), value()));
+      inputs = [sel];
+    } else if (d.type === "Boolean") {
+      const box = document.createElement("input"); box.type = "checkbox"; inputs = [box];
+    } else if (d.type === "String") {
+      const box = document.createElement("input"); box.type = "text"; inputs = [box];
+    } else {
+      const num = document.createElement("input"); num.type = "number";
+      num.step = c.step ?? (d.type === "Integer" ? 1 : "any");
+      const lo = c.min ?? d.min, hi = c.max ?? d.max;
+      if (lo !== null && lo !== undefined && hi !== null && hi !== undefined) {
+        const slider = document.createElement("input"); slider.type = "range";
+        slider.min = lo; slider.max = hi; slider.step = c.step ?? (d.type === "Integer" ? 1 : (hi - lo) / 200);
+        slider.oninput = () => { num.value = slider.value; };
+        inputs = [slider, num];
+      } else inputs = [num];
+    }
+    inputs.forEach((el) => { el.disabled = Boolean(c.disabled); el.dataset.role = el.type; });
+    inputs[inputs.length - 1].id = id;
+    const read = (el) => {
+      if (el.type === "checkbox") return el.checked;
+      if (d.type === "String" || c.choices) return el.value;
+      const text = el.value.trim();
+      return text !== "" && Number.isFinite(Number(text)) ? Number(text) : text;
+    };
+    inputs.forEach((el) => {
+      el.onchange = () => {
+        const cid = nextClientId++;
+        row.dataset.pending = cid;
+        fb.textContent = "sending…"; fb.className = "feedback";
+        send({ cmd: "set", values: { [c.ref]: read(el) }, client_id: cid });
+      };
+    });
+    row.reset = () => {
+      const v = value();
+      inputs.forEach((el) => { if (el.type === "checkbox") el.checked = Boolean(v); else el.value = v; });
+    };
+    row.feedback = (text, kind) => { fb.textContent = text; fb.className = `feedback ${kind}`; };
+    row.reset();
+    widget.append(...inputs);
+    row.append(label, widget, info, fb);
+    (controlsByRef[c.ref] = controlsByRef[c.ref] || []).push(row);
+    return row;
+  }
+  function rowsFor(ref) { return controlsByRef[ref] || []; }
+  function feedback(clientId, text, kind) {
+    Object.values(controlsByRef).flat().filter((r) => r.dataset.pending === String(clientId))
+      .forEach((r) => r.feedback(text, kind));
+  }
+  function resetControls(set) { Object.keys(set || {}).forEach((ref) => rowsFor(ref).forEach((r) => r.reset())); }
+
+  // --- notes: what happened to the changes, and the end of the run ---------------------------
+  function onNote(note) {
+    const refs = Object.keys(note.set || {});
+    if (note.kind === "accepted") {
+      refs.forEach((ref) => rowsFor(ref).forEach((r) => r.feedback(`accepted: applies before the step at t = ${note.t} s`, "")));
+    } else if (note.kind === "applied") {
+      Object.assign(current, note.set);
+      addEvent(note.t, note.set, "user");
+      refs.forEach((ref) => rowsFor(ref).forEach((r) => { r.reset(); r.feedback(`applied at t = ${note.t} s`, "applied"); }));
+    } else if (note.kind === "rejected") {
+      showMessage(`refused: ${note.reason}`);
+      refs.forEach((ref) => rowsFor(ref).forEach((r) => { r.reset(); r.feedback(note.reason, "rejected"); }));
+    } else if (note.kind === "ended") {
+      ended = true;
+      setStatus(note.status);
+      const why = note.failure ? ` (${note.failure.reason} at t = ${note.failure.time_s} s)` : "";
+      showMessage(`run ${note.status}${why}; its folder: ${note.out}`, "info");
+      onState({ run: note.status, pace: $("pace").value, paused: true, stopping: true });
+    } else if (note.kind === "error") {
+      showMessage(note.reason);
+    }
+  }
+  function addEvent(t, set, kind) {
+    const li = document.createElement("li");
+    li.className = kind;
+    li.textContent = `t = ${t} s: ${Object.entries(set).map(([k, v]) => `${k} = ${v}`).join(", ")}`
+      + (kind === "user" ? " (from this page)" : "");
+    $("events").append(li);
+  }
+})();
