@@ -24,12 +24,14 @@ run: fmus
 test: fmus test-tools
 	$(BIN)/python -m pytest -n auto --dist loadfile
 
-# valgrind, for tests/test_c_host.py, from Debian where it is missing; where it cannot be
-# installed (no root, no apt-get) those tests skip and say why.
+# valgrind (tests/test_c_host.py) and headless chromium (tests/test_live_browser.py, driven
+# by playwright through the system browser) from Debian where they are missing; where they
+# cannot be installed (no root, no apt-get) those tests skip and say why.
 APT = $(if $(filter 0,$(shell id -u)),,sudo -n) env DEBIAN_FRONTEND=noninteractive apt-get
 test-tools:
-	@command -v valgrind >/dev/null || { $(APT) install -y -qq valgrind || { $(APT) update -qq \
-	  && $(APT) install -y -qq valgrind; }; } >/dev/null 2>&1 || echo "valgrind: not installed"
+	@for tool in valgrind chromium; do command -v $$tool >/dev/null || { $(APT) install -y \
+	  -qq $$tool || { $(APT) update -qq && $(APT) install -y -qq $$tool; }; } >/dev/null 2>&1 \
+	  || echo "$$tool: not installed"; done
 
 fmus: $(VENV)/.installed
 	$(BIN)/lidar-esc build-fmus --out build/fmus

@@ -119,7 +119,8 @@
       (p.series || []).filter((s) => s.ref in col).forEach((s) => {
         const colour = s.color || COLOURS[traces.length % COLOURS.length];
         data.push({ x: [], y: [], type: "scatter", yaxis: y, name: s.label || s.ref,
-                    mode: "lines", line: { color: colour, width: 1.5, shape: p.shape || "linear" } });
+                    mode: s.mode || "lines", marker: { color: colour, size: 3 },
+                    line: { color: colour, width: 1.5, shape: p.shape || "linear" } });
         traces.push({ col: col[s.ref] });
       });
     });

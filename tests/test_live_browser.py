@@ -1,0 +1,157 @@
+"""`lidar-esc live` in a real browser: Debian's headless Chromium, driven by playwright.
+
+The page is the one a user opens, under its own Content-Security-Policy (no bypass). Every
+wait is for a sign on the page (a value, a message, a status), bounded by TIMEOUT_MS, never a
+time: the run starts paused and runs only while the test lets it, so nothing races the page.
+"""
+
+import shutil
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from matplotlib.image import imread
+
+from cosim.live.run import live
+
+REPO = Path(__file__).resolve().parents[1]
+DEFAULT = REPO / "scenarios" / "default.yaml"
+CORRIDOR = REPO / "scenarios" / "experiment2" / "model-guided_corridor.yaml"
+CHROMIUM = shutil.which("chromium")
+TIMEOUT_MS = 120_000  # a bound for a stuck test, never a pace
+# R_ref, J, I and PN, as lidar_esc.live_view colours them
+TRACES = [(0x08, 0x30, 0x6B), (0xFF, 0x7F, 0x0E), (0x94, 0x67, 0xBD), (0x2C, 0xA0, 0x2C)]
+
+pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="no chromium on this machine: "
+                                "`make test-tools` installs Debian's (apt-get install chromium)")
+
+
+def until(page, script: str) -> None:
+    """Poll ``script`` (a JS function returning a boolean) until it holds. The page's CSP
+    forbids eval, which playwright's wait_for_function needs; evaluate is a DevTools call."""
+    deadline = page.evaluate("() => performance.now()") + TIMEOUT_MS
+    while not page.evaluate(script):
+        assert page.evaluate("() => performance.now()") < deadline, f"never: {script}"
+        page.wait_for_timeout(20)
+
+
+def browse(tmp_path, scenario: Path, drive) -> tuple[dict, dict]:
+    """``live`` here, paused, and Chromium in another thread running ``drive(page)``; the run's
+    summary and what the browser saw (console errors, requests elsewhere, drive's result)."""
+    from playwright.sync_api import sync_playwright
+
+    seen: dict = {"errors": [], "elsewhere": []}
+
+    def browser(server) -> None:
+        try:
+            with sync_playwright() as p:
+                b = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
+                page = b.new_page(viewport={"width": 1400, "height": 1000})
+                page.set_default_timeout(TIMEOUT_MS)
+                origin = f"http://127.0.0.1:{server.port}/"
+                page.on("console", lambda m: m.type == "error" and seen["errors"].append(m.text))
+                page.on("pageerror", lambda e: seen["errors"].append(str(e)))
+                page.on("request", lambda r: r.url.startswith((origin, "data:"))
+                        or seen["elsewhere"].append(r.url))
+                page.goto(server.url())
+                seen["result"] = drive(page)
+                page.click("#stop")
+                page.wait_for_selector("#message.info")  # the run's end, on the page
+                b.close()
+        except BaseException as exc:  # noqa: BLE001 - reported by the test
+            seen["failure"] = exc
+            server.control.stop("the browser test failed")
+
+    summary = live(scenario, tmp_path / "live", paused=True, pace="x10", say=lambda url: None,
+                   grace_s=0.2, on_ready=lambda server: threading.Thread(
+                       target=browser, args=(server,), daemon=True).start())
+    if "failure" in seen:
+        raise seen["failure"]
+    return summary, seen
+
+
+def advance(page) -> float:
+    """Resume, see the plot's last time pass two further rows, pause; the time held at."""
+    page.click("#resume")
+    t0 = page.evaluate("() => window.liveStats.lastT")
+    until(page, f"() => window.liveStats.lastT > {t0} + 1")
+    page.click("#pause")
+    page.wait_for_selector("#status.paused")
+    until(page, "() => document.querySelector('#pause').disabled")
+    return page.evaluate("() => window.liveStats.lastT")
+
+
+def not_blank(png: Path, colour: tuple[int, int, int], top: float = 1.0) -> tuple[float, int]:
+    """The share of the image's ``top`` part that is not background, and how many pixels
+    there have ``colour``."""
+    img = (imread(png)[..., :3] * 255).round().astype(int)
+    img = img[: int(top * len(img))]
+    background = np.all(img >= 245, axis=-1)
+    near = np.all(np.abs(img - np.array(colour)) <= 12, axis=-1)
+    return 1 - background.mean(), int(near.sum())
+
+
+def test_the_page_plots_the_run_and_its_od_control_becomes_a_replayable_event(tmp_path):
+    def drive(page) -> dict:
+        t_paused = advance(page)
+        od = page.locator('#featured .control[data-ref="sensor.od"]')
+        number = od.locator('input[type="number"]')
+        number.fill("-1")  # outside the declared range: a message, and nothing changes
+        number.press("Tab")
+        page.wait_for_selector("#message:not([hidden])")
+        message = page.inner_text("#message")
+        slider = od.locator('input[type="range"]')
+        box = slider.bounding_box()
+        y = box["y"] + box["height"] / 2
+        page.mouse.move(box["x"] + 2, y)  # the user drags the slider to a third of its range
+        page.mouse.down()
+        page.mouse.move(box["x"] + box["width"] / 3, y, steps=5)
+        page.mouse.up()
+        moved = float(slider.input_value())
+        od.locator(".feedback", has_text="accepted").first.wait_for()  # not applied yet
+        assert page.locator("#events li.user").count() == 0
+        page.click("#step")  # paused: the change applies before the next step
+        od.locator(".feedback.applied").first.wait_for()
+        shot = tmp_path / "default.png"
+        page.screenshot(path=shot)
+        page.locator("#plots").screenshot(path=tmp_path / "plots.png")
+        return {"t_paused": t_paused, "message": message, "moved": moved, "shot": shot,
+                "events": page.locator("#events li.user").all_inner_texts()}
+
+    summary, seen = browse(tmp_path, DEFAULT, drive)
+    r = seen["result"]
+    assert seen["errors"] == [] and seen["elsewhere"] == []
+    assert r["t_paused"] >= 1.0  # the plot advanced
+    assert "refused" in r["message"] and "declared range" in r["message"]
+    assert 0 < r["moved"] <= 4.0  # the slider moved OD off its start (0)
+    assert summary["status"] == "stopped"
+    applied = [a for a in summary["applied"] if a["t"] > 0]
+    assert [a["set"] for a in applied] == [{"sensor.od": r["moved"]}]  # -1 changed nothing
+    assert applied[0]["t"] == pytest.approx(r["t_paused"])  # before the step after the pause
+    doc = yaml.safe_load((tmp_path / "live" / "session.yaml").read_text())
+    assert doc["events"][-1] == applied[0]
+    for colour in TRACES:  # above the legend (which shows each colour too): the traces drawn
+        share, pixels = not_blank(tmp_path / "plots.png", colour, top=0.85)
+        assert share > 0.01 and pixels > 30, (colour, share, pixels)
+
+
+def test_the_corridor_shows_its_layout_in_the_top_view(tmp_path):
+    def drive(page) -> dict:
+        advance(page)
+        page.wait_for_selector("#scene-box:not([hidden])")
+        page.locator("#scene").screenshot(path=tmp_path / "scene.png")
+        page.screenshot(path=tmp_path / "corridor.png")
+        return {"legend": page.locator("#legend span").all_inner_texts(),
+                "target": page.locator('#featured .control[data-ref="sensor.target"] select')
+                .is_disabled()}
+
+    summary, seen = browse(tmp_path, CORRIDOR, drive)
+    assert seen["errors"] == [] and seen["elsewhere"] == []
+    assert summary["status"] == "stopped"
+    legend = seen["result"]["legend"]
+    assert {"white_wall", "matte_metal", "smooth_metal", "wood_wall_mix"} <= set(legend)
+    assert seen["result"]["target"]  # the layout sets the targets: no single-target control
+    share, pixels = not_blank(tmp_path / "scene.png", (0x2E, 0x8B, 0x57))
+    assert pixels > 50  # beams that return, drawn
