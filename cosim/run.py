@@ -404,9 +404,12 @@ def _finish(scenario: Scenario, out: Path, invocation: dict, execution: Executio
     return summary
 
 
-def strict_json(doc) -> str:
+def strict_json(doc, indent: int | None = 2) -> str:
     """JSON that any parser reads: NaN and infinities become null (RFC 8259 has neither)."""
-    return json.dumps(_finite(doc), indent=2, allow_nan=False)
+    try:  # the common case, without copying the document
+        return json.dumps(doc, indent=indent, allow_nan=False)
+    except ValueError:
+        return json.dumps(_finite(doc), indent=indent, allow_nan=False)
 
 
 def _finite(value):

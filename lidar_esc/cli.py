@@ -170,7 +170,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 def _cmd_live(args: argparse.Namespace) -> int:
     from cosim.live.run import live
-    from cosim.live.session import FILE
+    from cosim.live.session import FILE, replay_flags
 
     def say(url: str) -> None:
         print(f"live page: {url}\n(the run starts when the page connects; Ctrl-C or closing "
@@ -181,8 +181,9 @@ def _cmd_live(args: argparse.Namespace) -> int:
                    host=args.host, port=args.port, pace=args.pace, paused=args.paused,
                    view=args.view, say=say, **_scenario_options(args))
     code = _report(summary, out)
-    algorithm = "" if args.algorithm == "gauss-seidel" else f" --algorithm {args.algorithm}"
-    print(f"session: {out / FILE} (replay: lidar-esc run {out / FILE}{algorithm} --out DIR)")
+    flags = replay_flags(args.algorithm, _swaps(args.swap))
+    print(f"session: {out / FILE} (replay: lidar-esc run {out / FILE} {flags}{' ' if flags else ''}"
+          "--out DIR)")
     return code
 
 

@@ -258,3 +258,21 @@ def test_bad_input_is_one_line_and_exit_2_before_anything_listens(tmp_path, caps
     err = capsys.readouterr().err
     assert code == 2 and needle in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "out").exists()
+
+
+def test_the_pages_keep_a_bounded_window_whose_cursors_stay_valid():
+    from cosim.live.control import Recent
+
+    kept = Recent(3)
+    for i in range(5):
+        kept.append(i)
+    assert len(kept) == 5 and kept.last() == 4
+    assert kept.since(0) == [2, 3, 4]  # the oldest are gone, the positions are not
+    assert kept.since(3) == [3, 4] and kept.since(3, 4) == [3] and kept.since(5) == []
+
+
+def test_a_page_gets_json_it_can_parse_when_an_output_is_not_finite():
+    from cosim.run import strict_json
+
+    assert json.loads(strict_json({"rows": [[0.0, float("nan"), float("inf")]]}, None)) == {
+        "rows": [[0.0, None, None]]}

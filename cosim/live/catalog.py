@@ -38,9 +38,11 @@ def _start_value(v, initial: dict, comp: str):
 
 def settable(scenario: Scenario) -> dict[tuple[str, str], object]:
     """Every variable a change may set mid-run, with its value at the start: each tunable
-    parameter, and each input no connection feeds (a connected one is overwritten by its
-    source before every step)."""
+    parameter, and each input no connection and no input file feeds (those are overwritten
+    before every step)."""
     connected = {(c.dst, c.dst_var) for c in scenario.system.connections}
+    if scenario.inputs is not None:
+        connected |= set(scenario.inputs.signals)
     initial = scenario.initial_values()
     out = {}
     for name, spec in scenario.system.components.items():

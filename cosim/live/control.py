@@ -19,6 +19,7 @@ from __future__ import annotations
 import itertools
 import threading
 import time
+from collections import deque
 from dataclasses import dataclass
 
 from cosim.errors import ConfigError
@@ -30,6 +31,42 @@ from cosim.scenario import Scenario, assignments
 PACES = {"x1": 1.0, "x10": 10.0, "max": 0.0}  # simulated seconds per wall second; 0: no limit
 LAG_S = 0.25  # a run this far behind its pace (a slow machine) carries on from where it is
 MAX_PENDING = 100  # changes waiting for the next step; more is a client gone wrong
+MAX_CHANGES = 10_000  # changes in one session (each one an event of session.yaml)
+KEEP_ROWS = 20_000  # rows kept for the pages (the plots' window); results.csv has them all
+KEEP_NOTES = 2_000  # messages kept for the pages
+
+
+class Recent:
+    """The last ``keep`` items appended (by one thread), readable from another by absolute
+    position: ``len`` counts every item ever appended, so a reader's cursor stays valid."""
+
+    def __init__(self, keep: int) -> None:
+        self._items: deque = deque(maxlen=keep)
+        self._total = 0
+        self._lock = threading.Lock()
+
+    def append(self, item) -> None:
+        with self._lock:
+            self._items.append(item)
+            self._total += 1
+
+    def __len__(self) -> int:
+        return self._total
+
+    def __bool__(self) -> bool:
+        return self._total > 0
+
+    def since(self, start: int, end: int | None = None) -> list:
+        """The kept items at positions start to end (default: all); older ones are gone."""
+        with self._lock:
+            total, items = self._total, list(self._items)
+        end = total if end is None else min(end, total)
+        first = total - len(items)
+        return items[max(start, first) - first:max(end, first) - first]
+
+    def last(self):
+        with self._lock:
+            return self._items[-1]
 
 
 @dataclass(frozen=True)
@@ -77,8 +114,8 @@ class LiveControl:
         self.pace, self.paused = pace, paused
         self._credit = 0  # single steps granted while paused
         self.stop_reason: str | None = None
-        self.rows: list[list] = []  # every recorded row (appended by the run's thread)
-        self.notes: list[dict] = []  # messages for the pages, in order
+        self.rows = Recent(KEEP_ROWS)  # the recorded rows (appended by the run's thread)
+        self.notes = Recent(KEEP_NOTES)  # messages for the pages, in order
         self.events: list[tuple[float, dict]] = []  # applied changes: (step time, text)
         self.current = settable(scenario)  # every settable variable's value now
         self.connected = threading.Event()  # a page has connected: the run may start
@@ -156,14 +193,16 @@ class LiveControl:
             return cid, str(exc).removeprefix("control: ")
         unknown = [f"{c}.{v}" for c, v in values if (c, v) not in self.current]
         if unknown:
-            return cid, (f"{unknown[0]} is an input that a connection sets before every step; "
-                         "change its source instead")
+            return cid, (f"{unknown[0]} is an input that a connection or the input file sets "
+                         "before every step; change its source instead")
         text = {f"{c}.{v}": value for (c, v), value in values.items()}
         with self._cond:
             if self.ended.is_set():
                 return cid, "the run has ended"
             if len(self._requests) >= MAX_PENDING:
                 return cid, f"{MAX_PENDING} changes are already waiting for the next step"
+            if len(self.events) + len(self._requests) >= MAX_CHANGES:
+                return cid, f"a session holds at most {MAX_CHANGES} changes; start another"
             self._requests.append(Change(cid, values, text))
             self._poke()
         return cid, None

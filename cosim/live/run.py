@@ -55,13 +55,14 @@ def live(scenario_path: str | Path, out: str | Path, *, algorithm: str = "gauss-
     scenario = prepared(scenario_path, **options)
     plugin = find_view(view, scenario)
     how = invocation(scenario_path, algorithm=algorithm, **options)
+    flags = session.replay_flags(algorithm, how["swaps"])
     pool = FreshInstances()
     control = LiveControl(scenario, pace, paused, Probe(scenario, pool))
 
     def record() -> None:
-        stopped = control.rows[-1][0] if control.stop_reason is not None and control.rows \
+        stopped = control.rows.last()[0] if control.stop_reason is not None and control.rows \
             else None
-        session.write(out, scenario, control.events, algorithm, stopped)
+        session.write(out, scenario, control.events, flags, stopped)
 
     def run() -> dict:
         try:

@@ -25,12 +25,12 @@ from aiohttp import WSMsgType, web
 from cosim.errors import ConfigError
 from cosim.live import catalog
 from cosim.live.control import PACES, LiveControl
+from cosim.run import strict_json
 
 STATIC = Path(__file__).with_name("static")
 PAGE_FILES = {"live.js": "text/javascript", "live.css": "text/css"}
 TICK_S = 0.04  # the pages' update period: at most 25 updates a second
 GRACE_S = 2.0  # a page reloaded within this reconnects before its run is stopped
-HISTORY_ROWS = 20_000  # rows a newly opened page receives (the plots' window)
 MAX_MESSAGE = 64 * 1024  # bytes of one message from a page
 LOOPBACK = ("127.0.0.1", "::1", "localhost")
 HEADERS = {
@@ -188,11 +188,12 @@ class LiveServer:
             self._grace.cancel()
             self._grace = None
         c = self.control
-        rows = c.rows[-HISTORY_ROWS:]
-        await ws.send_str(json.dumps({"type": "hello", **self._hello, "rows": rows,
-                                      "notes": c.notes[:], "state": c.state(),
-                                      "values": self._values(), "scene": self._scene()}))
-        self.clients[ws] = [len(c.rows), len(c.notes)]
+        n_rows, n_notes = len(c.rows), len(c.notes)
+        hello = {"type": "hello", **self._hello, "rows": c.rows.since(0, n_rows),
+                 "notes": c.notes.since(0, n_notes), "state": c.state(),
+                 "values": self._values(), "scene": self._scene()}
+        await ws.send_str(strict_json(hello, None))
+        self.clients[ws] = [n_rows, n_notes]
         c.page_connected()
         try:
             async for msg in ws:
@@ -250,7 +251,7 @@ class LiveServer:
     def _scene(self) -> dict | None:
         if not self._hello["has_scene"] or self._scene_error or not self.control.rows:
             return None
-        values = dict(zip(self._hello["columns"], self.control.rows[-1], strict=True))
+        values = dict(zip(self._hello["columns"], self.control.rows.last(), strict=True))
         values.update(self._values())
         try:
             return self.view.scene(self.scenario, values)
@@ -276,11 +277,12 @@ class LiveServer:
         for ws, cur in list(self.clients.items()):
             if cur[0] >= n_rows and cur[1] >= n_notes and not changed:
                 continue
-            msg = {"type": "update", "rows": c.rows[cur[0]:n_rows],
-                   "notes": c.notes[cur[1]:n_notes], "state": now}
+            msg = {"type": "update", "rows": c.rows.since(cur[0], n_rows),
+                   "notes": c.notes.since(cur[1], n_notes), "state": now}
             if scene is not None and cur[0] < n_rows:
                 msg["scene"] = scene
             cur[0], cur[1] = n_rows, n_notes
             with contextlib.suppress(ConnectionError, RuntimeError):
-                await ws.send_str(json.dumps(msg))
+                await ws.send_str(strict_json(msg, None))
         return now
+

@@ -1,11 +1,11 @@
 """A live session as a scenario: the one that was run, plus every change made on the page as an
 event at the time of the step it took effect at.
 
-Running that scenario with the same algorithm reproduces the live run's results.csv byte for
-byte: an event at t applies before the first step at t_k >= t (``cosim.manipulators.due``), the
-page's changes were applied before the step at exactly their t, and the scenario's own events
-at the same t come first in both (they are listed first, and the scenario loader's sort by
-time is stable).
+Running that scenario with the same algorithm and swaps (``replay_flags``) reproduces the live
+run's results.csv byte for byte: an event at t applies before the first step at t_k >= t
+(``cosim.manipulators.due``), the page's changes were applied before the step at exactly their
+t, and the scenario's own events at the same t come first in both (they are listed first, and
+the scenario loader's sort by time is stable).
 """
 
 from __future__ import annotations
@@ -48,7 +48,14 @@ def _divides(scenario: Scenario, stop: float) -> bool:
     return all(n % m == 0 for m in scenario.steps.values())
 
 
-def text(scenario: Scenario, events: list[tuple[float, dict]], algorithm: str,
+def replay_flags(algorithm: str, swaps: dict[str, str] | None = None) -> str:
+    """The options of ``run`` that a replay needs besides the file (a scenario file names
+    neither the algorithm nor swapped components)."""
+    flags = [] if algorithm == "gauss-seidel" else [f"--algorithm {algorithm}"]
+    return " ".join(flags + [f"--swap {k}={v}" for k, v in (swaps or {}).items()])
+
+
+def text(scenario: Scenario, events: list[tuple[float, dict]], flags: str,
          stopped_at: float | None = None) -> str:
     doc = document(scenario, events, stopped_at)
     header = [f"# A live session of {scenario.path}: the scenario as it ran, plus each change",
@@ -56,12 +63,12 @@ def text(scenario: Scenario, events: list[tuple[float, dict]], algorithm: str,
               f"# {len(events)} change(s)"
               + (f"; stopped at t={stopped_at:g} s" if stopped_at is not None else "")
               + ". Running this file reproduces the session's results.csv"
-              + ("." if algorithm == "gauss-seidel" else f" with --algorithm {algorithm}.")]
+              + (f" with {flags}." if flags else ".")]
     body = yaml.safe_dump(doc, sort_keys=False, allow_unicode=True)
     return "\n".join(header) + "\n" + body
 
 
-def write(out: Path, scenario: Scenario, events: list[tuple[float, dict]], algorithm: str,
+def write(out: Path, scenario: Scenario, events: list[tuple[float, dict]], flags: str,
           stopped_at: float | None = None) -> None:
     """Write (atomically) ``out/session.yaml``, the folder's run being this one."""
-    outdir.write_atomic(Path(out) / FILE, text(scenario, events, algorithm, stopped_at))
+    outdir.write_atomic(Path(out) / FILE, text(scenario, events, flags, stopped_at))
