@@ -29,6 +29,7 @@ from cosim.execution import Execution, FMITimer
 from cosim.observers import Collector
 from cosim.run import simulate
 from cosim.scenario import load_scenario
+from lidar_esc.bench_live import bench_live
 from models.closed_loop import ClosedLoop, LoopConfig
 
 REPO = Path(__file__).resolve().parents[1]
@@ -67,6 +68,7 @@ from pathlib import Path
 from cosim.archive import extract
 from cosim.component import FMUComponent
 from cosim.scenario import load_scenario
+from lidar_esc.bench_live import bench_live
 s = load_scenario(sys.argv[1])
 init = {}
 for (c, v), val in s.initial_values().items():
@@ -132,7 +134,7 @@ def bench(repeats: int = 3) -> dict[str, tuple[float, str]]:
     ours_ssp, theirs_ssp = _ssp_pair(repeats)
     inst = _instantiate_times()
     one, two = _sweep_throughput(1), _sweep_throughput(2)
-    return {"cosim_over_direct": (cosim / direct, "ratio"),
+    return {**bench_live(repeats), "cosim_over_direct": (cosim / direct, "ratio"),
             "inprocess_over_fmu": (python / cosim, "ratio"),
             "cosim_over_libcosim": (ours_ssp / theirs_ssp, "ratio"),
             "realtime_factor": (300.0 / cosim, "sim_s_per_wall_s"),

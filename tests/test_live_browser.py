@@ -6,7 +6,6 @@ time: the run starts paused and runs only while the test lets it, so nothing rac
 """
 
 import shutil
-import threading
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +13,7 @@ import pytest
 import yaml
 from matplotlib.image import imread
 
-from cosim.live.run import live
+from cosim.live.run import LiveInThread
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT = REPO / "scenarios" / "default.yaml"
@@ -38,38 +37,32 @@ def until(page, script: str) -> None:
 
 
 def browse(tmp_path, scenario: Path, drive) -> tuple[dict, dict]:
-    """``live`` here, paused, and Chromium in another thread running ``drive(page)``; the run's
-    summary and what the browser saw (console errors, requests elsewhere, drive's result)."""
+    """``live`` in a thread, paused, and Chromium here (playwright's sync API and its greenlets
+    stay in this thread) running ``drive(page)``; the run's summary and what the browser saw
+    (console errors, requests elsewhere, drive's result)."""
     from playwright.sync_api import sync_playwright
 
     seen: dict = {"errors": [], "elsewhere": []}
-
-    def browser(server) -> None:
-        try:
-            with sync_playwright() as p:
-                b = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
-                page = b.new_page(viewport={"width": 1400, "height": 1000})
-                page.set_default_timeout(TIMEOUT_MS)
-                origin = f"http://127.0.0.1:{server.port}/"
-                page.on("console", lambda m: m.type == "error" and seen["errors"].append(m.text))
-                page.on("pageerror", lambda e: seen["errors"].append(str(e)))
-                page.on("request", lambda r: r.url.startswith((origin, "data:"))
-                        or seen["elsewhere"].append(r.url))
-                page.goto(server.url())
-                seen["result"] = drive(page)
-                page.click("#stop")
-                page.wait_for_selector("#message.info")  # the run's end, on the page
-                b.close()
-        except BaseException as exc:  # noqa: BLE001 - reported by the test
-            seen["failure"] = exc
-            server.control.stop("the browser test failed")
-
-    summary = live(scenario, tmp_path / "live", paused=True, pace="x10", say=lambda url: None,
-                   grace_s=0.2, on_ready=lambda server: threading.Thread(
-                       target=browser, args=(server,), daemon=True).start())
-    if "failure" in seen:
-        raise seen["failure"]
-    return summary, seen
+    run = LiveInThread(scenario, tmp_path / "live", paused=True, pace="x10", grace_s=0.2)
+    server = run.server(timeout=TIMEOUT_MS / 1000)
+    try:
+        with sync_playwright() as p:
+            b = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
+            page = b.new_page(viewport={"width": 1400, "height": 1000})
+            page.set_default_timeout(TIMEOUT_MS)
+            origin = f"http://127.0.0.1:{server.port}/"
+            page.on("console", lambda m: m.type == "error" and seen["errors"].append(m.text))
+            page.on("pageerror", lambda e: seen["errors"].append(str(e)))
+            page.on("request", lambda r: r.url.startswith((origin, "data:"))
+                    or seen["elsewhere"].append(r.url))
+            page.goto(server.url())
+            seen["result"] = drive(page)
+            page.click("#stop")
+            page.wait_for_selector("#message.info")  # the run's end, on the page
+            b.close()
+    finally:
+        server.control.stop("the browser test ended")  # a no-op once the page stopped it
+    return run.summary(timeout=TIMEOUT_MS / 1000), seen
 
 
 def advance(page) -> float:

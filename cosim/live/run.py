@@ -11,6 +11,7 @@ rewritten after every change, so the folder replays the session however it ended
 from __future__ import annotations
 
 import asyncio
+import queue
 import signal
 import threading
 from pathlib import Path
@@ -41,20 +42,20 @@ class _Run(threading.Thread):
 def live(scenario_path: str | Path, out: str | Path, *, algorithm: str = "gauss-seidel",
          overwrite: bool = False, host: str = "127.0.0.1", port: int = 0, pace: str = "x1",
          paused: bool = False, view: str | None = None, say=print, on_ready=None,
-         grace_s: float = GRACE_S, **options) -> dict:
+         grace_s: float = GRACE_S, plot: bool = True, **options) -> dict:
     """Serve the page, run the scenario as it asks, and return the run's summary.
 
     ``options`` are ``cosim.run.run_scenario``'s (sets, seed, stop_time, system, swaps,
     record, output_interval, input_file, relative_tolerance). ``say(text)`` gets the URL;
     ``on_ready(server)``, if given, is called once the page can be opened (tests and
     benchmarks connect there); ``grace_s``: how long a run waits for a page to come back after
-    the last one closed. Bad input is refused before anything listens or is written, as
-    ``run_scenario`` refuses it."""
+    the last one closed; ``plot``: the run's plot.png, as ``run_scenario``. Bad input is
+    refused before anything listens or is written, as ``run_scenario`` refuses it."""
     out = Path(out)
     outdir.check_fresh(out, overwrite)
     scenario = prepared(scenario_path, **options)
     plugin = find_view(view, scenario)
-    how = invocation(scenario_path, algorithm=algorithm, **options)
+    how = invocation(scenario_path, algorithm=algorithm, plot=plot, **options)
     flags = session.replay_flags(algorithm, how["swaps"])
     pool = FreshInstances()
     control = LiveControl(scenario, pace, paused, Probe(scenario, pool))
@@ -130,3 +131,40 @@ async def _serve(control: LiveControl, server: LiveServer, thread: _Run, say,
         for sig in handlers:
             loop.remove_signal_handler(sig)
         await server.close()
+
+
+class LiveInThread:
+    """``live`` in a thread of its own, for a caller that drives the page from its thread (a
+    browser test, a benchmark, a notebook): ``server()`` once the page can be opened,
+    ``summary()`` when the run has ended. ``kwargs`` are ``live``'s."""
+
+    def __init__(self, scenario_path: str | Path, out: str | Path, **kwargs) -> None:
+        self._ready: queue.Queue = queue.Queue()
+        self._result: dict = {}
+
+        def run() -> None:
+            try:
+                self._result["summary"] = live(scenario_path, out, say=lambda url: None,
+                                               on_ready=self._ready.put, **kwargs)
+            except BaseException as exc:  # noqa: BLE001 - raised in the caller's thread
+                self._result["error"] = exc
+            finally:
+                self._ready.put(None)
+
+        self._thread = threading.Thread(target=run, name="live", daemon=True)
+        self._thread.start()
+
+    def server(self, timeout: float | None = None) -> LiveServer:
+        server = self._ready.get(timeout=timeout)
+        if server is None:
+            raise self._result.get("error") or RuntimeError("the live run ended before it "
+                                                            "served a page")
+        return server
+
+    def summary(self, timeout: float | None = None) -> dict:
+        self._thread.join(timeout)
+        if self._thread.is_alive():
+            raise TimeoutError(f"the live run did not end within {timeout} s")
+        if "error" in self._result:
+            raise self._result["error"]
+        return self._result["summary"]
