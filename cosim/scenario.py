@@ -2,7 +2,7 @@
 
 ::
 
-    system: ../systems/loop.yaml     # relative to this file
+    system: ../systems/loop.yaml     # relative to this file; or an SSP archive's system
     start_time: 0.0
     stop_time: 240.0
     step: 0.1                        # macro step (s)
@@ -196,7 +196,7 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
         raise ConfigError(f"{where}: 'system' (the system file) is required")
     if system is not None:
         doc["system"] = str(Path(system).resolve())
-    system = load_system(path.parent / str(doc["system"]), swaps)
+    system = _system(path.parent / str(doc["system"]), swaps, where)
     if stop_time is not None:
         doc["stop_time"] = stop_time
     if seed is not None:
@@ -246,6 +246,18 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
                               + (", ".join(names()) or "none installed"))
     return Scenario(path, system, start, stop, step, steps, parameters, events, record,
                     seed_value, metrics, doc, inputs, tolerance, every)
+
+
+def _system(path: Path, swaps: dict[str, str] | None, where: str) -> SystemSpec:
+    """A system file, or an SSP archive's system (its parameter bindings are not applied: the
+    scenario's ``parameters`` say what it starts with, as a live session's file does)."""
+    if path.suffix.lower() != ".ssp":
+        return load_system(path, swaps)
+    if swaps:
+        raise ConfigError(f"{where}: an SSP holds its own components; it takes no swaps")
+    from cosim.ssp import read_ssp
+
+    return read_ssp(path)[0]
 
 
 def _record(system: SystemSpec, refs, where: str) -> list[tuple[str, str]]:

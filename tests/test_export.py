@@ -14,6 +14,7 @@ from cosim.run import run_scenario
 from lidar_esc.export import export
 
 from .fmu_helpers import REPO
+from .test_live import Page, run_live
 
 SCHEMAS = os.path.join(os.path.dirname(fmpy.__file__))
 
@@ -151,3 +152,24 @@ def test_each_fmu_alone_in_libcosim_matches_our_master(model, tmp_path):
     assert theirs
     for ref, series in theirs.items():
         np.testing.assert_allclose(series, mine[ref], rtol=0, atol=1e-12, err_msg=ref)
+
+
+def test_a_live_session_of_the_ssp_uses_the_generic_page_and_replays_byte_identically(
+        exported, tmp_path):
+    seen = {}
+
+    async def drive(page: Page) -> None:
+        seen.update(page.hello)
+        reply = await page.set("sensor.od", 0.8)
+        await page.until(lambda p: p.note("applied", reply["id"]))
+        await page.send(cmd="pace", pace="max")
+        await page.until(lambda p: any(n["kind"] == "ended" for n in p.notes))
+
+    summary = run_live(tmp_path, drive, exported / "lidar_esc.ssp", stop_time=6.0, pace="x10")
+    assert summary["status"] == "completed" and not seen["has_scene"]  # no plug-in for an SSP
+    assert [a["set"] for a in summary["applied"]] == [{"sensor.od": 0.8}]
+    replay = run_scenario(tmp_path / "live" / "session.yaml", tmp_path / "replay",
+                          progress=False, plot=False)
+    assert replay["status"] == "completed"
+    assert (tmp_path / "live" / "results.csv").read_bytes() == \
+        (tmp_path / "replay" / "results.csv").read_bytes()
