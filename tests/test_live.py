@@ -37,8 +37,8 @@ class Page:
         ws = await session.ws_connect(f"{base.replace('http', 'ws')}/ws?token={token}",
                                       origin=origin or base, max_msg_size=0)
         page = cls(ws)
-        hello = await page.next()
-        assert hello["type"] == "hello"
+        page.hello = await page.next()
+        assert page.hello["type"] == "hello"
         return page
 
     async def next(self) -> dict:
@@ -71,7 +71,7 @@ class Page:
         return self.replies[before]
 
 
-def run_live(tmp_path, drive, **kwargs) -> dict:
+def run_live(tmp_path, drive, scenario=DEFAULT, **kwargs) -> dict:
     """``live`` in this thread; ``drive(page)`` in another once the page can be opened."""
     failures = []
 
@@ -89,7 +89,7 @@ def run_live(tmp_path, drive, **kwargs) -> dict:
     def on_ready(server) -> None:
         threading.Thread(target=client, args=(server.url(),), daemon=True).start()
 
-    summary = live(DEFAULT, tmp_path / "live", on_ready=on_ready, say=lambda url: None,
+    summary = live(scenario, tmp_path / "live", on_ready=on_ready, say=lambda url: None,
                    grace_s=0.05, **kwargs)
     if failures:
         raise failures[0]
@@ -179,8 +179,8 @@ def test_the_server_refuses_requests_without_the_token_or_from_elsewhere(tmp_pat
             ws_url = f"ws://127.0.0.1:{server.port}/ws?token={server.token}"
             async with aiohttp.ClientSession() as s:
                 checks["page"] = await _status(s, good)
-                checks["plotly"] = await _status(
-                    s, f"{base}/static/plotly.min.js?token={server.token}")
+                checks["uplot"] = await _status(
+                    s, f"{base}/static/uPlot.iife.min.js?token={server.token}")
                 async with s.get(good) as resp:
                     checks["csp"] = resp.headers.get("Content-Security-Policy", "")
                 checks["no token"] = await _status(s, f"{base}/")
@@ -209,7 +209,7 @@ def test_the_server_refuses_requests_without_the_token_or_from_elsewhere(tmp_pat
                                                             daemon=True).start(),
                    grace_s=0.05)
     assert summary["status"] == "stopped"
-    assert checks.pop("page") == checks.pop("plotly") == 200
+    assert checks.pop("page") == checks.pop("uplot") == 200
     assert "default-src 'self'" in checks.pop("csp")
     assert checks.pop("junk") == "rejected"
     assert checks == dict.fromkeys(checks, 403) and len(checks) == 8
@@ -276,3 +276,35 @@ def test_a_page_gets_json_it_can_parse_when_an_output_is_not_finite():
 
     assert json.loads(strict_json({"rows": [[0.0, float("nan"), float("inf")]]}, None)) == {
         "rows": [[0.0, None, None]]}
+
+
+def test_without_a_view_the_page_plots_the_outputs_by_unit_and_offers_every_tunable(tmp_path):
+    """The generic page, as for any system or SSP: nothing of the application's plug-in."""
+    seen = {}
+
+    async def drive(page: Page) -> None:
+        seen.update(page.hello)
+        await page.send(cmd="stop")
+        await page.until(lambda p: any(n["kind"] == "ended" for n in p.notes))
+
+    summary = run_live(tmp_path, drive, paused=True, view="none")
+    assert summary["status"] == "stopped"
+    units = {o["unit"] or "no unit" for o in seen["outputs"] if o["type"] == "Real"}
+    assert {p["title"] for p in seen["panels"]} - {"discrete"} == units
+    assert not seen["has_scene"] and seen["featured"] == []
+    refs = {c["ref"] for c in seen["controls"]}
+    assert {"sensor.od", "esc.method", "pid.controller"} <= refs  # tunable parameters
+    assert "pid.R" not in refs and all(c["causality"] in ("parameter", "input")  # pid.R: wired
+                                      for c in seen["controls"])
+
+
+def test_the_vendored_plotting_library_is_the_published_file_its_readme_names():
+    import hashlib
+    import re
+
+    vendor = REPO / "cosim" / "live" / "static" / "vendor"
+    listed = dict(re.findall(r"\| `([^`]+)` \| `([0-9a-f]{64})` \|",
+                             (vendor / "README.md").read_text()))
+    assert set(listed) == {"uPlot.iife.min.js", "uPlot.min.css"}
+    for name, digest in listed.items():
+        assert hashlib.sha256((vendor / name).read_bytes()).hexdigest() == digest
