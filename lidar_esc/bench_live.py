@@ -4,7 +4,8 @@
   reading every update, over ``lidar-esc run``'s speed on the same scenario (both write their
   run folder; no plot), best of a few alternating repeats;
 * live_x10_page_updates_per_s: at x10, how many times a second the page in headless Chromium
-  redraws its plots (the page's own count), over about two wall seconds of the run.
+  redraws its plots (the page's own count), over about two wall seconds of the run, once the
+  plots hold 200 s of it (2,000 points a trace: redraws cost more as the plots fill).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from cosim.run import run_scenario
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT = REPO / "scenarios" / "default.yaml"
+FILLED_S = 200.0  # simulated seconds on the plots before the page's redraws are counted
 
 
 def _reader(server) -> None:
@@ -69,16 +71,21 @@ def page_updates_at_x10(scenario: Path = DEFAULT) -> float | None:
     read = "() => [performance.now(), window.liveStats.redraws, window.liveStats.lastT]"
     with tempfile.TemporaryDirectory() as tmp:
         run = LiveInThread(scenario, Path(tmp, "live"), paused=True, pace="x10", grace_s=0.2,
-                           plot=False)
+                           plot=False, stop_time=3 * FILLED_S)
         server = run.server(timeout=120)
         try:  # playwright's sync API in this thread: its greenlets must not change threads
             with sync_playwright() as p:
                 b = p.chromium.launch(executable_path=chromium, args=["--no-sandbox"])
                 page = b.new_page()
                 page.goto(server.url())
+                page.select_option("#pace", "max")  # fill the plots first: 2,000 rows each
                 page.click("#resume")
-                while page.evaluate(read)[2] is None:
+                while (page.evaluate(read)[2] or 0.0) < FILLED_S:
                     page.wait_for_timeout(20)
+                page.click("#pause")
+                page.wait_for_selector("#status.paused")
+                page.select_option("#pace", "x10")
+                page.click("#resume")
                 t0, n0, sim0 = page.evaluate(read)
                 while page.evaluate(read)[2] < sim0 + 20.0:  # two wall seconds at x10
                     page.wait_for_timeout(20)

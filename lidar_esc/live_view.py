@@ -37,7 +37,7 @@ def panels(scenario) -> list[dict]:
     5.16 show R, R_ref, J and the EI band)."""
     return [
         {"title": "range (m)", "series": [
-            {"ref": "sensor.R", "label": "R (measured)", "mode": "markers", "color": "#5aa9e6"},
+            {"ref": "sensor.R", "label": "R (measured)", "color": "#5aa9e6"},
             {"ref": "esc.R_ref", "label": "R_ref", "color": "#08306b"}]},
         {"title": "cost J", "series": [{"ref": "esc.J", "label": "J", "color": "#ff7f0e"}]},
         {"title": "intensity I", "series": [{"ref": "sensor.I", "label": "I",

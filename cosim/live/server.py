@@ -5,8 +5,9 @@ Every request must carry the session's random token (``?token=``, compared in co
 name this server in its Host header (a loopback name or an IP address and our port, which
 defeats DNS rebinding) and, if it has an Origin, come from this server's own origin; a
 websocket must have that Origin. Anything else gets 403. Nothing the page needs comes from
-elsewhere: its script and style are ours, the plotting library is the plotly.js file that
-plotly's Python package ships, and the Content-Security-Policy allows only this origin.
+elsewhere: its script and style are ours, the plotting library is uPlot, vendored in
+``static/vendor`` (its README gives the version and digests), and the Content-Security-Policy
+allows only this origin.
 """
 
 from __future__ import annotations
@@ -14,7 +15,6 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import hmac
-import importlib.util
 import ipaddress
 import json
 import secrets
@@ -28,7 +28,9 @@ from cosim.live.control import PACES, LiveControl
 from cosim.run import strict_json
 
 STATIC = Path(__file__).with_name("static")
-PAGE_FILES = {"live.js": "text/javascript", "live.css": "text/css"}
+PAGE_FILES = {"live.js": "text/javascript", "live.css": "text/css",
+              "uPlot.iife.min.js": "text/javascript", "uPlot.min.css": "text/css"}
+VENDOR = ("uPlot.iife.min.js", "uPlot.min.css")  # in static/vendor
 TICK_S = 0.04  # the pages' update period: at most 25 updates a second
 GRACE_S = 2.0  # a page reloaded within this reconnects before its run is stopped
 MAX_MESSAGE = 64 * 1024  # bytes of one message from a page
@@ -41,17 +43,6 @@ HEADERS = {
     "Cache-Control": "no-store", "X-Frame-Options": "DENY",
     "Cross-Origin-Resource-Policy": "same-origin",
 }
-
-
-def plotly_js() -> Path:
-    """plotly.js as plotly's Python package ships it (its offline mode's copy)."""
-    spec = importlib.util.find_spec("plotly")
-    path = (Path(next(iter(spec.submodule_search_locations))) / "package_data" /
-            "plotly.min.js") if spec and spec.submodule_search_locations else None
-    if path is None or not path.is_file():
-        raise ConfigError("the live page needs plotly's package (plotly.min.js); install the "
-                          "pinned dependencies again")
-    return path
 
 
 def _host_allowed(host_header: str, port: int) -> bool:
@@ -81,7 +72,6 @@ class LiveServer:
         self._grace: asyncio.TimerHandle | None = None
         self._runner: web.AppRunner | None = None
         self._ticker: asyncio.Task | None = None
-        self._plotly = plotly_js()
         self._scene_error: str | None = None
         self._hello = self._describe()
 
@@ -175,11 +165,10 @@ class LiveServer:
 
     async def _static(self, request: web.Request) -> web.StreamResponse:
         name = request.match_info["name"]
-        if name == "plotly.min.js":
-            return web.FileResponse(self._plotly, headers={"Content-Type": "text/javascript"})
         if name not in PAGE_FILES:
             raise web.HTTPNotFound()
-        return web.FileResponse(STATIC / name, headers={"Content-Type": PAGE_FILES[name]})
+        path = STATIC / "vendor" / name if name in VENDOR else STATIC / name
+        return web.FileResponse(path, headers={"Content-Type": PAGE_FILES[name]})
 
     async def _socket(self, request: web.Request) -> web.WebSocketResponse:
         ws = web.WebSocketResponse(max_msg_size=MAX_MESSAGE)

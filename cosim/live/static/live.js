@@ -9,7 +9,7 @@
   const MAX_POINTS = 20000;  // per trace: the plots' window
   const stats = { messages: 0, rowMessages: 0, redraws: 0, drawMs: 0, rowTimes: [], lastT: null };
   window.liveStats = stats;  // read by the browser test
-  let hello = null, col = {}, traces = [], pending = [], scheduled = false, latest = null;
+  let hello = null, col = {}, pending = [], scheduled = false, latest = null;
   let current = {}, controlsByRef = {}, nextClientId = 1, ended = false;
 
   const ws = new WebSocket(`ws://${location.host}/ws?token=${encodeURIComponent(token)}`);
@@ -85,46 +85,71 @@
     return String(v);
   }
 
-  // --- plots ----------------------------------------------------------------------------------
+  // --- plots: one uPlot (canvas) per panel, stacked, on one time axis -------------------------
+  // Each row is appended to plain arrays; a redraw hands uPlot the arrays it already has, so
+  // its cost grows with the points on screen, not with the history of updates.
+  let panels = [], xs = [];
   function buildPlots(msg) {
-    const n = msg.panels.length, data = [], layout = {
-      margin: { l: 60, r: 20, t: 10, b: 40 }, showlegend: true, hovermode: "x",
-      legend: { orientation: "h", y: -0.06 }, uirevision: "keep",
-      xaxis: { title: { text: "time (s)" }, range: [msg.start_time, msg.stop_time],
-               anchor: `y${n}` },
-    };
-    const weights = msg.panels.map((p) => (p.band ? 0.35 : 1));
-    const total = weights.reduce((a, b) => a + b, 0), gap = 0.025;
-    let top = 1;
+    const box = $("plots"), width = Math.max(300, box.clientWidth - 4);
+    const heights = msg.panels.map((p) => (p.band ? 60 : p.ticks ? 110 : 130));
+    const legend = document.createElement("div"); legend.id = "plot-legend";
     msg.panels.forEach((p, i) => {
-      const axis = `yaxis${i + 1}`, h = weights[i] / total, y = `y${i + 1}`;
-      layout[axis] = { domain: [Math.max(0, top - h + gap), top], title: { text: p.title },
-                       automargin: true };
-      top -= h;
+      const div = document.createElement("div"); div.className = "panel"; box.append(div);
+      const last = i === msg.panels.length - 1;
+      const xAxis = { size: last ? 40 : 8, values: last ? undefined : () => [],
+                      label: last ? "time (s)" : undefined, labelSize: last ? 16 : 0 };
+      const yAxis = { label: p.title, size: 60, labelSize: 18 };
       if (p.ticks) {
-        layout[axis].tickvals = Object.keys(p.ticks).map(Number);
-        layout[axis].ticktext = Object.values(p.ticks);
+        const ticks = Object.keys(p.ticks).map(Number);
+        yAxis.splits = () => ticks;
+        yAxis.values = (u, vals) => vals.map((v) => p.ticks[String(v)] ?? "");
       }
-      if (p.band) {  // one filled step trace per value: a colour band, drawn as paths
-        Object.assign(layout[axis], { range: [0, 1], showticklabels: false, fixedrange: true });
+      const base = { width, height: heights[i], legend: { show: false }, cursor: { show: false },
+                     scales: { x: { time: false, range: [msg.start_time, msg.stop_time] } } };
+      if (p.band) {  // the values of one column as a band of colours (the EI, thesis 5.3)
         if (!(p.band in col)) return;
-        Object.entries(p.colors || {}).forEach(([value, colour]) => {
-          data.push({ x: [], y: [], type: "scatter", mode: "lines", yaxis: y, fill: "tozeroy",
-                      fillcolor: colour, line: { width: 0, shape: "hv", color: colour },
-                      name: `${p.title} ${value}`, showlegend: false, hoverinfo: "skip" });
-          traces.push({ col: col[p.band], level: value });
-        });
+        const ys = [];
+        const u = new uPlot({ ...base, series: [{}, { show: false }],
+          scales: { ...base.scales, y: { range: [0, 1] } },
+          axes: [xAxis, { ...yAxis, values: () => [], size: 60 }],
+          hooks: { draw: [(plot) => drawBand(plot, xs, ys, p.colors || {})] } }, [xs, ys], div);
+        panels.push({ u, series: [{ col: col[p.band], ys }] });
+        Object.entries(p.colors || {}).forEach(([v, c]) => addLegend(legend, `${p.title} ${v}`, c, true));
         return;
       }
-      (p.series || []).filter((s) => s.ref in col).forEach((s) => {
-        const colour = s.color || COLOURS[traces.length % COLOURS.length];
-        data.push({ x: [], y: [], type: "scatter", yaxis: y, name: s.label || s.ref,
-                    mode: s.mode || "lines", marker: { color: colour, size: 3 },
-                    line: { color: colour, width: 1.5, shape: p.shape || "linear" } });
-        traces.push({ col: col[s.ref] });
-      });
+      const series = (p.series || []).filter((sr) => sr.ref in col).map((sr, k) => ({
+        col: col[sr.ref], ys: [], label: sr.label || sr.ref,
+        color: sr.color || COLOURS[(panels.length + k) % COLOURS.length] }));
+      const ticks = p.ticks ? Object.keys(p.ticks).map(Number) : null;
+      const scales = ticks ? { ...base.scales, y: { range: [Math.min(...ticks) - 0.3,
+                                                            Math.max(...ticks) + 0.3] } }
+        : base.scales;
+      const opts = { ...base, scales, axes: [xAxis, yAxis],
+        series: [{}, ...series.map((sr) => ({ label: sr.label, stroke: sr.color, width: 1.5,
+          points: { show: false },
+          paths: p.shape === "hv" ? uPlot.paths.stepped({ align: 1 }) : undefined }))] };
+      const u = new uPlot(opts, [xs, ...series.map((sr) => sr.ys)], div);
+      panels.push({ u, series });
+      series.forEach((sr) => addLegend(legend, sr.label, sr.color, false));
     });
-    Plotly.newPlot("plots", data, layout, { responsive: true, displaylogo: false });
+    box.append(legend);
+  }
+  function addLegend(legend, label, colour, box) {
+    const span = document.createElement("span"), mark = document.createElement("i");
+    mark.className = box ? "box" : "line"; mark.style.background = colour;
+    span.append(mark, label); legend.append(span);
+  }
+  function drawBand(u, x, ys, colours) {
+    const ctx = u.ctx, top = u.bbox.top, h = u.bbox.height;
+    ctx.save();
+    for (let i = 0; i < x.length; i++) {
+      const c = colours[String(ys[i])];
+      if (!c) continue;
+      const x0 = u.valToPos(x[i], "x", true);
+      const x1 = i + 1 < x.length ? u.valToPos(x[i + 1], "x", true) : x0 + 1;
+      ctx.fillStyle = c; ctx.fillRect(x0, top, Math.max(1, x1 - x0), h);
+    }
+    ctx.restore();
   }
   function addRows(rows) {
     for (const r of rows) pending.push(r);
@@ -137,19 +162,22 @@
     scheduled = false;
     const rows = pending; pending = [];
     if (!rows.length) return;
-    const x = [], y = [];
-    for (const t of traces) {
-      const xs = new Array(rows.length), ys = new Array(rows.length);
-      rows.forEach((r, i) => {
-        const v = r[t.col];
-        xs[i] = r[0];
-        ys[i] = t.level !== undefined ? Number(String(v) === t.level)
-          : typeof v === "boolean" ? Number(v) : v;
-      });
-      x.push(xs); y.push(ys);
+    for (const r of rows) {
+      xs.push(r[0]);
+      for (const p of panels) {
+        for (const sr of p.series) {
+          const v = r[sr.col];
+          sr.ys.push(typeof v === "boolean" ? Number(v) : typeof v === "number" ? v : null);
+        }
+      }
+    }
+    if (xs.length > MAX_POINTS) {  // the plots' window: the oldest points go
+      const cut = xs.length - MAX_POINTS;
+      xs.splice(0, cut);
+      panels.forEach((p) => p.series.forEach((sr) => sr.ys.splice(0, cut)));
     }
     const t0 = performance.now();
-    if (traces.length) Plotly.extendTraces("plots", { x, y }, traces.map((_, i) => i), MAX_POINTS);
+    panels.forEach((p) => p.u.setData([xs, ...p.series.map((sr) => sr.ys)], true));
     stats.plotMs = (stats.plotMs || 0) + performance.now() - t0;
     showValues(latest);
     stats.redraws += 1;
