@@ -211,28 +211,41 @@ def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = Non
     if checkpoint_every is not None:
         check_checkpoint_every(scenario, checkpoint_every)
         checkpoint.key()  # the sealing key exists and is this account's, before the run starts
-    invocation = {"scenario": str(Path(path).resolve()), "sets": list(sets or []),
-                  "seed": seed, "stop_time": stop_time, "algorithm": algorithm,
-                  "checkpoint_every": checkpoint_every, "plot": plot,
-                  "allow_large": allow_large,
-                  "system": None if system is None else str(Path(system).resolve()),
-                  "swaps": {k: v if v.startswith("python:") else str(Path(v).resolve())
-                            for k, v in (swaps or {}).items()},
-                  "start_values": dict(start_values or {}),
-                  "options": {k: str(Path(v).resolve()) if k == "input_file" else v
-                              for k, v in _options(options).items()}}
-    return run_loaded(scenario, out, invocation, progress, instances, observers, overwrite)
+    how = invocation(path, sets, seed, stop_time, algorithm, checkpoint_every, plot,
+                     start_values, system, swaps, allow_large=allow_large, **options)
+    return run_loaded(scenario, out, how, progress, instances, observers, overwrite)
+
+
+def invocation(path: str | Path, sets: list[str] | None = None, seed: int | None = None,
+               stop_time: float | None = None, algorithm: str = "gauss-seidel",
+               checkpoint_every: float | None = None, plot: bool = True,
+               start_values: dict | None = None, system: str | Path | None = None,
+               swaps: dict[str, str] | None = None, allow_large: bool = False,
+               **options) -> dict:
+    """run.json's record of ``run_scenario``'s arguments: how to run the scenario again."""
+    return {"scenario": str(Path(path).resolve()), "sets": list(sets or []),
+            "seed": seed, "stop_time": stop_time, "algorithm": algorithm,
+            "checkpoint_every": checkpoint_every, "plot": plot,
+            "allow_large": allow_large,
+            "system": None if system is None else str(Path(system).resolve()),
+            "swaps": {k: v if v.startswith("python:") else str(Path(v).resolve())
+                      for k, v in (swaps or {}).items()},
+            "start_values": dict(start_values or {}),
+            "options": {k: str(Path(v).resolve()) if k == "input_file" else v
+                        for k, v in _options(options).items()}}
 
 
 def run_loaded(scenario: Scenario, out: str | Path, invocation: dict, progress: bool = False,
                instances=None, observers=(), overwrite: bool = False,
-               root: str | Path | None = None) -> dict:
+               root: str | Path | None = None, manipulators=()) -> dict:
     """Run an already loaded scenario; ``invocation`` goes to run.json (how to run it again).
-    ``root``: a folder above ``out`` (a sweep's) from which ``out`` is opened link by link."""
+    ``root``: a folder above ``out`` (a sweep's) from which ``out`` is opened link by link;
+    ``manipulators`` change the run after the scenario's own events."""
     out = Path(out)
     outdir.check_path(out)
     return _execute(scenario, out, invocation, progress, CSVWriter(),
-                    instances=instances, observers=observers, overwrite=overwrite, root=root)
+                    instances=instances, observers=observers, overwrite=overwrite, root=root,
+                    manipulators=manipulators)
 
 
 def resume_run(out: str | Path, progress: bool = True) -> dict:
@@ -401,7 +414,8 @@ class FMULog:
 def _execute(scenario: Scenario, out: Path, invocation: dict, progress: bool,
              writer: CSVWriter, preload: list | None = None, instances=None, observers=(),
              overwrite: bool = False, restore: Restore | None = None,
-             fingerprint: dict | None = None, folder=None, root=None) -> dict:
+             fingerprint: dict | None = None, folder=None, root=None,
+             manipulators=()) -> dict:
     """Initialize (bad input is refused before any file exists), claim the folder (a new run)
     or keep its lock (a resume: ``folder`` is the locked one), run, and write the summary and
     plot. Every file is opened in the locked folder (``cosim.safefs``), never through a link."""
@@ -419,7 +433,8 @@ def _execute(scenario: Scenario, out: Path, invocation: dict, progress: bool,
     observers = [reservation, writer, *([collector] if collector is not None else []),
                  *observers, *([Progress()] if progress else [])]
     execution = Execution(scenario, algorithm, observers=observers, instances=instances,
-                          log_sink=log, checkpoints=checkpoints, restore=restore)
+                          log_sink=log, checkpoints=checkpoints, restore=restore,
+                          manipulators=list(manipulators))
     with contextlib.ExitStack() as held:  # the folder stays claimed until the summary is in
         with execution, _stop_on_signals(execution):  # Ctrl-C must not land inside an FMU
             execution.initialize()
@@ -477,9 +492,12 @@ def _finish(scenario: Scenario, folder, invocation: dict, execution: Execution, 
     return summary
 
 
-def strict_json(doc) -> str:
+def strict_json(doc, indent: int | None = 2) -> str:
     """JSON that any parser reads: NaN and infinities become null (RFC 8259 has neither)."""
-    return json.dumps(_finite(doc), indent=2, allow_nan=False)
+    try:  # the common case, without copying the document
+        return json.dumps(doc, indent=indent, allow_nan=False)
+    except ValueError:
+        return json.dumps(_finite(doc), indent=indent, allow_nan=False)
 
 
 def _finite(value):
