@@ -1,17 +1,29 @@
-"""``make bench``: speed figures, printed as ``BENCH <name> <value> <unit>``.
+"""``make bench``: speed and memory figures, printed as ``BENCH <name> <value> <unit>``.
 
-Every ratio compares two measurements taken side by side in the same process run:
+The machine is shared, so the in-process figures are CPU time (``time.process_time``, best of
+a few repeats), which other processes disturb far less than wall time; every ratio compares
+two measurements taken side by side in the same run:
 
-* cosim_over_direct: a 300 s Experiment I run through the five FMUs, over the same run in the
-  plain-Python loop (both keep rows in memory, neither writes files or computes metrics);
-* inprocess_over_fmu: the same run with the five components in-process (python:, the same
+* floor_us_per_step, models_us_per_step, models_over_floor: the default scenario (240 s, the
+  five FMUs) against the same scenario on five trivial C FMUs with the same variables
+  (``lidar_esc.floor``), through the same master: the FMI-call floor under any model. The
+  loop alone is timed (``Execution.run`` after ``initialize``), so a run's instantiation is
+  not spread over its steps;
+* realtime_factor, realtime_factor_floor: simulated seconds per CPU second of those two loops;
+* cosim_over_direct: a 300 s Experiment I run through the five FMUs over the same run in the
+  plain-Python loop (``models.closed_loop``; both keep rows in memory, neither writes files);
+* inprocess_over_fmu: that run with the five components in-process (python:, the same
   results) over the five FMUs: what the FMI round trip costs;
-* cosim_over_libcosim: our master against libcosim on the same exported SSP (120 s);
-* realtime_factor: simulated seconds per wall second of the 300 s five-FMU run;
-* sweep_speedup_2_workers: the throughput of a 40-run sweep on 2 Dask workers over 1 worker;
-* fmu_instantiate_ms: instantiate and initialize all five FMUs, in a fresh process (cold), in
-  a process that already ran them (warm), and fmi2Reset + initialize (what a sweep pays);
-* per_step_overhead_us: the master's own time per macro step, outside the FMUs' C functions.
+* per_step_overhead_us: the master's own time per macro step outside the components' calls,
+  in the floor run (wall time: the timer wraps every call);
+* cosim_over_libcosim: our master against libcosim on the same exported SSP (120 s), wall;
+* sweep_speedup_2_workers: the throughput of a 40-run sweep on 2 Dask workers over 1 worker
+  (wall time, cluster start included: parallel speed-up is a wall-time figure);
+* fmu_instantiate_ms: instantiate and initialize all five FMUs in a fresh process (cold), in
+  a process that already did (warm), and fmi2Reset + initialize (what a sweep pays);
+* rss_1000s_mb, rss_100000s_mb, rss_growth: the peak resident memory (getrusage) of
+  ``lidar-esc run`` of Experiment I for 1,000 s and for 100,000 s (10^6 steps, every row
+  recorded), each in a fresh process: memory must not grow with the run's length.
 """
 
 from __future__ import annotations
@@ -33,16 +45,41 @@ from lidar_esc.bench_live import bench_live
 from models.closed_loop import ClosedLoop, LoopConfig
 
 REPO = Path(__file__).resolve().parents[1]
+DEFAULT = REPO / "scenarios" / "default.yaml"
 EXPERIMENT_I = REPO / "scenarios" / "experiment1" / "model-guided_wooden_door_od1.3.yaml"
 SWEEP_40 = REPO / "scenarios" / "sweeps" / "bench40.yaml"
 
 
-def _best_of(fn, repeats: int) -> float:
+def _best_of(fn, repeats: int, clock=time.process_time) -> float:
     best = float("inf")
     for _ in range(repeats):
-        start = time.perf_counter()
+        start = clock()
         fn()
-        best = min(best, time.perf_counter() - start)
+        best = min(best, clock() - start)
+    return best
+
+
+def _loop_cpu(scenario, repeats: int) -> float:
+    """The best CPU time of the run's loop alone: initialized first, then timed."""
+    best = float("inf")
+    for _ in range(repeats):
+        execution = Execution(scenario, observers=[Collector()])
+        execution.initialize()
+        start = time.process_time()
+        execution.run()
+        best = min(best, time.process_time() - start)
+    return best
+
+
+def _overhead(scenario, repeats: int) -> float:
+    """The master's own time per step: the loop's wall time less the time inside the
+    components' calls (both wall: the timer wraps every call), best of the repeats."""
+    best = float("inf")
+    for _ in range(repeats):
+        timer = FMITimer()
+        execution = Execution(scenario, observers=[Collector()], timer=timer)
+        execution.run()
+        best = min(best, (execution.loop_seconds - timer.seconds) / scenario.n_steps)
     return best
 
 
@@ -53,12 +90,13 @@ def _ssp_pair(repeats: int) -> tuple[float, float]:
     from lidar_esc.export import export
 
     with tempfile.TemporaryDirectory() as tmp:
-        ssp = export(REPO / "scenarios" / "default.yaml", tmp)["ssp"]
+        ssp = export(DEFAULT, tmp)["ssp"]
         recorded = [("sensor", "R"), ("esc", "R_ref"), ("carrier", "x")]
         scenario = dataclasses.replace(load_ssp_scenario(ssp, stop_time=120.0),
                                        record=recorded)
-        ours = _best_of(lambda: simulate(scenario, algorithm="jacobi"), repeats)
-        theirs = _best_of(lambda: run_ssp_in_libcosim(ssp, 120.0, 0.1, recorded), repeats)
+        wall = time.perf_counter
+        ours = _best_of(lambda: simulate(scenario, algorithm="jacobi"), repeats, wall)
+        theirs = _best_of(lambda: run_ssp_in_libcosim(ssp, 120.0, 0.1, recorded), repeats, wall)
     return ours, theirs
 
 
@@ -77,16 +115,16 @@ out = {}
 for label in ("cold", "warm"):
     comps = [FMUComponent(spec, str(extract(spec.fmu, Path(sys.argv[2], label, n), n)))
              for n, spec in s.system.components.items()]
-    start = time.perf_counter()
+    start = time.process_time()
     for c in comps:
         c.initialize(s.start_time, s.stop_time, init.get(c.name, {}))
-    out[label] = time.perf_counter() - start
+    out[label] = time.process_time() - start
     if label == "warm":
-        start = time.perf_counter()
+        start = time.process_time()
         for c in comps:
             c.reset()
             c.initialize(s.start_time, s.stop_time, init.get(c.name, {}))
-        out["reset"] = time.perf_counter() - start
+        out["reset"] = time.process_time() - start
 print(json.dumps(out))
 """
 
@@ -99,13 +137,22 @@ def _instantiate_times() -> dict[str, float]:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def _overhead(scenario) -> tuple[float, float]:
-    """(master time per step in us, share of the loop spent inside the FMUs)."""
-    timer = FMITimer()
-    execution = Execution(scenario, observers=[Collector()], timer=timer)
-    execution.run()
-    own = execution.loop_seconds - timer.seconds
-    return own / scenario.n_steps * 1e6, timer.seconds / execution.loop_seconds
+_PEAK_RSS = """
+import resource, sys
+from cosim.run import run_scenario
+summary = run_scenario(sys.argv[1], sys.argv[2], stop_time=float(sys.argv[3]), progress=False)
+assert summary["status"] == "completed", summary["failure"]
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+"""
+
+
+def _peak_rss_mb(stop_time: float) -> float:
+    """Peak RSS of ``lidar-esc run`` (results, metrics and plot) in a fresh process."""
+    with tempfile.TemporaryDirectory() as tmp:
+        done = subprocess.run([sys.executable, "-c", _PEAK_RSS, str(EXPERIMENT_I),
+                               str(Path(tmp) / "run"), repr(stop_time)],
+                              capture_output=True, text=True, check=True, cwd=REPO)
+    return int(done.stdout.strip().splitlines()[-1]) / 1024.0
 
 
 def _sweep_throughput(workers: int) -> float:
@@ -121,39 +168,70 @@ def _sweep_throughput(workers: int) -> float:
     return len(result.outcomes) / wall
 
 
-def bench(repeats: int = 3) -> dict[str, tuple[float, str]]:
-    cfg = LoopConfig(od=1.3, target="wooden_door", start_range_m=2.5, duration_s=300.0,
-                     method="thesis-deployed", seed=1)
+def _floor(scenario, tmp: str):
+    """The scenario with every FMU swapped for its trivial C twin."""
+    from lidar_esc.floor import floor_fmus
+
+    swaps = {name: str(path) for name, path in floor_fmus(scenario.system, Path(tmp)).items()}
+    return load_scenario(scenario.path, swaps=swaps)
+
+
+def loop_figures(repeats: int) -> dict[str, tuple[float, str]]:
+    """The per-step figures: our loop, the floor, the direct loop, in-process."""
+    default = load_scenario(DEFAULT)
+    span = default.stop_time - default.start_time
+    with tempfile.TemporaryDirectory() as tmp:
+        floor_scenario = _floor(default, tmp)
+        models = _loop_cpu(default, repeats)
+        floor = _loop_cpu(floor_scenario, repeats)
+        overhead = _overhead(floor_scenario, repeats)
     scenario = load_scenario(EXPERIMENT_I)
-    cosim = _best_of(lambda: Execution(scenario, observers=[Collector()]).run(), repeats)
+    cfg = LoopConfig(od=1.3, target="wooden_door", start_range_m=1.0, duration_s=300.0,
+                     method="thesis-deployed", seed=1)
+    cosim = _loop_cpu(scenario, repeats)
     direct = _best_of(lambda: ClosedLoop(cfg).run(), repeats)
     in_process = load_scenario(EXPERIMENT_I, system=REPO / "scenarios" / "systems" /
                                "loop_python.yaml")
-    python = _best_of(lambda: Execution(in_process, observers=[Collector()]).run(), repeats)
-    overhead_us, fmi_share = _overhead(scenario)
-    ours_ssp, theirs_ssp = _ssp_pair(repeats)
+    python = _loop_cpu(in_process, repeats)
+    n = default.n_steps
+    return {"floor_us_per_step": (floor / n * 1e6, "us"),
+            "models_us_per_step": (models / n * 1e6, "us"),
+            "models_over_floor": (models / floor, "ratio"),
+            "realtime_factor": (span / models, "sim_s_per_cpu_s"),
+            "realtime_factor_floor": (span / floor, "sim_s_per_cpu_s"),
+            "per_step_overhead_us": (overhead * 1e6, "us"),
+            "cosim_over_direct": (cosim / direct, "ratio"),
+            "inprocess_over_fmu": (python / cosim, "ratio"),
+            "cosim_300s_cpu": (cosim, "s"), "direct_300s_cpu": (direct, "s"),
+            "inprocess_300s_cpu": (python, "s")}
+
+
+def bench(repeats: int = 5) -> dict[str, tuple[float, str]]:
+    out = loop_figures(repeats)
+    ours_ssp, theirs_ssp = _ssp_pair(3)
     inst = _instantiate_times()
     one, two = _sweep_throughput(1), _sweep_throughput(2)
-    return {**bench_live(repeats), "cosim_over_direct": (cosim / direct, "ratio"),
-            "inprocess_over_fmu": (python / cosim, "ratio"),
-            "cosim_over_libcosim": (ours_ssp / theirs_ssp, "ratio"),
-            "realtime_factor": (300.0 / cosim, "sim_s_per_wall_s"),
-            "sweep_speedup_2_workers": (two / one, "ratio"),
-            "fmu_instantiate_ms": (inst["cold"] * 1e3, "ms"),
-            "fmu_instantiate_warm_ms": (inst["warm"] * 1e3, "ms"),
-            "fmu_reset_and_init_ms": (inst["reset"] * 1e3, "ms"),
-            "per_step_overhead_us": (overhead_us, "us"),
-            "fmi_share_of_loop": (fmi_share, "ratio"),
-            "cosim_300s_wall": (cosim, "s"), "direct_300s_wall": (direct, "s"),
-            "inprocess_300s_wall": (python, "s"),
-            "ssp_120s_ours_wall": (ours_ssp, "s"), "ssp_120s_libcosim_wall": (theirs_ssp, "s"),
-            "sweep_1_worker_throughput": (one, "runs_per_s"),
-            "sweep_2_workers_throughput": (two, "runs_per_s"),
-            "cores": (float(os.cpu_count() or 1), "count")}
+    short, long = _peak_rss_mb(1000.0), _peak_rss_mb(100000.0)
+    out.update(bench_live(repeats))
+    out.update({
+        "cosim_over_libcosim": (ours_ssp / theirs_ssp, "ratio"),
+        "sweep_speedup_2_workers": (two / one, "ratio"),
+        "fmu_instantiate_ms": (inst["cold"] * 1e3, "ms"),
+        "fmu_instantiate_warm_ms": (inst["warm"] * 1e3, "ms"),
+        "fmu_reset_and_init_ms": (inst["reset"] * 1e3, "ms"),
+        "ssp_120s_ours_wall": (ours_ssp, "s"), "ssp_120s_libcosim_wall": (theirs_ssp, "s"),
+        "sweep_1_worker_throughput": (one, "runs_per_s"),
+        "sweep_2_workers_throughput": (two, "runs_per_s"),
+        "rss_1000s_mb": (short, "MB"), "rss_100000s_mb": (long, "MB"),
+        "rss_growth": (long / short, "ratio"),
+        "cores": (float(os.cpu_count() or 1), "count"),
+        "load_average_1min": (os.getloadavg()[0], "processes")})
+    return out
 
 
 def main() -> None:
-    for name, (value, unit) in bench().items():
+    quick = "--loop" in sys.argv[1:]  # the per-step figures only
+    for name, (value, unit) in (loop_figures(5) if quick else bench()).items():
         print(f"BENCH {name} {value:.4g} {unit}", flush=True)
 
 
