@@ -35,6 +35,9 @@ Only numpy is needed at run time (the sensor FMU imports this module).
 
 from __future__ import annotations
 
+import functools
+import math
+
 import numpy as np
 
 from models.thesis_tables import TABLE_5_1, THESIS_ODS
@@ -44,6 +47,7 @@ R_CAL_MAX = 4.9  # the PSD limit (SensorParams.psd_range_limit_m): no return bey
 MAX_INTENSITY = 25500.0  # the driver's 100 x one byte
 _ODS = np.array(THESIS_ODS)
 _A, _B, _C = (np.array([TABLE_5_1[o][k] for o in THESIS_ODS])[:, None] for k in range(3))
+_LO, _SPAN = _ODS[:-1], _ODS[1:] - _ODS[:-1]  # each interval's start and width
 
 
 def _isotonic_decreasing(y: np.ndarray) -> np.ndarray:
@@ -102,6 +106,64 @@ def intensity(log10_s: np.ndarray, R: np.ndarray, gain: float = 1.0,
     # The driver's ceiling holds in every branch (a gained or reshaped response reaches it
     # inside the band too), so F stays monotone in S.
     return np.where(np.isfinite(u), np.minimum(out, MAX_INTENSITY), 0.0).reshape(shape)
+
+
+class Response:
+    """``intensity`` for the beams of one scan, with its set-up done once per sensor: the same
+    arithmetic, value for value, in fewer numpy calls (a scan calls it at 10 Hz).
+
+    ``of_beams(u, R, two_log10_R)`` is ``intensity(u, R, gain, b_shift)`` for finite log10
+    signals ``u`` at ranges ``R`` (1-D), given 2 log10 R (the link budget computed it)."""
+
+    def __init__(self, gain: float = 1.0, b_shift: float = 0.0) -> None:
+        self.gain, self.b_shift = gain, b_shift
+        self._exponent = _B + b_shift
+
+    def nodes(self, Rc: np.ndarray) -> np.ndarray:
+        """``gain * node_intensities(Rc, b_shift)`` for ranges already in the calibrated band."""
+        curves = _A * Rc ** self._exponent + _C
+        if not (curves[1:] <= curves[:-1]).all():
+            curves = _isotonic_decreasing(curves)
+        return curves if self.gain == 1.0 else self.gain * curves  # x * 1.0 is x
+
+    def of_beams(self, u: np.ndarray, R: np.ndarray, two_log10_R: np.ndarray) -> np.ndarray:
+        ranges = R.tolist()
+        clipped = min(ranges) < R_CAL_MIN or max(ranges) > R_CAL_MAX
+        Rc = np.minimum(np.maximum(R, R_CAL_MIN), R_CAL_MAX) if clipped else R  # np.clip
+        nodes = self.nodes(Rc)
+        od = -u - (2.0 * np.log10(Rc) if clipped else two_log10_R)
+        ods = od.tolist()
+        if not math.isfinite(sum(ods)):  # a signal of 0 or one beyond any float
+            return intensity(u, R, self.gain, self.b_shift)
+        lo, hi = min(ods), max(ods)
+        inside = lo >= _ODS[0] and hi <= _ODS[-1]
+        odc = od if inside else np.minimum(np.maximum(od, _ODS[0]), _ODS[-1])  # np.clip
+        i = np.minimum(np.searchsorted(_ODS, odc, side="right") - 1, len(_ODS) - 2)
+        w = (odc - _LO[i]) / _SPAN[i]
+        cols = _columns(u.size)
+        out = (1.0 - w) * nodes[i, cols] + w * nodes[i + 1, cols]
+        if not inside:
+            with np.errstate(over="ignore", invalid="ignore"):
+                if hi > _ODS[-1]:
+                    far = od > _ODS[-1]
+                    out[far] = nodes[-1][far] * 10.0 ** (_ODS[-1] - od[far])  # linear detector
+                if lo < _ODS[0]:
+                    near = od < _ODS[0]
+                    top = np.clip(np.log10(nodes[0][near] / nodes[1][near])
+                                  / (_ODS[1] - _ODS[0]), 0.0, 1.0)
+                    out[near] = nodes[0][near] * 10.0 ** (top * (_ODS[0] - od[near]))
+        return np.minimum(out, MAX_INTENSITY, out=out)
+
+
+@functools.lru_cache(maxsize=8)
+def _columns(n: int) -> np.ndarray:
+    return np.arange(n)
+
+
+@functools.lru_cache(maxsize=64)
+def response(gain: float, b_shift: float) -> Response:
+    """The Response of a sensor with this gain and exponent shift (one per mismatch case)."""
+    return Response(gain, b_shift)
 
 
 def return_probability(mean_intensity: np.ndarray, threshold: float, sigma: float,

@@ -55,6 +55,14 @@ class Material:
             rho = rho + np.where(cos > 0.0, self.specular * lobe, 0.0)
         return rho
 
+    def reflectivity_forward(self, cos: np.ndarray, tan: np.ndarray) -> np.ndarray:
+        """``reflectivity`` of beams that all face the surface (cos > 0), from their cos and
+        tan: the same values without the masks (the sensor's scan calls it at 10 Hz)."""
+        rho = self.diffuse * cos
+        if self.specular > 0.0:
+            rho = rho + self.specular * np.exp(-tan ** 2 / self.slope_rms_rad**2)
+        return rho
+
 
 @dataclass(frozen=True)
 class Mixture:
@@ -66,6 +74,9 @@ class Mixture:
 
     def reflectivity(self, incidence_rad: np.ndarray) -> np.ndarray:
         return sum(w * MATERIALS[m].reflectivity(incidence_rad) for m, w in self.parts)
+
+    def reflectivity_forward(self, cos: np.ndarray, tan: np.ndarray) -> np.ndarray:
+        return sum(w * MATERIALS[m].reflectivity_forward(cos, tan) for m, w in self.parts)
 
 
 MATERIALS: dict[str, Material | Mixture] = {
@@ -112,6 +123,9 @@ class Scaled:
 
     def reflectivity(self, incidence_rad: np.ndarray) -> np.ndarray:
         return self.factor * self.base.reflectivity(incidence_rad)
+
+    def reflectivity_forward(self, cos: np.ndarray, tan: np.ndarray) -> np.ndarray:
+        return self.factor * self.base.reflectivity_forward(cos, tan)
 
 
 MAX_SCALE = 10.0

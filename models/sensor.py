@@ -26,6 +26,7 @@ scan and bounded at ``fading_bound_sigma`` of its own sigma. Together they repro
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from statistics import NormalDist
@@ -106,6 +107,11 @@ class SensorParams:
         return fixed * float(np.abs(self.pattern_quantiles()).max()) + temporal
 
 
+@functools.lru_cache(maxsize=64)
+def _material(name: str):
+    return material(name)
+
+
 @dataclass
 class Scan:
     """One scan's beams. Invalid beams carry range 0 and intensity 0, like the LS02A driver."""
@@ -168,18 +174,30 @@ class LidarSensor:
         return BeamOptics(ranges=np.where(hit, ranges, 0.0), hit=hit, observed=observed)
 
     def scan(self, x: float, y: float, heading: float, env: Environment) -> Scan:
-        """One noisy scan at the carrier pose. Always draws the same number of variates."""
+        """One noisy scan at the carrier pose. Always draws the same number of variates.
+
+        ``optics`` and ``_noisy`` written for speed: the same arithmetic, value for value
+        (``tests/test_fast_paths.py`` holds it to the plain version), in fewer numpy calls."""
         p = self.params
-        o = self.optics(x, y, heading, env)
+        o = self._beams(x, y, heading, env)
+        rng = self.rng
+        z = rng.standard_normal(3 * p.n_beams)  # three draws of n_beams, as one
+        phase = rng.random(p.n_beams)  # the spot's sub-pixel position
+        return self._noisy(o, z, phase)
+
+    def _noisy(self, o: BeamOptics, z: np.ndarray, phase: np.ndarray) -> Scan:
+        """The scan of beams ``o`` with standard normals ``z`` (range noise, temporal fading,
+        intensity noise: n_beams each) and uniforms ``phase``."""
+        p = self.params
+        n = p.n_beams
         clip = p.range_noise_clip_frac
-        range_noise = np.clip(self.rng.standard_normal(p.n_beams) * p.range_noise_frac, -clip, clip)
+        range_noise = np.minimum(np.maximum(z[:n] * p.range_noise_frac, -clip), clip)
         b = p.fading_bound_sigma
         fading = self.pattern + (p.fading_temporal_fraction * p.fading_sigma
-                                 * np.clip(self.rng.standard_normal(p.n_beams), -b, b))
+                                 * np.minimum(np.maximum(z[n:2 * n], -b), b))
         s = p.intensity_noise_frac
-        noise = np.exp(s * self.rng.standard_normal(p.n_beams) - 0.5 * s * s)  # mean 1
-        phase = self.rng.random(p.n_beams)  # the spot's sub-pixel position
-        measured = np.round(o.ranges * (1.0 + range_noise) / p.range_step_m) * p.range_step_m
+        noise = np.exp(s * z[2 * n:] - 0.5 * s * s)  # mean 1
+        measured = np.rint(o.ranges * (1.0 + range_noise) / p.range_step_m) * p.range_step_m
         detection = o.observed * np.exp(fading)
         analog = np.minimum(o.observed * noise, detector.MAX_INTENSITY)
         intensity = p.intensity_step * np.floor(analog / p.intensity_step + phase)
@@ -188,6 +206,55 @@ class LidarSensor:
                  & (measured <= p.psd_range_limit_m) & (measured >= p.min_range_m))
         return Scan(ranges=np.where(valid, measured, 0.0),
                     intensities=np.where(valid, intensity, 0.0), valid=valid)
+
+    def _beams(self, x: float, y: float, heading: float, env: Environment) -> BeamOptics:
+        """``optics``, value for value: the forward case (every beam's cos(phi) above 1e-6)
+        skips what cannot change the result there; anything else is ``optics`` itself."""
+        p = self.params
+        phi = heading + self._theta
+        cos = np.cos(phi)
+        if float(cos.min()) <= 1e-6:
+            return self.optics(x, y, heading, env)
+        tan = np.tan(phi)
+        ranges = rho = None  # None: no segment seen yet (every range infinite)
+        for seg in env.segments:
+            dx = seg.x - x
+            if dx <= 0.0:
+                continue
+            r = dx / cos  # optics' np.maximum(cos, 1e-6) is cos here
+            if seg.y_min == -math.inf and seg.y_max == math.inf and ranges is None:
+                ranges, rho = r, _material(seg.material).reflectivity_forward(cos, tan)
+                continue
+            y_hit = y + dx * tan
+            nearer = (y_hit >= seg.y_min) & (y_hit <= seg.y_max)
+            if ranges is not None:
+                nearer &= r < ranges
+            if not nearer.any():
+                continue
+            refl = _material(seg.material).reflectivity_forward(cos, tan)
+            if ranges is None:
+                ranges, rho = np.where(nearer, r, np.inf), np.where(nearer, refl, 0.0)
+            else:
+                ranges, rho = np.where(nearer, r, ranges), np.where(nearer, refl, rho)
+        n = p.n_beams
+        if ranges is None:
+            return BeamOptics(ranges=np.zeros(n), hit=np.zeros(n, dtype=bool),
+                              observed=np.zeros(n))
+        rho = rho * (env.reflectivity / self._door_scan)
+        hit = np.isfinite(ranges) & (rho > 0.0)
+        every = bool(hit.all())
+        r = ranges if every else np.where(hit, ranges, 1.0)
+        two_log_r = 2.0 * np.log10(r)
+        log_s = np.log10(rho if every else np.where(hit, rho, 1.0)) - env.od  # link_budget
+        if env.gamma:  # 0 for clear air: subtracting 0 * R changes nothing
+            log_s = log_s - (2.0 * env.gamma / math.log(10.0)) * r
+        log_s = log_s - two_log_r
+        response = detector.response(p.response_gain, p.response_exponent_shift)
+        observed = response.of_beams(log_s, r, two_log_r)
+        if every:
+            return BeamOptics(ranges=ranges, hit=hit, observed=observed)
+        return BeamOptics(ranges=np.where(hit, ranges, 0.0), hit=hit,
+                          observed=np.where(hit, observed, 0.0))
 
     def expected_returns(self, x: float, y: float, heading: float,
                          env: Environment) -> tuple[np.ndarray, BeamOptics]:

@@ -1,0 +1,91 @@
+"""The hot path's fast forms equal their plain forms bit for bit (issue 26: results stay
+byte-identical, random streams included). Each fast form is held to the plain one it replaces
+over random poses, environments and mismatched sensors, out-of-band cases included."""
+
+import math
+
+import numpy as np
+import pytest
+
+from models import detector
+from models.environment import Environment, Segment
+from models.sensor import LidarSensor, Scan, SensorParams
+
+TARGETS = ("wooden_door", "white_paper", "smooth_metal", "wood_wall_mix", "matte_metal*0.3",
+           "white_wall*4")
+
+
+def _plain_scan(s: LidarSensor, x: float, y: float, heading: float, env) -> Scan:
+    """``LidarSensor.scan`` as it was before issue 26: ``optics``, then one draw per quantity."""
+    p = s.params
+    o = s.optics(x, y, heading, env)
+    clip = p.range_noise_clip_frac
+    range_noise = np.clip(s.rng.standard_normal(p.n_beams) * p.range_noise_frac, -clip, clip)
+    b = p.fading_bound_sigma
+    fading = s.pattern + (p.fading_temporal_fraction * p.fading_sigma
+                          * np.clip(s.rng.standard_normal(p.n_beams), -b, b))
+    sn = p.intensity_noise_frac
+    noise = np.exp(sn * s.rng.standard_normal(p.n_beams) - 0.5 * sn * sn)
+    phase = s.rng.random(p.n_beams)
+    measured = np.round(o.ranges * (1.0 + range_noise) / p.range_step_m) * p.range_step_m
+    detection = o.observed * np.exp(fading)
+    analog = np.minimum(o.observed * noise, detector.MAX_INTENSITY)
+    intensity = p.intensity_step * np.floor(analog / p.intensity_step + phase)
+    intensity = np.minimum(intensity, detector.MAX_INTENSITY)
+    valid = (o.hit & (detection > p.intensity_threshold)
+             & (measured <= p.psd_range_limit_m) & (measured >= p.min_range_m))
+    return Scan(ranges=np.where(valid, measured, 0.0),
+                intensities=np.where(valid, intensity, 0.0), valid=valid)
+
+
+def _case(rng):
+    """A random environment, sensor constants and pose (near, far, tilted, fog, layouts)."""
+    target = TARGETS[rng.integers(len(TARGETS))]
+    if rng.random() < 0.3:  # Experiment II's kind of layout: segments along y
+        segments = (Segment(10.0, "white_wall"),
+                    Segment(9.0 + rng.random(), target, y_min=-0.5, y_max=rng.random()))
+    else:
+        segments = (Segment(10.0, target),)
+    env = Environment(od=float(rng.choice([0.0, 0.6, 1.3, 1.9, 2.6, rng.uniform(0, 3)])),
+                      visibility_m=float(rng.choice([math.inf, rng.uniform(2.0, 50.0)])),
+                      segments=segments, reflectivity=float(rng.choice([1.0, 0.0,
+                                                                        rng.uniform(0, 5)])))
+    params = SensorParams(response_gain=float(rng.choice([1.0, rng.uniform(0.2, 10.0)])),
+                          response_exponent_shift=float(rng.choice([0.0, rng.uniform(-1, 1)])))
+    x = 10.0 - float(rng.choice([rng.uniform(0.05, 0.7), rng.uniform(0.5, 6.0), 12.0]))
+    heading = float(rng.choice([0.0, rng.normal(0.0, 0.2), rng.uniform(-1.7, 1.7)]))
+    return env, params, x, float(rng.uniform(-1.0, 1.0)), heading
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_scan_is_the_plain_scan_bit_for_bit(seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(150):
+        env, params, x, y, heading = _case(rng)
+        fast, plain = LidarSensor(params, seed=seed), LidarSensor(params, seed=seed)
+        for _ in range(3):
+            a, b = fast.scan(x, y, heading, env), _plain_scan(plain, x, y, heading, env)
+            for name in ("ranges", "intensities", "valid"):
+                assert getattr(a, name).tobytes() == getattr(b, name).tobytes(), (
+                    name, env, params, x, y, heading)
+
+
+def test_the_forward_optics_are_the_plain_optics_bit_for_bit():
+    rng = np.random.default_rng(11)
+    for _ in range(600):
+        env, params, x, y, heading = _case(rng)
+        s = LidarSensor(params)
+        a, b = s._beams(x, y, heading, env), s.optics(x, y, heading, env)
+        for name in ("ranges", "hit", "observed"):
+            assert getattr(a, name).tobytes() == getattr(b, name).tobytes(), name
+
+
+def test_the_scan_response_is_the_intensity_function_bit_for_bit():
+    """Signals inside, above and below the calibrated band, ranges inside and outside it."""
+    rng = np.random.default_rng(5)
+    for _ in range(400):
+        R = rng.uniform(0.1, 7.0, 20) if rng.random() < 0.5 else rng.uniform(0.5, 4.9, 20)
+        u = -rng.uniform(-1.0, 3.5, 20) - 2.0 * np.log10(R)
+        gain, shift = float(rng.choice([1.0, rng.uniform(0.2, 10)])), float(rng.uniform(-1, 1))
+        fast = detector.response(gain, shift).of_beams(u, R, 2.0 * np.log10(R))
+        assert fast.tobytes() == detector.intensity(u, R, gain, shift).tobytes()
