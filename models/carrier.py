@@ -85,13 +85,28 @@ class OmniCarrier(Stateful):
         return self._Minv @ self.wheels
 
     def step(self, vx: float, vy: float, wz: float, dt: float) -> None:
+        """Integrate over dt in fixed sub-steps. The sub-steps run on plain floats: numpy's
+        call overhead on 4-vectors was most of the carrier's time. Each value is the one the
+        array form gives: the lag is the same multiply-add per wheel, and the twist sums
+        ``_Minv @ wheels`` as OpenBLAS's dgemv does for 4 columns, the even and odd products
+        apart, then together (``tests/test_fast_paths.py``)."""
         h = self.params.substep_s
         n = max(1, round(dt / h))
-        target = self._M @ np.array(self.saturate(vx, vy, wz))
+        t0, t1, t2, t3 = (self._M @ np.array(self.saturate(vx, vy, wz))).tolist()
+        a0, a1, a2, a3 = self._A.tolist()
+        b0, b1, b2, b3 = self._B.tolist()
+        (m0, m1, m2, m3), (n0, n1, n2, n3), (k0, k1, k2, k3) = self._Minv.tolist()
+        w0, w1, w2, w3 = self.wheels.tolist()
+        x, y, heading = self.x, self.y, self.heading
         for _ in range(n):
-            self.wheels = self._A * self.wheels + self._B * target
-            bx, by, bw = self._Minv @ self.wheels
-            c, s = math.cos(self.heading), math.sin(self.heading)
-            self.x += (bx * c - by * s) * (dt / n)
-            self.y += (bx * s + by * c) * (dt / n)
-            self.heading += bw * (dt / n)
+            w0, w1, w2, w3 = a0 * w0 + b0 * t0, a1 * w1 + b1 * t1, a2 * w2 + b2 * t2, \
+                a3 * w3 + b3 * t3
+            bx = (m0 * w0 + m2 * w2) + (m1 * w1 + m3 * w3)
+            by = (n0 * w0 + n2 * w2) + (n1 * w1 + n3 * w3)
+            bw = (k0 * w0 + k2 * w2) + (k1 * w1 + k3 * w3)
+            c, s = math.cos(heading), math.sin(heading)
+            x += (bx * c - by * s) * (dt / n)
+            y += (bx * s + by * c) * (dt / n)
+            heading += bw * (dt / n)
+        self.wheels = np.array([w0, w1, w2, w3])
+        self.x, self.y, self.heading = x, y, heading

@@ -89,3 +89,48 @@ def test_the_scan_response_is_the_intensity_function_bit_for_bit():
         gain, shift = float(rng.choice([1.0, rng.uniform(0.2, 10)])), float(rng.uniform(-1, 1))
         fast = detector.response(gain, shift).of_beams(u, R, 2.0 * np.log10(R))
         assert fast.tobytes() == detector.intensity(u, R, gain, shift).tobytes()
+
+
+def _plain_carrier_step(c, vx: float, vy: float, wz: float, dt: float) -> None:
+    """``OmniCarrier.step`` as it was before issue 26: numpy 4-vectors and ``_Minv @``."""
+    h = c.params.substep_s
+    n = max(1, round(dt / h))
+    target = c._M @ np.array(c.saturate(vx, vy, wz))
+    for _ in range(n):
+        c.wheels = c._A * c.wheels + c._B * target
+        bx, by, bw = c._Minv @ c.wheels
+        cos, sin = math.cos(c.heading), math.sin(c.heading)
+        c.x += (bx * cos - by * sin) * (dt / n)
+        c.y += (bx * sin + by * cos) * (dt / n)
+        c.heading += bw * (dt / n)
+
+
+def _dgemv_sums_in_pairs(m: np.ndarray) -> bool:
+    """Whether this machine's BLAS forms ``m @ w`` (3 x 4) as the carrier does."""
+    rng = np.random.default_rng(0)
+    for w in rng.normal(0.0, 1.0, (200, 4)):
+        pairs = [(r[0] * w[0] + r[2] * w[2]) + (r[1] * w[1] + r[3] * w[3]) for r in m]
+        if (m @ w).tolist() != pairs:
+            return False
+    return True
+
+
+def test_the_carrier_step_is_the_array_step_bit_for_bit():
+    """Bit for bit where the BLAS sums as OpenBLAS's Haswell dgemv does (this machine's);
+    elsewhere the array form itself rounds otherwise, and the two agree to rounding."""
+    from models.carrier import CarrierParams, OmniCarrier
+
+    rng = np.random.default_rng(3)
+    exact = _dgemv_sums_in_pairs(OmniCarrier()._Minv)
+    for params in (CarrierParams(), CarrierParams(motor_tau_s=(0.05, 0.1, 0.2, 0.4))):
+        fast, plain = OmniCarrier(params, 7.0, 0.3, 0.1), OmniCarrier(params, 7.0, 0.3, 0.1)
+        for _ in range(400):
+            command = rng.normal(0.0, 1.0, 3) * rng.choice([1e-3, 0.3, 3.0])
+            dt = float(rng.choice([0.1, 0.05, 0.3, 0.013, 0.004]))
+            fast.step(*command.tolist(), dt)
+            _plain_carrier_step(plain, *command.tolist(), dt)
+            got, want = (fast.x, fast.y, fast.heading), (plain.x, plain.y, plain.heading)
+            if exact:
+                assert got == want and fast.wheels.tobytes() == plain.wheels.tobytes()
+            else:
+                np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
