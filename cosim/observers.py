@@ -231,6 +231,48 @@ class Collector(Observer):
         return {c: data[:, i] for i, c in enumerate(self.columns)}
 
 
+class ResultsTable:
+    """A results CSV read back as it was written, a few columns at a time and streaming: what a
+    metrics plug-in reads after the run (``cosim.plugins``), in memory that does not grow with
+    the run's length. Each ``rows(names)`` is a new pass over the file."""
+
+    def __init__(self, path: Path, opener=None) -> None:
+        """``opener()``, if given, opens the file for reading (a run's opens it in its locked
+        folder, never through a link); else ``path`` is opened."""
+        self.path = Path(path)
+        self._opener = opener
+        with self._open() as fh:
+            self.columns: list[str] = next(csv.reader(fh), [])
+        self._n: int | None = None
+
+    def _open(self):
+        return self._opener() if self._opener else self.path.open(newline="")
+
+    def __len__(self) -> int:
+        """The number of rows (not counting the header)."""
+        if self._n is None:
+            with self._open() as fh:
+                lines = sum(block.count("\n") for block in iter(lambda: fh.read(1 << 20), ""))
+            self._n = max(lines - 1, 0)
+        return self._n
+
+    def rows(self, names: list[str]):
+        """Each row's values of the columns ``names`` (floats, as ``Collector.arrays`` gives
+        them), in order; a missing column raises KeyError."""
+        index = [self.columns.index(n) if n in self.columns else _missing(n) for n in names]
+        width = len(self.columns)
+        with self._open() as fh:
+            reader = csv.reader(fh)
+            next(reader, None)
+            for row in reader:
+                if len(row) == width:
+                    yield tuple(float(row[i]) for i in index)
+
+
+def _missing(name: str):
+    raise KeyError(name)
+
+
 class ProgressLine:
     """The one progress bar of the master (a run's steps, a sweep's runs): redrawn in place
     on a terminal at most 10 times a second; elsewhere printed every 10 %, or not at all."""

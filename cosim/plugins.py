@@ -5,7 +5,11 @@ and ``plot(columns, out, summary)`` (the run's summary.json as a dict, so that a
 run can be plotted again from its folder), where ``columns`` maps 'time' and 'instance.variable' to
 arrays, ``out`` is a binary file to write the PNG to (the run opens it in its locked folder),
 and ``applied`` lists what the run's events set, and when:
-``[{"t": 60.0, "set": {"sensor.od": 0.6}}, ...]``. Plug-ins register as entry points of the
+``[{"t": 60.0, "set": {"sensor.od": 0.6}}, ...]``. A plug-in that also has
+``metrics_table(table, scenario, applied)`` and ``plot_table(table, out, summary)`` is given
+the run's results file instead (``cosim.observers.ResultsTable``, read back in streaming
+passes), and the run then keeps no rows in memory: its memory does not grow with its length.
+Plug-ins register as entry points of the
 group ``cosim.metrics`` (an application declares its own in its pyproject.toml), so the master
 names none of them.
 """

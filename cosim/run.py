@@ -20,7 +20,7 @@ from cosim import checkpoint, outdir
 from cosim.errors import ConfigError, OutputsLostError
 from cosim.execution import ENDED, Checkpoints, Execution, Restore
 from cosim.interface import STATUS_NAMES
-from cosim.observers import Collector, CSVWriter, Observer, Progress, read_records
+from cosim.observers import Collector, CSVWriter, Observer, Progress, ResultsTable, read_records
 from cosim.plugins import plugin
 from cosim.scenario import Scenario, adjusted, check_size, load_scenario, load_ssp_scenario
 
@@ -421,7 +421,10 @@ def _execute(scenario: Scenario, out: Path, invocation: dict, progress: bool,
     plot. Every file is opened in the locked folder (``cosim.safefs``), never through a link."""
     algorithm = invocation.get("algorithm", "gauss-seidel")
     log = FMULog(append=preload is not None)
-    collector = Collector() if scenario.metrics else None
+    # A plug-in that reads the results file back (metrics_table) needs no rows in memory, so a
+    # run's memory does not grow with its length.
+    streamed = bool(scenario.metrics) and hasattr(plugin(scenario.metrics), "metrics_table")
+    collector = Collector() if scenario.metrics and not streamed else None
     checkpoints = None
     reservation = _SummaryReservation()
     if invocation.get("checkpoint_every"):
@@ -466,15 +469,23 @@ def _run_logged(execution: Execution, log: FMULog, folder, writer: CSVWriter,
 
 def _finish(scenario: Scenario, folder, invocation: dict, execution: Execution, result,
             collector: Collector | None) -> dict:
+    """The summary and plot, from the rows in memory (a Collector) or, for a plug-in with
+    metrics_table and plot_table, from the results file, read back in the locked folder."""
     out = folder.path
     summary = {"status": result.status, "seed": scenario.seed,
                "wall_time_s": result.wall_time_s, "steps_done": result.steps_done,
                "failure": result.failure, "applied": result.applied,
                "scenario": resolved(scenario, execution.algorithm.name),
                "versions": versions(), "metrics": {}}
-    extension = plugin(scenario.metrics) if collector is not None and len(collector) else None
+    streamed = bool(scenario.metrics) and collector is None
+    table = (ResultsTable(out / "results.csv", lambda: folder.open_file("results.csv"))
+             if streamed and folder.is_file("results.csv") else None)
+    recorded = len(table) if table is not None else len(collector) if collector else 0
+    extension = plugin(scenario.metrics) if scenario.metrics and recorded else None
     if extension:
-        summary["metrics"] = extension.metrics(collector.arrays(), scenario, result.applied)
+        summary["metrics"] = (extension.metrics(collector.arrays(), scenario, result.applied)
+                              if table is None else
+                              extension.metrics_table(table, scenario, result.applied))
     try:
         folder.write_atomic("summary.json", strict_json(summary) + "\n")
     except OSError as exc:
@@ -487,7 +498,10 @@ def _finish(scenario: Scenario, folder, invocation: dict, execution: Execution, 
     disk_failed = (result.failure or {}).get("component") == "master"
     if extension and invocation.get("plot", True) and not disk_failed:
         png = io.BytesIO()
-        extension.plot(collector.arrays(), png, summary)
+        if table is None:
+            extension.plot(collector.arrays(), png, summary)
+        else:
+            extension.plot_table(table, png, summary)
         folder.write_atomic("plot.png", png.getvalue())
     return summary
 
