@@ -13,7 +13,10 @@ import numpy as np
 
 from models.cost import cost_preset
 from models.optimum import true_optimum
-from models.run_metrics import ei_accuracy, regulation_metrics
+from models.run_metrics import (
+    ei_accuracy,
+    regulation_metrics,
+)
 from models.sensor import SensorParams
 from models.sensor_component import environment
 from models.thesis_tables import ei_of_od
@@ -98,6 +101,21 @@ def metrics(cols: dict[str, np.ndarray], scenario, applied: list) -> dict:
     return out
 
 
+def metrics_table(table, scenario, applied: list) -> dict:
+    """``metrics`` from the run's results file, in memory flat in run length (the master
+    calls this one when a plug-in has it; ``lidar_esc.metrics_table``)."""
+    from lidar_esc.metrics_table import metrics_table as streamed
+
+    return streamed(table, scenario, applied)
+
+
+def plot_table(table, path: Path | BinaryIO, summary: dict) -> None:
+    """``plot`` from the run's results file (``lidar_esc.metrics_table``)."""
+    from lidar_esc.metrics_table import plot_table as streamed
+
+    streamed(table, path, summary)
+
+
 def _from_handover(cols: dict[str, np.ndarray], J: np.ndarray) -> dict:
     """The time the look-up first handed over to the ESC, and the settling times measured from
     then on (thesis Table 5.5 may count from there: the thesis does not say)."""
@@ -131,9 +149,11 @@ def _setting(summary: dict, ref: str, default):
     return (resolved.get("parameters") or {}).get(ref, value)
 
 
-def plot(cols: dict[str, np.ndarray], path: Path | BinaryIO, summary: dict) -> None:
+def plot(cols: dict[str, np.ndarray], path: Path | BinaryIO, summary: dict,
+         y_span: float | None = None) -> None:
     """The run plot from its columns and its summary.json (so a finished run can be plotted
-    again from its folder): the title, the OD at each change, carrier y for a corridor."""
+    again from its folder): the title, the OD at each change, carrier y for a corridor.
+    ``y_span``: carrier y's range over the whole run, when ``cols`` holds only some rows."""
     from lidar_esc.plotting import plot_run
 
     if _missing(cols):
@@ -149,7 +169,9 @@ def plot(cols: dict[str, np.ndarray], path: Path | BinaryIO, summary: dict) -> N
     title = f"{METHOD_LABELS.get(method, method)} on {where}, OD {ods}"
     description = ((summary.get("scenario") or {}).get("description") or "").strip()
     y = cols.get("carrier.y")
-    moves = y is not None and len(y) > 1 and float(np.ptp(y)) > 1e-6
+    if y_span is None:
+        y_span = float(np.ptp(y)) if y is not None and len(y) > 1 else 0.0
+    moves = y is not None and len(y) > 1 and y_span > 1e-6
     plot_run(cols["time"], cols["sensor.R"], cols["esc.R_ref"], cols["esc.J"], cols["ei.EI"],
              path, title=f"{description}\n{title}" if description else title, changes=changes,
              y=y if (layout or moves) else None)

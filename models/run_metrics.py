@@ -92,3 +92,114 @@ def ei_accuracy(EI: np.ndarray, true_ei: np.ndarray) -> float | None:
     """Share of published EI values (EI > 0) that equal the true EI of the current OD."""
     published = EI > 0
     return float((EI[published] == true_ei[published]).mean()) if published.any() else None
+
+
+# Streaming forms of the above, for runs too long to hold in memory: each takes its samples
+# one at a time and gives the value the array form gives, bit for bit (tests/test_run_metrics.py).
+
+def _pairwise(n: int):
+    """A generator that is sent n floats and returns their sum as numpy's pairwise summation
+    forms it (np.add.reduce of a contiguous float64 array: blocks of up to 128 in eight
+    accumulators, halves split at a multiple of 8)."""
+    if n < 8:
+        res = 0.0
+        for _ in range(n):
+            res += yield
+        return res
+    if n <= 128:
+        r = [0.0] * 8
+        for j in range(8):
+            r[j] = yield
+        i = 8
+        while i < n - n % 8:
+            for j in range(8):
+                r[j] += yield
+            i += 8
+        res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+        for _ in range(i, n):
+            res += yield
+        return res
+    half = n // 2
+    half -= half % 8
+    left = yield from _pairwise(half)
+    right = yield from _pairwise(n - half)
+    return left + right
+
+
+class StreamMean:
+    """``float(np.mean(x))`` of a stream whose length n is known in advance."""
+
+    def __init__(self, n: int) -> None:
+        self.n, self.sum = n, None
+        self._gen = _pairwise(n)
+        try:
+            next(self._gen)
+        except StopIteration as done:
+            self.sum = done.value
+
+    def add(self, x: float) -> None:
+        try:
+            self._gen.send(x)
+        except StopIteration as done:
+            self.sum = done.value
+
+    @property
+    def value(self) -> float | None:
+        """The mean (None for no samples)."""
+        return self.sum / self.n if self.n else None
+
+
+class StreamStaysWithin:
+    """``stays_within`` of a stream of (t, R)."""
+
+    def __init__(self, target: float, band: float) -> None:
+        self.target, self.band = target, band
+        self.first = self.after = None
+        self.outside = self.pending = False
+
+    def add(self, t: float, R: float) -> None:
+        if self.first is None:
+            self.first = t
+        if abs(R - self.target) > self.band:
+            self.outside, self.pending = True, True
+        elif self.pending:
+            self.after, self.pending = t, False
+
+    @property
+    def value(self) -> float | None:
+        if not self.outside:
+            return self.first
+        return None if self.pending else self.after
+
+
+def centred_mean_stream(samples, window: float):
+    """``centred_mean`` of a stream of (t, x) with t increasing: yields (t, mean) in order,
+    holding only the samples of one window. A sample's mean goes out when the first sample
+    beyond its window comes (so every sample read before lies inside it: hi is the count so
+    far); the samples before the window of the oldest one waiting are dropped (lo)."""
+    from collections import deque
+
+    half = window / 2.0
+    times: deque[float] = deque()  # the held samples' times and the sums before each
+    before: deque[float] = deque()
+    waiting: deque[float] = deque()  # the times of the samples whose mean is still to come
+    state = {"base": 0, "count": 0, "total": 0.0}
+
+    def mean_of(t: float) -> tuple[float, float]:
+        edge = t - half
+        while times[0] < edge:
+            times.popleft()
+            before.popleft()
+            state["base"] += 1
+        return t, (state["total"] - before[0]) / (state["count"] - state["base"])
+
+    for t, x in samples:
+        while waiting and waiting[0] + half < t:
+            yield mean_of(waiting.popleft())
+        times.append(t)
+        before.append(state["total"])
+        state["total"] += x
+        state["count"] += 1
+        waiting.append(t)
+    while waiting:
+        yield mean_of(waiting.popleft())

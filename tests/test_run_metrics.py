@@ -48,3 +48,34 @@ def test_segment_views_see_a_segment_through_the_edge_beams_first():
     assert metal.in_view_s == pytest.approx((1 + 2 * reach) / 0.1, abs=0.3)
     assert metal.abnormal_fraction == pytest.approx(1 / (1 + 2 * reach), abs=0.02)
     assert wall.first_seen_s == 0.0
+
+
+def test_the_streaming_forms_equal_the_array_forms_bit_for_bit():
+    """What a long run's metrics are computed with (lidar_esc.metrics reads results.csv in
+    passes): numpy's own pairwise mean, the centred mean and stays_within, value for value."""
+    from models.run_metrics import (
+        StreamMean,
+        StreamStaysWithin,
+        centred_mean,
+        centred_mean_stream,
+        stays_within,
+    )
+
+    rng = np.random.default_rng(4)
+    for n in (0, 1, 7, 8, 9, 127, 128, 129, 300, 1000, 8193, 20001):
+        x = rng.normal(2.0, 0.5, n) * 10 ** rng.uniform(-2, 2)
+        m = StreamMean(n)
+        for v in x.tolist():
+            m.add(v)
+        assert m.value == (float(x.mean()) if n else None), n
+        t = np.cumsum(rng.choice([0.1, 0.1, 0.2, 0.7], n)) if n else np.zeros(0)
+        for window in (0.35, DITHER_PERIOD_S):
+            pairs = zip(t.tolist(), x.tolist(), strict=True)
+            got = [v for _, v in centred_mean_stream(pairs, window)]
+            assert np.array(got).tobytes() == centred_mean(t, x, window).tobytes(), n
+        if n:
+            target, band = float(x.mean()), float(x.std()) * rng.uniform(0.5, 4.0)
+            s = StreamStaysWithin(target, band)
+            for a, b in zip(t.tolist(), x.tolist(), strict=True):
+                s.add(a, b)
+            assert s.value == stays_within(t, x, target, band), n
