@@ -105,6 +105,8 @@ def survey(folder: safefs.Folder) -> tuple[list[str], list[str]]:
         if "files" not in doc:  # written before runs listed their files
             own |= set(_LEGACY_TEMPORARIES)
         ours = [n for n in names if n in own or any(safefs.is_temporary(n, f) for f in own)]
+    else:  # a run stopped while writing its run.json leaves only that file's temporary
+        ours = [n for n in names if safefs.is_temporary(n, MARKER)]
     reserved = [n for n in names if n in RUN_FILES or any(safefs.is_temporary(n, f)
                                                           for f in RUN_FILES)]
     return ours, [n for n in reserved if n not in ours]

@@ -7,15 +7,22 @@ import math
 import numpy as np
 import pytest
 
+from cosim import safefs
 from cosim.observers import ResultsTable
 from cosim.scenario import load_scenario
 from lidar_esc import metrics, metrics_table
-from lidar_esc.replot import read_results
+from lidar_esc.replot import read_results as _read_folder
 from tests.fmu_helpers import REPO
 
 DEFAULT = REPO / "scenarios" / "default.yaml"
 COLUMNS = ["time", "sensor.R", "sensor.valid", "sensor.I", "sensor.PN", "sensor.FOV", "esc.J",
            "esc.R_ref", "ei.EI", "esc.mode", "carrier.y"]
+
+
+def read_results(path):
+    """The in-memory columns of a results file, read as ``lidar-esc plot`` reads a run's."""
+    with safefs.Folder.open(path.parent) as folder:
+        return _read_folder(folder)
 
 
 def _write(path, rng, n: int, valid_share: float, handover: bool, columns=COLUMNS):
@@ -30,6 +37,7 @@ def _write(path, rng, n: int, valid_share: float, handover: bool, columns=COLUMN
             "sensor.I": I, "sensor.PN": PN, "sensor.FOV": FOV,
             "esc.J": rng.normal(10, 3, n), "esc.R_ref": R + 0.1, "ei.EI": rng.integers(0, 5, n),
             "esc.mode": mode, "carrier.y": np.zeros(n)}
+    path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("w", newline="") as fh:
         w = csv.writer(fh, lineterminator="\n")
         w.writerow(columns)
@@ -49,7 +57,8 @@ def _write(path, rng, n: int, valid_share: float, handover: bool, columns=COLUMN
 def test_the_streamed_metrics_equal_the_in_memory_ones(tmp_path, n, valid_share, handover,
                                                        applied):
     scenario = load_scenario(DEFAULT)
-    path = _write(tmp_path / "results.csv", np.random.default_rng(n), n, valid_share, handover)
+    path = _write(tmp_path / "results" / "results.csv", np.random.default_rng(n), n,
+                  valid_share, handover)
     streamed = metrics_table.metrics_table(ResultsTable(path), scenario, applied)
     in_memory = metrics.metrics(read_results(path), scenario, applied)
     assert list(streamed) == list(in_memory)
@@ -61,11 +70,11 @@ def test_without_a_mode_column_there_is_no_handover_and_a_narrow_record_gets_non
     scenario = load_scenario(DEFAULT)
     rng = np.random.default_rng(0)
     no_mode = [c for c in COLUMNS if c != "esc.mode"]
-    path = _write(tmp_path / "a.csv", rng, 500, 0.9, True, no_mode)
+    path = _write(tmp_path / "a" / "results.csv", rng, 500, 0.9, True, no_mode)
     streamed = metrics_table.metrics_table(ResultsTable(path), scenario, [])
     assert streamed == metrics.metrics(read_results(path), scenario, [])
     assert streamed["handover_time_s"] is None
-    narrow = _write(tmp_path / "b.csv", rng, 50, 0.9, True, ["time", "sensor.R"])
+    narrow = _write(tmp_path / "b" / "results.csv", rng, 50, 0.9, True, ["time", "sensor.R"])
     assert "not_computed" in metrics_table.metrics_table(ResultsTable(narrow), scenario, [])
 
 
@@ -74,7 +83,7 @@ def test_a_long_run_is_plotted_from_a_bounded_number_of_rows(tmp_path, monkeypat
     monkeypatch.setattr(metrics_table, "MAX_PLOT_ROWS", 100)
     monkeypatch.setattr(metrics, "plot", lambda cols, path, summary, y_span=None:
                         seen.update(rows=len(cols["time"]), y_span=y_span))
-    path = _write(tmp_path / "results.csv", np.random.default_rng(1), 1001, 0.9, True)
+    path = _write(tmp_path / "results" / "results.csv", np.random.default_rng(1), 1001, 0.9, True)
     metrics_table.plot_table(ResultsTable(path), tmp_path / "plot.png", {})
     assert seen == {"rows": 91, "y_span": 0.0}  # every 11th row of 1001
 

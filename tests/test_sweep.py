@@ -411,11 +411,12 @@ grid: {{sensor.od: [0.6, 1.9], seed: [1, 2, 3, 4, 5, 6]}}
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "lidar_esc.cli", "sweep", str(path), "--out", str(out),
            "--workers", "2"]
-    # Each worker process stops itself as it starts its second run, so Ctrl-C always finds
-    # runs done and runs to do, however fast the machine.
+    # Each worker process stops itself as it starts its second run (as it writes that run's
+    # run.json, through its temporary file), so Ctrl-C always finds runs done and runs to do,
+    # however fast the machine. (results.csv is opened again after a run: its metrics read it.)
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True, cwd=REPO, preexec_fn=default_sigint,
-                            env=stop_at("open:results.csv:2"))
+                            env=stop_at("open:.run.json.:2"))
     wait_until(lambda: len(_completed(out)) >= 2, proc, "two completed runs")
     os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does
     os.killpg(proc.pid, signal.SIGCONT)
