@@ -89,8 +89,9 @@ def encode_state(obj, depth: int = 0):
     if not cls.__module__.split(".")[0].endswith("models"):
         raise TypeError(f"cannot put a {cls.__module__}.{cls.__qualname__} in a model state")
     fields = obj.__dict__ if hasattr(obj, "__dict__") else {}
+    derived = getattr(cls, "DERIVED", ())  # caches rebuilt from the rest: not state
     return {"$obj": f"{cls.__module__}:{cls.__qualname__}",
-            "fields": {k: e(v) for k, v in fields.items()}}
+            "fields": {k: e(v) for k, v in fields.items() if k not in derived}}
 
 
 def _model_class(ref: str, package: str):
@@ -155,7 +156,8 @@ def decode_state(doc, package: str, depth: int = 0):
             raise ValueError(f"model state names {doc['$obj']!r}")
         obj = object.__new__(cls)
         for k, v in dict(doc.get("fields", {})).items():
-            if not isinstance(k, str) or not k.isidentifier():
+            if not isinstance(k, str) or not k.isidentifier() or k in getattr(
+                    cls, "DERIVED", ()):
                 raise ValueError("model state has a bad field name")
             object.__setattr__(obj, k, d(v))
         if hasattr(cls, "check_state"):  # its numbers in range, like every other input

@@ -51,7 +51,7 @@ def scan_features(scan: Scan) -> ScanFeatures:  # noqa: F821
     pn = int(np.count_nonzero(valid))
     if pn == 0:
         return NO_RETURN
-    R = float(scan.ranges[valid].mean())
+    R = float(scan.ranges[valid].sum()) / pn  # ndarray.mean's own sum and division
     I = float(int(scan.intensities[valid].sum()) // pn)
     return ScanFeatures(R=R, I=I, beta=R * R * I, PN=float(pn), FOV=R * R * pn * ROBOT_PI / 360.0,
                         valid=True)

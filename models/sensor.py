@@ -133,6 +133,9 @@ class BeamOptics:
 class LidarSensor:
     """A seeded LS02A-like sensor. The same seed gives identical scans."""
 
+    DERIVED = ("_memo",)  # models.stateful: the last scan's aim, rebuilt when missing
+    _memo: _Aim | None = None
+
     def __init__(self, params: SensorParams | None = None, seed: int = 0) -> None:
         self.params = params or SensorParams()
         self._theta = self.params.beam_angles()
@@ -209,21 +212,49 @@ class LidarSensor:
 
     def _beams(self, x: float, y: float, heading: float, env: Environment) -> BeamOptics:
         """``optics``, value for value: the forward case (every beam's cos(phi) above 1e-6)
-        skips what cannot change the result there; anything else is ``optics`` itself."""
-        p = self.params
-        phi = heading + self._theta
-        cos = np.cos(phi)
-        if float(cos.min()) <= 1e-6:
+        skips what cannot change the result there; anything else is ``optics`` itself. What
+        depends on the heading and the environment only is kept from the last scan."""
+        memo = self._memo
+        if memo is None or memo.heading != heading or memo.env is not env:
+            memo = self._memo = _Aim(self, heading, env)
+        if not memo.forward:
             return self.optics(x, y, heading, env)
-        tan = np.tan(phi)
+        if memo.wall is None:
+            return self._forward(x, y, env, memo)
+        dx = memo.wall.x - x
+        if dx <= 0.0:  # behind the carrier: no segment seen
+            return _no_return(self.params.n_beams)
+        cos = memo.cos
+        if not math.isfinite(dx / memo.cos_min):  # a range beyond any float: not memo's hit
+            return self._forward(x, y, env, memo)
+        r = dx / cos  # optics' np.maximum(cos, 1e-6) is cos here
+        every = memo.every
+        ranges = r if every else np.where(memo.hit, r, 1.0)
+        two_log_r = 2.0 * np.log10(ranges)
+        log_s = memo.log_rho_od  # link_budget: log10(rho) - od, as below
+        if memo.fog:  # 0 for clear air: subtracting 0 * R changes nothing
+            log_s = log_s - memo.fog * ranges
+        log_s = log_s - two_log_r
+        response = detector.response(self.params.response_gain,
+                                     self.params.response_exponent_shift)
+        observed = response.of_beams(log_s, ranges, two_log_r)
+        if every:
+            return BeamOptics(ranges=r, hit=memo.hit, observed=observed)
+        return BeamOptics(ranges=np.where(memo.hit, r, 0.0), hit=memo.hit,
+                          observed=np.where(memo.hit, observed, 0.0))
+
+    def _forward(self, x: float, y: float, env: Environment, memo: _Aim) -> BeamOptics:
+        """The forward case over any layout of segments."""
+        p = self.params
+        cos, tan = memo.cos, memo.tan
         ranges = rho = None  # None: no segment seen yet (every range infinite)
-        for seg in env.segments:
+        for k, seg in enumerate(env.segments):
             dx = seg.x - x
             if dx <= 0.0:
                 continue
             r = dx / cos  # optics' np.maximum(cos, 1e-6) is cos here
             if seg.y_min == -math.inf and seg.y_max == math.inf and ranges is None:
-                ranges, rho = r, _material(seg.material).reflectivity_forward(cos, tan)
+                ranges, rho = r, memo.reflectivity(k)
                 continue
             y_hit = y + dx * tan
             nearer = (y_hit >= seg.y_min) & (y_hit <= seg.y_max)
@@ -231,23 +262,21 @@ class LidarSensor:
                 nearer &= r < ranges
             if not nearer.any():
                 continue
-            refl = _material(seg.material).reflectivity_forward(cos, tan)
+            refl = memo.reflectivity(k)
             if ranges is None:
                 ranges, rho = np.where(nearer, r, np.inf), np.where(nearer, refl, 0.0)
             else:
                 ranges, rho = np.where(nearer, r, ranges), np.where(nearer, refl, rho)
-        n = p.n_beams
         if ranges is None:
-            return BeamOptics(ranges=np.zeros(n), hit=np.zeros(n, dtype=bool),
-                              observed=np.zeros(n))
-        rho = rho * (env.reflectivity / self._door_scan)
+            return _no_return(p.n_beams)
+        rho = rho * memo.scale
         hit = np.isfinite(ranges) & (rho > 0.0)
         every = bool(hit.all())
         r = ranges if every else np.where(hit, ranges, 1.0)
         two_log_r = 2.0 * np.log10(r)
         log_s = np.log10(rho if every else np.where(hit, rho, 1.0)) - env.od  # link_budget
-        if env.gamma:  # 0 for clear air: subtracting 0 * R changes nothing
-            log_s = log_s - (2.0 * env.gamma / math.log(10.0)) * r
+        if memo.fog:  # 0 for clear air: subtracting 0 * R changes nothing
+            log_s = log_s - memo.fog * r
         log_s = log_s - two_log_r
         response = detector.response(p.response_gain, p.response_exponent_shift)
         observed = response.of_beams(log_s, r, two_log_r)
@@ -276,3 +305,48 @@ class LidarSensor:
             lo = np.clip((p.min_range_m / ranges - 1.0) / s, -clip / s, clip / s)
         full = ndtr(clip / s) - ndtr(-clip / s)
         return np.where(ranges > 0.0, (ndtr(hi) - ndtr(lo)) / full, 0.0)
+
+
+def _no_return(n: int) -> BeamOptics:
+    return BeamOptics(ranges=np.zeros(n), hit=np.zeros(n, dtype=bool), observed=np.zeros(n))
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False  # shared by every scan at this aim: never changed in place
+    return a
+
+
+class _Aim:
+    """What a scan's optics take from the heading and the environment alone, computed by the
+    same numpy calls the scan made before, once per heading and environment (a carrier that
+    does not turn scans at one heading for a whole run)."""
+
+    def __init__(self, sensor: LidarSensor, heading: float, env: Environment) -> None:
+        self.heading, self.env = heading, env
+        self.cos = _frozen(np.cos(heading + sensor._theta))
+        self.cos_min = float(self.cos.min())
+        self.forward = self.cos_min > 1e-6
+        if not self.forward:
+            return
+        self.tan = _frozen(np.tan(heading + sensor._theta))
+        self._refl: dict[int, np.ndarray] = {}
+        self.scale = env.reflectivity / sensor._door_scan
+        gamma = env.gamma
+        self.fog = (2.0 * gamma / math.log(10.0)) if gamma else 0.0
+        seg = env.segments[0] if len(env.segments) == 1 else None
+        self.wall = seg if seg and seg.y_min == -math.inf and seg.y_max == math.inf else None
+        if self.wall is None:
+            return
+        rho = self.reflectivity(0) * self.scale
+        self.hit = _frozen(rho > 0.0)  # every range in front is finite (checked per scan)
+        self.every = bool(self.hit.all())
+        self.log_rho_od = _frozen(np.log10(rho if self.every else np.where(self.hit, rho, 1.0))
+                                  - env.od)
+
+    def reflectivity(self, k: int) -> np.ndarray:
+        """Segment k's reflectivity at each beam's incidence."""
+        if k not in self._refl:
+            seg = self.env.segments[k]
+            self._refl[k] = _frozen(_material(seg.material).reflectivity_forward(self.cos,
+                                                                                  self.tan))
+        return self._refl[k]

@@ -23,6 +23,9 @@ def environment(od: float, visibility_m: float, target: str, target_x: float,
 
 
 class SensorComponent(Stateful):
+    DERIVED = ("_given",)  # models.stateful: the settings configure last applied
+    _given: tuple | None = None
+
     def __init__(self, seed: int = 0) -> None:
         self.sensor = LidarSensor(seed=seed)
         self._key: tuple | None = None
@@ -34,7 +37,11 @@ class SensorComponent(Stateful):
                   psd_limit_m: float = 4.9) -> None:
         """Build (and so validate) the environment and the sensor's constants; only what
         changed."""
-        key = (od, visibility_m, target, target_x, layout, reflectivity)
+        given = (od, visibility_m, target, target_x, layout, reflectivity, gain, exponent_shift,
+                 intensity_noise, psd_limit_m)
+        if given == self._given:  # as the last scan's (a tuple compares in one call)
+            return
+        key = given[:6]
         if key != self._key:
             self._env, self._key = environment(*key), key
         p = self.sensor.params
@@ -42,6 +49,7 @@ class SensorComponent(Stateful):
                   "intensity_noise_frac": intensity_noise, "psd_range_limit_m": psd_limit_m}
         if any(getattr(p, k) != v for k, v in wanted.items()):
             self.sensor.params = replace(p, **wanted)
+        self._given = given
 
     def step(self, x: float, y: float, heading: float, *settings, **named) -> ScanFeatures:
         """One scan at the pose; ``settings`` are ``configure``'s (every one is tunable)."""

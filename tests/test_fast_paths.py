@@ -80,6 +80,42 @@ def test_the_forward_optics_are_the_plain_optics_bit_for_bit():
             assert getattr(a, name).tobytes() == getattr(b, name).tobytes(), name
 
 
+def test_one_sensor_scanning_changing_aims_is_the_plain_scan_bit_for_bit():
+    """The aim a scan keeps (heading and environment) is taken again whenever either changes:
+    one sensor through a sequence of headings, environments and poses, repeats included."""
+    rng = np.random.default_rng(23)
+    cases = [_case(rng) for _ in range(40)]
+    fast, plain = LidarSensor(seed=4), LidarSensor(seed=4)
+    for k in range(400):
+        env, params, x, y, heading = cases[int(rng.integers(len(cases)))]
+        if rng.random() < 0.5:  # the same aim, another pose (what a run mostly does)
+            x -= float(rng.uniform(0.0, 0.3))
+        fast.params = plain.params = params
+        a, b = fast.scan(x, y, heading, env), _plain_scan(plain, x, y, heading, env)
+        for name in ("ranges", "intensities", "valid"):
+            assert getattr(a, name).tobytes() == getattr(b, name).tobytes(), (k, name)
+
+
+def test_the_kept_aim_is_no_model_state_and_a_state_naming_it_is_refused():
+    import json
+
+    from fmus.lidar_esc_fmi import decode_state, encode_state
+
+    s = LidarSensor(seed=2)
+    env = Environment(od=0.6, segments=(Segment(10.0, "wooden_door"),))
+    first = s.scan(7.0, 0.0, 0.0, env)
+    doc = json.loads(json.dumps(encode_state(s)))
+    assert "_memo" not in doc["fields"] and s._memo is not None
+    twin = decode_state(doc, "models")
+    assert twin._memo is None
+    assert twin.scan(7.1, 0.0, 0.0, env).ranges.tobytes() == s.scan(7.1, 0.0, 0.0,
+                                                                     env).ranges.tobytes()
+    assert first.valid.any()
+    doc["fields"]["_memo"] = None
+    with pytest.raises(ValueError, match="bad field name"):
+        decode_state(doc, "models")
+
+
 def test_the_scan_response_is_the_intensity_function_bit_for_bit():
     """Signals inside, above and below the calibrated band, ranges inside and outside it."""
     rng = np.random.default_rng(5)
