@@ -27,6 +27,10 @@ from models.run_metrics import (
 from models.thesis_tables import ei_of_od
 
 MAX_PLOT_ROWS = 20_000  # 2,000 s at 10 Hz: every shorter run is plotted from every row
+# Up to this many rows (5,000 s at 10 Hz; 4.4 MB of the 11 columns the metrics read) the
+# metrics read those columns in one pass and are computed from arrays, as from the rows in
+# memory; a longer run takes the streaming passes, in memory that does not grow with it.
+IN_MEMORY_ROWS = 50_000
 SCAN = ["time", "sensor.R", "sensor.valid", "sensor.I", "sensor.PN", "sensor.FOV", "esc.J",
         "ei.EI"]
 
@@ -130,6 +134,9 @@ def metrics_table(table, scenario, applied: list) -> dict:
     """``lidar_esc.metrics.metrics`` from the results file (``cosim.observers.ResultsTable``)."""
     if m._missing(table.columns):
         return m.metrics({c: None for c in table.columns}, scenario, applied)
+    if len(table) <= IN_MEMORY_ROWS:  # one pass instead of the streaming ones
+        names = ["time", *m.NEEDED, *(["esc.mode"] if "esc.mode" in table.columns else [])]
+        return m.metrics(table.arrays(names), scenario, applied)
     sensor = {k: m._final(scenario, applied, "sensor", k, d) for k, d in m.SENSOR_DEFAULTS.items()}
     response = {k: m._final(scenario, applied, "sensor", k, d)
                 for k, d in m.RESPONSE_DEFAULTS.items()}

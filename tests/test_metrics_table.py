@@ -54,8 +54,9 @@ def _write(path, rng, n: int, valid_share: float, handover: bool, columns=COLUMN
     (901, 0.0, True, [{"t": 10.0, "set": {"sensor.od": 1.9}}]),
     (1, 1.0, True, []),
 ])
-def test_the_streamed_metrics_equal_the_in_memory_ones(tmp_path, n, valid_share, handover,
-                                                       applied):
+def test_the_streamed_metrics_equal_the_in_memory_ones(tmp_path, monkeypatch, n, valid_share,
+                                                       handover, applied):
+    monkeypatch.setattr(metrics_table, "IN_MEMORY_ROWS", 0)  # the streaming passes, always
     scenario = load_scenario(DEFAULT)
     path = _write(tmp_path / "results" / "results.csv", np.random.default_rng(n), n,
                   valid_share, handover)
@@ -66,7 +67,10 @@ def test_the_streamed_metrics_equal_the_in_memory_ones(tmp_path, n, valid_share,
         assert streamed[key] == value or (math.isnan(value) and math.isnan(streamed[key])), key
 
 
-def test_without_a_mode_column_there_is_no_handover_and_a_narrow_record_gets_none(tmp_path):
+@pytest.mark.parametrize("in_memory_rows", [0, 50_000])
+def test_without_a_mode_column_there_is_no_handover_and_a_narrow_record_gets_none(
+        tmp_path, monkeypatch, in_memory_rows):
+    monkeypatch.setattr(metrics_table, "IN_MEMORY_ROWS", in_memory_rows)
     scenario = load_scenario(DEFAULT)
     rng = np.random.default_rng(0)
     no_mode = [c for c in COLUMNS if c != "esc.mode"]
@@ -76,6 +80,29 @@ def test_without_a_mode_column_there_is_no_handover_and_a_narrow_record_gets_non
     assert streamed["handover_time_s"] is None
     narrow = _write(tmp_path / "b" / "results.csv", rng, 50, 0.9, True, ["time", "sensor.R"])
     assert "not_computed" in metrics_table.metrics_table(ResultsTable(narrow), scenario, [])
+
+
+def test_a_short_run_reads_its_columns_in_one_pass_as_the_rows_in_memory(tmp_path,
+                                                                          monkeypatch):
+    """Up to IN_MEMORY_ROWS the metrics read the file once (not the streaming passes), into the
+    arrays ``lidar-esc plot`` reads; a longer one streams."""
+    path = _write(tmp_path / "results" / "results.csv", np.random.default_rng(7), 1200, 0.9,
+                  True)
+    table, opened = ResultsTable(path), []
+    monkeypatch.setattr(table, "_open", lambda: opened.append(1) or path.open(newline=""))
+    names = ["time", *metrics.NEEDED, "esc.mode"]
+    arrays, expected = table.arrays(names), read_results(path)
+    for name in names:
+        assert arrays[name].tobytes() == np.asarray(expected[name], float).tobytes(), name
+    scenario = load_scenario(DEFAULT)
+    opened.clear()
+    assert metrics_table.metrics_table(table, scenario, []) == metrics.metrics(
+        expected, scenario, [])
+    assert len(opened) == 1  # its length was counted once, above; then one pass
+    monkeypatch.setattr(metrics_table, "IN_MEMORY_ROWS", 1199)
+    opened.clear()
+    metrics_table.metrics_table(table, scenario, [])
+    assert len(opened) > 3  # the streaming passes
 
 
 def test_a_long_run_is_plotted_from_a_bounded_number_of_rows(tmp_path, monkeypatch):
