@@ -140,8 +140,10 @@ class Response:
         odc = od if inside else np.minimum(np.maximum(od, _ODS[0]), _ODS[-1])  # np.clip
         i = np.minimum(np.searchsorted(_ODS, odc, side="right") - 1, len(_ODS) - 2)
         w = (odc - _LO[i]) / _SPAN[i]
-        cols = _columns(u.size)
-        out = (1.0 - w) * nodes[i, cols] + w * nodes[i + 1, cols]
+        # nodes[i, cols] and nodes[i + 1, cols], as flat takes (one index array for both)
+        at = i * u.size + _columns(u.size)
+        flat = nodes.ravel()
+        out = (1.0 - w) * flat.take(at) + w * flat.take(at + u.size)
         if not inside:
             with np.errstate(over="ignore", invalid="ignore"):
                 if hi > _ODS[-1]:
