@@ -12,6 +12,7 @@ class ModelGuidedESC(LidarEscSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        self._key = self._made = None  # the last settings and their ESCSettings
         d = self.declare
         self.declare_feature_inputs()
         d("EI", 0, "input", min=0, max=max(EI_OF_OD.values()),
@@ -39,7 +40,10 @@ class ModelGuidedESC(LidarEscSlave):
           description="Experiment II's lateral motion waits (the robot's J counts)")
 
     def _settings(self):
-        return ESCSettings(self.method, self.cost, self.delta0, self.delta1, self.dither_phase)
+        key = (self.method, self.cost, self.delta0, self.delta1, self.dither_phase)
+        if key != self._key:  # the same object while nothing changed (compared by identity)
+            self._key, self._made = key, ESCSettings(*key)
+        return self._made
 
     def exit_initialization_mode(self):
         self.model = ESCComponent(self._settings())  # builds, and so checks, the settings

@@ -29,6 +29,7 @@ import math
 import os
 import sys
 import threading
+from operator import attrgetter
 from pathlib import Path
 
 # One declaration, two back-ends: fmus/build.py sets 3 in the copy an FMI 3.0 build bundles.
@@ -54,6 +55,7 @@ else:
 KINDS = {float: Real, int: Integer, bool: Boolean, str: String}
 STATE_VERSION = 1
 _MAX_DEPTH = 64
+_MAX_KEPT = 64  # lists of value references whose names a wrapper keeps (see _named)
 
 
 def encode_state(obj, depth: int = 0):
@@ -369,6 +371,7 @@ class LidarEscSlave(Slave):
         self.license = "MIT"
         self.model = None
         self._names: dict[type, dict[int, str]] = {k: {} for k in KINDS.values()}
+        self._kept: dict[tuple, tuple] = {}  # (kind, references) -> (names, getter)
         self._declared: dict[str, dict] = {}
         if FMI_VERSION == 3:  # FMI 3.0 wants exactly one independent variable
             self.time = 0.0
@@ -455,22 +458,31 @@ class LidarEscSlave(Slave):
 
     # pythonfmu's own get/set call a getter lambda and an isinstance per variable; these read
     # the attributes directly, and raise the same TypeError for a reference of another type.
+    # A host asks for the same few lists of references every step: each list's attribute
+    # names (and for a get, one attrgetter) are kept, up to _MAX_KEPT lists.
+    def _named(self, kind, vrs) -> tuple:
+        key = (kind, tuple(vrs))
+        kept = self._kept.get(key)
+        if kept is None:
+            names = self._names[kind]
+            try:
+                attrs = tuple(names[vr] for vr in key[1])
+            except KeyError as exc:
+                raise TypeError(f"Variable with valueReference={exc.args[0]} is not of type "
+                                f"{kind.__name__}!") from None
+            read = attrgetter(*attrs) if len(attrs) > 1 else (
+                (lambda obj, g=attrgetter(*attrs): (g(obj),)) if attrs else (lambda obj: ()))
+            kept = (attrs, read)
+            if len(self._kept) < _MAX_KEPT:
+                self._kept[key] = kept
+        return kept
+
     def _get(self, kind, convert, vrs):
-        names = self._names[kind]
-        try:
-            return [convert(getattr(self, names[vr])) for vr in vrs]
-        except KeyError as exc:
-            raise TypeError(f"Variable with valueReference={exc.args[0]} is not of type "
-                            f"{kind.__name__}!") from None
+        return list(map(convert, self._named(kind, vrs)[1](self)))
 
     def _set(self, kind, vrs, values) -> None:
-        names = self._names[kind]
-        for vr in vrs:
-            if vr not in names:
-                raise TypeError(f"Variable with valueReference={vr} is not of type "
-                                f"{kind.__name__}!")
-        for vr, value in zip(vrs, values, strict=False):
-            setattr(self, names[vr], value)
+        for name, value in zip(self._named(kind, vrs)[0], values, strict=False):
+            setattr(self, name, value)
 
     def get_real(self, vrs):
         return self._get(Real, float, vrs)

@@ -88,13 +88,6 @@ def _segment(table, start: float, n: int, R_opt: float | None = None) -> dict:
     return out
 
 
-def _scan_cost(cost, I: float, PN: float, FOV: float) -> float:
-    """``Cost.__call__`` of one row as numpy forms it over arrays (x ** 2 is x * x there)."""
-    w_i, w_pn, w_fov = cost.weights
-    di, dp = I - cost.I_star, PN - cost.PN_star
-    return w_i * (di * di) + w_pn * (dp * dp) - w_fov * FOV
-
-
 @functools.lru_cache(maxsize=64)
 def _ei(od: float) -> int:
     return ei_of_od(od)
@@ -179,7 +172,7 @@ def _final_means(table, c: _Counts, cost) -> dict:
         all_means["PN"].add(PN)
         all_means["FOV"].add(FOV)
         if valid > 0:
-            for key, v in (("J", _scan_cost(cost, I, PN, FOV)), ("I", I), ("R", R),
+            for key, v in (("J", cost.of_scan(I, PN, FOV)), ("I", I), ("R", R),
                            ("esc_J", esc_J)):
                 valid_means[key].add(v)
     return {"final_mean_cost": valid_means["J"].value,

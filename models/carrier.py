@@ -61,6 +61,9 @@ def motor_lag(tau: float, h: float) -> tuple[float, float]:
 class OmniCarrier(Stateful):
     """Pose and wheel-speed state; ``step`` integrates over any dt with fixed internal sub-steps."""
 
+    DERIVED = ("_floats",)  # models.stateful: the lags and _Minv as floats, taken once
+    _floats: tuple | None = None
+
     def __init__(self, params: CarrierParams | None = None, x: float = 0.0, y: float = 0.0,
                  heading: float = 0.0) -> None:
         self.params = p = params or CarrierParams()
@@ -93,11 +96,13 @@ class OmniCarrier(Stateful):
         h = self.params.substep_s
         n = max(1, round(dt / h))
         t0, t1, t2, t3 = (self._M @ np.array(self.saturate(vx, vy, wz))).tolist()
-        a0, a1, a2, a3 = self._A.tolist()
-        b0, b1, b2, b3 = self._B.tolist()
-        (m0, m1, m2, m3), (n0, n1, n2, n3), (k0, k1, k2, k3) = self._Minv.tolist()
+        if self._floats is None:
+            self._floats = (*self._A.tolist(), *self._B.tolist(), *self._Minv.tolist())
+        a0, a1, a2, a3, b0, b1, b2, b3, (m0, m1, m2, m3), (n0, n1, n2, n3), \
+            (k0, k1, k2, k3) = self._floats
         w0, w1, w2, w3 = self.wheels.tolist()
         x, y, heading = self.x, self.y, self.heading
+        step = dt / n
         for _ in range(n):
             w0, w1, w2, w3 = a0 * w0 + b0 * t0, a1 * w1 + b1 * t1, a2 * w2 + b2 * t2, \
                 a3 * w3 + b3 * t3
@@ -105,8 +110,8 @@ class OmniCarrier(Stateful):
             by = (n0 * w0 + n2 * w2) + (n1 * w1 + n3 * w3)
             bw = (k0 * w0 + k2 * w2) + (k1 * w1 + k3 * w3)
             c, s = math.cos(heading), math.sin(heading)
-            x += (bx * c - by * s) * (dt / n)
-            y += (bx * s + by * c) * (dt / n)
-            heading += bw * (dt / n)
+            x += (bx * c - by * s) * step
+            y += (bx * s + by * c) * step
+            heading += bw * step
         self.wheels = np.array([w0, w1, w2, w3])
         self.x, self.y, self.heading = x, y, heading

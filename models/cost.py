@@ -30,6 +30,13 @@ class Cost:
         return (w_i * (np.asarray(I) - self.I_star) ** 2
                 + w_pn * (np.asarray(PN) - self.PN_star) ** 2 - w_fov * np.asarray(FOV))
 
+    def of_scan(self, I: float, PN: float, FOV: float) -> float:
+        """``float(self(I, PN, FOV))`` for one scan's floats, in plain float arithmetic: the
+        same operations in the same order (numpy's x ** 2 is x * x)."""
+        w_i, w_pn, w_fov = self.weights
+        di, dp = I - self.I_star, PN - self.PN_star
+        return w_i * (di * di) + w_pn * (dp * dp) - w_fov * FOV
+
 
 COST_PRESETS: dict[str, Cost] = {
     # thesis Eq. 5.1: J = 0.05 (I - 300)^2 + 0.4 (PN - 20)^2 - FOV

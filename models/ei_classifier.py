@@ -55,6 +55,17 @@ class MLPWeights:
         """Class labels; argmax of the logits equals argmax of the softmax (Eq. 2.15)."""
         return self.classes[np.argmax(self.logits(X), axis=1)]
 
+    def predict_one(self, f: ScanFeatures) -> int:
+        """``predict(feature_vector(f))[0]`` for one scan, by the same numpy calls on the same
+        (1, 4) row, without the batch's wrapping (a scan is classified at 10 Hz)."""
+        Z = (np.array([[f.R, f.I, f.beta, f.PN]]) - self.scaler_mean) / self.scaler_scale
+        H = Z @ self.W1
+        H += self.b1
+        np.maximum(H, 0.0, out=H)  # thesis Eq. 2.12-2.13
+        L = H @ self.W2
+        L += self.b2  # thesis Eq. 2.14
+        return int(self.classes[L.argmax()])
+
 
 def load_named_weights(name: str, data_dir: str | Path | None = None) -> MLPWeights:
     """'lidar-esc' (ours), 'thesis' (the robot's) or a path to a weights JSON."""
@@ -105,7 +116,7 @@ class VotingEI(Stateful):
 
     def step(self, f: ScanFeatures) -> int:
         if f.valid:
-            self.pending.append(int(self.weights.predict(feature_vector(f))[0]))
+            self.pending.append(self.weights.predict_one(f))
             if len(self.pending) == self.n_votes:
                 self.EI = majority(self.pending)
                 self.pending.clear()

@@ -231,7 +231,7 @@ class ModelGuidedESC(Stateful):
         """Take this scan's cost; True when a cost message goes out (robot presets)."""
         if not f.valid:
             return False
-        self.costs.append(float(self.cost(f.I, f.PN, f.FOV)))
+        self.costs.append(self.cost.of_scan(f.I, f.PN, f.FOV))
         n = self.params.cost_message_scans
         if n is None:
             self.J = statistics.median(self.costs)
@@ -322,7 +322,7 @@ class ESCComponent(Stateful):
 
     def step(self, f: ScanFeatures, ei: int, dt: float, settings: ESCSettings,
              t: float) -> ESCOutput:
-        if settings != self.settings or not self.started:
+        if not self.started or (settings is not self.settings and settings != self.settings):
             self.settings, self.started = settings, True
             self.esc = self._build(t)  # the first step learns the run's start time
         return self.esc.step(f, ei, dt)

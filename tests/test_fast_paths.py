@@ -170,3 +170,36 @@ def test_the_carrier_step_is_the_array_step_bit_for_bit():
                 assert got == want and fast.wheels.tobytes() == plain.wheels.tobytes()
             else:
                 np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("weights", ["thesis", "lidar-esc"])
+def test_one_scans_class_is_the_batch_prediction(weights):
+    """``predict_one`` (the FMU's per-scan path) gives ``predict``'s class for scans across
+    every OD's range of features, near the class boundaries included (the thesis's and ours)."""
+    from models.ei_classifier import feature_vector, load_named_weights
+    from models.features import ScanFeatures
+
+    w = load_named_weights(weights)
+    rng = np.random.default_rng(31)
+    classes = set()
+    for _ in range(3000):
+        R, pn = float(rng.uniform(0.1, 5.0)), float(rng.integers(1, 21))
+        intensity = float(100 * rng.integers(1, 256))
+        f = ScanFeatures(R, intensity, R * R * intensity, pn, R * R * pn * 3.14 / 360.0, True)
+        one = w.predict_one(f)
+        assert one == int(w.predict(feature_vector(f))[0]) and type(one) is int
+        classes.add(one)
+    assert len(classes) >= 3  # the draws cross the boundaries between classes
+
+
+@pytest.mark.parametrize("preset", ["deployed", "eq5.1"])
+def test_one_scans_cost_is_the_array_cost_bit_for_bit(preset):
+    from models.cost import cost_preset
+
+    cost = cost_preset(preset)
+    rng = np.random.default_rng(2)
+    for _ in range(2000):
+        I, PN = float(100 * rng.integers(0, 256)), float(rng.integers(0, 21))
+        FOV = float(rng.uniform(0.0, 5.0)) * float(rng.choice([1.0, 1e-3, 0.0]))
+        fast, plain = cost.of_scan(I, PN, FOV), float(cost(I, PN, FOV))
+        assert np.float64(fast).tobytes() == np.float64(plain).tobytes(), (I, PN, FOV)
