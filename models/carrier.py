@@ -46,9 +46,22 @@ class CarrierParams:
 
 
 def wheel_matrix(arm: float) -> np.ndarray:
-    """Inverse kinematics: wheel rim speeds = M @ (vx, vy, wz), body frame (Fig. 5.6)."""
-    angles = np.deg2rad([45.0, 135.0, 225.0, 315.0])  # wheel positions around the centre
-    return np.column_stack((-np.sin(angles), np.cos(angles), np.full(4, arm)))
+    """Inverse kinematics: wheel rim speeds = M @ (vx, vy, wz), body frame (Fig. 5.6).
+
+    The wheels sit at 45, 135, 225 and 315 degrees around the centre, where every sine and
+    cosine is +-sqrt(1/2): one float for all of them keeps the four wheels exactly symmetric
+    (sin and cos of the four angles differ in their last bits, which turned a carrier driven
+    straight by about 1e-17 rad a step)."""
+    r = math.sqrt(0.5)
+    sin, cos = np.array([r, r, -r, -r]), np.array([r, -r, -r, r])
+    return np.column_stack((-sin, cos, np.full(4, arm)))
+
+
+def forward_matrix(M: np.ndarray) -> np.ndarray:
+    """Forward kinematics, the pseudo-inverse of M: M's columns are orthogonal, so it is each
+    column over its squared norm (M^T M is diagonal), with M's exact symmetry: a pure
+    translation gives an angular speed of exactly 0."""
+    return M.T / (M * M).sum(axis=0)[:, None]
 
 
 def motor_lag(tau: float, h: float) -> tuple[float, float]:
@@ -68,7 +81,7 @@ class OmniCarrier(Stateful):
                  heading: float = 0.0) -> None:
         self.params = p = params or CarrierParams()
         self._M = wheel_matrix(p.arm_m)
-        self._Minv = np.linalg.pinv(self._M)
+        self._Minv = forward_matrix(self._M)
         lags = [motor_lag(t, p.substep_s) for t in p.motor_tau_s]
         self._A = np.array([a for a, _ in lags])
         self._B = np.array([b for _, b in lags])

@@ -86,6 +86,12 @@ def test_pid_saturates_and_does_not_wind_up():
 def test_carrier_kinematics_speed_limits_and_motor_lag():
     M = wheel_matrix(CarrierParams().arm_m)
     assert np.linalg.matrix_rank(M) == 3
+    assert np.allclose(OmniCarrier()._Minv, np.linalg.pinv(M), rtol=0, atol=1e-15)
+    for command in ((0.7, 0.0, 0.0), (0.0, -0.4, 0.0), (0.3, 0.2, 0.0)):  # no turn: none
+        c = OmniCarrier(x=7.0)
+        for _ in range(50):
+            c.step(*command, dt=0.1)
+        assert c.heading == 0.0 and c.twist[2] == 0.0, command
     c = OmniCarrier()
     c.step(0.5, 0.0, 0.0, dt=CarrierParams().motor_tau_s[0])
     assert c.twist[0] == pytest.approx(0.5 * (1 - math.exp(-1)), rel=0.02)  # first-order lag
