@@ -144,16 +144,15 @@ class Response:
         at = i * u.size + _columns(u.size)
         flat = nodes.ravel()
         out = (1.0 - w) * flat.take(at) + w * flat.take(at + u.size)
-        if not inside:
-            with np.errstate(over="ignore", invalid="ignore"):
-                if hi > _ODS[-1]:
-                    far = od > _ODS[-1]
-                    out[far] = nodes[-1][far] * 10.0 ** (_ODS[-1] - od[far])  # linear detector
+        if not inside:  # each beam's value as on the beams beyond the band alone, kept there
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                if hi > _ODS[-1]:  # linear detector
+                    np.copyto(out, nodes[-1] * 10.0 ** (_ODS[-1] - od), where=od > _ODS[-1])
                 if lo < _ODS[0]:
-                    near = od < _ODS[0]
-                    top = np.clip(np.log10(nodes[0][near] / nodes[1][near])
-                                  / (_ODS[1] - _ODS[0]), 0.0, 1.0)
-                    out[near] = nodes[0][near] * 10.0 ** (top * (_ODS[0] - od[near]))
+                    top = np.minimum(np.maximum(np.log10(nodes[0] / nodes[1])
+                                                / (_ODS[1] - _ODS[0]), 0.0), 1.0)  # np.clip
+                    np.copyto(out, nodes[0] * 10.0 ** (top * (_ODS[0] - od)),
+                              where=od < _ODS[0])
         return np.minimum(out, MAX_INTENSITY, out=out)
 
 
