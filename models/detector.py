@@ -48,6 +48,9 @@ MAX_INTENSITY = 25500.0  # the driver's 100 x one byte
 _ODS = np.array(THESIS_ODS)
 _A, _B, _C = (np.array([TABLE_5_1[o][k] for o in THESIS_ODS])[:, None] for k in range(3))
 _LO, _SPAN = _ODS[:-1], _ODS[1:] - _ODS[:-1]  # each interval's start and width
+# odc in [_ODS[0], _ODS[-1]]: how many inner nodes lie at or below it is its interval, what
+# min(searchsorted(_ODS, odc, side="right") - 1, len(_ODS) - 2) gives
+_INNER = _ODS[1:-1]
 
 
 def _isotonic_decreasing(y: np.ndarray) -> np.ndarray:
@@ -138,7 +141,7 @@ class Response:
         lo, hi = min(ods), max(ods)
         inside = lo >= _ODS[0] and hi <= _ODS[-1]
         odc = od if inside else np.minimum(np.maximum(od, _ODS[0]), _ODS[-1])  # np.clip
-        i = np.minimum(np.searchsorted(_ODS, odc, side="right") - 1, len(_ODS) - 2)
+        i = np.searchsorted(_INNER, odc, side="right")  # the interval, 0 .. len(_ODS) - 2
         w = (odc - _LO[i]) / _SPAN[i]
         # nodes[i, cols] and nodes[i + 1, cols], as flat takes (one index array for both)
         at = i * u.size + _columns(u.size)

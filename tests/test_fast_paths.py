@@ -203,3 +203,13 @@ def test_one_scans_cost_is_the_array_cost_bit_for_bit(preset):
         FOV = float(rng.uniform(0.0, 5.0)) * float(rng.choice([1.0, 1e-3, 0.0]))
         fast, plain = cost.of_scan(I, PN, FOV), float(cost(I, PN, FOV))
         assert np.float64(fast).tobytes() == np.float64(plain).tobytes(), (I, PN, FOV)
+
+
+def test_the_response_interval_of_every_od_in_the_band_is_the_plain_one():
+    """Nodes themselves (where 'right' matters), between them and at the band's ends."""
+    ods = detector._ODS
+    rng = np.random.default_rng(8)
+    x = np.concatenate([ods, np.nextafter(ods, -np.inf)[1:], np.nextafter(ods, np.inf)[:-1],
+                        rng.uniform(ods[0], ods[-1], 500)])
+    plain = np.minimum(np.searchsorted(ods, x, side="right") - 1, len(ods) - 2)
+    assert np.searchsorted(detector._INNER, x, side="right").tobytes() == plain.tobytes()
