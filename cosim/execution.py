@@ -320,9 +320,10 @@ class Execution:
         if self.timer:
             plan = [(n, m, self.timer.wrap(f), c, now, h) for n, m, f, c, now, h in plan]
         late = [(name, m) for name, m, *_, now, _h in plan if not now]
-        # `name` and `at` say which component an exception belongs to and when; None outside the
-        # component calls, so a master error (a full disk, say) is not blamed on a component.
-        name, at = None, clock.t0
+        # `name` and `at` say which component an exception belongs to and after how many macro
+        # steps; None outside the component calls, so a master error (a full disk, say) is not
+        # blamed on a component. The time is computed only for a failure.
+        name, at = None, 0
         stopping: StopRequested | None = None  # who asked to stop, in this macro step
         started = time.perf_counter()
         time_of = clock.time
@@ -339,7 +340,7 @@ class Execution:
                 for name, m, do_step, handle, now, h in plan:
                     if k % m:
                         continue
-                    at = t
+                    at = k
                     w.set_inputs(name, source)
                     status = do_step(handle, t, h, 1)
                     if status == 2 and comps[name].asked_to_stop():
@@ -348,8 +349,10 @@ class Execution:
                         stopping = stopping or StopRequested(name, time_of(k + m))
                     elif status > 1:
                         raise FMIStatusError(f"fmi{comps[name].fmi}DoStep", status)
-                    at = time_of(k + m)
-                    self._check(name, at, w.read(name, publish_now=now))
+                    at = k + m
+                    problem = w.read(name, publish_now=now)
+                    if problem:
+                        raise ComponentError(name, time_of(at), problem)
                 name = None
                 for late_name, m in late:  # published at the end of its own step
                     if (k + 1) % m == 0 and late_name in w.pending:
@@ -371,7 +374,7 @@ class Execution:
                                            int(getattr(exc, "status", 3) or 3))
             reason = str(exc).strip().splitlines()[0] if str(exc).strip() else \
                 type(exc).__name__
-            raise ComponentError(name, at, reason) from exc
+            raise ComponentError(name, time_of(at), reason) from exc
         finally:
             self.loop_seconds = time.perf_counter() - started
 

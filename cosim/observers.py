@@ -154,7 +154,7 @@ class CSVWriter(Observer):
     def row(self, row: list) -> None:
         # The master's rows hold floats, ints (FMI Booleans are 0/1) and str: csv writes those
         # exactly (repr for floats); only Python bools need translating.
-        if any(type(v) is bool for v in row):
+        if bool in map(type, row):  # any(type(v) is bool ...), in one C loop
             row = [_cell(v) for v in row]
         self._guarded(self._writer.writerow, row)
         self._n += 1

@@ -16,19 +16,27 @@ names none of them.
 
 from __future__ import annotations
 
+import functools
 from importlib.metadata import entry_points
 
 GROUP = "cosim.metrics"
 
 
+@functools.lru_cache(maxsize=1)
+def _registered() -> tuple:
+    """The group's entry points, read once per process: reading every installed package's
+    metadata took about 8 ms, twice per run of a sweep."""
+    return tuple(entry_points(group=GROUP))
+
+
 def names() -> list[str]:
     """The installed plug-ins' names."""
-    return sorted(ep.name for ep in entry_points(group=GROUP))
+    return sorted(ep.name for ep in _registered())
 
 
 def plugin(name: str):
     """The plug-in module registered under ``name``."""
-    for ep in entry_points(group=GROUP):
+    for ep in _registered():
         if ep.name == name:
             return ep.load()
     raise KeyError(name)
