@@ -10,6 +10,10 @@ two measurements taken side by side in the same run:
   loop alone is timed (``Execution.run`` after ``initialize``), so a run's instantiation is
   not spread over its steps;
 * realtime_factor, realtime_factor_floor: simulated seconds per CPU second of those two loops;
+* python_fmus_idle_us_per_step, model_work_us_per_step: the default loop on our five FMUs with
+  every do_step returning at once (pythonfmu's round trips and the master, no model work), and
+  what the models' work adds to it: the part of models_us_per_step that faster model code
+  can remove;
 * cosim_over_direct: a 300 s Experiment I run through the five FMUs over the same run in the
   plain-Python loop (``models.closed_loop``; both keep rows in memory, neither writes files);
 * inprocess_over_fmu: that run with the five components in-process (python:, the same
@@ -68,6 +72,36 @@ def _loop_cpu(scenario, repeats: int) -> float:
         start = time.process_time()
         execution.run()
         best = min(best, time.process_time() - start)
+    return best
+
+
+def _idle_cpu(scenario, repeats: int) -> float:
+    """``_loop_cpu`` with every pythonfmu model's do_step returning at once: what the five
+    Python FMUs cost through the same master with no model work (their get, set and doStep
+    round trips). pythonfmu runs an FMU's Python in this process's interpreter, so the
+    loaded slave classes are found among its objects and patched for this execution only."""
+    import gc
+
+    from pythonfmu import Fmi2Slave
+
+    best = float("inf")
+    for _ in range(repeats):
+        execution = Execution(scenario, observers=[Collector()])
+        execution.initialize()
+        slaves = {type(o) for o in gc.get_objects() if isinstance(o, Fmi2Slave)}
+        kept = {cls: cls.__dict__.get("do_step") for cls in slaves}
+        try:
+            for cls in slaves:
+                cls.do_step = lambda self, t, h: True
+            start = time.process_time()
+            execution.run()
+            best = min(best, time.process_time() - start)
+        finally:
+            for cls, fn in kept.items():
+                if fn is None:
+                    del cls.do_step
+                else:
+                    cls.do_step = fn
     return best
 
 
@@ -184,6 +218,7 @@ def loop_figures(repeats: int) -> dict[str, tuple[float, str]]:
         floor_scenario = _floor(default, tmp)
         models = _loop_cpu(default, repeats)
         floor = _loop_cpu(floor_scenario, repeats)
+        idle = _idle_cpu(default, repeats)
         overhead = _overhead(floor_scenario, repeats)
     scenario = load_scenario(EXPERIMENT_I)
     cfg = LoopConfig(od=1.3, target="wooden_door", start_range_m=1.0, duration_s=300.0,
@@ -199,6 +234,8 @@ def loop_figures(repeats: int) -> dict[str, tuple[float, str]]:
             "models_over_floor": (models / floor, "ratio"),
             "realtime_factor": (span / models, "sim_s_per_cpu_s"),
             "realtime_factor_floor": (span / floor, "sim_s_per_cpu_s"),
+            "python_fmus_idle_us_per_step": (idle / n * 1e6, "us"),
+            "model_work_us_per_step": ((models - idle) / n * 1e6, "us"),
             "per_step_overhead_us": (overhead * 1e6, "us"),
             "cosim_over_direct": (cosim / direct, "ratio"),
             "inprocess_over_fmu": (python / cosim, "ratio"),
