@@ -89,3 +89,25 @@ def test_the_mismatch_plan_covers_every_case_the_study_needs():
             if "sensor.visibility_m" in v} == {3.0, 6.0, 12.0}
     assert any(v.get("ei.weights") == "thesis" for v in sets.values())
     assert {s.method for s in specs} == set(METHODS) and {s.od for s in specs} == {"0.6", "1.5"}
+
+
+def test_a_run_two_experiments_hold_is_made_once_and_both_read_it():
+    """The mismatch study's nominal case is Experiment I's run (the same resolved scenario):
+    the full matrix runs it once, under Experiment I, and the mismatch spec names that run."""
+    from cosim.sweep.spec import load_sweep
+    from lidar_esc.reproduce.runs import _identity, seeds_available
+
+    jobs, specs = run_matrix(seeds_available())
+    made = {(j.out, p.run_id): (load_sweep(j.path), p)
+            for j in jobs for p in load_sweep(j.path).runs if j.select(p)}
+    assert {(s.folder, s.run_id) for s in specs} == set(made)  # every spec's run is made
+    shared = [s for s in specs if s.folder != s.experiment and s.experiment == "mismatch"]
+    assert len(shared) >= 10 and {s.folder for s in shared} == {"experiment1"}
+    assert len(made) == len(specs) - len(shared)
+    # the repeated run is the same run: its plan in the mismatch sweep resolves alike
+    mismatch = load_sweep(jobs[[j.out for j in jobs].index("mismatch")].path)
+    by_params = {(tuple(p.parameters.items()), p.seed): p for p in mismatch.runs}
+    for s in shared:
+        plan = by_params[(s.params, s.seed)]
+        assert (s.folder, s.run_id) != ("mismatch", plan.run_id)
+        assert _identity(mismatch, plan) == _identity(*made[(s.folder, s.run_id)])

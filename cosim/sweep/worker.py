@@ -35,7 +35,8 @@ def _scratch() -> str | None:
         return None
 
 
-def _base(path: str, stop_time: float | None) -> Scenario:
+def base_scenario(path: str, stop_time: float | None) -> Scenario:
+    """The sweep's base scenario, loaded once per thread (and again if its file changed)."""
     cache = getattr(_LOCAL, "scenarios", None)
     if cache is None:
         cache = _LOCAL.scenarios = {}
@@ -58,7 +59,7 @@ def run_plan(plan: RunPlan, base_path: str, stop_time: float | None, out_root: s
     outcome = {"run_id": plan.run_id, "status": "failed", "failure": None, "wall_time_s": None,
                "metrics": {}, "worker_pid": os.getpid()}
     try:
-        scenario = scenario_for(plan, _base(base_path, stop_time))
+        scenario = scenario_for(plan, base_scenario(base_path, stop_time))
         invocation = {"scenario": base_path, "sweep_run": plan.run_id,
                       "parameters": plan.parameters, "seed": plan.seed, "stop_time": stop_time,
                       "algorithm": algorithm, "plot": plot}

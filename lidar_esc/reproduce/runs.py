@@ -7,6 +7,7 @@ runs. Every run lands in ``<out>/<experiment>/runs/<run-id>/`` as a sweep's runs
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -113,25 +114,49 @@ def band_starts(n: int | None) -> tuple[float, ...] | None:
     return tuple(values[i] for i in sorted(picks))
 
 
+def _identity(sweep, plan: RunPlan) -> str:
+    """What decides a run's results: its resolved scenario (every field but its file and its
+    document), the sweep's stop time and algorithm. Two runs with one identity are one run."""
+    from cosim.sweep.worker import base_scenario, scenario_for
+
+    scenario = scenario_for(plan, base_scenario(str(sweep.base), sweep.stop_time))
+    fields = [repr(getattr(scenario, f.name)) for f in dataclasses.fields(scenario)
+              if f.name not in ("path", "doc")]
+    return repr((fields, sweep.stop_time, sweep.algorithm))
+
+
 def run_matrix(seeds, ods=ODS, targets=TARGETS, experiments=None, mismatch_cases=None,
                starts: int | None = None, sensitivity_cases=None
                ) -> tuple[list[SweepJob], list[RunSpec]]:
     """The sweep jobs to run into their folders, and every run they hold, for these seeds,
     ODs, targets, experiments, mismatch and corridor-sensitivity cases (None: all) and number
-    of band starts (None: all)."""
+    of band starts (None: all). A run that an earlier experiment already holds (the same
+    identity: the mismatch study's nominal case is Experiment I's run) is run once: its spec
+    names the earlier run's folder, and its own sweep leaves it out."""
     jobs, specs = [], []
     x0s = band_starts(starts)
+    first: dict[str, tuple[str, str]] = {}  # identity -> (folder, run id) of the run made
     for name in experiments or EXPERIMENTS:
         path, experiment = EXPERIMENTS[name]
         keep = _selector(name, experiment, seeds, ods, targets, mismatch_cases, x0s,
                          sensitivity_cases)
         sweep = load_sweep(path)
-        plans = [p for p in sweep.runs if keep(p)]
-        if not plans:
-            continue
-        jobs.append(SweepJob(path, name, keep))
-        specs += [_spec(p, name, experiment, sweep.base) for p in plans]
+        made, repeated = [], set()
+        for plan in (p for p in sweep.runs if keep(p)):
+            spec = _spec(plan, name, experiment, sweep.base)
+            earlier = first.setdefault(_identity(sweep, plan), (name, plan.run_id))
+            if earlier != (name, plan.run_id):
+                repeated.add(plan.run_id)
+                spec = dataclasses.replace(spec, folder=earlier[0], run_id=earlier[1])
+            specs.append(spec)
+            made.append(plan)
+        if len(made) > len(repeated):
+            jobs.append(SweepJob(path, name, _without(keep, frozenset(repeated))))
     return jobs, specs
+
+
+def _without(keep, repeated: frozenset):
+    return lambda plan: keep(plan) and plan.run_id not in repeated
 
 
 def check_selection(ods, targets) -> None:
