@@ -48,14 +48,38 @@ FAULT = """
 """
 
 
+def _stamp(dest: Path) -> tuple:
+    """Name, size and mtime of every file build_fmus reads (models/, models/data/, fmus/) and
+    of the FMUs in ``dest``: unchanged, build_fmus would find every FMU up to date."""
+    files = [*sorted((REPO / "models").rglob("*")), *sorted((REPO / "fmus").glob("*.py")),
+             *sorted(dest.glob("*.fmu"))]
+    return tuple((str(f), st.st_size, st.st_mtime_ns) for f in files
+                 if f.is_file() and "__pycache__" not in f.parts for st in [f.stat()])
+
+
+_BUILT: dict[tuple[Path, int], tuple[tuple, dict[str, Path]]] = {}
+
+
+def _built(dest: Path, fmi_version: int) -> dict[str, Path]:
+    """build_fmus(dest), which checks every FMU against a hash of its sources (about 0.2 s a
+    call), again only once a source or an FMU in ``dest`` changed since this process's last
+    call."""
+    key = (dest, fmi_version)
+    stamp = _stamp(dest)
+    if key not in _BUILT or _BUILT[key][0] != stamp:
+        fmus = build_fmus(dest, fmi_version=fmi_version)
+        _BUILT[key] = (_stamp(dest), fmus)
+    return dict(_BUILT[key][1])
+
+
 def ours() -> dict[str, Path]:
     """Our five FMUs, built once per source change (make fmus does the same)."""
-    return build_fmus(FMU_DIR)
+    return _built(FMU_DIR, 2)
 
 
 def ours3() -> dict[str, Path]:
     """The same five as FMI 3.0 FMUs (pythonfmu3), in build/fmus3."""
-    return build_fmus(REPO / "build" / "fmus3", fmi_version=3)
+    return _built(REPO / "build" / "fmus3", 3)
 
 
 def build_foreign(tmp: Path, name: str, source: str, project_files=()) -> Path:
