@@ -362,7 +362,12 @@ def test_a_sweep_through_scheduler_survives_a_worker_killed_mid_sweep(tmp_path, 
             (out / "runs" / plan.run_id / "results.csv").read_bytes()
 
 
-def test_an_unreachable_scheduler_is_one_clear_line(tmp_path, capsys):
+def test_an_unreachable_scheduler_is_one_clear_line(tmp_path, capsys, monkeypatch):
+    from cosim.sweep import scheduler
+
+    # Dask retries a refused connection until the connection's deadline (10 s): 2 s gives
+    # the same line sooner (the thread's own deadline, 1.5 x, is still 1 s after Dask's).
+    monkeypatch.setattr(scheduler, "CONNECT_S", 2.0)
     ours()
     path = loop_sweep(tmp_path)
     assert main(["sweep", str(path), "--out", str(tmp_path / "o"), "--scheduler",
