@@ -308,11 +308,14 @@ def dask_cluster(tmp_path):
     with Client(address) as client:
         client.wait_for_workers(2, timeout=PATIENCE)
     yield address, procs[1:]
-    for p in reversed(procs):
-        if p.poll() is None:
-            p.terminate()
-    for p in procs:
-        p.wait(timeout=PATIENCE)
+    # The workers first, then the scheduler: a worker stopped after its scheduler retries the
+    # lost connection for seconds before it exits (8 s, against 0.4 s in this order).
+    for group in (procs[1:], procs[:1]):
+        for p in group:
+            if p.poll() is None:
+                p.terminate()
+        for p in group:
+            p.wait(timeout=PATIENCE)
 
 
 def test_the_same_sweep_runs_on_a_running_scheduler(tmp_path, dask_cluster):
