@@ -216,11 +216,12 @@ def test_a_killed_run_resumes_from_its_checkpoint_to_identical_results(tmp_path)
                                                  "pid.controller": "pid"}})
     (tmp_path / "s.yaml").write_text(json.dumps(doc))
     sc = str(tmp_path / "s.yaml")
-    assert main(["run", sc, "--stop-time", "400", "--out", str(tmp_path / "full")]) == 0
+    # 240 s: the scenario's own length, its OD steps at 60, 120 and 180 s all after the resume
+    assert main(["run", sc, "--stop-time", "240", "--out", str(tmp_path / "full")]) == 0
     part = tmp_path / "part"
     # It stops itself as it is about to put its second checkpoint in place: the first is
     # there, and 200 rows after it that the resumed run must replace.
-    proc = subprocess.Popen([sys.executable, "-m", "lidar_esc.cli", "run", sc, "--stop-time", "400",
+    proc = subprocess.Popen([sys.executable, "-m", "lidar_esc.cli", "run", sc, "--stop-time", "240",
                              "--checkpoint-every", "20", "--out", str(part)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             env=stop_at("os.rename:.checkpoint.json.:2"))
