@@ -24,7 +24,7 @@ run: fmus
 test: fmus test-tools
 	$(BIN)/python -m pytest -n auto --dist loadfile
 
-# valgrind (tests/test_c_host.py) and headless chromium (tests/test_live_browser.py, driven
+# valgrind (tests/test_c_host_valgrind.py) and headless chromium (tests/test_live_browser.py, driven
 # by playwright through the system browser) from Debian where they are missing; where they
 # cannot be installed (no root, no apt-get) those tests skip and say why.
 APT = $(if $(filter 0,$(shell id -u)),,sudo -n) env DEBIAN_FRONTEND=noninteractive apt-get
