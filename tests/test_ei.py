@@ -20,13 +20,19 @@ def trained():
     return train(seed=0)
 
 
-def test_numpy_inference_equals_scikit_learn_predict(trained, tmp_path):
+@pytest.fixture(scope="module")
+def held_out():
+    """Scans of a seed that training (seeds 1 and 2) never saw."""
+    return collect_dataset(seeds=(7,))
+
+
+def test_numpy_inference_equals_scikit_learn_predict(trained, held_out, tmp_path):
     scaler, mlp, data = trained
     path = tmp_path / "w.json"
     export_weights(scaler, mlp, path, "test")
     w = MLPWeights.load(path)
-    held = collect_dataset(seeds=(9,))
-    np.testing.assert_array_equal(w.predict(held.X), mlp.predict(scaler.transform(held.X)))
+    np.testing.assert_array_equal(w.predict(held_out.X),
+                                  mlp.predict(scaler.transform(held_out.X)))
 
 
 def test_train_ei_regenerates_the_committed_weights(trained, tmp_path):
@@ -38,8 +44,8 @@ def test_train_ei_regenerates_the_committed_weights(trained, tmp_path):
         np.testing.assert_allclose(fresh[key], committed[key], rtol=1e-9, atol=1e-12)
 
 
-def test_committed_classifier_is_95_percent_accurate_after_the_vote():
-    acc, cm, per_od = vote_accuracy(MLPWeights.load().predict, collect_dataset(seeds=(7,)))
+def test_committed_classifier_is_95_percent_accurate_after_the_vote(held_out):
+    acc, cm, per_od = vote_accuracy(MLPWeights.load().predict, held_out)
     assert acc >= 0.95, (acc, cm, per_od)
 
 
