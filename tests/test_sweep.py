@@ -318,7 +318,7 @@ def test_ctrl_c_keeps_what_finished_and_the_same_command_resumes(tmp_path):
 
     ours()
     path = sweep_file(tmp_path, f"""base: {BASE}
-stop_time: 60
+stop_time: 20
 grid: {{sensor.od: [0.6, 1.9], seed: [1, 2, 3, 4, 5, 6]}}
 """)
     out = tmp_path / "out"
