@@ -19,15 +19,22 @@ def _quiet_convergence():
 
 
 # The slowest modules, slowest first (about 20 to 50 s each on a quiet two-core machine).
-# `make test` runs pytest-xdist with --dist loadfile, which hands whole modules to its workers
-# in collection order; left in file-name order, one of these started last kept one worker
-# busy alone at the end. The order of the tests within a module does not change.
-SLOWEST_FIRST = ("test_reproduce.py", "test_c_host.py", "test_sweep.py",
-                 "test_c_host_valgrind.py", "test_readme.py", "test_reliability.py",
-                 "test_sweep_scheduler.py", "test_ei.py", "test_hostile.py", "test_swaps.py",
-                 "test_master.py", "test_hostile2.py")
+# `make test` runs pytest-xdist with --dist loadfile, which hands whole modules to its two
+# workers, by default the modules with the most tests first: the single-test README walk
+# and the 50 s reproduction went last, and one worker ran them alone at the end. Here the
+# modules go out in this order, then the others in file-name order; the tests within a
+# module keep theirs.
+SLOWEST_FIRST = ("test_reproduce.py", "test_c_host_valgrind.py", "test_sweep.py",
+                 "test_c_host.py", "test_reliability.py", "test_hostile.py", "test_readme.py",
+                 "test_sweep_scheduler.py", "test_ei.py", "test_master.py", "test_hostile2.py",
+                 "test_swaps.py")
 
 
 def pytest_collection_modifyitems(items):
     rank = {name: i for i, name in enumerate(SLOWEST_FIRST)}
     items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: the rest as is
+
+
+def pytest_configure(config):
+    if hasattr(config.option, "loadscopereorder"):  # pytest-xdist's --no-loadscope-reorder
+        config.option.loadscopereorder = False
