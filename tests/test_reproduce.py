@@ -98,14 +98,15 @@ def test_a_run_two_experiments_hold_is_made_once_and_both_read_it():
     from lidar_esc.reproduce.runs import _identity, seeds_available
 
     jobs, specs = run_matrix(seeds_available())
-    made = {(j.out, p.run_id): (load_sweep(j.path), p)
-            for j in jobs for p in load_sweep(j.path).runs if j.select(p)}
+    sweeps = {j.out: load_sweep(j.path) for j in jobs}
+    made = {(j.out, p.run_id): (sweeps[j.out], p)
+            for j in jobs for p in sweeps[j.out].runs if j.select(p)}
     assert {(s.folder, s.run_id) for s in specs} == set(made)  # every spec's run is made
     shared = [s for s in specs if s.folder != s.experiment and s.experiment == "mismatch"]
     assert len(shared) >= 10 and {s.folder for s in shared} == {"experiment1"}
     assert len(made) == len(specs) - len(shared)
     # the repeated run is the same run: its plan in the mismatch sweep resolves alike
-    mismatch = load_sweep(jobs[[j.out for j in jobs].index("mismatch")].path)
+    mismatch = sweeps["mismatch"]
     by_params = {(tuple(p.parameters.items()), p.seed): p for p in mismatch.runs}
     for s in shared:
         plan = by_params[(s.params, s.seed)]
