@@ -178,9 +178,16 @@ def return_probability(mean_intensity: np.ndarray, threshold: float, sigma: floa
     mean_intensity = np.asarray(mean_intensity, dtype=float)
     with np.errstate(divide="ignore"):
         margin = np.log(np.maximum(mean_intensity, 0.0) / threshold)
-    lo, span = ndtr(-bound / sigma), ndtr(bound / sigma) - ndtr(-bound / sigma)
-    p = (ndtr(np.clip(margin, -bound, bound) / sigma) - lo) / span
+    lo, span = _fading_band(bound, sigma)
+    p = (ndtr(np.minimum(np.maximum(margin, -bound), bound) / sigma) - lo) / span  # np.clip
     return np.where(mean_intensity > 0.0, p, 0.0)
+
+
+@functools.lru_cache(maxsize=64)
+def _fading_band(bound: float, sigma: float) -> tuple:
+    from models.normal import ndtr
+
+    return ndtr(-bound / sigma), ndtr(bound / sigma) - ndtr(-bound / sigma)
 
 
 def intensity_at_od(R: np.ndarray, od: np.ndarray) -> np.ndarray:

@@ -112,6 +112,18 @@ def _material(name: str):
     return material(name)
 
 
+@functools.lru_cache(maxsize=64)
+def _full_band(clip: float, s: float) -> np.ndarray:
+    from models.normal import ndtr
+
+    return ndtr(clip / s) - ndtr(-clip / s)  # P(the clipped range noise lies in its band)
+
+
+@functools.lru_cache(maxsize=64)
+def _max_fading(params: SensorParams) -> float:
+    return params.max_fading()  # 20 inverse normal CDFs: once per set of constants
+
+
 @dataclass
 class Scan:
     """One scan's beams. Invalid beams carry range 0 and intensity 0, like the LS02A driver."""
@@ -287,11 +299,13 @@ class LidarSensor:
 
     def expected_returns(self, x: float, y: float, heading: float,
                          env: Environment) -> tuple[np.ndarray, BeamOptics]:
-        """Noise-free return probability of each beam (the 'noiseless sensor')."""
+        """Noise-free return probability of each beam (the 'noiseless sensor'); the optics
+        are the scan's own (``_beams``, ``optics`` value for value), so a search over ranges
+        at one heading keeps its aim."""
         p = self.params
-        o = self.optics(x, y, heading, env)
+        o = self._beams(x, y, heading, env)
         prob = detector.return_probability(o.observed, p.intensity_threshold, p.fading_sigma,
-                                           p.max_fading())
+                                           _max_fading(p))
         return np.where(o.hit, prob * self._in_range_probability(o.ranges), 0.0), o
 
     def _in_range_probability(self, ranges: np.ndarray) -> np.ndarray:
@@ -300,11 +314,16 @@ class LidarSensor:
 
         p = self.params
         clip, s = p.range_noise_clip_frac, p.range_noise_frac
+        n = len(ranges)
+        bounds = np.empty(2 * n)  # hi, then lo: one ndtr over both (it is elementwise)
         with np.errstate(divide="ignore", invalid="ignore"):
-            hi = np.clip((p.psd_range_limit_m / ranges - 1.0) / s, -clip / s, clip / s)
-            lo = np.clip((p.min_range_m / ranges - 1.0) / s, -clip / s, clip / s)
-        full = ndtr(clip / s) - ndtr(-clip / s)
-        return np.where(ranges > 0.0, (ndtr(hi) - ndtr(lo)) / full, 0.0)
+            np.divide(p.psd_range_limit_m, ranges, out=bounds[:n])
+            np.divide(p.min_range_m, ranges, out=bounds[n:])
+            bounds -= 1.0
+            bounds /= s
+        np.minimum(np.maximum(bounds, -clip / s, out=bounds), clip / s, out=bounds)  # np.clip
+        phi = ndtr(bounds)
+        return np.where(ranges > 0.0, (phi[:n] - phi[n:]) / _full_band(clip, s), 0.0)
 
 
 def _no_return(n: int) -> BeamOptics:

@@ -213,3 +213,35 @@ def test_the_response_interval_of_every_od_in_the_band_is_the_plain_one():
                         rng.uniform(ods[0], ods[-1], 500)])
     plain = np.minimum(np.searchsorted(ods, x, side="right") - 1, len(ods) - 2)
     assert np.searchsorted(detector._INNER, x, side="right").tobytes() == plain.tobytes()
+
+
+def _plain_expected_returns(s: LidarSensor, x: float, y: float, heading: float, env):
+    """``LidarSensor.expected_returns`` as it was before: ``optics``, np.clip, four ndtr."""
+    from models.normal import ndtr
+
+    p = s.params
+    o = s.optics(x, y, heading, env)
+    bound, sigma = p.max_fading(), p.fading_sigma
+    with np.errstate(divide="ignore"):
+        margin = np.log(np.maximum(o.observed, 0.0) / p.intensity_threshold)
+    lo, span = ndtr(-bound / sigma), ndtr(bound / sigma) - ndtr(-bound / sigma)
+    prob = np.where(o.observed > 0.0,
+                    (ndtr(np.clip(margin, -bound, bound) / sigma) - lo) / span, 0.0)
+    clip, sn = p.range_noise_clip_frac, p.range_noise_frac
+    with np.errstate(divide="ignore", invalid="ignore"):
+        hi = np.clip((p.psd_range_limit_m / o.ranges - 1.0) / sn, -clip / sn, clip / sn)
+        low = np.clip((p.min_range_m / o.ranges - 1.0) / sn, -clip / sn, clip / sn)
+    full = ndtr(clip / sn) - ndtr(-clip / sn)
+    inside = np.where(o.ranges > 0.0, (ndtr(hi) - ndtr(low)) / full, 0.0)
+    return np.where(o.hit, prob * inside, 0.0)
+
+
+def test_the_expected_returns_are_the_plain_ones_bit_for_bit():
+    """What the true optimum searches over (the noiseless sensor), through a sequence of aims."""
+    rng = np.random.default_rng(17)
+    sensor = LidarSensor()
+    for _ in range(600):
+        env, params, x, y, heading = _case(rng)
+        sensor.params = params
+        fast, _ = sensor.expected_returns(x, y, heading, env)
+        assert fast.tobytes() == _plain_expected_returns(sensor, x, y, heading, env).tobytes()
