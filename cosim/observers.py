@@ -273,18 +273,12 @@ class ResultsTable:
     def arrays(self, names: list[str]) -> dict[str, np.ndarray]:
         """The columns ``names`` as float arrays (``Collector.arrays``'s values), in one pass
         into ``len(self) x len(names)`` floats: for a file known to be short enough."""
-        index = [self.columns.index(n) if n in self.columns else _missing(n) for n in names]
-        width = len(self.columns)
         data = np.empty((len(self), len(names)))
-        k = 0
-        with self._open() as fh:
-            reader = csv.reader(fh)
-            next(reader, None)
-            for row in reader:
-                if len(row) == width and k < len(data):
-                    data[k] = [float(row[i]) for i in index]
-                    k += 1
-        return {name: data[:k, i] for i, name in enumerate(names)}
+        n = 0
+        # a row beyond the counted ones (the file grew) is dropped
+        for row, n in zip(self.rows(names), range(1, len(data) + 1), strict=False):
+            data[n - 1] = row
+        return {name: data[:n, i] for i, name in enumerate(names)}
 
 
 def _missing(name: str):

@@ -32,6 +32,7 @@ two measurements taken side by side in the same run:
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import os
@@ -63,46 +64,41 @@ def _best_of(fn, repeats: int, clock=time.process_time) -> float:
     return best
 
 
-def _loop_cpu(scenario, repeats: int) -> float:
-    """The best CPU time of the run's loop alone: initialized first, then timed."""
+def _loop_cpu(scenario, repeats: int, idle: bool = False) -> float:
+    """The best CPU time of the run's loop alone: initialized first, then timed. ``idle``:
+    with every pythonfmu model's do_step returning at once, what the five Python FMUs cost
+    through the same master with no model work (their get, set and doStep round trips).
+    pythonfmu runs an FMU's Python in this process's interpreter, so the loaded slave classes
+    are found among its objects and patched for this execution only."""
     best = float("inf")
     for _ in range(repeats):
         execution = Execution(scenario, observers=[Collector()])
         execution.initialize()
-        start = time.process_time()
-        execution.run()
-        best = min(best, time.process_time() - start)
+        with _idle_slaves() if idle else contextlib.nullcontext():
+            start = time.process_time()
+            execution.run()
+            best = min(best, time.process_time() - start)
     return best
 
 
-def _idle_cpu(scenario, repeats: int) -> float:
-    """``_loop_cpu`` with every pythonfmu model's do_step returning at once: what the five
-    Python FMUs cost through the same master with no model work (their get, set and doStep
-    round trips). pythonfmu runs an FMU's Python in this process's interpreter, so the
-    loaded slave classes are found among its objects and patched for this execution only."""
+@contextlib.contextmanager
+def _idle_slaves():
     import gc
 
     from pythonfmu import Fmi2Slave
 
-    best = float("inf")
-    for _ in range(repeats):
-        execution = Execution(scenario, observers=[Collector()])
-        execution.initialize()
-        slaves = {type(o) for o in gc.get_objects() if isinstance(o, Fmi2Slave)}
-        kept = {cls: cls.__dict__.get("do_step") for cls in slaves}
-        try:
-            for cls in slaves:
-                cls.do_step = lambda self, t, h: True
-            start = time.process_time()
-            execution.run()
-            best = min(best, time.process_time() - start)
-        finally:
-            for cls, fn in kept.items():
-                if fn is None:
-                    del cls.do_step
-                else:
-                    cls.do_step = fn
-    return best
+    slaves = {type(o) for o in gc.get_objects() if isinstance(o, Fmi2Slave)}
+    kept = {cls: cls.__dict__.get("do_step") for cls in slaves}
+    try:
+        for cls in slaves:
+            cls.do_step = lambda self, t, h: True
+        yield
+    finally:
+        for cls, fn in kept.items():
+            if fn is None:
+                del cls.do_step
+            else:
+                cls.do_step = fn
 
 
 def _overhead(scenario, repeats: int) -> float:
@@ -218,7 +214,7 @@ def loop_figures(repeats: int) -> dict[str, tuple[float, str]]:
         floor_scenario = _floor(default, tmp)
         models = _loop_cpu(default, repeats)
         floor = _loop_cpu(floor_scenario, repeats)
-        idle = _idle_cpu(default, repeats)
+        idle = _loop_cpu(default, repeats, idle=True)
         overhead = _overhead(floor_scenario, repeats)
     scenario = load_scenario(EXPERIMENT_I)
     cfg = LoopConfig(od=1.3, target="wooden_door", start_range_m=1.0, duration_s=300.0,

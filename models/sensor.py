@@ -236,24 +236,10 @@ class LidarSensor:
         dx = memo.wall.x - x
         if dx <= 0.0:  # behind the carrier: no segment seen
             return _no_return(self.params.n_beams)
-        cos = memo.cos
         if not math.isfinite(dx / memo.cos_min):  # a range beyond any float: not memo's hit
             return self._forward(x, y, env, memo)
-        r = dx / cos  # optics' np.maximum(cos, 1e-6) is cos here
-        every = memo.every
-        ranges = r if every else np.where(memo.hit, r, 1.0)
-        two_log_r = 2.0 * np.log10(ranges)
-        log_s = memo.log_rho_od  # link_budget: log10(rho) - od, as below
-        if memo.fog:  # 0 for clear air: subtracting 0 * R changes nothing
-            log_s = log_s - memo.fog * ranges
-        log_s = log_s - two_log_r
-        response = detector.response(self.params.response_gain,
-                                     self.params.response_exponent_shift)
-        observed = response.of_beams(log_s, ranges, two_log_r)
-        if every:
-            return BeamOptics(ranges=r, hit=memo.hit, observed=observed)
-        return BeamOptics(ranges=np.where(memo.hit, r, 0.0), hit=memo.hit,
-                          observed=np.where(memo.hit, observed, 0.0))
+        # optics' np.maximum(cos, 1e-6) is cos here
+        return self._respond(dx / memo.cos, memo.hit, memo.every, memo.log_rho_od, memo.fog)
 
     def _forward(self, x: float, y: float, env: Environment, memo: _Aim) -> BeamOptics:
         """The forward case over any layout of segments."""
@@ -284,14 +270,22 @@ class LidarSensor:
         rho = rho * memo.scale
         hit = np.isfinite(ranges) & (rho > 0.0)
         every = bool(hit.all())
+        log_rho_od = np.log10(rho if every else np.where(hit, rho, 1.0)) - env.od
+        return self._respond(ranges, hit, every, log_rho_od, memo.fog)
+
+    def _respond(self, ranges: np.ndarray, hit: np.ndarray, every: bool,
+                 log_rho_od: np.ndarray, fog: float) -> BeamOptics:
+        """The beams' calibrated response at ``ranges`` (the hit ones), from the link budget's
+        log10(rho) - OD and fog coefficient 2 gamma / ln 10 (``models.link_budget``)."""
         r = ranges if every else np.where(hit, ranges, 1.0)
         two_log_r = 2.0 * np.log10(r)
-        log_s = np.log10(rho if every else np.where(hit, rho, 1.0)) - env.od  # link_budget
-        if memo.fog:  # 0 for clear air: subtracting 0 * R changes nothing
-            log_s = log_s - memo.fog * r
+        log_s = log_rho_od
+        if fog:  # 0 for clear air: subtracting 0 * R changes nothing
+            log_s = log_s - fog * r
         log_s = log_s - two_log_r
-        response = detector.response(p.response_gain, p.response_exponent_shift)
-        observed = response.of_beams(log_s, r, two_log_r)
+        p = self.params
+        observed = detector.response(p.response_gain, p.response_exponent_shift).of_beams(
+            log_s, r, two_log_r)
         if every:
             return BeamOptics(ranges=ranges, hit=hit, observed=observed)
         return BeamOptics(ranges=np.where(hit, ranges, 0.0), hit=hit,
