@@ -53,8 +53,13 @@ def _copy(dest: Path) -> Path:
 
 
 def test_the_readme_walks_in_order_with_no_warning_noise(tmp_path):
-    if not (REPO / ".venv" / ".installed").is_file():
+    installed = REPO / ".venv" / ".installed"
+    if not installed.is_file():
         pytest.skip("the README's commands use .venv, which `make` sets up")
+    # The copy shares this .venv (a link): a stale one would be reinstalled from the copy, and
+    # the checkout's own .venv would then point at a folder the test deletes.
+    if installed.stat().st_mtime < (REPO / "pyproject.toml").stat().st_mtime:
+        pytest.skip(".venv is older than pyproject.toml; `make test` brings it up to date")
     ours(), ours3()
     steps = readme_steps((REPO / "README.md").read_text())
     assert len(steps) >= 15, "the README lost its commands"
