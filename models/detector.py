@@ -122,21 +122,36 @@ class Response:
         self.gain, self.b_shift = gain, b_shift
         self._exponent = _B + b_shift
 
-    def nodes(self, Rc: np.ndarray) -> np.ndarray:
-        """``gain * node_intensities(Rc, b_shift)`` for ranges already in the calibrated band."""
+    def nodes(self, Rc: np.ndarray, width: int | None = None) -> np.ndarray:
+        """``gain * node_intensities(Rc, b_shift)`` for ranges already in the calibrated band.
+
+        ``width``: Rc holds several scans of ``width`` beams, one after the other, and each
+        scan's nodes are what its own call would give (the isotonic fit, which is not exact
+        for curves already in order, is applied to the scans whose curves cross only)."""
         curves = _A * Rc ** self._exponent + _C
-        if not (curves[1:] <= curves[:-1]).all():
-            curves = _isotonic_decreasing(curves)
+        ordered = curves[1:] <= curves[:-1]
+        if width is None or width == Rc.size:
+            if not ordered.all():
+                curves = _isotonic_decreasing(curves)
+        elif not ordered.all():
+            crossed = ~ordered.reshape(-1, Rc.size // width, width).all(axis=(0, 2))
+            cols = (np.flatnonzero(crossed)[:, None] * width + _columns(width)).ravel()
+            curves[:, cols] = _isotonic_decreasing(curves[:, cols])
         return curves if self.gain == 1.0 else self.gain * curves  # x * 1.0 is x
 
-    def of_beams(self, u: np.ndarray, R: np.ndarray, two_log10_R: np.ndarray) -> np.ndarray:
+    def of_beams(self, u: np.ndarray, R: np.ndarray, two_log10_R: np.ndarray,
+                 width: int | None = None) -> np.ndarray:
+        """``width``: u and R hold several scans of ``width`` beams (``nodes``), every u
+        finite; each value is what its scan's own call gives."""
         ranges = R.tolist()
         clipped = min(ranges) < R_CAL_MIN or max(ranges) > R_CAL_MAX
         Rc = np.minimum(np.maximum(R, R_CAL_MIN), R_CAL_MAX) if clipped else R  # np.clip
-        nodes = self.nodes(Rc)
+        nodes = self.nodes(Rc, width)
         od = -u - (2.0 * np.log10(Rc) if clipped else two_log10_R)
         ods = od.tolist()
         if not math.isfinite(sum(ods)):  # a signal of 0 or one beyond any float
+            if width is not None:
+                raise ValueError("of_beams over several scans takes finite signals only")
             return intensity(u, R, self.gain, self.b_shift)
         lo, hi = min(ods), max(ods)
         inside = lo >= _ODS[0] and hi <= _ODS[-1]

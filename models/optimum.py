@@ -33,6 +33,25 @@ def expected_features(sensor: LidarSensor, D: float, env: Environment, y: float 
     return ExpectedFeatures(R=R, I=intensity, PN=pn, FOV=float(fov(R, pn)))
 
 
+def features_along(sensor: LidarSensor, Ds: np.ndarray, env: Environment, y: float = 0.0,
+                   heading: float = 0.0) -> list[ExpectedFeatures]:
+    """``expected_features`` at each distance of ``Ds``, the same values, as one array
+    computation where the sensor's optics allow it (``LidarSensor.expected_returns_grid``)."""
+    x_target = env.segments[0].x if env.segments else 0.0
+    grid = sensor.expected_returns_grid(x_target - np.asarray(Ds, dtype=float), y, heading, env)
+    if grid is None:
+        return [expected_features(sensor, float(D), env, y, heading) for D in Ds]
+    p, o = grid
+    shape = p.shape
+    pns = p.sum(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):  # rows with no return are not kept
+        Rs = (p * o.ranges.reshape(shape)).sum(axis=1) / pns
+        Is = (p * o.observed.reshape(shape)).sum(axis=1) / pns
+    return [ExpectedFeatures(R=R, I=i, PN=pn, FOV=float(fov(R, pn))) if pn > 1e-9 else
+            ExpectedFeatures(0.0, 0.0, 0.0, 0.0)
+            for pn, R, i in zip(pns.tolist(), Rs.tolist(), Is.tolist(), strict=True)]
+
+
 @dataclass(frozen=True)
 class TrueOptimum:
     R: float  # optimal measured range (m)
@@ -48,8 +67,7 @@ def true_optimum(env: Environment, cost: Cost, r_min: float = 0.5, r_max: float 
 
     def scan_grid(Ds: np.ndarray) -> tuple[float, float, float]:
         best = (np.inf, 0.0, 0.0)
-        for D in Ds:
-            e = expected_features(sensor, float(D), env, y=y)
+        for D, e in zip(Ds, features_along(sensor, Ds, env, y), strict=True):
             if e.PN <= 0.0 or not r_min <= e.R <= r_max:
                 continue
             J = float(cost(e.I, e.PN, e.FOV))

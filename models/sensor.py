@@ -274,9 +274,10 @@ class LidarSensor:
         return self._respond(ranges, hit, every, log_rho_od, memo.fog)
 
     def _respond(self, ranges: np.ndarray, hit: np.ndarray, every: bool,
-                 log_rho_od: np.ndarray, fog: float) -> BeamOptics:
+                 log_rho_od: np.ndarray, fog: float, width: int | None = None) -> BeamOptics:
         """The beams' calibrated response at ``ranges`` (the hit ones), from the link budget's
-        log10(rho) - OD and fog coefficient 2 gamma / ln 10 (``models.link_budget``)."""
+        log10(rho) - OD and fog coefficient 2 gamma / ln 10 (``models.link_budget``).
+        ``width``: the beams are several scans of ``width`` (``detector.Response.nodes``)."""
         r = ranges if every else np.where(hit, ranges, 1.0)
         two_log_r = 2.0 * np.log10(r)
         log_s = log_rho_od
@@ -285,7 +286,7 @@ class LidarSensor:
         log_s = log_s - two_log_r
         p = self.params
         observed = detector.response(p.response_gain, p.response_exponent_shift).of_beams(
-            log_s, r, two_log_r)
+            log_s, r, two_log_r, width)
         if every:
             return BeamOptics(ranges=ranges, hit=hit, observed=observed)
         return BeamOptics(ranges=np.where(hit, ranges, 0.0), hit=hit,
@@ -301,6 +302,31 @@ class LidarSensor:
         prob = detector.return_probability(o.observed, p.intensity_threshold, p.fading_sigma,
                                            _max_fading(p))
         return np.where(o.hit, prob * self._in_range_probability(o.ranges), 0.0), o
+
+    def expected_returns_grid(self, xs: np.ndarray, y: float, heading: float,
+                              env: Environment) -> tuple[np.ndarray, BeamOptics] | None:
+        """``expected_returns`` at each carrier x of ``xs`` (one row a position, the same
+        values as a call per position), for one wall across the whole view, seen by every
+        beam at a finite range and signal; None for anything else (call it per position).
+        The optics' arrays are flat, row after row."""
+        memo = self._memo
+        if memo is None or memo.heading != heading or memo.env is not env:
+            memo = self._memo = _Aim(self, heading, env)
+        if not (memo.forward and memo.wall is not None and memo.every):
+            return None
+        dx = memo.wall.x - np.asarray(xs, dtype=float)
+        ranges = (dx[:, None] / memo.cos).ravel()  # optics' np.maximum(cos, 1e-6) is cos here
+        if not (dx > 0.0).all() or not math.isfinite(
+                memo.fog * float(ranges.max()) + float(memo.log_rho_od.sum())):
+            return None  # a range or signal beyond any float: what the scan does per beam
+        n, rows = self.params.n_beams, len(dx)
+        o = self._respond(ranges, np.tile(memo.hit, rows), True, np.tile(memo.log_rho_od, rows),
+                          memo.fog, width=n)
+        p = self.params
+        prob = detector.return_probability(o.observed, p.intensity_threshold, p.fading_sigma,
+                                           _max_fading(p))
+        prob = np.where(o.hit, prob * self._in_range_probability(o.ranges), 0.0)
+        return prob.reshape(rows, n), o
 
     def _in_range_probability(self, ranges: np.ndarray) -> np.ndarray:
         """P(the noisy measured range lies in [min_range, PSD limit]), as ``scan`` decides."""

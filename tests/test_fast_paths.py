@@ -245,3 +245,39 @@ def test_the_expected_returns_are_the_plain_ones_bit_for_bit():
         sensor.params = params
         fast, _ = sensor.expected_returns(x, y, heading, env)
         assert fast.tobytes() == _plain_expected_returns(sensor, x, y, heading, env).tobytes()
+
+
+def test_the_features_along_a_grid_are_the_per_distance_ones_bit_for_bit():
+    """The true optimum's grid of distances as one array computation: each distance's features
+    equal ``expected_features`` at it alone, over plants whose calibration curves cross at
+    some distances of the grid (below 0.72 m) and not at others, in fog and off calibration."""
+    from models.optimum import expected_features, features_along
+
+    rng = np.random.default_rng(23)
+    grid = np.arange(0.5 * 0.98, 4.7 + 0.002, 0.002)
+    used = 0
+    for _ in range(40):
+        env, params, _x, y, heading = _case(rng)
+        sensor = LidarSensor(params)
+        if sensor.expected_returns_grid(10.0 - grid[:3], y, heading, env) is None:
+            continue  # a layout or an aim the grid form leaves to the per-distance form
+        used += 1
+        Ds = grid if used <= 2 else rng.choice(grid, 300)
+        fast = features_along(sensor, Ds, env, y, heading)
+        assert fast == [expected_features(LidarSensor(params), float(D), env, y, heading)
+                        for D in Ds]
+    assert used >= 8
+    fitted = detector._A * np.array([0.55, 2.0]) ** detector._B + detector._C
+    crossed = ~np.all(fitted[1:] <= fitted[:-1], axis=0)
+    assert crossed.tolist() == [True, False]  # the grid holds rows with crossed curves and not
+
+
+def test_a_grid_outside_the_grid_form_is_computed_per_distance():
+    from models.optimum import expected_features, features_along
+
+    env = Environment(od=1.3, segments=(Segment(10.0, "white_wall"),
+                                        Segment(9.5, "wooden_door", y_min=-0.5, y_max=0.2)))
+    sensor = LidarSensor()
+    Ds = np.array([1.0, 2.0, 3.0])
+    assert sensor.expected_returns_grid(10.0 - Ds, 0.0, 0.0, env) is None
+    assert features_along(sensor, Ds, env) == [expected_features(sensor, D, env) for D in Ds]
