@@ -212,3 +212,28 @@ def intensity_at_od(R: np.ndarray, od: np.ndarray) -> np.ndarray:
     od = np.broadcast_to(np.asarray(od, dtype=float), R.shape)
     return intensity(-od - 2.0 * np.log10(R), R)
 
+
+def intensity_at_range(R: float, od: np.ndarray) -> np.ndarray:
+    """``intensity_at_od(np.full(od.shape, R), od)`` value for value, for a 1-D grid of ODs:
+    F along the grid at one range, its calibration nodes taken once instead of once per
+    OD and the range's scalars in floats (an OD estimate reads the whole grid every scan)."""
+    if not (math.isfinite(R) and R > 0.0):
+        return intensity_at_od(np.full(od.shape, R), od)
+    Rv = np.array([R])
+    two_log_r = 2.0 * np.log10(Rv)
+    u = -od - two_log_r
+    if not (math.isfinite(u.min()) and math.isfinite(u.max())):  # an infinite OD: F is 0
+        return intensity_at_od(np.full(od.shape, R), od)
+    Rc = min(max(R, R_CAL_MIN), R_CAL_MAX)  # np.clip
+    nodes = response(1.0, 0.0).nodes(np.array([Rc]))[:, 0]  # gain 1: node_intensities
+    odr = -u - (two_log_r if Rc == R else 2.0 * np.log10(np.array([Rc])))
+    odc = np.minimum(np.maximum(odr, _ODS[0]), _ODS[-1])  # np.clip
+    i = np.searchsorted(_INNER, odc, side="right")  # the interval, 0 .. len(_ODS) - 2
+    w = (odc - _LO.take(i)) / _SPAN.take(i)
+    out = (1.0 - w) * nodes.take(i) + w * nodes.take(i + 1)
+    with np.errstate(over="ignore", invalid="ignore"):
+        np.copyto(out, nodes[-1:] * 10.0 ** (_ODS[-1] - odr), where=odr > _ODS[-1])
+        top = min(max(float(np.log10(nodes[:1] / nodes[1:2])[0]) / (_ODS[1] - _ODS[0]), 0.0),
+                  1.0)  # np.clip
+        np.copyto(out, nodes[:1] * 10.0 ** (top * (_ODS[0] - odr)), where=odr < _ODS[0])
+    return np.minimum(out, MAX_INTENSITY, out=out)

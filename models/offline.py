@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from models.cost import Cost
-from models.detector import intensity_at_od
+from models.detector import intensity_at_od, intensity_at_range
 from models.features import fov
 from models.thesis_tables import EI_OF_OD, TABLE_5_1, TABLE_5_2, THESIS_ODS
 
@@ -196,7 +196,7 @@ class OptimumMap:
     ranges: np.ndarray
 
     def od_of(self, R: float, I: float) -> float:
-        curve = intensity_at_od(np.full(self.ods.shape, R), self.ods)
+        curve = intensity_at_range(R, self.ods)  # intensity_at_od at R, value for value
         return float(self.ods[int(np.argmin(np.abs(curve - I)))])
 
     def optimum(self, od: float) -> float:

@@ -281,3 +281,25 @@ def test_a_grid_outside_the_grid_form_is_computed_per_distance():
     Ds = np.array([1.0, 2.0, 3.0])
     assert sensor.expected_returns_grid(10.0 - Ds, 0.0, 0.0, env) is None
     assert features_along(sensor, Ds, env) == [expected_features(sensor, D, env) for D in Ds]
+
+
+def test_the_response_along_an_od_grid_is_intensity_at_od_bit_for_bit():
+    """What the improved method's OD estimate reads every scan (``OptimumMap.od_of``): F at one
+    range along the map's OD grid, out of the band on both sides, where the calibration curves
+    cross (below 0.72 m) and beyond the calibrated ranges."""
+    from models.offline import OptimumMap
+
+    rng = np.random.default_rng(29)
+    grid = np.round(np.arange(-0.6, 2.6001, 0.02), 6)
+    ranges = np.concatenate([rng.uniform(0.05, 12.0, 400), [0.5, 0.6, 0.72, 4.9, 1e-300, 1e300,
+                                                            0.0, math.inf, math.nan]])
+    odd = np.concatenate([rng.uniform(-3.0, 6.0, 50), [math.inf, -math.inf, 0.0, 1.9]])
+    for R in ranges.tolist():
+        for ods in (grid, odd):
+            plain = detector.intensity_at_od(np.full(ods.shape, R), ods)
+            assert detector.intensity_at_range(R, ods).tobytes() == plain.tobytes(), R
+    m = OptimumMap(grid, np.linspace(1.0, 4.0, grid.size))
+    for R, intensity in zip(rng.uniform(0.3, 6.0, 200).tolist(),
+                            rng.uniform(0.0, 30000.0, 200).tolist(), strict=True):
+        curve = detector.intensity_at_od(np.full(grid.shape, R), grid)
+        assert m.od_of(R, intensity) == float(grid[int(np.argmin(np.abs(curve - intensity)))])
