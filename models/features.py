@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -31,7 +31,10 @@ class ScanFeatures:
     valid: bool
 
     def as_dict(self) -> dict:
-        return asdict(self)
+        # dataclasses.asdict deep-copies each value (floats and a bool here): 12 us a scan in
+        # the plain-Python loop, the baseline cosim_over_direct divides by
+        return {"R": self.R, "I": self.I, "beta": self.beta, "PN": self.PN, "FOV": self.FOV,
+                "valid": self.valid}
 
 
 NO_RETURN = ScanFeatures(R=0.0, I=0.0, beta=0.0, PN=0.0, FOV=0.0, valid=False)

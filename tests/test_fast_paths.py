@@ -303,3 +303,13 @@ def test_the_response_along_an_od_grid_is_intensity_at_od_bit_for_bit():
                             rng.uniform(0.0, 30000.0, 200).tolist(), strict=True):
         curve = detector.intensity_at_od(np.full(grid.shape, R), grid)
         assert m.od_of(R, intensity) == float(grid[int(np.argmin(np.abs(curve - intensity)))])
+
+
+def test_a_scans_features_as_a_dict_are_its_fields():
+    import dataclasses
+
+    from models.features import ScanFeatures
+
+    f = ScanFeatures(R=2.5, I=1234.0, beta=7712.5, PN=17.0, FOV=0.92, valid=True)
+    assert f.as_dict() == dataclasses.asdict(f)
+    assert list(f.as_dict()) == [x.name for x in dataclasses.fields(ScanFeatures)]
