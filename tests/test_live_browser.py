@@ -68,6 +68,8 @@ def browse(tmp_path, scenario: Path, drive) -> tuple[dict, dict]:
 def advance(page) -> float:
     """Resume, see the plot's last time pass two further rows, pause; the time held at."""
     page.click("#resume")
+    # A page that has drawn no row yet has no last time (null): wait for its first one.
+    until(page, "() => typeof window.liveStats.lastT === 'number'")
     t0 = page.evaluate("() => window.liveStats.lastT")
     until(page, f"() => window.liveStats.lastT > {t0} + 1")
     page.click("#pause")
