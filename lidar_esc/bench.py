@@ -16,6 +16,10 @@ two measurements taken side by side in the same run:
   can remove;
 * cosim_over_direct: a 300 s Experiment I run through the five FMUs over the same run in the
   plain-Python loop (``models.closed_loop``; both keep rows in memory, neither writes files);
+* direct_us_per_step, cosim_added_us_per_step: that run's steps in the plain-Python loop (the
+  models alone), and what the co-simulation adds to each (the master, the FMI calls, the
+  wrappers): cosim_over_direct is 1 + added / direct, and a real-time factor of 1000 needs
+  direct + added <= 100 us, so the two goals together need added <= 100 / 6 us;
 * inprocess_over_fmu: that run with the five components in-process (python:, the same
   results) over the five FMUs: what the FMI round trip costs;
 * per_step_overhead_us: the master's own time per macro step outside the components' calls,
@@ -234,6 +238,8 @@ def loop_figures(repeats: int) -> dict[str, tuple[float, str]]:
             "model_work_us_per_step": ((models - idle) / n * 1e6, "us"),
             "per_step_overhead_us": (overhead * 1e6, "us"),
             "cosim_over_direct": (cosim / direct, "ratio"),
+            "direct_us_per_step": (direct / scenario.n_steps * 1e6, "us"),
+            "cosim_added_us_per_step": ((cosim - direct) / scenario.n_steps * 1e6, "us"),
             "inprocess_over_fmu": (python / cosim, "ratio"),
             "cosim_300s_cpu": (cosim, "s"), "direct_300s_cpu": (direct, "s"),
             "inprocess_300s_cpu": (python, "s")}
