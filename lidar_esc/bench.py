@@ -19,7 +19,8 @@ two measurements taken side by side in the same run:
 * direct_us_per_step, cosim_added_us_per_step: that run's steps in the plain-Python loop (the
   models alone), and what the co-simulation adds to each (the master, the FMI calls, the
   wrappers): cosim_over_direct is 1 + added / direct, and a real-time factor of 1000 needs
-  direct + added <= 100 us, so the two goals together need added <= 100 / 6 us;
+  direct + added <= 100 us (a 0.1 s step), so the goals realtime_factor >= 1000 and
+  cosim_over_direct <= 1.2 together need added <= 100 / 6 us;
 * inprocess_over_fmu: that run with the five components in-process (python:, the same
   results) over the five FMUs: what the FMI round trip costs;
 * per_step_overhead_us: the master's own time per macro step outside the components' calls,

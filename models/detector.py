@@ -141,8 +141,10 @@ class Response:
 
     def of_beams(self, u: np.ndarray, R: np.ndarray, two_log10_R: np.ndarray,
                  width: int | None = None) -> np.ndarray:
-        """``width``: u and R hold several scans of ``width`` beams (``nodes``), every u
-        finite; each value is what its scan's own call gives."""
+        """``width``: u and R hold several scans of ``width`` beams (``nodes``), each value
+        what its scan's own call gives, for signals too small in size for any sum over them
+        to overflow (``LidarSensor.expected_returns_grid`` makes sure), so that the check
+        below decides alike for the grid and for every scan."""
         ranges = R.tolist()
         clipped = min(ranges) < R_CAL_MIN or max(ranges) > R_CAL_MAX
         Rc = np.minimum(np.maximum(R, R_CAL_MIN), R_CAL_MAX) if clipped else R  # np.clip
@@ -150,8 +152,9 @@ class Response:
         od = -u - (2.0 * np.log10(Rc) if clipped else two_log10_R)
         ods = od.tolist()
         if not math.isfinite(sum(ods)):  # a signal of 0 or one beyond any float
-            if width is not None:
-                raise ValueError("of_beams over several scans takes finite signals only")
+            if width is not None:  # each scan's own sum decides there: not one of its cases
+                raise ValueError("of_beams over several scans takes signals whose sum is "
+                                 "finite only")
             return intensity(u, R, self.gain, self.b_shift)
         lo, hi = min(ods), max(ods)
         inside = lo >= _ODS[0] and hi <= _ODS[-1]
@@ -217,7 +220,7 @@ def intensity_at_range(R: float, od: np.ndarray) -> np.ndarray:
     """``intensity_at_od(np.full(od.shape, R), od)`` value for value, for a 1-D grid of ODs:
     F along the grid at one range, its calibration nodes taken once instead of once per
     OD and the range's scalars in floats (an OD estimate reads the whole grid every scan)."""
-    if not (math.isfinite(R) and R > 0.0):
+    if not (math.isfinite(R) and R > 0.0) or od.size == 0:
         return intensity_at_od(np.full(od.shape, R), od)
     Rv = np.array([R])
     two_log_r = 2.0 * np.log10(Rv)

@@ -307,8 +307,10 @@ class LidarSensor:
                               env: Environment) -> tuple[np.ndarray, BeamOptics] | None:
         """``expected_returns`` at each carrier x of ``xs`` (one row a position, the same
         values as a call per position), for one wall across the whole view, seen by every
-        beam at a finite range and signal; None for anything else (call it per position).
-        The optics' arrays are flat, row after row."""
+        beam, at ranges and signals whose log10 stays below 1e300 / (the number of values) in
+        size (so no sum over them overflows: the detector's check for a signal beyond any
+        float holds for every row and for the grid); None for anything else (call it per
+        position). The optics' arrays are flat, row after row."""
         memo = self._memo
         if memo is None or memo.heading != heading or memo.env is not env:
             memo = self._memo = _Aim(self, heading, env)
@@ -316,9 +318,14 @@ class LidarSensor:
             return None
         dx = memo.wall.x - np.asarray(xs, dtype=float)
         ranges = (dx[:, None] / memo.cos).ravel()  # optics' np.maximum(cos, 1e-6) is cos here
-        if not (dx > 0.0).all() or not math.isfinite(
-                memo.fog * float(ranges.max()) + float(memo.log_rho_od.sum())):
-            return None  # a range or signal beyond any float: what the scan does per beam
+        if not (dx > 0.0).all() or not np.isfinite(ranges).all():
+            return None
+        # |log10 S| and the detector's |OD| are at most this (log10 of the band's ranges <= 0.7)
+        r_lo, r_hi = float(ranges.min()), float(ranges.max())
+        bound = (float(np.abs(memo.log_rho_od).max()) + memo.fog * r_hi + 2.0 * max(
+            abs(math.log10(r_lo)), abs(math.log10(r_hi))) + 2.0)
+        if not bound * ranges.size < 1e300:
+            return None
         n, rows = self.params.n_beams, len(dx)
         o = self._respond(ranges, np.tile(memo.hit, rows), True, np.tile(memo.log_rho_od, rows),
                           memo.fog, width=n)

@@ -264,23 +264,34 @@ def test_the_features_along_a_grid_are_the_per_distance_ones_bit_for_bit():
         used += 1
         Ds = grid if used <= 2 else rng.choice(grid, 300)
         fast = features_along(sensor, Ds, env, y, heading)
-        assert fast == [expected_features(LidarSensor(params), float(D), env, y, heading)
-                        for D in Ds]
+        plain = [expected_features(LidarSensor(params), float(D), env, y, heading) for D in Ds]
+        assert _bits(fast) == _bits(plain)
     assert used >= 8
     fitted = detector._A * np.array([0.55, 2.0]) ** detector._B + detector._C
     crossed = ~np.all(fitted[1:] <= fitted[:-1], axis=0)
     assert crossed.tolist() == [True, False]  # the grid holds rows with crossed curves and not
 
 
-def test_a_grid_outside_the_grid_form_is_computed_per_distance():
+def _bits(features) -> bytes:
+    import dataclasses
+
+    return np.array([dataclasses.astuple(e) for e in features]).tobytes()  # -0.0 is not 0.0
+
+
+@pytest.mark.parametrize("env", [
+    Environment(od=1.3, segments=(Segment(10.0, "white_wall"),
+                                  Segment(9.5, "wooden_door", y_min=-0.5, y_max=0.2))),
+    Environment.wall(10.0, od=1e306),  # each signal's log10 finite, their sum not
+    Environment.wall(10.0, visibility_m=1e-304)])  # a fog coefficient near the largest float
+def test_a_grid_outside_the_grid_form_is_computed_per_distance(env):
     from models.optimum import expected_features, features_along
 
-    env = Environment(od=1.3, segments=(Segment(10.0, "white_wall"),
-                                        Segment(9.5, "wooden_door", y_min=-0.5, y_max=0.2)))
     sensor = LidarSensor()
-    Ds = np.array([1.0, 2.0, 3.0])
+    Ds = np.array([1.0, 2.0, 3.0, 4.0, 4.5] * 10)
     assert sensor.expected_returns_grid(10.0 - Ds, 0.0, 0.0, env) is None
-    assert features_along(sensor, Ds, env) == [expected_features(sensor, D, env) for D in Ds]
+    with np.errstate(all="ignore"):
+        plain = [expected_features(sensor, D, env) for D in Ds]
+        assert _bits(features_along(sensor, Ds, env)) == _bits(plain)
 
 
 def test_the_response_along_an_od_grid_is_intensity_at_od_bit_for_bit():
@@ -295,9 +306,11 @@ def test_the_response_along_an_od_grid_is_intensity_at_od_bit_for_bit():
                                                             0.0, math.inf, math.nan]])
     odd = np.concatenate([rng.uniform(-3.0, 6.0, 50), [math.inf, -math.inf, 0.0, 1.9]])
     for R in ranges.tolist():
-        for ods in (grid, odd):
-            plain = detector.intensity_at_od(np.full(ods.shape, R), ods)
-            assert detector.intensity_at_range(R, ods).tobytes() == plain.tobytes(), R
+        for ods in (grid, odd, np.array([])):
+            with np.errstate(all="ignore"):  # both forms at R = 0 or inf
+                plain = detector.intensity_at_od(np.full(ods.shape, R), ods)
+                fast = detector.intensity_at_range(R, ods)
+            assert fast.tobytes() == plain.tobytes(), R
     m = OptimumMap(grid, np.linspace(1.0, 4.0, grid.size))
     for R, intensity in zip(rng.uniform(0.3, 6.0, 200).tolist(),
                             rng.uniform(0.0, 30000.0, 200).tolist(), strict=True):
