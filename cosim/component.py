@@ -251,14 +251,17 @@ class FMUValueBlock(ValueBlock):
             self.groups.append((typ, vrs, buf, start, start + len(group)))
             start += len(group)
         self.size = start
+        self._counts = [ctypes.c_size_t(b - a) for *_, a, b in self.groups]
 
     def bind(self) -> None:
         """Look up the instance's C functions (after instantiation, once per run)."""
         fmu = self.comp.fmu
-        self._handle = fmu.component
+        self._handle = ctypes.c_void_p(fmu.component)
         # FMPy has set these ctypes functions' argtypes on its dll (its public attribute).
-        get = {t: getattr(fmu.dll, f"{self._prefix}Get{t}") for t, *_ in self.groups}
-        put = {t: getattr(fmu.dll, f"{self._prefix}Set{t}") for t, *_ in self.groups}
+        get = {t: _unconverted(getattr(fmu.dll, f"{self._prefix}Get{t}"))
+               for t, *_ in self.groups}
+        put = {t: _unconverted(getattr(fmu.dll, f"{self._prefix}Set{t}"))
+               for t, *_ in self.groups}
         if self._extra:  # FMI 3 functions also take the number of values (no arrays here)
             get = {t: _with_count(f) for t, f in get.items()}
             put = {t: _with_count(f) for t, f in put.items()}
@@ -272,12 +275,12 @@ class FMUValueBlock(ValueBlock):
 
     def get_into(self, store: list, base: int) -> None:
         """store[base : base + size] = the current values, in ``names`` order."""
-        for typ, vrs, buf, a, b in self.groups:
+        for (typ, vrs, buf, a, b), n in zip(self.groups, self._counts, strict=True):
             if buf is None:
                 store[base + a: base + b] = [v.decode() if isinstance(v, bytes) else v
                                              for v in self.comp.fmu.getString(list(vrs))]
                 continue
-            status = self._get[typ](self._handle, vrs, b - a, buf)
+            status = self._get[typ](self._handle, vrs, n, buf)
             if status > 1:
                 raise FMIStatusError(f"{self._prefix}Get{typ}", status)
             store[base + a: base + b] = buf
@@ -304,10 +307,20 @@ class FMUValueBlock(ValueBlock):
                 self.comp.fmu.setString(list(vrs), list(group))
                 continue
             buf[:] = group
-            status = self._set[typ](self._handle, vrs, b - a, buf)
+            status = self._set[typ](self._handle, vrs, self._counts[i], buf)
             if status > 1:
                 raise FMIStatusError(f"{self._prefix}Set{typ}", status)
         return called
+
+
+def _unconverted(fn):
+    """The same C function, called without ctypes' per-argument conversion (``argtypes``,
+    0.4 us of a 0.7 us call): every argument is already a ctypes object of its C type (the
+    instance a c_void_p, the references and values arrays, the count a c_size_t), which
+    ctypes passes as it is. The result is the status, a C int, as FMPy declares it."""
+    bare = type(fn)(ctypes.cast(fn, ctypes.c_void_p).value)
+    bare.restype = fn.restype
+    return bare
 
 
 def _with_count(fn):
