@@ -283,7 +283,7 @@ class FMUValueBlock(ValueBlock):
             status = self._get[typ](self._handle, vrs, n, buf)
             if status > 1:
                 raise FMIStatusError(f"{self._prefix}Get{typ}", status)
-            store[base + a: base + b] = buf
+            store[base + a: base + b] = buf[:]  # a list at once: 4 x faster than the array
 
     def forget(self) -> None:
         """Forget what was set last (after anything else set these variables)."""
