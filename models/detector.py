@@ -141,7 +141,8 @@ class Response:
 
     def of_beams(self, u: np.ndarray, R: np.ndarray, two_log10_R: np.ndarray,
                  width: int | None = None) -> np.ndarray:
-        """``width``: u and R hold several scans of ``width`` beams (``nodes``), each value
+        """R is one range per signal u, or one range for all of them. ``width``: u and R
+        hold several scans of ``width`` beams (``nodes``), each value
         what its scan's own call gives, for signals too small in size for any sum over them
         to overflow (``LidarSensor.expected_returns_grid`` makes sure), so that the check
         below decides alike for the grid and for every scan."""
@@ -162,9 +163,10 @@ class Response:
         i = np.searchsorted(_INNER, odc, side="right")  # the interval, 0 .. len(_ODS) - 2
         w = (odc - _LO[i]) / _SPAN[i]
         # nodes[i, cols] and nodes[i + 1, cols], as flat takes (one index array for both)
-        at = i * u.size + _columns(u.size)
+        n = R.size
+        at = i * n + _columns(n) if n > 1 else i
         flat = nodes.ravel()
-        out = (1.0 - w) * flat.take(at) + w * flat.take(at + u.size)
+        out = (1.0 - w) * flat.take(at) + w * flat.take(at + n)
         if not inside:  # each beam's value as on the beams beyond the band alone, kept there
             with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
                 if hi > _ODS[-1]:  # linear detector
@@ -218,25 +220,10 @@ def intensity_at_od(R: np.ndarray, od: np.ndarray) -> np.ndarray:
 
 def intensity_at_range(R: float, od: np.ndarray) -> np.ndarray:
     """``intensity_at_od(np.full(od.shape, R), od)`` value for value, for a 1-D grid of ODs:
-    F along the grid at one range, its calibration nodes taken once instead of once per
-    OD and the range's scalars in floats (an OD estimate reads the whole grid every scan)."""
+    F along the grid at one range, its calibration nodes taken once instead of once per OD
+    (an OD estimate reads the whole grid every scan)."""
     if not (math.isfinite(R) and R > 0.0) or od.size == 0:
         return intensity_at_od(np.full(od.shape, R), od)
     Rv = np.array([R])
     two_log_r = 2.0 * np.log10(Rv)
-    u = -od - two_log_r
-    if not (math.isfinite(u.min()) and math.isfinite(u.max())):  # an infinite OD: F is 0
-        return intensity_at_od(np.full(od.shape, R), od)
-    Rc = min(max(R, R_CAL_MIN), R_CAL_MAX)  # np.clip
-    nodes = response(1.0, 0.0).nodes(np.array([Rc]))[:, 0]  # gain 1: node_intensities
-    odr = -u - (two_log_r if Rc == R else 2.0 * np.log10(np.array([Rc])))
-    odc = np.minimum(np.maximum(odr, _ODS[0]), _ODS[-1])  # np.clip
-    i = np.searchsorted(_INNER, odc, side="right")  # the interval, 0 .. len(_ODS) - 2
-    w = (odc - _LO.take(i)) / _SPAN.take(i)
-    out = (1.0 - w) * nodes.take(i) + w * nodes.take(i + 1)
-    with np.errstate(over="ignore", invalid="ignore"):
-        np.copyto(out, nodes[-1:] * 10.0 ** (_ODS[-1] - odr), where=odr > _ODS[-1])
-        top = min(max(float(np.log10(nodes[:1] / nodes[1:2])[0]) / (_ODS[1] - _ODS[0]), 0.0),
-                  1.0)  # np.clip
-        np.copyto(out, nodes[:1] * 10.0 ** (top * (_ODS[0] - odr)), where=odr < _ODS[0])
-    return np.minimum(out, MAX_INTENSITY, out=out)
+    return response(1.0, 0.0).of_beams(-od - two_log_r, Rv, two_log_r)

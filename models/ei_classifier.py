@@ -48,23 +48,21 @@ class MLPWeights:
 
     def logits(self, X: np.ndarray) -> np.ndarray:
         Z = (np.atleast_2d(X) - self.scaler_mean) / self.scaler_scale
-        H = np.maximum(Z @ self.W1 + self.b1, 0.0)  # thesis Eq. 2.12-2.13
-        return H @ self.W2 + self.b2  # thesis Eq. 2.14
+        H = Z @ self.W1
+        H += self.b1
+        np.maximum(H, 0.0, out=H)  # thesis Eq. 2.12-2.13
+        L = H @ self.W2
+        L += self.b2  # thesis Eq. 2.14
+        return L
 
     def predict(self, X: np.ndarray) -> np.ndarray:
         """Class labels; argmax of the logits equals argmax of the softmax (Eq. 2.15)."""
         return self.classes[np.argmax(self.logits(X), axis=1)]
 
     def predict_one(self, f: ScanFeatures) -> int:
-        """``predict(feature_vector(f))[0]`` for one scan, by the same numpy calls on the same
-        (1, 4) row, without the batch's wrapping (a scan is classified at 10 Hz)."""
-        Z = (np.array([[f.R, f.I, f.beta, f.PN]]) - self.scaler_mean) / self.scaler_scale
-        H = Z @ self.W1
-        H += self.b1
-        np.maximum(H, 0.0, out=H)  # thesis Eq. 2.12-2.13
-        L = H @ self.W2
-        L += self.b2  # thesis Eq. 2.14
-        return int(self.classes[L.argmax()])
+        """``predict(feature_vector(f))[0]`` for one scan, without the batch's argmax over
+        rows (a scan is classified at 10 Hz)."""
+        return int(self.classes[self.logits(feature_vector(f)).argmax()])
 
 
 def load_named_weights(name: str, data_dir: str | Path | None = None) -> MLPWeights:

@@ -226,9 +226,7 @@ class LidarSensor:
         """``optics``, value for value: the forward case (every beam's cos(phi) above 1e-6)
         skips what cannot change the result there; anything else is ``optics`` itself. What
         depends on the heading and the environment only is kept from the last scan."""
-        memo = self._memo
-        if memo is None or memo.heading != heading or memo.env is not env:
-            memo = self._memo = _Aim(self, heading, env)
+        memo = self._aim(heading, env)
         if not memo.forward:
             return self.optics(x, y, heading, env)
         if memo.wall is None:
@@ -240,6 +238,13 @@ class LidarSensor:
             return self._forward(x, y, env, memo)
         # optics' np.maximum(cos, 1e-6) is cos here
         return self._respond(dx / memo.cos, memo.hit, memo.every, memo.log_rho_od, memo.fog)
+
+    def _aim(self, heading: float, env: Environment) -> _Aim:
+        """The kept aim, taken again when the heading or the environment changed."""
+        memo = self._memo
+        if memo is None or memo.heading != heading or memo.env is not env:
+            memo = self._memo = _Aim(self, heading, env)
+        return memo
 
     def _forward(self, x: float, y: float, env: Environment, memo: _Aim) -> BeamOptics:
         """The forward case over any layout of segments."""
@@ -311,9 +316,7 @@ class LidarSensor:
         size (so no sum over them overflows: the detector's check for a signal beyond any
         float holds for every row and for the grid); None for anything else (call it per
         position). The optics' arrays are flat, row after row."""
-        memo = self._memo
-        if memo is None or memo.heading != heading or memo.env is not env:
-            memo = self._memo = _Aim(self, heading, env)
+        memo = self._aim(heading, env)
         if not (memo.forward and memo.wall is not None and memo.every):
             return None
         dx = memo.wall.x - np.asarray(xs, dtype=float)
