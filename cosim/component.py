@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import itertools
+import re
 import weakref
 from pathlib import Path
 
@@ -25,9 +26,29 @@ from cosim.interface import Component, ValueBlock
 _CALLBACKS: list = []
 
 
+# FMPy's one check whose failure the master does not depend on: a unit name without a
+# UnitDefinition (OpenModelica writes unit="1" on gains without defining it). Such a unit is
+# compared by its name alone (cosim.units), and `fmpy simulate` runs the FMU.
+_TOLERATED = re.compile(r'The unit "[^"]*" of variable "[^"]*" \(line \d+\) is not defined\.')
+
+
 def read_model(path: str):
     """The FMU's model description, validated against the FMI schema (FMPy)."""
-    return read_model_description(path, validate=True)
+    return read_model_checked(path)[0]
+
+
+def read_model_checked(path: str) -> tuple[object, list[str]]:
+    """(the model description, FMPy's problems with it that the master tolerates): validated
+    against the FMI schema and FMPy's checks, of which only an undefined unit is let pass."""
+    from fmpy.model_description import ValidationError
+
+    try:
+        return read_model_description(path, validate=True), []
+    except ValidationError as exc:
+        problems = list(exc.problems or [])
+        if not problems or not all(_TOLERATED.fullmatch(p) for p in problems):
+            raise
+    return read_model_description(path, validate=False), problems
 
 
 # FMPy's C proxy formats the variadic message, but it holds one logger per process; so every

@@ -42,6 +42,26 @@ class OutputsLostError(RuntimeError):
     how the run itself ended and where its results are."""
 
 
+MAX_REASON = 400  # characters of an exception's message in a one-line reason
+MAX_PROBLEMS = 5  # of a list of problems (FMPy's validation) shown in a reason
+
+
+def reason(exc: BaseException) -> str:
+    """An exception's message as a one-line reason, the one rule of the master: its first
+    line, or its type's name if it says nothing; a first line that introduces a list (ends in
+    ':', as FMPy's "Failed to validate modelDescription.xml:") keeps the list's first
+    ``MAX_PROBLEMS`` lines. At most ``MAX_REASON`` characters."""
+    lines = [line.strip().removeprefix("- ") for line in str(exc).splitlines() if line.strip()]
+    if not lines:
+        return type(exc).__name__
+    text = lines[0]
+    if text.endswith(":") and len(lines) > 1:
+        listed = lines[1:1 + MAX_PROBLEMS]
+        more = len(lines) - 1 - len(listed)
+        text += " " + "; ".join(listed) + (f" (and {more} more)" if more else "")
+    return text if len(text) <= MAX_REASON else text[:MAX_REASON - 3] + "..."
+
+
 def brief(value, limit: int = 60) -> str:
     """A value as a message shows it: its repr, cut to ``limit`` characters."""
     text = repr(value)

@@ -28,7 +28,7 @@ from pathlib import Path
 from cosim import algorithms, checkpoint
 from cosim.algorithms import Algorithm
 from cosim.clock import Clock
-from cosim.errors import ConfigError, FMIStatusError
+from cosim.errors import ConfigError, FMIStatusError, reason
 from cosim.instances import FreshInstances
 from cosim.interface import Component
 from cosim.manipulators import Manipulator, TimedEvents
@@ -220,10 +220,10 @@ class Execution:
         try:
             comp.call(fn)
         except Exception as exc:  # noqa: BLE001 - report what the component said
-            reason = comp.last_message() or str(exc).strip().splitlines()[0]
+            said = comp.last_message() or reason(exc)
             shown = ", ".join(f"{k}={v!r}" for k, v in values.items())
             raise ConfigError(f"{self.scenario.path}: component {name} rejected its parameters "
-                              f"({shown}): {reason}") from None
+                              f"({shown}): {said}") from None
 
     def close(self) -> None:
         """Give every instance back (freed, or reset into the pool); the run cannot go on."""
@@ -372,9 +372,7 @@ class Execution:
                 raise
             comps[name].worst_status = max(comps[name].worst_status,
                                            int(getattr(exc, "status", 3) or 3))
-            reason = str(exc).strip().splitlines()[0] if str(exc).strip() else \
-                type(exc).__name__
-            raise ComponentError(name, time_of(at), reason) from exc
+            raise ComponentError(name, time_of(at), reason(exc)) from exc
         finally:
             self.loop_seconds = time.perf_counter() - started
 
@@ -460,7 +458,7 @@ class Execution:
             try:
                 c.call(lambda c=c, blob=blob: c.load_state(blob))  # remembers a fatal status
             except Exception as exc:  # noqa: BLE001 - a damaged state is bad input, not a crash
-                said = c.last_message() or str(exc).strip().splitlines()[0]
+                said = c.last_message() or reason(exc)
                 raise ConfigError(f"{path}: component {name} refused its saved state ({said}); "
                                   "the checkpoint is damaged or from another version") from None
             finally:
@@ -499,8 +497,7 @@ class Execution:
         except KeyboardInterrupt:
             raise
         except Exception as exc:  # noqa: BLE001 - any FMU failure stops the run with its reason
-            reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            raise ComponentError(name, t, reason) from exc
+            raise ComponentError(name, t, reason(exc)) from exc
 
     def _explain(self, comps: dict[str, Component], failure: ComponentError) -> str:
         """The FMU's own logged message, if it left one, after fmpy's status text."""

@@ -28,7 +28,7 @@ import zipfile
 from pathlib import Path
 from xml.etree.ElementTree import tostring
 
-from cosim.errors import ConfigError, brief
+from cosim.errors import ConfigError, brief, reason
 from cosim.interface import Component, ValueBlock
 
 _CONVERT = {"Real": float, "Integer": int, "Enumeration": int, "Boolean": bool, "String": str}
@@ -109,9 +109,8 @@ def model_description(cls: type, instance_name: str, where: str):
     try:
         return read_model_description(buffer, validate=True)
     except Exception as exc:  # fmpy raises plain Exceptions for invalid descriptions
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise ConfigError(f"{where}: the model description of python: {cls.__name__} is "
-                          f"invalid: {first}") from None
+                          f"invalid: {reason(exc)}") from None
 
 
 def source_files(path: Path) -> list[Path]:

@@ -27,7 +27,7 @@ from pathlib import Path
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from cosim import outdir
-from cosim.errors import ConfigError
+from cosim.errors import ConfigError, reason
 from cosim.execution import ENDED
 from cosim.observers import ProgressLine
 from cosim.outdir import OutDir
@@ -162,12 +162,12 @@ def _lost(plan: RunPlan, exc: BaseException) -> dict:
     from distributed.scheduler import KilledWorker
 
     if isinstance(exc, KilledWorker):
-        reason = ("its worker process died while running it, on every attempt Dask allowed "
-                  "(distributed.scheduler.allowed-failures): a crash inside an FMU or the "
-                  "interpreter")
+        why = ("its worker process died while running it, on every attempt Dask allowed "
+               "(distributed.scheduler.allowed-failures): a crash inside an FMU or the "
+               "interpreter")
     else:
-        reason = f"{type(exc).__name__}: {str(exc).strip().splitlines()[0] if str(exc) else ''}"
-    return {"run_id": plan.run_id, "status": "failed", "failure": {"reason": reason},
+        why = f"{type(exc).__name__}: {reason(exc)}"
+    return {"run_id": plan.run_id, "status": "failed", "failure": {"reason": why},
             "wall_time_s": None, "metrics": {}}
 
 

@@ -13,6 +13,7 @@ import threading
 import traceback
 from pathlib import Path
 
+from cosim.errors import reason
 from cosim.instances import InstancePool, thread_pool
 from cosim.run import run_loaded
 from cosim.scenario import Scenario, load_scenario, with_parameters
@@ -67,8 +68,7 @@ def run_plan(plan: RunPlan, base_path: str, stop_time: float | None, out_root: s
         summary = run_loaded(scenario, out, invocation, progress=False, instances=_pool(),
                              overwrite=True, root=out_root)
     except Exception as exc:  # noqa: BLE001 - one bad run is recorded and the sweep goes on
-        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        outcome["failure"] = {"reason": f"{type(exc).__name__}: {reason}",
+        outcome["failure"] = {"reason": f"{type(exc).__name__}: {reason(exc)}",
                               "traceback": traceback.format_exc(limit=5)}
         return outcome
     outcome.update(status=summary["status"], failure=summary["failure"],
