@@ -12,6 +12,7 @@ in it must have::
           v_x: {causality: input, type: Real, unit: m/s}
           x:   {causality: output, type: Real, unit: m}
           PN:  {causality: output, type: Real, unit: "1", min: 0}
+          y:   {causality: output, type: Real, unit: m, optional: true, default: 0.0}
 
 A system file names its contracts file (``contracts: FILE``) and each component's slot
 (``slot: NAME``; by default the slot of the component's own name, if there is one). A
@@ -19,6 +20,11 @@ component fulfils its slot if every variable exists with that causality, a conne
 the same unit (``cosim.units``), and a declared range inside the contract's: an output may
 promise no more than the contract allows, an input must accept all of it. A Real without a
 unit, or a range left undeclared, is noted, not counted as a gap.
+
+A variable with ``optional: true`` may be absent: an absent optional output gives whatever
+reads it its ``default`` (which an optional output must have), an absent optional input is
+left unconnected. Every gap of a component is listed at once, each with the slot's type, unit
+and description.
 """
 
 from __future__ import annotations
@@ -31,7 +37,7 @@ from cosim.errors import ConfigError, brief
 from cosim.fmitypes import KIND, connectable
 from cosim.units import same_unit, unit_of
 
-VARIABLE_KEYS = {"causality", "type", "unit", "min", "max", "description"}
+VARIABLE_KEYS = {"causality", "type", "unit", "min", "max", "description", "optional", "default"}
 CAUSALITIES = {"input", "output", "parameter"}
 _EXPONENTS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
@@ -45,6 +51,13 @@ class Requirement:
     min: float | None = None
     max: float | None = None
     description: str = ""
+    optional: bool = False
+    default: object = None  # what readers of an absent optional output get
+
+    def text(self) -> str:
+        """'Real in m: mean range': its type, unit and description, as gaps show it."""
+        unit = f" in {self.unit}" if self.unit else ""
+        return f"{self.type}{unit}{f': {self.description}' if self.description else ''}"
 
 
 @dataclass
@@ -56,7 +69,7 @@ class Slot:
     units: dict = field(default_factory=dict)  # name -> {base unit: exponent}
 
 
-class _UnitModel:
+class UnitModel:
     """The contract's own unit definitions, shaped like an FMPy model's."""
 
     def __init__(self, units: dict) -> None:
@@ -112,9 +125,35 @@ def _slot(name: str, spec, path: Path, units: dict) -> Slot:
         unit = req.get("unit")
         if unit is not None and not isinstance(unit, str):
             raise ConfigError(f"{w}.unit: must be a unit name (quote \"1\")")
+        optional, default = _optional(req, w)
         reqs.append(Requirement(str(var), req["causality"], req["type"], unit, req.get("min"),
-                                req.get("max"), str(req.get("description") or "")))
+                                req.get("max"), str(req.get("description") or ""), optional,
+                                default))
     return Slot(name, str(spec.get("description") or ""), reqs, path, units)
+
+
+def _optional(req: dict, w: str) -> tuple[bool, object]:
+    """(optional, default): an optional output needs a default of its type; an optional input
+    or parameter is left alone when absent, so it takes none."""
+    optional = req.get("optional", False)
+    if not isinstance(optional, bool):
+        raise ConfigError(f"{w}.optional: must be true or false")
+    if "default" not in req:
+        if optional and req["causality"] == "output":
+            raise ConfigError(f"{w}: an optional output needs a 'default', the value its readers "
+                              "get when a component has no such output")
+        return optional, None
+    if not optional or req["causality"] != "output":
+        raise ConfigError(f"{w}.default: only an optional output has a default (an absent "
+                          "optional input is left unconnected); add 'optional: true' or drop it")
+    value, k = req["default"], KIND[req["type"]]
+    fits = {"Real": isinstance(value, int | float) and not isinstance(value, bool)
+            and math.isfinite(value),
+            "Integer": isinstance(value, int) and not isinstance(value, bool),
+            "Boolean": isinstance(value, bool), "String": isinstance(value, str)}[k]
+    if not fits:
+        raise ConfigError(f"{w}.default: {brief(value)} is not a {req['type']} value")
+    return True, float(value) if k == "Real" else value
 
 
 def _bound(v, side: str) -> float | None:
@@ -124,30 +163,48 @@ def _bound(v, side: str) -> float | None:
 
 
 def check(spec, slot: Slot) -> tuple[list[str], list[str]]:
-    """(gaps, notes) of a component against its slot: one line each."""
+    """(gaps, notes) of a component against its slot: one line each, every gap at once, each
+    with the slot's type, unit and description. An absent optional variable is no gap."""
     gaps: list[str] = []
     notes: list[str] = []
     variables = {v.name: v for v in spec.model.modelVariables}
-    units = _UnitModel(slot.units)
+    units = UnitModel(slot.units)
     for req in slot.variables:
         v = variables.get(req.name)
         if v is None:
-            gaps.append(f"no {req.causality} {req.name} ({req.type}"
-                        f"{f', {req.unit}' if req.unit else ''})")
+            if not req.optional:
+                gaps.append(f"no {req.causality} {req.name} ({req.text()})")
             continue
+        found = len(gaps)
         if v.causality != req.causality:
-            gaps.append(f"{req.name} is {v.causality}, the slot needs {req.causality}")
+            gaps.append(f"{req.name} is {_a(v.causality)}, the slot needs {_a(req.causality)}")
         if not connectable(v.type, req.type):
             gaps.append(f"{req.name} is {v.type}, the slot needs {req.type}")
-            continue
-        if req.unit is not None:
+        elif req.unit is not None:
             unit = unit_of(v)
             if unit is None:
                 notes.append(f"{req.name} declares no unit (the slot's is {req.unit})")
             elif not same_unit(unit, spec.model, req.unit, units):
                 gaps.append(f"{req.name} is in {unit}, the slot needs {req.unit}")
-        _check_range(req, v, gaps, notes)
+        if len(gaps) == found:
+            _check_range(req, v, gaps, notes)
+        for i in range(found, len(gaps)):
+            gaps[i] += f" ({req.text()})"
     return gaps, notes
+
+
+def absent(spec, slot: Slot) -> list[Requirement]:
+    """The slot's optional variables the component does not have."""
+    names = {v.name for v in spec.model.modelVariables}
+    return [r for r in slot.variables if r.optional and r.name not in names]
+
+
+def requirement(slot: Slot, name: str) -> Requirement | None:
+    return next((r for r in slot.variables if r.name == name), None)
+
+
+def _a(word: str) -> str:
+    return f"{'an' if word[:1] in 'aeiou' else 'a'} {word}"
 
 
 def _check_range(req: Requirement, v, gaps: list[str], notes: list[str]) -> None:

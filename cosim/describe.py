@@ -26,40 +26,85 @@ def variable_text(v) -> str:
     return f"{v.name} [{', '.join(parts)}]" if parts else v.name
 
 
-def component_lines(c) -> list[str]:
-    """Its variables by causality, one line each kind."""
+def component_lines(c, indent: str = "  ") -> list[str]:
+    """Its variables by causality, one line each kind; a mapped variable with its own name."""
+    own = getattr(c, "variables", None) or {}
     lines = []
     for causality in ("input", "output", "parameter"):
-        shown = [variable_text(v) for v in c.model.modelVariables if v.causality == causality]
+        shown = [variable_text(v) + (f" = {own[v.name]}" if v.name in own else "")
+                 for v in c.model.modelVariables if v.causality == causality]
         if shown:
-            lines.append(f"  {causality + 's':<11}{', '.join(shown)}")
+            lines.append(f"{indent}{causality + 's':<11}{', '.join(shown)}")
+    return lines
+
+
+def _how(c) -> str:
+    from cosim.subsystem import Subsystem
+
+    if isinstance(c, Subsystem):
+        return f"{c.label}, {len(c.members)} components"
+    return f"{c.label}, {f'FMI {c.model.fmiVersion}' if c.fmu is not None else 'in-process'}"
+
+
+def _optional_line(c, slot) -> list[str]:
+    """The slot's optional variables (an output's default), and which of them are absent
+    and what stands in for each."""
+    from cosim.contracts import absent
+
+    optional = [f"{r.name}{f' (default {r.default!r})' if r.causality == 'output' else ''}"
+                for r in slot.variables if r.optional]
+    lines = [f"  optional: {', '.join(optional)}"] if optional else []
+    stands = {"output": lambda r: f"its readers get {r.default!r}",
+              "input": lambda r: "left unconnected", "parameter": lambda r: "not set"}
+    missing = [f"{r.name} ({stands[r.causality](r)})" for r in absent(c, slot)]
+    return lines + ([f"  absent: {', '.join(missing)}"] if missing else [])
+
+
+def _inner_lines(system: SystemSpec, sub, depth: int = 1) -> list[str]:
+    from cosim.subsystem import Subsystem
+
+    lines, pad = [], "  " * depth
+    for m in sub.members.values():
+        lines.append(f"{pad}{m.name} ({_how(m)})")
+        lines += component_lines(m, pad + "  ")
+        if isinstance(m, Subsystem):
+            lines += _inner_lines(system, m, depth + 1)
     return lines
 
 
 def contract_report(system: SystemSpec) -> tuple[list[str], int]:
-    """The lines of ``check-system`` and the number of components that miss their slot."""
-    lines = [f"{system.path}: {len(system.components)} components, "
-             f"{len(system.connections)} connections"
+    """The lines of ``check-system`` and the number of instances that miss their slot (an
+    unfilled slot counts as one)."""
+    from cosim.assembly import unfilled, unfilled_reason
+    from cosim.subsystem import Subsystem
+
+    lines = [f"{system.path}: {len(system.members)} instances ({len(system.components)} "
+             f"components), {len(system.connections)} connections"
              + (f", slots from {next(iter(system.contracts.values())).path}"
                 if system.contracts else ", no contracts")]
     failing = 0
-    for c in system.components.values():
-        fmi = f"FMI {c.model.fmiVersion}" if c.fmu is not None else "in-process"
+    for c in system.members.values():
         slot = slot_of(system, c)
+        gaps, notes, optional = [], [], []
         if slot is None:
             verdict = "no slot"
-            gaps, notes = [], []
         elif not system.contracts or slot not in system.contracts:
-            verdict, gaps, notes = f"slot {slot}: no such slot", [], []
+            verdict = f"slot {slot}: no such slot"
             failing += 1
         else:
             gaps, notes = check(c, system.contracts[slot])
+            optional = _optional_line(c, system.contracts[slot])
             verdict = (f"slot {slot}: fulfilled" if not gaps else
                        f"slot {slot}: {len(gaps)} gap{'s' if len(gaps) > 1 else ''}")
             failing += bool(gaps)
-        lines.append(f"{c.name} ({c.label}, {fmi}): {verdict}")
+        lines.append(f"{c.name} ({_how(c)}): {verdict}")
         lines += component_lines(c)
-        lines += [f"  gap: {g}" for g in gaps] + [f"  note: {n}" for n in notes]
+        lines += [f"  gap: {g}" for g in gaps] + optional + [f"  note: {n}" for n in notes]
+        if isinstance(c, Subsystem):
+            lines += _inner_lines(system, c)
+    for slot in unfilled(system):
+        lines.append(f"slot {slot}: unfilled: {unfilled_reason(system, slot)}")
+        failing += 1
     return lines, failing
 
 

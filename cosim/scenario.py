@@ -28,9 +28,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from cosim.errors import ConfigError, brief
-from cosim.fmitypes import unsupported
+from cosim.names import default_record, ends, instance, locate, variable_of
 from cosim.system import (
     SystemSpec,
+    SystemWarning,
     check_keys,
     check_settable,
     coerce,
@@ -38,7 +39,7 @@ from cosim.system import (
     file_value,
     load_system,
     load_yaml,
-    split_ref,
+    slot_of,
 )
 
 KEYS = {"system", "start_time", "stop_time", "step", "steps", "parameters", "events", "record",
@@ -80,9 +81,11 @@ class Scenario:
         return round((self.stop_time - self.start_time) / self.step)
 
     def initial_values(self) -> dict[tuple[str, str], object]:
-        """Every value set before the run: system parameters, then seeds, then the scenario's."""
-        values = {(n, var): v for n, c in self.system.components.items()
-                  for var, v in c.parameters.items()}
+        """Every value set before the run: the defaults that absent optional outputs give
+        their readers, system parameters, then seeds, then the scenario's."""
+        values = dict(self.system.held)
+        values.update({(n, var): v for n, c in self.system.components.items()
+                       for var, v in c.parameters.items()})
         for i, (comp, var) in enumerate(self.system.seeds):
             values[(comp, var)] = self.seed + i
         values.update(self.parameters)
@@ -156,17 +159,106 @@ def check_size(scenario: Scenario, allow_large: bool, flag: str = "--allow-large
                       "fewer recorded variables)")
 
 
-def assignments(mapping, where: str, system: SystemSpec, initial: bool) -> dict:
+class Portable:
+    """Which of a scenario's names a swapped system may drop (README, "Portable scenarios").
+
+    A name 'instance.variable' that the system's instance has no variable of is dropped, with
+    one note naming it, if the variable is an optional one of the instance's slot, or if it is
+    not in the slot's contract at all (an implementation parameter, like our PID's
+    ``controller``) and the scenario's own system (``original``, loaded only if needed) has it
+    there. Anything else stays an error: a misspelt name on the scenario's own system is one."""
+
+    def __init__(self, system: SystemSpec, original: Path | None = None) -> None:
+        self.system, self.original_path, self._original = system, original, None
+
+    def note(self, inst: str, var: str, where: str) -> str | None:
+        from cosim.contracts import requirement
+
+        mine = self.system.members.get(inst)
+        if mine is None or _has_name(mine, var):
+            return None
+        theirs = self._theirs(inst)
+        slot, contracts = self._slot(mine, theirs)
+        if slot is None:
+            return None
+        req = requirement(contracts[slot], var)
+        if req is not None:
+            return (f"{where}: {inst}.{var} is an optional variable of slot {slot} that "
+                    f"{mine.label} does not have; dropped") if req.optional else None
+        if theirs is None or not _has_name(theirs, var):
+            return None
+        return (f"{where}: {inst}.{var} sets {theirs.label}, the scenario's own {inst}; it is not "
+                f"in slot {slot}'s contract and {mine.label} has no such variable; dropped")
+
+    def _slot(self, mine, theirs) -> tuple[str | None, dict | None]:
+        if self.system.contracts and slot_of(self.system, mine) in self.system.contracts:
+            return slot_of(self.system, mine), self.system.contracts
+        if theirs is not None and self._original.contracts:
+            slot = slot_of(self._original, theirs)
+            return (slot, self._original.contracts) if slot in self._original.contracts \
+                else (None, None)
+        return None, None
+
+    def _theirs(self, inst: str):
+        if self.original_path is None:
+            return None
+        if self._original is None:
+            import warnings
+
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    self._original = _system(self.original_path, None, str(self.original_path),
+                                             check_contracts=False)
+            except ConfigError:
+                self.original_path = None
+                return None
+        return self._original.members.get(inst)
+
+    def drop(self, note: str) -> None:
+        import warnings
+
+        self.system.warnings.append(note)
+        warnings.warn(note, SystemWarning, stacklevel=3)
+
+
+def _has_name(member, var: str) -> bool:
+    """Whether a slot-level instance has ``var``: a variable, a connector, or (a subsystem)
+    a component's variable 'COMPONENT.VARIABLE'."""
+    from cosim.system import _has
+
+    return _has(member, var)
+
+
+def _resolve(system: SystemSpec, ref, where: str, portable: Portable | None):
+    """(instance, variable, its real ends) of a name, or None if ``portable`` drops it."""
+    inst, var = locate(system, ref, where)
+    try:
+        return inst, var, ends(system, inst, var, where)
+    except ConfigError:
+        note = portable.note(inst, var, where) if portable is not None else None
+        if note is None:
+            raise
+        portable.drop(note)
+        return None
+
+
+def assignments(mapping, where: str, system: SystemSpec, initial: bool,
+                portable: Portable | None = None) -> dict:
     """{(component, variable): value} from {'instance.variable': value}, each checked and
-    converted to its FMI type; ``initial`` allows fixed parameters (set before the run)."""
+    converted to its FMI type; ``initial`` allows fixed parameters (set before the run). A
+    subsystem's input connector sets every input it feeds; ``portable`` may drop a name."""
     if not isinstance(mapping, dict):
         raise ConfigError(f"{where}: must map 'instance.variable' to a value")
     out = {}
     for ref, value in mapping.items():
-        comp, var = split_ref(ref, where)
-        c = component(system, comp, where)
-        check_settable(c, var, value, where, initial)
-        out[(comp, var)] = coerce(c.variable(var, where), value, f"{where}: {ref}", c.fmi)
+        found = _resolve(system, ref, where, portable)
+        if found is None:
+            continue
+        for comp, var in found[2]:
+            c = component(system, comp, where)
+            check_settable(c, var, value, where, initial)
+            out[(comp, var)] = coerce(c.variable(var, where), value, f"{where}: {ref}", c.fmi)
     return out
 
 
@@ -188,16 +280,16 @@ def parse_set_option(text: str) -> tuple[str, str]:
     return ref.strip(), value.strip()
 
 
-def _apply_sets(system: SystemSpec, parameters: dict, sets: list[str] | None) -> dict:
+def _apply_sets(system: SystemSpec, parameters: dict, sets: list[str] | None,
+                portable: Portable | None = None) -> dict:
     """Apply ``--set instance.variable=value`` options (tunable parameters and inputs only)."""
     applied = {}
     for text in sets or []:
         ref, value = parse_set_option(text)
-        comp, var = split_ref(ref, f"--set {text}")
-        c = component(system, comp, f"--set {text}")
-        check_settable(c, var, value, f"--set {text}", initial=False)
-        parameters[(comp, var)] = applied[ref] = coerce(c.variable(var, "--set"), value,
-                                                        f"--set {text}", c.fmi)
+        found = assignments({ref: value}, f"--set {text}", system, False, portable)
+        parameters.update(found)
+        if found:
+            applied[ref] = next(iter(found.values()))
     return applied
 
 
@@ -220,9 +312,13 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
     _check_shapes(doc, where)
     if "system" not in doc and system is None:
         raise ConfigError(f"{where}: 'system' (the system file) is required")
+    own = path.parent / file_value(doc["system"], f"{where}: system") if "system" in doc \
+        else None
+    other = system is not None
     if system is not None:
         doc["system"] = str(Path(system).resolve())
     system = _system(path.parent / file_value(doc["system"], f"{where}: system"), swaps, where)
+    portable = Portable(system, own if swaps or other else None)
     if stop_time is not None:
         doc["stop_time"] = stop_time
     if seed is not None:
@@ -233,16 +329,18 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
     _check_horizon(where, start, stop, step)
     steps = {}
     for name, value in (doc.get("steps") or {}).items():
-        component(system, name, f"{where}: steps")
+        found = instance(system, name, f"{where}: steps")
         h = _number({"v": value}, "v", f"{where}: steps.{name}")
         ratio = h / step
         if h <= 0 or abs(ratio - round(ratio)) > 1e-9:
             raise ConfigError(f"{where}: steps.{name} ({h:g}) must be a positive multiple of "
                               f"the macro step {step:g}")
-        steps[name] = round(ratio)
+        for comp in _components_of(system, found):  # a subsystem's: each of its components'
+            steps[comp] = round(ratio)
     _check_steps(where, steps, start, stop, step)
-    parameters = assignments(doc.get("parameters") or {}, f"{where}: parameters", system, True)
-    for ref, value in _apply_sets(system, parameters, sets).items():
+    parameters = assignments(doc.get("parameters") or {}, f"{where}: parameters", system, True,
+                             portable)
+    for ref, value in _apply_sets(system, parameters, sets, portable).items():
         doc.setdefault("parameters", {})[ref] = value
     events = []
     for i, ev in enumerate(doc.get("events") or []):
@@ -250,10 +348,11 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
         if not isinstance(ev, dict):
             raise ConfigError(f"{w}: must be a mapping {{t: ..., set: {{...}}}}")
         check_keys(ev, EVENT_KEYS, w)
-        events.append(Event(_number(ev, "t", w), assignments(ev.get("set") or {}, w, system,
-                                                               initial=False)))
+        values = assignments(ev.get("set") or {}, w, system, initial=False, portable=portable)
+        if values or not ev.get("set"):
+            events.append(Event(_number(ev, "t", w), values))
     events.sort(key=lambda e: e.t)
-    record = _record(system, doc.get("record"), f"{where}: record")
+    record = _record(system, doc.get("record"), f"{where}: record", portable)
     inputs = None
     if doc.get("inputs") is not None:
         from cosim.inputs import InputSignals
@@ -275,11 +374,19 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
                     seed_value, metrics, doc, inputs, tolerance, every)
 
 
-def _system(path: Path, swaps: dict[str, str] | None, where: str) -> SystemSpec:
+def _components_of(system: SystemSpec, found) -> list[str]:
+    """The real components an instance is: itself, or a subsystem's, at any depth."""
+    if found.name in system.components:
+        return [found.name]
+    return [c for m in found.members.values() for c in _components_of(system, m)]
+
+
+def _system(path: Path, swaps: dict[str, str] | None, where: str,
+            check_contracts: bool = True) -> SystemSpec:
     """A system file, or an SSP archive's system (its parameter bindings are not applied: the
     scenario's ``parameters`` say what it starts with, as a live session's file does)."""
     if path.suffix.lower() != ".ssp":
-        return load_system(path, swaps)
+        return load_system(path, swaps, check_contracts)
     if swaps:
         raise ConfigError(f"{where}: an SSP holds its own components; it takes no swaps")
     from cosim.ssp import read_ssp
@@ -287,18 +394,26 @@ def _system(path: Path, swaps: dict[str, str] | None, where: str) -> SystemSpec:
     return read_ssp(path)[0]
 
 
-def _record(system: SystemSpec, refs, where: str) -> list[tuple[str, str]]:
-    """What to record: every output the master exchanges, or the listed variables."""
+def _record(system: SystemSpec, refs, where: str,
+            portable: Portable | None = None) -> list[tuple[str, str]]:
+    """What to record, by the names the user gives (a connector, an absent optional output's
+    default too): every output the master exchanges, or the listed variables."""
     if refs is None:
-        return [(c.name, v.name) for c in system.components.values()
-                for v in c.model.modelVariables
-                if v.causality == "output" and not unsupported(v)]
+        return default_record(system)
     record = []
     for ref in refs:
-        comp, var = split_ref(ref, where)
-        component(system, comp, where).variable(var, where)
-        if (comp, var) not in record:
-            record.append((comp, var))
+        inst, var = locate(system, ref, where)
+        if (inst, var) not in system.defaults:
+            try:
+                variable_of(system, inst, var, where)
+            except ConfigError:
+                note = portable.note(inst, var, where) if portable is not None else None
+                if note is None:
+                    raise
+                portable.drop(note)
+                continue
+        if (inst, var) not in record:
+            record.append((inst, var))
     return record
 
 
@@ -417,8 +532,7 @@ def _ssp_scenario(path, system, bound, experiment, sets, stop_time, step) -> Sce
     start = experiment["start_time"]
     _check_horizon(str(path), start, stop, step)
     _apply_sets(system, parameters, sets)
-    record = [(c.name, v.name) for c in system.components.values()
-              for v in c.model.modelVariables if v.causality == "output" and not unsupported(v)]
+    record = default_record(system)
     seed = next((int(v) for (c, var), v in parameters.items() if var == "seed"), 0)
     doc = {"system": str(path), "start_time": start, "stop_time": stop, "step": step}
     return Scenario(Path(path), system, start, stop, step, {}, parameters, [], record, seed,

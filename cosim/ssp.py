@@ -12,6 +12,7 @@ import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
+from cosim.assembly import assemble
 from cosim.errors import ConfigError
 from cosim.fmitypes import KIND, kind
 from cosim.system import (
@@ -20,7 +21,6 @@ from cosim.system import (
     SystemSpec,
     check_name,
     read_fmu,
-    validate_system,
 )
 from cosim.units import unit_of
 
@@ -48,45 +48,12 @@ def _value_text(typ: str, value) -> str:
 
 def ssd_document(system: SystemSpec, parameters: dict[tuple[str, str], object],
                  start: float, stop: float, name: str = "system") -> ET.Element:
-    """The SystemStructureDescription of ``system`` with ``parameters`` bound."""
+    """The SystemStructureDescription of ``system`` with ``parameters`` bound; a subsystem
+    is a nested ssd:System (``_write_nested``)."""
     root = ET.Element(_q("ssd", "SystemStructureDescription"), version="1.0", name=name)
     sys_el = ET.SubElement(root, _q("ssd", "System"), name="loop")
-    elements = ET.SubElement(sys_el, _q("ssd", "Elements"))
-    members = fmu_members(system)
-    units: dict[str, object] = {}  # unit name -> its FMU's definition
-    for comp in system.components.values():
-        if comp.fmu is None:
-            raise ConfigError(f"{system.path}: components.{comp.name} runs in-process "
-                              f"({comp.label}); an SSP holds FMUs: build it into one first")
-        el = ET.SubElement(elements, _q("ssd", "Component"), name=comp.name,
-                           type="application/x-fmu-sharedlibrary",
-                           source=f"resources/{members[comp.name]}")
-        connectors = ET.SubElement(el, _q("ssd", "Connectors"))
-        defined = {u.name: u for u in comp.model.unitDefinitions or []}
-        for v in comp.model.modelVariables:
-            if v.causality in ("input", "output", "parameter"):
-                c = ET.SubElement(connectors, _q("ssd", "Connector"), name=v.name,
-                                  kind=v.causality)
-                unit = unit_of(v) if unit_of(v) in defined else None
-                ET.SubElement(c, _q("ssc", SSC_TYPES[v.type]), **({"unit": unit} if unit else {}))
-                if unit:
-                    units.setdefault(unit, defined[unit])
-        values = {var: val for (c, var), val in parameters.items() if c == comp.name}
-        if values:
-            bindings = ET.SubElement(el, _q("ssd", "ParameterBindings"))
-            binding = ET.SubElement(bindings, _q("ssd", "ParameterBinding"))
-            pv = ET.SubElement(binding, _q("ssd", "ParameterValues"))
-            pset = ET.SubElement(pv, _q("ssv", "ParameterSet"), version="1.0", name=comp.name)
-            params = ET.SubElement(pset, _q("ssv", "Parameters"))
-            variables = {v.name: v for v in comp.model.modelVariables}
-            for var, val in values.items():
-                typ = variables[var].type
-                p = ET.SubElement(params, _q("ssv", "Parameter"), name=var)
-                ET.SubElement(p, _q("ssv", SSC_TYPES[typ]), value=_value_text(typ, val))
-    conns = ET.SubElement(sys_el, _q("ssd", "Connections"))
-    for c in system.connections:
-        ET.SubElement(conns, _q("ssd", "Connection"), startElement=c.src,
-                      startConnector=c.src_var, endElement=c.dst, endConnector=c.dst_var)
+    units: dict[str, object] = {}  # unit name -> its definition
+    _write_body(sys_el, system, system.members, system.links, parameters, units)
     if units:  # SSP 1.0 5.3.2: a connector's unit is one of the document's ssd:Units
         units_el = ET.SubElement(root, _q("ssd", "Units"))
         for unit_name, unit in sorted(units.items()):
@@ -104,6 +71,91 @@ def ssd_document(system: SystemSpec, parameters: dict[tuple[str, str], object],
     return root
 
 
+def _write_body(sys_el: ET.Element, system: SystemSpec, members: dict, links: list,
+                parameters: dict, units: dict) -> None:
+    """A system's ssd:Elements (components, nested systems) and ssd:Connections, each end
+    named as the FMU names it (a ``variables`` map is the master's, not the FMU's)."""
+    from cosim.subsystem import Subsystem
+
+    elements = ET.SubElement(sys_el, _q("ssd", "Elements"))
+    members_files = fmu_members(system)
+    local = {}
+    for m in members.values():
+        local[_local(m.name)] = m
+        if isinstance(m, Subsystem):
+            _write_nested(elements, system, m, parameters, units)
+        else:
+            _write_component(elements, system, m, members_files[m.name], parameters, units)
+    conns = ET.SubElement(sys_el, _q("ssd", "Connections"))
+    for c in links:
+        ends = {}
+        for side, inst, var in (("start", c.src, c.src_var), ("end", c.dst, c.dst_var)):
+            if inst:  # '': a connector of the enclosing system, which SSP names bare
+                ends[f"{side}Element"] = inst
+                var = local[inst].own_name(var) if hasattr(local[inst], "own_name") else var
+            ends[f"{side}Connector"] = var
+        ET.SubElement(conns, _q("ssd", "Connection"), **ends)
+
+
+def _local(name: str) -> str:
+    return name.rsplit(".", 1)[-1]
+
+
+def _write_component(elements: ET.Element, system: SystemSpec, comp, member: str,
+                     parameters: dict, units: dict) -> None:
+    if comp.fmu is None:
+        raise ConfigError(f"{system.path}: components.{comp.name} runs in-process "
+                          f"({comp.label}); an SSP holds FMUs: build it into one first")
+    el = ET.SubElement(elements, _q("ssd", "Component"), name=_local(comp.name),
+                       type="application/x-fmu-sharedlibrary", source=f"resources/{member}")
+    connectors = ET.SubElement(el, _q("ssd", "Connectors"))
+    defined = {u.name: u for u in comp.model.unitDefinitions or []}
+    for v in comp.model.modelVariables:
+        if v.causality in ("input", "output", "parameter"):
+            c = ET.SubElement(connectors, _q("ssd", "Connector"), name=comp.own_name(v.name),
+                              kind=v.causality)
+            unit = unit_of(v) if unit_of(v) in defined else None
+            ET.SubElement(c, _q("ssc", SSC_TYPES[v.type]), **({"unit": unit} if unit else {}))
+            if unit:
+                units.setdefault(unit, defined[unit])
+    values = {var: val for (c, var), val in parameters.items() if c == comp.name}
+    if values:
+        bindings = ET.SubElement(el, _q("ssd", "ParameterBindings"))
+        binding = ET.SubElement(bindings, _q("ssd", "ParameterBinding"))
+        pv = ET.SubElement(binding, _q("ssd", "ParameterValues"))
+        pset = ET.SubElement(pv, _q("ssv", "ParameterSet"), version="1.0",
+                             name=_local(comp.name))
+        params = ET.SubElement(pset, _q("ssv", "Parameters"))
+        variables = {v.name: v for v in comp.model.modelVariables}
+        for var, val in values.items():
+            typ = variables[var].type
+            p = ET.SubElement(params, _q("ssv", "Parameter"), name=comp.own_name(var))
+            ET.SubElement(p, _q("ssv", SSC_TYPES[typ]), value=_value_text(typ, val))
+
+
+def _write_nested(elements: ET.Element, system: SystemSpec, sub, parameters: dict,
+                  units: dict) -> None:
+    """A subsystem as a nested ssd:System: its connectors (with the units it declares),
+    its elements and its connections, which name its own connectors bare (SSP 1.0, 5.3.3)."""
+    el = ET.SubElement(elements, _q("ssd", "System"), name=_local(sub.name))
+    connectors = ET.SubElement(el, _q("ssd", "Connectors"))
+    known = {u.name: u for u in sub.model.unitDefinitions or []}
+    if system.contracts:  # the contracts' units define what the subsystem file names
+        from cosim.contracts import UnitModel
+
+        slot = next(iter(system.contracts.values()))
+        known = {u.name: u for u in UnitModel(slot.units).unitDefinitions} | known
+    for v in sub.model.modelVariables:
+        c = ET.SubElement(connectors, _q("ssd", "Connector"), name=v.name, kind=v.causality)
+        unit = unit_of(v)
+        if unit is not None and (unit in units or unit in known):
+            units.setdefault(unit, known.get(unit))
+        else:
+            unit = None
+        ET.SubElement(c, _q("ssc", SSC_TYPES[v.type]), **({"unit": unit} if unit else {}))
+    _write_body(el, system, sub.members, sub.links, parameters, units)
+
+
 FMPY_SSV = "resources/fmpy_parameters.ssv"
 
 
@@ -118,7 +170,8 @@ def fmpy_parameter_set(system: SystemSpec, parameters: dict) -> ET.Element:
     for (comp, var), val in parameters.items():
         typ = {v.name: v for v in system.components[comp].model.modelVariables}[var].type
         if kind(typ) in ("Real", "Integer", "Boolean"):
-            p = ET.SubElement(params, _q("ssv", "Parameter"), name=f"{comp}.{var}")
+            own = system.components[comp].own_name(var)
+            p = ET.SubElement(params, _q("ssv", "Parameter"), name=f"{comp}.{own}")
             ET.SubElement(p, _q("ssv", kind(typ)), value=_value_text(typ, val))
     return pset
 
@@ -153,6 +206,8 @@ def write_ssp(system: SystemSpec, parameters: dict, path: Path, start: float,
         z.writestr("SystemStructure.ssd", _xml(ssd_document(system, parameters, start, stop)))
         z.writestr(FMPY_SSV, _xml(fmpy_parameter_set(system, parameters)))
         for comp in system.components.values():
+            if comp.fmu is None:
+                continue  # refused by ssd_document above, naming it
             member = f"resources/{members[comp.name]}"
             if member not in z.namelist():
                 z.write(comp.fmu, member)
@@ -228,6 +283,89 @@ def read_ssp(path: str | Path) -> tuple[SystemSpec, dict[tuple[str, str], object
     return result
 
 
+def _read_component(el: ET.Element, i: int, prefix: str, workdir: Path, path: Path,
+                    where: str, parameters: dict) -> ComponentSpec:
+    """One ssd:Component: its FMU and its inline parameter values (into ``parameters``),
+    named ``prefix`` + its name (``pid.`` inside the nested system pid)."""
+    name = el.get("name")
+    w = f"{where}: Component[{i}]"
+    if not name:
+        raise ConfigError(f"{w}: has no 'name'")
+    check_name(name, w)
+    w += f" {name!r}"
+    name = prefix + name
+    fmu = _source(el, workdir, w)
+    spec = ComponentSpec(name, fmu, source=fmu)
+    spec.origin = f"{Path(path).resolve()}!/{el.get('source')}"
+    spec.model = read_fmu(spec.fmu, f"{path}: component {name}")
+    for p in el.findall(".//ssv:Parameter", NS):
+        values = list(p)
+        if not p.get("name") or not values:
+            raise ConfigError(f"{w}: an ssv:Parameter needs a name and a value element")
+        parameters[(name, p.get("name"))] = _parse_value(
+            values[0], f"{w}: parameter {p.get('name')}")
+    return spec
+
+
+def _read_elements(sys_el: ET.Element, prefix: str, workdir: Path, path: Path, where: str,
+                   parameters: dict, depth: int) -> dict:
+    """A system's ssd:Elements in document order (which is the step order's tie-break):
+    components, and nested systems flattened as subsystems (``cosim.subsystem``)."""
+    members: dict = {}
+    elements = sys_el.find("ssd:Elements", NS)
+    for i, el in enumerate(list(elements) if elements is not None else []):
+        tag = el.tag.split("}")[-1]
+        if tag == "Component":
+            m = _read_component(el, i, prefix, workdir, path, where, parameters)
+        elif tag == "System":
+            m = _read_nested(el, i, prefix, workdir, path, where, parameters, depth + 1)
+        else:
+            raise ConfigError(f"{where}: ssd:{tag} inside ssd:Elements is not read by the "
+                              "master (it runs components and nested systems)")
+        if m.name in members:
+            raise ConfigError(f"{where}: {tag}[{i}]: a second component named {m.name}; "
+                              "names are unique")
+        members[m.name] = m
+    return members
+
+
+def _read_nested(el: ET.Element, i: int, prefix: str, workdir: Path, path: Path, where: str,
+                 parameters: dict, depth: int):
+    """A nested ssd:System as a subsystem: its input and output connectors are aliases of
+    the inner ends its connections join them to (SSP 1.0, 5.3.3)."""
+    from cosim.subsystem import MAX_DEPTH, build
+
+    name = el.get("name")
+    w = f"{where}: System[{i}]"
+    if not name:
+        raise ConfigError(f"{w}: has no 'name'")
+    check_name(name, w)
+    full = prefix + name
+    w = f"{where}: System {full!r}"
+    if depth > MAX_DEPTH:
+        raise ConfigError(f"{w}: systems nest more than {MAX_DEPTH} deep")
+    declared: dict[str, dict] = {"input": {}, "output": {}}
+    for c in el.findall("ssd:Connectors/ssd:Connector", NS):
+        kind_ = c.get("kind")
+        if kind_ not in declared or not c.get("name"):
+            raise ConfigError(f"{w}: connector {c.get('name')!r} of kind {kind_!r}: a nested "
+                              "system's connectors the master reads are named inputs and "
+                              "outputs")
+        typed = next(iter(c), None)
+        declared[kind_][c.get("name")] = typed.get("unit") if typed is not None else None
+    members = _read_elements(el, full + ".", workdir, path, w, parameters, depth)
+    if not members:
+        raise ConfigError(f"{w}: holds no ssd:Component")
+    links = []
+    for j, c in enumerate(el.findall("ssd:Connections/ssd:Connection", NS)):
+        ends = [c.get(k) or "" for k in ("startElement", "startConnector", "endElement",
+                                         "endConnector")]
+        if not ends[1] or not ends[3]:
+            raise ConfigError(f"{w}: Connection[{j}] needs startConnector and endConnector")
+        links.append(Connection(*ends))
+    return build(full, path, members, declared["input"], declared["output"], links, w)
+
+
 def _read(path: Path, workdir: Path):
     from cosim.archive import check_xml
 
@@ -241,27 +379,8 @@ def _read(path: Path, workdir: Path):
     sys_el = root.find("ssd:System", NS)
     if sys_el is None:
         raise ConfigError(f"{where}: has no ssd:System element")
-    components, parameters = {}, {}
-    for i, el in enumerate(sys_el.findall("ssd:Elements/ssd:Component", NS)):
-        name = el.get("name")
-        w = f"{where}: Component[{i}]"
-        if not name:
-            raise ConfigError(f"{w}: has no 'name'")
-        check_name(name, w)
-        if name in components:
-            raise ConfigError(f"{w}: a second component named {name}; names are unique")
-        w += f" {name!r}"
-        fmu = _source(el, workdir, w)
-        spec = ComponentSpec(name, fmu, source=fmu)
-        spec.origin = f"{Path(path).resolve()}!/{el.get('source')}"
-        spec.model = read_fmu(spec.fmu, f"{path}: component {name}")
-        components[name] = spec
-        for p in el.findall(".//ssv:Parameter", NS):
-            values = list(p)
-            if not p.get("name") or not values:
-                raise ConfigError(f"{w}: an ssv:Parameter needs a name and a value element")
-            parameters[(name, p.get("name"))] = _parse_value(
-                values[0], f"{w}: parameter {p.get('name')}")
+    parameters: dict = {}
+    components = _read_elements(sys_el, "", workdir, path, where, parameters, 0)
     if not components:
         raise ConfigError(f"{where}: the ssd:System has no ssd:Component")
     connections = []
@@ -272,8 +391,7 @@ def _read(path: Path, workdir: Path):
             raise ConfigError(f"{where}: Connection[{i}] needs startElement, startConnector, "
                               "endElement and endConnector")
         connections.append(Connection(*ends))
-    system = SystemSpec(path, components, connections, seeds=[])
-    validate_system(system)
+    system = assemble(path, components, connections, [], None, None)
     exp = root.find("ssd:DefaultExperiment", NS)
     experiment = {"start_time": _float_attr(exp, "startTime", f"{where}: DefaultExperiment", 0.0),
                   "stop_time": _float_attr(exp, "stopTime", f"{where}: DefaultExperiment", None)}

@@ -6,15 +6,20 @@ A system file is YAML data::
     components:
       sensor: {fmu: ../build/fmus/LidarSensor.fmu, parameters: {od: 0.0}}
       pid: {python: fmus.lidar_esc_pid:SpeedController}   # a Python class, in-process
-      carrier: {fmu: my_carrier.fmu, slot: carrier}       # slot: default, the instance name
+      carrier: {fmu: Integrator.fmu, variables: {v_x: In1, x: Out1}}  # the slot's names
+      esc: {system: my_esc.yaml}                          # a subsystem (cosim.subsystem)
       ...
     connections:
       - sensor.R -> esc.R
     seeds: [sensor.seed]        # parameters that receive the scenario's seed
 
-FMU paths, ``python:`` files and the contracts file are relative to the system file. Each
-connection joins an output to an input of a connectable type and the same unit
-(``cosim.units``); a Real without a unit on either end connects with a warning.
+FMU paths, ``python:`` files, subsystem files and the contracts file are relative to the
+system file. A ``variables:`` map names the component's own variables (``In1``) by the slot's
+names (``v_x``): its model description is renamed once, here, so everything after (connections,
+contracts, scenarios, results columns) sees only the slot's names. Each connection joins an
+output to an input of a connectable type and the same unit (``cosim.units``); a Real without a
+unit on either end connects with a warning. How the pieces become one flat list of components
+and connections: ``cosim.assembly``.
 """
 
 from __future__ import annotations
@@ -28,7 +33,7 @@ from pathlib import Path
 
 import yaml
 
-from cosim.errors import ConfigError, brief, suggest
+from cosim.errors import ConfigError, brief, reason, suggest
 from cosim.fmitypes import connectable, int_range, kind, unsupported
 
 
@@ -44,7 +49,12 @@ class Connection:
     dst_var: str
 
     def __str__(self) -> str:
-        return f"{self.src}.{self.src_var} -> {self.dst}.{self.dst_var}"
+        return f"{_end(self.src, self.src_var)} -> {_end(self.dst, self.dst_var)}"
+
+
+def _end(inst: str, var: str) -> str:
+    """'sensor.R', or 'R' for a connector of the subsystem itself (instance '')."""
+    return f"{inst}.{var}" if inst else var
 
 
 @dataclass
@@ -58,6 +68,7 @@ class ComponentSpec:
     source: Path | None = None  # the file that holds its code: the FMU, or the module's file
     slot: str | None = None
     origin: str | None = None  # where the FMU came from, if not ``fmu`` (an SSP's member)
+    variables: dict = field(default_factory=dict)  # a map: slot's name -> the FMU's own name
 
     @property
     def fmi(self) -> int:
@@ -67,6 +78,13 @@ class ComponentSpec:
     def label(self) -> str:
         """How messages name what runs it: the FMU's file name or 'python:module:Class'."""
         return self.fmu.name if self.fmu is not None else f"python:{self.python}"
+
+    def fmi_of(self, var: str) -> int:
+        return self.fmi
+
+    def own_name(self, var: str) -> str:
+        """The FMU's (or class's) own name of a variable the map renamed, else ``var``."""
+        return self.variables.get(var, var)
 
     def variable(self, var: str, where: str):
         variables = {v.name: v for v in self.model.modelVariables}
@@ -89,6 +107,21 @@ class SystemSpec:
     order: list[str] | None = None
     contracts: dict | None = None  # slot name -> cosim.contracts.Slot
     warnings: list[str] = field(default_factory=list)  # one line each, for the user
+    # The slot-level view (cosim.assembly): the top-level instances (components and
+    # subsystems) and the connections between them as written, for contracts and exports.
+    members: dict = field(default_factory=dict)
+    links: list[Connection] = field(default_factory=list)
+    subsystems: dict = field(default_factory=dict)  # flattened name -> cosim.subsystem.Subsystem
+    # (subsystem, connector) -> the real (component, variable) ends it stands for
+    aliases: dict[tuple[str, str], tuple[tuple[str, str], ...]] = field(default_factory=dict)
+    # (instance, absent optional output) -> its slot's default; and the inputs it holds
+    defaults: dict[tuple[str, str], object] = field(default_factory=dict)
+    held: dict[tuple[str, str], object] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not self.members:  # a flat system: its components are its instances
+            self.members = dict(self.components)
+            self.links = list(self.connections)
 
 
 MAX_YAML_BYTES = 10 * 1024 * 1024  # no scenario, system or sweep file is anywhere near this
@@ -274,12 +307,16 @@ def read_fmu(path: Path, where: str):
         raise ConfigError(f"{where}: {path} has no modelDescription.xml; it is not an FMU")
     check_xml(xml, f"{where}: {path}: modelDescription.xml")
     try:
-        from cosim.component import read_model
+        from cosim.component import read_model_checked
 
-        md = read_model(str(path))
+        md, tolerated = read_model_checked(str(path))
     except Exception as exc:  # fmpy raises plain Exceptions for invalid descriptions
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise ConfigError(f"{where}: {path} has an invalid modelDescription.xml: {first}") from None
+        raise ConfigError(f"{where}: {path} has an invalid modelDescription.xml: "
+                          f"{reason(exc)}") from None
+    if tolerated:
+        more = f" (and {len(tolerated) - 1} more)" if len(tolerated) > 1 else ""
+        warnings.warn(f"{where}: {path.name}: {tolerated[0]}{more}; such a unit is compared by "
+                      "its name alone", SystemWarning, stacklevel=2)
     if md.fmiVersion == "1.0":
         raise ConfigError(f"{where}: {path} is an FMI 1.0 FMU; the master runs FMI 2.0 and 3.0 "
                           "co-simulation FMUs, whose Initialization Mode, FMU state and reset "
@@ -318,7 +355,8 @@ def check_binary(path: Path, md, where: str) -> None:
                           f"{member}); {has}; build it for {platform}")
 
 
-COMPONENT_KEYS = {"fmu", "python", "parameters", "slot"}
+COMPONENT_KEYS = {"fmu", "python", "system", "parameters", "slot", "variables"}
+IMPLEMENTATIONS = ("fmu", "python", "system")  # what runs a box: exactly one per entry
 
 
 SYSTEM_KEYS = {"base", "components", "connections", "seeds", "order", "contracts"}
@@ -328,11 +366,14 @@ MAX_BASES = 8  # a system derived from a system ... this deep at most
 def load_system(path: str | Path, swaps: dict[str, str] | None = None,
                 check_contracts: bool = True) -> SystemSpec:
     """A system file, checked; ``swaps`` replaces components' implementations by instance
-    name with an FMU path (relative to the working folder) or ``python:module:Class``,
-    keeping their parameters and slot. ``check_contracts=False`` loads a system whose
-    components miss their slots (to list the gaps)."""
+    name with an FMU path or a subsystem file (relative to the working folder) or
+    ``python:module:Class``, by the rule of ``replaced``. ``check_contracts=False`` loads a
+    system whose components miss their slots (to list the gaps)."""
+    from cosim.assembly import assemble
+
     path = Path(path)
-    doc, homes, comp_homes = _system_document(path, [])
+    notes: list[str] = []
+    doc, homes, comp_homes, kept = _system_document(path, [], notes)
     comps = doc.get("components") or {}
     if not comps:
         raise ConfigError(f"{path}: 'components' must map instance names to {{fmu: ...}}")
@@ -340,21 +381,16 @@ def load_system(path: str | Path, swaps: dict[str, str] | None = None,
         if name not in comps:
             raise ConfigError(f"swap {brief(name)}: {path} has no component of that name"
                               + suggest(str(name), comps, "components"))
-        entry = {k: v for k, v in comps[name].items() if k in ("parameters", "slot")} \
-            if isinstance(comps[name], dict) else {}
-        kind_, _, ref = str(source).partition(":") if str(source).startswith("python:") \
-            else ("fmu", "", str(Path(source).resolve()))
-        comps[name] = {**entry, kind_: ref}
+        comps[name], kept[name] = replaced(comps[name], swap_entry(source))
         comp_homes[name] = Path.cwd() / "swap"  # a swapped path is relative to where you are
-    components = {}
+    members = {}
     for name, spec in comps.items():
         check_name(name, f"{comp_homes[name]}: components")
-        c = load_component(str(name), spec, comp_homes[name])
-        components[c.name] = c
+        members[str(name)] = load_entry(str(name), spec, comp_homes[name], 0,
+                                        kept.get(name, ()), notes)
     lists = {key: _list_of_str(doc, key, homes[key]) for key in ("connections", "seeds", "order")}
     connections = [parse_connection(t, f"{homes['connections']}: connections[{i}]")
                    for i, t in enumerate(lists["connections"])]
-    seeds = [split_ref(s, f"{homes['seeds']}: seeds") for s in lists["seeds"]]
     contracts = None
     if doc.get("contracts") is not None:
         home = homes["contracts"]
@@ -365,17 +401,54 @@ def load_system(path: str | Path, swaps: dict[str, str] | None = None,
 
         contracts = load_contracts(
             (home.parent / file_value(doc["contracts"], f"{home}: contracts")).resolve())
-    system = SystemSpec(path, components, connections, seeds, lists["order"] or None,
-                        contracts)
-    validate_system(system)
-    if check_contracts:
-        check_slots(system)
+    seeds = [(s, f"{homes['seeds']}: seeds") for s in lists["seeds"]]
+    system = assemble(path, members, connections, seeds, lists["order"] or None, contracts,
+                      check_contracts)
+    for note in notes:
+        system.warnings.append(note)
+        warnings.warn(note, SystemWarning, stacklevel=2)
     return system
 
 
-def _system_document(path: Path, chain: list[Path]) -> tuple[dict, dict, dict]:
-    """The system document with its ``base`` chain merged, and for each key and each
-    component the file that gave it (its relative paths are relative to that file).
+def swap_entry(source: str) -> dict:
+    """The entry a ``--swap`` source stands for: python:module:Class, a subsystem file
+    (.yaml, .yml) or an FMU."""
+    text = str(source)
+    if text.startswith("python:"):
+        return {"python": text.partition(":")[2]}
+    key = "system" if Path(text).suffix.lower() in (".yaml", ".yml") else "fmu"
+    return {key: str(Path(text).resolve())}
+
+
+def replaced(old, new) -> tuple[dict, tuple[str, ...]]:
+    """The one rule by which a derived system's entry (``base:``) and a ``--swap`` replace a
+    component: the box keeps its role, its implementation goes.
+
+    The new entry brings its implementation (``fmu``, ``python`` or ``system``) and its own
+    ``variables`` map (a map names one implementation's variables, so the old one goes); it
+    keeps the old entry's ``slot`` and ``parameters``, under its own where it gives them.
+    Returns the entry and the names of the kept parameters: a kept one the new component has
+    no variable of is dropped with a note (it set the old implementation)."""
+    if not isinstance(old, dict) or not isinstance(new, dict):
+        return new, ()
+    entry = {k: v for k, v in new.items()}
+    if "slot" not in entry and "slot" in old:
+        entry["slot"] = old["slot"]
+    params = old.get("parameters")
+    if not isinstance(params, dict) or not params:
+        return entry, ()
+    mine = new.get("parameters") or {}
+    if not isinstance(mine, dict):
+        return entry, ()
+    entry["parameters"] = {**params, **mine}
+    return entry, tuple(k for k in params if k not in mine)
+
+
+def _system_document(path: Path, chain: list[Path],
+                     notes: list[str]) -> tuple[dict, dict, dict, dict]:
+    """The system document with its ``base`` chain merged, for each key and each component
+    the file that gave it (its relative paths are relative to that file), and each replaced
+    component's kept parameters (``replaced``).
 
     A system with ``base: FILE`` takes everything from that system; each key it gives replaces
     the base's, except ``components``, whose entries replace the base's one by one (so a swap
@@ -387,20 +460,23 @@ def _system_document(path: Path, chain: list[Path]) -> tuple[dict, dict, dict]:
         raise ConfigError(f"{chain[-1]}: 'base' leads back to {path}, a loop")
     if len(chain) > MAX_BASES:
         raise ConfigError(f"{path}: its 'base' chain is more than {MAX_BASES} files deep")
-    merged, homes, comp_homes = {}, {}, {}
+    merged, homes, comp_homes, kept = {}, {}, {}, {}
     if doc.get("base") is not None:
         if not isinstance(doc["base"], str) or not doc["base"]:
             raise ConfigError(f"{path}: 'base' must be a system file's path, relative to this "
                               "file")
         file_value(doc["base"], f"{path}: base")
-        merged, homes, comp_homes = _system_document((path.parent / doc["base"]).resolve(),
-                                                     [*chain, here])
+        merged, homes, comp_homes, kept = _system_document(
+            (path.parent / doc["base"]).resolve(), [*chain, here], notes)
     comps = doc.get("components")
     if comps is not None and not isinstance(comps, dict):
         raise ConfigError(f"{path}: 'components' must map instance names to {{fmu: ...}}")
     merged_comps = dict(merged.get("components") or {})
     for name, spec in (comps or {}).items():
-        merged_comps[name] = spec
+        if name in merged_comps:
+            merged_comps[name], kept[name] = replaced(merged_comps[name], spec)
+        else:
+            merged_comps[name] = spec
         comp_homes[name] = path
     for key in SYSTEM_KEYS - {"base", "components"}:
         if key in doc:
@@ -408,15 +484,18 @@ def _system_document(path: Path, chain: list[Path]) -> tuple[dict, dict, dict]:
             homes[key] = path
         homes.setdefault(key, path)
     merged["components"] = merged_comps
-    return merged, homes, comp_homes
+    return merged, homes, comp_homes, kept
 
 
-def load_component(name: str, spec, path: Path) -> ComponentSpec:
-    """One entry of ``components``: an FMU (``fmu: PATH``) or an in-process Python class
-    (``python: module:Class``), with its parameters and slot."""
-    where = f"{path}: components.{name}"
-    if not isinstance(spec, dict) or ("fmu" in spec) == ("python" in spec):
-        raise ConfigError(f"{where}: needs either 'fmu: PATH' or 'python: module:Class'")
+def load_entry(name: str, spec, path: Path, depth: int = 0, kept=(), notes=None):
+    """One entry of ``components`` (of a system or a subsystem file ``path``): an FMU, a
+    Python class or a subsystem (``system: FILE``), under its flattened ``name``, with its
+    parameters, slot and ``variables`` map. Parameters in ``kept`` (carried over from a
+    replaced entry) that it has no variable of are dropped, each with a line in ``notes``."""
+    where = f"{path}: components.{_local(name)}"
+    if not isinstance(spec, dict) or sum(k in spec for k in IMPLEMENTATIONS) != 1:
+        raise ConfigError(f"{where}: needs one of 'fmu: PATH', 'python: module:Class' or "
+                          "'system: FILE.yaml'")
     check_keys(spec, COMPONENT_KEYS, where)
     params = spec.get("parameters") or {}
     if not isinstance(params, dict) or not all(isinstance(k, str) for k in params):
@@ -425,16 +504,109 @@ def load_component(name: str, spec, path: Path) -> ComponentSpec:
     slot = spec.get("slot")
     if slot is not None and not isinstance(slot, str):
         raise ConfigError(f"{where}.slot: must be a slot name of the contracts file")
+    if "system" in spec:
+        entry = _subsystem_entry(name, spec, path, where, depth)
+    else:
+        entry = load_component(name, spec, path, where)
+    entry.slot = slot
+    for var in [k for k in params if k in kept and not _has(entry, k)]:
+        (notes if notes is not None else []).append(
+            f"{where}: parameter {var} of the component it replaces is not a variable of "
+            f"{entry.label}; dropped")
+        params = {k: v for k, v in params.items() if k != var}
+    _set_parameters(entry, dict(params), f"{where}.parameters")
+    return entry
+
+
+def _local(name: str) -> str:
+    return name.rsplit(".", 1)[-1]
+
+
+def _has(entry, var: str) -> bool:
+    from cosim.subsystem import Subsystem
+
+    if isinstance(entry, Subsystem):
+        return _inner_end(entry, var) is not None
+    return any(v.name == var for v in entry.model.modelVariables)
+
+
+def _inner_end(sub, ref: str):
+    """(real component, variable) list for a subsystem parameter 'ctrl.k' or 'R', or None."""
+    head, dot, rest = ref.partition(".")
+    if not dot:
+        conn = sub.connectors.get(head)
+        return list(conn.ends) if conn else None
+    member = sub.members.get(f"{sub.name}.{head}")
+    if member is None or not rest:
+        return None
+    from cosim.subsystem import Subsystem
+
+    if isinstance(member, Subsystem):
+        return _inner_end(member, rest)
+    return [(member.name, rest)] if _has(member, rest) else None
+
+
+def _set_parameters(entry, params: dict, where: str) -> None:
+    """A component keeps its parameters; a subsystem's go to the real components they name
+    ('ctrl.k': its component ctrl's k; 'R': what its input connector R feeds)."""
+    from cosim.subsystem import Subsystem
+
+    if not isinstance(entry, Subsystem):
+        entry.parameters = params
+        return
+    for ref, value in params.items():
+        targets = _inner_end(entry, ref)
+        if targets is None:
+            raise ConfigError(f"{where}: {brief(ref)} names no connector of {entry.label} and "
+                              "no variable of its components (write COMPONENT.VARIABLE)")
+        for comp, var in targets:
+            _real_member(entry, comp).parameters[var] = value
+
+
+def _real_member(sub, name: str):
+    from cosim.subsystem import Subsystem
+
+    for m in sub.members.values():
+        if m.name == name:
+            return m
+        if isinstance(m, Subsystem) and name.startswith(m.name + "."):
+            return _real_member(m, name)
+    raise KeyError(name)
+
+
+def _subsystem_entry(name: str, spec: dict, path: Path, where: str, depth: int):
+    from cosim.subsystem import load_subsystem
+
+    if "variables" in spec:
+        raise ConfigError(f"{where}.variables: a subsystem names its own connectors; it takes "
+                          "no map")
+    if not isinstance(spec["system"], str) or not spec["system"]:
+        raise ConfigError(f"{where}.system: must be the subsystem file's path, relative to "
+                          "this file")
+    file_value(spec["system"], f"{where}.system")
+    return load_subsystem(name, (path.parent / spec["system"]).resolve(), depth, load_entry)
+
+
+def load_component(name: str, spec, path: Path, where: str | None = None) -> ComponentSpec:
+    """An FMU (``fmu: PATH``) or an in-process Python class (``python: module:Class``) entry,
+    its ``variables`` map applied."""
+    from cosim.varmap import apply_map, check_map
+
+    where = where or f"{path}: components.{name}"
+    mapping = check_map(spec.get("variables") or {}, f"{where}.variables")
     if "python" in spec:
         if isinstance(spec["python"], str):
             file_value(spec["python"], f"{where}.python")
-        return python_component(name, spec["python"], path.parent, where, dict(params), slot)
-    if not isinstance(spec["fmu"], str) or not spec["fmu"]:
-        raise ConfigError(f"{where}.fmu: must be the FMU's path, relative to this file")
-    file_value(spec["fmu"], f"{where}.fmu")
-    fmu = (path.parent / spec["fmu"]).resolve()
-    c = ComponentSpec(name, fmu, dict(params), source=fmu, slot=slot)
-    c.model = read_fmu(fmu, where)
+        c = python_component(name, spec["python"], path.parent, where)
+    else:
+        if not isinstance(spec["fmu"], str) or not spec["fmu"]:
+            raise ConfigError(f"{where}.fmu: must be the FMU's path, relative to this file")
+        file_value(spec["fmu"], f"{where}.fmu")
+        fmu = (path.parent / spec["fmu"]).resolve()
+        c = ComponentSpec(name, fmu, source=fmu)
+        c.model = read_fmu(fmu, where)
+    c.model = apply_map(c.model, mapping, f"{where}.variables", c.label)
+    c.variables = mapping
     return c
 
 
@@ -477,36 +649,64 @@ def _a(word: str) -> str:
 
 
 def validate_system(system: SystemSpec) -> None:
-    """Every connection: both ends exist, output to input, same type; parameters exist."""
-    where = str(system.path)
+    """Every connection of a flat system: both ends exist, output to input, same type and
+    unit; parameters, seeds and the order name what exists."""
+    warn_unitless(system, check_links(str(system.path), system.members, system.links))
+    check_values(system)
+
+
+def check_links(where: str, instances: dict, links: list[Connection]) -> list[Connection]:
+    """Each connection between ``instances`` (name -> a component, subsystem or a subsystem's
+    own connectors, ''): both ends exist, output to input, a connectable type, the same unit,
+    an input fed once. Returns those that join a Real declaring no unit."""
     fed: dict[tuple[str, str], object] = {}
     unitless: list[Connection] = []
-    for conn in system.connections:
+    for conn in links:
         w = f"{where}: connection '{conn}'"
+        src_end, dst_end = _end(conn.src, conn.src_var), _end(conn.dst, conn.dst_var)
         if (conn.dst, conn.dst_var) in fed:
-            raise ConfigError(f"{w}: {conn.dst}.{conn.dst_var} is already fed by "
+            raise ConfigError(f"{w}: {dst_end} is already fed by "
                               f"'{fed[(conn.dst, conn.dst_var)]}'; an input takes one source")
         fed[(conn.dst, conn.dst_var)] = conn
-        src = component(system, conn.src, w).variable(conn.src_var, w)
-        dst = component(system, conn.dst, w).variable(conn.dst_var, w)
+        a_inst, b_inst = _member(instances, conn.src, w), _member(instances, conn.dst, w)
+        src, dst = a_inst.variable(conn.src_var, w), b_inst.variable(conn.dst_var, w)
         if src.causality != "output":
-            raise ConfigError(f"{w}: {conn.src}.{conn.src_var} is {_a(src.causality)}, not an "
+            raise ConfigError(f"{w}: {src_end} is {_a(src.causality)}, not an "
                               "output; connections run from an output to an input")
         if dst.causality != "input":
-            raise ConfigError(f"{w}: {conn.dst}.{conn.dst_var} is {_a(dst.causality)}, not an "
+            raise ConfigError(f"{w}: {dst_end} is {_a(dst.causality)}, not an "
                               "input; connections run from an output to an input")
-        a, b = system.components[conn.src].fmi, system.components[conn.dst].fmi
+        a, b = a_inst.fmi_of(conn.src_var), b_inst.fmi_of(conn.dst_var)
         if not connectable(src.type, dst.type, a, b):
             note = ("an FMI 3 Enumeration holds 64 bits, an FMI 2 one 32" if "Enumeration" in
                     (src.type, dst.type) and a != b else "an FMI 2 Real connects to an FMI 3 "
                     "Float64, an Integer to an Int32")
             raise ConfigError(f"{w}: type mismatch, {src.type} -> {dst.type} ({note})")
-        unitless += _check_units(system, conn, src, dst, w)
-    if unitless:
-        shown = ", ".join(f"'{c}'" for c in unitless[:3]) + (" ..." if len(unitless) > 3 else "")
-        system.warnings.append(f"{where}: {len(unitless)} connection(s) join a Real that "
-                               f"declares no unit, so their units are not checked: {shown}")
-        warnings.warn(system.warnings[-1], SystemWarning, stacklevel=2)
+        unitless += _check_units(conn, (src, a_inst.model), (dst, b_inst.model), w)
+    return unitless
+
+
+def _member(instances: dict, name: str, where: str):
+    if name not in instances:
+        raise ConfigError(f"{where}: unknown component {brief(name)}"
+                          + suggest(name, [n for n in instances if n], "components"))
+    return instances[name]
+
+
+def warn_unitless(system: SystemSpec, unitless: list[Connection], where=None) -> None:
+    """One warning line for the connections (of ``where``, default the system file) whose
+    units cannot be checked."""
+    if not unitless:
+        return
+    shown = ", ".join(f"'{c}'" for c in unitless[:3]) + (" ..." if len(unitless) > 3 else "")
+    system.warnings.append(f"{where or system.path}: {len(unitless)} connection(s) join a Real "
+                           f"that declares no unit, so their units are not checked: {shown}")
+    warnings.warn(system.warnings[-1], SystemWarning, stacklevel=3)
+
+
+def check_values(system: SystemSpec) -> None:
+    """Parameters, seeds and the order name what exists (and the values fit)."""
+    where = str(system.path)
     for c in system.components.values():
         for var, value in c.parameters.items():
             check_settable(c, var, value, f"{where}: components.{c.name}.parameters", initial=True)
@@ -533,19 +733,21 @@ def _check_once_per_process(system: SystemSpec) -> None:
         seen[c.fmu] = c.name
 
 
-def _check_units(system: SystemSpec, conn: Connection, src, dst, w: str) -> list[Connection]:
-    """Refuses different units; returns [conn] if an end declares no unit."""
+def _check_units(conn: Connection, src_end: tuple, dst_end: tuple, w: str) -> list[Connection]:
+    """Refuses different units; returns [conn] if an end declares no unit. Each end is
+    (variable, the model that defines its units)."""
     from cosim.units import same_unit, unit_of
 
+    (src, src_model), (dst, dst_model) = src_end, dst_end
     a, b = unit_of(src), unit_of(dst)
     if kind(src.type) != "Real":
         return []
     if a is None or b is None:
         return [conn]
-    if not same_unit(a, system.components[conn.src].model, b,
-                     system.components[conn.dst].model):
-        raise ConfigError(f"{w}: unit mismatch, {conn.src}.{conn.src_var} is in {a} and "
-                          f"{conn.dst}.{conn.dst_var} in {b}; connect variables of one unit")
+    if not same_unit(a, src_model, b, dst_model):
+        raise ConfigError(f"{w}: unit mismatch, {_end(conn.src, conn.src_var)} is in {a} and "
+                          f"{_end(conn.dst, conn.dst_var)} in {b}; connect variables of one "
+                          "unit")
     return []
 
 
@@ -554,26 +756,6 @@ def slot_of(system: SystemSpec, c: ComponentSpec) -> str | None:
     if c.slot is not None:
         return c.slot
     return c.name if system.contracts and c.name in system.contracts else None
-
-
-def check_slots(system: SystemSpec) -> None:
-    """Every component with a slot fulfils its contract (``cosim.contracts``); the first gap
-    is the error."""
-    from cosim.contracts import check
-
-    for c in system.components.values():
-        slot = slot_of(system, c)
-        if slot is None:
-            continue
-        if not system.contracts or slot not in system.contracts:
-            raise ConfigError(f"{system.path}: components.{c.name}.slot: no slot {brief(slot)}"
-                              + (suggest(slot, system.contracts, "slots")
-                                 if system.contracts else " (the system names no contracts)"))
-        gaps, _ = check(c, system.contracts[slot])
-        if gaps:
-            more = f" (and {len(gaps) - 1} more)" if len(gaps) > 1 else ""
-            raise ConfigError(f"{system.path}: components.{c.name} ({c.label}) does not fulfil "
-                              f"slot {slot}: {gaps[0]}{more}")
 
 
 def check_settable(c: ComponentSpec, var: str, value, where: str, initial: bool) -> None:

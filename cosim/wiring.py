@@ -27,11 +27,17 @@ def _picker(indices: list[int]):
 
 class Wiring:
     def __init__(self, scenario, comps: dict[str, Component], order: list[str]) -> None:
+        from cosim.names import source_of
+
+        system = scenario.system
         needed: dict[str, set[str]] = {n: set() for n in comps}
-        for c in scenario.system.connections:
+        for c in system.connections:
             needed[c.src].add(c.src_var)
-        for comp, var in scenario.record:
-            needed[comp].add(var)
+        # A recorded name shows a real variable (a connector's inner end), or a default.
+        shown = [source_of(system, *ref) for ref in scenario.record]
+        for src in shown:
+            if src is not None:
+                needed[src[0]].add(src[1])
         self.readers: dict[str, ValueBlock] = {}
         self.base: dict[str, int] = {}
         self.slot: dict[tuple[str, str], int] = {}
@@ -42,7 +48,10 @@ class Wiring:
             for i, var in enumerate(block.names):
                 self.slot[(name, var)] = size + i
             size += block.size
-        self.store: list = [0.0] * size
+        # Absent optional outputs that are recorded: their defaults, after every block.
+        constants = [system.defaults[ref] for ref, src in zip(scenario.record, shown,
+                                                              strict=True) if src is None]
+        self.store: list = [0.0] * size + constants
         # Values read but published later (slow components, Jacobi), and whose they are.
         self.buffers = {n: [0.0] * b.size for n, b in self.readers.items()}
         self.pending: set[str] = set()
@@ -53,7 +62,9 @@ class Wiring:
             block = comps[name].block([v for v, _ in links])
             source = dict(links)
             self.writers[name] = (block, _picker([source[v] for v in block.names]))
-        self.record = _picker([self.slot[r] for r in scenario.record])
+        fixed = iter(range(size, size + len(constants)))
+        self.record = _picker([self.slot[src] if src is not None else next(fixed)
+                               for src in shown])
         # What initialization reads: only the outputs a connection carries (FMPy and fmusim
         # read nothing else before exitInitializationMode; some FMUs count such reads).
         self.sources: dict[str, tuple[ValueBlock, list[int], list]] = {}

@@ -312,8 +312,10 @@ def _publish(folder, staging: TempDir, members: dict[str, str]) -> dict:
 def _use_fmi3_builds(scenario: Scenario, fmi3: dict[str, Path], ours: set[Path]) -> None:
     """Swap each of our FMI 2.0 components for its FMI 3.0 build (same variables)."""
     from cosim.system import read_fmu
+    from cosim.varmap import apply_map
 
     for comp in scenario.system.components.values():
-        if Path(comp.fmu).resolve() in ours:
+        if comp.fmu is not None and Path(comp.fmu).resolve() in ours:
             comp.fmu = fmi3[Path(comp.fmu).stem]
-            comp.model = read_fmu(comp.fmu, f"{scenario.path}: components.{comp.name}")
+            where = f"{scenario.path}: components.{comp.name}"
+            comp.model = apply_map(read_fmu(comp.fmu, where), comp.variables, where, comp.label)

@@ -79,7 +79,8 @@ def _mm_carrier(tmp: Path) -> Path:
 
 def test_a_connection_between_different_units_is_one_line_naming_both_ends(tmp_path, capsys):
     carrier = _mm_carrier(tmp_path)
-    (tmp_path / "sys.yaml").write_text(f"base: {SYSTEMS / 'loop.yaml'}\n"
+    # Without contracts (with them the slot's gap comes first: the next test's first case).
+    (tmp_path / "sys.yaml").write_text(f"base: {SYSTEMS / 'loop.yaml'}\ncontracts: null\n"
                                        f"components:\n  carrier: {{fmu: {carrier}}}\n")
     assert main(["check-system", str(tmp_path / "sys.yaml")]) == 2
     err = capsys.readouterr().err.strip()
@@ -105,18 +106,19 @@ def test_check_system_lists_every_slot_and_every_gap(tmp_path, capsys):
     out = capsys.readouterr().out
     assert out.count(": fulfilled") == 5 and "R [m, 0 to 10]" in out
     # The sensor in the carrier's slot: it has neither the carrier's inputs nor its outputs.
-    assert main(["check-system", str(SYSTEMS / "loop.yaml"), "--swap",
-                 f"carrier={ours()['LidarSensor']}"]) == 2  # the connections fail first
-    capsys.readouterr()
-    (tmp_path / "c.yaml").write_text(f"base: {SYSTEMS / 'loop.yaml'}\nconnections: []\n"
-                                     f"components:\n  carrier: {{fmu: {ours()['LidarSensor']}}}\n")
-    assert main(["check-system", str(tmp_path / "c.yaml")]) == 3
+    # Every gap is listed at once, before any connection is looked at.
+    swap = f"carrier={ours()['LidarSensor']}"
+    assert main(["check-system", str(SYSTEMS / "loop.yaml"), "--swap", swap]) == 3
     out = capsys.readouterr().out
-    assert "carrier (LidarSensor.fmu, FMI 2.0): slot carrier: 6 gaps" in out
-    assert "gap: no input v_x (Real, m/s)" in out
-    assert "gap: x is input, the slot needs output" in out
-    with pytest.raises(ConfigError, match="does not fulfil slot carrier: no input v_x"):
-        load_system(tmp_path / "c.yaml")
+    assert "carrier (LidarSensor.fmu, FMI 2.0): slot carrier: 4 gaps" in out
+    assert "gap: no input v_x (Real in m/s: body x velocity, + toward the target)" in out
+    assert "gap: x is an input, the slot needs an output (Real in m: x position)" in out
+    assert "absent: v_y (left unconnected), w_z (left unconnected)" in out
+    # A run refuses it in one line that holds every gap.
+    with pytest.raises(ConfigError, match="does not fulfil slot carrier, 4 gaps: no input v_x "
+                       r"\(Real in m/s: .*\); x is an input, the slot needs an output \(Real in "
+                       r"m: x position\); .*its inputs: x, y, heading; its outputs: R, I, beta"):
+        load_system(SYSTEMS / "loop.yaml", swaps={"carrier": str(ours()["LidarSensor"])})
 
 
 def test_a_derived_system_replaces_one_component_and_keeps_the_rest(tmp_path):
