@@ -33,6 +33,7 @@ from cosim.system import (
 )
 
 MAX_SHOWN = 6  # a component's own inputs or outputs named in a gap message
+GAPS_MESSAGE = 2000  # characters: every gap of a slot in one line (the loop's pid: 9 of them)
 
 
 def assemble(path: Path, members: dict, links: list[Connection], seeds: list[tuple[str, str]],
@@ -96,7 +97,8 @@ def check_slots(system: SystemSpec, strict: bool) -> set[str]:
         if strict:
             count = f"{len(gaps)} gap{'s' if len(gaps) > 1 else ''}"
             raise ConfigError(f"{system.path}: components.{m.name} ({m.label}) does not fulfil "
-                              f"slot {slot}, {count}: {'; '.join(gaps)}{_hint(m, gaps)}")
+                              f"slot {slot}, {count}: {'; '.join(gaps)}{_hint(m, gaps)}",
+                              limit=GAPS_MESSAGE)
     for slot in unfilled(system):
         if strict:
             raise ConfigError(f"{system.path}: slot {slot} of the contracts is unfilled: "
@@ -129,8 +131,9 @@ def _hint(m, gaps: list[str]) -> str:
            for c in ("input", "output")}
     shown = "; ".join(f"its {c}s: {', '.join(n[:MAX_SHOWN])}{' ...' if len(n) > MAX_SHOWN else ''}"
                       for c, n in own.items() if n)
-    return (f" ({shown}" if shown else " (") + "; map the slot's names onto its own with "
-    "variables: {SLOT: OWN}, or fill the slot with a subsystem: system: FILE.yaml)"
+    fix = ("map the slot's names onto its own with variables: {SLOT: OWN}, or fill the slot "
+           "with a subsystem: system: FILE.yaml")
+    return f" ({shown}; {fix})" if shown else f" ({fix})"
 
 
 def _absent_optional(system: SystemSpec, inst: str, var: str):

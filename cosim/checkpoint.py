@@ -87,6 +87,11 @@ def fingerprint(scenario, resolved: dict, invocation: dict | None = None) -> dic
                           **{k: d for k, (_, d) in OPTIONAL_RUN_KEYS.items()},
                           **{k: v for k, v in (invocation or {}).items()
                              if k in RUN_KEYS or k in OPTIONAL_RUN_KEYS}}}
+    subsystems = {n: sha256_file(sub.path) for n, sub in
+                  getattr(scenario.system, "subsystems", {}).items()
+                  if Path(sub.path).suffix.lower() != ".ssp"}  # an SSP's: its system file
+    if subsystems:
+        doc["subsystems"] = subsystems
     if getattr(scenario, "inputs", None) is not None:
         doc["inputs"] = sha256_file(scenario.inputs.path)
         doc["paths"]["inputs"] = str(Path(scenario.inputs.path).resolve())
@@ -299,6 +304,8 @@ def _changed(then: dict, now: dict) -> str | None:
         if then.get(key) != now[key]:
             return {"scenario": "the scenario file", "system": "the system file",
                     "resolved": "the run's settings (run.json)"}[key]
+    if then.get("subsystems") != now.get("subsystems"):
+        return "a subsystem file"
     fmus = then.get("fmus")
     if not isinstance(fmus, dict) or sorted(fmus) != sorted(now["fmus"]):
         return "the system's components"

@@ -20,10 +20,12 @@ def printable(text: str) -> str:
 class ConfigError(ValueError):
     """Bad user input (scenario, system, FMU, --set): one line naming the file, key and fix."""
 
-    def __init__(self, message: str) -> None:
+    def __init__(self, message: str, limit: int = MAX_MESSAGE) -> None:
+        """``limit``: the line's length at most (a list of every gap of a slot may need more
+        than the usual ``MAX_MESSAGE``, and is bounded by its contract)."""
         message = printable(" ".join(str(message).split()))  # one line, whatever it held
-        if len(message) > MAX_MESSAGE:
-            half = MAX_MESSAGE // 2
+        if len(message) > limit:
+            half = limit // 2
             message = f"{message[:half]} ... {message[-half:]}"
         super().__init__(message)
 

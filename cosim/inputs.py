@@ -120,9 +120,11 @@ class InputSignals(Manipulator):
 
 
 def _target(name: str, system, path: Path) -> tuple[str, str]:
+    from cosim.names import locate
+
     name = name.strip().strip('"')
-    if "." in name and name.split(".", 1)[0] in system.components:
-        comp, var = name.split(".", 1)
+    if "." in name and locate(system, name, str(path))[0] in system.components:
+        comp, var = locate(system, name, str(path))  # 'pid.ctrl.u': a subsystem's component
     elif len(system.components) == 1:
         comp, var = next(iter(system.components)), name
     else:

@@ -24,6 +24,7 @@ import importlib
 import importlib.util
 import io
 import sys
+import traceback
 import zipfile
 from pathlib import Path
 from xml.etree.ElementTree import tostring
@@ -148,6 +149,21 @@ def _origin(name: str) -> Path | None:
     return Path(origin).resolve() if origin and origin.endswith(".py") else None
 
 
+def raised_at(exc: BaseException) -> str:
+    """'my_esc.py line 42 (in do_step)': the innermost frame of the traceback in a file that
+    is not installed (the component's own code, not numpy's), else the innermost."""
+    import sysconfig
+
+    frames = traceback.extract_tb(exc.__traceback__)
+    if not frames:
+        return "an unknown place"
+    installed = tuple(str(Path(sysconfig.get_paths()[k]).resolve())
+                      for k in ("stdlib", "purelib", "platlib"))
+    own = [f for f in frames if not str(Path(f.filename).resolve()).startswith(installed)]
+    f = (own or frames)[-1]
+    return f"{f.filename} line {f.lineno} (in {f.name})"
+
+
 def _keeps_state(cls: type) -> bool:
     return cls._get_fmu_state is not _slave_base()._get_fmu_state
 
@@ -166,13 +182,22 @@ class PythonComponent(Component):
         try:
             result = fn()
         except Exception as exc:
-            self._drain()
-            self.logged(4, "logStatusFatal",
-                        f"Fatal py exception encountered: [{what}]\n{exc!r}")
-            self.worst_status = 4
+            self.fatal(what, exc)
             raise _FatalError(what) from exc
         self._drain()
         return result
+
+    def fatal(self, what: str, exc: BaseException) -> None:
+        """An exception in the class: fmi2Fatal, as pythonfmu's export library reports it,
+        with the file and line it came from (the run's message shows it) and, in the log
+        sink only (fmu.log), its whole traceback."""
+        self._drain()
+        self.logged(4, "logStatusFatal", f"Fatal py exception encountered: [{what}] {exc!r} "
+                    f"at {raised_at(exc)}")
+        if self.log_sink is not None:
+            self.log_sink(self.name, 4, "logStatusFatal", "".join(
+                traceback.format_exception(type(exc), exc, exc.__traceback__)).rstrip())
+        self.worst_status = 4
 
     def _drain(self) -> None:
         queue = getattr(self.slave, "log_queue", None)
@@ -208,10 +233,7 @@ class PythonComponent(Component):
             try:
                 ok = step(t, h)
             except Exception as exc:
-                self._drain()
-                self.logged(4, "logStatusFatal",
-                            f"Fatal py exception encountered: [doStep]\n{exc!r}")
-                self.worst_status = 4
+                self.fatal("doStep", exc)
                 return 4
             if self.slave.log_queue:
                 self._drain()
@@ -303,8 +325,7 @@ class PythonValueBlock(ValueBlock):
             try:
                 values = get(vrs)
             except Exception as exc:
-                self.comp.logged(4, "logStatusFatal",
-                                 f"Fatal py exception encountered: [get]\n{exc!r}")
+                self.comp.fatal("get", exc)
                 raise _FatalError("get") from exc
             store[base + a: base + b] = [convert(v) for v in values]
 
@@ -322,7 +343,6 @@ class PythonValueBlock(ValueBlock):
             try:
                 put(vrs, [convert(v) for v in group])
             except Exception as exc:
-                self.comp.logged(4, "logStatusFatal",
-                                 f"Fatal py exception encountered: [set]\n{exc!r}")
+                self.comp.fatal("set", exc)
                 raise _FatalError("set") from exc
         return called

@@ -131,6 +131,45 @@ def _write_component(elements: ET.Element, system: SystemSpec, comp, member: str
             typ = variables[var].type
             p = ET.SubElement(params, _q("ssv", "Parameter"), name=comp.own_name(var))
             ET.SubElement(p, _q("ssv", SSC_TYPES[typ]), value=_value_text(typ, val))
+    if comp.variables:
+        _write_map(el, comp.variables)
+
+
+# A component's variables: map, which SSP 1.0 cannot say: an annotation of our own type (SSP
+# 1.0, 3.2: a tool ignores the annotations it does not know), so that our master runs the
+# export under the slot's names and every other tool sees the FMU's own.
+MAP_ANNOTATION = "org.lidar-esc.variables"
+MAP_NS = "urn:lidar-esc:ssp:variables"
+ET.register_namespace("lidar", MAP_NS)
+
+
+def _write_map(el: ET.Element, mapping: dict[str, str]) -> None:
+    notes = ET.SubElement(el, _q("ssd", "Annotations"))
+    note = ET.SubElement(notes, _q("ssc", "Annotation"), type=MAP_ANNOTATION)
+    body = ET.SubElement(note, f"{{{MAP_NS}}}Variables")
+    for slot_name, own in mapping.items():
+        ET.SubElement(body, f"{{{MAP_NS}}}Variable", slot=slot_name, own=own)
+
+
+def _read_map(el: ET.Element, where: str) -> dict[str, str]:
+    """The variables: map a component's annotation of our type carries, or {}."""
+    from cosim.varmap import check_map
+
+    for note in el.findall("ssd:Annotations/ssc:Annotation", NS):
+        if note.get("type") == MAP_ANNOTATION:
+            return check_map({v.get("slot"): v.get("own")
+                              for v in note.iter(f"{{{MAP_NS}}}Variable")}, where)
+    return {}
+
+
+def renamed_links(members: dict, links: list) -> list:
+    """The links with each mapped component's own variable names replaced by the slot's."""
+    def name(inst: str, var: str) -> str:
+        own = {o: n for n, o in getattr(members.get(inst), "variables", {}).items()}
+        return own.get(var, var)
+
+    return [Connection(c.src, name(c.src, c.src_var), c.dst, name(c.dst, c.dst_var))
+            for c in links]
 
 
 def _write_nested(elements: ET.Element, system: SystemSpec, sub, parameters: dict,
@@ -304,7 +343,21 @@ def _read_component(el: ET.Element, i: int, prefix: str, workdir: Path, path: Pa
             raise ConfigError(f"{w}: an ssv:Parameter needs a name and a value element")
         parameters[(name, p.get("name"))] = _parse_value(
             values[0], f"{w}: parameter {p.get('name')}")
+    _apply_map(spec, _read_map(el, f"{w}: annotation {MAP_ANNOTATION}"), parameters, w)
     return spec
+
+
+def _apply_map(spec: ComponentSpec, mapping: dict, parameters: dict, where: str) -> None:
+    """The component's own names as the slot's (``cosim.varmap``), its values' too."""
+    from cosim.varmap import apply_map
+
+    if not mapping:
+        return
+    spec.model = apply_map(spec.model, mapping, where, spec.label)
+    spec.variables = mapping
+    slot_name = {own: n for n, own in mapping.items()}
+    for key in [k for k in parameters if k[0] == spec.name and k[1] in slot_name]:
+        parameters[(spec.name, slot_name[key[1]])] = parameters.pop(key)
 
 
 def _read_elements(sys_el: ET.Element, prefix: str, workdir: Path, path: Path, where: str,
@@ -363,6 +416,7 @@ def _read_nested(el: ET.Element, i: int, prefix: str, workdir: Path, path: Path,
         if not ends[1] or not ends[3]:
             raise ConfigError(f"{w}: Connection[{j}] needs startConnector and endConnector")
         links.append(Connection(*ends))
+    links = renamed_links({m.name[len(full) + 1:]: m for m in members.values()}, links)
     return build(full, path, members, declared["input"], declared["output"], links, w)
 
 
@@ -391,7 +445,7 @@ def _read(path: Path, workdir: Path):
             raise ConfigError(f"{where}: Connection[{i}] needs startElement, startConnector, "
                               "endElement and endConnector")
         connections.append(Connection(*ends))
-    system = assemble(path, components, connections, [], None, None)
+    system = assemble(path, components, renamed_links(components, connections), [], None, None)
     exp = root.find("ssd:DefaultExperiment", NS)
     experiment = {"start_time": _float_attr(exp, "startTime", f"{where}: DefaultExperiment", 0.0),
                   "stop_time": _float_attr(exp, "stopTime", f"{where}: DefaultExperiment", None)}

@@ -138,10 +138,19 @@ def _runtime_requirement() -> str:
     return re.search(r'^RUNTIME_REQUIREMENT = "([^"]+)"', PLUMBING.read_text(), re.M).group(1)
 
 
+class BuildError(ValueError):
+    """A wrapper that cannot be built into an FMU: bad input, with pythonfmu's reason."""
+
+
 def build_fmu(wrapper: str | Path, dest: str | Path, name: str | None = None,
               force: bool = False, fmi_version: int = 2) -> Path:
-    """Build one wrapper (a module whose slave class derives from ``LidarEscSlave``) into
-    ``dest/<name>.fmu`` (default name: the slave class's), unless it is up to date."""
+    """Build one wrapper into ``dest/<name>.fmu`` (default name: the slave class's): a module
+    whose slave class derives from ``LidarEscSlave`` with our bundling (unless it is up to
+    date), any other pythonfmu slave class as pythonfmu's own builder builds it
+    (``build_plain``)."""
+    wrapper = Path(wrapper).resolve()
+    if not _uses_our_base(wrapper):
+        return build_plain(wrapper, dest, fmi_version)
     if fmi_version == 3:
         from pythonfmu3.builder import FmuBuilder
         state = {"canGetAndSetFMUState": True, "canSerializeFMUState": True}
@@ -169,6 +178,48 @@ def build_fmu(wrapper: str | Path, dest: str | Path, name: str | None = None,
     if built != target:
         built.replace(target)
     return target
+
+
+def _uses_our_base(wrapper: Path) -> bool:
+    """Whether a class of the module derives from LidarEscSlave (by its name, as our staging
+    rewrites it)."""
+    return _derives(wrapper, {"LidarEscSlave"})
+
+
+def _derives(wrapper: Path, bases: set[str]) -> bool:
+    """Whether a top-level class of the module names one of ``bases`` as a base."""
+    try:
+        tree = ast.parse(wrapper.read_text(encoding="utf-8"), str(wrapper))
+    except (OSError, UnicodeDecodeError, SyntaxError, ValueError) as exc:
+        raise BuildError(f"{wrapper}: cannot be read as a Python module ({exc})") from None
+    return any(isinstance(node, ast.ClassDef) and any(
+        getattr(b, "id", getattr(b, "attr", None)) in bases for b in node.bases)
+        for node in tree.body)
+
+
+def build_plain(wrapper: Path, dest: str | Path, fmi_version: int = 2) -> Path:
+    """A pythonfmu slave class (``Fmi2Slave``; ``Fmi3Slave`` with ``fmi_version`` 3) built as
+    ``pythonfmu build -f wrapper`` builds it: the module alone, named after the class. Any
+    reason pythonfmu cannot build it (no such class, a module that fails to import) is a
+    BuildError."""
+    base, package = ("Fmi3Slave", "pythonfmu3") if fmi_version == 3 else ("Fmi2Slave", "pythonfmu")
+    builder = __import__(f"{package}.builder", fromlist=["FmuBuilder"]).FmuBuilder
+    if fmi_version == 3 and not _derives(wrapper, {"Fmi3Slave", "Fmi3SlaveBase"}):
+        # pythonfmu3's builder finds the class by a base of that name in the source.
+        raise BuildError(f"{wrapper}: no class derives from pythonfmu3's Fmi3Slave, which "
+                         "--fmi-version 3 builds (an Fmi2Slave class builds without it)")
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    before = set(sys.path)
+    try:
+        return Path(builder.build_FMU(wrapper, dest=dest))
+    except Exception as exc:  # noqa: BLE001 - the user's module may raise anything on import
+        text = " ".join(str(exc).split()) or type(exc).__name__
+        raise BuildError(f"{wrapper}: {package} cannot build it ({type(exc).__name__}: "
+                         f"{text[:200]}); it needs a class derived from {package}'s {base}, "
+                         "or from fmus.lidar_esc_fmi.LidarEscSlave") from None
+    finally:
+        sys.path[:] = [p for p in sys.path if p in before]  # the builder adds the folder
 
 
 def _slave_class(script: Path) -> str:

@@ -84,14 +84,17 @@ def _cmd_check_sensor(args: argparse.Namespace) -> int:
 
 
 def _cmd_build_fmus(args: argparse.Namespace) -> int:
-    from fmus.build import build_fmu, build_fmus
+    from fmus.build import BuildError, build_fmu, build_fmus
 
     out = args.out or ("build/fmus3" if args.fmi_version == 3 else "build/fmus")
     if args.wrapper:
         if not Path(args.wrapper).is_file():
             raise ConfigError(f"{args.wrapper}: no such wrapper file")
-        built = {Path(args.wrapper).stem: build_fmu(args.wrapper, out,
-                                                    fmi_version=args.fmi_version)}
+        try:
+            built = {Path(args.wrapper).stem: build_fmu(args.wrapper, out,
+                                                        fmi_version=args.fmi_version)}
+        except BuildError as exc:
+            raise ConfigError(str(exc)) from None
     else:
         built = build_fmus(out, fmi_version=args.fmi_version)
     for name, path in built.items():
@@ -371,8 +374,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     b = sub.add_parser("build-fmus", help="build the five FMUs (pythonfmu or pythonfmu3)")
     b.add_argument("wrapper", nargs="?",
-                   help="build only this wrapper (a module whose class derives from "
-                        "fmus.lidar_esc_fmi.LidarEscSlave), e.g. examples/my_esc.py")
+                   help="build only this module: a class derived from pythonfmu's Fmi2Slave "
+                        "(Fmi3Slave with --fmi-version 3) is built as pythonfmu builds it, "
+                        "one derived from fmus.lidar_esc_fmi.LidarEscSlave with its models, "
+                        "e.g. examples/my_esc.py")
     b.add_argument("--out", help="folder for the FMUs (default: build/fmus, or build/fmus3)")
     b.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
                    help="FMI 2.0 (pythonfmu, the default) or FMI 3.0 (pythonfmu3)")

@@ -28,7 +28,8 @@ RESPONSE_DEFAULTS = {"gain": 1.0, "exponent_shift": 0.0, "psd_limit_m": 4.9}
 
 def _start(scenario, comp: str, var: str, default):
     """A variable's value at the start: the system's parameters, then the scenario's."""
-    value = scenario.system.components[comp].parameters.get(var, default)
+    comps = scenario.system.components  # a box of several components has no 'sensor'
+    value = comps[comp].parameters.get(var, default) if comp in comps else default
     return scenario.parameters.get((comp, var), value)
 
 

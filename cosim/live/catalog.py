@@ -67,9 +67,11 @@ def controls(scenario: Scenario) -> list[dict]:
 
 def outputs(scenario: Scenario) -> list[dict]:
     """The recorded columns, each with its type, unit and range."""
+    from cosim.names import variable_of
+
     out = []
-    for comp, var in scenario.record:
-        v = scenario.system.components[comp].variable(var, "live")
+    for comp, var in scenario.record:  # a connector or a default by the name it was given
+        v = variable_of(scenario.system, comp, var, "live")
         out.append({"ref": f"{comp}.{var}", **variable_info(v)})
     return out
 
