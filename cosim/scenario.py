@@ -30,8 +30,8 @@ from pathlib import Path
 from cosim.errors import ConfigError, brief
 from cosim.names import default_record, ends, instance, locate, variable_of
 from cosim.system import (
+    SystemNote,
     SystemSpec,
-    SystemWarning,
     check_keys,
     check_settable,
     coerce,
@@ -218,8 +218,8 @@ class Portable:
     def drop(self, note: str) -> None:
         import warnings
 
-        self.system.warnings.append(note)
-        warnings.warn(note, SystemWarning, stacklevel=3)
+        self.system.notes.append(note)
+        warnings.warn(note, SystemNote, stacklevel=3)
 
 
 def _has_name(member, var: str) -> bool:

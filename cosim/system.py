@@ -41,6 +41,11 @@ class SystemWarning(UserWarning):
     """Something the master accepts but cannot check (a connection without units)."""
 
 
+class SystemNote(SystemWarning):
+    """Something the master did as documented that the user should know of: a scenario's or
+    a replaced component's value for a variable the new box does not have, dropped."""
+
+
 @dataclass(frozen=True)
 class Connection:
     src: str
@@ -107,6 +112,7 @@ class SystemSpec:
     order: list[str] | None = None
     contracts: dict | None = None  # slot name -> cosim.contracts.Slot
     warnings: list[str] = field(default_factory=list)  # one line each, for the user
+    notes: list[str] = field(default_factory=list)  # what was dropped (SystemNote), one each
     # The slot-level view (cosim.assembly): the top-level instances (components and
     # subsystems) and the connections between them as written, for contracts and exports.
     members: dict = field(default_factory=dict)
@@ -405,8 +411,8 @@ def load_system(path: str | Path, swaps: dict[str, str] | None = None,
     system = assemble(path, members, connections, seeds, lists["order"] or None, contracts,
                       check_contracts)
     for note in notes:
-        system.warnings.append(note)
-        warnings.warn(note, SystemWarning, stacklevel=2)
+        system.notes.append(note)
+        warnings.warn(note, SystemNote, stacklevel=2)
     return system
 
 

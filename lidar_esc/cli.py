@@ -107,8 +107,8 @@ def _swaps(texts: list[str]) -> dict[str, str]:
     for text in texts:
         name, sep, source = text.partition("=")
         if not sep or not name.strip() or not source.strip():
-            raise ConfigError(f"--swap {text!r}: write INSTANCE=FMU_PATH or "
-                              "INSTANCE=python:module:Class")
+            raise ConfigError(f"--swap {text!r}: write INSTANCE=FMU_PATH, "
+                              "INSTANCE=SUBSYSTEM.yaml or INSTANCE=python:module:Class")
         swaps[name.strip()] = source.strip()
     return swaps
 
@@ -319,8 +319,8 @@ def _add_scenario_options(p: argparse.ArgumentParser) -> None:
                    help="step algorithm (default: %(default)s)")
     p.add_argument("--system", help="run the scenario on this system file instead of its own")
     p.add_argument("--swap", action="append", default=[], metavar="INSTANCE=SOURCE",
-                   help="replace a component by an FMU (a path) or python:module:Class, "
-                        "keeping its parameters (repeatable)")
+                   help="replace a component by an FMU (a path), a subsystem file (.yaml) or "
+                        "python:module:Class, keeping its slot and parameters (repeatable)")
     p.add_argument("--record", nargs="+", metavar="INSTANCE.VARIABLE",
                    help="record only these variables (default: the scenario's, or every output)")
     p.add_argument("--output-interval", type=float, metavar="S",
@@ -511,8 +511,10 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _warn(message, category, filename, lineno, file=None, line=None) -> None:
-    """A warning is one line on stderr, like an error."""
-    print(printable(f"lidar-esc: warning: {' '.join(str(message).split())}"), file=sys.stderr)
+    """A warning is one line on stderr, like an error; a note (cosim.system.SystemNote: what
+    the master did as documented, such as a dropped scenario value) says so."""
+    label = "note" if getattr(category, "__name__", "") == "SystemNote" else "warning"
+    print(printable(f"lidar-esc: {label}: {' '.join(str(message).split())}"), file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -81,7 +81,7 @@ def _quiet_run(*args, **kwargs) -> dict:
     with warnings.catch_warnings(record=True) as seen:
         warnings.simplefilter("always")
         summary = run_scenario(*args, progress=False, plot=False, **kwargs)
-    summary["warnings"] = [str(w.message) for w in seen if w.category is SystemWarning]
+    summary["warnings"] = [str(w.message) for w in seen if issubclass(w.category, SystemWarning)]
     return summary
 
 
@@ -133,6 +133,15 @@ def test_a_subsystem_of_two_foreign_blocks_fills_the_pid_slot(boxes, pool, tmp_p
     assert s.parameters[("pid.ctrl", "pid.Ti")] == 500.0
     assert s.initial_values()[("carrier", "v_y")] == 0.0
     assert ("pid", "v_x") in s.record and ("pid.ctrl", "y") in s.record
+
+
+def test_the_example_subsystem_of_plain_blocks_tracks_r_ref(pool, tmp_path):
+    summary = _quiet_run(DEFAULT, tmp_path / "run", stop_time=10.0, instances=pool,
+                         swaps={"pid": str(REPO / "examples" / "pid_blocks.yaml")})
+    assert summary["status"] == "completed"
+    c = _columns(tmp_path / "run")
+    e = c["sensor.R"] - c["esc.R_ref"]
+    np.testing.assert_allclose(c["pid.v_x"][1:], 0.05 * e[1:], rtol=1e-4, atol=1e-9)
 
 
 def test_check_system_lists_every_gap_of_a_foreign_pid_dropped_straight_in(boxes, capsys):
@@ -263,7 +272,7 @@ def test_base_and_swap_replace_a_component_by_one_rule(boxes, tmp_path):
         warnings.simplefilter("ignore", SystemWarning)
         a = load_system(over)
         b = load_system(base, swaps={"pid": str(boxes["pid_blocks"])})
-    notes = [[w.split(": ", 2)[2] for w in s.warnings if "dropped" in w] for s in (a, b)]
+    notes = [[w.split(": ", 2)[2] for w in s.notes] for s in (a, b)]
     assert notes[0] == notes[1] and len(notes[0]) == 2
     assert "parameter controller of the component it replaces is not a variable of " \
            "system:pid_blocks.yaml" in notes[0][0]
