@@ -361,7 +361,7 @@ def _apply_map(spec: ComponentSpec, mapping: dict, parameters: dict, where: str)
 
 
 def _read_elements(sys_el: ET.Element, prefix: str, workdir: Path, path: Path, where: str,
-                   parameters: dict, depth: int) -> dict:
+                   parameters: dict, depth: int, units: list = ()) -> dict:
     """A system's ssd:Elements in document order (which is the step order's tie-break):
     components, and nested systems flattened as subsystems (``cosim.subsystem``)."""
     members: dict = {}
@@ -371,7 +371,7 @@ def _read_elements(sys_el: ET.Element, prefix: str, workdir: Path, path: Path, w
         if tag == "Component":
             m = _read_component(el, i, prefix, workdir, path, where, parameters)
         elif tag == "System":
-            m = _read_nested(el, i, prefix, workdir, path, where, parameters, depth + 1)
+            m = _read_nested(el, i, prefix, workdir, path, where, parameters, depth + 1, units)
         else:
             raise ConfigError(f"{where}: ssd:{tag} inside ssd:Elements is not read by the "
                               "master (it runs components and nested systems)")
@@ -383,7 +383,7 @@ def _read_elements(sys_el: ET.Element, prefix: str, workdir: Path, path: Path, w
 
 
 def _read_nested(el: ET.Element, i: int, prefix: str, workdir: Path, path: Path, where: str,
-                 parameters: dict, depth: int):
+                 parameters: dict, depth: int, units: list):
     """A nested ssd:System as a subsystem: its input and output connectors are aliases of
     the inner ends its connections join them to (SSP 1.0, 5.3.3)."""
     from cosim.subsystem import MAX_DEPTH, build
@@ -401,12 +401,11 @@ def _read_nested(el: ET.Element, i: int, prefix: str, workdir: Path, path: Path,
     for c in el.findall("ssd:Connectors/ssd:Connector", NS):
         kind_ = c.get("kind")
         if kind_ not in declared or not c.get("name"):
-            raise ConfigError(f"{w}: connector {c.get('name')!r} of kind {kind_!r}: a nested "
-                              "system's connectors the master reads are named inputs and "
-                              "outputs")
+            raise ConfigError(f"{w}: connector {c.get('name')!r} of kind {kind_!r}: the master "
+                              "applies a nested system's input and output connectors only")
         typed = next(iter(c), None)
         declared[kind_][c.get("name")] = typed.get("unit") if typed is not None else None
-    members = _read_elements(el, full + ".", workdir, path, w, parameters, depth)
+    members = _read_elements(el, full + ".", workdir, path, w, parameters, depth, units)
     if not members:
         raise ConfigError(f"{w}: holds no ssd:Component")
     links = []
@@ -417,7 +416,23 @@ def _read_nested(el: ET.Element, i: int, prefix: str, workdir: Path, path: Path,
             raise ConfigError(f"{w}: Connection[{j}] needs startConnector and endConnector")
         links.append(Connection(*ends))
     links = renamed_links({m.name[len(full) + 1:]: m for m in members.values()}, links)
-    return build(full, path, members, declared["input"], declared["output"], links, w)
+    return build(full, path, members, declared["input"], declared["output"], links, w, units)
+
+
+def ssd_units(root: ET.Element, where: str) -> list:
+    """The document's ssd:Units as FMPy-shaped unit definitions (name, baseUnit exponents,
+    factor, offset): what a nested system's connector units mean (SSP 1.0, 5.3.2)."""
+    from types import SimpleNamespace
+
+    out = []
+    for u in root.findall("ssd:Units/ssc:Unit", NS):
+        b = u.find("ssc:BaseUnit", NS)
+        exps = {e: int(_float_attr(b, e, f"{where}: Unit {u.get('name')!r}", 0))
+                for e in ("kg", "m", "s", "A", "K", "mol", "cd", "rad")}
+        out.append(SimpleNamespace(name=u.get("name"), baseUnit=SimpleNamespace(
+            **exps, factor=_float_attr(b, "factor", where, 1.0),
+            offset=_float_attr(b, "offset", where, 0.0))))
+    return out
 
 
 def _read(path: Path, workdir: Path):
@@ -434,7 +449,8 @@ def _read(path: Path, workdir: Path):
     if sys_el is None:
         raise ConfigError(f"{where}: has no ssd:System element")
     parameters: dict = {}
-    components = _read_elements(sys_el, "", workdir, path, where, parameters, 0)
+    components = _read_elements(sys_el, "", workdir, path, where, parameters, 0,
+                                ssd_units(root, where))
     if not components:
         raise ConfigError(f"{where}: the ssd:System has no ssd:Component")
     connections = []

@@ -172,10 +172,12 @@ def parse_link(text: str, where: str):
 
 
 def build(name: str, path: Path, members: dict, inputs: dict, outputs: dict, links: list,
-          where: str) -> Subsystem:
+          where: str, units: list = ()) -> Subsystem:
     """The subsystem of ``members`` (flattened names) joined by ``links`` (local names, ''
     for its connectors ``inputs`` and ``outputs``, name -> declared unit): its connectors'
-    types and real ends, its outside view, its real connections; every link checked."""
+    types and real ends, its outside view, its real connections; every link checked.
+    ``units``: definitions of the connectors' unit names (an SSD's ssd:Units), before the
+    members' own."""
     from cosim.system import check_links
 
     local = {m.name[len(name) + 1:]: m for m in members.values()}
@@ -190,7 +192,8 @@ def build(name: str, path: Path, members: dict, inputs: dict, outputs: dict, lin
         outside[conn_name] = evolve(v, name=conn_name, causality=causality, unit=own_unit)
         flipped = "output" if causality == "input" else "input"
         boundary[conn_name] = evolve(v, name=conn_name, causality=flipped, unit=own_unit)
-    units = _units(local.values())
+    units = _units([SimpleNamespace(model=SimpleNamespace(unitDefinitions=list(units))),
+                    *local.values()])
     model = SimpleNamespace(modelVariables=list(outside.values()), unitDefinitions=units,
                             fmiVersion="2.0", modelName=path.stem, coSimulation=None)
     edge = _Boundary(boundary, model, fmi)
