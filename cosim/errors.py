@@ -20,10 +20,12 @@ def printable(text: str) -> str:
 class ConfigError(ValueError):
     """Bad user input (scenario, system, FMU, --set): one line naming the file, key and fix."""
 
-    def __init__(self, message: str) -> None:
+    def __init__(self, message: str, limit: int = MAX_MESSAGE) -> None:
+        """``limit``: the line's length at most (a list of every gap of a slot may need more
+        than the usual ``MAX_MESSAGE``, and is bounded by its contract)."""
         message = printable(" ".join(str(message).split()))  # one line, whatever it held
-        if len(message) > MAX_MESSAGE:
-            half = MAX_MESSAGE // 2
+        if len(message) > limit:
+            half = limit // 2
             message = f"{message[:half]} ... {message[-half:]}"
         super().__init__(message)
 
@@ -40,6 +42,26 @@ class RunsFailedError(RuntimeError):
 class OutputsLostError(RuntimeError):
     """The run's summary could not be written (a full disk, a removed folder); the message says
     how the run itself ended and where its results are."""
+
+
+MAX_REASON = 400  # characters of an exception's message in a one-line reason
+MAX_PROBLEMS = 5  # of a list of problems (FMPy's validation) shown in a reason
+
+
+def reason(exc: BaseException) -> str:
+    """An exception's message as a one-line reason, the one rule of the master: its first
+    line, or its type's name if it says nothing; a first line that introduces a list (ends in
+    ':', as FMPy's "Failed to validate modelDescription.xml:") keeps the list's first
+    ``MAX_PROBLEMS`` lines. At most ``MAX_REASON`` characters."""
+    lines = [line.strip().removeprefix("- ") for line in str(exc).splitlines() if line.strip()]
+    if not lines:
+        return type(exc).__name__
+    text = lines[0]
+    if text.endswith(":") and len(lines) > 1:
+        listed = lines[1:1 + MAX_PROBLEMS]
+        more = len(lines) - 1 - len(listed)
+        text += " " + "; ".join(listed) + (f" (and {more} more)" if more else "")
+    return text if len(text) <= MAX_REASON else text[:MAX_REASON - 3] + "..."
 
 
 def brief(value, limit: int = 60) -> str:

@@ -84,14 +84,17 @@ def _cmd_check_sensor(args: argparse.Namespace) -> int:
 
 
 def _cmd_build_fmus(args: argparse.Namespace) -> int:
-    from fmus.build import build_fmu, build_fmus
+    from fmus.build import BuildError, build_fmu, build_fmus
 
     out = args.out or ("build/fmus3" if args.fmi_version == 3 else "build/fmus")
     if args.wrapper:
         if not Path(args.wrapper).is_file():
             raise ConfigError(f"{args.wrapper}: no such wrapper file")
-        built = {Path(args.wrapper).stem: build_fmu(args.wrapper, out,
-                                                    fmi_version=args.fmi_version)}
+        try:
+            built = {Path(args.wrapper).stem: build_fmu(args.wrapper, out,
+                                                        fmi_version=args.fmi_version)}
+        except BuildError as exc:
+            raise ConfigError(str(exc)) from None
     else:
         built = build_fmus(out, fmi_version=args.fmi_version)
     for name, path in built.items():
@@ -104,8 +107,8 @@ def _swaps(texts: list[str]) -> dict[str, str]:
     for text in texts:
         name, sep, source = text.partition("=")
         if not sep or not name.strip() or not source.strip():
-            raise ConfigError(f"--swap {text!r}: write INSTANCE=FMU_PATH or "
-                              "INSTANCE=python:module:Class")
+            raise ConfigError(f"--swap {text!r}: write INSTANCE=FMU_PATH, "
+                              "INSTANCE=SUBSYSTEM.yaml or INSTANCE=python:module:Class")
         swaps[name.strip()] = source.strip()
     return swaps
 
@@ -316,8 +319,8 @@ def _add_scenario_options(p: argparse.ArgumentParser) -> None:
                    help="step algorithm (default: %(default)s)")
     p.add_argument("--system", help="run the scenario on this system file instead of its own")
     p.add_argument("--swap", action="append", default=[], metavar="INSTANCE=SOURCE",
-                   help="replace a component by an FMU (a path) or python:module:Class, "
-                        "keeping its parameters (repeatable)")
+                   help="replace a component by an FMU (a path), a subsystem file (.yaml) or "
+                        "python:module:Class, keeping its slot and parameters (repeatable)")
     p.add_argument("--record", nargs="+", metavar="INSTANCE.VARIABLE",
                    help="record only these variables (default: the scenario's, or every output)")
     p.add_argument("--output-interval", type=float, metavar="S",
@@ -371,8 +374,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     b = sub.add_parser("build-fmus", help="build the five FMUs (pythonfmu or pythonfmu3)")
     b.add_argument("wrapper", nargs="?",
-                   help="build only this wrapper (a module whose class derives from "
-                        "fmus.lidar_esc_fmi.LidarEscSlave), e.g. examples/my_esc.py")
+                   help="build only this module: a class derived from pythonfmu's Fmi2Slave "
+                        "(Fmi3Slave with --fmi-version 3) is built as pythonfmu builds it, "
+                        "one derived from fmus.lidar_esc_fmi.LidarEscSlave with its models, "
+                        "e.g. examples/my_esc.py")
     b.add_argument("--out", help="folder for the FMUs (default: build/fmus, or build/fmus3)")
     b.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
                    help="FMI 2.0 (pythonfmu, the default) or FMI 3.0 (pythonfmu3)")
@@ -506,8 +511,10 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _warn(message, category, filename, lineno, file=None, line=None) -> None:
-    """A warning is one line on stderr, like an error."""
-    print(printable(f"lidar-esc: warning: {' '.join(str(message).split())}"), file=sys.stderr)
+    """A warning is one line on stderr, like an error; a note (cosim.system.SystemNote: what
+    the master did as documented, such as a dropped scenario value) says so."""
+    label = "note" if getattr(category, "__name__", "") == "SystemNote" else "warning"
+    print(printable(f"lidar-esc: {label}: {' '.join(str(message).split())}"), file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:
