@@ -12,7 +12,7 @@ import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
-from cosim.errors import ConfigError
+from cosim.errors import ConfigError, brief
 from cosim.fmitypes import KIND, kind
 from cosim.system import (
     ComponentSpec,
@@ -26,7 +26,8 @@ from cosim.units import unit_of
 
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
-      "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
+      "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+      "ssm": "http://ssp-standard.org/SSP1/SystemStructureParameterMapping"}
 for _prefix, _uri in NS.items():
     ET.register_namespace(_prefix, _uri)
 # SSP 1.0's connector and value types, for FMI 2 and FMI 3 variable types alike.
@@ -85,8 +86,9 @@ def ssd_document(system: SystemSpec, parameters: dict[tuple[str, str], object],
                 ET.SubElement(p, _q("ssv", SSC_TYPES[typ]), value=_value_text(typ, val))
     conns = ET.SubElement(sys_el, _q("ssd", "Connections"))
     for c in system.connections:
-        ET.SubElement(conns, _q("ssd", "Connection"), startElement=c.src,
-                      startConnector=c.src_var, endElement=c.dst, endConnector=c.dst_var)
+        _write_transform(ET.SubElement(conns, _q("ssd", "Connection"), startElement=c.src,
+                                       startConnector=c.src_var, endElement=c.dst,
+                                       endConnector=c.dst_var), c, system)
     if units:  # SSP 1.0 5.3.2: a connector's unit is one of the document's ssd:Units
         units_el = ET.SubElement(root, _q("ssd", "Units"))
         for unit_name, unit in sorted(units.items()):
@@ -102,6 +104,26 @@ def ssd_document(system: SystemSpec, parameters: dict[tuple[str, str], object],
     ET.SubElement(root, _q("ssd", "DefaultExperiment"), startTime=repr(start),
                   stopTime=repr(stop))
     return root
+
+
+def _write_transform(el: ET.Element, conn: Connection, system: SystemSpec) -> None:
+    """A connection's transformation as SSP 1.0 writes it (``cosim.transforms``)."""
+    from cosim.transforms import transform_of
+
+    t = transform_of(conn)
+    if not t.convert:
+        el.set("suppressUnitConversion", "true")
+    if t.linear:
+        ET.SubElement(el, _q("ssc", "LinearTransformation"), factor=repr(t.factor),
+                      offset=repr(t.offset))
+    if t.mapping:
+        typ = system.components[conn.src].variable(conn.src_var, str(system.path)).type
+        boolean = kind(typ) == "Boolean"
+        table = ET.SubElement(el, _q("ssc", "BooleanMappingTransformation" if boolean else
+                                     "IntegerMappingTransformation"))
+        for source, target in t.mapping:
+            ET.SubElement(table, _q("ssc", "MapEntry"), source=_value_text(typ, source),
+                          target=_value_text(typ, target))
 
 
 FMPY_SSV = "resources/fmpy_parameters.ssv"
@@ -159,25 +181,6 @@ def write_ssp(system: SystemSpec, parameters: dict, path: Path, start: float,
     return path
 
 
-def _parse_value(el: ET.Element, where: str) -> object:
-    tag = el.tag.split("}")[-1]
-    text = el.get("value")
-    if text is None:
-        raise ConfigError(f"{where}: ssv:{tag} has no 'value' attribute")
-    try:
-        if tag == "Real":
-            return float(text)
-        if tag == "Integer":
-            return int(text)
-        if tag == "Boolean":
-            if text.strip().lower() not in ("true", "false", "1", "0"):
-                raise ValueError
-            return text.strip().lower() in ("true", "1")
-    except ValueError:
-        raise ConfigError(f"{where}: {text[:40]!r} is not an ssv:{tag} value") from None
-    return text
-
-
 _WORKDIRS: list = []  # the extracted archives, removed when the process ends
 
 
@@ -212,11 +215,16 @@ def _float_attr(el, name: str, where: str, default):
 
 
 def read_ssp(path: str | Path) -> tuple[SystemSpec, dict[tuple[str, str], object], dict]:
-    """A system, its bound parameter values and the default experiment from an SSP archive."""
+    """A system, its bound parameter values and the default experiment from an SSP archive,
+    or from an unpacked one's ``.ssd`` file (its sources resolve in the SSD's folder)."""
     from cosim.archive import extract
     from cosim.tempdirs import TempDir
 
     path = Path(path)
+    if path.suffix.lower() == ".ssd":
+        if not path.is_file():
+            raise ConfigError(f"{path}: file not found")
+        return _read(path, path.resolve().parent, path.resolve())
     tmp = TempDir("ssp")
     try:
         result = _read(path, extract(path, tmp.path / "ssp", str(path), kind="SSP"))
@@ -228,53 +236,98 @@ def read_ssp(path: str | Path) -> tuple[SystemSpec, dict[tuple[str, str], object
     return result
 
 
-def _read(path: Path, workdir: Path):
+MAX_SSD_BYTES = 64 << 20  # an SSD is kB; FMPy's and libcosim's parsers read it whole too
+
+
+def _read(path: Path, workdir: Path, ssd: Path | None = None):
+    from cosim import ssp_content as content
     from cosim.archive import check_xml
 
-    ssd = workdir / "SystemStructure.ssd"
+    ssd = ssd or workdir / "SystemStructure.ssd"
     if not ssd.is_file():
         raise ConfigError(f"{path}: has no SystemStructure.ssd; it is not an SSP")
+    if ssd.stat().st_size > MAX_SSD_BYTES:
+        raise ConfigError(f"{path}: its SSD is larger than {MAX_SSD_BYTES >> 20} MB")
     data = ssd.read_bytes()
-    where = f"{path}: SystemStructure.ssd"
+    where = str(path) if path.suffix.lower() == ".ssd" else f"{path}: {ssd.name}"
     check_xml(data, where)
     root = ET.fromstring(data)
+    if content.qname(root) == "ssd:SystemStructureDescription" and root.get("version") != "1.0":
+        raise ConfigError(f"{where}: SSP version {brief(root.get('version'))}; this master "
+                          "reads SSP 1.0")
+    content.validate(data, "SystemStructureDescription.xsd", where)
+    content.check_tree(root, where)
+    units = content.read_units(root.find("ssd:Units", NS), where)
     sys_el = root.find("ssd:System", NS)
-    if sys_el is None:
-        raise ConfigError(f"{where}: has no ssd:System element")
-    components, parameters = {}, {}
+    components, ports = _components(path, sys_el, workdir, units, where)
+    parameters, unmatched = _bindings(sys_el, components, workdir, where)
+    connections = content.connections(sys_el, components, ports, where)
+    system = SystemSpec(path, components, connections, seeds=[])
+    validate_system(system)
+    if unmatched:
+        shown = ", ".join(unmatched[:4]) + (" ..." if len(unmatched) > 4 else "")
+        system.warnings.append(f"{where}: {len(unmatched)} bound parameter value(s) match no "
+                               f"variable and are not applied (SSP 1.0 5.2.3): {shown}")
+        import warnings
+
+        from cosim.system import SystemWarning
+        warnings.warn(system.warnings[-1], SystemWarning, stacklevel=2)
+    exp = root.find("ssd:DefaultExperiment", NS)
+    experiment = {"start_time": _float_attr(exp, "startTime", f"{where}: DefaultExperiment", 0.0),
+                  "stop_time": _float_attr(exp, "stopTime", f"{where}: DefaultExperiment", None)}
+    return system, parameters, experiment
+
+
+def _components(path: Path, sys_el, workdir: Path, units: dict, where: str):
+    """{name: ComponentSpec} of the system's FMUs, and each one's {variable: connector
+    unit} (``cosim.ssp_content.connectors``)."""
+    from cosim import ssp_content as content
+
+    components, ports = {}, {}
     for i, el in enumerate(sys_el.findall("ssd:Elements/ssd:Component", NS)):
         name = el.get("name")
         w = f"{where}: Component[{i}]"
-        if not name:
-            raise ConfigError(f"{w}: has no 'name'")
         check_name(name, w)
         if name in components:
             raise ConfigError(f"{w}: a second component named {name}; names are unique")
         w += f" {name!r}"
+        if el.get("type", "application/x-fmu-sharedlibrary") != "application/x-fmu-sharedlibrary":
+            raise ConfigError(f"{w}: type {brief(el.get('type'))}; this master runs "
+                              "components of type application/x-fmu-sharedlibrary (FMUs)")
+        if el.get("implementation", "any") not in ("any", "CoSimulation"):
+            raise ConfigError(f"{w}: implementation {brief(el.get('implementation'))}; this "
+                              "master runs FMUs as co-simulation")
         fmu = _source(el, workdir, w)
         spec = ComponentSpec(name, fmu, source=fmu)
         spec.origin = f"{Path(path).resolve()}!/{el.get('source')}"
         spec.model = read_fmu(spec.fmu, f"{path}: component {name}")
         components[name] = spec
-        for p in el.findall(".//ssv:Parameter", NS):
-            values = list(p)
-            if not p.get("name") or not values:
-                raise ConfigError(f"{w}: an ssv:Parameter needs a name and a value element")
-            parameters[(name, p.get("name"))] = _parse_value(
-                values[0], f"{w}: parameter {p.get('name')}")
+        ports[name] = content.connectors(el, spec, units, w)
     if not components:
         raise ConfigError(f"{where}: the ssd:System has no ssd:Component")
-    connections = []
-    for i, c in enumerate(sys_el.findall("ssd:Connections/ssd:Connection", NS)):
-        ends = [c.get(k) for k in ("startElement", "startConnector", "endElement",
-                                   "endConnector")]
-        if not all(ends):
-            raise ConfigError(f"{where}: Connection[{i}] needs startElement, startConnector, "
-                              "endElement and endConnector")
-        connections.append(Connection(*ends))
-    system = SystemSpec(path, components, connections, seeds=[])
-    validate_system(system)
-    exp = root.find("ssd:DefaultExperiment", NS)
-    experiment = {"start_time": _float_attr(exp, "startTime", f"{where}: DefaultExperiment", 0.0),
-                  "stop_time": _float_attr(exp, "stopTime", f"{where}: DefaultExperiment", None)}
-    return system, parameters, experiment
+    return components, ports
+
+
+def _bindings(sys_el, components: dict, workdir: Path, where: str) -> tuple[dict, list]:
+    """The bound values, each component's bindings first, then the system's (which win,
+    SSP 1.0 5.2.3); and the names no variable matched."""
+    from cosim import ssp_content as content
+
+    def finder(comp: str | None):
+        def find(name: str):
+            c, var = (comp, name) if comp else (name.split(".", 1) + [""])[:2]
+            spec = components.get(c)
+            if spec is None or var not in {v.name for v in spec.model.modelVariables}:
+                return None
+            return c, spec.variable(var, where), spec.model
+        return find
+
+    parameters, unmatched = {}, []
+    for i, el in enumerate(sys_el.findall("ssd:Elements/ssd:Component", NS)):
+        values, missed = content.bindings(el, workdir, finder(el.get("name")),
+                                          f"{where}: Component[{i}] {el.get('name')!r}")
+        parameters.update(values)
+        unmatched += missed
+    values, missed = content.bindings(sys_el, workdir, finder(None), f"{where}: ssd:System")
+    parameters.update(values)
+    return parameters, unmatched + missed

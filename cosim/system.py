@@ -22,7 +22,6 @@ from __future__ import annotations
 import difflib
 import math
 import re
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -42,6 +41,7 @@ class Connection:
     src_var: str
     dst: str
     dst_var: str
+    transform: object = None  # cosim.transforms.Transform: a factor, units, a mapping
 
     def __str__(self) -> str:
         return f"{self.src}.{self.src_var} -> {self.dst}.{self.dst_var}"
@@ -89,6 +89,7 @@ class SystemSpec:
     order: list[str] | None = None
     contracts: dict | None = None  # slot name -> cosim.contracts.Slot
     warnings: list[str] = field(default_factory=list)  # one line each, for the user
+    notes: list[str] = field(default_factory=list)  # what the master converts, one line each
 
 
 MAX_YAML_BYTES = 10 * 1024 * 1024  # no scenario, system or sweep file is anywhere near this
@@ -254,11 +255,20 @@ def split_ref(ref: str, where: str) -> tuple[str, str]:
     return parts[0], parts[1]
 
 
-def parse_connection(text: str, where: str) -> Connection:
+def parse_connection(text, where: str) -> Connection:
+    """'a.out -> b.in', or {'a.out -> b.in': {factor: F, offset: O, convert: false}}
+    (``cosim.transforms``)."""
+    transform = None
+    if isinstance(text, dict) and len(text) == 1:
+        from cosim.transforms import parse_options
+
+        text, options = next(iter(text.items()))
+        transform = parse_options(options, f"{where}: {brief(text)}")
     if not isinstance(text, str) or "->" not in text:
-        raise ConfigError(f"{where}: connection {brief(text)} must read 'a.out -> b.in'")
+        raise ConfigError(f"{where}: connection {brief(text)} must read 'a.out -> b.in', or "
+                          "'a.out -> b.in': {factor: 0.5, offset: 0}")
     left, right = (s.strip() for s in text.split("->", 1))
-    return Connection(*split_ref(left, where), *split_ref(right, where))
+    return Connection(*split_ref(left, where), *split_ref(right, where), transform)
 
 
 def read_fmu(path: Path, where: str):
@@ -351,7 +361,8 @@ def load_system(path: str | Path, swaps: dict[str, str] | None = None,
         check_name(name, f"{comp_homes[name]}: components")
         c = load_component(str(name), spec, comp_homes[name])
         components[c.name] = c
-    lists = {key: _list_of_str(doc, key, homes[key]) for key in ("connections", "seeds", "order")}
+    lists = {key: _list_of_str(doc, key, homes[key]) for key in ("seeds", "order")}
+    lists["connections"] = _connection_list(doc, homes["connections"])
     connections = [parse_connection(t, f"{homes['connections']}: connections[{i}]")
                    for i, t in enumerate(lists["connections"])]
     seeds = [split_ref(s, f"{homes['seeds']}: seeds") for s in lists["seeds"]]
@@ -464,6 +475,16 @@ def _list_of_str(doc: dict, key: str, path: Path) -> list[str]:
     return value
 
 
+def _connection_list(doc: dict, path: Path) -> list:
+    """The connections: strings, or one-key mappings of a string to its transformation."""
+    value = doc.get("connections") or []
+    if not isinstance(value, list) or not all(
+            isinstance(v, str) or (isinstance(v, dict) and len(v) == 1) for v in value):
+        raise ConfigError(f"{path}: 'connections' must be a list of 'a.out -> b.in' (each "
+                          "optionally a key of {factor: F, offset: O, convert: false})")
+    return value
+
+
 def component(system: SystemSpec, name: str, where: str) -> ComponentSpec:
     if name not in system.components:
         raise ConfigError(f"{where}: unknown component {brief(name)}"
@@ -480,7 +501,7 @@ def validate_system(system: SystemSpec) -> None:
     """Every connection: both ends exist, output to input, same type; parameters exist."""
     where = str(system.path)
     fed: dict[tuple[str, str], object] = {}
-    unitless: list[Connection] = []
+    unitless: list[tuple] = []
     for conn in system.connections:
         w = f"{where}: connection '{conn}'"
         if (conn.dst, conn.dst_var) in fed:
@@ -502,11 +523,9 @@ def validate_system(system: SystemSpec) -> None:
                     "Float64, an Integer to an Int32")
             raise ConfigError(f"{w}: type mismatch, {src.type} -> {dst.type} ({note})")
         unitless += _check_units(system, conn, src, dst, w)
-    if unitless:
-        shown = ", ".join(f"'{c}'" for c in unitless[:3]) + (" ..." if len(unitless) > 3 else "")
-        system.warnings.append(f"{where}: {len(unitless)} connection(s) join a Real that "
-                               f"declares no unit, so their units are not checked: {shown}")
-        warnings.warn(system.warnings[-1], SystemWarning, stacklevel=2)
+    from cosim.transforms import warn
+
+    warn(system, unitless)
     for c in system.components.values():
         for var, value in c.parameters.items():
             check_settable(c, var, value, f"{where}: components.{c.name}.parameters", initial=True)
@@ -533,20 +552,13 @@ def _check_once_per_process(system: SystemSpec) -> None:
         seen[c.fmu] = c.name
 
 
-def _check_units(system: SystemSpec, conn: Connection, src, dst, w: str) -> list[Connection]:
-    """Refuses different units; returns [conn] if an end declares no unit."""
-    from cosim.units import same_unit, unit_of
+def _check_units(system: SystemSpec, conn: Connection, src, dst, w: str) -> list[tuple]:
+    """Refuses units no conversion joins (``cosim.transforms``); returns [(conn, flag)] for
+    a connection the master cannot check, for one warning line per kind."""
+    from cosim.transforms import check
 
-    a, b = unit_of(src), unit_of(dst)
-    if kind(src.type) != "Real":
-        return []
-    if a is None or b is None:
-        return [conn]
-    if not same_unit(a, system.components[conn.src].model, b,
-                     system.components[conn.dst].model):
-        raise ConfigError(f"{w}: unit mismatch, {conn.src}.{conn.src_var} is in {a} and "
-                          f"{conn.dst}.{conn.dst_var} in {b}; connect variables of one unit")
-    return []
+    flag = check(system, conn, src, dst, w)
+    return [(conn, flag)] if flag else []
 
 
 def slot_of(system: SystemSpec, c: ComponentSpec) -> str | None:

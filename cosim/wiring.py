@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from operator import itemgetter
 
+from cosim import transforms
 from cosim.fmitypes import kind
 from cosim.interface import Component, ValueBlock
 
@@ -23,6 +24,23 @@ def _picker(indices: list[int]):
         i = indices[0]
         return lambda store: (store[i],)
     return itemgetter(*indices)
+
+
+def _transformed(pick, functions: list):
+    """``pick`` with each value passed through its connection's function (None: as it is);
+    ``pick`` itself where no connection transforms (the loop's connections cost nothing)."""
+    if not any(functions):
+        return pick
+    steps = list(enumerate(functions))
+
+    def picked(store):
+        values = list(pick(store))
+        for i, f in steps:
+            if f is not None:
+                values[i] = f(values[i])
+        return values
+
+    return picked
 
 
 class Wiring:
@@ -47,12 +65,13 @@ class Wiring:
         self.buffers = {n: [0.0] * b.size for n, b in self.readers.items()}
         self.pending: set[str] = set()
         self.writers: dict[str, tuple[ValueBlock, object]] = {}
+        system = scenario.system
         for name in order:
-            links = [(c.dst_var, self.slot[(c.src, c.src_var)])
-                     for c in scenario.system.connections if c.dst == name]
-            block = comps[name].block([v for v, _ in links])
-            source = dict(links)
-            self.writers[name] = (block, _picker([source[v] for v in block.names]))
+            links = {c.dst_var: (self.slot[(c.src, c.src_var)], transforms.function(system, c))
+                     for c in system.connections if c.dst == name}
+            block = comps[name].block(list(links))
+            pick = _picker([links[v][0] for v in block.names])
+            self.writers[name] = (block, _transformed(pick, [links[v][1] for v in block.names]))
         self.record = _picker([self.slot[r] for r in scenario.record])
         # What initialization reads: only the outputs a connection carries (FMPy and fmusim
         # read nothing else before exitInitializationMode; some FMUs count such reads).

@@ -506,8 +506,12 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _warn(message, category, filename, lineno, file=None, line=None) -> None:
-    """A warning is one line on stderr, like an error."""
-    print(printable(f"lidar-esc: warning: {' '.join(str(message).split())}"), file=sys.stderr)
+    """A warning is one line on stderr, like an error; so is a note (what the master does
+    for you: a unit conversion)."""
+    from cosim.transforms import UnitNote
+
+    what = "note" if issubclass(category, UnitNote) else "warning"
+    print(printable(f"lidar-esc: {what}: {' '.join(str(message).split())}"), file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:

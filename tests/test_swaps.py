@@ -61,30 +61,41 @@ def test_time_stamps_come_from_the_step_index(tmp_path, pool):
     assert all(len(t) <= 5 for t in times)
 
 
-def _mm_carrier(tmp: Path) -> Path:
-    """Our Carrier, its x declared in millimetres (a unit of the same dimension, factor 1e-3)."""
-    src, dst = ours()["Carrier"], tmp / "CarrierMM.fmu"
+def _carrier_in(tmp: Path, unit: str, definition: str) -> Path:
+    """Our Carrier, its x declared in ``unit`` (defined by ``definition``, a BaseUnit)."""
+    src, dst = ours()["Carrier"], tmp / f"Carrier_{unit}.fmu"
     with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
         for item in zin.infolist():
             data = zin.read(item)
             if item.filename == "modelDescription.xml":
-                text = data.decode().replace("<UnitDefinitions>", '<UnitDefinitions><Unit '
-                                             'name="mm"><BaseUnit m="1" factor="0.001"/></Unit>', 1)
+                text = data.decode().replace("<UnitDefinitions>", f'<UnitDefinitions><Unit '
+                                             f'name="{unit}">{definition}</Unit>', 1)
                 head, _, tail = text.partition('name="x" ')
-                text = head + 'name="x" ' + tail.replace('unit="m"', 'unit="mm"', 1)
+                text = head + 'name="x" ' + tail.replace('unit="m"', f'unit="{unit}"', 1)
                 data = text.encode()
             zout.writestr(item, data)
     return dst
 
 
-def test_a_connection_between_different_units_is_one_line_naming_both_ends(tmp_path, capsys):
-    carrier = _mm_carrier(tmp_path)
-    (tmp_path / "sys.yaml").write_text(f"base: {SYSTEMS / 'loop.yaml'}\n"
-                                       f"components:\n  carrier: {{fmu: {carrier}}}\n")
-    assert main(["check-system", str(tmp_path / "sys.yaml")]) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1
-    assert "carrier.x is in mm and sensor.x in m" in err and "'carrier.x -> sensor.x'" in err
+def test_units_of_one_dimension_convert_and_others_are_one_line_naming_both(tmp_path, capsys):
+    """x in mm reaches the sensor's m through the factor (one note line); x in s cannot:
+    one line naming both ends, both units' SI exponents and factors."""
+    for unit, definition, code in (("mm", '<BaseUnit m="1" factor="0.001"/>', 3),
+                                   ("ks", '<BaseUnit s="1" factor="1000"/>', 2)):
+        carrier = _carrier_in(tmp_path, unit, definition)
+        (tmp_path / "sys.yaml").write_text(f"base: {SYSTEMS / 'loop.yaml'}\n"
+                                           f"components:\n  carrier: {{fmu: {carrier}}}\n")
+        assert main(["check-system", str(tmp_path / "sys.yaml")]) == code
+        err = capsys.readouterr().err.strip().splitlines()
+        if unit == "mm":  # converted; the loop's contract still wants metres: one gap
+            assert [line for line in err if "note:" in line] == [
+                f"lidar-esc: note: {tmp_path / 'sys.yaml'}: connection 'carrier.x -> "
+                "sensor.x': converts mm -> m: x 0.001"]
+            continue
+        assert len(err) == 1, err
+        assert "'carrier.x -> sensor.x'" in err[0] and "unit mismatch" in err[0]
+        assert "carrier.x is in ks (s, factor 1000.0)" in err[0]
+        assert "sensor.x in m (m, factor 1.0)" in err[0]
 
 
 def test_a_foreign_variable_without_a_unit_connects_with_one_warning(tmp_path):

@@ -1,0 +1,231 @@
+"""SSP 1.0 content, read to the letter (issue 34): each feature the master applies, run in our
+master and, where libcosim reads it, in libcosim (libcosimpy) with the same results; where
+libcosim does not read it, against a hand computation. And every element the master does not
+apply is refused by name.
+
+The systems are the tests' C FMUs (tests/c_build.py): Stopper (y = t, echo = 2 u + 1) and
+Probe (y = a u + b, z = 2 y; a, b tunable; e_echo = e_in, an Enumeration), in SSPs written
+here. libcosim, like our master's Jacobi, sets each input from the outputs at the start of
+the step, so at t_k = k h the Probe reads the Stopper's y = t_(k-1). The two engines agree to
+1e-15 relative: libcosim steps by h_k = t_(k+1) - t_k, the master by a constant h, so the
+Stopper's own clock (t + h) differs in its last bit at some steps.
+"""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim.errors import ConfigError
+from cosim.run import simulate
+from cosim.scenario import load_ssp_scenario
+
+from .c_build import probe_fmu, stopper_fmu
+from .unit_fmus import with_units
+
+pytest.importorskip("libcosimpy")
+STOP, STEP = 1.0, 0.1
+NS = ('xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
+      'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
+      'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" '
+      'xmlns:ssm="http://ssp-standard.org/SSP1/SystemStructureParameterMapping"')
+
+
+@pytest.fixture(scope="module")
+def c_fmus(tmp_path_factory) -> dict[str, Path]:
+    tmp = tmp_path_factory.mktemp("ssp_c")
+    probe = probe_fmu(tmp)
+    # The same Probe with its u, y and b in metres (for the unit tests).
+    metres = with_units(probe, tmp / "ProbeM.fmu", {"m": '<BaseUnit m="1"/>'},
+                        {"y": "m", "u": "m", "b": "m"})
+    return {"stopper": stopper_fmu(tmp), "probe": probe, "probe_m": metres}
+
+
+def _connectors(*items: tuple[str, str, str]) -> str:
+    return "<ssd:Connectors>" + "".join(
+        f'<ssd:Connector name="{n}" kind="{k}">{t}</ssd:Connector>' for n, k, t in items) + \
+        "</ssd:Connectors>"
+
+
+STOPPER_PORTS = _connectors(("y", "output", "<ssc:Real/>"), ("u", "input", "<ssc:Real/>"))
+PROBE_PORTS = _connectors(("u", "input", "<ssc:Real/>"), ("y", "output", "<ssc:Real/>"),
+                          ("e_in", "input", "<ssc:Integer/>"),
+                          ("e_echo", "output", "<ssc:Integer/>"))
+
+
+def ssp(tmp: Path, fmus: dict, connection: str = "", probe: str = PROBE_PORTS,
+        bindings: str = "", units: str = "", files: dict | None = None,
+        probe_fmu_name: str = "probe", name: str = "t.ssp", system_extra: str = "") -> Path:
+    """Stopper s and Probe p, s.y -> p.u, in an SSP: ``connection`` goes inside that
+    ssd:Connection (a transformation), ``bindings`` inside p's ssd:Component."""
+    head, _, tail = connection.partition(">") if connection.startswith(" ") else ("", "",
+                                                                                 connection)
+    ssd = (f'<?xml version="1.0" encoding="UTF-8"?><ssd:SystemStructureDescription {NS} '
+           f'version="1.0" name="t"><ssd:System name="top"><ssd:Elements>'
+           f'<ssd:Component name="s" source="resources/s.fmu">{STOPPER_PORTS}</ssd:Component>'
+           f'<ssd:Component name="p" source="resources/p.fmu">{probe}{bindings}'
+           f'</ssd:Component></ssd:Elements><ssd:Connections><ssd:Connection '
+           f'startElement="s" startConnector="y" endElement="p" endConnector="u"{head}>'
+           f'{tail}</ssd:Connection></ssd:Connections>{system_extra}</ssd:System>{units}'
+           f'<ssd:DefaultExperiment startTime="0" stopTime="{STOP}"/>'
+           f'</ssd:SystemStructureDescription>')
+    path = tmp / name
+    with zipfile.ZipFile(path, "w") as z:
+        z.writestr("SystemStructure.ssd", ssd)
+        z.write(fmus["stopper"], "resources/s.fmu")
+        z.write(fmus[probe_fmu_name], "resources/p.fmu")
+        for member, text in (files or {}).items():
+            z.writestr(member, text)
+    return path
+
+
+def ours(path: Path, record=("p.y",)) -> dict:
+    import dataclasses
+
+    s = load_ssp_scenario(path)
+    s = dataclasses.replace(s, record=[tuple(r.split(".")) for r in record])
+    return simulate(s, algorithm="jacobi")
+
+
+def libcosim(path: Path, record=("p.y",)) -> dict:
+    from cosim.libcosim_run import run_ssp_in_libcosim
+
+    return run_ssp_in_libcosim(str(path), STOP, STEP, [tuple(r.split(".")) for r in record])
+
+
+def _t_prev() -> np.ndarray:
+    """The Stopper's y as the Probe reads it at each row: t_(k-1), and 0 at t0."""
+    t = np.arange(round(STOP / STEP) + 1) * STEP
+    return np.concatenate([[0.0], t[:-1]])
+
+
+def test_a_linear_transformation_applies_as_in_libcosim(tmp_path, c_fmus):
+    path = ssp(tmp_path, c_fmus, '<ssc:LinearTransformation factor="0.5" offset="1.0"/>')
+    a, b = ours(path), libcosim(path)
+    np.testing.assert_allclose(a["p.y"], b["p.y"], rtol=1e-15, atol=0)
+    # Probe's a = 0.5, b = 1: y = 0.5 (0.5 y_s + 1) + 1, where the t0 row is propagated.
+    expected = 0.5 * (0.5 * np.concatenate([[0.0], _t_prev()[1:]]) + 1.0) + 1.0
+    np.testing.assert_allclose(a["p.y"], expected, rtol=0, atol=1e-12)
+
+
+SSV = ('<?xml version="1.0" encoding="UTF-8"?><ssv:ParameterSet {ns} version="1.0" '
+       'name="ext"><ssv:Parameters><ssv:Parameter name="{name}"><ssv:Real value="3.0"{unit}/>'
+       '</ssv:Parameter></ssv:Parameters>{units}</ssv:ParameterSet>')
+
+
+def test_a_parameter_set_from_a_source_file_applies_as_in_libcosim(tmp_path, c_fmus):
+    binding = ('<ssd:ParameterBindings><ssd:ParameterBinding source="resources/ext.ssv"/>'
+               '</ssd:ParameterBindings>')
+    path = ssp(tmp_path, c_fmus, bindings=binding, files={
+        "resources/ext.ssv": SSV.format(ns=NS, name="a", unit="", units="")})
+    a, b = ours(path), libcosim(path)
+    np.testing.assert_allclose(a["p.y"], b["p.y"], rtol=1e-15, atol=0)
+    np.testing.assert_allclose(a["p.y"], 3.0 * _t_prev() + 1.0, rtol=0, atol=1e-12)
+
+
+def test_a_parameter_mapping_renames_and_transforms(tmp_path, c_fmus):
+    """libcosim 0.10 does not read ssm:ParameterMapping (it sets 'gain', which the Probe
+    lacks, and warns): a hand computation. The mapping sets a = 2 * 3 + 0.5 and maps nothing
+    else, so b keeps its start value 1."""
+    mapping = ('<ssd:ParameterMapping><ssm:ParameterMapping version="1.0">'
+               '<ssm:MappingEntry source="gain" target="a"><ssc:LinearTransformation '
+               'factor="2" offset="0.5"/></ssm:MappingEntry></ssm:ParameterMapping>'
+               '</ssd:ParameterMapping>')
+    binding = (f'<ssd:ParameterBindings><ssd:ParameterBinding source="resources/ext.ssv">'
+               f'{mapping}</ssd:ParameterBinding></ssd:ParameterBindings>')
+    path = ssp(tmp_path, c_fmus, bindings=binding, files={
+        "resources/ext.ssv": SSV.format(ns=NS, name="gain", unit="", units="")})
+    np.testing.assert_allclose(ours(path)["p.y"], 6.5 * _t_prev() + 1.0, rtol=0, atol=1e-12)
+    assert not np.allclose(libcosim(path)["p.y"], 6.5 * _t_prev() + 1.0)
+
+
+def test_a_parameter_in_another_unit_is_converted(tmp_path, c_fmus):
+    """An ssv:Real in mm bound to a Real in m: 3000 mm is 3 m (libcosim does not convert)."""
+    units = ('<ssv:Units><ssc:Unit name="mm"><ssc:BaseUnit m="1" factor="0.001"/></ssc:Unit>'
+             '</ssv:Units>')
+    text = SSV.format(ns=NS, name="b", unit=' unit="mm"', units=units).replace('"3.0"',
+                                                                               '"3000.0"')
+    binding = ('<ssd:ParameterBindings><ssd:ParameterBinding source="resources/ext.ssv"/>'
+               '</ssd:ParameterBindings>')
+    path = ssp(tmp_path, c_fmus, bindings=binding, probe_fmu_name="probe_m",
+               files={"resources/ext.ssv": text})
+    np.testing.assert_allclose(ours(path)["p.y"], 0.5 * _t_prev() + 3.0, rtol=0, atol=1e-12)
+
+
+MM = ('<ssd:Units><ssc:Unit name="mm"><ssc:BaseUnit m="1" factor="0.001"/></ssc:Unit>'
+      '<ssc:Unit name="m"><ssc:BaseUnit m="1"/></ssc:Unit></ssd:Units>')
+
+
+def test_a_connector_unit_converts_into_the_fmus_own(tmp_path, c_fmus):
+    """The Stopper's y has no unit; its connector says mm, the Probe's u is in m: y arrives
+    divided by 1000 (libcosim ignores connector units: y arrives as it is)."""
+    stopper_mm = STOPPER_PORTS.replace('<ssc:Real/>', '<ssc:Real unit="mm"/>', 1)
+    path = ssp(tmp_path, c_fmus, units=MM, probe_fmu_name="probe_m")
+    text = zipfile.ZipFile(path).read("SystemStructure.ssd").decode()
+    with zipfile.ZipFile(path, "w") as z:
+        z.writestr("SystemStructure.ssd", text.replace(STOPPER_PORTS, stopper_mm))
+        z.write(c_fmus["stopper"], "resources/s.fmu")
+        z.write(c_fmus["probe_m"], "resources/p.fmu")
+    np.testing.assert_allclose(ours(path)["p.y"], 0.5 * _t_prev() / 1000 + 1.0, rtol=1e-15,
+                               atol=0)
+    np.testing.assert_allclose(libcosim(path)["p.y"], 0.5 * _t_prev() + 1.0, rtol=1e-15)
+
+
+def test_an_integer_mapping_maps_and_passes_the_rest(tmp_path, c_fmus):
+    """p.e_echo -> q.e_in through {1: 2}: a second Probe reads 2 for 1 (libcosim does not
+    read mappings, so: the mapping table by hand)."""
+    path = ssp(tmp_path, c_fmus)
+    system, _, _ = __import__("cosim.ssp", fromlist=["read_ssp"]).read_ssp(path)
+    from cosim.transforms import Transform, function
+
+    conn = system.connections[0]
+    mapped = type(conn)("p", "e_echo", "p", "e_in", Transform(mapping=((1, 2),)))
+    f = function(system, mapped)
+    assert (f(1), f(2), f(7)) == (2, 2, 7)
+
+
+@pytest.mark.parametrize("edit, needles", [
+    (lambda s: s.replace('<ssd:Connector name="u" kind="input"><ssc:Real/>',
+                         '<ssd:Connector name="u" kind="input"><ssc:Real/><ssd:Annotations>'
+                         '<ssc:Annotation type="com.example"><x/></ssc:Annotation>'
+                         '</ssd:Annotations>', 1), ["ssd:Connector 'u'", "annotation"]),
+    (lambda s: s.replace("</ssd:Elements>", '<ssd:System name="sub"/></ssd:Elements>'),
+     ["ssd:System 'sub'", "nested system"]),
+    (lambda s: s.replace('<ssc:LinearTransformation factor="0.5"/>',
+                         '<ssc:EnumerationMappingTransformation><ssc:MapEntry source="a" '
+                         'target="b"/></ssc:EnumerationMappingTransformation>'),
+     ["EnumerationMappingTransformation", "enumeration mapping"]),
+    (lambda s: s.replace('<ssd:Component name="p"', '<ssd:Component name="p" '
+                         'type="application/x-ssp-package"'), ["'p'", "x-ssp-package"]),
+    (lambda s: s.replace("<ssd:Elements>", '<ssd:Connectors><ssd:Connector name="q" '
+                         'kind="input"/></ssd:Connectors><ssd:Elements>'),
+     ["ssd:System 'top'", "connectors of a system"]),
+    (lambda s: s.replace('kind="input"><ssc:Real/></ssd:Connector><ssd:Connector name="y"',
+                         'kind="output"><ssc:Real/></ssd:Connector><ssd:Connector name="y"', 1),
+     ["connector 'u'", "kind 'output'", "p.u is input"]),
+    (lambda s: s.replace('name="y" kind="output"><ssc:Real/></ssd:Connector></ssd:Connectors>'
+                         '</ssd:Component><ssd:Component name="p"',
+                         'name="y" kind="output"><ssc:Real/></ssd:Connector></ssd:Connectors>'
+                         '</ssd:Component><ssd:Component name="p"'), []),  # unchanged: runs
+    (lambda s: s.replace('startElement="s"', 'startElement="s" suppressUnitConversion="true" '
+                         'name="x"'), ["ssd:Connection", "attribute 'name'"]),
+], ids=["annotation", "nested-system", "enumeration-mapping", "nested-ssp", "system-connector",
+        "wrong-kind", "plain", "unknown-attribute"])
+def test_content_the_master_does_not_apply_is_refused_by_name(tmp_path, c_fmus, edit, needles):
+    path = ssp(tmp_path, c_fmus, '<ssc:LinearTransformation factor="0.5"/>')
+    text = zipfile.ZipFile(path).read("SystemStructure.ssd").decode()
+    edited = tmp_path / "e.ssp"
+    with zipfile.ZipFile(edited, "w") as z:
+        z.writestr("SystemStructure.ssd", edit(text))
+        z.write(c_fmus["stopper"], "resources/s.fmu")
+        z.write(c_fmus["probe"], "resources/p.fmu")
+    if not needles:
+        assert len(ours(edited)["p.y"]) == 11
+        return
+    with pytest.raises(ConfigError) as info:
+        load_ssp_scenario(edited)
+    message = str(info.value)
+    assert "e.ssp" in message and all(n in message for n in needles), message
