@@ -96,16 +96,17 @@ def info_lines(target) -> list[str]:
     from pathlib import Path
 
     from cosim.scenario import load_scenario, load_ssp_scenario
-    from cosim.system import ComponentSpec, SystemSpec, load_system, read_fmu, validate_system
+    from cosim.system import load_system
 
     path = Path(target)
     if path.suffix.lower() == ".fmu":
-        spec = ComponentSpec(path.stem, path.resolve(), source=path.resolve())
-        spec.model = read_fmu(path, str(path))
-        system = SystemSpec(path, {spec.name: spec}, [], [])
-        validate_system(system)
-        return [f"{path}: one FMU"] + system_lines(system)[:-1]
-    if path.suffix.lower() == ".ssp":
+        from cosim.single_fmu import load_fmu_scenario
+
+        s = load_fmu_scenario(path)
+        return [f"{path}: one FMU, {s.start_time:g} to {s.stop_time:g} s in steps of "
+                f"{s.step:g} s (its DefaultExperiment, as fmpy simulate runs it)"] + \
+            system_lines(s.system)[:-1]
+    if path.suffix.lower() in (".ssp", ".ssd"):
         s = load_ssp_scenario(path)
         return [f"{path}: an SSP, {s.stop_time - s.start_time:g} s"] + system_lines(s.system)
 

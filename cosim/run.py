@@ -90,8 +90,10 @@ def resolved(s: Scenario, algorithm: str) -> dict:
     }
 
 
-def _load(path, sets, seed, stop_time, system=None, swaps=None) -> Scenario:
-    if str(path).endswith(".ssp"):
+def _load(path, sets, seed, stop_time, system=None, swaps=None, record=None) -> Scenario:
+    if str(path).lower().endswith(".fmu"):
+        return _load_fmu(path, sets, seed, stop_time, system, swaps, record)
+    if str(path).lower().endswith((".ssp", ".ssd")):
         if seed is not None:
             raise ConfigError(f"{path}: an SSP declares no seed parameter; set instance.seed "
                               "instead")
@@ -101,6 +103,16 @@ def _load(path, sets, seed, stop_time, system=None, swaps=None) -> Scenario:
         return load_ssp_scenario(path, sets=sets, stop_time=stop_time)
     return load_scenario(path, sets=sets, seed=seed, stop_time=stop_time, system=system,
                          swaps=swaps)
+
+
+def _load_fmu(path, sets, seed, stop_time, system, swaps, record) -> Scenario:
+    """One FMU, as ``fmpy simulate`` runs it (``cosim.single_fmu``)."""
+    from cosim.single_fmu import load_fmu_scenario
+
+    if seed is not None or system is not None or swaps:
+        raise ConfigError(f"{path}: one FMU has no seed, system or swaps; set its own "
+                          "variables with --set VARIABLE=VALUE")
+    return load_fmu_scenario(path, sets, stop_time, record)
 
 
 def prepared(scenario: str | Path | Scenario, sets: list[str] | None = None,
@@ -122,8 +134,13 @@ def prepared(scenario: str | Path | Scenario, sets: list[str] | None = None,
             raise ConfigError(f"{scenario.path}: a loaded scenario has its system; pass the "
                               "scenario file to change it")
         return adjusted(scenario, sets, seed, stop_time, start_values, **_options(options))
-    loaded = _load(scenario, sets, seed, stop_time, system, swaps)
-    return adjusted(loaded, start_values=start_values, **_options(options))
+    options = _options(options)
+    if str(scenario).lower().endswith(".fmu"):  # its variables are named as in the FMU
+        loaded = _load(scenario, sets, seed, stop_time, system, swaps, options.pop("record",
+                                                                                   None))
+    else:
+        loaded = _load(scenario, sets, seed, stop_time, system, swaps)
+    return adjusted(loaded, start_values=start_values, **options)
 
 
 _OPTIONS = ("record", "output_interval", "input_file", "relative_tolerance")

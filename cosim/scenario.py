@@ -278,7 +278,7 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
 def _system(path: Path, swaps: dict[str, str] | None, where: str) -> SystemSpec:
     """A system file, or an SSP archive's system (its parameter bindings are not applied: the
     scenario's ``parameters`` say what it starts with, as a live session's file does)."""
-    if path.suffix.lower() != ".ssp":
+    if path.suffix.lower() not in (".ssp", ".ssd"):
         return load_system(path, swaps)
     if swaps:
         raise ConfigError(f"{where}: an SSP holds its own components; it takes no swaps")

@@ -22,6 +22,7 @@ from __future__ import annotations
 import difflib
 import math
 import re
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -296,11 +297,20 @@ def read_fmu(path: Path, where: str):
                           "its initial-value propagation, checkpoints and instance reuse need; "
                           "export the model as FMI 2.0 or 3.0, or run it alone with "
                           "fmpy.simulate_fmu")
-    if md.fmiVersion not in ("2.0", "3.0") or md.coSimulation is None:
-        lacks = ", without co-simulation" if md.fmiVersion in ("2.0", "3.0") else ""
+    known = md.fmiVersion == "2.0" or FMI3_VERSION.fullmatch(str(md.fmiVersion))
+    if not known or md.coSimulation is None:
+        lacks = ", without co-simulation" if known else ""
         raise ConfigError(f"{where}: {path} is not an FMI 2.0 or 3.0 co-simulation FMU (it is "
                           f"FMI {md.fmiVersion}{lacks})")
+    if known and md.fmiVersion != "2.0" and FMI3_VERSION.fullmatch(md.fmiVersion)[1] != "0":
+        warnings.warn(f"{where}: {path} is FMI {md.fmiVersion}; the master runs it as FMI 3.0",
+                      SystemWarning, stacklevel=2)
     return md  # its binary is checked where it is loaded (``check_binary``): info needs none
+
+
+# Every fmiVersion the FMI 3.0 schema allows (fmi3ModelDescription.xsd): 3.0, 3.0.1 (Dymola's),
+# 3.1-rc; a minor version other than 0 is run as 3.0, with a warning.
+FMI3_VERSION = re.compile(r"3[.](0|[1-9][0-9]*)([.](0|[1-9][0-9]*))?(-.+)?")
 
 
 def binary_member(md) -> tuple[str, str]:
