@@ -83,7 +83,7 @@ def bundled_files(wrapper: Path) -> list[Path]:
 def source_hash(wrapper: Path, fmi_version: int = 2) -> str:
     """Eight hex digits over what the FMU bundles and how it is built."""
     h = hashlib.sha256(f"fmi{fmi_version}".encode())
-    for path in [*bundled_files(wrapper), Path(__file__)]:
+    for path in [*bundled_files(wrapper), Path(__file__), HERE / "metadata.py"]:
         h.update(path.name.encode() + b"\0" + path.read_bytes())
     return h.hexdigest()[:8]
 

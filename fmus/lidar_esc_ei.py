@@ -10,6 +10,7 @@ from models.thesis_tables import EI_OF_OD
 
 class EIClassifier(LidarEscSlave):
     description = "Environment Index MLP (numpy inference, weights in resources) with 3-scan vote"
+    scan_clocked = True
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -32,6 +33,7 @@ class EIClassifier(LidarEscSlave):
         self.model = VotingEI(self._load(), self.n_votes)
 
     def do_step(self, current_time, step_size):
+        self.check_scan_step(step_size)
         if self.weights != self._loaded:
             self.model.weights = self._load()
         f = ScanFeatures(self.R, self.I, self.beta, self.PN, self.FOV, self.valid)

@@ -9,6 +9,7 @@ from models.thesis_tables import EI_OF_OD
 
 class ModelGuidedESC(LidarEscSlave):
     description = "Model-guided extremum seeking control of the LiDAR detection range"
+    scan_clocked = True
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -49,6 +50,7 @@ class ModelGuidedESC(LidarEscSlave):
         self.model = ESCComponent(self._settings())  # builds, and so checks, the settings
 
     def do_step(self, current_time, step_size):
+        self.check_scan_step(step_size)
         f = ScanFeatures(self.R, self.I, self.beta, self.PN, self.FOV, self.valid)
         out = self.model.step(f, self.EI, step_size, self._settings(), current_time)
         self.R_ref, self.J, self.a, self.R_hat = out.R_ref, out.J, out.a, out.R_hat

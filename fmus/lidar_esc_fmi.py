@@ -178,6 +178,10 @@ UNITS = {"1": {}, "m": {"m": 1}, "m2": {"m": 2}, "s": {"s": 1}, "rad": {"rad": 1
 _RANGED = ("Real", "Integer", "Float64", "Int32")  # the elements that take unit, min and max
 
 
+# The LS02A scans at 10 Hz (thesis Appendix A): the wrappers that take one scan per doStep
+# (``scan_clocked``) run at this communication step only.
+SCAN_PERIOD_S = 0.1
+
 # What the FMUs import at run time besides the standard library (tests block the rest);
 # developed and tested with numpy 2.4.6. Also in each FMU's resources/requirements.txt.
 RUNTIME_REQUIREMENT = "numpy>=2.0,<3"
@@ -356,7 +360,12 @@ def _register(libc, lib, binary: Path) -> bool:
 
 
 class LidarEscSlave(Slave):
-    """Base of our slaves: variable declaration and full-state get/set."""
+    """Base of our slaves: variable declaration and full-state get/set.
+
+    ``scan_clocked``: the model takes one scan per doStep, so the FMU declares no variable
+    communication step and refuses any step but ``SCAN_PERIOD_S`` (``check_scan_step``)."""
+
+    scan_clocked = False
 
     def __init_subclass__(cls, **kwargs) -> None:
         super().__init_subclass__(**kwargs)
@@ -373,6 +382,7 @@ class LidarEscSlave(Slave):
         self._names: dict[type, dict[int, str]] = {k: {} for k in KINDS.values()}
         self._kept: dict[tuple, tuple] = {}  # (kind, references) -> (names, getter)
         self._declared: dict[str, dict] = {}
+        self._initial_from: dict[str, str] = {}  # calculated output -> the parameter it copies
         if FMI_VERSION == 3:  # FMI 3.0 wants exactly one independent variable
             self.time = 0.0
             var = Real("time", causality=Causality.independent,
@@ -404,9 +414,11 @@ class LidarEscSlave(Slave):
 
     def declare(self, name: str, value, causality: str, variability: str | None = None,
                 description: str = "", unit: str | None = None, min=None,
-                max=None) -> None:
+                max=None, initial_from: str | None = None) -> None:
         """Register attribute ``name`` (initialised to ``value``) as an FMI variable, with its
-        unit (a key of ``UNITS``; Reals only) and declared range."""
+        unit (a key of ``UNITS``; Reals only) and declared range. An output with
+        ``initial_from`` (a parameter's name) is ``initial="calculated"``: in
+        Initialization Mode it reads as that parameter's value."""
         setattr(self, name, value)
         if variability is None:
             variability = {"input": "continuous", "output": "continuous",
@@ -417,8 +429,12 @@ class LidarEscSlave(Slave):
             raise ValueError(f"{name}: unit {unit!r} is not declared in UNITS or the variable "
                              "is not a Real")
         kind = KINDS[type(value)]
-        # Outputs start exactly at their declared value, so they are no initial unknowns.
-        initial = Initial.exact if causality == "output" else None
+        # Outputs start exactly at their declared value, so they are no initial unknowns,
+        # unless calculated from a parameter (fmus/metadata.py lists those).
+        initial = (Initial.calculated if initial_from else Initial.exact) \
+            if causality == "output" else None
+        if initial_from:
+            self._initial_from[name] = initial_from
         var = kind(name, causality=CAUSALITY[causality], variability=VARIABILITY[variability],
                    initial=initial, description=description)
         self.register_variable(var)
@@ -426,9 +442,21 @@ class LidarEscSlave(Slave):
         self._declared[name] = {"unit": unit, "min": min, "max": max}
 
     def to_xml(self, model_options: dict | None = None):
+        from fmus.metadata import complete
+
         root = super().to_xml(model_options or {})
         annotate(root, self._declared)
+        complete(root, self, MODELS_PACKAGE, {o: [p] for o, p in self._initial_from.items()},
+                 variable_step=not self.scan_clocked)
         return root
+
+    def check_scan_step(self, step_size: float) -> None:
+        """A scan-clocked model runs at the scan period only (its modelDescription says it
+        cannot handle another communication step)."""
+        if abs(step_size - SCAN_PERIOD_S) > 1e-9 * SCAN_PERIOD_S:
+            raise ValueError(f"{type(self).__name__} takes one LiDAR scan per step, at the "
+                             f"LS02A's 10 Hz (thesis Appendix A): the communication step "
+                             f"must be {SCAN_PERIOD_S} s, not {step_size!r}")
 
     def declare_carrier_variables(self) -> None:
         """The carrier slot's velocity commands in, pose out, and the initial pose (tunable
@@ -441,9 +469,10 @@ class LidarEscSlave(Slave):
         d("y0", 0.0, "parameter", unit="m", description="initial y, read at initialization")
         d("heading0", 0.0, "parameter", unit="rad",
           description="initial heading, read at initialization")
-        d("x", 7.0, "output", unit="m", description="x")
-        d("y", 0.0, "output", unit="m", description="y")
-        d("heading", 0.0, "output", unit="rad", description="heading")
+        d("x", 7.0, "output", unit="m", description="x", initial_from="x0")
+        d("y", 0.0, "output", unit="m", description="y", initial_from="y0")
+        d("heading", 0.0, "output", unit="rad", description="heading",
+          initial_from="heading0")
 
     def declare_feature_inputs(self) -> None:
         """The scan features R, I, beta, PN, FOV and valid, as inputs (EI and ESC read them)."""
@@ -478,6 +507,9 @@ class LidarEscSlave(Slave):
         return kept
 
     def _get(self, kind, convert, vrs):
+        if self.model is None and self._initial_from:  # Initialization Mode: calculated
+            for output, parameter in self._initial_from.items():
+                setattr(self, output, getattr(self, parameter))
         return list(map(convert, self._named(kind, vrs)[1](self)))
 
     def _set(self, kind, vrs, values) -> None:

@@ -21,6 +21,7 @@ _FOV_MAX = math.pi * _R_MAX**2 * _P.n_beams / 360.0  # thesis Eq. 4.1 at R_MAX, 
 
 class LidarSensor(LidarEscSlave):
     description = "LS02A-like LiDAR with ND filter, fog and target layout (lidar-esc)"
+    scan_clocked = True
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -72,6 +73,7 @@ class LidarSensor(LidarEscSlave):
         self.model.configure(*self._settings())
 
     def do_step(self, current_time, step_size):
+        self.check_scan_step(step_size)
         f = self.model.step(self.x, self.y, self.heading, *self._settings())
         self.R, self.I, self.beta, self.PN, self.FOV, self.valid = (
             f.R, f.I, f.beta, f.PN, f.FOV, f.valid)

@@ -95,27 +95,34 @@ def test_jacobi_is_available_and_differs_by_the_step_delay(tmp_path):
 
 
 def test_a_slower_component_steps_at_its_own_rate(tmp_path):
-    path = scenario(tmp_path, stop_time=6.0, steps={"ei": 0.3}, parameters={"sensor.od": 1.9})
+    """The speed controller (which declares it handles any step) at 0.3 s; the sensor, EI
+    and ESC take one scan per step and refuse any step but 0.1 s."""
+    path = scenario(tmp_path, stop_time=6.0, steps={"pid": 0.3}, parameters={"sensor.od": 1.9})
     assert run_scenario(path, tmp_path / "o", progress=False)["status"] == "completed"
     header, data = read_csv(tmp_path / "o" / "results.csv")
-    ei = data[:, header.index("ei.EI")]
-    changes = np.flatnonzero(np.diff(ei)) + 1  # row c is time 0.1 c
-    assert len(changes) >= 1 and all(c % 3 == 0 for c in changes)  # published at t_k + 0.3
+    v_x = data[:, header.index("pid.v_x")]
+    changes = np.flatnonzero(np.diff(v_x)) + 1  # row c is time 0.1 c
+    assert len(changes) >= 3 and all(c % 3 == 0 for c in changes)  # published at t_k + 0.3
+    slow_ei = scenario(tmp_path, stop_time=6.0, steps={"ei": 0.3})
+    summary = run_scenario(slow_ei, tmp_path / "e", progress=False)
+    assert summary["status"] == "failed" and summary["failure"]["component"] == "ei"
+    assert "communication step must be 0.1 s, not 0.3" in summary["failure"]["reason"]
 
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
 def test_resuming_with_outputs_still_to_publish_gives_identical_rows(tmp_path, algorithm):
-    """The checkpoints at t = 2 and 4 s fall while the slow EI (0.3 s) has outputs pending."""
+    """The checkpoints at t = 2 and 4 s fall while the slow speed controller (0.3 s) has
+    outputs pending."""
     from cosim.run import resume_run
 
-    path = scenario(tmp_path, stop_time=6.0, steps={"ei": 0.3}, parameters={"sensor.od": 1.9})
+    path = scenario(tmp_path, stop_time=6.0, steps={"pid": 0.3}, parameters={"sensor.od": 1.9})
     out = tmp_path / "o"
     assert run_scenario(path, out, progress=False, algorithm=algorithm,
                         checkpoint_every=2.0)["status"] == "completed"
     whole = (out / "results.csv").read_bytes()
     doc = json.loads((out / "checkpoint.json").read_text())
-    assert doc["k_next"] == 40 and "ei" in doc["pending"]
+    assert doc["k_next"] == 40 and "pid" in doc["pending"]
     assert resume_run(out, progress=False)["status"] == "completed"  # from t = 4 s
     assert (out / "results.csv").read_bytes() == whole
 
