@@ -101,10 +101,10 @@ def build_container(scenario: Scenario, path: Path, outputs=CONTAINER_OUTPUTS) -
         DefaultExperiment,
         ModelDescription,
         ModelVariable,
-        Unknown,
     )
 
     system = scenario.system
+    _check_plain_connections(system)
     comps = {n: Component(n, Path(c.fmu), c.model) for n, c in system.components.items()}
     var = {n: {v.name: v for v in c.model.modelVariables} for n, c in system.components.items()}
     variables, mappings, outs = [], {}, []
@@ -116,13 +116,16 @@ def build_container(scenario: Scenario, path: Path, outputs=CONTAINER_OUTPUTS) -
             continue
         cv = ModelVariable(name=f"{comp}.{name}", type=v.type, causality="parameter",
                            variability="fixed", initial="exact", start=str(value))
+        _describe(cv, comp, v)
         variables.append(cv)
         mappings[cv] = [(comps[comp], v)]
     for ref in outputs:
         comp, name = ref.split(".", 1)
         v = var[comp][name]
+        # An output calculated at initialization (the carrier's pose) stays calculated.
         cv = ModelVariable(name=ref, type=v.type, causality="output", variability=v.variability,
-                           initial="exact", start=v.start)
+                           initial=v.initial or "exact", start=v.start)
+        _describe(cv, comp, v)
         variables.append(cv)
         mappings[cv] = [(comps[comp], v)]
         outs.append(cv)
@@ -130,14 +133,15 @@ def build_container(scenario: Scenario, path: Path, outputs=CONTAINER_OUTPUTS) -
         fmiVersion="2.0", modelName="lidar_esc_loop", instantiationToken=f"{{{uuid.uuid4()}}}",
         description="The lidar-esc closed loop (five FMUs) as one container FMU",
         generationTool="lidar-esc with FMPy container_fmu", variableNamingConvention="structured",
-        coSimulation=CoSimulation(modelIdentifier="container_fmu",
+        # It runs Python (the inner pythonfmu FMUs) and numpy: an execution tool, as theirs.
+        coSimulation=CoSimulation(modelIdentifier="container_fmu", needsExecutionTool=True,
                                   fixedInternalStepSize=scenario.step,
                                   canHandleVariableCommunicationStepSize=True),
         defaultExperiment=DefaultExperiment(startTime=str(scenario.start_time),
                                             stopTime=str(scenario.stop_time),
                                             stepSize=str(scenario.step)),
-        modelVariables=variables)
-    md.outputs = [Unknown(index=variables.index(v) + 1, variable=v) for v in outs]
+        modelVariables=variables, unitDefinitions=_units(system, variables))
+    _structure(md, variables, outs, mappings)
     connections = [Connection(comps[c.src], [var[c.src][c.src_var]], comps[c.dst],
                               [var[c.dst][c.dst_var]]) for c in system.connections]
     config = Configuration(parallelDoStep=False, modelDescription=md,
@@ -149,6 +153,58 @@ def build_container(scenario: Scenario, path: Path, outputs=CONTAINER_OUTPUTS) -
     return path
 
 
+def _check_plain_connections(system) -> None:
+    """FMPy's container copies values as they are: it has no unit conversion or factor."""
+    from cosim.transforms import function
+
+    for c in system.connections:
+        if function(system, c) is not None:
+            raise ConfigError(f"{system.path}: connection '{c}' converts or transforms its "
+                              "value, which FMPy's container FMU cannot; export the SSP "
+                              "alone (leave out --container)")
+
+
+def _describe(cv, comp: str, v) -> None:
+    """The container variable takes the inner one's unit, display unit and description."""
+    from cosim.units import unit_of
+
+    cv.unit, cv.displayUnit = unit_of(v), getattr(v, "displayUnit", None)
+    cv.description = f"{comp}: {v.description}" if v.description else comp
+
+
+def _units(system, variables) -> list:
+    """The inner FMUs' definitions of the units the container's variables use."""
+    used = {v.unit for v in variables if v.unit}
+    found = {}
+    for c in system.components.values():
+        for unit in c.model.unitDefinitions or []:
+            if unit.name in used:
+                found.setdefault(unit.name, unit)
+    return [found[name] for name in sorted(found)]
+
+
+def _structure(md, variables, outs, mappings) -> None:
+    """Outputs without feedthrough (the container has no inputs); a calculated one an
+    InitialUnknown depending on the container parameters its inner one depends on."""
+    from fmpy.model_description import Unknown
+
+    md.outputs = [Unknown(index=variables.index(v) + 1, variable=v, dependencies=[])
+                  for v in outs]
+    exposed = {(comp.name, inner.name): cv for cv, [(comp, inner)] in mappings.items()
+               if cv.causality == "parameter"}
+    md.initialUnknowns = []
+    for v in outs:
+        if v.initial != "calculated":
+            continue
+        comp, inner = mappings[v][0]
+        deps = next((u.dependencies for u in comp.modelDescription.initialUnknowns
+                     if u.variable is inner), None) or []
+        md.initialUnknowns.append(Unknown(index=variables.index(v) + 1, variable=v,
+                                          dependencies=[exposed[(comp.name, d.name)]
+                                                        for d in deps
+                                                        if (comp.name, d.name) in exposed]))
+
+
 def _platforms(fmu: Path) -> set[str]:
     import zipfile
 
@@ -158,7 +214,7 @@ def _platforms(fmu: Path) -> set[str]:
 
 
 def _fix_fmpy_container(path: Path, inner: list[Path]) -> None:
-    """Work around four FMPy 0.3.32 container-FMU defects for FMI 2 components.
+    """Work around five FMPy 0.3.32 container-FMU defects for FMI 2 components.
 
     * It packs a stray, empty ``Container.zip`` (not part of an FMU): dropped.
     * It ships container binaries for every platform FMPy has, also those no inner FMU has
@@ -168,10 +224,13 @@ def _fix_fmpy_container(path: Path, inner: list[Path]) -> None:
       but connection types are written unmapped, and the binary refuses 'Real'.
     * modelDescription.xml: value references are numbered from 0, while the container binary
       reads reference v as its variable v - 1 (reference 0 is invalid).
+    * Its binary answers fmi2SetDebugLogging with fmi2Error (``lidar_esc.container_binary``).
     """
     import json
     import re
     import zipfile
+
+    from lidar_esc.container_binary import answer_debug_logging
 
     names = {"Real": "Float64", "Integer": "Int32", "Enumeration": "Int32"}
     platforms = set.intersection(*(_platforms(f) for f in inner))
@@ -187,6 +246,9 @@ def _fix_fmpy_container(path: Path, inner: list[Path]) -> None:
     xml = entries["modelDescription.xml"].decode()
     xml = re.sub(r'valueReference="(\d+)"', lambda m: f'valueReference="{int(m[1]) + 1}"', xml)
     entries["modelDescription.xml"] = xml.encode()
+    for name in entries:  # fmi2SetDebugLogging answers fmi2OK (lidar_esc.container_binary)
+        if name.startswith("binaries/") and name.rsplit("/", 1)[-1].startswith("container_fmu"):
+            entries[name] = answer_debug_logging(entries[name])
     with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
         for name, data in entries.items():
             z.writestr(name, data)

@@ -98,7 +98,10 @@ def test_fmpys_ssp_runner_runs_the_exported_ssp(exported):
     assert 0.5 < r["sensor.R"][-1] < 4.9 and r["carrier.x"][-1] != r["carrier.x"][0]
 
 
-def test_container_fmu_validates_and_ends_at_the_five_fmu_range(exported, tmp_path):
+def test_container_fmu_validates_and_equals_the_loop_from_t0(exported, tmp_path):
+    """FMPy's container steps its FMUs side by side, as our Jacobi does: every row equal, the
+    t0 row and the first step included (the carrier's pose is calculated from x0 at
+    initialization, so the sensor scans from 7.5 m, not the pose's old start of 7 m)."""
     from fmpy import simulate_fmu
     from fmpy.validation import validate_fmu
 
@@ -113,12 +116,36 @@ def test_container_fmu_validates_and_ends_at_the_five_fmu_range(exported, tmp_pa
     platforms = {n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2
                  and n.split("/")[2]}
     assert inner and platforms == set.intersection(*inner)
-    r = simulate_fmu(str(container), stop_time=120.0, step_size=0.1, output_interval=0.1,
-                     output=["sensor.R", "carrier.x"])
-    five = ours(exported / "lidar_esc.ssp", tmp_path, 120.0, "jacobi")
-    final_container = r["sensor.R"][-240:].mean()
-    final_five = five["sensor.R"][-240:].mean()
-    assert abs(final_container - final_five) < 0.05
+    outputs = ["sensor.R", "esc.R_ref", "esc.J", "ei.EI", "carrier.x"]
+    r = simulate_fmu(str(container), stop_time=60.0, step_size=0.1, output_interval=0.1,
+                     output=outputs)
+    five = ours(exported / "lidar_esc.ssp", tmp_path, 60.0, "jacobi")
+    assert r["sensor.R"][1] == five["sensor.R"][1] == 2.512
+    for name in outputs:
+        np.testing.assert_array_equal(r[name], five[name], err_msg=name)
+
+
+def test_the_container_says_what_it_needs_and_what_its_variables_are(exported, tmp_path):
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    container = exported / "lidar_esc_loop.fmu"
+    md = read_model_description(str(container), validate=True)
+    assert md.coSimulation.needsExecutionTool
+    v = {x.name: x for x in md.modelVariables}
+    assert (v["carrier.x0"].unit, v["sensor.R"].unit) == ("m", "m")
+    assert v["sensor.R"].description == "sensor: mean range of valid returns (0: none)"
+    assert {u.name for u in md.unitDefinitions} >= {"m", "1"}
+    assert v["carrier.x"].initial == "calculated"
+    assert [(u.variable.name, [d.name for d in u.dependencies]) for u in md.initialUnknowns] \
+        == [("carrier.x", ["carrier.x0"]), ("carrier.y", [])]
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(container), str(tmp_path / "c")),
+                      modelIdentifier="container_fmu", instanceName="c")
+    slave.instantiate()
+    try:
+        slave.setDebugLogging(True, [])  # FMPy raises on any status but fmi2OK/fmi2Warning
+    finally:
+        slave.freeInstance()
 
 
 ALONE = {
@@ -173,3 +200,38 @@ def test_a_live_session_of_the_ssp_uses_the_generic_page_and_replays_byte_identi
     assert replay["status"] == "completed"
     assert (tmp_path / "live" / "results.csv").read_bytes() == \
         (tmp_path / "replay" / "results.csv").read_bytes()
+
+
+def test_the_container_binaries_answer_set_debug_logging_and_nothing_else_changes():
+    """Both of FMPy's container binaries a container keeps (linux64 ELF, win64 PE): three
+    bytes at fmi2SetDebugLogging, the rest as shipped."""
+    from pathlib import Path
+
+    from lidar_esc.container_binary import (
+        RETURN_OK,
+        SYMBOL,
+        _elf_offset,
+        _pe_offset,
+        answer_debug_logging,
+    )
+
+    binaries = Path(fmpy.__file__).parent / "container_fmu" / "binaries"
+    for name, find in (("x86_64-linux/container_fmu.so", _elf_offset),
+                       ("x86_64-windows/container_fmu.dll", _pe_offset)):
+        data = (binaries / name).read_bytes()
+        at = find(data, SYMBOL)
+        patched = answer_debug_logging(data)
+        assert at is not None and patched[at:at + 3] == RETURN_OK and data[at:at + 3] != RETURN_OK
+        assert patched[:at] == data[:at] and patched[at + 3:] == data[at + 3:], name
+    assert answer_debug_logging(b"not a binary") == b"not a binary"
+
+
+def test_a_container_of_a_system_whose_connection_converts_is_refused(tmp_path):
+    from cosim.errors import ConfigError
+
+    (tmp_path / "sys.yaml").write_text(
+        f"base: {REPO / 'scenarios' / 'systems' / 'loop.yaml'}\nconnections:\n"
+        "  - 'pid.v_x -> carrier.v_x': {factor: 0.5}\n")
+    (tmp_path / "s.yaml").write_text("system: sys.yaml\nstop_time: 1.0\nstep: 0.1\n")
+    with pytest.raises(ConfigError, match="converts or transforms its value"):
+        export(tmp_path / "s.yaml", tmp_path / "out", container=True)

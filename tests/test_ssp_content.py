@@ -229,3 +229,20 @@ def test_content_the_master_does_not_apply_is_refused_by_name(tmp_path, c_fmus, 
         load_ssp_scenario(edited)
     message = str(info.value)
     assert "e.ssp" in message and all(n in message for n in needles), message
+
+
+def test_the_export_writes_a_yaml_factor_as_ssps_linear_transformation(tmp_path, c_fmus):
+    """A YAML system with 's.y -> p.u': {factor, offset} exported to SSP: the SSD holds an
+    ssc:LinearTransformation, and libcosim and our master run it alike."""
+    from cosim.ssp import write_ssp
+    from cosim.system import load_system
+
+    (tmp_path / "sys.yaml").write_text(
+        f"components:\n  s: {{fmu: {c_fmus['stopper']}}}\n  p: {{fmu: {c_fmus['probe']}}}\n"
+        "connections:\n  - 's.y -> p.u': {factor: 0.5, offset: 1.0}\n")
+    path = write_ssp(load_system(tmp_path / "sys.yaml"), {}, tmp_path / "w.ssp", 0.0, STOP)
+    ssd = zipfile.ZipFile(path).read("SystemStructure.ssd").decode()
+    assert '<ssc:LinearTransformation factor="0.5" offset="1.0"' in ssd
+    np.testing.assert_allclose(ours(path)["p.y"], libcosim(path)["p.y"], rtol=1e-15, atol=0)
+    np.testing.assert_allclose(ours(path)["p.y"], 0.5 * (0.5 * _t_prev() + 1.0) + 1.0,
+                               rtol=0, atol=1e-15)
