@@ -80,7 +80,8 @@ FMPy 0.3.32's SSP runner reads and validates the archive, but it ignores the SSD
 sets only an explicitly passed parameter set, with Real, Integer and Boolean values only
 (a String value raises). `resources/fmpy_parameters.ssv` is that parameter set: the numeric
 bindings, named `instance.variable`. String presets (`esc.method`, ...) therefore keep the
-FMUs' defaults under FMPy's runner.
+FMUs' defaults under FMPy's runner. It reads a connection's `ssc:LinearTransformation` but
+does not apply it (its runner copies values as they are), and it converts no units.
 """
 
 CONTAINER_OUTPUTS = ("sensor.R", "sensor.PN", "sensor.I", "esc.R_ref", "esc.J", "esc.mode",
