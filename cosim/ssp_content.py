@@ -28,6 +28,7 @@ from pathlib import Path
 
 from cosim.errors import ConfigError, brief
 from cosim.fmitypes import kind
+from cosim.ssp import _float_attr
 from cosim.transforms import Transform
 from cosim.units import EXPONENTS, Unit, check_unit, defined, relation, unit_of
 
@@ -188,20 +189,10 @@ def read_units(el: ET.Element | None, where: str) -> dict[str, Unit]:
     for u in [] if el is None else el.findall("ssc:Unit", NS):
         b = u.find("ssc:BaseUnit", NS)
         unit = Unit(u.get("name"), tuple(int(b.get(e, "0")) for e in EXPONENTS),
-                    _number(b, "factor", 1.0, where), _number(b, "offset", 0.0, where))
+                    _float_attr(b, "factor", where, 1.0), _float_attr(b, "offset", where, 0.0))
         check_unit(unit, where)
         units[unit.name] = unit
     return units
-
-
-def _number(el: ET.Element, name: str, default: float, where: str) -> float:
-    text = el.get(name)
-    if text is None:
-        return default
-    try:
-        return float(text)
-    except ValueError:
-        raise ConfigError(f"{where}: {qname(el)} {name}={brief(text)} is not a number") from None
 
 
 def _boolean(text: str | None) -> bool:
@@ -271,7 +262,8 @@ def _transform(c: ET.Element, start: Unit | None, end: Unit | None, components: 
     mapping: tuple = ()
     for t in c:
         if qname(t) == "ssc:LinearTransformation":
-            factor, offset = _number(t, "factor", 1.0, where), _number(t, "offset", 0.0, where)
+            factor = _float_attr(t, "factor", where, 1.0)
+            offset = _float_attr(t, "offset", where, 0.0)
             if not (math.isfinite(factor) and math.isfinite(offset)):
                 raise ConfigError(f"{where}: ssc:LinearTransformation's factor and offset must "
                                   "be finite")
@@ -412,7 +404,7 @@ def _applied(value, unit: Unit | None, target, model, entry: ET.Element | None, 
             value = conversion(float(value))
     for t in [] if entry is None else list(entry):
         if qname(t) == "ssc:LinearTransformation":
-            value = _number(t, "offset", 0.0, where) + _number(t, "factor", 1.0, where) * \
+            value = _float_attr(t, "offset", where, 0.0) + _float_attr(t, "factor", where, 1.0) * \
                 float(value)
         elif qname(t) in ("ssc:BooleanMappingTransformation",
                           "ssc:IntegerMappingTransformation"):

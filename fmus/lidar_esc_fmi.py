@@ -248,31 +248,40 @@ def _glibc() -> bool:
         return False
 
 
-def _elf_symbols(path: Path, names: tuple[bytes, ...]) -> dict[bytes, int]:
-    """The values of ``names`` in a 64-bit little-endian ELF file's symbol table (.symtab,
-    where the hidden ``__dso_handle`` is), each only if it lies in writable or executable
-    loaded memory; {} for another file."""
+def elf_symbols(data: bytes, table: int) -> tuple[list, list]:
+    """(the section headers, [(name's file offset, section index, value)]) of a 64-bit
+    little-endian ELF file's symbol tables of type ``table`` (2 .symtab, 11 .dynsym); two
+    empty lists for another file."""
     import struct
 
-    data = path.read_bytes()
     if data[:6] != b"\x7fELF\x02\x01":
-        return {}
+        return [], []
     shoff, = struct.unpack_from("<Q", data, 0x28)
     shentsize, shnum = struct.unpack_from("<HH", data, 0x3A)
     sections = [struct.unpack_from("<IIQQQQIIQQ", data, shoff + i * shentsize)
                 for i in range(shnum)]
-    found = {}
+    symbols = []
     for _, kind, _, _, offset, size, link, _, _, entsize in sections:
-        if kind != 2 or entsize != 24:  # SHT_SYMTAB of Elf64_Sym
-            continue
-        strings = sections[link][4]
-        for name, _, _, index, value, _ in struct.iter_unpack("<IBBHQQ",
-                                                             data[offset:offset + size]):
-            flags = sections[index][2] if 0 < index < shnum else 0
-            if flags & 2 and flags & 5:  # SHF_ALLOC, and SHF_WRITE or SHF_EXECINSTR
-                for wanted in names:
-                    if data.startswith(wanted + b"\0", strings + name):
-                        found[wanted] = value
+        if kind == table and entsize == 24:  # Elf64_Sym
+            strings = sections[link][4]
+            symbols += [(strings + name, index, value) for name, _, _, index, value, _ in
+                        struct.iter_unpack("<IBBHQQ", data[offset:offset + size])]
+    return sections, symbols
+
+
+def _elf_symbols(path: Path, names: tuple[bytes, ...]) -> dict[bytes, int]:
+    """The values of ``names`` in a 64-bit little-endian ELF file's symbol table (.symtab,
+    where the hidden ``__dso_handle`` is), each only if it lies in writable or executable
+    loaded memory; {} for another file."""
+    data = path.read_bytes()
+    sections, symbols = elf_symbols(data, 2)
+    found = {}
+    for at, index, value in symbols:
+        flags = sections[index][2] if 0 < index < len(sections) else 0
+        if flags & 2 and flags & 5:  # SHF_ALLOC, and SHF_WRITE or SHF_EXECINSTR
+            for wanted in names:
+                if data.startswith(wanted + b"\0", at):
+                    found[wanted] = value
     return found
 
 

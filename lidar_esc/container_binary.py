@@ -16,21 +16,13 @@ SYMBOL = b"fmi2SetDebugLogging"
 
 def _elf_offset(data: bytes, name: bytes) -> int | None:
     """The file offset of a function ``name`` in a 64-bit little-endian ELF's .dynsym."""
-    if data[:6] != b"\x7fELF\x02\x01":
-        return None
-    shoff, = struct.unpack_from("<Q", data, 0x28)
-    shentsize, shnum = struct.unpack_from("<HH", data, 0x3A)
-    sections = [struct.unpack_from("<IIQQQQIIQQ", data, shoff + i * shentsize)
-                for i in range(shnum)]
-    for _, kind, _, _, offset, size, link, _, _, entsize in sections:
-        if kind != 11 or entsize != 24:  # SHT_DYNSYM of Elf64_Sym
-            continue
-        strings = sections[link][4]
-        for at, _, _, index, value, _ in struct.iter_unpack("<IBBHQQ",
-                                                           data[offset:offset + size]):
-            if 0 < index < shnum and data.startswith(name + b"\0", strings + at):
-                _, _, _, addr, sec_offset, *_ = sections[index]
-                return value - addr + sec_offset
+    from fmus.lidar_esc_fmi import elf_symbols
+
+    sections, symbols = elf_symbols(data, 11)  # SHT_DYNSYM
+    for at, index, value in symbols:
+        if 0 < index < len(sections) and data.startswith(name + b"\0", at):
+            _, _, _, addr, offset, *_ = sections[index]
+            return value - addr + offset
     return None
 
 
