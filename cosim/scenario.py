@@ -415,11 +415,14 @@ def _ssp_scenario(path, system, bound, experiment, sets, stop_time, step) -> Sce
     if stop is None:
         raise ConfigError(f"{path}: the SSP has no stop time; pass --stop-time")
     start = experiment["start_time"]
+    step = experiment.get("step") or step  # an SSP of libcosim's says its macro step
     _check_horizon(str(path), start, stop, step)
+    steps = experiment.get("steps") or {}
+    _check_steps(str(path), steps, start, stop, step)
     _apply_sets(system, parameters, sets)
     record = [(c.name, v.name) for c in system.components.values()
               for v in c.model.modelVariables if v.causality == "output" and not unsupported(v)]
     seed = next((int(v) for (c, var), v in parameters.items() if var == "seed"), 0)
     doc = {"system": str(path), "start_time": start, "stop_time": stop, "step": step}
-    return Scenario(Path(path), system, start, stop, step, {}, parameters, [], record, seed,
+    return Scenario(Path(path), system, start, stop, step, steps, parameters, [], record, seed,
                     None, doc)

@@ -275,6 +275,10 @@ def _read(path: Path, workdir: Path, ssd: Path | None = None):
     exp = root.find("ssd:DefaultExperiment", NS)
     experiment = {"start_time": _float_attr(exp, "startTime", f"{where}: DefaultExperiment", 0.0),
                   "stop_time": _float_attr(exp, "stopTime", f"{where}: DefaultExperiment", None)}
+    step = content.osp_step(exp, where)  # libcosim's annotations: the macro step, and
+    if step is not None:  # each component's own
+        experiment["step"] = step
+    experiment["steps"] = content.osp_steps(sys_el, step or 0.1, where)
     return system, parameters, experiment
 
 

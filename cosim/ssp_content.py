@@ -7,13 +7,15 @@ beside an unpacked SSD; ``prefix``; ``ssm:ParameterMapping`` inline or from a fi
 entries' transformations and unit conversion; later bindings win, the system's over a
 component's, SSP 1.0 5.2.3), units, connections with ``suppressUnitConversion``,
 ``ssc:LinearTransformation``, ``ssc:BooleanMappingTransformation`` and
-``ssc:IntegerMappingTransformation``, and the default experiment.
+``ssc:IntegerMappingTransformation``, the default experiment, and libcosim's annotations
+(``com.opensimulationplatform``: ``osp:FixedStepAlgorithm``'s macro step and a component's
+``osp:StepSizeHint``, which must be a whole number of macro steps).
 
 Accepted as having no effect on a run: the common meta-data attributes (``id``,
 ``description``, ``author``, ...) and the purely graphical elements (``*Geometry``,
 ``GraphicalElements``: "no semantic impact", SSP 1.0 5.3).
 
-Everything else is refused by name before anything runs: annotations, enumerations, signal
+Everything else is refused by name before anything runs: other annotations, enumerations, signal
 dictionaries, system connectors and nested systems, components that are not FMUs, Binary and
 Enumeration connectors and parameters, ``EnumerationMappingTransformation``, a binding's
 ``sourceBase="component"`` or another MIME ``type``.
@@ -35,7 +37,9 @@ from cosim.units import EXPONENTS, Unit, check_unit, defined, relation, unit_of
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
-      "ssm": "http://ssp-standard.org/SSP1/SystemStructureParameterMapping"}
+      "ssm": "http://ssp-standard.org/SSP1/SystemStructureParameterMapping",
+      "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
+OSP = "com.opensimulationplatform"  # libcosim's annotations (its OSPAnnotations.xsd)
 _PREFIX = {uri: prefix for prefix, uri in NS.items()}
 XSI = "{http://www.w3.org/2001/XMLSchema-instance}"
 MAX_FILE_BYTES = 16 << 20  # an .ssv or .ssm file: parameter sets are kB
@@ -52,12 +56,19 @@ RULES: dict[str, tuple[set, set]] = {
     "ssd:Units": (set(), {"ssc:Unit"}), "ssv:Units": (set(), {"ssc:Unit"}),
     "ssc:Unit": ({"name", *_BASE}, {"ssc:BaseUnit"}),
     "ssc:BaseUnit": ({*EXPONENTS, "factor", "offset"}, set()),
-    "ssd:DefaultExperiment": ({"startTime", "stopTime", *_BASE}, set()),
+    "ssd:DefaultExperiment": ({"startTime", "stopTime", *_BASE}, {"ssd:Annotations"}),
+    # libcosim's: the macro step (osp:FixedStepAlgorithm) and a component's own step
+    # (osp:StepSizeHint); any other annotation is refused by its type.
+    "ssd:Annotations": (set(), {"ssc:Annotation"}),
+    "ssc:Annotation": ({"type"}, {"osp:Algorithm", "osp:StepSizeHint"}),
+    "osp:Algorithm": (set(), {"osp:FixedStepAlgorithm"}),
+    "osp:FixedStepAlgorithm": ({"baseStepSize", "numWorkerThreads"}, set()),
+    "osp:StepSizeHint": ({"value"}, set()),
     "ssd:System": ({"name", *_BASE}, {"ssd:Elements", "ssd:Connections",
                                       "ssd:ParameterBindings"}),
     "ssd:Elements": (set(), {"ssd:Component"}),
     "ssd:Component": ({"name", "type", "source", "implementation", *_BASE},
-                      {"ssd:Connectors", "ssd:ParameterBindings"}),
+                      {"ssd:Connectors", "ssd:ParameterBindings", "ssd:Annotations"}),
     "ssd:Connectors": (set(), {"ssd:Connector"}),
     "ssd:Connector": ({"name", "kind", *_BASE},
                       {"ssc:Real", "ssc:Integer", "ssc:Boolean", "ssc:String"}),
@@ -90,6 +101,8 @@ GRAPHICAL = {"ssd:ElementGeometry", "ssd:ConnectorGeometry", "ssd:ConnectionGeom
              "ssd:SystemGeometry", "ssd:GraphicalElements"}
 # Why an element is refused, where a word helps.
 WHY = {"ssd:Annotations": "an annotation (tool-specific content the master does not apply)",
+       "ssc:Annotation": "an annotation of this type (tool-specific content the master does "
+       "not apply)",
        "ssd:System": "a nested system (subsystems of an SSD are not applied)",
        "ssd:Connectors": "connectors of a system (only components' connectors are applied)",
        "ssd:SignalDictionaries": "signal dictionaries", "ssd:Enumerations": "enumerations",
@@ -122,6 +135,9 @@ def check_tree(el: ET.Element, where: str, trail: str = "") -> None:
         raise ConfigError(f"{where}: {here}: {what}, which this master does not apply; "
                           "remove it, or run the SSP in a tool that applies it")
     attributes, children = rule
+    if qname(el) == "ssc:Annotation" and el.get("type") != OSP:
+        raise ConfigError(f"{where}: {here}: {WHY['ssc:Annotation']}; remove it, or run the "
+                          "SSP in a tool that applies it")
     for attr in el.attrib:
         if attr not in attributes and not attr.startswith(XSI):
             raise ConfigError(f"{where}: {here}: attribute {brief(attr)}, which this master "
@@ -440,3 +456,40 @@ def bindings(el: ET.Element, base: Path, find, where: str) -> tuple[dict, list[s
             values[(comp, variable.name)] = _applied(value, unit, variable, model, entry,
                                                      f"{w}: {target}")
     return values, unmatched
+
+
+# --- libcosim's annotations ------------------------------------------------------------------
+def _osp(el: ET.Element | None, tag: str) -> list[ET.Element]:
+    """The ``osp:`` elements ``tag`` in ``el``'s OSP annotations."""
+    if el is None:
+        return []
+    return el.findall(f"ssd:Annotations/ssc:Annotation[@type='{OSP}']/{tag}", NS)
+
+
+def osp_step(experiment: ET.Element | None, where: str) -> float | None:
+    """The macro step libcosim takes from the default experiment (osp:FixedStepAlgorithm)."""
+    if _osp(experiment, "osp:StepSizeHint"):
+        raise ConfigError(f"{where}: ssd:DefaultExperiment: osp:StepSizeHint belongs to a "
+                          "component; remove it")
+    found = _osp(experiment, "osp:Algorithm/osp:FixedStepAlgorithm")
+    return _float_attr(found[-1], "baseStepSize", f"{where}: osp:FixedStepAlgorithm", None) \
+        if found else None
+
+
+def osp_steps(sys_el: ET.Element, step: float, where: str) -> dict[str, int]:
+    """Each component's osp:StepSizeHint as a whole number of macro steps."""
+    steps = {}
+    for el in sys_el.findall("ssd:Elements/ssd:Component", NS):
+        hints = _osp(el, "osp:StepSizeHint")
+        if hints:
+            w = f"{where}: Component {el.get('name')!r}: osp:StepSizeHint"
+            hint = _float_attr(hints[-1], "value", w, None)
+            ratio = hint / step
+            if not (math.isfinite(ratio) and ratio >= 1 and abs(ratio - round(ratio)) <= 1e-9):
+                raise ConfigError(f"{w} {hint!r} is not a whole number of the macro step "
+                                  f"{step!r}")
+            steps[el.get("name")] = round(ratio)
+        if _osp(el, "osp:Algorithm"):
+            raise ConfigError(f"{where}: Component {el.get('name')!r}: osp:Algorithm belongs to "
+                              "the default experiment; remove it")
+    return steps

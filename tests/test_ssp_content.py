@@ -246,3 +246,54 @@ def test_the_export_writes_a_yaml_factor_as_ssps_linear_transformation(tmp_path,
     np.testing.assert_allclose(ours(path)["p.y"], libcosim(path)["p.y"], rtol=1e-15, atol=0)
     np.testing.assert_allclose(ours(path)["p.y"], 0.5 * (0.5 * _t_prev() + 1.0) + 1.0,
                                rtol=0, atol=1e-15)
+
+
+def test_an_unpacked_ssd_takes_its_parameter_file_from_beside_it_and_nothing_outside(
+        tmp_path, c_fmus):
+    """`run X.ssd`: the SSD's folder is the SSP; a source beside the SSD applies, one that
+    leaves the folder is refused by name."""
+    binding = ('<ssd:ParameterBindings><ssd:ParameterBinding source="ext.ssv"/>'
+               '</ssd:ParameterBindings>')
+    archive = ssp(tmp_path, c_fmus, bindings=binding,
+                  files={"ext.ssv": SSV.format(ns=NS, name="a", unit="", units="")})
+    folder = tmp_path / "unpacked"
+    zipfile.ZipFile(archive).extractall(folder)
+    ssd = folder / "SystemStructure.ssd"
+    np.testing.assert_allclose(ours(ssd)["p.y"], 3.0 * _t_prev() + 1.0, rtol=0, atol=1e-12)
+    (tmp_path / "outside.ssv").write_bytes((folder / "ext.ssv").read_bytes())
+    ssd.write_text(ssd.read_text().replace('source="ext.ssv"', 'source="../outside.ssv"'))
+    with pytest.raises(ConfigError, match="points outside the SSP"):
+        load_ssp_scenario(ssd)
+
+
+OSP_NS = 'xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations"'
+
+
+def test_libcosims_step_annotations_apply_as_in_libcosim(tmp_path, c_fmus):
+    """osp:FixedStepAlgorithm (the macro step) and osp:StepSizeHint (the Probe every second
+    step), libcosim's own annotations: both engines step alike."""
+    import dataclasses
+
+    from cosim.libcosim_run import run_ssp_in_libcosim
+
+    hint = ('<ssd:Annotations><ssc:Annotation type="com.opensimulationplatform">'
+            '<osp:StepSizeHint value="0.1"/></ssc:Annotation></ssd:Annotations>')
+    path = ssp(tmp_path, c_fmus, bindings=hint)
+    text = zipfile.ZipFile(path).read("SystemStructure.ssd").decode()
+    text = text.replace(f"{NS} ", f"{NS} {OSP_NS} ", 1).replace(
+        f'<ssd:DefaultExperiment startTime="0" stopTime="{STOP}"/>',
+        f'<ssd:DefaultExperiment startTime="0" stopTime="{STOP}"><ssd:Annotations>'
+        '<ssc:Annotation type="com.opensimulationplatform"><osp:Algorithm>'
+        '<osp:FixedStepAlgorithm baseStepSize="0.05"/></osp:Algorithm></ssc:Annotation>'
+        '</ssd:Annotations></ssd:DefaultExperiment>')
+    with zipfile.ZipFile(path, "w") as z:
+        z.writestr("SystemStructure.ssd", text)
+        z.write(c_fmus["stopper"], "resources/s.fmu")
+        z.write(c_fmus["probe"], "resources/p.fmu")
+    s = load_ssp_scenario(path)
+    assert (s.step, s.steps) == (0.05, {"p": 2})
+    mine = simulate(dataclasses.replace(s, record=[("p", "y")]), algorithm="jacobi")
+    theirs = run_ssp_in_libcosim(str(path), STOP, 0.05, [("p", "y")])
+    # libcosim samples the Probe at its own steps (every 0.1 s); our rows are every 0.05 s.
+    np.testing.assert_allclose(mine["p.y"][::2], theirs["p.y"], rtol=1e-15, atol=0)
+    assert len(mine["p.y"]) == 21 and all(mine["p.y"][2:20:2] == mine["p.y"][3::2])
