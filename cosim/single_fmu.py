@@ -17,6 +17,7 @@ or without that prefix.
 
 from __future__ import annotations
 
+import math
 import re
 from pathlib import Path
 
@@ -53,6 +54,26 @@ def experiment(md, stop_time: float | None = None) -> tuple[float, float, float]
     return start, stop_time, step
 
 
+def _whole_steps(where: str, start: float, stop: float, step: float, md) -> float:
+    """The stop time of the last whole step: the master's steps are all of one size. FMPy
+    does the same for an FMU that cannot handle a variable step, and shortens the last step
+    of one that can; either way one warning line says so."""
+    import warnings
+
+    from cosim.system import SystemWarning
+
+    n = (stop - start) / step
+    if not math.isfinite(n) or n < 1 or abs(n - round(n)) <= 1e-9 * max(1.0, n):
+        return stop
+    end = start + math.floor(n) * step
+    shorter = "shortens its last step to reach it" if \
+        md.coSimulation.canHandleVariableCommunicationStepSize else "ends there too"
+    warnings.warn(f"{where}: {stop - start:g} s is not a whole number of steps of {step:g} s; "
+                  f"the run ends at {end:g} s (FMPy {shorter}); --stop-time chooses another",
+                  SystemWarning, stacklevel=3)
+    return end
+
+
 def qualified(name: str, instance: str, variables: set[str]) -> str:
     """'instance.variable' for a variable named as in the FMU, or already so."""
     if name in variables:
@@ -81,6 +102,7 @@ def load_fmu_scenario(path: str | Path, sets: list[str] | None = None,
     validate_system(system)
     variables = {v.name for v in model.modelVariables}
     start, stop, step = experiment(model, stop_time)
+    stop = _whole_steps(where, start, stop, step, model)
     _check_horizon(f"{where} (its DefaultExperiment, as FMPy reads it)", start, stop, step)
     values = {}
     for text in sets or []:

@@ -104,3 +104,15 @@ def test_a_version_outside_the_schema_is_refused(tmp_path, fmus):
     fmu = _edited(fmus["stopper3"], tmp_path / "S4.fmu", 'fmiVersion="3.0"', 'fmiVersion="4.0"')
     with pytest.raises(ConfigError, match="FMI version: 4.0"):
         read_fmu(fmu, "t")
+
+
+def test_a_run_that_is_not_a_whole_number_of_steps_ends_at_the_last_whole_step(tmp_path, fmus):
+    """0 to 1 s in steps of 0.3 s: the master's steps are of one size, so it ends at 0.9 s,
+    with one warning line (FMPy shortens a last step to 1 s for a variable-step FMU)."""
+    odd = _edited(fmus["stopper"], tmp_path / "Odd.fmu",
+                  'stopTime="10" stepSize="0.1"', 'stopTime="1" stepSize="0.3"')
+    with pytest.warns(SystemWarning, match="the run ends at 0.9 s"):
+        ours = simulate(odd)
+    theirs = simulate_fmu(str(odd))
+    assert list(ours["time"]) == pytest.approx([0.0, 0.3, 0.6, 0.9]) and theirs["time"][-1] == 1
+    np.testing.assert_allclose(ours["Stopper.y"], theirs["y"][:4], rtol=1e-15)
