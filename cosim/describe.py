@@ -86,7 +86,9 @@ def system_lines(system: SystemSpec) -> list[str]:
         lines.append(f"{c.name} ({c.label}, {how}; {c.model.modelName})")
         lines += _component_block(c)
     lines.append(f"connections ({len(system.connections)}):")
-    lines += [f"  {conn}" for conn in system.connections]
+    from cosim.transforms import transform_of
+
+    lines += [f"  {conn}{transform_of(conn).text()}" for conn in system.connections]
     return lines
 
 
