@@ -84,7 +84,8 @@ def ssd_document(system: SystemSpec, parameters: dict[tuple[str, str], object],
                 typ = variables[var].type
                 p = ET.SubElement(params, _q("ssv", "Parameter"), name=var)
                 ET.SubElement(p, _q("ssv", SSC_TYPES[typ]), value=_value_text(typ, val))
-    conns = ET.SubElement(sys_el, _q("ssd", "Connections"))
+    # SSP 1.0's schema wants at least one ssd:Connection in ssd:Connections.
+    conns = ET.SubElement(sys_el, _q("ssd", "Connections")) if system.connections else None
     for c in system.connections:
         _write_transform(ET.SubElement(conns, _q("ssd", "Connection"), startElement=c.src,
                                        startConnector=c.src_var, endElement=c.dst,
