@@ -100,9 +100,8 @@ RULES: dict[str, tuple[set, set]] = {
 GRAPHICAL = {"ssd:ElementGeometry", "ssd:ConnectorGeometry", "ssd:ConnectionGeometry",
              "ssd:SystemGeometry", "ssd:GraphicalElements"}
 # Why an element is refused, where a word helps.
-WHY = {"ssd:Annotations": "an annotation (tool-specific content the master does not apply)",
-       "ssc:Annotation": "an annotation of this type (tool-specific content the master does "
-       "not apply)",
+WHY = {"ssd:Annotations": "an annotation (tool-specific content)",
+       "ssc:Annotation": "an annotation of a type other than libcosim's",
        "ssd:System": "a nested system (subsystems of an SSD are not applied)",
        "ssd:Connectors": "connectors of a system (only components' connectors are applied)",
        "ssd:SignalDictionaries": "signal dictionaries", "ssd:Enumerations": "enumerations",
@@ -136,8 +135,8 @@ def check_tree(el: ET.Element, where: str, trail: str = "") -> None:
                           "remove it, or run the SSP in a tool that applies it")
     attributes, children = rule
     if qname(el) == "ssc:Annotation" and el.get("type") != OSP:
-        raise ConfigError(f"{where}: {here}: {WHY['ssc:Annotation']}; remove it, or run the "
-                          "SSP in a tool that applies it")
+        raise ConfigError(f"{where}: {here}: {WHY['ssc:Annotation']}, which this master does "
+                          "not apply; remove it, or run the SSP in a tool that applies it")
     for attr in el.attrib:
         if attr not in attributes and not attr.startswith(XSI):
             raise ConfigError(f"{where}: {here}: attribute {brief(attr)}, which this master "
