@@ -12,7 +12,8 @@ slot-level names. ``assemble`` checks them in this order and flattens them:
    optional input is left out;
 3. the connections between the slot-level names (types, units, each input fed once);
 4. the flat system: subsystems replaced by their components (``pid.ctrl``), each connection
-   to or from a connector by the real ends it stands for (``cosim.names``).
+   to or from a connector by the real ends it stands for (``cosim.names``), keeping the
+   route of connections its value passes (``cosim.transforms.Route``).
 
 The time loop sees only the flat system: nothing is looked up per step.
 """
@@ -29,8 +30,8 @@ from cosim.system import (
     check_values,
     coerce,
     slot_of,
-    warn_unitless,
 )
+from cosim.transforms import report
 
 MAX_SHOWN = 6  # a component's own inputs or outputs named in a gap message
 GAPS_MESSAGE = 2000  # characters: every gap of a slot in one line (the loop's pid: 9 of them)
@@ -43,7 +44,7 @@ def assemble(path: Path, members: dict, links: list[Connection], seeds: list[tup
     joined by ``links``. ``seeds`` are ('instance.variable', where) texts. With
     ``check_contracts`` False a component that misses its slot is kept, and the connections
     that touch it are left out (``check-system`` lists its gaps instead)."""
-    from cosim.subsystem import walk
+    from cosim.subsystem import real_connections, walk
 
     components, subsystems, aliases, inner = walk(members.values())
     system = SystemSpec(path, components, [], [], None, contracts, members=dict(members),
@@ -51,12 +52,13 @@ def assemble(path: Path, members: dict, links: list[Connection], seeds: list[tup
     gapped = check_slots(system, strict=check_contracts)
     links = [c for c in links if c.src not in gapped and c.dst not in gapped]
     links = _optional(system, links)
-    warn_unitless(system, check_links(str(path), members, links))
+    notes: list[str] = []
+    report(system, check_links(str(path), members, links, notes), notes)
     for sub in subsystems.values():
         if sub.name in members:  # a top-level one carries those of the subsystems inside it
-            warn_unitless(system, sub.unitless, sub.path)
+            report(system, sub.unitless, sub.notes, sub.path)
     system.links = links
-    system.connections = [*_flat(system, links), *inner]
+    system.connections = [*real_connections(members, links), *inner]
     from cosim.names import ends, locate
 
     for text, where in seeds:
@@ -165,16 +167,6 @@ def _optional(system: SystemSpec, links: list[Connection]) -> list[Connection]:
                 system.held[end] = src.default
         if src is None and dst is None:
             out.append(conn)
-    return out
-
-
-def _flat(system: SystemSpec, links: list[Connection]) -> list[Connection]:
-    """Slot-level links as real connections: a connector replaced by its real ends."""
-    out = []
-    for conn in links:
-        (src,) = system.aliases.get((conn.src, conn.src_var), [(conn.src, conn.src_var)])
-        for dst in system.aliases.get((conn.dst, conn.dst_var), [(conn.dst, conn.dst_var)]):
-            out.append(Connection(*src, *dst))
     return out
 
 

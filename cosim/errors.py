@@ -30,6 +30,11 @@ class ConfigError(ValueError):
         super().__init__(message)
 
 
+class Note(UserWarning):
+    """What the master did as documented that the user should know of (a unit conversion, a
+    dropped value): printed as 'note:', one line each, where a warning says 'warning:'."""
+
+
 class PeerFailedError(RuntimeError):
     """A peer the run depends on (a Dask scheduler) failed after it was reached; the message
     names it and says what is kept (exit 1, a runtime failure)."""

@@ -385,7 +385,7 @@ def _system(path: Path, swaps: dict[str, str] | None, where: str,
             check_contracts: bool = True) -> SystemSpec:
     """A system file, or an SSP archive's system (its parameter bindings are not applied: the
     scenario's ``parameters`` say what it starts with, as a live session's file does)."""
-    if path.suffix.lower() != ".ssp":
+    if path.suffix.lower() not in (".ssp", ".ssd"):
         return load_system(path, swaps, check_contracts)
     if swaps:
         raise ConfigError(f"{where}: an SSP holds its own components; it takes no swaps")
@@ -530,10 +530,13 @@ def _ssp_scenario(path, system, bound, experiment, sets, stop_time, step) -> Sce
     if stop is None:
         raise ConfigError(f"{path}: the SSP has no stop time; pass --stop-time")
     start = experiment["start_time"]
+    step = experiment.get("step") or step  # an SSP of libcosim's says its macro step
     _check_horizon(str(path), start, stop, step)
+    steps = experiment.get("steps") or {}
+    _check_steps(str(path), steps, start, stop, step)
     _apply_sets(system, parameters, sets)
     record = default_record(system)
     seed = next((int(v) for (c, var), v in parameters.items() if var == "seed"), 0)
     doc = {"system": str(path), "start_time": start, "stop_time": stop, "step": step}
-    return Scenario(Path(path), system, start, stop, step, {}, parameters, [], record, seed,
+    return Scenario(Path(path), system, start, stop, step, steps, parameters, [], record, seed,
                     None, doc)

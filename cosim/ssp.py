@@ -1,19 +1,22 @@
 """SSP 1.0 archives of a system: write one from a scenario, read one back into a system.
 
-The archive holds ``SystemStructure.ssd`` (components, connectors, connections and the
-parameter values of the scenario as inline ``ssv`` parameter sets) and the FMUs under
-``resources/``. Only the standard's elements are used, so third-party engines (libcosim,
-FMPy's SSP runner) can read it.
+The archive holds ``SystemStructure.ssd`` (components, connectors, connections with their
+transformations, subsystems as nested ``ssd:System`` elements, and the parameter values of the
+scenario as inline ``ssv`` parameter sets) and the FMUs under ``resources/``. Only the
+standard's elements are used, so third-party engines (libcosim, FMPy's SSP runner) can read
+it, and one annotation of our own type, which they ignore (a component's ``variables:`` map).
+Reading applies what ``cosim.ssp_content`` lists and refuses the rest by name.
 """
 
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 import zipfile
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from cosim.assembly import assemble
-from cosim.errors import ConfigError
+from cosim.errors import ConfigError, brief
 from cosim.fmitypes import KIND, kind
 from cosim.system import (
     ComponentSpec,
@@ -26,7 +29,8 @@ from cosim.units import unit_of
 
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
-      "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
+      "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+      "ssm": "http://ssp-standard.org/SSP1/SystemStructureParameterMapping"}
 for _prefix, _uri in NS.items():
     ET.register_namespace(_prefix, _uri)
 # SSP 1.0's connector and value types, for FMI 2 and FMI 3 variable types alike.
@@ -53,7 +57,7 @@ def ssd_document(system: SystemSpec, parameters: dict[tuple[str, str], object],
     root = ET.Element(_q("ssd", "SystemStructureDescription"), version="1.0", name=name)
     sys_el = ET.SubElement(root, _q("ssd", "System"), name="loop")
     units: dict[str, object] = {}  # unit name -> its definition
-    _write_body(sys_el, system, system.members, system.links, parameters, units)
+    _write_body(sys_el, system, None, system.members, system.links, parameters, units)
     if units:  # SSP 1.0 5.3.2: a connector's unit is one of the document's ssd:Units
         units_el = ET.SubElement(root, _q("ssd", "Units"))
         for unit_name, unit in sorted(units.items()):
@@ -71,10 +75,11 @@ def ssd_document(system: SystemSpec, parameters: dict[tuple[str, str], object],
     return root
 
 
-def _write_body(sys_el: ET.Element, system: SystemSpec, members: dict, links: list,
+def _write_body(sys_el: ET.Element, system: SystemSpec, owner, members: dict, links: list,
                 parameters: dict, units: dict) -> None:
-    """A system's ssd:Elements (components, nested systems) and ssd:Connections, each end
-    named as the FMU names it (a ``variables`` map is the master's, not the FMU's)."""
+    """A system's ssd:Elements (components, nested systems) and ssd:Connections with their
+    transformations, each end named as the FMU names it (a ``variables`` map is the
+    master's, not the FMU's). ``owner``: the subsystem written, None at the top."""
     from cosim.subsystem import Subsystem
 
     elements = ET.SubElement(sys_el, _q("ssd", "Elements"))
@@ -86,7 +91,8 @@ def _write_body(sys_el: ET.Element, system: SystemSpec, members: dict, links: li
             _write_nested(elements, system, m, parameters, units)
         else:
             _write_component(elements, system, m, members_files[m.name], parameters, units)
-    conns = ET.SubElement(sys_el, _q("ssd", "Connections"))
+    # SSP 1.0's schema wants at least one ssd:Connection in ssd:Connections.
+    conns = ET.SubElement(sys_el, _q("ssd", "Connections")) if links else None
     for c in links:
         ends = {}
         for side, inst, var in (("start", c.src, c.src_var), ("end", c.dst, c.dst_var)):
@@ -94,7 +100,8 @@ def _write_body(sys_el: ET.Element, system: SystemSpec, members: dict, links: li
                 ends[f"{side}Element"] = inst
                 var = local[inst].own_name(var) if hasattr(local[inst], "own_name") else var
             ends[f"{side}Connector"] = var
-        ET.SubElement(conns, _q("ssd", "Connection"), **ends)
+        source = (local[c.src] if c.src else owner).variable(c.src_var, str(system.path))
+        _write_transform(ET.SubElement(conns, _q("ssd", "Connection"), **ends), c, source.type)
 
 
 def _local(name: str) -> str:
@@ -162,16 +169,6 @@ def _read_map(el: ET.Element, where: str) -> dict[str, str]:
     return {}
 
 
-def renamed_links(members: dict, links: list) -> list:
-    """The links with each mapped component's own variable names replaced by the slot's."""
-    def name(inst: str, var: str) -> str:
-        own = {o: n for n, o in getattr(members.get(inst), "variables", {}).items()}
-        return own.get(var, var)
-
-    return [Connection(c.src, name(c.src, c.src_var), c.dst, name(c.dst, c.dst_var))
-            for c in links]
-
-
 def _write_nested(elements: ET.Element, system: SystemSpec, sub, parameters: dict,
                   units: dict) -> None:
     """A subsystem as a nested ssd:System: its connectors (with the units it declares),
@@ -192,7 +189,26 @@ def _write_nested(elements: ET.Element, system: SystemSpec, sub, parameters: dic
         else:
             unit = None
         ET.SubElement(c, _q("ssc", SSC_TYPES[v.type]), **({"unit": unit} if unit else {}))
-    _write_body(el, system, sub.members, sub.links, parameters, units)
+    _write_body(el, system, sub, sub.members, sub.links, parameters, units)
+
+def _write_transform(el: ET.Element, conn: Connection, typ: str) -> None:
+    """A connection's transformation as SSP 1.0 writes it (``cosim.transforms``); ``typ``:
+    the type of its start."""
+    from cosim.transforms import transform_of
+
+    t = transform_of(conn)
+    if not t.convert:
+        el.set("suppressUnitConversion", "true")
+    if t.linear:
+        ET.SubElement(el, _q("ssc", "LinearTransformation"), factor=repr(t.factor),
+                      offset=repr(t.offset))
+    if t.mapping:
+        boolean = kind(typ) == "Boolean"
+        table = ET.SubElement(el, _q("ssc", "BooleanMappingTransformation" if boolean else
+                                     "IntegerMappingTransformation"))
+        for source, target in t.mapping:
+            ET.SubElement(table, _q("ssc", "MapEntry"), source=_value_text(typ, source),
+                          target=_value_text(typ, target))
 
 
 FMPY_SSV = "resources/fmpy_parameters.ssv"
@@ -253,25 +269,6 @@ def write_ssp(system: SystemSpec, parameters: dict, path: Path, start: float,
     return path
 
 
-def _parse_value(el: ET.Element, where: str) -> object:
-    tag = el.tag.split("}")[-1]
-    text = el.get("value")
-    if text is None:
-        raise ConfigError(f"{where}: ssv:{tag} has no 'value' attribute")
-    try:
-        if tag == "Real":
-            return float(text)
-        if tag == "Integer":
-            return int(text)
-        if tag == "Boolean":
-            if text.strip().lower() not in ("true", "false", "1", "0"):
-                raise ValueError
-            return text.strip().lower() in ("true", "1")
-    except ValueError:
-        raise ConfigError(f"{where}: {text[:40]!r} is not an ssv:{tag} value") from None
-    return text
-
-
 _WORKDIRS: list = []  # the extracted archives, removed when the process ends
 
 
@@ -306,11 +303,16 @@ def _float_attr(el, name: str, where: str, default):
 
 
 def read_ssp(path: str | Path) -> tuple[SystemSpec, dict[tuple[str, str], object], dict]:
-    """A system, its bound parameter values and the default experiment from an SSP archive."""
+    """A system, its bound parameter values and the default experiment from an SSP archive,
+    or from an unpacked one's ``.ssd`` file (its sources resolve in the SSD's folder)."""
     from cosim.archive import extract
     from cosim.tempdirs import TempDir
 
     path = Path(path)
+    if path.suffix.lower() == ".ssd":
+        if not path.is_file():
+            raise ConfigError(f"{path}: file not found")
+        return _read(path, path.resolve().parent, path.resolve())
     tmp = TempDir("ssp")
     try:
         result = _read(path, extract(path, tmp.path / "ssp", str(path), kind="SSP"))
@@ -322,147 +324,199 @@ def read_ssp(path: str | Path) -> tuple[SystemSpec, dict[tuple[str, str], object
     return result
 
 
-def _read_component(el: ET.Element, i: int, prefix: str, workdir: Path, path: Path,
-                    where: str, parameters: dict) -> ComponentSpec:
-    """One ssd:Component: its FMU and its inline parameter values (into ``parameters``),
-    named ``prefix`` + its name (``pid.`` inside the nested system pid)."""
-    name = el.get("name")
-    w = f"{where}: Component[{i}]"
-    if not name:
-        raise ConfigError(f"{w}: has no 'name'")
-    check_name(name, w)
-    w += f" {name!r}"
-    name = prefix + name
-    fmu = _source(el, workdir, w)
-    spec = ComponentSpec(name, fmu, source=fmu)
-    spec.origin = f"{Path(path).resolve()}!/{el.get('source')}"
-    spec.model = read_fmu(spec.fmu, f"{path}: component {name}")
-    for p in el.findall(".//ssv:Parameter", NS):
-        values = list(p)
-        if not p.get("name") or not values:
-            raise ConfigError(f"{w}: an ssv:Parameter needs a name and a value element")
-        parameters[(name, p.get("name"))] = _parse_value(
-            values[0], f"{w}: parameter {p.get('name')}")
-    _apply_map(spec, _read_map(el, f"{w}: annotation {MAP_ANNOTATION}"), parameters, w)
-    return spec
+MAX_SSD_BYTES = 64 << 20  # an SSD is kB; FMPy's and libcosim's parsers read it whole too
 
 
-def _apply_map(spec: ComponentSpec, mapping: dict, parameters: dict, where: str) -> None:
-    """The component's own names as the slot's (``cosim.varmap``), its values' too."""
-    from cosim.varmap import apply_map
+@dataclass
+class _Document:
+    """What every element of one SSD is read against, and what reading it gathers."""
 
-    if not mapping:
-        return
-    spec.model = apply_map(spec.model, mapping, where, spec.label)
-    spec.variables = mapping
-    slot_name = {own: n for n, own in mapping.items()}
-    for key in [k for k in parameters if k[0] == spec.name and k[1] in slot_name]:
-        parameters[(spec.name, slot_name[key[1]])] = parameters.pop(key)
+    path: Path
+    workdir: Path  # where sources resolve: the extracted archive, or an unpacked SSD's folder
+    units: dict  # the ssd:Units, name -> cosim.units.Unit
+    step: float  # the macro step a component's osp:StepSizeHint is a multiple of
+    parameters: dict = field(default_factory=dict)  # (component, variable) -> bound value
+    unmatched: list = field(default_factory=list)  # bound names that match no variable
+    steps: dict = field(default_factory=dict)  # component -> its osp:StepSizeHint in steps
 
+    def bind(self, el: ET.Element, find, where: str) -> None:
+        """The element's ssd:ParameterBindings, over what was bound before (SSP 1.0 5.2.3:
+        an enclosing system's bindings win over its elements')."""
+        from cosim import ssp_content as content
 
-def _read_elements(sys_el: ET.Element, prefix: str, workdir: Path, path: Path, where: str,
-                   parameters: dict, depth: int, units: list = ()) -> dict:
-    """A system's ssd:Elements in document order (which is the step order's tie-break):
-    components, and nested systems flattened as subsystems (``cosim.subsystem``)."""
-    members: dict = {}
-    elements = sys_el.find("ssd:Elements", NS)
-    for i, el in enumerate(list(elements) if elements is not None else []):
-        tag = el.tag.split("}")[-1]
-        if tag == "Component":
-            m = _read_component(el, i, prefix, workdir, path, where, parameters)
-        elif tag == "System":
-            m = _read_nested(el, i, prefix, workdir, path, where, parameters, depth + 1, units)
-        else:
-            raise ConfigError(f"{where}: ssd:{tag} inside ssd:Elements is not read by the "
-                              "master (it runs components and nested systems)")
-        if m.name in members:
-            raise ConfigError(f"{where}: {tag}[{i}]: a second component named {m.name}; "
-                              "names are unique")
-        members[m.name] = m
-    return members
+        values, missed = content.bindings(el, self.workdir, find, where)
+        self.parameters.update(values)
+        self.unmatched += missed
 
 
-def _read_nested(el: ET.Element, i: int, prefix: str, workdir: Path, path: Path, where: str,
-                 parameters: dict, depth: int, units: list):
-    """A nested ssd:System as a subsystem: its input and output connectors are aliases of
-    the inner ends its connections join them to (SSP 1.0, 5.3.3)."""
-    from cosim.subsystem import MAX_DEPTH, build
-
-    name = el.get("name")
-    w = f"{where}: System[{i}]"
-    if not name:
-        raise ConfigError(f"{w}: has no 'name'")
-    check_name(name, w)
-    full = prefix + name
-    w = f"{where}: System {full!r}"
-    if depth > MAX_DEPTH:
-        raise ConfigError(f"{w}: systems nest more than {MAX_DEPTH} deep")
-    declared: dict[str, dict] = {"input": {}, "output": {}}
-    for c in el.findall("ssd:Connectors/ssd:Connector", NS):
-        kind_ = c.get("kind")
-        if kind_ not in declared or not c.get("name"):
-            raise ConfigError(f"{w}: connector {c.get('name')!r} of kind {kind_!r}: the master "
-                              "applies a nested system's input and output connectors only")
-        typed = next(iter(c), None)
-        declared[kind_][c.get("name")] = typed.get("unit") if typed is not None else None
-    members = _read_elements(el, full + ".", workdir, path, w, parameters, depth, units)
-    if not members:
-        raise ConfigError(f"{w}: holds no ssd:Component")
-    links = []
-    for j, c in enumerate(el.findall("ssd:Connections/ssd:Connection", NS)):
-        ends = [c.get(k) or "" for k in ("startElement", "startConnector", "endElement",
-                                         "endConnector")]
-        if not ends[1] or not ends[3]:
-            raise ConfigError(f"{w}: Connection[{j}] needs startConnector and endConnector")
-        links.append(Connection(*ends))
-    links = renamed_links({m.name[len(full) + 1:]: m for m in members.values()}, links)
-    return build(full, path, members, declared["input"], declared["output"], links, w, units)
-
-
-def ssd_units(root: ET.Element, where: str) -> list:
-    """The document's ssd:Units as FMPy-shaped unit definitions (name, baseUnit exponents,
-    factor, offset): what a nested system's connector units mean (SSP 1.0, 5.3.2)."""
-    from types import SimpleNamespace
-
-    out = []
-    for u in root.findall("ssd:Units/ssc:Unit", NS):
-        b = u.find("ssc:BaseUnit", NS)
-        exps = {e: int(_float_attr(b, e, f"{where}: Unit {u.get('name')!r}", 0))
-                for e in ("kg", "m", "s", "A", "K", "mol", "cd", "rad")}
-        out.append(SimpleNamespace(name=u.get("name"), baseUnit=SimpleNamespace(
-            **exps, factor=_float_attr(b, "factor", where, 1.0),
-            offset=_float_attr(b, "offset", where, 0.0))))
-    return out
-
-
-def _read(path: Path, workdir: Path):
+def _read(path: Path, workdir: Path, ssd: Path | None = None):
+    from cosim import ssp_content as content
     from cosim.archive import check_xml
 
-    ssd = workdir / "SystemStructure.ssd"
+    ssd = ssd or workdir / "SystemStructure.ssd"
     if not ssd.is_file():
         raise ConfigError(f"{path}: has no SystemStructure.ssd; it is not an SSP")
+    if ssd.stat().st_size > MAX_SSD_BYTES:
+        raise ConfigError(f"{path}: its SSD is larger than {MAX_SSD_BYTES >> 20} MB")
     data = ssd.read_bytes()
-    where = f"{path}: SystemStructure.ssd"
+    where = str(path) if path.suffix.lower() == ".ssd" else f"{path}: {ssd.name}"
     check_xml(data, where)
     root = ET.fromstring(data)
+    if content.qname(root) == "ssd:SystemStructureDescription" and root.get("version") != "1.0":
+        raise ConfigError(f"{where}: SSP version {brief(root.get('version'))}; this master "
+                          "reads SSP 1.0")
+    content.validate(data, "SystemStructureDescription.xsd", where)
+    content.check_tree(root, where)
     sys_el = root.find("ssd:System", NS)
-    if sys_el is None:
-        raise ConfigError(f"{where}: has no ssd:System element")
-    parameters: dict = {}
-    components = _read_elements(sys_el, "", workdir, path, where, parameters, 0,
-                                ssd_units(root, where))
-    if not components:
-        raise ConfigError(f"{where}: the ssd:System has no ssd:Component")
-    connections = []
-    for i, c in enumerate(sys_el.findall("ssd:Connections/ssd:Connection", NS)):
-        ends = [c.get(k) for k in ("startElement", "startConnector", "endElement",
-                                   "endConnector")]
-        if not all(ends):
-            raise ConfigError(f"{where}: Connection[{i}] needs startElement, startConnector, "
-                              "endElement and endConnector")
-        connections.append(Connection(*ends))
-    system = assemble(path, components, renamed_links(components, connections), [], None, None)
+    content.check_top(sys_el, where)
     exp = root.find("ssd:DefaultExperiment", NS)
+    step = content.osp_step(exp, where)  # libcosim's annotations: the macro step, and
+    doc = _Document(path, workdir, content.read_units(root.find("ssd:Units", NS), where),
+                    step or 0.1)  # each component's own (``_read_elements``)
+    local, ports = _read_elements(sys_el, "", doc, where, 0)
+    if not local:
+        raise ConfigError(f"{where}: the ssd:System has no ssd:Component")
+    links = content.connections(sys_el, local, ports, where)
+    doc.bind(sys_el, _system_finder(local), f"{where}: ssd:System")
+    system = assemble(path, local, links, [], None, None)
+    if doc.unmatched:
+        shown = ", ".join(doc.unmatched[:4]) + (" ..." if len(doc.unmatched) > 4 else "")
+        system.warnings.append(f"{where}: {len(doc.unmatched)} bound parameter value(s) match "
+                               f"no variable and are not applied (SSP 1.0 5.2.3): {shown}")
+        import warnings
+
+        from cosim.system import SystemWarning
+        warnings.warn(system.warnings[-1], SystemWarning, stacklevel=2)
     experiment = {"start_time": _float_attr(exp, "startTime", f"{where}: DefaultExperiment", 0.0),
                   "stop_time": _float_attr(exp, "stopTime", f"{where}: DefaultExperiment", None)}
-    return system, parameters, experiment
+    if step is not None:
+        experiment["step"] = step
+    experiment["steps"] = doc.steps
+    return system, doc.parameters, experiment
+
+
+def _read_elements(sys_el: ET.Element, prefix: str, doc: _Document, where: str,
+                   depth: int) -> tuple[dict, dict]:
+    """A system's ssd:Elements in document order (which is the step order's tie-break):
+    components, and nested systems flattened as subsystems (``cosim.subsystem``), named
+    ``prefix`` + their names (``pid.`` inside the nested system pid). Returns {local name:
+    member} and each member's {variable: its connector's own unit or None}."""
+    from cosim import ssp_content as content
+
+    local, ports = {}, {}
+    elements = sys_el.find("ssd:Elements", NS)
+    for i, el in enumerate(list(elements) if elements is not None else []):
+        tag = content.qname(el)
+        if tag == "ssd:Component":
+            m, port = _read_component(el, i, prefix, doc, where)
+        elif tag == "ssd:System":
+            m, port = _read_nested(el, i, prefix, doc, where, depth + 1)
+        else:  # graphical content (check_tree refused everything else)
+            continue
+        name = el.get("name")
+        if name in local:
+            raise ConfigError(f"{where}: {tag[4:]}[{i}]: a second component named {m.name}; "
+                              "names are unique")
+        local[name], ports[name] = m, port
+    doc.steps.update(content.osp_steps(sys_el, doc.step, where, prefix))
+    return local, ports
+
+
+def _read_component(el: ET.Element, i: int, prefix: str, doc: _Document,
+                    where: str) -> tuple[ComponentSpec, dict]:
+    """One ssd:Component: its FMU, its connectors checked against it (``cosim.ssp_content``),
+    its variables: map (our annotation) applied, and its bindings."""
+    from cosim import ssp_content as content
+    from cosim.varmap import apply_map
+
+    name = el.get("name")
+    w = f"{where}: Component[{i}]"
+    check_name(name, w)
+    w += f" {name!r}"
+    if el.get("type", "application/x-fmu-sharedlibrary") != "application/x-fmu-sharedlibrary":
+        raise ConfigError(f"{w}: type {brief(el.get('type'))}; this master runs "
+                          "components of type application/x-fmu-sharedlibrary (FMUs)")
+    if el.get("implementation", "any") not in ("any", "CoSimulation"):
+        raise ConfigError(f"{w}: implementation {brief(el.get('implementation'))}; this "
+                          "master runs FMUs as co-simulation")
+    fmu = _source(el, doc.workdir, w)
+    spec = ComponentSpec(prefix + name, fmu, source=fmu)
+    spec.origin = f"{Path(doc.path).resolve()}!/{el.get('source')}"
+    spec.model = read_fmu(spec.fmu, f"{doc.path}: component {spec.name}")
+    ports = content.connectors(el, spec, doc.units, w)  # by the FMU's own names
+    mapping = _read_map(el, f"{w}: annotation {MAP_ANNOTATION}")
+    if mapping:
+        spec.model = apply_map(spec.model, mapping, w, spec.label)
+        spec.variables = mapping
+        ports = {spec.slot_name(own): unit for own, unit in ports.items()}
+    doc.bind(el, _component_finder(spec), w)
+    return spec, ports
+
+
+def _read_nested(el: ET.Element, i: int, prefix: str, doc: _Document, where: str,
+                 depth: int):
+    """A nested ssd:System as a subsystem: its input and output connectors are aliases of
+    the inner ends its connections join them to (SSP 1.0, 5.3.3), in the units they declare;
+    its connections carry their transformations, and its bindings apply over its elements'."""
+    from cosim import ssp_content as content
+    from cosim.subsystem import MAX_DEPTH, build
+    from cosim.units import definition
+
+    name = el.get("name")
+    check_name(name, f"{where}: System[{i}]")
+    full = prefix + name
+    w = f"{where}: ssd:System {full!r}"
+    if depth > MAX_DEPTH:
+        raise ConfigError(f"{w}: systems nest more than {MAX_DEPTH} deep")
+    declared, types = content.system_connectors(el, doc.units, w)
+    local, ports = _read_elements(el, full + ".", doc, w, depth)
+    if not local:
+        raise ConfigError(f"{w}: holds no ssd:Component; a nested system holds the "
+                          "components it stands for")
+    ports[""] = dict.fromkeys([*declared["input"], *declared["output"]])
+    links = content.connections(el, local, ports, w, nested=True)
+    sub = build(full, doc.path, {m.name: m for m in local.values()}, declared["input"],
+                declared["output"], links, w, [definition(u) for u in doc.units.values()])
+    content.check_connector_types(sub, types, w)
+    doc.bind(el, _finder(sub), w)
+    return sub, dict.fromkeys(sub.connectors)
+
+
+def _finder(member):
+    """``find(name)`` for the names a parameter binding on ``member`` gives
+    (``cosim.ssp_content.bindings``): (the variable, its model, [(component, variable, what
+    the value goes through on its way) for each real end]), or None."""
+    from cosim.subsystem import Subsystem
+
+    if isinstance(member, Subsystem):
+        return _system_finder({member.local(n): m for n, m in member.members.items()}, member)
+    return _component_finder(member)
+
+
+def _component_finder(spec: ComponentSpec):
+    own = {spec.own_name(v.name): v.name for v in spec.model.modelVariables}
+
+    def find(name: str):
+        if name not in own:  # an SSD names the FMU's own variables
+            return None
+        v = spec.variable(own[name], str(spec.origin))
+        return v, spec.model, [(spec.name, v.name, None)]
+    return find
+
+
+def _system_finder(local: dict, sub=None):
+    """A system's names: 'element.name' of its elements (at any depth), a bare name one of
+    its own input connectors (``sub``, a nested system), whose value goes on to every inner
+    end it feeds as a connection's would (``cosim.transforms.along``)."""
+    from cosim.transforms import along
+
+    def find(name: str):
+        head, dot, rest = name.partition(".")
+        if dot:
+            return _finder(local[head])(rest) if head in local else None
+        c = sub.connectors.get(name) if sub is not None else None
+        if c is None or c.causality != "input":
+            return None
+        ends = [(*end, along(hops, str(sub.path))) for end, hops in c.hops.items()]
+        return sub.variable(name, str(sub.path)), sub.model, ends
+    return find

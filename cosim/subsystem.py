@@ -44,6 +44,9 @@ class Connector:
     causality: str  # "input" or "output", as seen from outside
     unit: str | None  # as declared (None: the inner end's)
     ends: tuple[tuple[str, str], ...] = ()  # the real (component, variable) ends
+    # each real end -> the connections a value passes between it and the connector, in flow
+    # order (cosim.transforms.Hop): what a flattened connection through it converts
+    hops: dict = field(default_factory=dict)
 
 
 @dataclass
@@ -64,7 +67,8 @@ class Subsystem:
     fmu = None
     python = None
     parameters: dict = field(default_factory=dict)
-    unitless: list = field(default_factory=list)  # inner connections without units, to warn
+    unitless: list = field(default_factory=list)  # (inner connection, flag), to warn
+    notes: list = field(default_factory=list)  # what its inner connections convert
 
     @property
     def label(self) -> str:
@@ -147,20 +151,25 @@ def load_subsystem(name: str, path: Path, depth: int, load_entry) -> Subsystem:
         member = load_entry(f"{name}.{local}", entry, path, depth + 1)
         members[member.name] = member
     texts = doc.get("connections") or []
-    if not isinstance(texts, list) or not all(isinstance(t, str) for t in texts):
+    if not isinstance(texts, list) or not all(
+            isinstance(t, str) or (isinstance(t, dict) and len(t) == 1) for t in texts):
         raise ConfigError(f"{where}: 'connections' must be a list of strings, like "
-                          "['R -> err.u1', 'ctrl.y -> v_x']")
+                          "['R -> err.u1', 'ctrl.y -> v_x'] (each optionally a key of "
+                          "{factor: F, offset: O, convert: false})")
     links = [parse_link(t, f"{where}: connections[{i}]") for i, t in enumerate(texts)]
     sub = build(name, path, members, inputs, outputs, links, where)
     sub.description = str(doc.get("description") or "")
     return sub
 
 
-def parse_link(text: str, where: str):
+def parse_link(text, where: str):
     """A subsystem's connection: 'inner.var' names a component's variable, a bare name one
-    of the subsystem's own connectors (instance '')."""
+    of the subsystem's own connectors (instance ''); as a system's, it may map to its
+    transformation: {'R -> err.u1': {factor: 0.001}} (``cosim.transforms``)."""
     from cosim.system import Connection, split_ref
+    from cosim.transforms import entry
 
+    text, transform = entry(text, where)
     if not isinstance(text, str) or "->" not in text:
         raise ConfigError(f"{where}: connection {brief(text)} must read 'R -> err.u1' or "
                           "'ctrl.y -> v_x'")
@@ -168,7 +177,7 @@ def parse_link(text: str, where: str):
     ends = [split_ref(s, where) if "." in s else ("", s) for s in sides]
     if not all(e[1] for e in ends):
         raise ConfigError(f"{where}: connection {brief(text)} must read 'R -> err.u1'")
-    return Connection(*ends[0], *ends[1])
+    return Connection(*ends[0], *ends[1], transform)
 
 
 def build(name: str, path: Path, members: dict, inputs: dict, outputs: dict, links: list,
@@ -198,20 +207,28 @@ def build(name: str, path: Path, members: dict, inputs: dict, outputs: dict, lin
                             fmiVersion="2.0", modelName=path.stem, coSimulation=None)
     edge = _Boundary(boundary, model, fmi)
     declared = {c for c, u in {**inputs, **outputs}.items() if u is not None}
+    instances, notes = {**local, "": edge}, []
     # A connector's declared unit is the file's word for a unit-less inner end: not a warning.
-    unitless = [c for c in check_links(where, {**local, "": edge}, links)
-                if not ((not c.src and c.src_var in declared)
-                        or (not c.dst and c.dst_var in declared))]
-    connectors = {c: Connector(c, "input", u, tuple(e for end in inner[c]
-                                                    for e in _real(local, *end)))
-                  for c, u in inputs.items()}
-    connectors |= {c: Connector(c, "output", u, tuple(_real(local, *inner[c][0])))
-                   for c, u in outputs.items()}
-    connections = _real_connections(local, links)
+    unitless = [(c, f) for c, f in check_links(where, instances, links, notes)
+                if not (f == "unchecked" and ((not c.src and c.src_var in declared)
+                                              or (not c.dst and c.dst_var in declared)))]
+    connectors = {c: Connector(c, "input", u) for c, u in inputs.items()}
+    connectors |= {c: Connector(c, "output", u) for c, u in outputs.items()}
+    for link in links:
+        if not link.src:  # an input connector: its value goes on to every end it feeds
+            for end, hops in routes(instances, link.dst, link.dst_var):
+                connectors[link.src_var].hops[end] = (hop(instances, link), *hops)
+        elif not link.dst:  # an output connector: it shows its one inner output's value
+            ((end, hops),) = routes(instances, link.src, link.src_var)
+            connectors[link.dst_var].hops[end] = (*hops, hop(instances, link))
+    for c in connectors.values():
+        c.ends = tuple(c.hops)
+    connections = real_connections(instances, links)
     for m in members.values():
         connections += getattr(m, "connections", None) or []
     sub = Subsystem(name, path, connectors, model, dict(members), list(links), connections, fmi)
     sub.unitless = unitless + [c for m in members.values() for c in getattr(m, "unitless", [])]
+    sub.notes = notes + [n for m in members.values() for n in getattr(m, "notes", [])]
     return sub
 
 
@@ -255,22 +272,39 @@ def _inner_ends(local: dict, inputs: dict, outputs: dict, links: list,
     return found
 
 
-def _real(local: dict, inst: str, var: str) -> list[tuple[str, str]]:
-    """The real ends of a member's variable: itself, or a subsystem connector's ends."""
-    member = local[inst]
+def hop(instances: dict, link):
+    """The link as a value passes it: its ends' variables and the models defining their units
+    (a subsystem's connector in the unit the subsystem declares)."""
+    from cosim.transforms import Hop
+
+    a, b = instances[link.src], instances[link.dst]
+    return Hop(link, (a.variable(link.src_var, ""), a.model),
+               (b.variable(link.dst_var, ""), b.model))
+
+
+def routes(instances: dict, inst: str, var: str) -> list[tuple[tuple[str, str], tuple]]:
+    """The real ends of an instance's variable, each with the hops between the variable and
+    it: the variable itself, or a subsystem connector's ends."""
+    member = instances[inst]
     if isinstance(member, Subsystem):
-        return list(member.connectors[var].ends)
-    return [(member.name, var)]
+        c = member.connectors[var]
+        return list(c.hops.items())
+    return [((member.name, var), ())]
 
 
-def _real_connections(local: dict, links: list) -> list:
+def real_connections(instances: dict, links: list) -> list:
+    """The links between ``instances`` (not those of a subsystem's own connectors) as real
+    connections, each keeping the route of the connections it passes
+    (``cosim.transforms.route``)."""
     from cosim.system import Connection
+    from cosim.transforms import route
 
     out = []
-    for conn in links:
-        if conn.src and conn.dst:
-            (src,) = _real(local, conn.src, conn.src_var)
-            out += [Connection(*src, *dst) for dst in _real(local, conn.dst, conn.dst_var)]
+    for link in links:
+        if link.src and link.dst:
+            ((src, before),) = routes(instances, link.src, link.src_var)
+            out += [Connection(*src, *dst, route((*before, hop(instances, link), *after)))
+                    for dst, after in routes(instances, link.dst, link.dst_var)]
     return out
 
 

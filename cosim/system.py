@@ -17,9 +17,10 @@ FMU paths, ``python:`` files, subsystem files and the contracts file are relativ
 system file. A ``variables:`` map names the component's own variables (``In1``) by the slot's
 names (``v_x``): its model description is renamed once, here, so everything after (connections,
 contracts, scenarios, results columns) sees only the slot's names. Each connection joins an
-output to an input of a connectable type and the same unit (``cosim.units``); a Real without a
-unit on either end connects with a warning. How the pieces become one flat list of components
-and connections: ``cosim.assembly``.
+output to an input of a connectable type and of units one conversion joins (``cosim.units``),
+optionally through a factor and offset (``'a.y -> b.u': {factor: 0.5}``, ``cosim.transforms``);
+a Real without a unit on either end connects with a warning. How the pieces become one flat
+list of components and connections: ``cosim.assembly``.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ from pathlib import Path
 
 import yaml
 
-from cosim.errors import ConfigError, brief, reason, suggest
+from cosim.errors import ConfigError, Note, brief, reason, suggest
 from cosim.fmitypes import connectable, int_range, kind, unsupported
 
 
@@ -41,7 +42,7 @@ class SystemWarning(UserWarning):
     """Something the master accepts but cannot check (a connection without units)."""
 
 
-class SystemNote(SystemWarning):
+class SystemNote(Note):
     """Something the master did as documented that the user should know of: a scenario's or
     a replaced component's value for a variable the new box does not have, dropped."""
 
@@ -52,6 +53,7 @@ class Connection:
     src_var: str
     dst: str
     dst_var: str
+    transform: object = None  # cosim.transforms.Transform: a factor, units, a mapping
 
     def __str__(self) -> str:
         return f"{_end(self.src, self.src_var)} -> {_end(self.dst, self.dst_var)}"
@@ -91,6 +93,10 @@ class ComponentSpec:
         """The FMU's (or class's) own name of a variable the map renamed, else ``var``."""
         return self.variables.get(var, var)
 
+    def slot_name(self, own: str) -> str:
+        """The slot's name of the FMU's own variable ``own`` (the map's), else ``own``."""
+        return next((name for name, o in self.variables.items() if o == own), own)
+
     def variable(self, var: str, where: str):
         variables = {v.name: v for v in self.model.modelVariables}
         if var not in variables:
@@ -112,7 +118,9 @@ class SystemSpec:
     order: list[str] | None = None
     contracts: dict | None = None  # slot name -> cosim.contracts.Slot
     warnings: list[str] = field(default_factory=list)  # one line each, for the user
-    notes: list[str] = field(default_factory=list)  # what was dropped (SystemNote), one each
+    # What the master did that the user should know of (cosim.errors.Note): a value dropped
+    # (SystemNote), a unit converted (cosim.transforms.UnitNote); one line each.
+    notes: list[str] = field(default_factory=list)
     # The slot-level view (cosim.assembly): the top-level instances (components and
     # subsystems) and the connections between them as written, for contracts and exports.
     members: dict = field(default_factory=dict)
@@ -293,11 +301,17 @@ def split_ref(ref: str, where: str) -> tuple[str, str]:
     return parts[0], parts[1]
 
 
-def parse_connection(text: str, where: str) -> Connection:
+def parse_connection(text, where: str) -> Connection:
+    """'a.out -> b.in', or {'a.out -> b.in': {factor: F, offset: O, convert: false}}
+    (``cosim.transforms``)."""
+    from cosim.transforms import entry
+
+    text, transform = entry(text, where)
     if not isinstance(text, str) or "->" not in text:
-        raise ConfigError(f"{where}: connection {brief(text)} must read 'a.out -> b.in'")
+        raise ConfigError(f"{where}: connection {brief(text)} must read 'a.out -> b.in', or "
+                          "'a.out -> b.in': {factor: 0.5, offset: 0}")
     left, right = (s.strip() for s in text.split("->", 1))
-    return Connection(*split_ref(left, where), *split_ref(right, where))
+    return Connection(*split_ref(left, where), *split_ref(right, where), transform)
 
 
 def read_fmu(path: Path, where: str):
@@ -329,11 +343,20 @@ def read_fmu(path: Path, where: str):
                           "its initial-value propagation, checkpoints and instance reuse need; "
                           "export the model as FMI 2.0 or 3.0, or run it alone with "
                           "fmpy.simulate_fmu")
-    if md.fmiVersion not in ("2.0", "3.0") or md.coSimulation is None:
-        lacks = ", without co-simulation" if md.fmiVersion in ("2.0", "3.0") else ""
+    known = md.fmiVersion == "2.0" or FMI3_VERSION.fullmatch(str(md.fmiVersion))
+    if not known or md.coSimulation is None:
+        lacks = ", without co-simulation" if known else ""
         raise ConfigError(f"{where}: {path} is not an FMI 2.0 or 3.0 co-simulation FMU (it is "
                           f"FMI {md.fmiVersion}{lacks})")
+    if known and md.fmiVersion != "2.0" and FMI3_VERSION.fullmatch(md.fmiVersion)[1] != "0":
+        warnings.warn(f"{where}: {path} is FMI {md.fmiVersion}; the master runs it as FMI 3.0",
+                      SystemWarning, stacklevel=2)
     return md  # its binary is checked where it is loaded (``check_binary``): info needs none
+
+
+# Every fmiVersion the FMI 3.0 schema allows (fmi3ModelDescription.xsd): 3.0, 3.0.1 (Dymola's),
+# 3.1-rc; a minor version other than 0 is run as 3.0, with a warning.
+FMI3_VERSION = re.compile(r"3[.](0|[1-9][0-9]*)([.](0|[1-9][0-9]*))?(-.+)?")
 
 
 def binary_member(md) -> tuple[str, str]:
@@ -394,7 +417,8 @@ def load_system(path: str | Path, swaps: dict[str, str] | None = None,
         check_name(name, f"{comp_homes[name]}: components")
         members[str(name)] = load_entry(str(name), spec, comp_homes[name], 0,
                                         kept.get(name, ()), notes)
-    lists = {key: _list_of_str(doc, key, homes[key]) for key in ("connections", "seeds", "order")}
+    lists = {key: _list_of_str(doc, key, homes[key]) for key in ("seeds", "order")}
+    lists["connections"] = _connection_list(doc, homes["connections"])
     connections = [parse_connection(t, f"{homes['connections']}: connections[{i}]")
                    for i, t in enumerate(lists["connections"])]
     contracts = None
@@ -642,6 +666,16 @@ def _list_of_str(doc: dict, key: str, path: Path) -> list[str]:
     return value
 
 
+def _connection_list(doc: dict, path: Path) -> list:
+    """The connections: strings, or one-key mappings of a string to its transformation."""
+    value = doc.get("connections") or []
+    if not isinstance(value, list) or not all(
+            isinstance(v, str) or (isinstance(v, dict) and len(v) == 1) for v in value):
+        raise ConfigError(f"{path}: 'connections' must be a list of 'a.out -> b.in' (each "
+                          "optionally a key of {factor: F, offset: O, convert: false})")
+    return value
+
+
 def component(system: SystemSpec, name: str, where: str) -> ComponentSpec:
     if name not in system.components:
         raise ConfigError(f"{where}: unknown component {brief(name)}"
@@ -657,16 +691,23 @@ def _a(word: str) -> str:
 def validate_system(system: SystemSpec) -> None:
     """Every connection of a flat system: both ends exist, output to input, same type and
     unit; parameters, seeds and the order name what exists."""
-    warn_unitless(system, check_links(str(system.path), system.members, system.links))
+    from cosim.transforms import report
+
+    notes: list[str] = []
+    flagged = check_links(str(system.path), system.members, system.links, notes)
+    report(system, flagged, notes)
     check_values(system)
 
 
-def check_links(where: str, instances: dict, links: list[Connection]) -> list[Connection]:
+def check_links(where: str, instances: dict, links: list[Connection],
+                notes: list[str]) -> list[tuple[Connection, str]]:
     """Each connection between ``instances`` (name -> a component, subsystem or a subsystem's
-    own connectors, ''): both ends exist, output to input, a connectable type, the same unit,
-    an input fed once. Returns those that join a Real declaring no unit."""
+    own connectors, ''): both ends exist, output to input, a connectable type, units one
+    conversion joins (each conversion a line in ``notes``), an input fed once. Returns
+    (connection, 'unchecked' or 'unknown') for those whose units cannot be checked
+    (``cosim.transforms.warn``)."""
     fed: dict[tuple[str, str], object] = {}
-    unitless: list[Connection] = []
+    flagged: list[tuple[Connection, str]] = []
     for conn in links:
         w = f"{where}: connection '{conn}'"
         src_end, dst_end = _end(conn.src, conn.src_var), _end(conn.dst, conn.dst_var)
@@ -688,8 +729,10 @@ def check_links(where: str, instances: dict, links: list[Connection]) -> list[Co
                     (src.type, dst.type) and a != b else "an FMI 2 Real connects to an FMI 3 "
                     "Float64, an Integer to an Int32")
             raise ConfigError(f"{w}: type mismatch, {src.type} -> {dst.type} ({note})")
-        unitless += _check_units(conn, (src, a_inst.model), (dst, b_inst.model), w)
-    return unitless
+        flag = _check_units(conn, (src, a_inst.model), (dst, b_inst.model), w, notes)
+        if flag:
+            flagged.append((conn, flag))
+    return flagged
 
 
 def _member(instances: dict, name: str, where: str):
@@ -697,17 +740,6 @@ def _member(instances: dict, name: str, where: str):
         raise ConfigError(f"{where}: unknown component {brief(name)}"
                           + suggest(name, [n for n in instances if n], "components"))
     return instances[name]
-
-
-def warn_unitless(system: SystemSpec, unitless: list[Connection], where=None) -> None:
-    """One warning line for the connections (of ``where``, default the system file) whose
-    units cannot be checked."""
-    if not unitless:
-        return
-    shown = ", ".join(f"'{c}'" for c in unitless[:3]) + (" ..." if len(unitless) > 3 else "")
-    system.warnings.append(f"{where or system.path}: {len(unitless)} connection(s) join a Real "
-                           f"that declares no unit, so their units are not checked: {shown}")
-    warnings.warn(system.warnings[-1], SystemWarning, stacklevel=3)
 
 
 def check_values(system: SystemSpec) -> None:
@@ -739,22 +771,18 @@ def _check_once_per_process(system: SystemSpec) -> None:
         seen[c.fmu] = c.name
 
 
-def _check_units(conn: Connection, src_end: tuple, dst_end: tuple, w: str) -> list[Connection]:
-    """Refuses different units; returns [conn] if an end declares no unit. Each end is
-    (variable, the model that defines its units)."""
-    from cosim.units import same_unit, unit_of
+def _check_units(conn: Connection, src_end: tuple, dst_end: tuple, w: str,
+                 notes: list[str]) -> str | None:
+    """Refuses units no conversion joins and a transformation of the wrong type
+    (``cosim.transforms``); a conversion goes into ``notes``. Returns 'unchecked' or 'unknown'
+    for a connection whose units the master cannot check. Each end is (variable, the model
+    that defines its units)."""
+    from cosim.transforms import check
 
-    (src, src_model), (dst, dst_model) = src_end, dst_end
-    a, b = unit_of(src), unit_of(dst)
-    if kind(src.type) != "Real":
-        return []
-    if a is None or b is None:
-        return [conn]
-    if not same_unit(a, src_model, b, dst_model):
-        raise ConfigError(f"{w}: unit mismatch, {_end(conn.src, conn.src_var)} is in {a} and "
-                          f"{_end(conn.dst, conn.dst_var)} in {b}; connect variables of one "
-                          "unit")
-    return []
+    flag, note = check(conn, src_end, dst_end, w)
+    if note:
+        notes.append(note)
+    return flag
 
 
 def slot_of(system: SystemSpec, c: ComponentSpec) -> str | None:

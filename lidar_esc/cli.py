@@ -511,10 +511,13 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _warn(message, category, filename, lineno, file=None, line=None) -> None:
-    """A warning is one line on stderr, like an error; a note (cosim.system.SystemNote: what
-    the master did as documented, such as a dropped scenario value) says so."""
-    label = "note" if getattr(category, "__name__", "") == "SystemNote" else "warning"
-    print(printable(f"lidar-esc: {label}: {' '.join(str(message).split())}"), file=sys.stderr)
+    """A warning is one line on stderr, like an error; so is a note (``cosim.errors.Note``:
+    what the master did as documented, such as a unit conversion or a dropped scenario
+    value)."""
+    from cosim.errors import Note
+
+    what = "note" if isinstance(category, type) and issubclass(category, Note) else "warning"
+    print(printable(f"lidar-esc: {what}: {' '.join(str(message).split())}"), file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.errors import ConfigError
+from cosim.errors import ConfigError, Note
 from cosim.instances import InstancePool
 from cosim.run import run_scenario
 from cosim.scenario import load_scenario, with_parameters
@@ -81,7 +81,8 @@ def _quiet_run(*args, **kwargs) -> dict:
     with warnings.catch_warnings(record=True) as seen:
         warnings.simplefilter("always")
         summary = run_scenario(*args, progress=False, plot=False, **kwargs)
-    summary["warnings"] = [str(w.message) for w in seen if issubclass(w.category, SystemWarning)]
+    summary["warnings"] = [str(w.message) for w in seen
+                           if issubclass(w.category, SystemWarning | Note)]
     return summary
 
 
