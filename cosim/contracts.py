@@ -17,7 +17,8 @@ in it must have::
 A system file names its contracts file (``contracts: FILE``) and each component's slot
 (``slot: NAME``; by default the slot of the component's own name, if there is one). A
 component fulfils its slot if every variable exists with that causality, a connectable type,
-the same unit (``cosim.units``), and a declared range inside the contract's: an output may
+the same unit or one of the same SI exponents (``cosim.units``: ``mm`` for ``m``, which its
+connections convert, with a note), and a declared range inside the contract's: an output may
 promise no more than the contract allows, an input must accept all of it. A Real without a
 unit, or a range left undeclared, is noted, not counted as a gap.
 
@@ -35,7 +36,7 @@ from pathlib import Path
 
 from cosim.errors import ConfigError, brief
 from cosim.fmitypes import KIND, connectable
-from cosim.units import same_unit, unit_of
+from cosim.units import defined, relation, unit_of
 
 VARIABLE_KEYS = {"causality", "type", "unit", "min", "max", "description", "optional", "default"}
 CAUSALITIES = {"input", "output", "parameter"}
@@ -180,17 +181,37 @@ def check(spec, slot: Slot) -> tuple[list[str], list[str]]:
             gaps.append(f"{req.name} is {_a(v.causality)}, the slot needs {_a(req.causality)}")
         if not connectable(v.type, req.type):
             gaps.append(f"{req.name} is {v.type}, the slot needs {req.type}")
-        elif req.unit is not None:
-            unit = unit_of(v)
-            if unit is None:
-                notes.append(f"{req.name} declares no unit (the slot's is {req.unit})")
-            elif not same_unit(unit, spec.model, req.unit, units):
-                gaps.append(f"{req.name} is in {unit}, the slot needs {req.unit}")
+        conversion = None
+        if connectable(v.type, req.type) and req.unit is not None:
+            conversion = _check_unit(spec, v, req, units, gaps, notes)
         if len(gaps) == found:
-            _check_range(req, v, gaps, notes)
+            _check_range(req, v, gaps, notes, conversion)
         for i in range(found, len(gaps)):
             gaps[i] += f" ({req.text()})"
     return gaps, notes
+
+
+def _check_unit(spec, v, req: Requirement, units: UnitModel, gaps: list[str],
+                notes: list[str]):
+    """The variable's unit against the slot's: the same, or of the same SI exponents, which
+    its connections convert (``cosim.transforms``, a note); else a gap. Returns the
+    conversion from its unit into the slot's, if there is one."""
+    unit = unit_of(v)
+    if unit is None:
+        notes.append(f"{req.name} declares no unit (the slot's is {req.unit})")
+        return None
+    own = defined(spec.model, unit, f"{spec.name} ({spec.label}): {req.name}")
+    want = defined(units, req.unit, f"the contracts' units: {req.name}")
+    how, conversion = relation(own, want)
+    if how == "convert":
+        notes.append(f"{req.name} is in {unit}, the slot's unit is {req.unit}: its connections "
+                     f"convert ({conversion.text()})")
+    elif how == "mismatch":
+        gaps.append(f"{req.name} is in {own.shown()}, the slot needs {want.shown()}: "
+                    "another quantity")
+    elif how != "same":
+        gaps.append(f"{req.name} is in {unit}, the slot needs {req.unit}")
+    return conversion
 
 
 def absent(spec, slot: Slot) -> list[Requirement]:
@@ -207,10 +228,17 @@ def _a(word: str) -> str:
     return f"{'an' if word[:1] in 'aeiou' else 'a'} {word}"
 
 
-def _check_range(req: Requirement, v, gaps: list[str], notes: list[str]) -> None:
+def _check_range(req: Requirement, v, gaps: list[str], notes: list[str],
+                 conversion=None) -> None:
+    """The declared range against the slot's, in the slot's unit (``conversion``: from the
+    variable's)."""
     if req.min is None and req.max is None:
         return
     lo, hi = _bound(v, "min"), _bound(v, "max")
+    if conversion is not None:
+        lo, hi = (None if b is None else conversion(b) for b in (lo, hi))
+        if conversion.src.factor / conversion.dst.factor < 0:  # a unit of negative factor
+            lo, hi = hi, lo
     want = f"[{'-inf' if req.min is None else f'{req.min:g}'}, " \
            f"{'inf' if req.max is None else f'{req.max:g}'}]"
     if req.causality == "output":  # it may promise no more than the slot allows

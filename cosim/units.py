@@ -103,16 +103,6 @@ def check_unit(unit: Unit, where: str) -> None:
                           "offset must be finite")
 
 
-def same_unit(a: str, model_a, b: str, model_b) -> bool:
-    """Whether unit ``a`` of ``model_a`` is unit ``b`` of ``model_b``: one name, or the same
-    exponents, factor and offset."""
-    if a == b:
-        return True
-    ua, ub = _lookup(model_a, a), _lookup(model_b, b)
-    return ua.exponents is not None and (ua.exponents, ua.factor, ua.offset) == (
-        ub.exponents, ub.factor, ub.offset)
-
-
 @dataclass(frozen=True)
 class Conversion:
     """From unit ``src`` to unit ``dst`` (same exponents): y = (f_s x + o_s - o_d) / f_d."""

@@ -78,29 +78,61 @@ def _carrier_in(tmp: Path, unit: str, definition: str) -> Path:
 
 
 def test_units_of_one_dimension_convert_and_others_are_one_line_naming_both(tmp_path, capsys):
-    """x in mm reaches the sensor's m through the factor (one note line); x in ks cannot:
-    without contracts (with them the slot's gap comes first) one line naming both ends, both
-    units' SI exponents and factors."""
+    """x in mm reaches the sensor's m through the factor (one note line) and fills the
+    carrier slot's x in m (the contract notes the conversion); x in ks cannot: the slot's gap
+    says so, and without contracts the connection is one line naming both ends, both units'
+    SI exponents and factors."""
     for unit, definition in (("mm", '<BaseUnit m="1" factor="0.001"/>'),
                              ("ks", '<BaseUnit s="1" factor="1000"/>')):
         carrier = _carrier_in(tmp_path, unit, definition)
-        (tmp_path / "sys.yaml").write_text(f"base: {SYSTEMS / 'loop.yaml'}\ncontracts: null\n"
+        (tmp_path / "sys.yaml").write_text(f"base: {SYSTEMS / 'loop.yaml'}\n"
                                            f"components:\n  carrier: {{fmu: {carrier}}}\n")
         code = main(["check-system", str(tmp_path / "sys.yaml")])
-        err = capsys.readouterr().err.strip().splitlines()
+        out, err = capsys.readouterr()
         if unit == "mm":
             assert code == 0, err
-            assert [line for line in err if "note:" in line] == [
+            assert [line for line in err.splitlines() if "note:" in line] == [
                 f"lidar-esc: note: {tmp_path / 'sys.yaml'}: connection 'carrier.x -> "
                 "sensor.x': converts mm -> m: x 0.001"]
+            assert "note: x is in mm, the slot's unit is m: its connections convert (mm -> m: " \
+                "x 0.001)" in out
             continue
-        assert code == 2
+        assert code == 3
+        assert "gap: x is in ks (s, factor 1000.0), the slot needs m (m, factor 1.0): another " \
+            "quantity (Real in m: x position)" in out
+        # Without contracts (with them the slot's gap comes first).
+        (tmp_path / "free.yaml").write_text(f"base: {tmp_path / 'sys.yaml'}\ncontracts: null\n")
+        assert main(["check-system", str(tmp_path / "free.yaml")]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1, err
         assert "'carrier.x -> sensor.x'" in err[0] and "unit mismatch" in err[0]
         assert "carrier.x is in ks (s, factor 1000.0)" in err[0]
         assert "sensor.x in m (m, factor 1.0)" in err[0]
 
 
+@pytest.mark.parametrize("unit, factor, high, gaps", [
+    ("m", 1.0, 10.0, []), ("mm", 1e-3, 10000.0, []), ("mm", 1e-3, 10001.0, ["may range"]),
+    ("km", 1e3, 0.01, []), ("km", 1e3, 10.0, ["may range"]),
+], ids=["m", "mm-inside", "mm-beyond", "km-inside", "km-beyond"])
+def test_a_slots_range_is_compared_in_the_slots_unit(tmp_path, unit, factor, high, gaps):
+    """An output of range [0, high] in ``unit`` against the slot's [0, 10] m: the range
+    converted into metres, then compared."""
+    from types import SimpleNamespace
+
+    from fmpy.model_description import BaseUnit, ModelVariable, Unit
+
+    from cosim.contracts import check, load_contracts
+
+    (tmp_path / "c.yaml").write_text("units: {m: {m: 1}}\nslots:\n  s:\n    variables:\n"
+                                     "      R: {causality: output, type: Real, unit: m, min: 0, "
+                                     "max: 10}\n")
+    v = ModelVariable(name="R", type="Real", causality="output", variability="continuous",
+                      unit=unit, min="0", max=repr(high))
+    box = SimpleNamespace(name="b", label="B.fmu", model=SimpleNamespace(
+        modelVariables=[v], unitDefinitions=[Unit(unit, BaseUnit(m=1, factor=factor))]))
+    found, notes = check(box, load_contracts(tmp_path / "c.yaml")["s"])
+    assert [g for g in found if any(w in g for w in gaps)] == found and len(found) == len(gaps)
+    assert any("its connections convert" in n for n in notes) == (unit != "m")
 def test_a_foreign_variable_without_a_unit_connects_with_one_warning(tmp_path):
     md_free = tmp_path / "NoUnits.fmu"
     with zipfile.ZipFile(ours()["Carrier"]) as zin, zipfile.ZipFile(md_free, "w") as zout:
