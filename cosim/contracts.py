@@ -82,6 +82,13 @@ class UnitModel:
             for n, exps in units.items()]
 
 
+def unit_definitions(contracts: dict[str, Slot] | None) -> list:
+    """The contracts file's unit definitions (shaped as a model's), or none."""
+    if not contracts:
+        return []
+    return UnitModel(next(iter(contracts.values())).units).unitDefinitions
+
+
 def load_contracts(path: Path) -> dict[str, Slot]:
     """Every slot of a contracts file, checked as data."""
     from cosim.system import check_keys, load_yaml

@@ -176,11 +176,6 @@ def _write_nested(elements: ET.Element, system: SystemSpec, sub, parameters: dic
     el = ET.SubElement(elements, _q("ssd", "System"), name=_local(sub.name))
     connectors = ET.SubElement(el, _q("ssd", "Connectors"))
     known = {u.name: u for u in sub.model.unitDefinitions or []}
-    if system.contracts:  # the contracts' units define what the subsystem file names
-        from cosim.contracts import UnitModel
-
-        slot = next(iter(system.contracts.values()))
-        known = {u.name: u for u in UnitModel(slot.units).unitDefinitions} | known
     for v in sub.model.modelVariables:
         c = ET.SubElement(connectors, _q("ssd", "Connector"), name=v.name, kind=v.causality)
         unit = unit_of(v)

@@ -19,9 +19,10 @@ component ``pid.ctrl`` (its variables ``pid.ctrl.y`` in results, ``--set`` and e
 each connector is an alias of the inner ends it joins (``pid.v_x`` names ``pid.ctrl.y``; an
 input connector every inner input it feeds), as SSP 1.0's nested ``ssd:System`` defines its
 connectors (SSP 1.0, 5.3.3). From outside a subsystem has only its connectors, with the units
-the file declares (a foreign FMU often declares none): that is what its slot's contract, the
-outer connections and their unit checks see. An SSP's nested system is built by the same code
-(``build``), so a YAML subsystem and its export run alike.
+the file declares (a foreign FMU often declares none), as the system's contracts define those
+names: that is what its slot's contract, the outer connections and their unit checks see, and
+its inner connections convert between them and the inner ends' units. An SSP's nested
+system is built by the same code (``build``), so a YAML subsystem and its export run alike.
 """
 
 from __future__ import annotations
@@ -125,9 +126,11 @@ def _connectors(doc: dict, key: str, where: str) -> dict[str, str | None]:
     return {str(k): (v or None) for k, v in value.items()}
 
 
-def load_subsystem(name: str, path: Path, depth: int, load_entry) -> Subsystem:
+def load_subsystem(name: str, path: Path, depth: int, load_entry, units=()) -> Subsystem:
     """A subsystem file, its components loaded with ``load_entry(flattened name, entry,
-    file, depth)`` (``cosim.system.load_entry``) and flattened under ``name``."""
+    file, depth)`` (``cosim.system.load_entry``) and flattened under ``name``; ``units``
+    define the unit names of its connectors (the system's contracts' units), before its
+    components' own."""
     from cosim.system import check_keys, check_name, load_yaml
 
     if depth > MAX_DEPTH:
@@ -157,7 +160,7 @@ def load_subsystem(name: str, path: Path, depth: int, load_entry) -> Subsystem:
                           "['R -> err.u1', 'ctrl.y -> v_x'] (each optionally a key of "
                           "{factor: F, offset: O, convert: false})")
     links = [parse_link(t, f"{where}: connections[{i}]") for i, t in enumerate(texts)]
-    sub = build(name, path, members, inputs, outputs, links, where)
+    sub = build(name, path, members, inputs, outputs, links, where, units)
     sub.description = str(doc.get("description") or "")
     return sub
 

@@ -412,15 +412,6 @@ def load_system(path: str | Path, swaps: dict[str, str] | None = None,
                               + suggest(str(name), comps, "components"))
         comps[name], kept[name] = replaced(comps[name], swap_entry(source))
         comp_homes[name] = Path.cwd() / "swap"  # a swapped path is relative to where you are
-    members = {}
-    for name, spec in comps.items():
-        check_name(name, f"{comp_homes[name]}: components")
-        members[str(name)] = load_entry(str(name), spec, comp_homes[name], 0,
-                                        kept.get(name, ()), notes)
-    lists = {key: _list_of_str(doc, key, homes[key]) for key in ("seeds", "order")}
-    lists["connections"] = _connection_list(doc, homes["connections"])
-    connections = [parse_connection(t, f"{homes['connections']}: connections[{i}]")
-                   for i, t in enumerate(lists["connections"])]
     contracts = None
     if doc.get("contracts") is not None:
         home = homes["contracts"]
@@ -431,6 +422,18 @@ def load_system(path: str | Path, swaps: dict[str, str] | None = None,
 
         contracts = load_contracts(
             (home.parent / file_value(doc["contracts"], f"{home}: contracts")).resolve())
+    from cosim.contracts import unit_definitions
+
+    units = unit_definitions(contracts)  # what a subsystem file's connector units mean
+    members = {}
+    for name, spec in comps.items():
+        check_name(name, f"{comp_homes[name]}: components")
+        members[str(name)] = load_entry(str(name), spec, comp_homes[name], 0,
+                                        kept.get(name, ()), notes, units)
+    lists = {key: _list_of_str(doc, key, homes[key]) for key in ("seeds", "order")}
+    lists["connections"] = _connection_list(doc, homes["connections"])
+    connections = [parse_connection(t, f"{homes['connections']}: connections[{i}]")
+                   for i, t in enumerate(lists["connections"])]
     seeds = [(s, f"{homes['seeds']}: seeds") for s in lists["seeds"]]
     system = assemble(path, members, connections, seeds, lists["order"] or None, contracts,
                       check_contracts)
@@ -517,11 +520,13 @@ def _system_document(path: Path, chain: list[Path],
     return merged, homes, comp_homes, kept
 
 
-def load_entry(name: str, spec, path: Path, depth: int = 0, kept=(), notes=None):
+def load_entry(name: str, spec, path: Path, depth: int = 0, kept=(), notes=None, units=()):
     """One entry of ``components`` (of a system or a subsystem file ``path``): an FMU, a
     Python class or a subsystem (``system: FILE``), under its flattened ``name``, with its
     parameters, slot and ``variables`` map. Parameters in ``kept`` (carried over from a
-    replaced entry) that it has no variable of are dropped, each with a line in ``notes``."""
+    replaced entry) that it has no variable of are dropped, each with a line in ``notes``.
+    ``units``: the definitions of the unit names a subsystem file gives its connectors (the
+    system's contracts')."""
     where = f"{path}: components.{_local(name)}"
     if not isinstance(spec, dict) or sum(k in spec for k in IMPLEMENTATIONS) != 1:
         raise ConfigError(f"{where}: needs one of 'fmu: PATH', 'python: module:Class' or "
@@ -535,7 +540,7 @@ def load_entry(name: str, spec, path: Path, depth: int = 0, kept=(), notes=None)
     if slot is not None and not isinstance(slot, str):
         raise ConfigError(f"{where}.slot: must be a slot name of the contracts file")
     if "system" in spec:
-        entry = _subsystem_entry(name, spec, path, where, depth)
+        entry = _subsystem_entry(name, spec, path, where, depth, units)
     else:
         entry = load_component(name, spec, path, where)
     entry.slot = slot
@@ -604,7 +609,9 @@ def _real_member(sub, name: str):
     raise KeyError(name)
 
 
-def _subsystem_entry(name: str, spec: dict, path: Path, where: str, depth: int):
+def _subsystem_entry(name: str, spec: dict, path: Path, where: str, depth: int, units=()):
+    from functools import partial
+
     from cosim.subsystem import load_subsystem
 
     if "variables" in spec:
@@ -614,7 +621,8 @@ def _subsystem_entry(name: str, spec: dict, path: Path, where: str, depth: int):
         raise ConfigError(f"{where}.system: must be the subsystem file's path, relative to "
                           "this file")
     file_value(spec["system"], f"{where}.system")
-    return load_subsystem(name, (path.parent / spec["system"]).resolve(), depth, load_entry)
+    return load_subsystem(name, (path.parent / spec["system"]).resolve(), depth,
+                          partial(load_entry, units=units), units)
 
 
 def load_component(name: str, spec, path: Path, where: str | None = None) -> ComponentSpec:

@@ -126,3 +126,31 @@ def test_a_bad_transformation_is_one_line(tmp_path, plain, connection, needle):
     with pytest.raises(ConfigError, match=needle) as info:
         load_system(tmp_path / "sys.yaml")
     assert "sys.yaml: connections[0]" in str(info.value)
+
+
+def test_a_subsystems_connector_in_the_contracts_unit_converts_into_its_inner_end(
+        tmp_path, plain):
+    """A subsystem connector x declared in m (defined by the system's contracts, not by its
+    FMU) feeds the Probe's u in mm: the inner connection converts (x 1000, one note) and the
+    Probe reads y_s * 1000; without the contracts m says nothing of its dimension: one
+    warning and no conversion."""
+    probe = with_units(plain["probe"], tmp_path / "p_mm.fmu", {"mm": BASE["mm"]}, {"u": "mm"})
+    (tmp_path / "sub.yaml").write_text(
+        f"inputs: {{x: m}}\noutputs: {{out: null}}\ncomponents:\n  p: {{fmu: {probe}}}\n"
+        "connections: [x -> p.u, p.y -> out]\n")
+    (tmp_path / "c.yaml").write_text("units: {m: {m: 1}}\nslots:\n  sub:\n    variables:\n"
+                                     "      x: {causality: input, type: Real, unit: m}\n")
+    for contracts, scale in (("contracts: c.yaml\n", 1000.0), ("", 1.0)):
+        (tmp_path / "sys.yaml").write_text(
+            f"{contracts}components:\n  s: {{fmu: {plain['stopper']}}}\n"
+            "  sub: {system: sub.yaml}\nconnections: [s.y -> sub.x]\n")
+        (tmp_path / "sc.yaml").write_text("system: sys.yaml\nstop_time: 1.0\nstep: 0.1\n"
+                                          "record: [sub.p.y]\n")
+        with pytest.warns(UnitNote if contracts else UserWarning) as seen:
+            y = simulate(tmp_path / "sc.yaml")["sub.p.y"]
+        lines = [str(w.message) for w in seen]
+        if contracts:
+            assert any("connection 'x -> p.u': converts m -> mm: x 1000.0" in t for t in lines)
+        else:
+            assert any("no BaseUnit" in t and "'x -> p.u'" in t for t in lines), lines
+        np.testing.assert_allclose(y, 0.5 * scale * T + 1.0, rtol=1e-15)
