@@ -13,7 +13,7 @@ import math
 import platform
 import signal
 import threading
-from importlib.metadata import version
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 from cosim import checkpoint, outdir
@@ -29,28 +29,28 @@ MAX_LOG_BYTES = 100 << 20  # fmu.log's size; later messages are counted, not wri
 MAX_EARLY_LINES = 1000  # fmu.log lines kept in memory until the run's folder exists
 
 
+# The distributions whose versions a run records, read by name: the one that installs cosim
+# (pyproject.toml's [project] name), the FMI library and the FMUs' runtime. Asking which
+# distribution installed cosim (importlib.metadata.packages_distributions) reads every
+# installed distribution's file list: 0.3 to 0.7 s of each process.
+DISTRIBUTIONS = ("lidar-esc", "fmpy", "pythonfmu", "numpy")
+
+
 @functools.lru_cache(maxsize=1)
 def _installed_versions() -> tuple:
-    """Scanning the installed distributions costs 0.3 s; they do not change during a process."""
-    return tuple(_scan_versions().items())
+    """They do not change during a process (a sweep's worker records them for every run)."""
+    out = {"python": platform.python_version()}
+    for name in DISTRIBUTIONS:
+        try:
+            out[name] = version(name)
+        except PackageNotFoundError:  # a source tree run without installing it
+            out[name] = None
+    return tuple(out.items())
 
 
 def versions() -> dict:
     """The versions of Python and of the packages a run depends on."""
     return dict(_installed_versions())
-
-
-def _scan_versions() -> dict:
-    out = {"python": platform.python_version()}
-    from importlib.metadata import packages_distributions
-
-    own = packages_distributions().get("cosim", [])  # the distribution that installed us
-    for pkg in (*own, "fmpy", "pythonfmu", "numpy"):
-        try:
-            out[pkg] = version(pkg)
-        except Exception:  # noqa: BLE001 - a missing distribution is not worth failing a run for
-            out[pkg] = None
-    return out
 
 
 @contextlib.contextmanager

@@ -135,7 +135,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else fresh_out(args.scenario)
     summary = run_scenario(args.scenario, out, algorithm=args.algorithm,
                            checkpoint_every=args.checkpoint_every, overwrite=args.overwrite,
-                           allow_large=args.allow_large, **_scenario_options(args))
+                           allow_large=args.allow_large, plot=not args.no_plot,
+                           **_scenario_options(args))
     return _report(summary, out)
 
 
@@ -389,6 +390,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="replace an earlier run in --out (refused without it)")
     r.add_argument("--allow-large", action="store_true",
                    help="allow a run above 10^7 steps or about 4 GiB of results")
+    r.add_argument("--no-plot", action="store_true",
+                   help="no plot.png (`lidar-esc plot` draws it later from the folder)")
     r.set_defaults(func=_cmd_run)
 
     lv = sub.add_parser("live", help="run a scenario while a local web page watches and "
