@@ -23,6 +23,7 @@ from cosim.interface import STATUS_NAMES
 from cosim.observers import Collector, CSVWriter, Observer, Progress, ResultsTable, read_records
 from cosim.plugins import plugin
 from cosim.scenario import Scenario, adjusted, check_size, load_scenario, load_ssp_scenario
+from cosim.units import recorded_units
 
 MAX_LOG_LINE = 4000  # characters of one FMU message in fmu.log
 MAX_LOG_BYTES = 100 << 20  # fmu.log's size; later messages are counted, not written
@@ -476,7 +477,7 @@ def _finish(scenario: Scenario, folder, invocation: dict, execution: Execution, 
                "wall_time_s": result.wall_time_s, "steps_done": result.steps_done,
                "failure": result.failure, "applied": result.applied,
                "scenario": resolved(scenario, execution.algorithm.name),
-               "versions": versions(), "metrics": {}}
+               "versions": versions(), "units": recorded_units(scenario), "metrics": {}}
     streamed = bool(scenario.metrics) and collector is None
     table = (ResultsTable(out / "results.csv", lambda: folder.open_file("results.csv"))
              if streamed and folder.is_file("results.csv") else None)

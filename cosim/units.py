@@ -42,3 +42,16 @@ def same_unit(a: str, model_a, b: str, model_b) -> bool:
         return True
     base_a, base_b = _base(model_a, a), _base(model_b, b)
     return base_a is not None and base_a == base_b
+
+
+def recorded_units(scenario) -> dict[str, str]:
+    """{'instance.variable': unit} of the scenario's recorded variables that have a unit: a
+    run keeps them in its summary, so a plot of its results can label its axes."""
+    out = {}
+    for comp, var in scenario.record:
+        model = scenario.system.components[comp].model
+        variable = next((v for v in model.modelVariables if v.name == var), None)
+        unit = unit_of(variable) if variable is not None else None
+        if unit:
+            out[f"{comp}.{var}"] = unit
+    return out

@@ -39,11 +39,13 @@ def panels(scenario) -> list[dict]:
         {"title": "range (m)", "series": [
             {"ref": "sensor.R", "label": "R (measured)", "color": "#5aa9e6"},
             {"ref": "esc.R_ref", "label": "R_ref", "color": "#08306b"}]},
-        {"title": "cost J", "series": [{"ref": "esc.J", "label": "J", "color": "#ff7f0e"}]},
-        {"title": "intensity I", "series": [{"ref": "sensor.I", "label": "I",
-                                             "color": "#9467bd"}]},
-        {"title": "points PN", "series": [{"ref": "sensor.PN", "label": "PN",
-                                           "color": "#2ca02c"}]},
+        # J stays 0, its start value, until the ESC's first cost (lidar_esc.plotting).
+        {"title": "cost J (1)", "series": [{"ref": "esc.J", "label": "J", "color": "#ff7f0e",
+                                            "hide_start": True}]},
+        {"title": "intensity I (1)", "series": [{"ref": "sensor.I", "label": "I",
+                                                 "color": "#9467bd"}]},
+        {"title": "points PN (1)", "series": [{"ref": "sensor.PN", "label": "PN",
+                                               "color": "#2ca02c"}]},
         {"title": "EI", "band": "ei.EI", "colors": {str(k): v for k, v in EI_COLOURS.items()}},
         {"title": "mode", "shape": "hv", "series": [{"ref": "esc.mode", "label": "mode",
                                                      "color": "#444444"}],

@@ -16,11 +16,16 @@ def plot_run(time: np.ndarray, R: np.ndarray, R_ref: np.ndarray, J: np.ndarray,
              changes: list[tuple[float, str]] = (), y: np.ndarray | None = None) -> None:
     """``run_figure``, saved as a PNG to ``path`` (a file name, or a binary file such as one
     the run opened in its locked folder)."""
-    import matplotlib.pyplot as plt
+    run_figure(time, R, R_ref, J, EI, title, changes, y).savefig(path, dpi=110)
 
-    fig = run_figure(time, R, R_ref, J, EI, title, changes, y)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+
+def first_computed(values: np.ndarray) -> int:
+    """The index of the first value that differs from the first one (a variable's start
+    value); before it the component has not computed the variable yet: the ESC reports J = 0,
+    its start value, until its first cost, a median of three scans (``models.model_guided``).
+    0 for a variable that never changes."""
+    changed = np.flatnonzero(np.asarray(values) != np.asarray(values)[:1])
+    return int(changed[0]) if len(changed) else 0
 
 
 def run_figure(time: np.ndarray, R: np.ndarray, R_ref: np.ndarray, J: np.ndarray,
@@ -30,26 +35,28 @@ def run_figure(time: np.ndarray, R: np.ndarray, R_ref: np.ndarray, J: np.ndarray
     top with its key, a dashed line at each environment change (``changes``: time, label)
     and, for a run that moves along y (Experiment II), carrier y in a panel below.
 
-    The first row holds the components' start values, not results (R_ref and J are 0 until
-    the first step), so it is not drawn."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    Start values are not drawn as data: the first row holds the components' start values,
+    not results (R and R_ref are 0 until the first step), and J holds its start value until
+    the ESC's first cost (``first_computed``)."""
     from matplotlib.patches import Patch
 
-    time, R, R_ref, J, EI = (np.asarray(a)[1:] for a in (time, R, R_ref, J, EI))
+    from cosim.figure import figure
+
+    k = max(1, first_computed(J))
+    t_J, J = np.asarray(time)[k:], np.asarray(J)[k:]
+    time, R, R_ref, EI = (np.asarray(a)[1:] for a in (time, R, R_ref, EI))
     rows = 2 if y is not None else 1
-    fig, axes = plt.subplots(rows, 1, figsize=(10, 4.8 + 1.6 * (rows - 1)), sharex=True,
-                             squeeze=False, gridspec_kw={"height_ratios": [3, 1][:rows]})
+    fig = figure(figsize=(10, 4.8 + 1.6 * (rows - 1)))
+    axes = fig.subplots(rows, 1, sharex=True, squeeze=False,
+                        gridspec_kw={"height_ratios": [3, 1][:rows]})
     ax = axes[0][0]
     valid = R > 0
     ax.plot(time[valid], R[valid], "*", ms=2.5, color="#7fc7ff", label="R (measured)")
     ax.plot(time, R_ref, "+", ms=3, color="#08306b", label="R_ref")
     ax.set_ylabel("range (m)")
     cost_ax = ax.twinx()
-    cost_ax.plot(time[::5], J[::5], "^", ms=2.5, color="darkorange", label="cost J")
-    cost_ax.set_ylabel("cost J")
+    cost_ax.plot(t_J[::5], J[::5], "^", ms=2.5, color="darkorange", label="cost J")
+    cost_ax.set_ylabel("cost J (1)")
     if len(J):
         lo, hi = np.nanpercentile(J, [1, 99])
         cost_ax.set_ylim(lo - 0.1 * (hi - lo + 1), hi + 0.1 * (hi - lo + 1))

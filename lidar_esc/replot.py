@@ -20,6 +20,7 @@ from cosim.plugins import plugin
 
 MAX_RESULTS_BYTES = 2 << 30  # a results.csv this large is plotted from a narrower --record
 MAX_SUMMARY_BYTES = 64 << 20
+MAX_UNIT = 40  # characters of a unit in an axis label
 
 
 def read_results(folder: safefs.Folder, wanted: list[str] | None = None
@@ -81,11 +82,14 @@ def replot(run: Path, variables: list[str] | None = None, out: str | None = None
     except OSError as exc:
         raise ConfigError(f"{run}: not a run's folder ({exc.strerror})") from None
     with folder:
-        if variables:
-            png = _plot_vars(read_results(folder, variables))
-            return _write(folder, "vars.png", out, png, overwrite)
         from cosim.checkpoint import read_json
 
+        if variables:
+            units = (read_json(folder, "summary.json", "summary", "move it away to plot "
+                               "without units").get("units")
+                     if folder.is_file("summary.json") else None)
+            png = _plot_vars(read_results(folder, variables), units)
+            return _write(folder, "vars.png", out, png, overwrite)
         summary = read_json(folder, "summary.json", "summary",
                             "plot --vars works without one")
         name = (summary.get("scenario") or {}).get("metrics")
@@ -129,21 +133,31 @@ def _put(folder: safefs.Folder, name: str, data: bytes, replace: bool, fix: str)
     return path
 
 
-def _plot_vars(cols: dict[str, np.ndarray]) -> bytes:
-    import matplotlib
+def _plot_vars(cols: dict[str, np.ndarray], units: dict | None = None) -> bytes:
+    png = io.BytesIO()
+    vars_figure(cols, units).savefig(png, format="png", dpi=110)
+    return png.getvalue()
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+
+def vars_figure(cols: dict[str, np.ndarray], units: dict | None = None):
+    """Each column against time, labelled with its unit (``units``: the run summary's). The
+    first row holds the components' start values, not results, so it is not drawn."""
+    from cosim.figure import figure
 
     names = [c for c in cols if c != "time"]
-    fig, axes = plt.subplots(len(names), 1, figsize=(10, 1.6 + 1.6 * len(names)), sharex=True,
-                             squeeze=False)
+    fig = figure(figsize=(10, 1.6 + 1.6 * len(names)))
+    axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)
+    units = units if isinstance(units, dict) else {}
     for ax, name in zip(axes[:, 0], names, strict=True):
-        ax.plot(cols["time"], cols[name], "-", lw=1.0)
-        ax.set_ylabel(name)
+        ax.plot(cols["time"][1:], cols[name][1:], "-", lw=1.0)
+        unit = units.get(name)
+        ax.set_ylabel(_label(name, unit if isinstance(unit, str) else None))
     axes[-1, 0].set_xlabel("time (s)")
     fig.tight_layout()
-    png = io.BytesIO()
-    fig.savefig(png, format="png", dpi=110)
-    plt.close(fig)
-    return png.getvalue()
+    return fig
+
+
+def _label(name: str, unit: str | None) -> str:
+    """'sensor.R (m)', as plain text: a '$' in a name or unit from the files is not mathtext."""
+    text = f"{name} ({unit[:MAX_UNIT]})" if unit else name
+    return text.replace("$", r"\$")

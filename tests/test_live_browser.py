@@ -91,6 +91,27 @@ def not_blank(png: Path, colour: tuple[int, int, int], top: float = 1.0) -> tupl
     return 1 - background.mean(), int(near.sum())
 
 
+def blocks(mask: np.ndarray) -> list[tuple[int, int]]:
+    """The runs of True in a 1-D mask, as (first, last) indices."""
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], mask.astype(int), [0]))))
+    return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
+def tick_label_layout(page, png: Path) -> tuple[list, list]:
+    """The bottom panel's value axis as drawn: (column blocks, row blocks of its tick labels)
+    of the dark pixels left of the plot area, the tick marks (10 px) left out."""
+    panel = page.locator("#plots .panel").last
+    box, over = panel.bounding_box(), panel.locator(".u-over").bounding_box()
+    panel.screenshot(path=png)
+    img = (imread(png)[..., :3] * 255).round().astype(int)
+    top = round(over["y"] - box["y"])
+    strip = img[top: top + round(over["height"]), : round(over["x"] - box["x"]) - 11]
+    dark = np.any(strip < 140, axis=-1)
+    columns = blocks(dark.any(axis=0))
+    labels = columns[-1]  # right-aligned to the ticks; the axis title is left of them
+    return columns, blocks(dark[:, labels[0]: labels[1] + 1].any(axis=1))
+
+
 def test_the_page_plots_the_run_and_its_od_control_becomes_a_replayable_event(tmp_path):
     def drive(page) -> dict:
         t_paused = advance(page)
@@ -116,7 +137,9 @@ def test_the_page_plots_the_run_and_its_od_control_becomes_a_replayable_event(tm
         page.screenshot(path=shot)
         page.locator("#plots").screenshot(path=tmp_path / "plots.png")
         return {"t_paused": t_paused, "message": message, "moved": moved, "shot": shot,
-                "events": page.locator("#events li.user").all_inner_texts()}
+                "events": page.locator("#events li.user").all_inner_texts(),
+                "first": page.evaluate("() => window.liveStats.firstDrawn"),
+                "mode_axis": tick_label_layout(page, tmp_path / "mode.png")}
 
     summary, seen = browse(tmp_path, DEFAULT, drive)
     r = seen["result"]
@@ -133,6 +156,19 @@ def test_the_page_plots_the_run_and_its_od_control_becomes_a_replayable_event(tm
     for colour in TRACES:  # above the legend (which shows each colour too): the traces drawn
         share, pixels = not_blank(tmp_path / "plots.png", colour, top=0.85)
         assert share > 0.01 and pixels > 30, (colour, share, pixels)
+    # Start values are not drawn: R from the first step, J from the ESC's first cost.
+    rows = np.genfromtxt(tmp_path / "live" / "results.csv", delimiter=",", names=True)
+    J = rows["escJ"]
+    assert r["first"]["sensor.R"] == rows["time"][1]
+    assert r["first"]["esc.J"] == rows["time"][np.flatnonzero(J != J[0])[0]] > rows["time"][1]
+    # The mode axis: its three tick labels one above the other, each clear of the next by at
+    # least half a label's height, and all clear of the axis title.
+    columns, labels = r["mode_axis"]
+    assert len(columns) >= 2 and columns[-1][0] - columns[-2][1] > 3, columns
+    assert len(labels) == 3, labels
+    tallest = max(b - a + 1 for a, b in labels)
+    assert all(b[0] - a[1] - 1 >= tallest / 2 for a, b in zip(labels, labels[1:],
+                                                              strict=False)), labels
 
 
 def test_the_corridor_shows_its_layout_in_the_top_view(tmp_path):

@@ -4,6 +4,7 @@ line, and the info, check and plot commands, a fresh default --out, exit codes."
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 import zipfile
@@ -202,6 +203,8 @@ def test_plot_draws_a_run_again_from_its_folder(tmp_path):
     assert main(["plot", str(out)]) == 0 and (out / "plot.png").stat().st_size > 10_000
     assert main(["plot", str(out), "--vars", "carrier.x", "esc.mode"]) == 0
     assert (out / "vars.png").is_file()
+    units = json.loads((out / "summary.json").read_text())["units"]
+    assert units["carrier.x"] == "m" and units["esc.J"] == "1" and "esc.mode" not in units
     assert main(["plot", str(out), "--vars", "carrier.xx"]) == 2
 
 
@@ -218,6 +221,31 @@ def test_the_run_plot_keys_its_band_keeps_its_legend_off_the_data_and_marks_the_
     assert min(ax.lines[1].get_xdata()) > 0  # R_ref from the first step, not its start value 0
     assert any(line.get_xdata()[0] == 5.0 for line in ax.lines[2:])  # the OD change
     assert any(a.get_ylabel() == "carrier y (m)" for a in fig.axes)
+    assert [a.get_ylabel() for a in fig.axes[:1]] == ["range (m)"]
+
+
+def test_the_run_plot_draws_J_from_the_esc_first_cost_not_its_start_value():
+    from lidar_esc.plotting import run_figure
+
+    t = np.arange(0, 10.05, 0.1)
+    J = np.where(t < 0.25, 0.0, 40.0 + t)  # 0, its start value, until the first cost at 0.3 s
+    fig = run_figure(t, np.full_like(t, 2.0), np.full_like(t, 2.1), J, np.ones_like(t))
+    cost = next(a for a in fig.axes if a.get_ylabel() == "cost J (1)")
+    assert min(cost.lines[0].get_xdata()) == pytest.approx(0.3)
+    assert min(cost.lines[0].get_ydata()) > 40
+
+
+def test_vars_plot_labels_each_axis_with_its_unit_and_leaves_the_start_row_out():
+    from lidar_esc.replot import vars_figure
+
+    t = np.arange(0, 1.05, 0.1)
+    cols = {"time": t, "sensor.R": np.where(t > 0, 2.5, 0.0), "esc.mode": np.zeros_like(t),
+            "odd.$x$": t}
+    fig = vars_figure(cols, {"sensor.R": "m", "odd.$x$": "$m$"})
+    assert [a.get_ylabel() for a in fig.axes] == ["sensor.R (m)", "esc.mode",
+                                                  r"odd.\$x\$ (\$m\$)"]
+    assert min(fig.axes[0].lines[0].get_ydata()) == 2.5  # no start value 0
+    fig.canvas.draw()  # a '$' from the files is text, not mathtext that fails to parse
 
 
 def test_an_error_costs_no_dask_import():

@@ -4,8 +4,10 @@ A plug-in is a module registered as an entry point of the group ``cosim.live`` (
 declares its own in its pyproject.toml), with any of:
 
 - ``panels(scenario) -> list[dict]``: the plots, each ``{"title", "series": [{"ref", "label",
-  "mode"}], "shape", "ticks"}`` or a colour band ``{"title", "band": ref, "colors": {value:
-  colour}}``; without it the plots are the outputs grouped by unit;
+  "color", "hide_start"}], "shape", "ticks"}`` or a colour band ``{"title", "band": ref,
+  "colors": {value: colour}}``; without it the plots are the outputs grouped by unit. The
+  first row (the start values) is never drawn; a ``hide_start`` series is drawn from its first
+  change on (a component that reports its start value until it has computed the variable);
 - ``controls(scenario) -> list[dict]``: controls shown first, ``{"ref", "label", "choices",
   "min", "max", "step", "disabled"}`` (the range is a slider's, within the declared one);
 - ``scene(scenario, values) -> dict``: a top view of the latest row, ``values`` mapping

@@ -75,12 +75,10 @@ def _series(result, x: str, group: str | None, metric: str):
 
 
 def _plot(data, x: str, metric: str, folder, name: str, horizon: float) -> None:
-    import matplotlib
+    from cosim.figure import figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig = figure(figsize=(7, 4))
+    ax = fig.subplots()
     for i, (g, by_x) in enumerate(sorted(data.items())):
         xs = sorted(by_x)
         colour = f"C{i}"
@@ -99,7 +97,6 @@ def _plot(data, x: str, metric: str, folder, name: str, horizon: float) -> None:
     ax.legend(fontsize=8)
     fig.tight_layout()
     folder.save_figure(name, fig, dpi=90)
-    plt.close(fig)
 
 
 def _fmt(v: float) -> str:

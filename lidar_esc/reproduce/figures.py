@@ -6,31 +6,23 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.figure import figure
 from lidar_esc.plotting import EI_COLOURS
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def _grid(n: int):
-    plt = _plt()
     cols = 4 if n > 4 else n
     rows = int(np.ceil(n / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 2.8 * rows), squeeze=False)
+    fig = figure(figsize=(4 * cols, 2.8 * rows))
+    axes = fig.subplots(rows, cols, squeeze=False)
     for ax in axes.flat[n:]:
         ax.axis("off")
-    return plt, fig, list(axes.flat[:n])
+    return fig, list(axes.flat[:n])
 
 
 def fits(data: dict, path: Path, quantity: str) -> None:
     """Fig. 5.7 (intensity) or 5.8 (PN): collect data, our fit and the thesis's curve, per OD."""
-    plt, fig, axes = _grid(len(data))
+    fig, axes = _grid(len(data))
     for ax, (od, d) in zip(axes, data.items(), strict=True):
         ax.plot(d["R"], d[quantity], ".", ms=2, color="#7fc7ff", label="simulated scans")
         grid = np.linspace(d["R"].min(), d["R"].max(), 200)
@@ -43,14 +35,13 @@ def fits(data: dict, path: Path, quantity: str) -> None:
     axes[0].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
-    plt.close(fig)
 
 
 def runs(panels: list[tuple[str, dict]], path: Path) -> None:
     """Figs. 5.11 to 5.16: R and R_ref over time per run, with the EI colour band on top."""
     if not panels:  # a subset (--ods, --targets) may hold none of the figure's runs
         return
-    plt, fig, axes = _grid(len(panels))
+    fig, axes = _grid(len(panels))
     for ax, (title, c) in zip(axes, panels, strict=True):
         t = c["time"]
         ok = c["sensor.valid"] > 0
@@ -66,4 +57,3 @@ def runs(panels: list[tuple[str, dict]], path: Path) -> None:
         ax.set_ylabel("R, R_ref (m)")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
-    plt.close(fig)

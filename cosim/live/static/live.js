@@ -7,7 +7,10 @@
   const COLOURS = ["#1f77b4", "#08306b", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd",
                    "#8c564b", "#e377c2", "#7f7f7f", "#17becf"];
   const MAX_POINTS = 20000;  // per trace: the plots' window
-  const stats = { messages: 0, rowMessages: 0, redraws: 0, drawMs: 0, rowTimes: [], lastT: null };
+  const AXIS_FONT = "12px system-ui, sans-serif";  // the value axes', measured to size them
+  const TICK_ROOM_PX = 30;  // plot height per labelled tick (a 12 px label and its gap)
+  const stats = { messages: 0, rowMessages: 0, redraws: 0, drawMs: 0, rowTimes: [], lastT: null,
+                  firstDrawn: {} };  // firstDrawn: each series' first drawn time, by ref
   window.liveStats = stats;  // read by the browser test
   let hello = null, col = {}, pending = [], scheduled = false, latest = null;
   let current = {}, controlsByRef = {}, nextClientId = 1, ended = false;
@@ -92,34 +95,39 @@
   let panels = [], xs = [];
   function buildPlots(msg) {
     const box = $("plots"), width = Math.max(300, box.clientWidth - 4);
-    const heights = msg.panels.map((p) => (p.band ? 60 : p.ticks ? 110 : 130));
     const legend = document.createElement("div"); legend.id = "plot-legend";
+    const ySize = valueAxisSize(msg.panels);
     msg.panels.forEach((p, i) => {
       const div = document.createElement("div"); div.className = "panel"; box.append(div);
       const last = i === msg.panels.length - 1;
       const xAxis = { size: last ? 40 : 8, values: last ? undefined : () => [],
                       label: last ? "time (s)" : undefined, labelSize: last ? 16 : 0 };
-      const yAxis = { label: p.title, size: 60, labelSize: 18 };
+      const yAxis = { label: p.title, size: ySize, labelSize: 18, font: AXIS_FONT };
       if (p.ticks) {
         const ticks = Object.keys(p.ticks).map(Number);
         yAxis.splits = () => ticks;
         yAxis.values = (u, vals) => vals.map((v) => p.ticks[String(v)] ?? "");
       }
-      const base = { width, height: heights[i], legend: { show: false }, cursor: { show: false },
+      // The plot's own height; the bottom panel's time axis comes on top of it.
+      const plotHeight = p.band ? 52 : p.ticks
+        ? Math.max(60, TICK_ROOM_PX * Object.keys(p.ticks).length) : 122;
+      const height = plotHeight + xAxis.size + xAxis.labelSize;
+      const base = { width, height, legend: { show: false }, cursor: { show: false },
                      scales: { x: { time: false, range: [msg.start_time, msg.stop_time] } } };
       if (p.band) {  // the values of one column as a band of colours (the EI, thesis 5.3)
         if (!(p.band in col)) return;
         const ys = [];
         const u = new uPlot({ ...base, series: [{}, { show: false }],
           scales: { ...base.scales, y: { range: [0, 1] } },
-          axes: [xAxis, { ...yAxis, values: () => [], size: 60 }],
+          axes: [xAxis, { ...yAxis, values: () => [] }],
           hooks: { draw: [(plot) => drawBand(plot, xs, ys, p.colors || {})] } }, [xs, ys], div);
-        panels.push({ u, series: [{ col: col[p.band], ys }] });
+        panels.push({ u, series: [{ col: col[p.band], ref: p.band, ys }] });
         Object.entries(p.colors || {}).forEach(([v, c]) => addLegend(legend, `${p.title} ${v}`, c, true));
         return;
       }
       const series = (p.series || []).filter((sr) => sr.ref in col).map((sr, k) => ({
-        col: col[sr.ref], ys: [], label: sr.label || sr.ref,
+        col: col[sr.ref], ref: sr.ref, ys: [], label: sr.label || sr.ref,
+        hideStart: Boolean(sr.hide_start),
         color: sr.color || COLOURS[(panels.length + k) % COLOURS.length] }));
       const ticks = p.ticks ? Object.keys(p.ticks).map(Number) : null;
       const scales = ticks ? { ...base.scales, y: { range: [Math.min(...ticks) - 0.3,
@@ -139,6 +147,15 @@
     const span = document.createElement("span"), mark = document.createElement("i");
     mark.className = box ? "box" : "line"; mark.style.background = colour;
     span.append(mark, label); legend.append(span);
+  }
+  // One width for every panel's value axis (so their time axes line up), wide enough for the
+  // widest tick label (the mode names) beside the axis title.
+  function valueAxisSize(panelsIn) {
+    const ctx = document.createElement("canvas").getContext("2d");
+    ctx.font = AXIS_FONT;
+    const labels = panelsIn.flatMap((p) => Object.values(p.ticks || {}));
+    const widest = Math.max(0, ...labels.map((t) => ctx.measureText(String(t)).width));
+    return Math.max(60, Math.ceil(widest) + 10 + 5 + 6);  // tick, gap, margin (px)
   }
   function drawBand(u, x, ys, colours) {
     const ctx = u.ctx, top = u.bbox.top, h = u.bbox.height;
@@ -164,11 +181,17 @@
     const rows = pending; pending = [];
     if (!rows.length) return;
     for (const r of rows) {
-      xs.push(r[0]);
+      const start = r[0] <= hello.start_time;  // the start values, not results: not drawn
+      if (!start) xs.push(r[0]);
       for (const p of panels) {
         for (const sr of p.series) {
           const v = r[sr.col];
-          sr.ys.push(typeof v === "boolean" ? Number(v) : typeof v === "number" ? v : null);
+          let y = typeof v === "boolean" ? Number(v) : typeof v === "number" ? v : null;
+          if (start) { sr.start = y; continue; }
+          if (sr.hideStart && !sr.computed && y === sr.start) y = null;  // not computed yet
+          else sr.computed = true;
+          if (y !== null && !(sr.ref in stats.firstDrawn)) stats.firstDrawn[sr.ref] = r[0];
+          sr.ys.push(y);
         }
       }
     }
