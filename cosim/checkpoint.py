@@ -240,12 +240,12 @@ def same_invocation(on_disk: dict, sealed: dict, path: Path) -> None:
     if changed:
         raise ConfigError(f"{path}: '{changed[0]}' differs from the run its sealed checkpoint "
                           "records (run.json was edited); resume runs only what the "
-                          "checkpoint records; run the scenario again with --overwrite")
+                          "checkpoint records; run the scenario again with overwrite=True")
 
 
 def misfit(path: Path, what: str) -> ConfigError:
     return ConfigError(f"{path}: {what}; it cannot continue this run (run it again, with "
-                       "--overwrite)")
+                       "overwrite=True)")
 
 
 def _int(doc: dict, key: str, path: Path) -> int:

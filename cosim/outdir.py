@@ -6,7 +6,7 @@ for the run's whole life. Nothing in the folder can be removed to defeat it, and
 it when the process ends, however it ends, so a killed run leaves no stale lock.
 
 A run's marker is ``run.json``, which lists the files the run may write (``RUN_FILES``); every
-file is written through the folder's descriptor (``cosim.safefs``). ``--overwrite`` removes only
+file is written through the folder's descriptor (``cosim.safefs``). ``overwrite`` removes only
 the files an earlier ``run.json`` lists (and its temporary files); a file of one of those names
 that no ``run.json`` lists, or a link, is refused by name.
 """
@@ -25,19 +25,26 @@ RUN_FILES = ("run.json", "results.csv", "summary.json", "checkpoint.json", "plot
              "vars.png", "session.yaml")  # vars.png: ``lidar-esc plot --vars``, later
 _LEGACY_TEMPORARIES = ("checkpoint.tmp", ".run.json.tmp", ".summary.json.tmp")  # before format 2
 MAX_MARKER_BYTES = 1 << 20
+# How messages name the output folder by default: the library's argument, out=PATH (the
+# command line says --out PATH, lidar_esc.cli.cli_words).
+OUT = "out"
 
 
-def check_path(out: Path, flag: str = "--out") -> None:
+def _named(flag: str, path) -> str:
+    return f"{flag}={path}" if flag == OUT else f"{flag} {path}"
+
+
+def check_path(out: Path, flag: str = OUT) -> None:
     """``out`` can be a folder: neither it nor a parent is a file."""
     for parent in (out, *out.parents):
         if (parent.exists() or parent.is_symlink()) and not parent.is_dir():
-            raise ConfigError(f"{flag} {out}: {parent} is a file, not a folder; choose another "
-                              f"{flag}")
+            raise ConfigError(f"{_named(flag, out)}: {parent} is a file, not a folder; "
+                              f"choose another {flag}")
 
 
 def _busy_message(out: Path, flag: str) -> str:
-    fix = " or choose another --out" if flag == "--out" else ""
-    where = f"{flag} {out}" if flag == "--out" else str(out)
+    fix = f" or choose another {OUT}" if flag == OUT else ""
+    where = _named(flag, out) if flag == OUT else str(out)
     return f"{where}: another run is writing there (it holds the folder's lock); wait for it{fix}"
 
 
@@ -51,14 +58,14 @@ def busy(out: Path) -> bool:
         return not folder.try_lock()
 
 
-def refuse_if_held_above(out: Path, flag: str = "--out", stop: Path | None = None) -> None:
+def refuse_if_held_above(out: Path, flag: str = OUT, stop: Path | None = None) -> None:
     """A folder inside one that another process holds (a running sweep's or reproduction's)
     is theirs to write."""
     held = safefs.held_above(out, stop)
     if held is not None:
-        raise ConfigError(f"{flag} {out}: inside {held}, which another process is writing (a "
-                          f"sweep or a reproduction holds its lock); wait for it, or choose "
-                          f"another {flag}")
+        raise ConfigError(f"{_named(flag, out)}: inside {held}, which another process is "
+                          f"writing (a sweep or a reproduction holds its lock); wait for it, or "
+                          f"choose another {flag}")
 
 
 def read_marker(folder: safefs.Folder, name: str, what: str) -> dict:
@@ -74,7 +81,7 @@ def read_marker(folder: safefs.Folder, name: str, what: str) -> dict:
     return doc
 
 
-def marked(folder: safefs.Folder, marker: str, who: str, flag: str = "--out") -> dict | None:
+def marked(folder: safefs.Folder, marker: str, who: str, flag: str = OUT) -> dict | None:
     """The marker of ``who`` (a sweep, an export, ...) in the folder, or None if the folder is
     empty; a folder holding anything without that marker is not ``who``'s and is refused."""
     names = folder.names()
@@ -82,7 +89,7 @@ def marked(folder: safefs.Folder, marker: str, who: str, flag: str = "--out") ->
         return None
     if marker not in names:
         shown = ", ".join(names[:4]) + (" ..." if len(names) > 4 else "")
-        raise ConfigError(f"{flag} {folder.path}: holds {shown}, which no {who} of this "
+        raise ConfigError(f"{_named(flag, folder.path)}: holds {shown}, which no {who} of this "
                           f"program wrote (no {marker}); choose a new or empty folder")
     return read_marker(folder, marker, f"a {who}'s {marker}")
 
@@ -114,13 +121,13 @@ def survey(folder: safefs.Folder) -> tuple[list[str], list[str]]:
 
 def _check(folder: safefs.Folder, path: Path, overwrite: bool, flag: str) -> list[str]:
     ours, foreign = survey(folder)
-    where, fix = (f"{flag} {path}", f", or choose another {flag}") if flag else (str(path), "")
+    where, fix = (_named(flag, path), f", or choose another {flag}") if flag else (str(path), "")
     if foreign:
         raise ConfigError(f"{where}: holds {', '.join(foreign)}, which no run of this program "
                           f"wrote (no run.json lists them); move them{fix}")
     if ours and not overwrite:
-        raise ConfigError(f"{where}: holds an earlier run ({', '.join(ours)}); add "
-                          f"--overwrite to replace it{fix}")
+        raise ConfigError(f"{where}: holds an earlier run ({', '.join(ours)}); pass "
+                          f"overwrite=True to replace it{fix}")
     return ours
 
 
@@ -134,17 +141,17 @@ def check_fresh(out: Path, overwrite: bool) -> None:
     except FileNotFoundError:
         return
     except OSError as exc:
-        raise _unopenable(out, exc, "--out") from None
+        raise _unopenable(out, exc, OUT) from None
     with folder:
         if not folder.try_lock():
-            raise ConfigError(_busy_message(out, "--out"))
-        _check(folder, out, overwrite, "--out")
+            raise ConfigError(_busy_message(out, OUT))
+        _check(folder, out, overwrite, OUT)
 
 
 def _unopenable(path: Path, exc: OSError, flag: str) -> ConfigError:
     if path.is_symlink():
         return safefs.planted(path, "a symbolic link")
-    fix = f"; choose another {flag}" if flag == "--out" else ""
+    fix = f"; choose another {flag}" if flag == OUT else ""
     return ConfigError(f"{path}: cannot create or open it ({exc.strerror}){fix}")
 
 
@@ -154,7 +161,7 @@ class OutDir:
     ``root``: a folder above ``path`` (a sweep's --out) from which every component of the path
     is opened without following a link, and whose holder (the sweep) this run belongs to."""
 
-    def __init__(self, path: str | Path, flag: str = "--out", root: str | Path | None = None,
+    def __init__(self, path: str | Path, flag: str = OUT, root: str | Path | None = None,
                  ) -> None:
         self.path, self.flag = Path(path), flag
         self.root = Path(root) if root is not None else None

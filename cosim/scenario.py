@@ -143,7 +143,7 @@ def _check_horizon(where: str, start: float, stop: float, step: float) -> None:
                           "step or a shorter run")
 
 
-def check_size(scenario: Scenario, allow_large: bool, flag: str = "--allow-large") -> None:
+def check_size(scenario: Scenario, allow_large: bool, flag: str = "allow_large=True") -> None:
     """More than ``LARGE_STEPS`` steps or about ``LARGE_BYTES`` of results.csv needs a flag."""
     steps = scenario.n_steps
     rows = steps // max(1, getattr(scenario, "output_every", 1)) + 1  # output_interval thins

@@ -569,6 +569,8 @@ def _sigterm_interrupts():
 _CLI_WORDS = [(re.compile(pattern), flag) for pattern, flag in (
     (r"\bstop_time=", "--stop-time "), (r"\bcheckpoint_every(?=[=:])=?", "--checkpoint-every "),
     (r"\bpass overwrite=True\b", "add --overwrite"), (r"\boverwrite=True\b", "--overwrite"),
+    (r"\ballow_large=True\b", "--allow-large"), (r"\bout=", "--out "),
+    (r"\banother out\b", "another --out"),
     (r"\bsets: ", "--set "), (r"\bscheduler=", "--scheduler "), (r"\bworkers=", "--workers "))]
 
 

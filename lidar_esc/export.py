@@ -242,8 +242,8 @@ def _claim(folder, overwrite: bool) -> None:
         return
     files = outdir.listed(doc, [n for n in folder.names() if n != MARKER])
     if not overwrite:
-        raise ConfigError(f"--out {folder.path}: holds an earlier export ({', '.join(files)}); "
-                          "add --overwrite to replace it, or choose another --out")
+        raise ConfigError(f"out={folder.path}: holds an earlier export ({', '.join(files)}); "
+                          "pass overwrite=True to replace it, or choose another out")
     for name in [*files, MARKER]:
         if folder.is_file(name):
             folder.remove(name)

@@ -3,8 +3,12 @@ import json
 
 import pytest
 
+from cosim.errors import ConfigError
+from cosim.run import run_scenario
 from lidar_esc.cli import main
 from models.thesis_tables import TABLE_5_4_PER_OD
+
+from .fmu_helpers import REPO, ours
 
 
 def test_collect_writes_the_documented_columns(tmp_path):
@@ -38,3 +42,18 @@ def test_a_misspelled_scenario_key_is_one_clear_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "did you mean 'stop_time'" in err and str(bad) in err
     assert not (tmp_path / "o").exists()
+
+
+def test_the_library_says_overwrite_true_and_the_command_line_says_its_flags(tmp_path, capsys):
+    """The same refusal (an earlier run in the folder) in each one's own words."""
+    ours()
+    scenario, out = REPO / "scenarios" / "default.yaml", tmp_path / "o"
+    run_scenario(scenario, out, stop_time=0.5, progress=False, plot=False)
+    with pytest.raises(ConfigError) as refused:
+        run_scenario(scenario, out, stop_time=0.5, progress=False, plot=False)
+    said = str(refused.value)
+    assert said.startswith(f"out={out}:") and "pass overwrite=True" in said and "--" not in said
+    assert main(["run", str(scenario), "--stop-time", "0.5", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert f"--out {out}:" in err and "add --overwrite" in err and "another --out" in err
+    assert "overwrite=True" not in err and "out=" not in err

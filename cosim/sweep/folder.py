@@ -28,7 +28,7 @@ def own_files(doc: dict) -> list[str]:
             and (n in FILES or n.endswith(".png"))]
 
 
-def claim(folder: safefs.Folder, overwrite: bool, flag: str = "--out") -> dict | None:
+def claim(folder: safefs.Folder, overwrite: bool, flag: str = outdir.OUT) -> dict | None:
     """Refuse a folder that is not a sweep's (empty or new is fine); with ``overwrite``
     remove an earlier sweep's files first. Returns the earlier sweep.json, if kept."""
     folder.refuse_links(depth=2)  # the folder, runs/ and every run folder

@@ -47,9 +47,9 @@ def claim(folder: safefs.Folder, overwrite: bool, made_by: dict) -> dict:
         remove(folder, doc)
         return {}
     if doc.get("fingerprint") != made_by:
-        raise ConfigError(f"--out {folder.path}: holds a reproduction made by other code, "
-                          "scenarios or package versions; add --overwrite to start afresh, or "
-                          "choose another --out")
+        raise ConfigError(f"out={folder.path}: holds a reproduction made by other code, "
+                          "scenarios or package versions; pass overwrite=True to start afresh, "
+                          "or choose another out")
     return doc
 
 
