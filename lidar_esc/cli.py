@@ -56,6 +56,7 @@ def _cmd_train_ei(args: argparse.Namespace) -> int:
     from models.ei_classifier import MLPWeights, export_weights
     from models.ei_training import TRAINING_TARGETS, collect_dataset, train, vote_accuracy
 
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)  # before the 30 s of training
     scaler, mlp, data = train(seed=args.seed)
     about = (f"EI classifier of lidar-esc: StandardScaler + MLP (100 ReLU), trained with "
              f"scikit-learn on {len(data.y)} simulated scans of {', '.join(TRAINING_TARGETS)} "
@@ -362,8 +363,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     t = sub.add_parser("train-ei", help="regenerate the EI classifier weights from a seed")
     t.add_argument("--seed", type=int, default=0, help="training seed (default: %(default)s)")
-    t.add_argument("--out", default=str(REPO / "models" / "data" / "ei_mlp.json"),
-                   help="weights JSON to write (default: the committed models/data/ei_mlp.json)")
+    t.add_argument("--out", default=str(Path("runs") / "ei_mlp.json"),
+                   help="weights JSON to write (default: %(default)s; `make train-ei` "
+                        "regenerates the committed models/data/ei_mlp.json)")
     t.set_defaults(func=_cmd_train_ei)
 
     k = sub.add_parser("check-sensor", help="simulated sensor vs Tables 5.1, 5.2, the EI net")

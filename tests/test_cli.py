@@ -57,3 +57,12 @@ def test_the_library_says_overwrite_true_and_the_command_line_says_its_flags(tmp
     err = capsys.readouterr().err
     assert f"--out {out}:" in err and "add --overwrite" in err and "another --out" in err
     assert "overwrite=True" not in err and "out=" not in err
+
+
+def test_train_ei_writes_under_runs_unless_told_otherwise():
+    """The tour leaves the checkout clean; `make train-ei` names the committed weights."""
+    from lidar_esc.cli import build_parser
+
+    assert build_parser().parse_args(["train-ei"]).out == "runs/ei_mlp.json"
+    recipe = (REPO / "Makefile").read_text().split("\ntrain-ei:", 1)[1].split("\n\n", 1)[0]
+    assert "--out models/data/ei_mlp.json" in recipe
