@@ -32,7 +32,12 @@ two measurements taken side by side in the same run:
   a process that already did (warm), and fmi2Reset + initialize (what a sweep pays);
 * rss_1000s_mb, rss_100000s_mb, rss_growth: the peak resident memory (getrusage) of
   ``lidar-esc run`` of Experiment I for 1,000 s and for 100,000 s (10^6 steps, every row
-  recorded), each in a fresh process: memory must not grow with the run's length.
+  recorded), each in a fresh process: memory must not grow with the run's length;
+* startup_s, startup_cpu_s, run_10s_with_plot_s, plot_s: ``lidar-esc run`` of the default
+  scenario for 10 s as a whole process, without and with its plot (``lidar_esc.bench_startup``).
+
+``python -m lidar_esc.bench --loop`` prints the per-step figures only, ``--startup`` the
+start-up figures only.
 """
 
 from __future__ import annotations
@@ -52,6 +57,7 @@ from cosim.observers import Collector
 from cosim.run import simulate
 from cosim.scenario import load_scenario
 from lidar_esc.bench_live import bench_live
+from lidar_esc.bench_startup import bench_startup
 from models.closed_loop import ClosedLoop, LoopConfig
 
 REPO = Path(__file__).resolve().parents[1]
@@ -253,6 +259,7 @@ def bench(repeats: int = 5) -> dict[str, tuple[float, str]]:
     one, two = _sweep_throughput(1), _sweep_throughput(2)
     short, long = _peak_rss_mb(1000.0), _peak_rss_mb(100000.0)
     out.update(bench_live(repeats))
+    out.update(bench_startup(repeats))
     out.update({
         "cosim_over_libcosim": (ours_ssp / theirs_ssp, "ratio"),
         "sweep_speedup_2_workers": (two / one, "ratio"),
@@ -270,8 +277,9 @@ def bench(repeats: int = 5) -> dict[str, tuple[float, str]]:
 
 
 def main() -> None:
-    quick = "--loop" in sys.argv[1:]  # the per-step figures only
-    for name, (value, unit) in (loop_figures(5) if quick else bench()).items():
+    figures = (loop_figures(5) if "--loop" in sys.argv[1:] else
+               bench_startup(5) if "--startup" in sys.argv[1:] else bench())
+    for name, (value, unit) in figures.items():
         print(f"BENCH {name} {value:.4g} {unit}", flush=True)
 
 
