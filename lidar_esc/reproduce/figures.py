@@ -38,11 +38,13 @@ def fits(data: dict, path: Path, quantity: str) -> None:
 
 
 def runs(panels: list[tuple[str, dict]], path: Path) -> None:
-    """Figs. 5.11 to 5.16: R and R_ref over time per run, with the EI colour band on top."""
+    """Figs. 5.11 to 5.16: R and R_ref over time per run, with the EI colour band on top,
+    from the first step on."""
     if not panels:  # a subset (--ods, --targets) may hold none of the figure's runs
         return
     fig, axes = _grid(len(panels))
-    for ax, (title, c) in zip(axes, panels, strict=True):
+    for ax, (title, cols) in zip(axes, panels, strict=True):
+        c = {k: v[1:] for k, v in cols.items()}  # the first row: start values, not results
         t = c["time"]
         ok = c["sensor.valid"] > 0
         ax.plot(t[ok], c["sensor.R"][ok], ".", ms=1.5, color="#7fc7ff")
