@@ -22,6 +22,14 @@ from .processes import PATIENCE, wait_until
 from .test_sweep import BASE, _rows, loop_sweep
 
 
+def _address(sched_file) -> str | None:
+    """The scheduler's address from its --scheduler-file, once the file is whole."""
+    try:
+        return json.loads(sched_file.read_text())["address"]
+    except (FileNotFoundError, ValueError, KeyError):
+        return None
+
+
 @pytest.fixture
 def dask_cluster(tmp_path):
     """A `dask scheduler` and two `dask worker` processes on loopback, started by hand as on
@@ -33,8 +41,9 @@ def dask_cluster(tmp_path):
                                "--port", "0", "--no-dashboard", "--scheduler-file",
                                str(sched_file)], env=env, stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL)]
-    wait_until(sched_file.exists, procs[0], "the scheduler's address file")
-    address = json.loads(sched_file.read_text())["address"]
+    # dask writes the file in place: it can exist, empty or half written, before it holds JSON
+    wait_until(lambda: _address(sched_file) is not None, procs[0], "the scheduler's address")
+    address = _address(sched_file)
     for _ in range(2):
         procs.append(subprocess.Popen([f"{bin_dir}/dask", "worker", address, "--nthreads", "1",
                                        "--no-dashboard"], env=env, stdout=subprocess.DEVNULL,
