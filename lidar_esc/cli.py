@@ -56,6 +56,7 @@ def _cmd_train_ei(args: argparse.Namespace) -> int:
     from models.ei_classifier import MLPWeights, export_weights
     from models.ei_training import TRAINING_TARGETS, collect_dataset, train, vote_accuracy
 
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)  # before the 30 s of training
     scaler, mlp, data = train(seed=args.seed)
     about = (f"EI classifier of lidar-esc: StandardScaler + MLP (100 ReLU), trained with "
              f"scikit-learn on {len(data.y)} simulated scans of {', '.join(TRAINING_TARGETS)} "
@@ -138,7 +139,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else fresh_out(args.scenario)
     summary = run_scenario(args.scenario, out, algorithm=args.algorithm,
                            checkpoint_every=args.checkpoint_every, overwrite=args.overwrite,
-                           allow_large=args.allow_large, **_scenario_options(args))
+                           allow_large=args.allow_large, plot=not args.no_plot,
+                           **_scenario_options(args))
     return _report(summary, out)
 
 
@@ -364,8 +366,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     t = sub.add_parser("train-ei", help="regenerate the EI classifier weights from a seed")
     t.add_argument("--seed", type=int, default=0, help="training seed (default: %(default)s)")
-    t.add_argument("--out", default=str(REPO / "models" / "data" / "ei_mlp.json"),
-                   help="weights JSON to write (default: the committed models/data/ei_mlp.json)")
+    t.add_argument("--out", default=str(Path("runs") / "ei_mlp.json"),
+                   help="weights JSON to write (default: %(default)s; `make train-ei` "
+                        "regenerates the committed models/data/ei_mlp.json)")
     t.set_defaults(func=_cmd_train_ei)
 
     k = sub.add_parser("check-sensor", help="simulated sensor vs Tables 5.1, 5.2, the EI net")
@@ -394,6 +397,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="replace an earlier run in --out (refused without it)")
     r.add_argument("--allow-large", action="store_true",
                    help="allow a run above 10^7 steps or about 4 GiB of results")
+    r.add_argument("--no-plot", action="store_true",
+                   help="no plot.png (`lidar-esc plot` draws it later from the folder)")
     r.set_defaults(func=_cmd_run)
 
     lv = sub.add_parser("live", help="run a scenario while a local web page watches and "
@@ -576,6 +581,8 @@ def _sigterm_interrupts():
 _CLI_WORDS = [(re.compile(pattern), flag) for pattern, flag in (
     (r"\bstop_time=", "--stop-time "), (r"\bcheckpoint_every(?=[=:])=?", "--checkpoint-every "),
     (r"\bpass overwrite=True\b", "add --overwrite"), (r"\boverwrite=True\b", "--overwrite"),
+    (r"\ballow_large=True\b", "--allow-large"), (r"\bout=", "--out "),
+    (r"\banother out\b", "another --out"),
     (r"\bsets: ", "--set "), (r"\bscheduler=", "--scheduler "), (r"\bworkers=", "--workers "))]
 
 
