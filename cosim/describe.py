@@ -26,8 +26,14 @@ def variable_text(v) -> str:
     return f"{v.name} [{', '.join(parts)}]" if parts else v.name
 
 
+NOT_IMPORTED = ("  not imported: its variables are unknown until its module runs; pass "
+                "--import to import it (that runs its module's code)")
+
+
 def component_lines(c) -> list[str]:
     """Its variables by causality, one line each kind."""
+    if not c.imported:
+        return [NOT_IMPORTED]
     lines = []
     for causality in ("input", "output", "parameter"):
         shown = [variable_text(v) for v in c.model.modelVariables if v.causality == causality]
@@ -52,6 +58,9 @@ def contract_report(system: SystemSpec) -> tuple[list[str], int]:
         elif not system.contracts or slot not in system.contracts:
             verdict, gaps, notes = f"slot {slot}: no such slot", [], []
             failing += 1
+        elif not c.imported:
+            verdict, gaps, notes = f"slot {slot}: not checked (not imported)", [], []
+            failing += 1
         else:
             gaps, notes = check(c, system.contracts[slot])
             verdict = (f"slot {slot}: fulfilled" if not gaps else
@@ -69,6 +78,8 @@ def _start(v) -> str:
 
 
 def _component_block(c) -> list[str]:
+    if not c.imported:
+        return [NOT_IMPORTED]
     lines = []
     for causality in ("input", "output", "parameter", "local", "calculatedParameter"):
         shown = [f"{variable_text(v)}{_start(v)}" for v in c.model.modelVariables
@@ -83,16 +94,29 @@ def system_lines(system: SystemSpec) -> list[str]:
     lines = []
     for c in system.components.values():
         how = f"FMI {c.model.fmiVersion}" if c.fmu is not None else "in-process"
-        lines.append(f"{c.name} ({c.label}, {how}; {c.model.modelName})")
+        name = f"; {c.model.modelName}" if c.imported else ""
+        lines.append(f"{c.name} ({c.label}, {how}{name})")
         lines += _component_block(c)
     lines.append(f"connections ({len(system.connections)}):")
-    lines += [f"  {conn}" for conn in system.connections]
-    return lines
+    hidden = {n for n, c in system.components.items() if not c.imported}
+    lines += [f"  {conn}" + (" (not checked: a component is not imported)"
+                             if {conn.src, conn.dst} & hidden else "")
+              for conn in system.connections]
+    return lines + code_lines(system)
 
 
-def info_lines(target) -> list[str]:
+def code_lines(system: SystemSpec) -> list[str]:
+    """The files whose code runs when the system runs (its FMUs' binaries, its python:
+    modules): the only files of a run that can run code."""
+    files = [str(c.origin or c.fmu) if c.fmu is not None else f"{c.source} (python:)"
+             for c in system.components.values()]
+    return [f"code that runs when this runs: {', '.join(dict.fromkeys(files))}"]
+
+
+def info_lines(target, import_python: bool = False) -> list[str]:
     """``lidar-esc info``: a system, scenario, FMU or SSP, with every variable's causality,
-    type, unit, range and start value, and the connections."""
+    type, unit, range and start value, and the connections. A ``python:`` component is
+    imported only with ``import_python`` (importing runs its module)."""
     from pathlib import Path
 
     from cosim.scenario import load_scenario, load_ssp_scenario
@@ -104,7 +128,7 @@ def info_lines(target) -> list[str]:
         spec.model = read_fmu(path, str(path))
         system = SystemSpec(path, {spec.name: spec}, [], [])
         validate_system(system)
-        return [f"{path}: one FMU"] + system_lines(system)[:-1]
+        return [f"{path}: one FMU"] + system_lines(system)[:-2]
     if path.suffix.lower() == ".ssp":
         s = load_ssp_scenario(path)
         return [f"{path}: an SSP, {s.stop_time - s.start_time:g} s"] + system_lines(s.system)
@@ -113,7 +137,7 @@ def info_lines(target) -> list[str]:
 
     doc = load_yaml(path)
     if "system" in doc:
-        s = load_scenario(path)
+        s = load_scenario(path, import_python=import_python)
         head = [f"{path}: a scenario on {s.system.path}, {s.start_time:g} to {s.stop_time:g} s "
                 f"in steps of {s.step:g} s, seed {s.seed}, {len(s.events)} events, "
                 f"{len(s.record)} recorded variables"]
@@ -123,4 +147,5 @@ def info_lines(target) -> list[str]:
                                                      for (c, v), x in e.values.items())
                  for e in s.events]
         return head + system_lines(s.system)
-    return [f"{path}: a system"] + system_lines(load_system(path, check_contracts=False))
+    return [f"{path}: a system"] + system_lines(load_system(path, check_contracts=False,
+                                                            import_python=import_python))

@@ -49,23 +49,16 @@ def _slave_base():
 
 
 def load_class(ref: str, base_dir: Path, where: str) -> tuple[type, Path | None]:
-    """The class that ``module:Class`` names, and the file it came from (for digests)."""
-    module_name, _, class_name = str(ref).rpartition(":")
-    if not module_name or not class_name.isidentifier():
-        raise ConfigError(f"{where}: python: {brief(ref)} must read 'package.module:Class' or "
-                          "'file.py:Class'")
+    """The class that ``module:Class`` names, and the file it came from (for digests). The
+    file is located and read first without running it (``cosim.python_source``), so a
+    reference that cannot be a component is refused before any of its code runs."""
+    from cosim.python_source import locate, split
+
+    module_name, class_name = split(ref, where)
+    path = locate(ref, base_dir, where)
     if module_name.endswith(".py"):
-        module = _module_from_file((base_dir / module_name).resolve(), where)
+        module = _module_from_file(path, where)
     else:
-        top = module_name.split(".")[0]
-        if not all(p.isidentifier() for p in module_name.split(".")):
-            raise ConfigError(f"{where}: python: {brief(module_name)} is not a module name")
-        if top in sys.stdlib_module_names:
-            raise ConfigError(f"{where}: python: {brief(module_name)} is a standard-library "
-                              "module, not a component")
-        if importlib.util.find_spec(top) is None:
-            raise ConfigError(f"{where}: python: no module {brief(module_name)} can be imported "
-                              "(install its package, or give a file: 'path/to/file.py:Class')")
         module = importlib.import_module(module_name)
     cls = getattr(module, class_name, None)
     if not isinstance(cls, type) or not issubclass(cls, _slave_base()):
@@ -97,11 +90,15 @@ def model_description(cls: type, instance_name: str, where: str):
     """The class's own model description (``to_xml``), read and validated by FMPy."""
     from fmpy import read_model_description
 
-    slave = cls(instance_name=instance_name, resources=None)
     options = {}
     if _keeps_state(cls):
         options = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}
-    xml = tostring(slave.to_xml(options), encoding="utf-8")
+    try:
+        slave = cls(instance_name=instance_name, resources=None)
+        xml = tostring(slave.to_xml(options), encoding="utf-8")
+    except (Exception, SystemExit) as exc:  # noqa: BLE001 - the class's own failure: bad input
+        raise ConfigError(f"{where}: python: {cls.__name__} cannot describe its variables: "
+                          f"{_said(exc)}") from None
     buffer = io.BytesIO()
     with zipfile.ZipFile(buffer, "w") as z:
         z.writestr("modelDescription.xml", xml)
@@ -114,6 +111,11 @@ def model_description(cls: type, instance_name: str, where: str):
                           f"invalid: {first}") from None
 
 
+def _said(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return f"{type(exc).__name__}: {text[:300]}" if text else type(exc).__name__
+
+
 def source_files(path: Path) -> list[Path]:
     """The module file and every file it imports, directly or not, that is not installed
     (the standard library and site-packages are versions, not sources): what a python:
@@ -121,32 +123,25 @@ def source_files(path: Path) -> list[Path]:
     import ast
     import sysconfig
 
+    from cosim.python_source import origin, parse
+
     installed = {Path(sysconfig.get_paths()[k]).resolve() for k in ("stdlib", "purelib",
                                                                     "platlib")}
     seen, todo = {path.resolve()}, [path.resolve()]
     while todo:
-        tree = ast.parse(todo.pop().read_text())
+        tree = parse(todo.pop(), "python: source files")
         for node in ast.walk(tree):
             names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
                      [node.module, *(f"{node.module}.{a.name}" for a in node.names)]
                      if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module
                      else [])
             for name in names:
-                origin = _origin(name)
-                if origin and origin not in seen and not any(
-                        origin.is_relative_to(root) for root in installed):
-                    seen.add(origin)
-                    todo.append(origin)
+                found = origin(name)
+                if found and found not in seen and not any(
+                        found.is_relative_to(root) for root in installed):
+                    seen.add(found)
+                    todo.append(found)
     return sorted(seen)
-
-
-def _origin(name: str) -> Path | None:
-    try:
-        spec = importlib.util.find_spec(name)
-    except (ImportError, ValueError, AttributeError):
-        return None
-    origin = getattr(spec, "origin", None)
-    return Path(origin).resolve() if origin and origin.endswith(".py") else None
 
 
 def _keeps_state(cls: type) -> bool:

@@ -90,7 +90,7 @@ def resolved(s: Scenario, algorithm: str) -> dict:
     }
 
 
-def _load(path, sets, seed, stop_time, system=None, swaps=None) -> Scenario:
+def _load(path, sets, seed, stop_time, system=None, swaps=None, import_python=True) -> Scenario:
     if str(path).endswith(".ssp"):
         if seed is not None:
             raise ConfigError(f"{path}: an SSP declares no seed parameter; set instance.seed "
@@ -100,20 +100,22 @@ def _load(path, sets, seed, stop_time, system=None, swaps=None) -> Scenario:
                               "or swaps")
         return load_ssp_scenario(path, sets=sets, stop_time=stop_time)
     return load_scenario(path, sets=sets, seed=seed, stop_time=stop_time, system=system,
-                         swaps=swaps)
+                         swaps=swaps, import_python=import_python)
 
 
 def prepared(scenario: str | Path | Scenario, sets: list[str] | None = None,
              seed: int | None = None, stop_time: float | None = None,
              start_values: dict | None = None, system: str | Path | None = None,
-             swaps: dict[str, str] | None = None, **options) -> Scenario:
+             swaps: dict[str, str] | None = None, *, import_python: bool = True,
+             **options) -> Scenario:
     """A scenario (a file, an SSP or a loaded ``Scenario``) with the arguments applied, each
     checked as if it had been in the file: ``sets`` are 'instance.variable=value' texts of
     tunable parameters, ``start_values`` {'instance.variable': value} of any parameter,
     ``system`` another system file and ``swaps`` {instance: FMU path or 'python:module:Class'}
     (a file only: a loaded scenario has its system already). ``options`` are ``record``
     ('instance.variable' list), ``output_interval`` (s), ``input_file`` (cosim.inputs) and
-    ``relative_tolerance``."""
+    ``relative_tolerance``. ``import_python=False`` imports no ``python:`` module
+    (``cosim.system.load_system``)."""
     if stop_time is not None and (isinstance(stop_time, bool) or not isinstance(
             stop_time, int | float) or not math.isfinite(stop_time)):
         raise ConfigError(f"stop_time={stop_time!r}: must be a finite number of seconds")
@@ -122,7 +124,7 @@ def prepared(scenario: str | Path | Scenario, sets: list[str] | None = None,
             raise ConfigError(f"{scenario.path}: a loaded scenario has its system; pass the "
                               "scenario file to change it")
         return adjusted(scenario, sets, seed, stop_time, start_values, **_options(options))
-    loaded = _load(scenario, sets, seed, stop_time, system, swaps)
+    loaded = _load(scenario, sets, seed, stop_time, system, swaps, import_python)
     return adjusted(loaded, start_values=start_values, **_options(options))
 
 

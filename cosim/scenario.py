@@ -165,6 +165,10 @@ def assignments(mapping, where: str, system: SystemSpec, initial: bool) -> dict:
     for ref, value in mapping.items():
         comp, var = split_ref(ref, where)
         c = component(system, comp, where)
+        if not c.imported:  # its variables are unknown: the value stays as written
+            system.unchecked.append(f"{where}: {ref}")
+            out[(comp, var)] = value
+            continue
         check_settable(c, var, value, where, initial)
         out[(comp, var)] = coerce(c.variable(var, where), value, f"{where}: {ref}", c.fmi)
     return out
@@ -195,6 +199,10 @@ def _apply_sets(system: SystemSpec, parameters: dict, sets: list[str] | None) ->
         ref, value = parse_set_option(text)
         comp, var = split_ref(ref, f"--set {text}")
         c = component(system, comp, f"--set {text}")
+        if not c.imported:
+            system.unchecked.append(f"--set {text}")
+            parameters[(comp, var)] = applied[ref] = value
+            continue
         check_settable(c, var, value, f"--set {text}", initial=False)
         parameters[(comp, var)] = applied[ref] = coerce(c.variable(var, "--set"), value,
                                                         f"--set {text}", c.fmi)
@@ -205,14 +213,17 @@ def check_seed(system: SystemSpec, seed: int, where: str) -> None:
     """The seed (plus i for the i-th seeded variable) must fit every variable it goes to."""
     for i, (comp, var) in enumerate(system.seeds):
         c = component(system, comp, where)
+        if not c.imported:
+            continue  # validate_system listed it
         coerce(c.variable(var, where), seed + i, f"{where} as {comp}.{var}", c.fmi)
 
 
 def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | None = None,
                   stop_time: float | None = None, system: str | Path | None = None,
-                  swaps: dict[str, str] | None = None) -> Scenario:
+                  swaps: dict[str, str] | None = None, import_python: bool = True) -> Scenario:
     """Read, resolve and check a scenario; the arguments win over the file: ``system``
-    replaces its system file, ``swaps`` components of it (``cosim.system.load_system``)."""
+    replaces its system file, ``swaps`` components of it (``cosim.system.load_system``, as
+    ``import_python`` is)."""
     path = Path(path)
     doc = load_yaml(path)
     where = str(path)
@@ -279,7 +290,7 @@ def _system(path: Path, swaps: dict[str, str] | None, where: str) -> SystemSpec:
     """A system file, or an SSP archive's system (its parameter bindings are not applied: the
     scenario's ``parameters`` say what it starts with, as a live session's file does)."""
     if path.suffix.lower() != ".ssp":
-        return load_system(path, swaps)
+        return load_system(path, swaps, import_python=import_python)
     if swaps:
         raise ConfigError(f"{where}: an SSP holds its own components; it takes no swaps")
     from cosim.ssp import read_ssp
@@ -290,13 +301,15 @@ def _system(path: Path, swaps: dict[str, str] | None, where: str) -> SystemSpec:
 def _record(system: SystemSpec, refs, where: str) -> list[tuple[str, str]]:
     """What to record: every output the master exchanges, or the listed variables."""
     if refs is None:
-        return [(c.name, v.name) for c in system.components.values()
+        return [(c.name, v.name) for c in system.components.values() if c.imported
                 for v in c.model.modelVariables
                 if v.causality == "output" and not unsupported(v)]
     record = []
     for ref in refs:
         comp, var = split_ref(ref, where)
-        component(system, comp, where).variable(var, where)
+        c = component(system, comp, where)
+        if c.imported:
+            c.variable(var, where)
         if (comp, var) not in record:
             record.append((comp, var))
     return record

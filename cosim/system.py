@@ -64,6 +64,12 @@ class ComponentSpec:
         return 3 if str(getattr(self.model, "fmiVersion", "2")).startswith("3") else 2
 
     @property
+    def imported(self) -> bool:
+        """False for a python: component located but not imported (``import_python=False``):
+        its variables are unknown, so nothing about them can be checked."""
+        return self.model is not None
+
+    @property
     def label(self) -> str:
         """How messages name what runs it: the FMU's file name or 'python:module:Class'."""
         return self.fmu.name if self.fmu is not None else f"python:{self.python}"
@@ -89,6 +95,7 @@ class SystemSpec:
     order: list[str] | None = None
     contracts: dict | None = None  # slot name -> cosim.contracts.Slot
     warnings: list[str] = field(default_factory=list)  # one line each, for the user
+    unchecked: list[str] = field(default_factory=list)  # what a component not imported hides
 
 
 MAX_YAML_BYTES = 10 * 1024 * 1024  # no scenario, system or sweep file is anywhere near this
@@ -326,11 +333,14 @@ MAX_BASES = 8  # a system derived from a system ... this deep at most
 
 
 def load_system(path: str | Path, swaps: dict[str, str] | None = None,
-                check_contracts: bool = True) -> SystemSpec:
+                check_contracts: bool = True, import_python: bool = True) -> SystemSpec:
     """A system file, checked; ``swaps`` replaces components' implementations by instance
     name with an FMU path (relative to the working folder) or ``python:module:Class``,
     keeping their parameters and slot. ``check_contracts=False`` loads a system whose
-    components miss their slots (to list the gaps)."""
+    components miss their slots (to list the gaps). ``import_python=False`` imports no
+    ``python:`` module: each is located and read without running it
+    (``cosim.python_source``), and what its variables would decide is listed in
+    ``unchecked`` instead of checked."""
     path = Path(path)
     doc, homes, comp_homes = _system_document(path, [])
     comps = doc.get("components") or {}
@@ -349,7 +359,7 @@ def load_system(path: str | Path, swaps: dict[str, str] | None = None,
     components = {}
     for name, spec in comps.items():
         check_name(name, f"{comp_homes[name]}: components")
-        c = load_component(str(name), spec, comp_homes[name])
+        c = load_component(str(name), spec, comp_homes[name], import_python)
         components[c.name] = c
     lists = {key: _list_of_str(doc, key, homes[key]) for key in ("connections", "seeds", "order")}
     connections = [parse_connection(t, f"{homes['connections']}: connections[{i}]")
@@ -411,7 +421,7 @@ def _system_document(path: Path, chain: list[Path]) -> tuple[dict, dict, dict]:
     return merged, homes, comp_homes
 
 
-def load_component(name: str, spec, path: Path) -> ComponentSpec:
+def load_component(name: str, spec, path: Path, import_python: bool = True) -> ComponentSpec:
     """One entry of ``components``: an FMU (``fmu: PATH``) or an in-process Python class
     (``python: module:Class``), with its parameters and slot."""
     where = f"{path}: components.{name}"
@@ -428,7 +438,8 @@ def load_component(name: str, spec, path: Path) -> ComponentSpec:
     if "python" in spec:
         if isinstance(spec["python"], str):
             file_value(spec["python"], f"{where}.python")
-        return python_component(name, spec["python"], path.parent, where, dict(params), slot)
+        return python_component(name, spec["python"], path.parent, where, dict(params), slot,
+                                import_python)
     if not isinstance(spec["fmu"], str) or not spec["fmu"]:
         raise ConfigError(f"{where}.fmu: must be the FMU's path, relative to this file")
     file_value(spec["fmu"], f"{where}.fmu")
@@ -439,12 +450,18 @@ def load_component(name: str, spec, path: Path) -> ComponentSpec:
 
 
 def python_component(name: str, ref, base_dir: Path, where: str, parameters: dict | None = None,
-                     slot: str | None = None) -> ComponentSpec:
-    """A ``python: module:Class`` component: the class imported, its model description read."""
+                     slot: str | None = None, import_python: bool = True) -> ComponentSpec:
+    """A ``python: module:Class`` component: the class imported, its model description read
+    (or, with ``import_python=False``, only its file located and read, nothing run)."""
     from cosim.python_component import load_class, model_description
 
     if not isinstance(ref, str) or not ref:
         raise ConfigError(f"{where}.python: must read 'package.module:Class' or 'file.py:Class'")
+    if not import_python:
+        from cosim.python_source import locate
+
+        return ComponentSpec(name, None, parameters or {}, python=ref,
+                             source=locate(ref, base_dir, f"{where}.python"), slot=slot)
     cls, source = load_class(ref, base_dir, f"{where}.python")
     c = ComponentSpec(name, None, parameters or {}, python=ref, python_class=cls,
                       source=source, slot=slot)
@@ -487,6 +504,10 @@ def validate_system(system: SystemSpec) -> None:
             raise ConfigError(f"{w}: {conn.dst}.{conn.dst_var} is already fed by "
                               f"'{fed[(conn.dst, conn.dst_var)]}'; an input takes one source")
         fed[(conn.dst, conn.dst_var)] = conn
+        hidden = [n for n in (conn.src, conn.dst) if not component(system, n, w).imported]
+        if hidden:
+            system.unchecked.append(f"connection '{conn}' ({hidden[0]} not imported)")
+            continue
         src = component(system, conn.src, w).variable(conn.src_var, w)
         dst = component(system, conn.dst, w).variable(conn.dst_var, w)
         if src.causality != "output":
@@ -508,11 +529,17 @@ def validate_system(system: SystemSpec) -> None:
                                f"declares no unit, so their units are not checked: {shown}")
         warnings.warn(system.warnings[-1], SystemWarning, stacklevel=2)
     for c in system.components.values():
+        if not c.imported:
+            system.unchecked += [f"components.{c.name}.parameters.{var}" for var in c.parameters]
+            continue
         for var, value in c.parameters.items():
             check_settable(c, var, value, f"{where}: components.{c.name}.parameters", initial=True)
     for comp, var in system.seeds:
-        check_settable(component(system, comp, f"{where}: seeds"), var, 0, f"{where}: seeds",
-                       initial=True)
+        c = component(system, comp, f"{where}: seeds")
+        if not c.imported:
+            system.unchecked.append(f"seeds: {comp}.{var}")
+            continue
+        check_settable(c, var, 0, f"{where}: seeds", initial=True)
     if system.order:
         for name in system.order:
             component(system, name, f"{where}: order")
@@ -569,6 +596,9 @@ def check_slots(system: SystemSpec) -> None:
             raise ConfigError(f"{system.path}: components.{c.name}.slot: no slot {brief(slot)}"
                               + (suggest(slot, system.contracts, "slots")
                                  if system.contracts else " (the system names no contracts)"))
+        if not c.imported:
+            system.unchecked.append(f"components.{c.name}: slot {slot}")
+            continue
         gaps, _ = check(c, system.contracts[slot])
         if gaps:
             more = f" (and {len(gaps) - 1} more)" if len(gaps) > 1 else ""

@@ -139,12 +139,27 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return _report(summary, out)
 
 
+def _not_imported(system, command: str) -> str | None:
+    """The line saying which python: components a looking command did not import, or None."""
+    names = [f"{c.name} ({c.label})" for c in system.components.values() if not c.imported]
+    if not names:
+        return None
+    return (f"{command}: not checked: {', '.join(names)}: a python: component is imported only "
+            f"with --import (importing runs its module's code)")
+
+
 def _cmd_check(args: argparse.Namespace) -> int:
     from cosim.execution import Execution
     from cosim.run import prepared
+    from cosim.scenario import algorithm_of
 
-    scenario = prepared(args.scenario, **_scenario_options(args))
-    with Execution(scenario, args.algorithm) as execution:
+    scenario = prepared(args.scenario, import_python=args.import_python,
+                        **_scenario_options(args))
+    hidden = _not_imported(scenario.system, f"{args.scenario}: nothing was initialized")
+    if hidden:
+        print(printable(f"lidar-esc: {hidden}"), file=sys.stderr)
+        return CHECKS_FAILED
+    with Execution(scenario, algorithm_of(scenario, args.algorithm)) as execution:
         execution.initialize()
     for line in scenario.system.warnings:
         print(printable(f"warning: {line}"), file=sys.stderr)
@@ -157,7 +172,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
 def _cmd_info(args: argparse.Namespace) -> int:
     from cosim.describe import info_lines
 
-    print("\n".join(printable(line) for line in info_lines(args.target)))  # FMUs' own text
+    print("\n".join(printable(line) for line in info_lines(args.target, args.import_python)))
     return 0
 
 
@@ -191,9 +206,14 @@ def _cmd_check_system(args: argparse.Namespace) -> int:
     from cosim.describe import contract_report
     from cosim.system import load_system
 
-    lines, failing = contract_report(load_system(args.system, _swaps(args.swap),
-                                                 check_contracts=False))
+    system = load_system(args.system, _swaps(args.swap), check_contracts=False,
+                         import_python=args.import_python)
+    lines, failing = contract_report(system)
     print("\n".join(printable(line) for line in lines))  # FMUs' own text, escaped
+    hidden = _not_imported(system, str(args.system))
+    if hidden:
+        print(printable(f"lidar-esc: {hidden}"), file=sys.stderr)
+        return CHECKS_FAILED
     if failing:
         print(f"{failing} component(s) do not fulfil their slot", file=sys.stderr)
     return CHECKS_FAILED if failing else 0
@@ -414,11 +434,13 @@ def build_parser() -> argparse.ArgumentParser:
     ck = sub.add_parser("check", help="every check a run makes first, nothing written")
     ck.add_argument("scenario", help="a scenario YAML file or an SSP archive")
     _add_scenario_options(ck)
+    _add_import(ck)
     ck.set_defaults(func=_cmd_check)
 
     inf = sub.add_parser("info", help="components, variables (causality, type, unit, start) "
                          "and connections of a system, scenario, FMU or SSP")
     inf.add_argument("target", help="a system or scenario YAML file, an FMU or an SSP")
+    _add_import(inf)
     inf.set_defaults(func=_cmd_info)
 
     pl = sub.add_parser("plot", help="plot a finished run again from its folder")
@@ -435,6 +457,7 @@ def build_parser() -> argparse.ArgumentParser:
     cs.add_argument("system", help="a system file (scenarios/systems/...)")
     cs.add_argument("--swap", action="append", default=[], metavar="INSTANCE=SOURCE",
                     help="check with this component replaced, as run --swap does")
+    _add_import(cs)
     cs.set_defaults(func=_cmd_check_system)
 
     rs = sub.add_parser("resume", help="continue a run killed after a checkpoint")
@@ -486,6 +509,21 @@ def build_parser() -> argparse.ArgumentParser:
     sw.set_defaults(func=_cmd_sweep)
 
     return p
+
+
+def _add_import(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--import", dest="import_python", action="store_true",
+                   help="import the python: components' modules to read their variables "
+                        "(that runs their code; without it none runs)")
+
+
+def _host(text: str) -> str:
+    from cosim.live.server import check_host
+
+    try:
+        return check_host(text, "")
+    except ConfigError as exc:
+        raise argparse.ArgumentTypeError(str(exc).strip()) from None
 
 
 def _port(text: str) -> int:

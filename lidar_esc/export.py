@@ -216,7 +216,8 @@ def export(scenario_path: str | Path, out: str | Path, container: bool = False,
                           "--fmi-version 3")
     build = Path(__file__).resolve().parents[1] / "build"
     build_fmus(build / "fmus")
-    scenario = load_scenario(scenario_path)
+    scenario = load_scenario(scenario_path, import_python=False)  # an export runs no code
+    _refuse_in_process(scenario)
     if fmi_version == 3:
         _use_fmi3_builds(scenario, build_fmus(build / "fmus3", fmi_version=3),
                          {f.resolve() for f in build_fmus(build / "fmus").values()})
@@ -230,6 +231,15 @@ def export(scenario_path: str | Path, out: str | Path, container: bool = False,
             with contextlib.suppress(OSError):
                 out.rmdir()  # only if empty: it was ours, and it holds nothing now
         raise
+
+
+def _refuse_in_process(scenario: Scenario) -> None:
+    """An export holds FMUs: a python: component (located, never imported) is refused."""
+    for comp in scenario.system.components.values():
+        if comp.fmu is None:
+            raise ConfigError(f"{scenario.system.path}: components.{comp.name} runs in-process "
+                              f"({comp.label}); an export holds FMUs: build it into one first "
+                              "(lidar-esc build-fmus)")
 
 
 def _claim(folder, overwrite: bool) -> None:
@@ -261,10 +271,6 @@ def _build(scenario: Scenario, scenario_path, container: bool) -> tuple[TempDir,
         root.mkdir()
         members = fmu_members(scenario.system)
         for comp in scenario.system.components.values():
-            if comp.fmu is None:
-                raise ConfigError(f"{scenario.system.path}: components.{comp.name} runs "
-                                  f"in-process ({comp.label}); an export holds FMUs: build it "
-                                  "into one first")
             if not (root / members[comp.name]).exists():
                 shutil.copy2(comp.fmu, root / members[comp.name])
         write_ssp(scenario.system, scenario.initial_values(), root / "lidar_esc.ssp",
