@@ -5,10 +5,17 @@ The lock is an exclusive ``fcntl.flock`` on the folder itself (its directory des
 for the run's whole life. Nothing in the folder can be removed to defeat it, and the kernel drops
 it when the process ends, however it ends, so a killed run leaves no stale lock.
 
-A run's marker is ``run.json``, which lists the files the run may write (``RUN_FILES``); every
-file is written through the folder's descriptor (``cosim.safefs``). ``--overwrite`` removes only
-the files an earlier ``run.json`` lists (and its temporary files); a file of one of those names
-that no ``run.json`` lists, or a link, is refused by name.
+A run's marker is ``run.json``, which lists the files the run creates: the two every run
+writes first (results.csv, summary.json) from the start, each other one (fmu.log, a
+checkpoint, a plot, session.yaml) just before the run creates it (``created``), so that a run
+killed at any moment leaves no file of its own unlisted, and a file of a run's name that the
+run never made (a user's, put there later) is never among them. Every file is written
+through the folder's descriptor (``cosim.safefs``).
+``--overwrite`` removes only the files an earlier ``run.json`` lists (and their temporary
+files); a file of one of the run's names (``RUN_FILES``) that no ``run.json`` lists, or a
+link, is refused by name. A ``run.json`` written before runs listed what they created
+(``FORMAT`` absent) listed every name; of those only the files its run certainly wrote count
+as its own (``_legacy_own``), and the others are refused by name, never removed.
 """
 
 from __future__ import annotations
@@ -25,6 +32,7 @@ RUN_FILES = ("run.json", "results.csv", "summary.json", "checkpoint.json", "plot
              "vars.png", "session.yaml")  # vars.png: ``lidar-esc plot --vars``, later
 _LEGACY_TEMPORARIES = ("checkpoint.tmp", ".run.json.tmp", ".summary.json.tmp")  # before format 2
 MAX_MARKER_BYTES = 1 << 20
+FORMAT = 2  # run.json's "files" lists what the run created (1, unmarked: every name)
 
 
 def check_path(out: Path, flag: str = "--out") -> None:
@@ -61,11 +69,13 @@ def refuse_if_held_above(out: Path, flag: str = "--out", stop: Path | None = Non
                           f"another {flag}")
 
 
-def read_marker(folder: safefs.Folder, name: str, what: str) -> dict:
-    """A marker JSON object (run.json, sweep.json, ...), or a ConfigError naming it."""
+def read_marker(folder: safefs.Folder, name: str, what: str,
+                limit: int = MAX_MARKER_BYTES) -> dict:
+    """A marker JSON object (run.json, sweep.json, ...) of at most ``limit`` bytes, or a
+    ConfigError naming it."""
     path = folder.path / name
     try:
-        doc = json.loads(folder.read_bytes(name, MAX_MARKER_BYTES))
+        doc = json.loads(folder.read_bytes(name, limit))
     except (OSError, ValueError, RecursionError):
         doc = None
     if not isinstance(doc, dict):
@@ -74,7 +84,8 @@ def read_marker(folder: safefs.Folder, name: str, what: str) -> dict:
     return doc
 
 
-def marked(folder: safefs.Folder, marker: str, who: str, flag: str = "--out") -> dict | None:
+def marked(folder: safefs.Folder, marker: str, who: str, flag: str = "--out",
+           limit: int = MAX_MARKER_BYTES) -> dict | None:
     """The marker of ``who`` (a sweep, an export, ...) in the folder, or None if the folder is
     empty; a folder holding anything without that marker is not ``who``'s and is refused."""
     names = folder.names()
@@ -84,7 +95,7 @@ def marked(folder: safefs.Folder, marker: str, who: str, flag: str = "--out") ->
         shown = ", ".join(names[:4]) + (" ..." if len(names) > 4 else "")
         raise ConfigError(f"{flag} {folder.path}: holds {shown}, which no {who} of this "
                           f"program wrote (no {marker}); choose a new or empty folder")
-    return read_marker(folder, marker, f"a {who}'s {marker}")
+    return read_marker(folder, marker, f"a {who}'s {marker}", limit)
 
 
 def listed(doc: dict, allowed) -> list[str]:
@@ -100,10 +111,7 @@ def survey(folder: safefs.Folder) -> tuple[list[str], list[str]]:
     names = folder.names()
     ours: list[str] = []
     if MARKER in names:
-        doc = read_marker(folder, MARKER, "a run's run.json")
-        own = set(listed(doc, RUN_FILES)) | {MARKER}
-        if "files" not in doc:  # written before runs listed their files
-            own |= set(_LEGACY_TEMPORARIES)
+        own = run_files(read_marker(folder, MARKER, "a run's run.json"))
         ours = [n for n in names if n in own or any(safefs.is_temporary(n, f) for f in own)]
     else:  # a run stopped while writing its run.json leaves only that file's temporary
         ours = [n for n in names if safefs.is_temporary(n, MARKER)]
@@ -212,10 +220,49 @@ def reserve(folder: safefs.Folder, name: str, text: str, size: int = RESERVED) -
     folder.write_atomic(name, text.ljust(size))
 
 
+def run_files(doc: dict) -> set[str]:
+    """The files of the run whose run.json is ``doc``: those it lists as created."""
+    if doc.get("format") != FORMAT:
+        return _legacy_own(doc)
+    return set(listed(doc, RUN_FILES)) | {MARKER}
+
+
+def _legacy_own(doc: dict) -> set[str]:
+    """An older run.json listed every name a run might write (or, older still, none); its run
+    certainly wrote only these: its results, its summary, and its checkpoint and plot if it
+    was asked for them (fmu.log: any run with a message)."""
+    own = {MARKER, "results.csv", "summary.json", "fmu.log"}
+    if doc.get("checkpoint_every"):
+        own.add("checkpoint.json")
+    if doc.get("plot", True):
+        own.add("plot.png")
+    if "files" not in doc:  # written before runs listed their files
+        own |= set(_LEGACY_TEMPORARIES)
+    return own
+
+
+FIRST = ("results.csv", "summary.json")  # what a run creates as it starts, every time
+
+
 def mark_run(folder: safefs.Folder, invocation: dict) -> None:
-    """run.json: how to run it again, and the files this run may write (its own)."""
-    doc = {**invocation, "files": list(RUN_FILES)}
+    """run.json: how to run it again, and the files the run creates as it starts; the list
+    grows as it creates others (``created``)."""
+    doc = {**invocation, "format": FORMAT, "files": [MARKER, *FIRST]}
     folder.write_atomic(MARKER, json.dumps(doc, indent=2) + "\n")
+
+
+def created(folder: safefs.Folder, *names: str) -> None:
+    """The run in ``folder`` creates these files now: run.json lists them (before they exist,
+    so a kill in between leaves none unlisted), and ``--overwrite`` and ``plot`` may replace
+    them later."""
+    doc = read_marker(folder, MARKER, "a run's run.json")
+    files = doc.get("files") if isinstance(doc.get("files"), list) else []
+    if doc.get("format") != FORMAT:  # a resumed older run: it keeps what it certainly wrote
+        files = sorted(_legacy_own(doc) & set(RUN_FILES))
+    new = [n for n in names if n not in files and n in RUN_FILES]
+    if new or doc.get("format") != FORMAT:
+        folder.write_atomic(MARKER, json.dumps({**doc, "format": FORMAT,
+                                                "files": [*files, *new]}, indent=2) + "\n")
 
 
 def is_run_folder(folder: safefs.Folder) -> bool:

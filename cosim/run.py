@@ -361,6 +361,7 @@ class FMULog:
 
     def __init__(self, folder=None, append: bool = False, name: str = "fmu.log") -> None:
         self.folder, self.name, self.append, self._fh = folder, name, append, None
+        self.on_create = None  # called with the name once the file is created
         self.broken = False  # a write failed (a full disk): the run goes on without the log
         self.written, self.left_out = 0, 0
         self._early: list[str] = []
@@ -395,12 +396,14 @@ class FMULog:
             return
         try:  # called from inside an FMU's logger callback: nothing may escape
             if self._fh is None:
-                self._fh = (self.folder.open_file(self.name, "a")
-                            if self.append and self.folder.is_file(self.name)
+                reopen = self.append and self.folder.is_file(self.name)
+                if self.on_create is not None and not reopen:
+                    self.on_create(self.name)
+                self._fh = (self.folder.open_file(self.name, "a") if reopen
                             else self.folder.create(self.name))
             self._fh.write(line)
             self.written += len(line)
-        except OSError:
+        except (OSError, ConfigError):  # ConfigError: run.json could not be read back
             self.broken = True
 
     def close(self) -> None:
@@ -433,8 +436,8 @@ def _execute(scenario: Scenario, out: Path, invocation: dict, progress: bool,
         checkpoints = Checkpoints(invocation["checkpoint_every"], out / "checkpoint.json",
                                   fingerprint or checkpoint.fingerprint(
                                       scenario, resolved(scenario, algorithm), invocation),
-                                  lambda text: reservation.folder.write_atomic(
-                                      "checkpoint.json", text))
+                                  lambda text: _write_own(reservation.folder,
+                                                          "checkpoint.json", text))
     observers = [reservation, writer, *([collector] if collector is not None else []),
                  *observers, *([Progress()] if progress else [])]
     execution = Execution(scenario, algorithm, observers=observers, instances=instances,
@@ -462,6 +465,7 @@ def _run_logged(execution: Execution, log: FMULog, folder, writer: CSVWriter,
                 reservation: _SummaryReservation):
     writer.bind(folder)
     reservation.folder = folder
+    log.on_create = lambda name: outdir.created(folder, name)
     log.bind(folder)
     try:
         return execution.run()
@@ -504,8 +508,14 @@ def _finish(scenario: Scenario, folder, invocation: dict, execution: Execution, 
             extension.plot(collector.arrays(), png, summary)
         else:
             extension.plot_table(table, png, summary)
-        folder.write_atomic("plot.png", png.getvalue())
+        _write_own(folder, "plot.png", png.getvalue())
     return summary
+
+
+def _write_own(folder, name: str, data: str | bytes) -> None:
+    """A file of the run, listed in its run.json, then written atomically."""
+    outdir.created(folder, name)
+    folder.write_atomic(name, data)
 
 
 def strict_json(doc, indent: int | None = 2) -> str:

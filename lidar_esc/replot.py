@@ -101,9 +101,13 @@ def _write(folder: safefs.Folder, name: str, out: str | None, png: bytes,
            overwrite: bool) -> Path:
     """Into the run's folder (replacing only a file its run.json lists), or to ``out``."""
     if out is None:
-        own = outdir.is_run_folder(folder) and name in outdir.listed(
-            outdir.read_marker(folder, outdir.MARKER, "a run's run.json"), outdir.RUN_FILES)
-        return _put(folder, name, png, own or overwrite, "--out FILE, or --overwrite")
+        run = outdir.is_run_folder(folder)
+        own = run and name in outdir.run_files(
+            outdir.read_marker(folder, outdir.MARKER, "a run's run.json"))
+        path = _put(folder, name, png, own or overwrite, "--out FILE, or --overwrite")
+        if run:
+            outdir.created(folder, name)  # the run's own now: replaced by the next plot
+        return path
     target = Path(out)
     if target.suffix.lower() != ".png":
         raise ConfigError(f"--out {out}: the plot is a PNG; name a .png file")

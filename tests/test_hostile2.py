@@ -574,7 +574,7 @@ def test_overwrite_removes_only_what_the_earlier_run_listed(workspace):
     out = ws.root / "o"
     assert _run(ws, str(ws.scenario()), "--out", str(out)) == 0
     listed = json.loads((out / "run.json").read_text())["files"]
-    assert {"results.csv", "summary.json", "checkpoint.json", "fmu.log"} <= set(listed)
+    assert set(listed) == {"run.json", "results.csv", "summary.json"}  # what it created
     ws.file("o/notes.txt", "mine\n")
     assert _run(ws, str(ws.scenario(stop=0.5)), "--out", str(out), "--overwrite") == 0
     assert (out / "notes.txt").read_text() == "mine\n"
