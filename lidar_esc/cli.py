@@ -418,8 +418,9 @@ def build_parser() -> argparse.ArgumentParser:
                     "runs/<scenario>-<time>, printed)")
     lv.add_argument("--port", type=_port, default=0,
                     help="port to listen on (default: any free one; the URL says which)")
-    lv.add_argument("--host", default="127.0.0.1",
-                    help="address to listen on (default: %(default)s, this machine only)")
+    lv.add_argument("--host", default="127.0.0.1", type=_host,
+                    help="IP address to listen on (default: %(default)s, this machine only; "
+                         "any other prints a warning)")
     lv.add_argument("--pace", choices=("x1", "x10", "max"), default="x1",
                     help="simulated seconds per wall second at the start: x1, x10 or max "
                          "(as fast as it can); the page changes it (default: %(default)s)")

@@ -14,15 +14,21 @@ import asyncio
 import queue
 import signal
 import threading
+import warnings
 from pathlib import Path
 
 from cosim import outdir
 from cosim.instances import FreshInstances
 from cosim.live import session
 from cosim.live.control import LiveControl, LiveFeed, PageChanges, Probe
-from cosim.live.server import GRACE_S, LiveServer
+from cosim.live.server import GRACE_S, LiveServer, beyond_this_machine, check_host
 from cosim.live.views import view as find_view
 from cosim.run import invocation, prepared, run_loaded
+from cosim.scenario import algorithm_of
+
+
+class LiveHostWarning(UserWarning):
+    """The page listens on an address other machines can reach."""
 
 
 class _Run(threading.Thread):
@@ -46,12 +52,15 @@ def live(scenario_path: str | Path, out: str | Path, *, algorithm: str = "gauss-
     """Serve the page, run the scenario as it asks, and return the run's summary.
 
     ``options`` are ``cosim.run.run_scenario``'s (sets, seed, stop_time, system, swaps,
-    record, output_interval, input_file, relative_tolerance). ``say(text)`` gets the URL;
+    record, output_interval, input_file, relative_tolerance). ``say(url)`` gets each URL the
+    page answers at (one per address of this machine for 0.0.0.0 or ::), after a warning
+    (``LiveHostWarning``, one line) if other machines can reach it;
     ``on_ready(server)``, if given, is called once the page can be opened (tests and
     benchmarks connect there); ``grace_s``: how long a run waits for a page to come back after
     the last one closed; ``plot``: the run's plot.png, as ``run_scenario``. Bad input is
     refused before anything listens or is written, as ``run_scenario`` refuses it."""
     out = Path(out)
+    host = check_host(host)
     outdir.check_fresh(out, overwrite)
     scenario = prepared(scenario_path, **options)
     plugin = find_view(view, scenario)
@@ -116,7 +125,13 @@ async def _serve(control: LiveControl, server: LiveServer, thread: _Run, say,
             for sig in (signal.SIGINT, signal.SIGTERM):
                 loop.add_signal_handler(sig, interrupt)
                 handlers.append(sig)
-        say(server.url())
+        if beyond_this_machine(server.host):
+            warnings.warn(f"--host {server.host}: the page listens beyond this machine ("
+                          + ("every interface" if server.unspecified() else server.host)
+                          + "): anyone who can reach it and learns the URL's token can watch "
+                          "and steer the run", LiveHostWarning, stacklevel=1)
+        for url in server.urls():
+            say(url)
         if on_ready:
             on_ready(server)
         await server.closed.wait()

@@ -18,6 +18,7 @@ import hmac
 import ipaddress
 import json
 import secrets
+import socket
 from pathlib import Path
 
 from aiohttp import WSMsgType, web
@@ -45,6 +46,44 @@ HEADERS = {
 }
 
 
+def check_host(host, flag: str = "--host") -> str:
+    """The address to listen on: 'localhost' or an IP address of this machine. An empty one
+    (every interface, to asyncio) is refused, and so is a DNS name: a page reached through
+    one is refused by the Host check below, against DNS rebinding."""
+    if not isinstance(host, str) or not host.strip():
+        raise ConfigError(f"{flag} {host!r}: empty; give 127.0.0.1 (this machine only, the "
+                          "default) or an IP address of this machine to listen on")
+    host = host.strip()
+    if host != "localhost":
+        try:
+            ipaddress.ip_address(host)
+        except ValueError:
+            raise ConfigError(f"{flag} {host[:60]!r}: not an IP address; give 127.0.0.1, ::1 "
+                              "or an address of this machine (the page answers only to IP "
+                              "addresses and localhost, against DNS rebinding)") from None
+    return host
+
+
+def beyond_this_machine(host: str) -> bool:
+    return host != "localhost" and not ipaddress.ip_address(host).is_loopback
+
+
+def _addresses(version: int) -> list[str]:
+    """This machine's addresses of one IP version, best effort with the standard library:
+    the one its default route leaves from (a UDP socket 'connected' to a documentation
+    address sends nothing) and those its host name resolves to; loopback last."""
+    family, probe, loop = ((socket.AF_INET, "192.0.2.1", "127.0.0.1") if version == 4 else
+                           (socket.AF_INET6, "2001:db8::1", "::1"))
+    found = []
+    with contextlib.suppress(OSError), socket.socket(family, socket.SOCK_DGRAM) as sock:
+        sock.connect((probe, 9))
+        found.append(sock.getsockname()[0])
+    with contextlib.suppress(OSError):
+        found += [info[4][0] for info in socket.getaddrinfo(socket.gethostname(), None, family)]
+    own = [a for a in dict.fromkeys(found) if not ipaddress.ip_address(a).is_loopback]
+    return [*own, loop]
+
+
 def _host_allowed(host_header: str, port: int) -> bool:
     """A Host of a loopback name or an IP literal, with our port; no other DNS name."""
     host, sep, port_text = host_header.rpartition(":")
@@ -65,7 +104,7 @@ class LiveServer:
                  port: int = 0, title: str = "", grace_s: float = GRACE_S) -> None:
         self.control, self.scenario, self.view = control, scenario, view
         self.grace_s = grace_s
-        self.host, self.port, self.title = host, port, title
+        self.host, self.port, self.title = check_host(host), port, title
         self.token = secrets.token_urlsafe(32)
         self.clients: dict[web.WebSocketResponse, list[int]] = {}  # ws -> [row, note] cursors
         self.closed = asyncio.Event()  # set when the server should end
@@ -126,7 +165,20 @@ class LiveServer:
             await self._runner.cleanup()
 
     def url(self) -> str:
-        host = self.host if self.host not in ("0.0.0.0", "::", "") else "127.0.0.1"
+        """The page's URL on this machine."""
+        return self.urls()[-1] if self.unspecified() else self._url(self.host)
+
+    def urls(self) -> list[str]:
+        """Every URL the page answers at: one, or for an unspecified address (0.0.0.0, ::,
+        every interface) one per address of this machine, loopback last."""
+        if not self.unspecified():
+            return [self._url(self.host)]
+        return [self._url(a) for a in _addresses(ipaddress.ip_address(self.host).version)]
+
+    def unspecified(self) -> bool:
+        return self.host != "localhost" and ipaddress.ip_address(self.host).is_unspecified
+
+    def _url(self, host: str) -> str:
         host = f"[{host}]" if ":" in host else host
         return f"http://{host}:{self.port}/?token={self.token}"
 
