@@ -22,7 +22,14 @@ from cosim.execution import ENDED, Checkpoints, Execution, Restore
 from cosim.interface import STATUS_NAMES
 from cosim.observers import Collector, CSVWriter, Observer, Progress, ResultsTable, read_records
 from cosim.plugins import plugin
-from cosim.scenario import Scenario, adjusted, check_size, load_scenario, load_ssp_scenario
+from cosim.scenario import (
+    Scenario,
+    adjusted,
+    algorithm_of,
+    check_size,
+    load_scenario,
+    load_ssp_scenario,
+)
 
 MAX_LOG_LINE = 4000  # characters of one FMU message in fmu.log
 MAX_LOG_BYTES = 100 << 20  # fmu.log's size; later messages are counted, not written
@@ -151,7 +158,7 @@ class SimulationFailedError(RuntimeError):
 
 def simulate(scenario: str | Path | Scenario, sets: list[str] | None = None,
              seed: int | None = None, stop_time: float | None = None,
-             algorithm="gauss-seidel", observers=(), instances=None,
+             algorithm: str | None = None, observers=(), instances=None,
              manipulators=(), start_values: dict | None = None,
              system: str | Path | None = None, swaps: dict[str, str] | None = None,
              **options) -> dict:
@@ -161,8 +168,9 @@ def simulate(scenario: str | Path | Scenario, sets: list[str] | None = None,
     raises ``SimulationFailedError`` carrying the results so far."""
     scenario = prepared(scenario, sets, seed, stop_time, start_values, system, swaps, **options)
     collector = Collector()
-    execution = Execution(scenario, algorithm, observers=[collector, *observers],
-                          instances=instances, manipulators=manipulators)
+    execution = Execution(scenario, algorithm_of(scenario, algorithm),
+                          observers=[collector, *observers], instances=instances,
+                          manipulators=manipulators)
     result = execution.run()
     if result.status != "completed":
         raise SimulationFailedError(result.status, result.failure, collector.arrays())
@@ -189,7 +197,7 @@ def check_checkpoint_every(scenario: Scenario, every: float) -> None:
 
 def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = None,
                  seed: int | None = None, stop_time: float | None = None,
-                 algorithm: str = "gauss-seidel", progress: bool = True,
+                 algorithm: str | None = None, progress: bool = True,
                  plot: bool = True, checkpoint_every: float | None = None,
                  instances=None, observers=(), overwrite: bool = False,
                  start_values: dict | None = None, system: str | Path | None = None,
@@ -204,11 +212,13 @@ def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = Non
     results file. A folder holding an earlier run is refused unless ``overwrite``, which
     removes that run's files first; a folder another run is writing is always refused. A run
     of more than ``LARGE_STEPS`` steps or ``LARGE_BYTES`` of results needs ``allow_large``.
+    ``algorithm`` (default: a session file's own, else Gauss-Seidel) names the step algorithm.
     The other arguments are ``prepared``'s.
     """
     out = Path(out)
     outdir.check_fresh(out, overwrite)  # cheap, before loading anything
     scenario = prepared(path, sets, seed, stop_time, start_values, system, swaps, **options)
+    algorithm = algorithm_of(scenario, algorithm)
     check_size(scenario, allow_large)
     if checkpoint_every is not None:
         check_checkpoint_every(scenario, checkpoint_every)

@@ -16,8 +16,13 @@
     relative_tolerance: 1e-6         # optional: for FMUs with their own solver (setupExperiment)
     seed: 1
     metrics: lidar-esc               # optional named metrics and plot plug-in
+    session: {algorithm: jacobi, swaps: {...}, digests: {...}}   # a live session's replay
 
-Scenarios are data: loaded with ``yaml.safe_load``, never evaluated.
+Scenarios are data: loaded with ``yaml.safe_load``, never evaluated. A scenario runs the code
+of the system it names (its FMUs and ``python:`` modules) when it is run, and no other.
+``session`` (written by ``lidar-esc live``, ``cosim.live.session``) gives the algorithm and the
+swaps the session ran with, and the digests of the files it read, checked before anything of
+the system is loaded.
 """
 
 from __future__ import annotations
@@ -43,7 +48,7 @@ from cosim.system import (
 
 KEYS = {"system", "start_time", "stop_time", "step", "steps", "parameters", "events", "record",
         "output_interval", "inputs", "relative_tolerance",
-        "seed", "metrics", "description"}
+        "seed", "metrics", "description", "session"}
 EVENT_KEYS = {"t", "set"}
 
 
@@ -70,6 +75,8 @@ class Scenario:
     inputs: object = None  # cosim.inputs.InputSignals, or None
     relative_tolerance: float | None = None  # None: each FMU's DefaultExperiment, as FMPy
     output_every: int = 1  # record a row every this many macro steps
+    algorithm: str | None = None  # a session's own (``session.algorithm``); None: the default
+    sets: tuple = ()  # the ``--set`` texts applied, for messages that name them
 
     @property
     def output_interval(self) -> float:
@@ -180,8 +187,10 @@ def with_parameters(scenario: Scenario, mapping: dict, where: str,
     too: they are set before initialization) and, if given, another seed."""
     params = dict(scenario.parameters)
     params.update(assignments(mapping, where, scenario.system, True))
-    return dataclasses.replace(scenario, parameters=params,
-                               seed=scenario.seed if seed is None else seed)
+    out = dataclasses.replace(scenario, parameters=params,
+                              seed=scenario.seed if seed is None else seed)
+    check_one_source(out)
+    return out
 
 
 def parse_set_option(text: str) -> tuple[str, str]:
@@ -231,9 +240,14 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
     _check_shapes(doc, where)
     if "system" not in doc and system is None:
         raise ConfigError(f"{where}: 'system' (the system file) is required")
-    if system is not None:
+    other_system = system is not None
+    if other_system:
         doc["system"] = str(Path(system).resolve())
-    system = _system(path.parent / file_value(doc["system"], f"{where}: system"), swaps, where)
+    system_path = path.parent / file_value(doc["system"], f"{where}: system")
+    session = _session(doc, where, system_path, other_system, swaps)
+    if session is not None:
+        swaps = {**session["swaps"], **(swaps or {})}
+    system = _system(system_path, swaps, where, import_python)
     if stop_time is not None:
         doc["stop_time"] = stop_time
     if seed is not None:
@@ -282,11 +296,59 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
         if metrics not in names():
             raise ConfigError(f"{where}: unknown metrics plug-in {brief(metrics)}; valid: "
                               + (", ".join(names()) or "none installed"))
-    return Scenario(path, system, start, stop, step, steps, parameters, events, record,
-                    seed_value, metrics, doc, inputs, tolerance, every)
+    scenario = Scenario(path, system, start, stop, step, steps, parameters, events, record,
+                        seed_value, metrics, doc, inputs, tolerance, every,
+                        (session or {}).get("algorithm"), tuple(sets or ()))
+    check_one_source(scenario)
+    return scenario
 
 
-def _system(path: Path, swaps: dict[str, str] | None, where: str) -> SystemSpec:
+def check_one_source(scenario: Scenario) -> None:
+    """A variable the input file feeds has no other source: no parameter (a system's, a
+    scenario's, ``--set``) and no event sets it, since the file's sample would replace the
+    value at once, silently."""
+    inputs = scenario.inputs
+    if inputs is None:
+        return
+    fed = set(inputs.signals)
+    where, fix = str(scenario.path), "one source per variable: drop one of the two"
+    flags = {split_ref(parse_set_option(t)[0], "--set"): t for t in scenario.sets}
+    for e in scenario.events:
+        for ref in fed & set(e.values):
+            raise ConfigError(f"{where}: the event at t={e.t:g} s sets {ref[0]}.{ref[1]}, which "
+                              f"the input file {inputs.path} feeds before every step; {fix}")
+    own = {(n, var): f"{scenario.system.path}: components.{n}.parameters"
+           for n, c in scenario.system.components.items() for var in c.parameters}
+    own |= {ref: f"{where}: parameters" for ref in scenario.parameters}
+    own |= {ref: f"--set {text}" for ref, text in flags.items()}
+    for ref in sorted(fed & set(own)):
+        raise ConfigError(f"{own[ref]} sets {ref[0]}.{ref[1]}, which the input file "
+                          f"{inputs.path} feeds from t0 on; {fix}")
+
+
+def _session(doc: dict, where: str, system_path: Path, other_system: bool,
+             swaps: dict | None) -> dict | None:
+    """A live session's ``session`` key, its digests checked before anything of the system
+    is loaded (``cosim.live.session``); None for a plain scenario."""
+    if doc.get("session") is None:
+        return None
+    from cosim.live.session import check_digests, recorded
+
+    session = recorded(doc, where)
+    inputs = doc.get("inputs")
+    inputs = Path(where).parent / file_value(inputs, f"{where}: inputs") if inputs else None
+    check_digests(session, None if other_system else system_path,
+                  {**session["swaps"], **(swaps or {})}, set(swaps or {}), inputs, where)
+    return session
+
+
+def algorithm_of(scenario: Scenario, asked: str | None) -> str:
+    """The step algorithm of a run: the one asked for, else the session's, else Gauss-Seidel."""
+    return asked or scenario.algorithm or "gauss-seidel"
+
+
+def _system(path: Path, swaps: dict[str, str] | None, where: str,
+            import_python: bool = True) -> SystemSpec:
     """A system file, or an SSP archive's system (its parameter bindings are not applied: the
     scenario's ``parameters`` say what it starts with, as a live session's file does)."""
     if path.suffix.lower() != ".ssp":
@@ -393,7 +455,12 @@ def adjusted(scenario: Scenario, sets: list[str] | None = None, seed: int | None
         params.update(assignments(start_values or {}, "start_values", s.system, True))
         _apply_sets(s.system, params, sets)
         changes["parameters"] = params
-    return dataclasses.replace(s, **changes) if changes else s
+        changes["sets"] = (*s.sets, *(sets or ()))
+    if not changes:
+        return s
+    out = dataclasses.replace(s, **changes)
+    check_one_source(out)
+    return out
 
 
 def load_ssp_scenario(path: str | Path, sets: list[str] | None = None,

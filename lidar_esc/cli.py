@@ -185,20 +185,23 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 def _cmd_live(args: argparse.Namespace) -> int:
     from cosim.live.run import live
-    from cosim.live.session import FILE, replay_flags
+    from cosim.live.session import FILE
+
+    told = []
 
     def say(url: str) -> None:
-        print(f"live page: {url}\n(the run starts when the page connects; Ctrl-C or closing "
-              "the page stops it; nothing is opened for you)", flush=True)
+        print(f"live page: {url}", flush=True)
+        if not told:
+            told.append(url)
+            print("(the run starts when the page connects; Ctrl-C or closing the page stops "
+                  "it; nothing is opened for you)", flush=True)
 
     out = Path(args.out) if args.out else fresh_out(args.scenario)
     summary = live(args.scenario, out, algorithm=args.algorithm, overwrite=args.overwrite,
                    host=args.host, port=args.port, pace=args.pace, paused=args.paused,
                    view=args.view, say=say, **_scenario_options(args))
     code = _report(summary, out)
-    flags = replay_flags(args.algorithm, _swaps(args.swap))
-    print(f"session: {out / FILE} (replay: lidar-esc run {out / FILE} {flags}{' ' if flags else ''}"
-          "--out DIR)")
+    print(f"session: {out / FILE} (replay: lidar-esc run {out / FILE} --out DIR)")
     return code
 
 
@@ -332,8 +335,8 @@ def _add_scenario_options(p: argparse.ArgumentParser) -> None:
                    help="start a tunable parameter or an input at VALUE (repeatable)")
     p.add_argument("--seed", type=int, help="the run's seed, instead of the scenario's")
     p.add_argument("--stop-time", type=float, help="simulated seconds, instead of the scenario's")
-    p.add_argument("--algorithm", choices=tuple(ALGORITHMS), default="gauss-seidel",
-                   help="step algorithm (default: %(default)s)")
+    p.add_argument("--algorithm", choices=tuple(ALGORITHMS),
+                   help="step algorithm (default: a session file's own, else gauss-seidel)")
     p.add_argument("--system", help="run the scenario on this system file instead of its own")
     p.add_argument("--swap", action="append", default=[], metavar="INSTANCE=SOURCE",
                    help="replace a component by an FMU (a path) or python:module:Class, "

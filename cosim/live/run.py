@@ -45,7 +45,7 @@ class _Run(threading.Thread):
             self.error = exc
 
 
-def live(scenario_path: str | Path, out: str | Path, *, algorithm: str = "gauss-seidel",
+def live(scenario_path: str | Path, out: str | Path, *, algorithm: str | None = None,
          overwrite: bool = False, host: str = "127.0.0.1", port: int = 0, pace: str = "x1",
          paused: bool = False, view: str | None = None, say=print, on_ready=None,
          grace_s: float = GRACE_S, plot: bool = True, **options) -> dict:
@@ -64,15 +64,18 @@ def live(scenario_path: str | Path, out: str | Path, *, algorithm: str = "gauss-
     outdir.check_fresh(out, overwrite)
     scenario = prepared(scenario_path, **options)
     plugin = find_view(view, scenario)
+    algorithm = algorithm_of(scenario, algorithm)
     how = invocation(scenario_path, algorithm=algorithm, plot=plot, **options)
-    flags = session.replay_flags(algorithm, how["swaps"])
+    earlier = (scenario.doc.get("session") or {}).get("swaps", {})  # a session run live again
+    replay = {"algorithm": algorithm, "swaps": {**earlier, **how["swaps"]},
+              "digests": session.digests(scenario)}
     pool = FreshInstances()
     control = LiveControl(scenario, pace, paused, Probe(scenario, pool))
 
     def record() -> None:
         stopped = control.rows.last()[0] if control.stop_reason is not None and control.rows \
             else None
-        session.write(out, scenario, control.events, flags, stopped)
+        session.write(out, scenario, control.events, replay, stopped)
 
     def run() -> dict:
         try:
