@@ -12,7 +12,7 @@ import stat
 import zipfile
 from pathlib import Path, PurePosixPath
 
-from cosim.errors import ConfigError
+from cosim.errors import ConfigError, exhausted
 
 MAX_MEMBERS = 20_000
 MAX_UNPACKED_BYTES = 1 << 30  # 1 GiB; our FMUs unpack to 0.8 MB
@@ -33,13 +33,23 @@ def _unsafe_name(name: str) -> str | None:
 
 
 def check_zip(path: Path, where: str, kind: str) -> list[zipfile.ZipInfo]:
-    """The archive's members, after the checks of the module docstring (a ConfigError)."""
+    """The archive's members, after the checks of the module docstring (a ConfigError).
+    Only a regular file is opened as an archive (``cosim.reading``): a FIFO or a device is
+    refused before a byte of it is read."""
+    from cosim.reading import open_regular
+
     try:
-        if not zipfile.is_zipfile(path):
-            raise ConfigError(f"{where}: {path} is not an {kind} (not a zip archive)")
-        with zipfile.ZipFile(path) as z:
-            members = z.infolist()
+        with open_regular(path, kind) as fh:
+            if not zipfile.is_zipfile(fh):
+                raise ConfigError(f"{where}: {path} is not an {kind} (not a zip archive)")
+            with zipfile.ZipFile(fh) as z:
+                members = z.infolist()
+    except ConfigError as exc:
+        text = str(exc)
+        raise ConfigError(text if text.startswith(where) else f"{where}: {text}") from None
     except (OSError, zipfile.BadZipFile) as exc:
+        if exhausted(exc) is not None:
+            raise  # a limit of this process (too many open files), not the archive's
         raise ConfigError(f"{where}: cannot read {path} ({getattr(exc, 'strerror', None) or exc})"
                           ) from None
     if len(members) > MAX_MEMBERS:

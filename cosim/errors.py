@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import difflib
+import errno
+import os
 import re
 
 MAX_MESSAGE = 600  # characters: a message is one readable line, whatever the input held
@@ -40,6 +42,22 @@ class RunsFailedError(RuntimeError):
 class OutputsLostError(RuntimeError):
     """The run's summary could not be written (a full disk, a removed folder); the message says
     how the run itself ended and where its results are."""
+
+
+_LIMITS = (errno.EMFILE, errno.ENFILE, errno.ENOMEM)
+
+
+def exhausted(exc: BaseException) -> OSError | None:
+    """An OSError for ``exc`` if it says this process ran out of a resource (too many open
+    files, out of memory), however a library wrapped it (lxml ends its message with the
+    strerror); None for any other failure. Such a failure is the process's, never the input's."""
+    if isinstance(exc, OSError):
+        return exc if exc.errno in _LIMITS else None
+    text = str(exc)
+    for number in _LIMITS:
+        if text.endswith(os.strerror(number)):
+            return OSError(number, os.strerror(number))
+    return None
 
 
 def brief(value, limit: int = 60) -> str:

@@ -39,6 +39,7 @@ MAX_BYTES = 256 << 20  # an input file of a long run at 1 kHz is a few MB
 MAX_ROWS = 10_000_000
 MAX_COLUMNS = 10_000
 MAX_VALUES = 20_000_000  # samples in all (rows x columns): about 0.7 GB as Python numbers
+MAX_LINE = 4 << 20  # bytes of one line: 10,000 columns of 20-digit numbers fit
 
 
 def _close(a: float, b: float) -> bool:
@@ -89,17 +90,32 @@ class InputSignals(Manipulator):
             raise ConfigError(f"{path}: the time column must not decrease")
         self.signals: dict[tuple[str, str], tuple[Signal, str]] = {}
         driven = {(c.dst, c.dst_var) for c in system.connections}
+        columns: dict[tuple[str, str], str] = {}
         for i, name in enumerate(header[1:], start=1):
             ref = _target(name, system, path)
+            if ref in columns:
+                same = "appears twice" if name == columns[ref] else \
+                    f"feeds {ref[0]}.{ref[1]}, as column {brief(columns[ref])} does"
+                raise ConfigError(f"{path}: column {brief(name)} {same}; one column per "
+                                  "variable")
+            columns[ref] = name
             if ref in driven:
                 raise ConfigError(f"{path}: column {brief(name)}: {ref[0]}.{ref[1]} is driven "
                                   "by a connection; an input takes one source")
+            if not system.components[ref[0]].imported:  # its variables are unknown
+                system.unchecked.append(f"{path}: column {name}")
+                self.signals[ref] = (Signal(times, [float(r[i]) for r in rows], True), "Real")
+                continue
             v = system.components[ref[0]].variable(ref[1], f"{path}: column {name}")
             if v.causality != "input" and v.variability != "tunable":
                 raise ConfigError(f"{path}: column {brief(name)}: {ref[0]}.{ref[1]} is "
                                   f"{'a ' + v.variability} {v.causality}; an input file feeds "
                                   "inputs and tunable parameters")
             typ = kind(v.type)
+            if typ not in ("Real", "Integer", "Boolean"):
+                raise ConfigError(f"{path}: column {brief(name)}: {ref[0]}.{ref[1]} is a "
+                                  f"{v.type}; an input file's samples are numbers, for Reals, "
+                                  "Integers, Enumerations and Booleans")
             values = _column([r[i] for r in rows], v, path, name)
             continuous = typ == "Real" and v.variability == "continuous"
             self.signals[ref] = (Signal(times, values, continuous), typ)
@@ -165,13 +181,14 @@ def _float32(values: list[float], path: Path, name: str) -> list[float]:
 
 
 def _read(path: Path) -> tuple[list[str], list[list[float]]]:
+    from cosim.reading import BoundedLines, open_regular
+
     try:
-        if path.stat().st_size > MAX_BYTES:
-            raise ConfigError(f"{path}: larger than {MAX_BYTES >> 20} MB; an input file is a "
-                              "table of samples")
-        with path.open(newline="", encoding="utf-8") as fh:
-            reader = csv.reader(fh)
+        with open_regular(path, "input file") as fh:
+            lines = BoundedLines(fh, path, MAX_BYTES, MAX_LINE, "input file")
+            reader = csv.reader(lines)
             header = next(reader, None)
+            _check_header(header, path)
             if header is not None and len(header) > MAX_COLUMNS:
                 raise ConfigError(f"{path}: {len(header)} columns, more than {MAX_COLUMNS}")
             rows_at_most = min(MAX_ROWS, MAX_VALUES // max(1, len(header or ())))
@@ -197,6 +214,20 @@ def _read(path: Path) -> tuple[list[str], list[list[float]]]:
     if not rows:
         raise ConfigError(f"{path}: has no samples")
     return header, rows
+
+
+def _check_header(header: list[str] | None, path: Path) -> None:
+    """What a header says about a file of another layout: a byte-order mark, another
+    delimiter (the FMI cross-check layout is comma-separated)."""
+    if not header:
+        return
+    if header[0].startswith("\ufeff"):
+        raise ConfigError(f"{path}: starts with a byte-order mark (U+FEFF, as some spreadsheet "
+                          "programs write); save it as UTF-8 without one")
+    for sep, name in ((";", "semicolons"), ("\t", "tabs"), ("|", "'|'")):
+        if len(header) == 1 and sep in header[0]:
+            raise ConfigError(f"{path}: its header {brief(header[0])} is separated by {name}; an "
+                              "input file is comma-separated: time,<variable>,...")
 
 
 def _number(text: str) -> float | int:

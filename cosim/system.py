@@ -28,7 +28,7 @@ from pathlib import Path
 
 import yaml
 
-from cosim.errors import ConfigError, brief, suggest
+from cosim.errors import ConfigError, brief, exhausted, suggest
 from cosim.fmitypes import connectable, int_range, kind, unsupported
 
 
@@ -213,13 +213,11 @@ def check_name(name, where: str) -> str:
 
 
 def load_yaml(path: Path) -> dict:
+    from cosim.reading import read_regular
+
     try:
-        if path.is_file() and path.stat().st_size > MAX_YAML_BYTES:
-            raise ConfigError(f"{path}: larger than {MAX_YAML_BYTES // 2**20} MB; a scenario, "
-                              "system or sweep file is a few kB")
-        if path.exists() and not path.is_file():
-            raise ConfigError(f"{path}: not a regular file")
-        doc = _safe_load(path.read_text(encoding="utf-8"))
+        doc = _safe_load(read_regular(path, MAX_YAML_BYTES, "scenario, system or sweep file"
+                                      ).decode("utf-8"))
     except FileNotFoundError:
         raise ConfigError(f"{path}: file not found") from None
     except UnicodeDecodeError as exc:
@@ -272,7 +270,7 @@ def read_fmu(path: Path, where: str):
     """The FMU's model description, once the archive and its XML passed ``cosim.archive``."""
     from cosim.archive import check_xml, check_zip, read_member
 
-    if not path.is_file():
+    if not path.exists():
         raise ConfigError(f"{where}: FMU {path} not found (build it there first, or fix the path, "
                           "which is relative to the system file)")
     check_zip(path, where, "FMU")
@@ -285,6 +283,9 @@ def read_fmu(path: Path, where: str):
 
         md = read_model(str(path))
     except Exception as exc:  # fmpy raises plain Exceptions for invalid descriptions
+        limit = exhausted(exc)  # a limit of this process (too many open files), not the FMU's
+        if limit is not None:
+            raise OSError(limit.errno, limit.strerror, str(path)) from None
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise ConfigError(f"{where}: {path} has an invalid modelDescription.xml: {first}") from None
     if md.fmiVersion == "1.0":
