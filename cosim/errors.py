@@ -30,6 +30,12 @@ class ConfigError(ValueError):
         super().__init__(message)
 
 
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C or SIGTERM, raised by the program's own signal handlers. It ends what runs (a
+    run's status 'interrupted', exit 130), also from inside an in-process component's call; a
+    component that raises KeyboardInterrupt itself fails instead, like any exception."""
+
+
 class PeerFailedError(RuntimeError):
     """A peer the run depends on (a Dask scheduler) failed after it was reached; the message
     names it and says what is kept (exit 1, a runtime failure)."""

@@ -23,18 +23,33 @@ import hashlib
 import importlib
 import importlib.util
 import io
+import numbers
 import sys
 import zipfile
 from pathlib import Path
 from xml.etree.ElementTree import tostring
 
-from cosim.errors import ConfigError, brief
+from cosim.errors import ConfigError, Interrupted, brief, exhausted
 from cosim.interface import Component, ValueBlock
 
 _CONVERT = {"Real": float, "Integer": int, "Enumeration": int, "Boolean": bool, "String": str}
-# What a value looks like after the FMI round trip: an fmi2Boolean is an int.
-_READ = {"Real": float, "Integer": int, "Enumeration": int, "Boolean": lambda v: int(bool(v)),
-         "String": str}
+
+
+def _only(kind: type, cast):
+    """A converter that takes only ``kind`` (a str or a None is a wrong value, not a 0)."""
+    def convert(v):
+        if not isinstance(v, kind) or isinstance(v, str | bytes) or v is None:
+            raise TypeError(f"not a {kind.__name__}")
+        return cast(v)
+    return convert
+
+
+# What a value looks like after the FMI round trip (an fmi2Boolean is an int); a value of
+# another type is the slave's error, as the C API of pythonfmu's export library refuses it.
+_READ = {"Real": _only(numbers.Real, float), "Integer": _only(numbers.Integral, int),
+         "Enumeration": _only(numbers.Integral, int),
+         "Boolean": _only(object, lambda v: int(bool(v))),  # numpy's bool_ too
+         "String": _only(str, str)}
 _GET = {"Real": "get_real", "Integer": "get_integer", "Enumeration": "get_integer",
         "Boolean": "get_boolean", "String": "get_string"}
 _SET = {"Real": "set_real", "Integer": "set_integer", "Enumeration": "set_integer",
@@ -106,6 +121,8 @@ def model_description(cls: type, instance_name: str, where: str):
     try:
         return read_model_description(buffer, validate=True)
     except Exception as exc:  # fmpy raises plain Exceptions for invalid descriptions
+        if exhausted(exc) is not None:
+            raise exhausted(exc) from None  # this process's limit, not the class's fault
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise ConfigError(f"{where}: the model description of python: {cls.__name__} is "
                           f"invalid: {first}") from None
@@ -158,10 +175,15 @@ class PythonComponent(Component):
         self._stop = False
 
     # --- calls, with pythonfmu's export library's outcomes ------------------------------------
+    # Whatever a slave raises is its failure, SystemExit and KeyboardInterrupt included (as
+    # the FMU's C code would catch them); only the program's own signal (``Interrupted``)
+    # goes through, so that Ctrl-C and SIGTERM still end a run whose component hangs.
     def _run(self, what: str, fn):
         try:
             result = fn()
-        except Exception as exc:
+        except Interrupted:
+            raise
+        except BaseException as exc:
             self._drain()
             self.logged(4, "logStatusFatal",
                         f"Fatal py exception encountered: [{what}]\n{exc!r}")
@@ -203,7 +225,9 @@ class PythonComponent(Component):
         def do_step(handle, t, h, no_set_prior):
             try:
                 ok = step(t, h)
-            except Exception as exc:
+            except Interrupted:
+                raise
+            except BaseException as exc:
                 self._drain()
                 self.logged(4, "logStatusFatal",
                             f"Fatal py exception encountered: [doStep]\n{exc!r}")
@@ -216,6 +240,7 @@ class PythonComponent(Component):
             self._stop = True
             return 2
 
+        _CALLS.add(do_step.__code__)
         return do_step, None
 
     def asked_to_stop(self) -> bool:
@@ -253,6 +278,36 @@ class PythonComponent(Component):
             with contextlib.suppress(_FatalError):
                 self._run("terminate", self.slave.terminate)
         self.slave, self.instantiated = None, False
+
+
+_CALLS: set = set()  # code objects of the calls into a slave (``in_call``)
+
+
+def in_call(frame) -> bool:
+    """Whether ``frame`` (a signal handler's) is inside a call into an in-process component:
+    there an ``Interrupted`` can be raised without landing in the master's own code."""
+    while frame is not None:
+        if frame.f_code in _CALLS:
+            return True
+        frame = frame.f_back
+    return False
+
+
+class _MisreadError(Exception):
+    """A get call returned the wrong number of values."""
+
+
+def _misconverted(block, get, values, a: int, b: int) -> str | None:
+    """'get_real returned 'abc' (a str) for y, a Real', if a value is of the wrong type."""
+    for name, value in zip(block.names[a:b], values if isinstance(values, list | tuple)
+                           else (), strict=False):
+        typ = block.comp.vars[name].type
+        try:
+            _READ[typ](value)
+        except Exception:  # noqa: BLE001 - any failure to convert is the wrong type
+            return (f"{get.__name__} returned {brief(value, 40)} (a {type(value).__name__}) "
+                    f"for {name}, a {typ}")
+    return None
 
 
 class _FatalError(RuntimeError):
@@ -298,11 +353,20 @@ class PythonValueBlock(ValueBlock):
         for get, vrs, convert, a, b in self._get:
             try:
                 values = get(vrs)
-            except Exception as exc:
-                self.comp.logged(4, "logStatusFatal",
-                                 f"Fatal py exception encountered: [get]\n{exc!r}")
+                if len(values) != b - a:
+                    raise _MisreadError(f"{len(values)} values for the {b - a} variables "
+                                   f"{', '.join(self.names[a:b][:4])}")
+                values = [convert(v) for v in values]
+            except Interrupted:
+                raise
+            except _MisreadError as exc:
+                self.comp.logged(4, "logStatusFatal", f"{get.__name__} returned {exc}")
+                raise _FatalError("get") from None
+            except BaseException as exc:  # noqa: BLE001 - the slave's failure, as in _run
+                self.comp.logged(4, "logStatusFatal", _misconverted(self, get, values, a, b)
+                                 or f"Fatal py exception encountered: [get]\n{exc!r}")
                 raise _FatalError("get") from exc
-            store[base + a: base + b] = [convert(v) for v in values]
+            store[base + a: base + b] = values
 
     def forget(self) -> None:
         self._last = [None] * len(self.groups)
@@ -317,8 +381,14 @@ class PythonValueBlock(ValueBlock):
             called = True
             try:
                 put(vrs, [convert(v) for v in group])
-            except Exception as exc:
+            except Interrupted:
+                raise
+            except BaseException as exc:
                 self.comp.logged(4, "logStatusFatal",
                                  f"Fatal py exception encountered: [set]\n{exc!r}")
                 raise _FatalError("set") from exc
         return called
+
+
+_CALLS.update({PythonComponent._run.__code__, PythonValueBlock.get_into.__code__,
+               PythonValueBlock.set_values.__code__})

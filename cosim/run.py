@@ -60,21 +60,45 @@ def _scan_versions() -> dict:
     return out
 
 
+STEP_GRACE_S = 2.0  # after Ctrl-C or SIGTERM, how long an in-process component's call may go on
+
+
 @contextlib.contextmanager
 def _stop_on_signals(execution: Execution):
     """SIGINT and SIGTERM ask the execution to stop after the current step (status
-    'interrupted', results kept) instead of raising inside an FMU call."""
+    'interrupted', results kept) instead of raising inside an FMU call. An in-process
+    component's call that has not returned ``STEP_GRACE_S`` after the first signal, or when a
+    second one comes, is interrupted where it is (``Interrupted``, raised only inside such a
+    call): a hung ``do_step`` cannot keep the run. A native FMU's call runs no Python, so
+    nothing can stop it from inside; the run ends when it returns."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
+    from cosim.errors import Interrupted
+    from cosim.python_component import in_call
+
+    signals = []
+
+    def overdue(frame) -> None:
+        signal.setitimer(signal.ITIMER_REAL, STEP_GRACE_S)  # again, should it be swallowed
+        if in_call(frame):
+            raise Interrupted
 
     def request_stop(signum, frame):
         execution.stop_requested = True
+        signals.append(signum)
+        if len(signals) > 1:
+            overdue(frame)
+        else:
+            signal.setitimer(signal.ITIMER_REAL, STEP_GRACE_S)
 
-    previous = {s: signal.signal(s, request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    handlers = {signal.SIGINT: request_stop, signal.SIGTERM: request_stop,
+                signal.SIGALRM: lambda signum, frame: overdue(frame)}
+    previous = {s: signal.signal(s, h) for s, h in handlers.items()}
     try:
         yield
     finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
         for s, handler in previous.items():
             signal.signal(s, handler)
 

@@ -581,11 +581,13 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _sigterm_interrupts():
-    """SIGTERM ends the command as Ctrl-C does (KeyboardInterrupt: each command cleans up as
-    for Ctrl-C, then exit 130); the previous handler comes back after."""
+    """SIGTERM ends the command as Ctrl-C does (``Interrupted``, a KeyboardInterrupt: each
+    command cleans up as for Ctrl-C, then exit 130); the previous handlers come back after."""
     import contextlib
     import signal
     import threading
+
+    from cosim.errors import Interrupted
 
     if threading.current_thread() is not threading.main_thread():
         return contextlib.nullcontext()
@@ -593,13 +595,16 @@ def _sigterm_interrupts():
     @contextlib.contextmanager
     def installed():
         def interrupt(signum, frame):
-            raise KeyboardInterrupt
+            raise Interrupted
 
-        previous = signal.signal(signal.SIGTERM, interrupt)
+        ignored = signal.getsignal(signal.SIGINT) == signal.SIG_IGN  # a background job's
+        previous = {s: signal.signal(s, interrupt) for s in (signal.SIGINT, signal.SIGTERM)
+                    if not (s == signal.SIGINT and ignored)}
         try:
             yield
         finally:
-            signal.signal(signal.SIGTERM, previous)
+            for s, handler in previous.items():
+                signal.signal(s, handler)
 
     return installed()
 
