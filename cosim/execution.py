@@ -259,6 +259,8 @@ class Execution:
             if first:  # what applied before the checkpoint, as it applied
                 self.applied = [_applied(t, v) for t, v in
                                 self.manipulators[0].applied_before(self.clock.time, first)]
+            for m in self.manipulators:
+                m.attach(comps)
             for o in self.observers:
                 o.start(self.columns, s.n_steps)
             if self.restore is None:

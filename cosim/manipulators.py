@@ -18,6 +18,10 @@ class Manipulator:
     def before_step(self, t: float, set_values: Callable[[dict], None]) -> None:
         """Called before the macro step at t; ``set_values({(comp, var): value})`` applies."""
 
+    def attach(self, components: dict) -> None:
+        """The run's instances ({name: Component}), once initialized, before the first step
+        (for a manipulator that reads them: never to call them during another's step)."""
+
     def progress(self) -> object:
         """How far it has got, as JSON data (a checkpoint saves it)."""
         return 0

@@ -641,20 +641,19 @@ def coerce(v, value, where: str, fmi: int = 2):
     integer type's bits, an Enumeration's items) and the declared min and max."""
     try:
         if kind(v.type) == "Real":
-            if isinstance(value, bool):
-                raise ValueError
-            number = float(value)
+            number = float(_numeral(value))
         elif kind(v.type) == "Integer":
-            if isinstance(value, bool) or (isinstance(value, float) and not value.is_integer()):
+            value = _numeral(value)
+            if isinstance(value, str):
+                value = int(value) if _INTEGER.fullmatch(value) else float(value)
+            if isinstance(value, float) and not value.is_integer():
                 raise ValueError
             number = int(value)
         elif kind(v.type) == "Boolean":
-            if isinstance(value, str):
-                if value.lower() not in ("true", "false", "1", "0"):
-                    raise ValueError
-                return value.lower() in ("true", "1")
-            return bool(value)
+            return _boolean(value)
         else:
+            if not isinstance(value, str | int | float) or isinstance(value, bool):
+                raise ValueError
             return str(value)
     except (TypeError, ValueError, OverflowError):
         shown = str(value) if len(str(value)) <= 40 else str(value)[:40] + "..."
@@ -680,6 +679,35 @@ def coerce(v, value, where: str, fmi: int = 2):
         raise ConfigError(f"{where}: {number:g} is outside the declared range {allowed} of "
                           f"{v.name}")
     return number
+
+
+# A number as text: decimal digits, a point, an exponent (not Python's '1_000' or '0x10'),
+# or the words a non-finite float is written with (refused next, as not finite).
+_NUMERAL = re.compile(r"\s*[-+]?(\d+(\.\d*)?|\.\d+)([eE][-+]?\d+)?\s*"
+                      r"|\s*[-+]?(inf|infinity|nan)\s*", re.IGNORECASE)
+_INTEGER = re.compile(r"\s*[-+]?\d+\s*")
+
+
+def _numeral(value):
+    """A number, or a text that is only a number; a bool, a list, None... is not one."""
+    if isinstance(value, str):
+        if not _NUMERAL.fullmatch(value):
+            raise ValueError
+        return value
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ValueError
+    return value
+
+
+def _boolean(value) -> bool:
+    """true/false, or 1/0 (as a number or a text): nothing else is a Boolean."""
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, int) and value in (0, 1):
+        return bool(value)
+    if isinstance(value, str) and value.strip().lower() in ("true", "false", "1", "0"):
+        return value.strip().lower() in ("true", "1")
+    raise ValueError
 
 
 def _items(v) -> dict[int, str]:

@@ -1,5 +1,7 @@
 """ModelGuidedESC FMU: cost J, look-up/ESC switching supervisor and the ESC."""
 
+import math
+
 from fmus.lidar_esc_fmi import LidarEscSlave
 from models.features import ScanFeatures
 from models.model_guided import ESCComponent, ESCSettings
@@ -25,7 +27,9 @@ class ModelGuidedESC(LidarEscSlave):
           description="look-up -> ESC switch error")
         d("delta1", 0.0, "parameter", unit="m", min=0.0,
           description="ESC -> look-up fallback error; 0: the method's own (none on the robot)")
-        d("dither_phase", 0.0, "parameter", unit="rad",
+        # A phase: any other value is one of these plus whole turns, and a huge one (1e308)
+        # overflows the dither's clock once the ESC starts.
+        d("dither_phase", 0.0, "parameter", unit="rad", min=-2 * math.pi, max=2 * math.pi,
           description="dither phase at t = 0; the robot's came from the ROS clock "
                       "(a change re-initializes; the run's clock goes on)")
         d("R_ref", 0.0, "output", unit="m", description="range reference")

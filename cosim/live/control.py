@@ -9,7 +9,8 @@ rest) and the run's thread, where two parts of the execution consult it:
   so each becomes a timed event at the time of that step (``events``).
 
 Only the run's thread calls into the components: a change is checked there, first against the
-variable's declared type and range, then on a fresh instance of its component (``Probe``).
+variable's declared type and range, then on a spare instance of its component, for one step
+(``Probe``).
 Pacing, pauses and steps only decide *when* a step runs, never what it computes, so the rows
 are those of the same events run without a page.
 """
@@ -27,11 +28,17 @@ from cosim.live.catalog import settable
 from cosim.manipulators import Manipulator, due
 from cosim.observers import Observer
 from cosim.scenario import Scenario, assignments
+from cosim.system import MAX_YAML_BYTES, MAX_YAML_NODES
 
 PACES = {"x1": 1.0, "x10": 10.0, "max": 0.0}  # simulated seconds per wall second; 0: no limit
 LAG_S = 0.25  # a run this far behind its pace (a slow machine) carries on from where it is
-MAX_PENDING = 100  # changes waiting for the next step; more is a client gone wrong
+MAX_PENDING = 100  # changes not yet applied (queued, being tried, accepted); more is a client
+# gone wrong
 MAX_CHANGES = 10_000  # changes in one session (each one an event of session.yaml)
+# session.yaml must stay a file the replay reads (cosim.system: 10 MB, 200,000 values): its
+# events may use half of each, beside the scenario's own keys.
+MAX_SESSION_BYTES = MAX_YAML_BYTES // 2
+MAX_SESSION_VALUES = MAX_YAML_NODES // 2
 KEEP_ROWS = 20_000  # rows kept for the pages (the plots' window); results.csv has them all
 KEEP_NOTES = 2_000  # messages kept for the pages
 
@@ -77,29 +84,74 @@ class Change:
 
 
 class Probe:
-    """Tries a change on a fresh instance of each component it sets, initialized with every
-    value that component would then have: a value it refuses at initialization (an unknown
-    method, a layout it cannot parse) is refused, and the running instances never see it.
-    Called in the run's thread; ``instances`` is the run's own pool (one extraction)."""
+    """Tries a change on a spare instance of each component it sets, for one step: the spare
+    is initialized with every value that component would then have (a value it refuses at
+    initialization, an unknown method say, is refused there), takes the running instance's
+    state if the component can save one (read with fmi2GetFMUstate, which leaves the running
+    instance as it was) or else starts from the start time, gets the change and makes the
+    step the change would apply before; a step that fails, or an output that is not finite,
+    refuses the change. The running instances never see a refused value. Called in the run's
+    thread between two steps; ``instances`` is the run's own pool (one extraction) and
+    ``running`` the run's instances (``PageChanges.attach``)."""
 
     def __init__(self, scenario: Scenario, instances) -> None:
         self.scenario, self.instances = scenario, instances
+        self.running: dict = {}
 
-    def __call__(self, values: dict, current: dict) -> str | None:
+    def __call__(self, values: dict, current: dict, t: float | None = None) -> str | None:
         s = self.scenario
         start = {**s.initial_values(), **current, **values}
         for comp in dict.fromkeys(c for c, _ in values):
             params = {var: v for (c, var), v in start.items() if c == comp}
+            own = {var: v for (c, var), v in values.items() if c == comp}
             inst = self.instances.acquire(s.system.components[comp])
             try:
-                inst.call(lambda inst=inst, p=params: inst.initialize(s.start_time, s.stop_time,
-                                                                       p))
+                why = self._try(comp, inst, params, own, s.start_time if t is None else t)
             except Exception as exc:  # noqa: BLE001 - whatever it says is the reason
                 said = inst.last_message() or (str(exc).strip().splitlines() or [""])[0]
-                return f"component {comp} refuses it: {said or type(exc).__name__}"
+                why = said or type(exc).__name__
             finally:
                 self.instances.release(inst)
+            if why:
+                return f"component {comp} refuses it: {why}"
         return None
+
+    def _try(self, comp: str, inst, params: dict, own: dict, t: float) -> str | None:
+        """One step of the spare ``inst`` with the change ``own``; why not, or None."""
+        s = self.scenario
+        inst.call(lambda: inst.initialize(s.start_time, s.stop_time, params))
+        running = self.running.get(comp)
+        cs = inst.spec.model.coSimulation
+        if running is not None and cs.canGetAndSetFMUstate and cs.canSerializeFMUstate:
+            blob = running.call(running.save_state)
+            inst.call(lambda: inst.load_state(blob))
+        else:
+            t = s.start_time  # a fresh instance, from the start
+        inst.call(lambda: inst.set(own))
+        do_step, handle = inst.step_function()
+        status = inst.call(lambda: do_step(handle, t, s.step * s.steps.get(comp, 1), 1))
+        if status > 1:
+            return inst.last_message() or f"its step at t={t:g} s returned status {status}"
+        return _not_finite(inst)
+
+
+def _not_finite(inst) -> str | None:
+    """Why the spare's outputs cannot be the run's (a NaN or an infinity), or None."""
+    import math
+
+    from cosim.fmitypes import kind, unsupported
+
+    names = [v.name for v in inst.spec.model.modelVariables
+             if v.causality == "output" and not unsupported(v) and kind(v.type) == "Real"]
+    if not names:
+        return None
+    block = inst.block(names)
+    block.bind()
+    store = [None] * block.size
+    inst.call(lambda: block.get_into(store, 0))
+    bad = [n for n, x in zip(block.names, store, strict=True) if not math.isfinite(x)]
+    return f"its output {bad[0]} is {store[block.names.index(bad[0])]} after one step" \
+        if bad else None
 
 
 class LiveControl:
@@ -124,6 +176,8 @@ class LiveControl:
         self.status: str | None = None  # how the run ended
         self._requests: list[Change] = []
         self.accepted: list[Change] = []  # the run's thread only
+        self._unapplied = 0  # changes queued, being tried or accepted, not yet applied
+        self._session_bytes, self._session_values = _base_size(scenario)
         self._ids = itertools.count(1)
         self._attention = True  # the run must consult the control before its next step
         self._rebase = True
@@ -196,13 +250,21 @@ class LiveControl:
             return cid, (f"{unknown[0]} is an input that a connection or the input file sets "
                          "before every step; change its source instead")
         text = {f"{c}.{v}": value for (c, v), value in values.items()}
+        size, count = _event_size(text)
         with self._cond:
             if self.ended.is_set():
                 return cid, "the run has ended"
-            if len(self._requests) >= MAX_PENDING:
+            if self._unapplied >= MAX_PENDING:
                 return cid, f"{MAX_PENDING} changes are already waiting for the next step"
-            if len(self.events) + len(self._requests) >= MAX_CHANGES:
+            if len(self.events) + self._unapplied >= MAX_CHANGES:
                 return cid, f"a session holds at most {MAX_CHANGES} changes; start another"
+            if self._session_bytes + size > MAX_SESSION_BYTES or \
+                    self._session_values + count > MAX_SESSION_VALUES:
+                return cid, ("session.yaml would outgrow what a replay reads (10 MB, 200,000 "
+                             "values); start another session")
+            self._session_bytes += size
+            self._session_values += count
+            self._unapplied += 1
             self._requests.append(Change(cid, values, text))
             self._poke()
         return cid, None
@@ -269,12 +331,22 @@ class LiveControl:
         return None
 
     def _check(self, change: Change, t: float) -> None:
-        reason = self.probe(change.values, self.current) if self.probe else None
+        reason = self.probe(change.values, self.current, t) if self.probe else None
         if reason:
+            self.gone(change)
             self.note("rejected", id=change.id, set=change.text, reason=reason)
         else:
             self.accepted.append(change)
             self.note("accepted", id=change.id, set=change.text, t=t)
+
+    def gone(self, change: Change, applied: bool = False) -> None:
+        """A change left the queue (applied, or refused: its session budget comes back)."""
+        with self._cond:
+            self._unapplied -= 1
+            if not applied:
+                size, count = _event_size(change.text)
+                self._session_bytes -= size
+                self._session_values -= count
 
     def finish(self, status: str) -> None:
         with self._cond:
@@ -319,6 +391,10 @@ class PageChanges(Manipulator):
         self.control, self.on_applied = control, on_applied
         self._events, self._done = control.scenario.events, 0
 
+    def attach(self, components: dict) -> None:
+        if self.control.probe is not None:  # the probe reads their state
+            self.control.probe.running = components
+
     def before_step(self, t: float, set_values) -> None:
         c, events = self.control, self._events
         while self._done < len(events) and due(events[self._done].t, t):
@@ -329,8 +405,25 @@ class PageChanges(Manipulator):
         changes, c.accepted = c.accepted, []
         for change in changes:
             set_values(change.values)
+            c.gone(change, applied=True)
             c.current.update(change.values)
             c.events.append((t, change.text))
             c.note("applied", id=change.id, set=change.text, t=t)
         if self.on_applied:
             self.on_applied()
+
+
+def _event_size(text: dict) -> tuple[int, int]:
+    """(bytes, values) an applied change adds to session.yaml: one event."""
+    import yaml
+
+    return (len(yaml.safe_dump([{"t": 1e9, "set": text}], allow_unicode=True)) + 8,
+            5 + 2 * len(text))
+
+
+def _base_size(scenario: Scenario) -> tuple[int, int]:
+    """(bytes, values) of session.yaml before the page's changes (digests aside, a few kB)."""
+    from cosim.live.session import text
+
+    body = text(scenario, [])
+    return len(body.encode()) + 4096, body.count(":") + body.count("- ") + 64

@@ -35,6 +35,7 @@ VENDOR = ("uPlot.iife.min.js", "uPlot.min.css")  # in static/vendor
 TICK_S = 0.04  # the pages' update period: at most 25 updates a second
 GRACE_S = 2.0  # a page reloaded within this reconnects before its run is stopped
 MAX_MESSAGE = 64 * 1024  # bytes of one message from a page
+MAX_DEPTH = 4  # nesting of one message: {"cmd": "set", "values": {"a.b": 1}} is 2
 LOOPBACK = ("127.0.0.1", "::1", "localhost")
 HEADERS = {
     "Content-Security-Policy": "default-src 'self'; script-src 'self'; style-src 'self' "
@@ -239,9 +240,9 @@ class LiveServer:
         try:
             async for msg in ws:
                 if msg.type == WSMsgType.TEXT:
-                    reply = self.command(msg.data)
+                    reply = self._answer(msg.data)
                     if reply:
-                        await ws.send_str(json.dumps(reply))
+                        await ws.send_str(strict_json(reply, None))
         finally:
             self.clients.pop(ws, None)
             if not self.clients:
@@ -254,9 +255,15 @@ class LiveServer:
         "set", ...}; a reply only for what is refused or needs an answer."""
         try:
             msg = json.loads(text)
-        except ValueError:
-            return {"type": "error", "reason": "a message must be JSON"}
+        except (ValueError, RecursionError):
+            return {"type": "error", "reason": "a message must be JSON, nested at most "
+                                              f"{MAX_DEPTH} deep"}
+        if _depth(msg) > MAX_DEPTH:
+            return {"type": "error", "reason": f"a message is nested at most {MAX_DEPTH} deep"}
         cmd = msg.get("cmd") if isinstance(msg, dict) else None
+        if not isinstance(cmd, str):
+            return {"type": "error", "reason": "a message is {\"cmd\": NAME, ...}, NAME one of "
+                                              "pause, resume, step, stop, pace, set"}
         c = self.control
         simple = {"pause": c.pause, "resume": c.resume, "step": c.step,
                   "stop": lambda: c.stop("stopped from the page")}
@@ -264,6 +271,8 @@ class LiveServer:
             simple[cmd]()
             return None
         if cmd == "pace":
+            if not isinstance(msg.get("pace"), str):
+                return {"type": "error", "reason": f"pace: one of {', '.join(PACES)}"}
             try:
                 c.set_pace(msg.get("pace"))
             except ConfigError as exc:
@@ -277,6 +286,14 @@ class LiveServer:
                         else None, "reason": why}
             return {"type": "queued", "id": cid, "client_id": msg.get("client_id")}
         return {"type": "error", "reason": f"unknown command {str(cmd)[:30]!r}"}
+
+    def _answer(self, text: str) -> dict | None:
+        """``command``, and no message can drop the page: a failure is an error reply."""
+        try:
+            return self.command(text)
+        except Exception as exc:  # noqa: BLE001 - one bad message must not end the page
+            return {"type": "error", "reason": f"the message could not be handled "
+                                              f"({type(exc).__name__})"}
 
     def _all_closed(self) -> None:
         """The last page closed and none came back: the run stops, then the server ends."""
@@ -327,3 +344,11 @@ class LiveServer:
                 await ws.send_str(strict_json(msg, None))
         return now
 
+
+
+def _depth(value, limit: int = MAX_DEPTH + 1) -> int:
+    """How deep lists and mappings nest in ``value`` (counted up to ``limit``)."""
+    if not isinstance(value, dict | list) or limit <= 0:
+        return 0
+    items = value.values() if isinstance(value, dict) else value
+    return 1 + max((_depth(v, limit - 1) for v in items), default=0)
