@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+from array import array
 from pathlib import Path
 
 import numpy as np
@@ -20,12 +21,15 @@ from cosim.plugins import plugin
 
 MAX_RESULTS_BYTES = 2 << 30  # a results.csv this large is plotted from a narrower --record
 MAX_SUMMARY_BYTES = 64 << 20
+# Values read in all (rows x plotted columns), 8 bytes each as float64 columns: 512 MB.
+MAX_VALUES = 1 << 26
 
 
 def read_results(folder: safefs.Folder, wanted: list[str] | None = None
                  ) -> dict[str, np.ndarray]:
     """The folder's results.csv as columns of floats (a String value as NaN); ``wanted``
-    limits them (time always comes)."""
+    limits them (time always comes). Read into float64 arrays, 8 bytes a value, at most
+    ``MAX_VALUES`` of them."""
     path = folder.path / "results.csv"
     st = folder.lstat("results.csv")
     if st is None:
@@ -43,14 +47,27 @@ def read_results(folder: safefs.Folder, wanted: list[str] | None = None
                                   "results.csv")
             keep = list(range(len(header))) if wanted is None else [0] + [
                 _column(header, name, path) for name in wanted]
-            rows = [[_number(row[i]) for i in keep] for row in reader
-                    if len(row) == len(header)]
+            columns = _columns(reader, header, keep, path)
     except csv.Error as exc:
         raise ConfigError(f"{path}: not a results.csv ({exc})") from None
     except UnicodeDecodeError:
         raise ConfigError(f"{path}: not UTF-8 text, so not a results.csv") from None
-    data = np.array(rows, dtype=float).reshape(-1, len(keep))
-    return {header[i]: data[:, j] for j, i in enumerate(keep)}
+    return {header[i]: np.frombuffer(col, dtype=float) if len(col) else np.zeros(0)
+            for i, col in zip(keep, columns, strict=True)}
+
+
+def _columns(reader, header: list[str], keep: list[int], path: Path) -> list[array]:
+    columns = [array("d") for _ in keep]
+    rows_at_most = MAX_VALUES // len(keep)
+    for row in reader:
+        if len(row) != len(header):
+            continue
+        if len(columns[0]) >= rows_at_most:
+            raise ConfigError(f"{path}: more than {rows_at_most} rows of {len(keep)} columns "
+                              f"({MAX_VALUES} values) to plot; plot fewer with --vars")
+        for col, i in zip(columns, keep, strict=True):
+            col.append(_number(row[i]))
+    return columns
 
 
 def _number(text: str) -> float:
@@ -93,8 +110,19 @@ def replot(run: Path, variables: list[str] | None = None, out: str | None = None
             raise ConfigError(f"{run}: the scenario names no metrics plug-in, so it has no plot "
                               "of its own; use --vars")
         png = io.BytesIO()
-        plugin(name).plot(read_results(folder), png, summary)
+        _plugin(name, run).plot(read_results(folder), png, summary)
         return _write(folder, "plot.png", out, png.getvalue(), overwrite)
+
+
+def _plugin(name: str, run: Path):
+    from cosim.errors import brief
+    from cosim.plugins import names
+
+    if name not in names():
+        raise ConfigError(f"{run / 'summary.json'}: scenario.metrics names {brief(name)}, a "
+                          f"plug-in not installed here (installed: {', '.join(names()) or 'none'})"
+                          "; install it, or plot with --vars")
+    return plugin(name)
 
 
 def _write(folder: safefs.Folder, name: str, out: str | None, png: bytes,
@@ -144,7 +172,7 @@ def _plot_vars(cols: dict[str, np.ndarray]) -> bytes:
                              squeeze=False)
     for ax, name in zip(axes[:, 0], names, strict=True):
         ax.plot(cols["time"], cols[name], "-", lw=1.0)
-        ax.set_ylabel(name)
+        ax.set_ylabel(name, parse_math=False)  # a column's name is text, never mathtext
     axes[-1, 0].set_xlabel("time (s)")
     fig.tight_layout()
     png = io.BytesIO()

@@ -13,10 +13,21 @@ import json
 
 from cosim import outdir, safefs
 from cosim.errors import ConfigError
+from cosim.sweep.spec import MAX_RUNS
 
 MARKER = "sweep.json"
 FILES = ("sweep.json", "summary.csv", "report.md")
 RUNS = "runs"
+RUN_ID_BYTES = 128  # a run id is a slug of at most 80 characters, '-' and a hash
+# sweep.json lists every run's id: its bound grows with the largest sweep (spec.MAX_RUNS).
+MAX_BYTES = outdir.MAX_MARKER_BYTES + MAX_RUNS * RUN_ID_BYTES
+
+
+def record(sweep) -> dict:
+    """What sweep.json says of a sweep (the runs' values are in summary.csv and each run's
+    own run.json): its files, axes and run ids, a size that grows by one id a run."""
+    return {"sweep": str(sweep.path.resolve()), "base": str(sweep.base), "axes": sweep.axes,
+            "runs": [p.run_id for p in sweep.runs]}
 
 
 def own_files(doc: dict) -> list[str]:
@@ -32,7 +43,7 @@ def claim(folder: safefs.Folder, overwrite: bool, flag: str = "--out") -> dict |
     """Refuse a folder that is not a sweep's (empty or new is fine); with ``overwrite``
     remove an earlier sweep's files first. Returns the earlier sweep.json, if kept."""
     folder.refuse_links(depth=2)  # the folder, runs/ and every run folder
-    doc = outdir.marked(folder, MARKER, "sweep", flag)
+    doc = outdir.marked(folder, MARKER, "sweep", flag, MAX_BYTES)
     if doc is None:
         return None
     if overwrite:

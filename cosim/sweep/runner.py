@@ -257,10 +257,7 @@ def _prepare(job: SweepJob, sweep: Sweep, folder, earlier: dict | None):
         else:
             todo.append(plan)
     files = sweep_folder.own_files(earlier or {}) + ["summary.csv", "report.md"]
-    sweep_folder.mark(folder, {
-        "sweep": str(sweep.path.resolve()), "base": str(sweep.base), "axes": sweep.axes,
-        "runs": [{"run_id": p.run_id, "axes": p.axes, "parameters": p.parameters,
-                  "seed": p.seed} for p in sweep.runs]}, files)
+    sweep_folder.mark(folder, sweep_folder.record(sweep), files)
     for plan in todo:  # a retried run replaces its own files (run.json lists them), no others
         if runs.is_dir(plan.run_id):
             with runs.sub(plan.run_id) as run:
@@ -343,7 +340,8 @@ def _finish(sweep: Sweep, out: Path, runs, folder, outcomes: dict, todo: list[Ru
 
     figures: list[str] = []
     write_report(result, plot=plot, folder=folder, figures=figures)
-    earlier = outdir.read_marker(folder, sweep_folder.MARKER, "a sweep's sweep.json")
+    earlier = outdir.read_marker(folder, sweep_folder.MARKER, "a sweep's sweep.json",
+                                 sweep_folder.MAX_BYTES)
     sweep_folder.mark(folder, earlier, sweep_folder.own_files(earlier) + figures)
     return result
 
