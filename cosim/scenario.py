@@ -394,6 +394,9 @@ def _output_every(value, step: float, where: str) -> int:
     if isinstance(value, bool) or not isinstance(value, int | float) or not (
             math.isfinite(value) and value > 0):
         raise ConfigError(f"{where}: must be a positive number of seconds, got {brief(value)}")
+    if value / step > MAX_STEPS:  # (1e308 / 0.1 is no number of steps at all)
+        raise ConfigError(f"{where}: {value:g} s is more than {MAX_STEPS:.0e} steps; at most "
+                          "the run's length is useful")
     every = round(value / step)
     if every < 1 or abs(value / step - every) > 1e-9 * max(1.0, every):
         raise ConfigError(f"{where}: {value:g} s must be a whole number of steps of {step:g} s")

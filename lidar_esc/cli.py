@@ -613,7 +613,8 @@ def _sigterm_interrupts():
 _CLI_WORDS = [(re.compile(pattern), flag) for pattern, flag in (
     (r"\bstop_time=", "--stop-time "), (r"\bcheckpoint_every(?=[=:])=?", "--checkpoint-every "),
     (r"\bpass overwrite=True\b", "add --overwrite"), (r"\boverwrite=True\b", "--overwrite"),
-    (r"\bsets: ", "--set "), (r"\bscheduler=", "--scheduler "), (r"\bworkers=", "--workers "))]
+    (r"\bsets: ", "--set "), (r"\bscheduler=", "--scheduler "), (r"\bworkers=", "--workers "),
+    (r"\boutput_interval=", "--output-interval "))]
 
 
 def cli_words(text: str) -> str:
