@@ -3,11 +3,21 @@ import warnings
 
 import pytest
 
+from .processes import reaped
+
 
 @pytest.fixture(autouse=True, scope="session")
 def _private_checkpoint_key(tmp_path_factory):
     """The checkpoint key (cosim.seal) of the test session, not of the user's account."""
     os.environ["XDG_STATE_HOME"] = str(tmp_path_factory.mktemp("state"))
+
+
+@pytest.fixture
+def children():
+    """Append each child process a test starts: it is stopped and waited for when the test
+    ends, however it ends (a failed wait or assertion leaves no process behind)."""
+    with reaped() as procs:
+        yield procs
 
 
 @pytest.fixture(autouse=True)

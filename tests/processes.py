@@ -6,6 +6,8 @@ signal or a second process meets it in that phase however fast or slow the machi
 
 from __future__ import annotations
 
+import contextlib
+import json
 import os
 import signal
 import subprocess
@@ -56,3 +58,46 @@ def rows_written(path: Path) -> int:
         return max(path.read_bytes().count(b"\n") - 1, 0)
     except FileNotFoundError:
         return 0
+
+
+def json_written(path: Path, key: str) -> Callable[[], dict | None]:
+    """A sign for ``wait_until``: the JSON object another process writes at ``path`` is
+    whole (it parses and holds ``key``), not merely there: a file exists from its first byte,
+    and a reader that came too early gets an empty or half-written text."""
+    def sign() -> dict | None:
+        try:
+            doc = json.loads(path.read_text())
+        except (OSError, ValueError):
+            return None
+        return doc if isinstance(doc, dict) and key in doc else None
+    return sign
+
+
+@contextlib.contextmanager
+def reaped(procs: list[subprocess.Popen] | None = None):
+    """A list for the child processes a test or a fixture starts: however the block ends (a
+    failed wait, a failed assertion, Ctrl-C), every child still running is terminated, and
+    killed if it does not end within PATIENCE, and waited for: none is left over."""
+    procs = [] if procs is None else procs
+    try:
+        yield procs
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                with contextlib.suppress(ProcessLookupError):
+                    _signal(p, signal.SIGTERM)
+                    _signal(p, signal.SIGCONT)  # one that stopped itself (stop_at) too
+        for p in procs:
+            try:
+                p.wait(timeout=PATIENCE)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+
+
+def _signal(proc: subprocess.Popen, sig: int) -> None:
+    """To the process, or to its whole group if it leads one (start_new_session)."""
+    if os.getpgid(proc.pid) == proc.pid:
+        os.killpg(proc.pid, sig)
+    else:
+        proc.send_signal(sig)

@@ -474,7 +474,7 @@ def _cli(*args: str, **kw) -> subprocess.Popen:
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
 
 
-def test_a_second_writer_is_refused_and_the_first_run_is_intact(tmp_path):
+def test_a_second_writer_is_refused_and_the_first_run_is_intact(tmp_path, children):
     """Two runs into one --out: the second exits 2 naming the lock, with or without
     --overwrite, and the first's results equal the same run alone. The first stops itself
     holding the lock, just before it opens results.csv, so the two always overlap."""
@@ -485,9 +485,11 @@ def test_a_second_writer_is_refused_and_the_first_run_is_intact(tmp_path):
     out = tmp_path / "shared"
     first = _cli("run", sc, "--stop-time", "240", "--out", str(out),
                  env=stop_at("open:results.csv"))
+    children.append(first)
     wait_stopped(first)
     for extra in ([], ["--overwrite"]):
         second = _cli("run", sc, "--seed", "2", "--stop-time", "20", "--out", str(out), *extra)
+        children.append(second)
         _, err = second.communicate(timeout=PATIENCE)
         assert second.returncode == 2 and "another run is writing there" in err, err
         assert len(err.strip().splitlines()) == 1
@@ -553,7 +555,7 @@ PHASES = {
 @pytest.mark.parametrize("script, phase", [
     *[("console", p) for p in PHASES],
     *[("module", p) for p in PHASES if p != "importing-the-cli"]])
-def test_ctrl_c_at_any_moment_exits_130_without_a_traceback(tmp_path, script, phase):
+def test_ctrl_c_at_any_moment_exits_130_without_a_traceback(tmp_path, script, phase, children):
     """From the console script's first statement through loading, preflight and the loop.
 
     Each case's process stops itself at its phase, says where on stderr, and then takes the
@@ -570,6 +572,7 @@ def test_ctrl_c_at_any_moment_exits_130_without_a_traceback(tmp_path, script, ph
     proc = subprocess.Popen([*cmd, *args], cwd=REPO, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, preexec_fn=default_sigint,
                             env=stop_at(spec) if spec else None)
+    children.append(proc)
     if spec:
         wait_stopped(proc)
         proc.send_signal(signal.SIGINT)
@@ -593,7 +596,7 @@ def test_ctrl_c_at_any_moment_exits_130_without_a_traceback(tmp_path, script, ph
         assert lines[0].startswith("lidar-esc: run interrupted")
 
 
-def test_folders_a_killed_master_left_are_removed_at_the_next_start(tmp_path):
+def test_folders_a_killed_master_left_are_removed_at_the_next_start(tmp_path, children):
     """SIGKILL leaves the extractions; the next master removes them (their lock is free)."""
     ours()
     private = tmp_path / "tmp"
@@ -601,6 +604,7 @@ def test_folders_a_killed_master_left_are_removed_at_the_next_start(tmp_path):
     env = {**os.environ, "TMPDIR": str(private)}
     proc = _cli("run", str(REPO / "scenarios" / "default.yaml"), "--stop-time", "100000",
                 "--out", str(tmp_path / "o"), env=env)
+    children.append(proc)
     wait_until((tmp_path / "o" / "results.csv").exists, proc, "results.csv")
     proc.kill()
     proc.wait()
@@ -608,6 +612,7 @@ def test_folders_a_killed_master_left_are_removed_at_the_next_start(tmp_path):
     assert left  # what the kill left behind
     again = _cli("run", str(REPO / "scenarios" / "default.yaml"), "--stop-time", "1",
                  "--out", str(tmp_path / "o2"), env=env)
+    children.append(again)
     assert again.wait(timeout=PATIENCE) == 0
     assert not [p for p in private.iterdir() if p.name.startswith("cosim_")]
 

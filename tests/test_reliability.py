@@ -120,13 +120,14 @@ def test_unsafe_unreadable_and_non_zip_fmus_are_refused(tmp_path, faulty, capsys
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_an_interrupted_run_ends_cleanly_with_its_results(tmp_path, sig):
+def test_an_interrupted_run_ends_cleanly_with_its_results(tmp_path, sig, children):
     ours()
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "lidar_esc.cli", "run",
                              str(REPO / "scenarios" / "default.yaml"), "--stop-time", "100000",
                              "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             preexec_fn=default_sigint)
+    children.append(proc)
     wait_until(lambda: rows_written(out / "results.csv") >= 100, proc, "100 rows of results")
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=PATIENCE)
@@ -204,7 +205,7 @@ def test_a_lidar_that_sees_nothing_never_crashes_the_loop(tmp_path, params, even
         assert rows[-1]["sensor.valid"] == "1"  # protection brought the target back in range
 
 
-def test_a_killed_run_resumes_from_its_checkpoint_to_identical_results(tmp_path):
+def test_a_killed_run_resumes_from_its_checkpoint_to_identical_results(tmp_path, children):
     """Also after a mid-run change of esc.method and pid.controller: the models, not the
     wrappers, hold what the change rebuilt, so the checkpoint carries it."""
     import yaml
@@ -225,6 +226,7 @@ def test_a_killed_run_resumes_from_its_checkpoint_to_identical_results(tmp_path)
                              "--checkpoint-every", "20", "--out", str(part)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             env=stop_at("os.rename:.checkpoint.json.:2"))
+    children.append(proc)
     wait_stopped(proc)
     proc.kill()  # SIGKILL: no handler runs, nothing is tidied up
     proc.wait()

@@ -313,7 +313,7 @@ def test_the_report_counts_a_run_that_never_settled_as_never_not_as_missing(tmp_
     assert (tmp_path / "settling_time_s_vs_sensor.od.png").exists()
 
 
-def test_ctrl_c_keeps_what_finished_and_the_same_command_resumes(tmp_path):
+def test_ctrl_c_keeps_what_finished_and_the_same_command_resumes(tmp_path, children):
     import signal
 
     ours()
@@ -330,6 +330,7 @@ grid: {{sensor.od: [0.6, 1.9], seed: [1, 2, 3, 4, 5, 6]}}
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True, cwd=REPO, preexec_fn=default_sigint,
                             env=stop_at("open:.run.json.:2"))
+    children.append(proc)
     wait_until(lambda: len(_completed(out)) >= 2, proc, "two completed runs")
     os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does
     os.killpg(proc.pid, signal.SIGCONT)

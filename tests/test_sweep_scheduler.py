@@ -3,7 +3,6 @@ and two `dask worker` processes started by hand, as on a cluster, give the local
 results, survive a killed worker, and an unreachable scheduler is one line. (A module of its
 own, beside tests/test_sweep.py, so that pytest-xdist can run the two at once.)"""
 
-import json
 import os
 import subprocess
 import sys
@@ -18,40 +17,38 @@ from cosim.sweep.spec import load_sweep
 from lidar_esc.cli import main
 
 from .fmu_helpers import ours
-from .processes import PATIENCE, wait_until
+from .processes import PATIENCE, json_written, reaped, wait_until
 from .test_sweep import BASE, _rows, loop_sweep
 
 
 @pytest.fixture
 def dask_cluster(tmp_path):
     """A `dask scheduler` and two `dask worker` processes on loopback, started by hand as on
-    a cluster: (the scheduler's address, the two worker processes)."""
+    a cluster: (the scheduler's address, the two worker processes). They are stopped however
+    the set-up ends (``reaped``), and the address is read once the scheduler has written its
+    whole file, not as soon as the file exists."""
     bin_dir = os.path.dirname(sys.executable)
     env = dict(os.environ, DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES="1")
     sched_file = tmp_path / "scheduler.json"
-    procs = [subprocess.Popen([f"{bin_dir}/dask", "scheduler", "--host", "127.0.0.1",
-                               "--port", "0", "--no-dashboard", "--scheduler-file",
-                               str(sched_file)], env=env, stdout=subprocess.DEVNULL,
-                              stderr=subprocess.DEVNULL)]
-    wait_until(sched_file.exists, procs[0], "the scheduler's address file")
-    address = json.loads(sched_file.read_text())["address"]
-    for _ in range(2):
-        procs.append(subprocess.Popen([f"{bin_dir}/dask", "worker", address, "--nthreads", "1",
-                                       "--no-dashboard"], env=env, stdout=subprocess.DEVNULL,
-                                      stderr=subprocess.DEVNULL))
-    from distributed import Client
+    with reaped() as scheduler, reaped() as workers:
+        # (the workers are reaped first: a worker stopped after its scheduler retries the lost
+        # connection for seconds before it exits, 8 s against 0.4 s in this order)
+        scheduler.append(subprocess.Popen(
+            [f"{bin_dir}/dask", "scheduler", "--host", "127.0.0.1", "--port", "0",
+             "--no-dashboard", "--scheduler-file", str(sched_file)], env=env,
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        written = json_written(sched_file, "address")
+        wait_until(written, scheduler[0], "the scheduler's whole address file")
+        address = written()["address"]
+        for _ in range(2):
+            workers.append(subprocess.Popen([f"{bin_dir}/dask", "worker", address, "--nthreads",
+                                             "1", "--no-dashboard"], env=env,
+                                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        from distributed import Client
 
-    with Client(address) as client:
-        client.wait_for_workers(2, timeout=PATIENCE)
-    yield address, procs[1:]
-    # The workers first, then the scheduler: a worker stopped after its scheduler retries the
-    # lost connection for seconds before it exits (8 s, against 0.4 s in this order).
-    for group in (procs[1:], procs[:1]):
-        for p in group:
-            if p.poll() is None:
-                p.terminate()
-        for p in group:
-            p.wait(timeout=PATIENCE)
+        with Client(address) as client:
+            client.wait_for_workers(2, timeout=PATIENCE)
+        yield address, workers
 
 
 def test_the_same_sweep_runs_on_a_running_scheduler(tmp_path, dask_cluster):
