@@ -43,7 +43,7 @@ def locate(ref, base_dir: Path, where: str) -> Path:
     module, cls = split(ref, where)
     if module.endswith(".py"):
         path = (base_dir / module).resolve()
-        if not path.is_file():
+        if not path.exists():
             raise ConfigError(f"{where}: python: {path} not found (the path is relative to "
                               "the system file)")
         _check_class(path, cls, where)
@@ -96,14 +96,14 @@ def _check_class(path: Path, cls: str, where: str) -> None:
 
 def parse(path: Path, where: str) -> ast.Module:
     """A Python source file's syntax tree (reading and parsing run none of it)."""
+    from cosim.reading import read_regular
+
     try:
-        with path.open("rb") as fh:
-            data = fh.read(MAX_SOURCE_BYTES + 1)
+        data = read_regular(path, MAX_SOURCE_BYTES, "component module")
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: python: {exc}") from None
     except OSError as exc:
         raise ConfigError(f"{where}: python: {path} cannot be read ({exc.strerror})") from None
-    if len(data) > MAX_SOURCE_BYTES:
-        raise ConfigError(f"{where}: python: {path} is larger than {MAX_SOURCE_BYTES >> 20} MB; "
-                          "not a component module")
     try:
         return ast.parse(data, str(path))
     except (SyntaxError, ValueError, RecursionError, MemoryError) as exc:
