@@ -111,13 +111,17 @@ def _local_client(workers: int | None):
     n = workers or os.cpu_count() or 1
     # worker-saturation 1: a worker holds only the run it is running, so a worker that dies
     # counts against that run alone, not against runs merely queued on it.
+    # Logs at CRITICAL only: what a run or a worker's death does is each run's outcome, in
+    # summary.csv; a worker's own ERROR lines are tracebacks on the terminal (one whose
+    # scheduler closed after Ctrl-C logs 'Failed to communicate with scheduler during
+    # heartbeat' with its traceback, more often on a loaded machine).
     with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_WORKER_DEATHS,
                           "distributed.scheduler.worker-saturation": 1.0,
-                          "logging.distributed": "error"}):
+                          "logging.distributed": "critical"}):
         with warnings.catch_warnings(), _sigint_ignored():
             warnings.filterwarnings("ignore", message="Port .* is already in use")
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=logging.ERROR)
+                                   dashboard_address=None, silence_logs=logging.CRITICAL)
         client = Client(cluster)
         try:
             # Workers that the nannies restart after a crash are spawned later, from this
