@@ -53,7 +53,7 @@ def assemble(path: Path, members: dict, links: list[Connection], seeds: list[tup
     links = [c for c in links if c.src not in gapped and c.dst not in gapped]
     links = _optional(system, links)
     notes: list[str] = []
-    report(system, check_links(str(path), members, links, notes), notes)
+    report(system, check_links(str(path), members, links, notes, system.unchecked), notes)
     for sub in subsystems.values():
         if sub.name in members:  # a top-level one carries those of the subsystems inside it
             report(system, sub.unitless, sub.notes, sub.path)
@@ -63,7 +63,8 @@ def assemble(path: Path, members: dict, links: list[Connection], seeds: list[tup
 
     for text, where in seeds:
         inst, var = locate(system, text, where)
-        system.seeds += ends(system, inst, var, where)
+        hidden = inst in system.members and not system.members[inst].imported
+        system.seeds += [(inst, var)] if hidden else ends(system, inst, var, where)
     system.order = _order(system, order)
     for (comp, var), value in system.held.items():
         v = system.components[comp].variable(var, str(path))
@@ -88,6 +89,9 @@ def check_slots(system: SystemSpec, strict: bool) -> set[str]:
             raise ConfigError(f"{system.path}: components.{m.name}.slot: no slot {brief(slot)}"
                               + (suggest(slot, system.contracts, "slots")
                                  if system.contracts else " (the system names no contracts)"))
+        if not m.imported:
+            system.unchecked.append(f"components.{m.name}: slot {slot}")
+            continue
         contract = system.contracts[slot]
         for req in absent(m, contract):
             if req.causality == "output":

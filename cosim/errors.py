@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import difflib
+import errno
+import os
 import re
 
 MAX_MESSAGE = 600  # characters: a message is one readable line, whatever the input held
@@ -33,6 +35,10 @@ class ConfigError(ValueError):
 class Note(UserWarning):
     """What the master did as documented that the user should know of (a unit conversion, a
     dropped value): printed as 'note:', one line each, where a warning says 'warning:'."""
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C or SIGTERM, raised by the program's own signal handlers. It ends what runs (a
+    run's status 'interrupted', exit 130), also from inside an in-process component's call; a
+    component that raises KeyboardInterrupt itself fails instead, like any exception."""
 
 
 class PeerFailedError(RuntimeError):
@@ -67,6 +73,20 @@ def reason(exc: BaseException) -> str:
         more = len(lines) - 1 - len(listed)
         text += " " + "; ".join(listed) + (f" (and {more} more)" if more else "")
     return text if len(text) <= MAX_REASON else text[:MAX_REASON - 3] + "..."
+_LIMITS = (errno.EMFILE, errno.ENFILE, errno.ENOMEM)
+
+
+def exhausted(exc: BaseException) -> OSError | None:
+    """An OSError for ``exc`` if it says this process ran out of a resource (too many open
+    files, out of memory), however a library wrapped it (lxml ends its message with the
+    strerror); None for any other failure. Such a failure is the process's, never the input's."""
+    if isinstance(exc, OSError):
+        return exc if exc.errno in _LIMITS else None
+    text = str(exc)
+    for number in _LIMITS:
+        if text.endswith(os.strerror(number)):
+            return OSError(number, os.strerror(number))
+    return None
 
 
 def brief(value, limit: int = 60) -> str:

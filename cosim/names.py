@@ -84,8 +84,10 @@ def default_record(system) -> list[tuple[str, str]]:
     def visit(name: str) -> None:
         sub = system.subsystems.get(name)
         if sub is None:
-            out.extend((name, v.name) for v in system.components[name].model.modelVariables
-                       if v.causality == "output" and not unsupported(v))
+            c = system.components[name]
+            if c.imported:  # a class not imported has no known outputs
+                out.extend((name, v.name) for v in c.model.modelVariables
+                           if v.causality == "output" and not unsupported(v))
             return
         for member in sub.members:
             visit(member)

@@ -23,19 +23,34 @@ import hashlib
 import importlib
 import importlib.util
 import io
+import numbers
 import sys
 import traceback
 import zipfile
 from pathlib import Path
 from xml.etree.ElementTree import tostring
 
-from cosim.errors import ConfigError, brief, reason
+from cosim.errors import ConfigError, Interrupted, brief, exhausted, reason
 from cosim.interface import Component, ValueBlock
 
 _CONVERT = {"Real": float, "Integer": int, "Enumeration": int, "Boolean": bool, "String": str}
-# What a value looks like after the FMI round trip: an fmi2Boolean is an int.
-_READ = {"Real": float, "Integer": int, "Enumeration": int, "Boolean": lambda v: int(bool(v)),
-         "String": str}
+
+
+def _only(kind: type, cast):
+    """A converter that takes only ``kind`` (a str or a None is a wrong value, not a 0)."""
+    def convert(v):
+        if not isinstance(v, kind) or isinstance(v, str | bytes) or v is None:
+            raise TypeError(f"not a {kind.__name__}")
+        return cast(v)
+    return convert
+
+
+# What a value looks like after the FMI round trip (an fmi2Boolean is an int); a value of
+# another type is the slave's error, as the C API of pythonfmu's export library refuses it.
+_READ = {"Real": _only(numbers.Real, float), "Integer": _only(numbers.Integral, int),
+         "Enumeration": _only(numbers.Integral, int),
+         "Boolean": _only(object, lambda v: int(bool(v))),  # numpy's bool_ too
+         "String": _only(str, str)}
 _GET = {"Real": "get_real", "Integer": "get_integer", "Enumeration": "get_integer",
         "Boolean": "get_boolean", "String": "get_string"}
 _SET = {"Real": "set_real", "Integer": "set_integer", "Enumeration": "set_integer",
@@ -50,23 +65,16 @@ def _slave_base():
 
 
 def load_class(ref: str, base_dir: Path, where: str) -> tuple[type, Path | None]:
-    """The class that ``module:Class`` names, and the file it came from (for digests)."""
-    module_name, _, class_name = str(ref).rpartition(":")
-    if not module_name or not class_name.isidentifier():
-        raise ConfigError(f"{where}: python: {brief(ref)} must read 'package.module:Class' or "
-                          "'file.py:Class'")
+    """The class that ``module:Class`` names, and the file it came from (for digests). The
+    file is located and read first without running it (``cosim.python_source``), so a
+    reference that cannot be a component is refused before any of its code runs."""
+    from cosim.python_source import locate, split
+
+    module_name, class_name = split(ref, where)
+    path = locate(ref, base_dir, where)
     if module_name.endswith(".py"):
-        module = _module_from_file((base_dir / module_name).resolve(), where)
+        module = _module_from_file(path, where)
     else:
-        top = module_name.split(".")[0]
-        if not all(p.isidentifier() for p in module_name.split(".")):
-            raise ConfigError(f"{where}: python: {brief(module_name)} is not a module name")
-        if top in sys.stdlib_module_names:
-            raise ConfigError(f"{where}: python: {brief(module_name)} is a standard-library "
-                              "module, not a component")
-        if importlib.util.find_spec(top) is None:
-            raise ConfigError(f"{where}: python: no module {brief(module_name)} can be imported "
-                              "(install its package, or give a file: 'path/to/file.py:Class')")
         module = importlib.import_module(module_name)
     cls = getattr(module, class_name, None)
     if not isinstance(cls, type) or not issubclass(cls, _slave_base()):
@@ -98,11 +106,15 @@ def model_description(cls: type, instance_name: str, where: str):
     """The class's own model description (``to_xml``), read and validated by FMPy."""
     from fmpy import read_model_description
 
-    slave = cls(instance_name=instance_name, resources=None)
     options = {}
     if _keeps_state(cls):
         options = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}
-    xml = tostring(slave.to_xml(options), encoding="utf-8")
+    try:
+        slave = cls(instance_name=instance_name, resources=None)
+        xml = tostring(slave.to_xml(options), encoding="utf-8")
+    except (Exception, SystemExit) as exc:  # noqa: BLE001 - the class's own failure: bad input
+        raise ConfigError(f"{where}: python: {cls.__name__} cannot describe its variables: "
+                          f"{_said(exc)}") from None
     buffer = io.BytesIO()
     with zipfile.ZipFile(buffer, "w") as z:
         z.writestr("modelDescription.xml", xml)
@@ -110,8 +122,15 @@ def model_description(cls: type, instance_name: str, where: str):
     try:
         return read_model_description(buffer, validate=True)
     except Exception as exc:  # fmpy raises plain Exceptions for invalid descriptions
+        if exhausted(exc) is not None:
+            raise exhausted(exc) from None  # this process's limit, not the class's fault
         raise ConfigError(f"{where}: the model description of python: {cls.__name__} is "
                           f"invalid: {reason(exc)}") from None
+
+
+def _said(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return f"{type(exc).__name__}: {text[:300]}" if text else type(exc).__name__
 
 
 def source_files(path: Path) -> list[Path]:
@@ -121,22 +140,24 @@ def source_files(path: Path) -> list[Path]:
     import ast
     import sysconfig
 
+    from cosim.python_source import origin, parse
+
     installed = {Path(sysconfig.get_paths()[k]).resolve() for k in ("stdlib", "purelib",
                                                                     "platlib")}
     seen, todo = {path.resolve()}, [path.resolve()]
     while todo:
-        tree = ast.parse(todo.pop().read_text())
+        tree = parse(todo.pop(), "python: source files")
         for node in ast.walk(tree):
             names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
                      [node.module, *(f"{node.module}.{a.name}" for a in node.names)]
                      if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module
                      else [])
             for name in names:
-                origin = _origin(name)
-                if origin and origin not in seen and not any(
-                        origin.is_relative_to(root) for root in installed):
-                    seen.add(origin)
-                    todo.append(origin)
+                found = origin(name)
+                if found and found not in seen and not any(
+                        found.is_relative_to(root) for root in installed):
+                    seen.add(found)
+                    todo.append(found)
     return sorted(seen)
 
 
@@ -178,22 +199,28 @@ class PythonComponent(Component):
         self._stop = False
 
     # --- calls, with pythonfmu's export library's outcomes ------------------------------------
+    # Whatever a slave raises is its failure, SystemExit and KeyboardInterrupt included (as
+    # the FMU's C code would catch them); only the program's own signal (``Interrupted``)
+    # goes through, so that Ctrl-C and SIGTERM still end a run whose component hangs.
     def _run(self, what: str, fn):
         try:
             result = fn()
-        except Exception as exc:
+        except Interrupted:
+            raise
+        except BaseException as exc:
             self.fatal(what, exc)
             raise _FatalError(what) from exc
         self._drain()
         return result
 
-    def fatal(self, what: str, exc: BaseException) -> None:
-        """An exception in the class: fmi2Fatal, as pythonfmu's export library reports it,
-        with the file and line it came from (the run's message shows it) and, in the log
-        sink only (fmu.log), its whole traceback."""
+    def fatal(self, what: str, exc: BaseException, said: str | None = None) -> None:
+        """An exception in the class: fmi2Fatal, as pythonfmu's export library reports it
+        (or ``said``, what is wrong with a value it returned), with the file and line it came
+        from (the run's message shows it) and, in the log sink only (fmu.log), its whole
+        traceback."""
         self._drain()
-        self.logged(4, "logStatusFatal", f"Fatal py exception encountered: [{what}] {exc!r} "
-                    f"at {raised_at(exc)}")
+        self.logged(4, "logStatusFatal", (said or f"Fatal py exception encountered: [{what}] "
+                                          f"{exc!r}") + f" at {raised_at(exc)}")
         if self.log_sink is not None:
             self.log_sink(self.name, 4, "logStatusFatal", "".join(
                 traceback.format_exception(type(exc), exc, exc.__traceback__)).rstrip())
@@ -232,7 +259,9 @@ class PythonComponent(Component):
         def do_step(handle, t, h, no_set_prior):
             try:
                 ok = step(t, h)
-            except Exception as exc:
+            except Interrupted:
+                raise
+            except BaseException as exc:
                 self.fatal("doStep", exc)
                 return 4
             if self.slave.log_queue:
@@ -242,6 +271,7 @@ class PythonComponent(Component):
             self._stop = True
             return 2
 
+        _CALLS.add(do_step.__code__)
         return do_step, None
 
     def asked_to_stop(self) -> bool:
@@ -279,6 +309,36 @@ class PythonComponent(Component):
             with contextlib.suppress(_FatalError):
                 self._run("terminate", self.slave.terminate)
         self.slave, self.instantiated = None, False
+
+
+_CALLS: set = set()  # code objects of the calls into a slave (``in_call``)
+
+
+def in_call(frame) -> bool:
+    """Whether ``frame`` (a signal handler's) is inside a call into an in-process component:
+    there an ``Interrupted`` can be raised without landing in the master's own code."""
+    while frame is not None:
+        if frame.f_code in _CALLS:
+            return True
+        frame = frame.f_back
+    return False
+
+
+class _MisreadError(Exception):
+    """A get call returned the wrong number of values."""
+
+
+def _misconverted(block, get, values, a: int, b: int) -> str | None:
+    """'get_real returned 'abc' (a str) for y, a Real', if a value is of the wrong type."""
+    for name, value in zip(block.names[a:b], values if isinstance(values, list | tuple)
+                           else (), strict=False):
+        typ = block.comp.vars[name].type
+        try:
+            _READ[typ](value)
+        except Exception:  # noqa: BLE001 - any failure to convert is the wrong type
+            return (f"{get.__name__} returned {brief(value, 40)} (a {type(value).__name__}) "
+                    f"for {name}, a {typ}")
+    return None
 
 
 class _FatalError(RuntimeError):
@@ -322,12 +382,22 @@ class PythonValueBlock(ValueBlock):
 
     def get_into(self, store: list, base: int) -> None:
         for get, vrs, convert, a, b in self._get:
+            values = None  # what get returned, if it returned
             try:
                 values = get(vrs)
-            except Exception as exc:
-                self.comp.fatal("get", exc)
+                if len(values) != b - a:
+                    raise _MisreadError(f"{len(values)} values for the {b - a} variables "
+                                        f"{', '.join(self.names[a:b][:4])}")
+                values = [convert(v) for v in values]
+            except Interrupted:
+                raise
+            except _MisreadError as exc:
+                self.comp.logged(4, "logStatusFatal", f"{get.__name__} returned {exc}")
+                raise _FatalError("get") from None
+            except BaseException as exc:  # noqa: BLE001 - the slave's failure, as in _run
+                self.comp.fatal("get", exc, _misconverted(self, get, values, a, b))
                 raise _FatalError("get") from exc
-            store[base + a: base + b] = [convert(v) for v in values]
+            store[base + a: base + b] = values
 
     def forget(self) -> None:
         self._last = [None] * len(self.groups)
@@ -342,7 +412,13 @@ class PythonValueBlock(ValueBlock):
             called = True
             try:
                 put(vrs, [convert(v) for v in group])
-            except Exception as exc:
+            except Interrupted:
+                raise
+            except BaseException as exc:
                 self.comp.fatal("set", exc)
                 raise _FatalError("set") from exc
         return called
+
+
+_CALLS.update({PythonComponent._run.__code__, PythonValueBlock.get_into.__code__,
+               PythonValueBlock.set_values.__code__})

@@ -22,7 +22,14 @@ from cosim.execution import ENDED, Checkpoints, Execution, Restore
 from cosim.interface import STATUS_NAMES
 from cosim.observers import Collector, CSVWriter, Observer, Progress, ResultsTable, read_records
 from cosim.plugins import plugin
-from cosim.scenario import Scenario, adjusted, check_size, load_scenario, load_ssp_scenario
+from cosim.scenario import (
+    Scenario,
+    adjusted,
+    algorithm_of,
+    check_size,
+    load_scenario,
+    load_ssp_scenario,
+)
 from cosim.units import recorded_units
 
 MAX_LOG_LINE = 4000  # characters of one FMU message in fmu.log
@@ -54,21 +61,45 @@ def versions() -> dict:
     return dict(_installed_versions())
 
 
+STEP_GRACE_S = 2.0  # after Ctrl-C or SIGTERM, how long an in-process component's call may go on
+
+
 @contextlib.contextmanager
 def _stop_on_signals(execution: Execution):
     """SIGINT and SIGTERM ask the execution to stop after the current step (status
-    'interrupted', results kept) instead of raising inside an FMU call."""
+    'interrupted', results kept) instead of raising inside an FMU call. An in-process
+    component's call that has not returned ``STEP_GRACE_S`` after the first signal, or when a
+    second one comes, is interrupted where it is (``Interrupted``, raised only inside such a
+    call): a hung ``do_step`` cannot keep the run. A native FMU's call runs no Python, so
+    nothing can stop it from inside; the run ends when it returns."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
+    from cosim.errors import Interrupted
+    from cosim.python_component import in_call
+
+    signals = []
+
+    def overdue(frame) -> None:
+        signal.setitimer(signal.ITIMER_REAL, STEP_GRACE_S)  # again, should it be swallowed
+        if in_call(frame):
+            raise Interrupted
 
     def request_stop(signum, frame):
         execution.stop_requested = True
+        signals.append(signum)
+        if len(signals) > 1:
+            overdue(frame)
+        else:
+            signal.setitimer(signal.ITIMER_REAL, STEP_GRACE_S)
 
-    previous = {s: signal.signal(s, request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    handlers = {signal.SIGINT: request_stop, signal.SIGTERM: request_stop,
+                signal.SIGALRM: lambda signum, frame: overdue(frame)}
+    previous = {s: signal.signal(s, h) for s, h in handlers.items()}
     try:
         yield
     finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
         for s, handler in previous.items():
             signal.signal(s, handler)
 
@@ -91,7 +122,8 @@ def resolved(s: Scenario, algorithm: str) -> dict:
     }
 
 
-def _load(path, sets, seed, stop_time, system=None, swaps=None, record=None) -> Scenario:
+def _load(path, sets, seed, stop_time, system=None, swaps=None, record=None,
+          import_python=True) -> Scenario:
     if str(path).lower().endswith(".fmu"):
         return _load_fmu(path, sets, seed, stop_time, system, swaps, record)
     if str(path).lower().endswith((".ssp", ".ssd")):
@@ -103,7 +135,7 @@ def _load(path, sets, seed, stop_time, system=None, swaps=None, record=None) -> 
                               "or swaps")
         return load_ssp_scenario(path, sets=sets, stop_time=stop_time)
     return load_scenario(path, sets=sets, seed=seed, stop_time=stop_time, system=system,
-                         swaps=swaps)
+                         swaps=swaps, import_python=import_python)
 
 
 def _load_fmu(path, sets, seed, stop_time, system, swaps, record) -> Scenario:
@@ -119,14 +151,16 @@ def _load_fmu(path, sets, seed, stop_time, system, swaps, record) -> Scenario:
 def prepared(scenario: str | Path | Scenario, sets: list[str] | None = None,
              seed: int | None = None, stop_time: float | None = None,
              start_values: dict | None = None, system: str | Path | None = None,
-             swaps: dict[str, str] | None = None, **options) -> Scenario:
+             swaps: dict[str, str] | None = None, *, import_python: bool = True,
+             **options) -> Scenario:
     """A scenario (a file, an SSP or a loaded ``Scenario``) with the arguments applied, each
     checked as if it had been in the file: ``sets`` are 'instance.variable=value' texts of
     tunable parameters, ``start_values`` {'instance.variable': value} of any parameter,
     ``system`` another system file and ``swaps`` {instance: FMU path or 'python:module:Class'}
     (a file only: a loaded scenario has its system already). ``options`` are ``record``
     ('instance.variable' list), ``output_interval`` (s), ``input_file`` (cosim.inputs) and
-    ``relative_tolerance``."""
+    ``relative_tolerance``. ``import_python=False`` imports no ``python:`` module
+    (``cosim.system.load_system``)."""
     if stop_time is not None and (isinstance(stop_time, bool) or not isinstance(
             stop_time, int | float) or not math.isfinite(stop_time)):
         raise ConfigError(f"stop_time={stop_time!r}: must be a finite number of seconds")
@@ -140,7 +174,8 @@ def prepared(scenario: str | Path | Scenario, sets: list[str] | None = None,
         loaded = _load(scenario, sets, seed, stop_time, system, swaps, options.pop("record",
                                                                                    None))
     else:
-        loaded = _load(scenario, sets, seed, stop_time, system, swaps)
+        loaded = _load(scenario, sets, seed, stop_time, system, swaps,
+                       import_python=import_python)
     return adjusted(loaded, start_values=start_values, **options)
 
 
@@ -167,7 +202,7 @@ class SimulationFailedError(RuntimeError):
 
 def simulate(scenario: str | Path | Scenario, sets: list[str] | None = None,
              seed: int | None = None, stop_time: float | None = None,
-             algorithm="gauss-seidel", observers=(), instances=None,
+             algorithm: str | None = None, observers=(), instances=None,
              manipulators=(), start_values: dict | None = None,
              system: str | Path | None = None, swaps: dict[str, str] | None = None,
              **options) -> dict:
@@ -177,8 +212,9 @@ def simulate(scenario: str | Path | Scenario, sets: list[str] | None = None,
     raises ``SimulationFailedError`` carrying the results so far."""
     scenario = prepared(scenario, sets, seed, stop_time, start_values, system, swaps, **options)
     collector = Collector()
-    execution = Execution(scenario, algorithm, observers=[collector, *observers],
-                          instances=instances, manipulators=manipulators)
+    execution = Execution(scenario, algorithm_of(scenario, algorithm),
+                          observers=[collector, *observers], instances=instances,
+                          manipulators=manipulators)
     result = execution.run()
     if result.status != "completed":
         raise SimulationFailedError(result.status, result.failure, collector.arrays())
@@ -205,7 +241,7 @@ def check_checkpoint_every(scenario: Scenario, every: float) -> None:
 
 def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = None,
                  seed: int | None = None, stop_time: float | None = None,
-                 algorithm: str = "gauss-seidel", progress: bool = True,
+                 algorithm: str | None = None, progress: bool = True,
                  plot: bool = True, checkpoint_every: float | None = None,
                  instances=None, observers=(), overwrite: bool = False,
                  start_values: dict | None = None, system: str | Path | None = None,
@@ -220,11 +256,13 @@ def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = Non
     results file. A folder holding an earlier run is refused unless ``overwrite``, which
     removes that run's files first; a folder another run is writing is always refused. A run
     of more than ``LARGE_STEPS`` steps or ``LARGE_BYTES`` of results needs ``allow_large``.
+    ``algorithm`` (default: a session file's own, else Gauss-Seidel) names the step algorithm.
     The other arguments are ``prepared``'s.
     """
     out = Path(out)
     outdir.check_fresh(out, overwrite)  # cheap, before loading anything
     scenario = prepared(path, sets, seed, stop_time, start_values, system, swaps, **options)
+    algorithm = algorithm_of(scenario, algorithm)
     check_size(scenario, allow_large)
     if checkpoint_every is not None:
         check_checkpoint_every(scenario, checkpoint_every)
@@ -377,6 +415,7 @@ class FMULog:
 
     def __init__(self, folder=None, append: bool = False, name: str = "fmu.log") -> None:
         self.folder, self.name, self.append, self._fh = folder, name, append, None
+        self.on_create = None  # called with the name once the file is created
         self.broken = False  # a write failed (a full disk): the run goes on without the log
         self.written, self.left_out = 0, 0
         self._early: list[str] = []
@@ -411,12 +450,14 @@ class FMULog:
             return
         try:  # called from inside an FMU's logger callback: nothing may escape
             if self._fh is None:
-                self._fh = (self.folder.open_file(self.name, "a")
-                            if self.append and self.folder.is_file(self.name)
+                reopen = self.append and self.folder.is_file(self.name)
+                if self.on_create is not None and not reopen:
+                    self.on_create(self.name)
+                self._fh = (self.folder.open_file(self.name, "a") if reopen
                             else self.folder.create(self.name))
             self._fh.write(line)
             self.written += len(line)
-        except OSError:
+        except (OSError, ConfigError):  # ConfigError: run.json could not be read back
             self.broken = True
 
     def close(self) -> None:
@@ -449,8 +490,8 @@ def _execute(scenario: Scenario, out: Path, invocation: dict, progress: bool,
         checkpoints = Checkpoints(invocation["checkpoint_every"], out / "checkpoint.json",
                                   fingerprint or checkpoint.fingerprint(
                                       scenario, resolved(scenario, algorithm), invocation),
-                                  lambda text: reservation.folder.write_atomic(
-                                      "checkpoint.json", text))
+                                  lambda text: _write_own(reservation.folder,
+                                                          "checkpoint.json", text))
     observers = [reservation, writer, *([collector] if collector is not None else []),
                  *observers, *([Progress()] if progress else [])]
     execution = Execution(scenario, algorithm, observers=observers, instances=instances,
@@ -478,6 +519,7 @@ def _run_logged(execution: Execution, log: FMULog, folder, writer: CSVWriter,
                 reservation: _SummaryReservation):
     writer.bind(folder)
     reservation.folder = folder
+    log.on_create = lambda name: outdir.created(folder, name)
     log.bind(folder)
     try:
         return execution.run()
@@ -520,8 +562,14 @@ def _finish(scenario: Scenario, folder, invocation: dict, execution: Execution, 
             extension.plot(collector.arrays(), png, summary)
         else:
             extension.plot_table(table, png, summary)
-        folder.write_atomic("plot.png", png.getvalue())
+        _write_own(folder, "plot.png", png.getvalue())
     return summary
+
+
+def _write_own(folder, name: str, data: str | bytes) -> None:
+    """A file of the run, listed in its run.json, then written atomically."""
+    outdir.created(folder, name)
+    folder.write_atomic(name, data)
 
 
 def strict_json(doc, indent: int | None = 2) -> str:

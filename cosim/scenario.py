@@ -16,8 +16,13 @@
     relative_tolerance: 1e-6         # optional: for FMUs with their own solver (setupExperiment)
     seed: 1
     metrics: lidar-esc               # optional named metrics and plot plug-in
+    session: {algorithm: jacobi, swaps: {...}, digests: {...}}   # a live session's replay
 
-Scenarios are data: loaded with ``yaml.safe_load``, never evaluated.
+Scenarios are data: loaded with ``yaml.safe_load``, never evaluated. A scenario runs the code
+of the system it names (its FMUs and ``python:`` modules) when it is run, and no other.
+``session`` (written by ``lidar-esc live``, ``cosim.live.session``) gives the algorithm and the
+swaps the session ran with, and the digests of the files it read, checked before anything of
+the system is loaded.
 """
 
 from __future__ import annotations
@@ -44,7 +49,7 @@ from cosim.system import (
 
 KEYS = {"system", "start_time", "stop_time", "step", "steps", "parameters", "events", "record",
         "output_interval", "inputs", "relative_tolerance",
-        "seed", "metrics", "description"}
+        "seed", "metrics", "description", "session"}
 EVENT_KEYS = {"t", "set"}
 
 
@@ -71,6 +76,8 @@ class Scenario:
     inputs: object = None  # cosim.inputs.InputSignals, or None
     relative_tolerance: float | None = None  # None: each FMU's DefaultExperiment, as FMPy
     output_every: int = 1  # record a row every this many macro steps
+    algorithm: str | None = None  # a session's own (``session.algorithm``); None: the default
+    sets: tuple = ()  # the ``--set`` texts applied, for messages that name them
 
     @property
     def output_interval(self) -> float:
@@ -230,6 +237,13 @@ def _has_name(member, var: str) -> bool:
     return _has(member, var)
 
 
+def _unimported(system: SystemSpec, inst: str) -> bool:
+    """Whether ``inst`` is a python: component (or holds one) that was not imported, so that
+    its variables are unknown (``import_python=False``)."""
+    found = system.components.get(inst) or system.subsystems.get(inst)
+    return found is not None and not found.imported
+
+
 def _resolve(system: SystemSpec, ref, where: str, portable: Portable | None):
     """(instance, variable, its real ends) of a name, or None if ``portable`` drops it."""
     inst, var = locate(system, ref, where)
@@ -252,6 +266,11 @@ def assignments(mapping, where: str, system: SystemSpec, initial: bool,
         raise ConfigError(f"{where}: must map 'instance.variable' to a value")
     out = {}
     for ref, value in mapping.items():
+        inst, var = locate(system, ref, where)
+        if _unimported(system, inst):  # its variables are unknown: the value stays as written
+            system.unchecked.append(f"{where}: {ref}")
+            out[(inst, var)] = value
+            continue
         found = _resolve(system, ref, where, portable)
         if found is None:
             continue
@@ -268,8 +287,10 @@ def with_parameters(scenario: Scenario, mapping: dict, where: str,
     too: they are set before initialization) and, if given, another seed."""
     params = dict(scenario.parameters)
     params.update(assignments(mapping, where, scenario.system, True))
-    return dataclasses.replace(scenario, parameters=params,
-                               seed=scenario.seed if seed is None else seed)
+    out = dataclasses.replace(scenario, parameters=params,
+                              seed=scenario.seed if seed is None else seed)
+    check_one_source(out)
+    return out
 
 
 def parse_set_option(text: str) -> tuple[str, str]:
@@ -286,6 +307,11 @@ def _apply_sets(system: SystemSpec, parameters: dict, sets: list[str] | None,
     applied = {}
     for text in sets or []:
         ref, value = parse_set_option(text)
+        inst, var = locate(system, ref, f"--set {text}")
+        if _unimported(system, inst):
+            system.unchecked.append(f"--set {text}")
+            parameters[(inst, var)] = applied[ref] = value
+            continue
         found = assignments({ref: value}, f"--set {text}", system, False, portable)
         parameters.update(found)
         if found:
@@ -297,14 +323,17 @@ def check_seed(system: SystemSpec, seed: int, where: str) -> None:
     """The seed (plus i for the i-th seeded variable) must fit every variable it goes to."""
     for i, (comp, var) in enumerate(system.seeds):
         c = component(system, comp, where)
+        if not c.imported:
+            continue  # validate_system listed it
         coerce(c.variable(var, where), seed + i, f"{where} as {comp}.{var}", c.fmi)
 
 
 def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | None = None,
                   stop_time: float | None = None, system: str | Path | None = None,
-                  swaps: dict[str, str] | None = None) -> Scenario:
+                  swaps: dict[str, str] | None = None, import_python: bool = True) -> Scenario:
     """Read, resolve and check a scenario; the arguments win over the file: ``system``
-    replaces its system file, ``swaps`` components of it (``cosim.system.load_system``)."""
+    replaces its system file, ``swaps`` components of it (``cosim.system.load_system``, as
+    ``import_python`` is)."""
     path = Path(path)
     doc = load_yaml(path)
     where = str(path)
@@ -315,9 +344,13 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
     own = path.parent / file_value(doc["system"], f"{where}: system") if "system" in doc \
         else None
     other = system is not None
-    if system is not None:
+    if other:
         doc["system"] = str(Path(system).resolve())
-    system = _system(path.parent / file_value(doc["system"], f"{where}: system"), swaps, where)
+    system_path = path.parent / file_value(doc["system"], f"{where}: system")
+    session = _session(doc, where, system_path, other, swaps)
+    if session is not None:
+        swaps = {**session["swaps"], **(swaps or {})}
+    system = _system(system_path, swaps, where, import_python=import_python)
     portable = Portable(system, own if swaps or other else None)
     if stop_time is not None:
         doc["stop_time"] = stop_time
@@ -370,8 +403,11 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
         if metrics not in names():
             raise ConfigError(f"{where}: unknown metrics plug-in {brief(metrics)}; valid: "
                               + (", ".join(names()) or "none installed"))
-    return Scenario(path, system, start, stop, step, steps, parameters, events, record,
-                    seed_value, metrics, doc, inputs, tolerance, every)
+    scenario = Scenario(path, system, start, stop, step, steps, parameters, events, record,
+                        seed_value, metrics, doc, inputs, tolerance, every,
+                        (session or {}).get("algorithm"), tuple(sets or ()))
+    check_one_source(scenario)
+    return scenario
 
 
 def _components_of(system: SystemSpec, found) -> list[str]:
@@ -381,12 +417,59 @@ def _components_of(system: SystemSpec, found) -> list[str]:
     return [c for m in found.members.values() for c in _components_of(system, m)]
 
 
+def check_one_source(scenario: Scenario) -> None:
+    """A variable the input file feeds has no other source: no parameter (a system's, a
+    scenario's, ``--set``) and no event sets it, since the file's sample would replace the
+    value at once, silently."""
+    inputs = scenario.inputs
+    if inputs is None:
+        return
+    fed = set(inputs.signals)
+    where, fix = str(scenario.path), "one source per variable: drop one of the two"
+    flags = {}
+    for text in scenario.sets:
+        inst, var = locate(scenario.system, parse_set_option(text)[0], f"--set {text}")
+        flags |= dict.fromkeys(scenario.system.aliases.get((inst, var), [(inst, var)]), text)
+    for e in scenario.events:
+        for ref in fed & set(e.values):
+            raise ConfigError(f"{where}: the event at t={e.t:g} s sets {ref[0]}.{ref[1]}, which "
+                              f"the input file {inputs.path} feeds before every step; {fix}")
+    own = {(n, var): f"{scenario.system.path}: components.{n}.parameters"
+           for n, c in scenario.system.components.items() for var in c.parameters}
+    own |= {ref: f"{where}: parameters" for ref in scenario.parameters}
+    own |= {ref: f"--set {text}" for ref, text in flags.items()}
+    for ref in sorted(fed & set(own)):
+        raise ConfigError(f"{own[ref]} sets {ref[0]}.{ref[1]}, which the input file "
+                          f"{inputs.path} feeds from t0 on; {fix}")
+
+
+def _session(doc: dict, where: str, system_path: Path, other_system: bool,
+             swaps: dict | None) -> dict | None:
+    """A live session's ``session`` key, its digests checked before anything of the system
+    is loaded (``cosim.live.session``); None for a plain scenario."""
+    if doc.get("session") is None:
+        return None
+    from cosim.live.session import check_digests, recorded
+
+    session = recorded(doc, where)
+    inputs = doc.get("inputs")
+    inputs = Path(where).parent / file_value(inputs, f"{where}: inputs") if inputs else None
+    check_digests(session, None if other_system else system_path,
+                  {**session["swaps"], **(swaps or {})}, set(swaps or {}), inputs, where)
+    return session
+
+
+def algorithm_of(scenario: Scenario, asked: str | None) -> str:
+    """The step algorithm of a run: the one asked for, else the session's, else Gauss-Seidel."""
+    return asked or scenario.algorithm or "gauss-seidel"
+
+
 def _system(path: Path, swaps: dict[str, str] | None, where: str,
-            check_contracts: bool = True) -> SystemSpec:
+            check_contracts: bool = True, import_python: bool = True) -> SystemSpec:
     """A system file, or an SSP archive's system (its parameter bindings are not applied: the
     scenario's ``parameters`` say what it starts with, as a live session's file does)."""
     if path.suffix.lower() not in (".ssp", ".ssd"):
-        return load_system(path, swaps, check_contracts)
+        return load_system(path, swaps, check_contracts, import_python=import_python)
     if swaps:
         raise ConfigError(f"{where}: an SSP holds its own components; it takes no swaps")
     from cosim.ssp import read_ssp
@@ -403,7 +486,7 @@ def _record(system: SystemSpec, refs, where: str,
     record = []
     for ref in refs:
         inst, var = locate(system, ref, where)
-        if (inst, var) not in system.defaults:
+        if (inst, var) not in system.defaults and not _unimported(system, inst):
             try:
                 variable_of(system, inst, var, where)
             except ConfigError:
@@ -434,6 +517,9 @@ def _output_every(value, step: float, where: str) -> int:
     if isinstance(value, bool) or not isinstance(value, int | float) or not (
             math.isfinite(value) and value > 0):
         raise ConfigError(f"{where}: must be a positive number of seconds, got {brief(value)}")
+    if value / step > MAX_STEPS:  # (1e308 / 0.1 is no number of steps at all)
+        raise ConfigError(f"{where}: {value:g} s is more than {MAX_STEPS:.0e} steps; at most "
+                          "the run's length is useful")
     every = round(value / step)
     if every < 1 or abs(value / step - every) > 1e-9 * max(1.0, every):
         raise ConfigError(f"{where}: {value:g} s must be a whole number of steps of {step:g} s")
@@ -495,7 +581,12 @@ def adjusted(scenario: Scenario, sets: list[str] | None = None, seed: int | None
         params.update(assignments(start_values or {}, "start_values", s.system, True))
         _apply_sets(s.system, params, sets)
         changes["parameters"] = params
-    return dataclasses.replace(s, **changes) if changes else s
+        changes["sets"] = (*s.sets, *(sets or ()))
+    if not changes:
+        return s
+    out = dataclasses.replace(s, **changes)
+    check_one_source(out)
+    return out
 
 
 def load_ssp_scenario(path: str | Path, sets: list[str] | None = None,

@@ -75,6 +75,11 @@ class Subsystem:
     def label(self) -> str:
         return f"system:{self.path.name}"
 
+    @property
+    def imported(self) -> bool:
+        """False if a member is a python: component not imported (see ComponentSpec)."""
+        return all(m.imported for m in self.members.values())
+
     def local(self, member: str) -> str:
         """A member's name inside this subsystem ('ctrl' of 'pid.ctrl')."""
         return member[len(self.name) + 1:]

@@ -34,7 +34,7 @@ from pathlib import Path
 
 import yaml
 
-from cosim.errors import ConfigError, Note, brief, reason, suggest
+from cosim.errors import ConfigError, Note, brief, exhausted, reason, suggest
 from cosim.fmitypes import connectable, int_range, kind, unsupported
 
 
@@ -80,6 +80,12 @@ class ComponentSpec:
     @property
     def fmi(self) -> int:
         return 3 if str(getattr(self.model, "fmiVersion", "2")).startswith("3") else 2
+
+    @property
+    def imported(self) -> bool:
+        """False for a python: component located but not imported (``import_python=False``):
+        its variables are unknown, so nothing about them can be checked."""
+        return self.model is not None
 
     @property
     def label(self) -> str:
@@ -136,6 +142,7 @@ class SystemSpec:
         if not self.members:  # a flat system: its components are its instances
             self.members = dict(self.components)
             self.links = list(self.connections)
+    unchecked: list[str] = field(default_factory=list)  # what a component not imported hides
 
 
 MAX_YAML_BYTES = 10 * 1024 * 1024  # no scenario, system or sweep file is anywhere near this
@@ -253,13 +260,11 @@ def check_name(name, where: str) -> str:
 
 
 def load_yaml(path: Path) -> dict:
+    from cosim.reading import read_regular
+
     try:
-        if path.is_file() and path.stat().st_size > MAX_YAML_BYTES:
-            raise ConfigError(f"{path}: larger than {MAX_YAML_BYTES // 2**20} MB; a scenario, "
-                              "system or sweep file is a few kB")
-        if path.exists() and not path.is_file():
-            raise ConfigError(f"{path}: not a regular file")
-        doc = _safe_load(path.read_text(encoding="utf-8"))
+        doc = _safe_load(read_regular(path, MAX_YAML_BYTES, "scenario, system or sweep file"
+                                      ).decode("utf-8"))
     except FileNotFoundError:
         raise ConfigError(f"{path}: file not found") from None
     except UnicodeDecodeError as exc:
@@ -318,7 +323,7 @@ def read_fmu(path: Path, where: str):
     """The FMU's model description, once the archive and its XML passed ``cosim.archive``."""
     from cosim.archive import check_xml, check_zip, read_member
 
-    if not path.is_file():
+    if not path.exists():
         raise ConfigError(f"{where}: FMU {path} not found (build it there first, or fix the path, "
                           "which is relative to the system file)")
     check_zip(path, where, "FMU")
@@ -331,6 +336,9 @@ def read_fmu(path: Path, where: str):
 
         md, tolerated = read_model_checked(str(path))
     except Exception as exc:  # fmpy raises plain Exceptions for invalid descriptions
+        limit = exhausted(exc)  # a limit of this process (too many open files), not the FMU's
+        if limit is not None:
+            raise OSError(limit.errno, limit.strerror, str(path)) from None
         raise ConfigError(f"{where}: {path} has an invalid modelDescription.xml: "
                           f"{reason(exc)}") from None
     if tolerated:
@@ -393,11 +401,14 @@ MAX_BASES = 8  # a system derived from a system ... this deep at most
 
 
 def load_system(path: str | Path, swaps: dict[str, str] | None = None,
-                check_contracts: bool = True) -> SystemSpec:
+                check_contracts: bool = True, import_python: bool = True) -> SystemSpec:
     """A system file, checked; ``swaps`` replaces components' implementations by instance
     name with an FMU path or a subsystem file (relative to the working folder) or
     ``python:module:Class``, by the rule of ``replaced``. ``check_contracts=False`` loads a
-    system whose components miss their slots (to list the gaps)."""
+    system whose components miss their slots (to list the gaps). ``import_python=False``
+    imports no ``python:`` module: each is located and read without running it
+    (``cosim.python_source``), and what its variables would decide is listed in
+    ``unchecked`` instead of checked."""
     from cosim.assembly import assemble
 
     path = Path(path)
@@ -429,7 +440,7 @@ def load_system(path: str | Path, swaps: dict[str, str] | None = None,
     for name, spec in comps.items():
         check_name(name, f"{comp_homes[name]}: components")
         members[str(name)] = load_entry(str(name), spec, comp_homes[name], 0,
-                                        kept.get(name, ()), notes, units)
+                                        kept.get(name, ()), notes, units, import_python)
     lists = {key: _list_of_str(doc, key, homes[key]) for key in ("seeds", "order")}
     lists["connections"] = _connection_list(doc, homes["connections"])
     connections = [parse_connection(t, f"{homes['connections']}: connections[{i}]")
@@ -520,13 +531,14 @@ def _system_document(path: Path, chain: list[Path],
     return merged, homes, comp_homes, kept
 
 
-def load_entry(name: str, spec, path: Path, depth: int = 0, kept=(), notes=None, units=()):
+def load_entry(name: str, spec, path: Path, depth: int = 0, kept=(), notes=None, units=(),
+               import_python: bool = True):
     """One entry of ``components`` (of a system or a subsystem file ``path``): an FMU, a
     Python class or a subsystem (``system: FILE``), under its flattened ``name``, with its
     parameters, slot and ``variables`` map. Parameters in ``kept`` (carried over from a
     replaced entry) that it has no variable of are dropped, each with a line in ``notes``.
     ``units``: the definitions of the unit names a subsystem file gives its connectors (the
-    system's contracts')."""
+    system's contracts'). ``import_python``: as ``load_system``'s."""
     where = f"{path}: components.{_local(name)}"
     if not isinstance(spec, dict) or sum(k in spec for k in IMPLEMENTATIONS) != 1:
         raise ConfigError(f"{where}: needs one of 'fmu: PATH', 'python: module:Class' or "
@@ -540,9 +552,9 @@ def load_entry(name: str, spec, path: Path, depth: int = 0, kept=(), notes=None,
     if slot is not None and not isinstance(slot, str):
         raise ConfigError(f"{where}.slot: must be a slot name of the contracts file")
     if "system" in spec:
-        entry = _subsystem_entry(name, spec, path, where, depth, units)
+        entry = _subsystem_entry(name, spec, path, where, depth, units, import_python)
     else:
-        entry = load_component(name, spec, path, where)
+        entry = load_component(name, spec, path, where, import_python)
     entry.slot = slot
     for var in [k for k in params if k in kept and not _has(entry, k)]:
         (notes if notes is not None else []).append(
@@ -562,6 +574,8 @@ def _has(entry, var: str) -> bool:
 
     if isinstance(entry, Subsystem):
         return _inner_end(entry, var) is not None
+    if not entry.imported:  # its variables are unknown: nothing is dropped
+        return True
     return any(v.name == var for v in entry.model.modelVariables)
 
 
@@ -609,7 +623,8 @@ def _real_member(sub, name: str):
     raise KeyError(name)
 
 
-def _subsystem_entry(name: str, spec: dict, path: Path, where: str, depth: int, units=()):
+def _subsystem_entry(name: str, spec: dict, path: Path, where: str, depth: int, units=(),
+                     import_python: bool = True):
     from functools import partial
 
     from cosim.subsystem import load_subsystem
@@ -622,10 +637,11 @@ def _subsystem_entry(name: str, spec: dict, path: Path, where: str, depth: int, 
                           "this file")
     file_value(spec["system"], f"{where}.system")
     return load_subsystem(name, (path.parent / spec["system"]).resolve(), depth,
-                          partial(load_entry, units=units), units)
+                          partial(load_entry, units=units, import_python=import_python), units)
 
 
-def load_component(name: str, spec, path: Path, where: str | None = None) -> ComponentSpec:
+def load_component(name: str, spec, path: Path, where: str | None = None,
+                   import_python: bool = True) -> ComponentSpec:
     """An FMU (``fmu: PATH``) or an in-process Python class (``python: module:Class``) entry,
     its ``variables`` map applied."""
     from cosim.varmap import apply_map, check_map
@@ -635,7 +651,8 @@ def load_component(name: str, spec, path: Path, where: str | None = None) -> Com
     if "python" in spec:
         if isinstance(spec["python"], str):
             file_value(spec["python"], f"{where}.python")
-        c = python_component(name, spec["python"], path.parent, where)
+        c = python_component(name, spec["python"], path.parent, where,
+                             import_python=import_python)
     else:
         if not isinstance(spec["fmu"], str) or not spec["fmu"]:
             raise ConfigError(f"{where}.fmu: must be the FMU's path, relative to this file")
@@ -643,18 +660,25 @@ def load_component(name: str, spec, path: Path, where: str | None = None) -> Com
         fmu = (path.parent / spec["fmu"]).resolve()
         c = ComponentSpec(name, fmu, source=fmu)
         c.model = read_fmu(fmu, where)
-    c.model = apply_map(c.model, mapping, f"{where}.variables", c.label)
+    if c.imported:  # a class not imported has no variables to map yet
+        c.model = apply_map(c.model, mapping, f"{where}.variables", c.label)
     c.variables = mapping
     return c
 
 
 def python_component(name: str, ref, base_dir: Path, where: str, parameters: dict | None = None,
-                     slot: str | None = None) -> ComponentSpec:
-    """A ``python: module:Class`` component: the class imported, its model description read."""
+                     slot: str | None = None, import_python: bool = True) -> ComponentSpec:
+    """A ``python: module:Class`` component: the class imported, its model description read
+    (or, with ``import_python=False``, only its file located and read, nothing run)."""
     from cosim.python_component import load_class, model_description
 
     if not isinstance(ref, str) or not ref:
         raise ConfigError(f"{where}.python: must read 'package.module:Class' or 'file.py:Class'")
+    if not import_python:
+        from cosim.python_source import locate
+
+        return ComponentSpec(name, None, parameters or {}, python=ref,
+                             source=locate(ref, base_dir, f"{where}.python"), slot=slot)
     cls, source = load_class(ref, base_dir, f"{where}.python")
     c = ComponentSpec(name, None, parameters or {}, python=ref, python_class=cls,
                       source=source, slot=slot)
@@ -702,13 +726,14 @@ def validate_system(system: SystemSpec) -> None:
     from cosim.transforms import report
 
     notes: list[str] = []
-    flagged = check_links(str(system.path), system.members, system.links, notes)
+    flagged = check_links(str(system.path), system.members, system.links, notes,
+                          system.unchecked)
     report(system, flagged, notes)
     check_values(system)
 
 
-def check_links(where: str, instances: dict, links: list[Connection],
-                notes: list[str]) -> list[tuple[Connection, str]]:
+def check_links(where: str, instances: dict, links: list[Connection], notes: list[str],
+                unchecked: list[str] | None = None) -> list[tuple[Connection, str]]:
     """Each connection between ``instances`` (name -> a component, subsystem or a subsystem's
     own connectors, ''): both ends exist, output to input, a connectable type, units one
     conversion joins (each conversion a line in ``notes``), an input fed once. Returns
@@ -724,6 +749,12 @@ def check_links(where: str, instances: dict, links: list[Connection],
                               f"'{fed[(conn.dst, conn.dst_var)]}'; an input takes one source")
         fed[(conn.dst, conn.dst_var)] = conn
         a_inst, b_inst = _member(instances, conn.src, w), _member(instances, conn.dst, w)
+        hidden = [n for n, m in ((conn.src, a_inst), (conn.dst, b_inst))
+                  if not getattr(m, "imported", True)]
+        if hidden:
+            if unchecked is not None:
+                unchecked.append(f"connection '{conn}' ({hidden[0]} not imported)")
+            continue
         src, dst = a_inst.variable(conn.src_var, w), b_inst.variable(conn.dst_var, w)
         if src.causality != "output":
             raise ConfigError(f"{w}: {src_end} is {_a(src.causality)}, not an "
@@ -754,11 +785,17 @@ def check_values(system: SystemSpec) -> None:
     """Parameters, seeds and the order name what exists (and the values fit)."""
     where = str(system.path)
     for c in system.components.values():
+        if not c.imported:
+            system.unchecked += [f"components.{c.name}.parameters.{var}" for var in c.parameters]
+            continue
         for var, value in c.parameters.items():
             check_settable(c, var, value, f"{where}: components.{c.name}.parameters", initial=True)
     for comp, var in system.seeds:
-        check_settable(component(system, comp, f"{where}: seeds"), var, 0, f"{where}: seeds",
-                       initial=True)
+        c = component(system, comp, f"{where}: seeds")
+        if not c.imported:
+            system.unchecked.append(f"seeds: {comp}.{var}")
+            continue
+        check_settable(c, var, 0, f"{where}: seeds", initial=True)
     if system.order:
         for name in system.order:
             component(system, name, f"{where}: order")
@@ -834,20 +871,19 @@ def coerce(v, value, where: str, fmi: int = 2):
     integer type's bits, an Enumeration's items) and the declared min and max."""
     try:
         if kind(v.type) == "Real":
-            if isinstance(value, bool):
-                raise ValueError
-            number = float(value)
+            number = float(_numeral(value))
         elif kind(v.type) == "Integer":
-            if isinstance(value, bool) or (isinstance(value, float) and not value.is_integer()):
+            value = _numeral(value)
+            if isinstance(value, str):
+                value = int(value) if _INTEGER.fullmatch(value) else float(value)
+            if isinstance(value, float) and not value.is_integer():
                 raise ValueError
             number = int(value)
         elif kind(v.type) == "Boolean":
-            if isinstance(value, str):
-                if value.lower() not in ("true", "false", "1", "0"):
-                    raise ValueError
-                return value.lower() in ("true", "1")
-            return bool(value)
+            return _boolean(value)
         else:
+            if not isinstance(value, str | int | float) or isinstance(value, bool):
+                raise ValueError
             return str(value)
     except (TypeError, ValueError, OverflowError):
         shown = str(value) if len(str(value)) <= 40 else str(value)[:40] + "..."
@@ -873,6 +909,35 @@ def coerce(v, value, where: str, fmi: int = 2):
         raise ConfigError(f"{where}: {number:g} is outside the declared range {allowed} of "
                           f"{v.name}")
     return number
+
+
+# A number as text: decimal digits, a point, an exponent (not Python's '1_000' or '0x10'),
+# or the words a non-finite float is written with (refused next, as not finite).
+_NUMERAL = re.compile(r"\s*[-+]?(\d+(\.\d*)?|\.\d+)([eE][-+]?\d+)?\s*"
+                      r"|\s*[-+]?(inf|infinity|nan)\s*", re.IGNORECASE)
+_INTEGER = re.compile(r"\s*[-+]?\d+\s*")
+
+
+def _numeral(value):
+    """A number, or a text that is only a number; a bool, a list, None... is not one."""
+    if isinstance(value, str):
+        if not _NUMERAL.fullmatch(value):
+            raise ValueError
+        return value
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ValueError
+    return value
+
+
+def _boolean(value) -> bool:
+    """true/false, or 1/0 (as a number or a text): nothing else is a Boolean."""
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, int) and value in (0, 1):
+        return bool(value)
+    if isinstance(value, str) and value.strip().lower() in ("true", "false", "1", "0"):
+        return value.strip().lower() in ("true", "1")
+    raise ValueError
 
 
 def _items(v) -> dict[int, str]:

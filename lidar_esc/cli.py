@@ -144,12 +144,27 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return _report(summary, out)
 
 
+def _not_imported(system, command: str) -> str | None:
+    """The line saying which python: components a looking command did not import, or None."""
+    names = [f"{c.name} ({c.label})" for c in system.components.values() if not c.imported]
+    if not names:
+        return None
+    return (f"{command}: not checked: {', '.join(names)}: a python: component is imported only "
+            f"with --import (importing runs its module's code)")
+
+
 def _cmd_check(args: argparse.Namespace) -> int:
     from cosim.execution import Execution
     from cosim.run import prepared
+    from cosim.scenario import algorithm_of
 
-    scenario = prepared(args.scenario, **_scenario_options(args))
-    with Execution(scenario, args.algorithm) as execution:
+    scenario = prepared(args.scenario, import_python=args.import_python,
+                        **_scenario_options(args))
+    hidden = _not_imported(scenario.system, f"{args.scenario}: nothing was initialized")
+    if hidden:
+        print(printable(f"lidar-esc: {hidden}"), file=sys.stderr)
+        return CHECKS_FAILED
+    with Execution(scenario, algorithm_of(scenario, args.algorithm)) as execution:
         execution.initialize()
     for line in scenario.system.warnings:
         print(printable(f"warning: {line}"), file=sys.stderr)
@@ -162,7 +177,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
 def _cmd_info(args: argparse.Namespace) -> int:
     from cosim.describe import info_lines
 
-    print("\n".join(printable(line) for line in info_lines(args.target)))  # FMUs' own text
+    print("\n".join(printable(line) for line in info_lines(args.target, args.import_python)))
     return 0
 
 
@@ -175,20 +190,23 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 def _cmd_live(args: argparse.Namespace) -> int:
     from cosim.live.run import live
-    from cosim.live.session import FILE, replay_flags
+    from cosim.live.session import FILE
+
+    told = []
 
     def say(url: str) -> None:
-        print(f"live page: {url}\n(the run starts when the page connects; Ctrl-C or closing "
-              "the page stops it; nothing is opened for you)", flush=True)
+        print(f"live page: {url}", flush=True)
+        if not told:
+            told.append(url)
+            print("(the run starts when the page connects; Ctrl-C or closing the page stops "
+                  "it; nothing is opened for you)", flush=True)
 
     out = Path(args.out) if args.out else fresh_out(args.scenario)
     summary = live(args.scenario, out, algorithm=args.algorithm, overwrite=args.overwrite,
                    host=args.host, port=args.port, pace=args.pace, paused=args.paused,
                    view=args.view, say=say, **_scenario_options(args))
     code = _report(summary, out)
-    flags = replay_flags(args.algorithm, _swaps(args.swap))
-    print(f"session: {out / FILE} (replay: lidar-esc run {out / FILE} {flags}{' ' if flags else ''}"
-          "--out DIR)")
+    print(f"session: {out / FILE} (replay: lidar-esc run {out / FILE} --out DIR)")
     return code
 
 
@@ -196,9 +214,14 @@ def _cmd_check_system(args: argparse.Namespace) -> int:
     from cosim.describe import contract_report
     from cosim.system import load_system
 
-    lines, failing = contract_report(load_system(args.system, _swaps(args.swap),
-                                                 check_contracts=False))
+    system = load_system(args.system, _swaps(args.swap), check_contracts=False,
+                         import_python=args.import_python)
+    lines, failing = contract_report(system)
     print("\n".join(printable(line) for line in lines))  # FMUs' own text, escaped
+    hidden = _not_imported(system, str(args.system))
+    if hidden:
+        print(printable(f"lidar-esc: {hidden}"), file=sys.stderr)
+        return CHECKS_FAILED
     if failing:
         print(f"{failing} component(s) do not fulfil their slot", file=sys.stderr)
     return CHECKS_FAILED if failing else 0
@@ -317,8 +340,8 @@ def _add_scenario_options(p: argparse.ArgumentParser) -> None:
                    help="start a tunable parameter or an input at VALUE (repeatable)")
     p.add_argument("--seed", type=int, help="the run's seed, instead of the scenario's")
     p.add_argument("--stop-time", type=float, help="simulated seconds, instead of the scenario's")
-    p.add_argument("--algorithm", choices=tuple(ALGORITHMS), default="gauss-seidel",
-                   help="step algorithm (default: %(default)s)")
+    p.add_argument("--algorithm", choices=tuple(ALGORITHMS),
+                   help="step algorithm (default: a session file's own, else gauss-seidel)")
     p.add_argument("--system", help="run the scenario on this system file instead of its own")
     p.add_argument("--swap", action="append", default=[], metavar="INSTANCE=SOURCE",
                    help="replace a component by an FMU (a path), a subsystem file (.yaml) or "
@@ -408,8 +431,9 @@ def build_parser() -> argparse.ArgumentParser:
                     "runs/<scenario>-<time>, printed)")
     lv.add_argument("--port", type=_port, default=0,
                     help="port to listen on (default: any free one; the URL says which)")
-    lv.add_argument("--host", default="127.0.0.1",
-                    help="address to listen on (default: %(default)s, this machine only)")
+    lv.add_argument("--host", default="127.0.0.1", type=_host,
+                    help="IP address to listen on (default: %(default)s, this machine only; "
+                         "any other prints a warning)")
     lv.add_argument("--pace", choices=("x1", "x10", "max"), default="x1",
                     help="simulated seconds per wall second at the start: x1, x10 or max "
                          "(as fast as it can); the page changes it (default: %(default)s)")
@@ -424,11 +448,13 @@ def build_parser() -> argparse.ArgumentParser:
     ck = sub.add_parser("check", help="every check a run makes first, nothing written")
     ck.add_argument("scenario", help="a scenario YAML file or an SSP archive")
     _add_scenario_options(ck)
+    _add_import(ck)
     ck.set_defaults(func=_cmd_check)
 
     inf = sub.add_parser("info", help="components, variables (causality, type, unit, start) "
                          "and connections of a system, scenario, FMU or SSP")
     inf.add_argument("target", help="a system or scenario YAML file, an FMU or an SSP")
+    _add_import(inf)
     inf.set_defaults(func=_cmd_info)
 
     pl = sub.add_parser("plot", help="plot a finished run again from its folder")
@@ -445,6 +471,7 @@ def build_parser() -> argparse.ArgumentParser:
     cs.add_argument("system", help="a system file (scenarios/systems/...)")
     cs.add_argument("--swap", action="append", default=[], metavar="INSTANCE=SOURCE",
                     help="check with this component replaced, as run --swap does")
+    _add_import(cs)
     cs.set_defaults(func=_cmd_check_system)
 
     rs = sub.add_parser("resume", help="continue a run killed after a checkpoint")
@@ -496,6 +523,21 @@ def build_parser() -> argparse.ArgumentParser:
     sw.set_defaults(func=_cmd_sweep)
 
     return p
+
+
+def _add_import(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--import", dest="import_python", action="store_true",
+                   help="import the python: components' modules to read their variables "
+                        "(that runs their code; without it none runs)")
+
+
+def _host(text: str) -> str:
+    from cosim.live.server import check_host
+
+    try:
+        return check_host(text, "")
+    except ConfigError as exc:
+        raise argparse.ArgumentTypeError(str(exc).strip()) from None
 
 
 def _port(text: str) -> int:
@@ -554,11 +596,13 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _sigterm_interrupts():
-    """SIGTERM ends the command as Ctrl-C does (KeyboardInterrupt: each command cleans up as
-    for Ctrl-C, then exit 130); the previous handler comes back after."""
+    """SIGTERM ends the command as Ctrl-C does (``Interrupted``, a KeyboardInterrupt: each
+    command cleans up as for Ctrl-C, then exit 130); the previous handlers come back after."""
     import contextlib
     import signal
     import threading
+
+    from cosim.errors import Interrupted
 
     if threading.current_thread() is not threading.main_thread():
         return contextlib.nullcontext()
@@ -566,13 +610,16 @@ def _sigterm_interrupts():
     @contextlib.contextmanager
     def installed():
         def interrupt(signum, frame):
-            raise KeyboardInterrupt
+            raise Interrupted
 
-        previous = signal.signal(signal.SIGTERM, interrupt)
+        ignored = signal.getsignal(signal.SIGINT) == signal.SIG_IGN  # a background job's
+        previous = {s: signal.signal(s, interrupt) for s in (signal.SIGINT, signal.SIGTERM)
+                    if not (s == signal.SIGINT and ignored)}
         try:
             yield
         finally:
-            signal.signal(signal.SIGTERM, previous)
+            for s, handler in previous.items():
+                signal.signal(s, handler)
 
     return installed()
 
@@ -583,7 +630,8 @@ _CLI_WORDS = [(re.compile(pattern), flag) for pattern, flag in (
     (r"\bpass overwrite=True\b", "add --overwrite"), (r"\boverwrite=True\b", "--overwrite"),
     (r"\ballow_large=True\b", "--allow-large"), (r"\bout=", "--out "),
     (r"\banother out\b", "another --out"),
-    (r"\bsets: ", "--set "), (r"\bscheduler=", "--scheduler "), (r"\bworkers=", "--workers "))]
+    (r"\bsets: ", "--set "), (r"\bscheduler=", "--scheduler "), (r"\bworkers=", "--workers "),
+    (r"\boutput_interval=", "--output-interval "))]
 
 
 def cli_words(text: str) -> str:

@@ -14,15 +14,21 @@ import asyncio
 import queue
 import signal
 import threading
+import warnings
 from pathlib import Path
 
 from cosim import outdir
 from cosim.instances import FreshInstances
 from cosim.live import session
 from cosim.live.control import LiveControl, LiveFeed, PageChanges, Probe
-from cosim.live.server import GRACE_S, LiveServer
+from cosim.live.server import GRACE_S, LiveServer, beyond_this_machine, check_host
 from cosim.live.views import view as find_view
 from cosim.run import invocation, prepared, run_loaded
+from cosim.scenario import algorithm_of
+
+
+class LiveHostWarning(UserWarning):
+    """The page listens on an address other machines can reach."""
 
 
 class _Run(threading.Thread):
@@ -39,31 +45,37 @@ class _Run(threading.Thread):
             self.error = exc
 
 
-def live(scenario_path: str | Path, out: str | Path, *, algorithm: str = "gauss-seidel",
+def live(scenario_path: str | Path, out: str | Path, *, algorithm: str | None = None,
          overwrite: bool = False, host: str = "127.0.0.1", port: int = 0, pace: str = "x1",
          paused: bool = False, view: str | None = None, say=print, on_ready=None,
          grace_s: float = GRACE_S, plot: bool = True, **options) -> dict:
     """Serve the page, run the scenario as it asks, and return the run's summary.
 
     ``options`` are ``cosim.run.run_scenario``'s (sets, seed, stop_time, system, swaps,
-    record, output_interval, input_file, relative_tolerance). ``say(text)`` gets the URL;
+    record, output_interval, input_file, relative_tolerance). ``say(url)`` gets each URL the
+    page answers at (one per address of this machine for 0.0.0.0 or ::), after a warning
+    (``LiveHostWarning``, one line) if other machines can reach it;
     ``on_ready(server)``, if given, is called once the page can be opened (tests and
     benchmarks connect there); ``grace_s``: how long a run waits for a page to come back after
     the last one closed; ``plot``: the run's plot.png, as ``run_scenario``. Bad input is
     refused before anything listens or is written, as ``run_scenario`` refuses it."""
     out = Path(out)
+    host = check_host(host)
     outdir.check_fresh(out, overwrite)
     scenario = prepared(scenario_path, **options)
     plugin = find_view(view, scenario)
+    algorithm = algorithm_of(scenario, algorithm)
     how = invocation(scenario_path, algorithm=algorithm, plot=plot, **options)
-    flags = session.replay_flags(algorithm, how["swaps"])
+    earlier = (scenario.doc.get("session") or {}).get("swaps", {})  # a session run live again
+    replay = {"algorithm": algorithm, "swaps": {**earlier, **how["swaps"]},
+              "digests": session.digests(scenario)}
     pool = FreshInstances()
     control = LiveControl(scenario, pace, paused, Probe(scenario, pool))
 
     def record() -> None:
         stopped = control.rows.last()[0] if control.stop_reason is not None and control.rows \
             else None
-        session.write(out, scenario, control.events, flags, stopped)
+        session.write(out, scenario, control.events, replay, stopped)
 
     def run() -> dict:
         try:
@@ -116,7 +128,13 @@ async def _serve(control: LiveControl, server: LiveServer, thread: _Run, say,
             for sig in (signal.SIGINT, signal.SIGTERM):
                 loop.add_signal_handler(sig, interrupt)
                 handlers.append(sig)
-        say(server.url())
+        if beyond_this_machine(server.host):
+            warnings.warn(f"--host {server.host}: the page listens beyond this machine ("
+                          + ("every interface" if server.unspecified() else server.host)
+                          + "): anyone who can reach it and learns the URL's token can watch "
+                          "and steer the run", LiveHostWarning, stacklevel=1)
+        for url in server.urls():
+            say(url)
         if on_ready:
             on_ready(server)
         await server.closed.wait()

@@ -18,6 +18,7 @@ import hmac
 import ipaddress
 import json
 import secrets
+import socket
 from pathlib import Path
 
 from aiohttp import WSMsgType, web
@@ -34,6 +35,7 @@ VENDOR = ("uPlot.iife.min.js", "uPlot.min.css")  # in static/vendor
 TICK_S = 0.04  # the pages' update period: at most 25 updates a second
 GRACE_S = 2.0  # a page reloaded within this reconnects before its run is stopped
 MAX_MESSAGE = 64 * 1024  # bytes of one message from a page
+MAX_DEPTH = 4  # nesting of one message: {"cmd": "set", "values": {"a.b": 1}} is 2
 LOOPBACK = ("127.0.0.1", "::1", "localhost")
 HEADERS = {
     "Content-Security-Policy": "default-src 'self'; script-src 'self'; style-src 'self' "
@@ -43,6 +45,44 @@ HEADERS = {
     "Cache-Control": "no-store", "X-Frame-Options": "DENY",
     "Cross-Origin-Resource-Policy": "same-origin",
 }
+
+
+def check_host(host, flag: str = "--host") -> str:
+    """The address to listen on: 'localhost' or an IP address of this machine. An empty one
+    (every interface, to asyncio) is refused, and so is a DNS name: a page reached through
+    one is refused by the Host check below, against DNS rebinding."""
+    if not isinstance(host, str) or not host.strip():
+        raise ConfigError(f"{flag} {host!r}: empty; give 127.0.0.1 (this machine only, the "
+                          "default) or an IP address of this machine to listen on")
+    host = host.strip()
+    if host != "localhost":
+        try:
+            ipaddress.ip_address(host)
+        except ValueError:
+            raise ConfigError(f"{flag} {host[:60]!r}: not an IP address; give 127.0.0.1, ::1 "
+                              "or an address of this machine (the page answers only to IP "
+                              "addresses and localhost, against DNS rebinding)") from None
+    return host
+
+
+def beyond_this_machine(host: str) -> bool:
+    return host != "localhost" and not ipaddress.ip_address(host).is_loopback
+
+
+def _addresses(version: int) -> list[str]:
+    """This machine's addresses of one IP version, best effort with the standard library:
+    the one its default route leaves from (a UDP socket 'connected' to a documentation
+    address sends nothing) and those its host name resolves to; loopback last."""
+    family, probe, loop = ((socket.AF_INET, "192.0.2.1", "127.0.0.1") if version == 4 else
+                           (socket.AF_INET6, "2001:db8::1", "::1"))
+    found = []
+    with contextlib.suppress(OSError), socket.socket(family, socket.SOCK_DGRAM) as sock:
+        sock.connect((probe, 9))
+        found.append(sock.getsockname()[0])
+    with contextlib.suppress(OSError):
+        found += [info[4][0] for info in socket.getaddrinfo(socket.gethostname(), None, family)]
+    own = [a for a in dict.fromkeys(found) if not ipaddress.ip_address(a).is_loopback]
+    return [*own, loop]
 
 
 def _host_allowed(host_header: str, port: int) -> bool:
@@ -65,7 +105,7 @@ class LiveServer:
                  port: int = 0, title: str = "", grace_s: float = GRACE_S) -> None:
         self.control, self.scenario, self.view = control, scenario, view
         self.grace_s = grace_s
-        self.host, self.port, self.title = host, port, title
+        self.host, self.port, self.title = check_host(host), port, title
         self.token = secrets.token_urlsafe(32)
         self.clients: dict[web.WebSocketResponse, list[int]] = {}  # ws -> [row, note] cursors
         self.closed = asyncio.Event()  # set when the server should end
@@ -126,7 +166,20 @@ class LiveServer:
             await self._runner.cleanup()
 
     def url(self) -> str:
-        host = self.host if self.host not in ("0.0.0.0", "::", "") else "127.0.0.1"
+        """The page's URL on this machine."""
+        return self.urls()[-1] if self.unspecified() else self._url(self.host)
+
+    def urls(self) -> list[str]:
+        """Every URL the page answers at: one, or for an unspecified address (0.0.0.0, ::,
+        every interface) one per address of this machine, loopback last."""
+        if not self.unspecified():
+            return [self._url(self.host)]
+        return [self._url(a) for a in _addresses(ipaddress.ip_address(self.host).version)]
+
+    def unspecified(self) -> bool:
+        return self.host != "localhost" and ipaddress.ip_address(self.host).is_unspecified
+
+    def _url(self, host: str) -> str:
         host = f"[{host}]" if ":" in host else host
         return f"http://{host}:{self.port}/?token={self.token}"
 
@@ -187,9 +240,9 @@ class LiveServer:
         try:
             async for msg in ws:
                 if msg.type == WSMsgType.TEXT:
-                    reply = self.command(msg.data)
+                    reply = self._answer(msg.data)
                     if reply:
-                        await ws.send_str(json.dumps(reply))
+                        await ws.send_str(strict_json(reply, None))
         finally:
             self.clients.pop(ws, None)
             if not self.clients:
@@ -202,9 +255,15 @@ class LiveServer:
         "set", ...}; a reply only for what is refused or needs an answer."""
         try:
             msg = json.loads(text)
-        except ValueError:
-            return {"type": "error", "reason": "a message must be JSON"}
+        except (ValueError, RecursionError):
+            return {"type": "error", "reason": "a message must be JSON, nested at most "
+                                              f"{MAX_DEPTH} deep"}
+        if _depth(msg) > MAX_DEPTH:
+            return {"type": "error", "reason": f"a message is nested at most {MAX_DEPTH} deep"}
         cmd = msg.get("cmd") if isinstance(msg, dict) else None
+        if not isinstance(cmd, str):
+            return {"type": "error", "reason": "a message is {\"cmd\": NAME, ...}, NAME one of "
+                                              "pause, resume, step, stop, pace, set"}
         c = self.control
         simple = {"pause": c.pause, "resume": c.resume, "step": c.step,
                   "stop": lambda: c.stop("stopped from the page")}
@@ -212,6 +271,8 @@ class LiveServer:
             simple[cmd]()
             return None
         if cmd == "pace":
+            if not isinstance(msg.get("pace"), str):
+                return {"type": "error", "reason": f"pace: one of {', '.join(PACES)}"}
             try:
                 c.set_pace(msg.get("pace"))
             except ConfigError as exc:
@@ -225,6 +286,14 @@ class LiveServer:
                         else None, "reason": why}
             return {"type": "queued", "id": cid, "client_id": msg.get("client_id")}
         return {"type": "error", "reason": f"unknown command {str(cmd)[:30]!r}"}
+
+    def _answer(self, text: str) -> dict | None:
+        """``command``, and no message can drop the page: a failure is an error reply."""
+        try:
+            return self.command(text)
+        except Exception as exc:  # noqa: BLE001 - one bad message must not end the page
+            return {"type": "error", "reason": f"the message could not be handled "
+                                              f"({type(exc).__name__})"}
 
     def _all_closed(self) -> None:
         """The last page closed and none came back: the run stops, then the server ends."""
@@ -275,3 +344,11 @@ class LiveServer:
                 await ws.send_str(strict_json(msg, None))
         return now
 
+
+
+def _depth(value, limit: int = MAX_DEPTH + 1) -> int:
+    """How deep lists and mappings nest in ``value`` (counted up to ``limit``)."""
+    if not isinstance(value, dict | list) or limit <= 0:
+        return 0
+    items = value.values() if isinstance(value, dict) else value
+    return 1 + max((_depth(v, limit - 1) for v in items), default=0)

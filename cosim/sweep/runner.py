@@ -111,13 +111,17 @@ def _local_client(workers: int | None):
     n = workers or os.cpu_count() or 1
     # worker-saturation 1: a worker holds only the run it is running, so a worker that dies
     # counts against that run alone, not against runs merely queued on it.
+    # Logs at CRITICAL only: what a run or a worker's death does is each run's outcome, in
+    # summary.csv; a worker's own ERROR lines are tracebacks on the terminal (one whose
+    # scheduler closed after Ctrl-C logs 'Failed to communicate with scheduler during
+    # heartbeat' with its traceback, more often on a loaded machine).
     with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_WORKER_DEATHS,
                           "distributed.scheduler.worker-saturation": 1.0,
-                          "logging.distributed": "error"}):
+                          "logging.distributed": "critical"}):
         with warnings.catch_warnings(), _sigint_ignored():
             warnings.filterwarnings("ignore", message="Port .* is already in use")
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=logging.ERROR)
+                                   dashboard_address=None, silence_logs=logging.CRITICAL)
         client = Client(cluster)
         try:
             # Workers that the nannies restart after a crash are spawned later, from this
@@ -257,10 +261,7 @@ def _prepare(job: SweepJob, sweep: Sweep, folder, earlier: dict | None):
         else:
             todo.append(plan)
     files = sweep_folder.own_files(earlier or {}) + ["summary.csv", "report.md"]
-    sweep_folder.mark(folder, {
-        "sweep": str(sweep.path.resolve()), "base": str(sweep.base), "axes": sweep.axes,
-        "runs": [{"run_id": p.run_id, "axes": p.axes, "parameters": p.parameters,
-                  "seed": p.seed} for p in sweep.runs]}, files)
+    sweep_folder.mark(folder, sweep_folder.record(sweep), files)
     for plan in todo:  # a retried run replaces its own files (run.json lists them), no others
         if runs.is_dir(plan.run_id):
             with runs.sub(plan.run_id) as run:
@@ -343,7 +344,8 @@ def _finish(sweep: Sweep, out: Path, runs, folder, outcomes: dict, todo: list[Ru
 
     figures: list[str] = []
     write_report(result, plot=plot, folder=folder, figures=figures)
-    earlier = outdir.read_marker(folder, sweep_folder.MARKER, "a sweep's sweep.json")
+    earlier = outdir.read_marker(folder, sweep_folder.MARKER, "a sweep's sweep.json",
+                                 sweep_folder.MAX_BYTES)
     sweep_folder.mark(folder, earlier, sweep_folder.own_files(earlier) + figures)
     return result
 
