@@ -19,6 +19,9 @@ class EIClassifier(LidarEscSlave):
           description="'thesis' (the robot's network) or 'lidar-esc' (trained here); a change "
                       "takes effect at the next vote")
         d("n_votes", 3, "parameter", "fixed", min=1, description="scans per majority vote")
+        d("tie", "smallest", "parameter", "fixed",
+          description="a tied vote goes to the 'smallest' label (the robot's pred.py) or the "
+                      "'latest'")
         d("EI", 0, "output", min=0, max=max(EI_OF_OD.values()),
           description="environment index 1..4 (0 before the first vote)")
 
@@ -29,7 +32,7 @@ class EIClassifier(LidarEscSlave):
         return load_named_weights(self.weights, data)
 
     def exit_initialization_mode(self):
-        self.model = VotingEI(self._load(), self.n_votes)
+        self.model = VotingEI(self._load(), self.n_votes, self.tie)
 
     def do_step(self, current_time, step_size):
         if self.weights != self._loaded:

@@ -19,7 +19,7 @@ class ModelGuidedESC(LidarEscSlave):
           description="environment index 1..4 (0: none yet)")
         d("method", "thesis-deployed", "parameter",
           description="thesis-deployed | algorithm1 | thesis-0.5s | improved | esc-only | "
-                      "no-lookup (a change re-initializes)")
+                      "esc-only-measured | no-lookup (a change re-initializes)")
         d("cost", "deployed", "parameter", description="deployed | eq5.1")
         d("delta0", 0.4, "parameter", unit="m", min=0.0,
           description="look-up -> ESC switch error")

@@ -136,7 +136,9 @@ def _from_handover(cols: dict[str, np.ndarray], J: np.ndarray) -> dict:
 METHOD_LABELS = {"thesis-deployed": "model-guided (thesis-deployed)",
                  "algorithm1": "model-guided (thesis Algorithm 1)",
                  "thesis-0.5s": "model-guided (updates every 0.5 s)",
-                 "esc-only": "ESC-only (the robot's)", "no-lookup": "ESC without look-up",
+                 "esc-only": "ESC-only (the robot's)",
+                 "esc-only-measured": "ESC-only (the robot's, started at the measured range)",
+                 "no-lookup": "ESC without look-up",
                  "improved": "improved (Newton ESC)"}
 
 

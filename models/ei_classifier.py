@@ -93,10 +93,19 @@ def export_weights(scaler, mlp, path: str | Path, about: str) -> None:
     Path(path).write_text(json.dumps(doc, indent=1) + "\n")
 
 
-def majority(votes) -> int:
-    """Most common label; a tie goes to the most recent of the tied labels."""
+#: How a tie between labels is broken: "smallest", the robot's (its pred.py line 45,
+#: ``Counter(...).most_common(1)`` under Python 2, whose dict lists small integer keys in
+#: ascending order, and whose ``heapq.nlargest(1, ...)`` keeps the first of equal counts); or
+#: "latest", the most recent of the tied labels.
+TIE_RULES = ("smallest", "latest")
+
+
+def majority(votes, tie: str = "latest") -> int:
+    """Most common label; a tie goes to the smallest or the most recent tied label."""
     counts = Counter(votes)
     top = max(counts.values())
+    if tie == "smallest":
+        return min(v for v in counts if counts[v] == top)
     return next(v for v in reversed(list(votes)) if counts[v] == top)
 
 
@@ -106,9 +115,12 @@ class VotingEI(Stateful):
     Scans with no valid return are not classified; before the first vote the output is 0.
     """
 
-    def __init__(self, weights: MLPWeights, n_votes: int = 3) -> None:
+    def __init__(self, weights: MLPWeights, n_votes: int = 3, tie: str = "smallest") -> None:
+        if tie not in TIE_RULES:
+            raise ValueError(f"tie must be one of {', '.join(TIE_RULES)}, got {tie!r}")
         self.weights = weights
         self.n_votes = n_votes
+        self.tie = tie
         self.pending: deque[int] = deque()
         self.EI = 0
 
@@ -116,6 +128,6 @@ class VotingEI(Stateful):
         if f.valid:
             self.pending.append(self.weights.predict_one(f))
             if len(self.pending) == self.n_votes:
-                self.EI = majority(self.pending)
+                self.EI = majority(self.pending, self.tie)
                 self.pending.clear()
         return self.EI

@@ -78,6 +78,11 @@ class ModelGuidedParams:
     # (the model's estimate; the carrier is still on its way there) or 'fixed' at esc_start_m.
     esc_start: str = "measured"
     esc_start_m: float = 2.0
+    # The robot decides once per cost message: its twist.py chooses the controller on each
+    # pred.py message (callback2) and checks protection and the look-up's hand-over on each R_d
+    # message that follows (callback_Rd); between messages, and on a scan with no return (for
+    # which prc_pub.cpp publishes nothing), nothing changes. False: the supervisor every scan.
+    on_message: bool = False
     # The robot's ESC-only speed node: an R_ref at or below ref_window[0] stops the carrier, and
     # one at or above ref_window[1] stops it and restarts the ESC. None: no such check.
     ref_window: tuple[float, float] | None = None
@@ -102,7 +107,13 @@ _ROBOT_ESC = PerturbationESCParams(update_period=0.3, decay_clock_step=0.5,
 # the carrier and one with |R_ref| >= 6 stops it and sends the loop back to its look-up; the ESC
 # node never pauses, so it runs on while protection drives the carrier.
 _ROBOT_LOOP = {"cost_message_scans": 3, "ref_window": (0.0, 6.0), "esc_in_protection": True,
-               "wall_clock_dither": True}
+               "wall_clock_dither": True, "on_message": True}
+
+_ESC_ONLY = ModelGuidedParams(
+    esc=PerturbationESCParams(update_period=0.3, decay_clock_step=0.5,
+                              dither=DitherParams(decay_rate=0.0), project=False),
+    supervisor=SupervisorParams(use_lookup=False, r_protect_max=5.0), esc_start="fixed",
+    **{**_ROBOT_LOOP, "ref_window": (-2.0, 6.0)})
 
 ESC_PRESETS: dict[str, ModelGuidedParams] = {
     # The robot's model-guided code (Model-guided ESC/src: pred.py, controllers.py, twist.py):
@@ -115,20 +126,20 @@ ESC_PRESETS: dict[str, ModelGuidedParams] = {
     # thesis-facts' reading of the deployed ESC: one update every 0.5 s on a running median.
     "thesis-0.5s": ModelGuidedParams(
         esc=replace(_ROBOT_ESC, update_period=0.5, decay_clock_step=None),
-        **{**_ROBOT_LOOP, "cost_message_scans": None}),
+        **{**_ROBOT_LOOP, "cost_message_scans": None, "on_message": False}),
     # thesis-facts' reading of the ESC-only baseline: the deployed loop without the look-up.
     "no-lookup": ModelGuidedParams(esc=_ROBOT_ESC, supervisor=SupervisorParams(use_lookup=False),
                                    **_ROBOT_LOOP),
     # The robot's own ESC-only baseline (the author's ESC_only/ nodes, which replace the deployed
-    # ones): no look-up, a constant dither a0 (its decay and reset are commented out), the ESC
-    # started at R_hat = 2 m, no projection of R_hat, and the R_ref window of its speed node.
-    "esc-only": ModelGuidedParams(
-        esc=PerturbationESCParams(update_period=0.3, decay_clock_step=0.5,
-                                  dither=DitherParams(decay_rate=0.0), project=False),
-        cost_message_scans=3,
-        supervisor=SupervisorParams(use_lookup=False, r_protect_max=5.0),
-        esc_start="fixed", ref_window=(-2.0, 6.0), esc_in_protection=True,
-        wall_clock_dither=True),
+    # ones): no look-up, a constant dither a0 (its decay and reset are commented out,
+    # controllers.py lines 66-72), the ESC started at R_hat = 2 m (controllers.py line 104), no
+    # projection of R_hat, and the R_ref window of its speed node (twist.py lines 113-129).
+    "esc-only": _ESC_ONLY,
+    # The same with the ESC started at the measured range: line 104's commented-out alternative
+    # (`self.R = 2#self.range`), which the model-guided code runs. The snapshot's 2 m saves to
+    # data/OD13/ (controllers.py lines 29-35), so it is the OD 1.3 run's; the other ODs may have
+    # run either.
+    "esc-only-measured": replace(_ESC_ONLY, esc_start="measured"),
     # A misclassified scan triplet must not send the carrier to another table entry: the EI
     # change has to persist for 1.5 s.
     "improved": ModelGuidedParams(esc=NewtonESCParams(), cost_median=1, esc_start="table",
@@ -140,11 +151,13 @@ ESC_PRESETS: dict[str, ModelGuidedParams] = {
 #: The speed law each ESC preset ran with on the robot (its twist.py next to its controllers.py).
 SPEED_LAW_OF = {"thesis-deployed": "thesis-deployed", "algorithm1": "thesis-deployed",
                 "thesis-0.5s": "thesis-deployed", "no-lookup": "thesis-deployed",
-                "esc-only": "thesis-esc-only", "improved": "pid"}
+                "esc-only": "thesis-esc-only", "esc-only-measured": "thesis-esc-only",
+                "improved": "pid"}
 #: The EI classifier each preset runs with by default: the robot's own network for the thesis's
 #: methods (shared/reference/thesis_ei_mlp.json), the one trained here for ours.
 EI_WEIGHTS_OF = {"thesis-deployed": "thesis", "algorithm1": "thesis", "thesis-0.5s": "thesis",
-                 "no-lookup": "thesis", "esc-only": "thesis", "improved": "lidar-esc"}
+                 "no-lookup": "thesis", "esc-only": "thesis", "esc-only-measured": "thesis",
+                 "improved": "lidar-esc"}
 
 
 def esc_preset(name: str, **overrides) -> ModelGuidedParams:
@@ -191,6 +204,8 @@ class ModelGuidedESC(Stateful):
                              and esc_p.dither.robot_counters)
         self.count_rate = Every(esc_p.update_period)
         self.lateral = LateralHold(self.params.lateral)
+        self.out = ESCOutput(R_ref=0.0, J=0.0, a=self.esc.a, mode=Mode.LOOKUP, v_protect=0.0,
+                             R_hat=self.esc.R_hat, hold_lateral=True)
 
     def _model_optimum(self, f: ScanFeatures) -> float | None:
         """The off-line optimum for the OD this run's scans point to (None: use the EI table)."""
@@ -244,6 +259,9 @@ class ModelGuidedESC(Stateful):
 
     def step(self, f: ScanFeatures, ei: int, dt: float) -> ESCOutput:
         message = self._cost(f)
+        if self.params.on_message and not message:
+            self.clock += dt
+            return self.out  # the robot's nodes wait for the next message
         by_message = self.params.cost_message_scans is not None
         d = self.supervisor.step(f.R, f.valid, ei, self._model_optimum(f), dt)
         if d.reinit_esc or (self.restart and f.valid):
@@ -260,7 +278,8 @@ class ModelGuidedESC(Stateful):
                 self._update_esc(f.R)
             self.R_ref = self.esc.R_ref
         else:
-            if d.mode == Mode.LOOKUP:
+            # The robot's look-up also answers each message while protection drives.
+            if d.mode == Mode.LOOKUP or (self.params.on_message and d.mode == Mode.PROTECT):
                 self.R_ref = d.R_lookup
             counted = message if by_message else f.valid and self.count_rate.tick(dt)
             if self.robot_counts and counted:
@@ -271,8 +290,9 @@ class ModelGuidedESC(Stateful):
         self.clock += dt
         hold = self.lateral.step(self.J, d.mode, d.reinit_esc and d.mode == Mode.ESC, dt,
                                  message if by_message else None)
-        return ESCOutput(R_ref=self.R_ref, J=self.J, a=self.esc.a, mode=d.mode,
-                         v_protect=d.v_protect, R_hat=self.esc.R_hat, hold_lateral=hold)
+        self.out = ESCOutput(R_ref=self.R_ref, J=self.J, a=self.esc.a, mode=d.mode,
+                             v_protect=d.v_protect, R_hat=self.esc.R_hat, hold_lateral=hold)
+        return self.out
 
 
 @functools.lru_cache(maxsize=8)

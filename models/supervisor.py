@@ -45,6 +45,11 @@ class SupervisorParams:
     v_protect_in: float = 0.2  # m/s toward the target beyond r_protect_max
     v_protect_out: float = 0.3  # m/s away from the target inside r_protect_min
     protect_hysteresis: float = 0.0  # m inside the limits before protection releases
+    # The robot stops on reaching delta0 and hands over at its next message: twist.py (lines
+    # 111-114) sets flag_initial = 2, and its callback2 then sends "ESC_Re" (lines 79-81), which
+    # starts the ESC at the range measured then (controllers.py lines 104-109). False: the ESC
+    # takes over on the decision itself.
+    arm_switch: bool = True
     # A scan with no return: the signal is too weak or the target beyond the PSD limit, so
     # protection approaches, dead-reckoning its own travel from the last valid range, and stops
     # at r_protect_min (lost inside r_protect_min, it backs off to it). Never a return at all:
@@ -86,6 +91,7 @@ class Supervisor(Stateful):
         self.blind_out = False  # this blind spell backs off (it began inside r_protect_min)
         self.R_model: float | None = None
         self.v_protect = 0.0
+        self.armed = False  # the robot's flag_initial = 2: the ESC takes over next step
 
     def table(self, ei: int) -> float:
         return self.params.lookup[ei - 1]
@@ -142,6 +148,9 @@ class Supervisor(Stateful):
         p = self.params
         self.R_model = R_model
         ei_changed = self._track_ei(ei)
+        reinit = self.armed  # the hand-over armed at the last step happens now, whatever follows
+        if self.armed:
+            self.armed, self.mode = False, Mode.ESC
         v = self._protection(R, valid, dt)
         if valid:
             self.last_R = R
@@ -149,8 +158,7 @@ class Supervisor(Stateful):
             if self.mode != Mode.PROTECT:
                 self.resume, self.mode = self.mode, Mode.PROTECT
             self.v_protect = v
-            return Decision(Mode.PROTECT, self._lookup_or(R), False, v)
-        reinit = False
+            return Decision(Mode.PROTECT, self._lookup_or(R), reinit, v)
         if self.mode == Mode.PROTECT:
             self.mode = self.resume
         if not p.use_lookup:
@@ -159,7 +167,10 @@ class Supervisor(Stateful):
         elif ei_changed and self.started and p.relookup_on_ei_change:
             self.mode = Mode.LOOKUP
         elif self.mode == Mode.LOOKUP and self.ei > 0 and abs(R - self._target()) <= p.delta0:
-            self.mode, reinit = Mode.ESC, True
+            if p.arm_switch:
+                self.armed = True
+            else:
+                self.mode, reinit = Mode.ESC, True
         elif (self.mode == Mode.ESC and p.delta1 is not None
               and abs(self._target() - R) > p.delta1):
             self.mode = Mode.LOOKUP
@@ -176,4 +187,5 @@ class Supervisor(Stateful):
 #: The thesis text's switching (Algorithm 1, thesis 4.1 and 4.3.2). delta_1 = 1.5 m, the EI
 #: debounce of 3 and the 0.1 m protection hysteresis are chosen: the thesis gives none of them.
 ALGORITHM_1 = SupervisorParams(delta1=1.5, n_initial=7, ei_debounce=3,
-                               relookup_on_ei_change=True, protect_hysteresis=0.1)
+                               relookup_on_ei_change=True, protect_hysteresis=0.1,
+                               arm_switch=False)

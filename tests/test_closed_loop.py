@@ -49,21 +49,34 @@ def test_same_seed_same_run_and_different_seed_differs():
 
 
 def test_a_target_out_of_range_is_approached_without_crashing():
-    cfg = LoopConfig(od=0.6, start_range_m=6.0, duration_s=40.0, seed=1)
+    """Our supervisors approach a target they cannot see; the robot's nodes publish nothing
+    without a return (prc_pub.cpp line 51), so its carrier never moves (twist.py starts from a
+    zero Twist and re-sends it)."""
+    cfg = LoopConfig(od=0.6, start_range_m=6.0, duration_s=40.0, seed=1, method="algorithm1")
     res = ClosedLoop(cfg).run()
     assert res["valid"][0] == 0 and res["mode"][0] == 2  # protection
     assert res["valid"][-50:].all()  # the carrier came back into range
     assert all(np.isfinite(v).all() for v in res.values())
+    robot = ClosedLoop(LoopConfig(od=0.6, start_range_m=6.0, duration_s=10.0, seed=1)).run()
+    assert not robot["valid"].any() and np.all(robot["v_x"] == 0.0)
+    assert all(np.isfinite(v).all() for v in robot.values())
 
 
 def test_an_od_too_high_to_see_anything_keeps_the_loop_alive():
-    cfg = LoopConfig(od=1.9, start_range_m=2.0, duration_s=30.0, seed=1,
-                     events=(Event(t=10.0, od=6.0),))
-    res = ClosedLoop(cfg).run()
+    """Ours protect, blind; the robot's carrier goes on with its last command."""
+    events = (Event(t=10.0, od=6.0),)
+    res = ClosedLoop(LoopConfig(od=1.9, start_range_m=2.0, duration_s=30.0, seed=1,
+                                events=events, method="algorithm1")).run()
     after = res["time"] > 11.0
     assert not res["valid"][after].any()
     assert (res["mode"][after] == 2).all()
     assert all(np.isfinite(v).all() for v in res.values())
+    robot = ClosedLoop(LoopConfig(od=1.9, start_range_m=2.0, duration_s=20.0, seed=1,
+                                  events=events)).run()
+    blind = robot["time"] > 10.1
+    assert not robot["valid"][blind].any()
+    assert len(set(robot["v_x"][blind])) == 1 and len(set(robot["mode"][blind])) == 1
+    assert all(np.isfinite(v).all() for v in robot.values())
 
 
 def test_the_two_esc_only_readings_neither_uses_the_look_up():
@@ -73,10 +86,11 @@ def test_the_two_esc_only_readings_neither_uses_the_look_up():
     runs = {m: ClosedLoop(LoopConfig(od=0.6, start_range_m=3.0, duration_s=60.0, method=m,
                                      seed=2)).run() for m in ("esc-only", "no-lookup")}
     for d in runs.values():
-        assert np.all(d["mode"] != 0)  # never in look-up mode
+        assert np.all(d["mode"][2:] != 0)  # never in look-up mode from the first message
     assert np.all(runs["esc-only"]["a"] == pytest.approx(0.2))
-    assert runs["esc-only"]["R_ref"][0] == pytest.approx(2.0)  # the ESC starts at R_hat = 2 m
-    assert runs["no-lookup"]["R_ref"][0] == pytest.approx(runs["no-lookup"]["R"][0])
+    # the ESC starts at R_hat = 2 m (plus its first update and dither), or at the measured 3 m
+    assert runs["esc-only"]["R_ref"][2] == pytest.approx(2.0, abs=0.2)
+    assert runs["no-lookup"]["R_ref"][2] == pytest.approx(runs["no-lookup"]["R"][2], abs=0.2)
     assert runs["no-lookup"]["a"][-1] < 0.05  # decayed: the cost sat below J_stab = 30
     # a dither that never freezes keeps moving the carrier: far more travel than no-lookup
     travel = {m: np.abs(np.diff(d["x"])).sum() for m, d in runs.items()}
@@ -104,9 +118,9 @@ def test_esc_only_protects_beyond_5_m_keeps_its_esc_running_and_uses_its_own_spe
     R_hat = {}
     for method in ("esc-only", "no-lookup", "thesis-deployed", "algorithm1"):
         esc = ModelGuidedESC(esc_preset(method, dither_phase=1.0))
-        for _ in range(10):
-            assert esc.step(mid, 1, 0.1).mode == 1  # the ESC starts (EI1's 4.7 m is near)
-        outs = [esc.step(far, 1, 0.1) for _ in range(30)]
+        outs = [esc.step(mid, 1, 0.1) for _ in range(12)]
+        assert outs[-1].mode == 1  # the ESC has started (EI1's 4.7 m is near)
+        outs = [esc.step(far, 1, 0.1) for _ in range(30)][2:]  # from the first message on
         assert all(o.mode == 2 for o in outs)
         R_hat[method] = {round(o.R_hat, 9) for o in outs}
     assert all(len(R_hat[m]) > 1 for m in ("esc-only", "no-lookup", "thesis-deployed"))
@@ -122,8 +136,8 @@ def test_the_deployed_esc_does_not_project_and_an_r_ref_beyond_6_m_sends_it_back
 
     near = ScanFeatures(R=4.5, I=450.0, beta=4.5**2 * 450.0, PN=20, FOV=3.5, valid=True)
     esc = ModelGuidedESC(esc_preset("thesis-deployed", dither_phase=1.0))
-    for _ in range(6):
-        assert esc.step(near, 1, 0.1).mode == Mode.ESC
+    outs = [esc.step(near, 1, 0.1) for _ in range(6)]  # armed at the 1st message, ESC at the 2nd
+    assert [o.mode for o in outs[2::3]] == [Mode.LOOKUP, Mode.ESC]
     esc.esc.R_hat = 5.5
     outs = [esc.step(near, 1, 0.1) for _ in range(3)]
     assert max(o.R_ref for o in outs) > 5.2  # not projected onto 4.7 m
@@ -131,7 +145,7 @@ def test_the_deployed_esc_does_not_project_and_an_r_ref_beyond_6_m_sends_it_back
     out = next(o for o in (esc.step(near, 1, 0.1) for _ in range(6)) if o.mode != Mode.ESC)
     assert out.mode == Mode.PROTECT and out.v_protect == 0.0  # stop
     mid = ScanFeatures(R=3.5, I=550.0, beta=3.5**2 * 550.0, PN=20, FOV=2.1, valid=True)
-    again = esc.step(mid, 1, 0.1)
+    again = [esc.step(mid, 1, 0.1) for _ in range(3)][-1]  # the next message
     assert again.mode == Mode.LOOKUP and again.R_ref == 4.7  # EI1's look-up value
 
 

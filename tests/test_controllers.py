@@ -40,23 +40,23 @@ def test_esc_only_speed_node_bounds_and_its_missing_branch():
     assert law.step(5.0, Mode.ESC, 0.3) == v  # u = 0.75 + 0.99 + 0.68 >= 1.2: speed held
 
 
-def test_esc_only_speed_node_keeps_the_protection_speed():
-    """After protection the robot's ESC-only node holds the protection speed while |u| >= 1.2;
-    the deployed law restarts from rest (e_prev = 0: u = 0.5 e, beyond 1.2 it gives 0.2 u)."""
+def test_both_robot_speed_nodes_keep_the_protection_speed():
+    """After protection both robot nodes hold the protection speed while |u| >= 1.2: they keep
+    e_prev through protection, and no branch sets a speed beyond 1.2 (each node's twist.py)."""
     from models.speed_controller import CarrierCommand
-    for controller, expected in (("thesis-esc-only", 0.2), ("thesis-deployed", 0.2 * 0.5 * 4)):
+    for controller in ("thesis-esc-only", "thesis-deployed"):
         cmd = CarrierCommand(controller)
-        for _ in range(3):
-            v = cmd.step(5.2, 1.2, Mode.PROTECT, 0.2, False, 0.0, 0.1)[0]
-            assert v == 0.2
+        outs = [cmd.step(5.2, 1.2, Mode.PROTECT, 0.2, False, 0.0, 0.1)[0] for _ in range(3)]
+        assert outs == [0.2, 0.2, 0.2]  # protection drives every scan
         outs = [cmd.step(5.2, 1.2, Mode.ESC, 0.0, False, 0.0, 0.1)[0] for _ in range(3)]
-        assert outs[-1] == pytest.approx(expected)
+        assert outs[-1] == 0.2  # u = 0.15 * 4 + 0.15 * 8 + 0 = 1.8: no branch
 
 
-def test_deployed_law_publishes_at_3_hz():
-    law = DeployedSpeedLaw()
-    outs = [law.step(1.0, Mode.ESC, 0.1) for _ in range(6)]
-    assert outs[0] == outs[1] == 0.0 and outs[2] != 0.0 and outs[3] == outs[4] == outs[2]
+def test_the_free_timer_reading_runs_the_law_at_3_hz():
+    from models.speed_controller import DeployedLawParams
+    law = DeployedSpeedLaw(DeployedLawParams(scans_per_message=None))
+    due = [law.due(1.0, 0.1) for _ in range(6)]
+    assert due == [False, False, True, False, False, True]
 
 
 def test_pid_design_meets_margins_recorded_here():

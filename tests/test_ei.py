@@ -60,6 +60,7 @@ def test_thesis_weights_load_in_the_same_layout():
 def test_majority_vote_and_ties():
     assert majority([2, 3, 2]) == 2
     assert majority([1, 2, 3]) == 3  # all differ: the newest wins
+    assert majority([3, 1, 2], tie="smallest") == 1  # the robot's rule
 
 
 def test_voting_ei_publishes_every_three_valid_scans():

@@ -113,20 +113,27 @@ def test_esc_only_stops_and_restarts_when_r_ref_leaves_the_window():
     from models.supervisor import Mode
 
     esc = ModelGuidedESC(esc_preset("esc-only"))
+    starts, reset = [], esc.esc.reset
+    esc.esc.reset = lambda R0: (starts.append((len(outs), R0)), reset(R0))[1]
     near = ScanFeatures(R=0.8, I=1690.0, beta=0.8**2 * 1690.0, PN=20, FOV=0.11, valid=True)
     calm = ScanFeatures(R=2.0, I=400.0, beta=4 * 400.0, PN=20, FOV=0.7, valid=True)
     # J = 0 for the dither's first half period (sin > 0), then J = 0.005 (1690 - 400)^2 > 8000
     # while sin < 0 pushes R_hat up, and again down after the restart
-    outs = [esc.step(calm if i < 63 else near, 1, 0.1) for i in range(200)]
-    assert outs[0].R_ref == pytest.approx(2.0) and outs[0].mode == Mode.ESC
+    outs = []
+    for i in range(200):
+        out = esc.step(calm if i < 63 else near, 1, 0.1)
+        if i % 3 == 2:  # a cost message
+            outs.append(out)
+    assert outs[0].R_ref == pytest.approx(2.0, abs=0.2) and outs[0].mode == Mode.ESC
     for o in outs:
         outside = o.R_ref <= -2.0 or o.R_ref >= 6.0
         assert (o.mode == Mode.PROTECT) == outside and (not outside or o.v_protect == 0.0)
     low = [i for i, o in enumerate(outs[:-1]) if o.R_ref <= -2.0]
     high = [i for i, o in enumerate(outs[:-1]) if o.R_ref >= 6.0]
     assert low and high, "a cost of 8000 must throw R_ref out of the window both ways"
-    assert all(outs[i + 1].R_hat == pytest.approx(2.0) for i in high)
-    assert not any(outs[i + 1].R_hat == pytest.approx(2.0) for i in low)  # a stop only
+    # the next message sets R_hat = 2, then runs its update (controllers.py lines 104-109)
+    assert starts[0] == (0, 2.0) and all(R0 == 2.0 for _, R0 in starts)
+    assert {k - 1 for k, _ in starts[1:]} == set(high)  # a stop only after a low one
 
 
 def test_deployed_dither_runs_on_the_run_clock():
@@ -139,7 +146,7 @@ def test_deployed_dither_runs_on_the_run_clock():
 
     def run(phase):
         esc = ModelGuidedESC(esc_preset("esc-only", dither_phase=phase))
-        return [esc.step(f, 1, 0.1) for _ in range(80)]
+        return [esc.step(f, 1, 0.1) for _ in range(80)][2:]  # from the first cost message
 
     base, full_turn, half_turn = run(0.3), run(0.3 + 2 * math.pi), run(0.3 + math.pi)
     for a, b, c in zip(base, full_turn, half_turn, strict=True):

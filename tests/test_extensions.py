@@ -60,7 +60,8 @@ def test_a_new_algorithm_is_one_class_and_the_cli_offers_it(scenario, tmp_path):
         gs = simulate(scenario)
         rev = simulate(scenario, algorithm="reverse-test")
         assert not np.array_equal(gs["sensor.R"], rev["sensor.R"])  # another coupling order
-        np.testing.assert_allclose(gs["sensor.R"][-1], rev["sensor.R"][-1], atol=0.1)
+        # the same loop, the speed law one R_d message (0.3 s of a 0.35 m/s approach) late
+        np.testing.assert_allclose(gs["sensor.R"][-1], rev["sensor.R"][-1], atol=0.15)
     finally:
         ALGORITHMS.pop("reverse-test")
 

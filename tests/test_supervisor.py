@@ -21,6 +21,8 @@ def test_the_robot_looks_up_the_latest_ei_and_ignores_ei_once_its_esc_runs():
     assert s.step(2.5, True, 4).R_lookup == 1.56
     assert s.step(2.5, True, 2).R_lookup == 3.34  # one sample moves the target
     d = s.step(3.2, True, 2)
+    assert d.mode == Mode.LOOKUP and not d.reinit_esc  # armed: the hand-over comes next
+    d = s.step(3.2, True, 3)
     assert d.mode == Mode.ESC and d.reinit_esc
     for ei, R in ((4, 3.2), (4, 3.2), (4, 3.2), (1, 0.9), (3, 4.7)):  # errors up to 2.4 m
         d = s.step(R, True, ei)
