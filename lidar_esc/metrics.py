@@ -122,14 +122,19 @@ def _from_handover(cols: dict[str, np.ndarray], J: np.ndarray) -> dict:
     t, mode = cols["time"], cols.get("esc.mode")
     esc = np.flatnonzero(mode == 1) if mode is not None else np.array([], dtype=int)
     if not len(esc):
-        return {"handover_time_s": None, "handover_range_m": None,
-                "settling_from_handover_s": None, "settling_from_handover_raw_s": None}
+        return dict.fromkeys(HANDOVER_KEYS)
     t0 = float(t[esc[0]])
     m = regulation_metrics(t, cols["sensor.R"], cols["sensor.valid"], J, cols["sensor.I"],
                            cols["sensor.PN"], cols["sensor.FOV"], segment_start=t0)
     return {"handover_time_s": t0, "handover_range_m": float(cols["sensor.R"][esc[0]]),
+            "handover_ei": int(cols["ei.EI"][esc[0]]),
             "settling_from_handover_s": m["settling_time_trend_s"],
             "settling_from_handover_raw_s": m["settling_time_s"]}
+
+
+# The hand-over's metrics: its time, range and the EI then (the look-up value it aimed at).
+HANDOVER_KEYS = ("handover_time_s", "handover_range_m", "handover_ei",
+                 "settling_from_handover_s", "settling_from_handover_raw_s")
 
 
 # How a title names the ESC presets: the deployed one is the thesis's model-guided method.

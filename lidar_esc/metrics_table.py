@@ -109,7 +109,7 @@ class _Counts:
             self.first_t = t if self.first_t is None else self.first_t
             start = self.first_t if segment_start is None else segment_start
             if mode and self.handover is None and row[3] == 1:
-                self.handover = (t, row[4])
+                self.handover = (t, row[4], int(ei))
             ok = valid > 0
             self.ok += ok
             self.ok_final += ok and k >= self.final_from
@@ -148,12 +148,11 @@ def metrics_table(table, scenario, applied: list) -> dict:
     out = {k: out[k] for k in ("settling_time_s", "settling_time_trend_s", "time_to_optimum_s")}
     out.update(_final_means(table, c, cost_preset(cost_name)))
     if c.handover is None:
-        out.update({"handover_time_s": None, "handover_range_m": None,
-                    "settling_from_handover_s": None, "settling_from_handover_raw_s": None})
+        out.update(dict.fromkeys(m.HANDOVER_KEYS))
     else:
-        t0, R0 = c.handover
+        t0, R0, ei0 = c.handover
         h = _segment(table, t0, c.after_handover)
-        out.update({"handover_time_s": t0, "handover_range_m": R0,
+        out.update({"handover_time_s": t0, "handover_range_m": R0, "handover_ei": ei0,
                     "settling_from_handover_s": h["settling_time_trend_s"],
                     "settling_from_handover_raw_s": h["settling_time_s"]})
     out["true_optimal_range_m"] = opt.R if opt else None
