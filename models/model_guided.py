@@ -9,6 +9,7 @@ the robot's ESC-only code, while protection drives the carrier).
 from __future__ import annotations
 
 import functools
+import math
 import statistics
 from collections import deque
 from dataclasses import dataclass, field, replace
@@ -113,6 +114,9 @@ _ESC_ONLY = ModelGuidedParams(
     esc=PerturbationESCParams(update_period=0.3, decay_clock_step=0.5,
                               dither=DitherParams(decay_rate=0.0), project=False),
     supervisor=SupervisorParams(use_lookup=False, r_protect_max=5.0), esc_start="fixed",
+    # ESC_only/twist.py's callback_J is commented out (lines 55-65): no cost ever starts the
+    # lateral motion.
+    lateral=LateralHoldParams(J_go=-math.inf),
     **{**_ROBOT_LOOP, "ref_window": (-2.0, 6.0)})
 
 ESC_PRESETS: dict[str, ModelGuidedParams] = {

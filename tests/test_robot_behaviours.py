@@ -118,3 +118,14 @@ def test_esc_only_starts_at_2_m_or_at_the_measured_range():
         outs = [mg.step(scan(3.3, 420.0), 0, 0.1) for _ in range(3)]
         assert outs[-1].mode == Mode.ESC
         assert outs[-1].R_ref == pytest.approx(R_hat0, abs=0.2)  # R_hat0 + a sin(w t)
+
+
+def test_esc_only_never_starts_experiment_2s_lateral_motion():
+    """ESC_only/twist.py lines 53-65: its callback_J, which starts and stops the lateral motion
+    in the deployed node, is commented out."""
+    from models.model_guided import LateralHold
+
+    for method, moves in (("esc-only", False), ("thesis-deployed", True)):
+        hold = LateralHold(esc_preset(method).lateral)
+        held = [hold.step(5.0, Mode.ESC, False, 0.1, message=True) for _ in range(5)]
+        assert held[-1] is not moves
