@@ -19,6 +19,14 @@ response gain (``SensorParams.response_gain``) is I / I_5.1(R). Neglected, each 
 the final state's range wobble (I is convex in R: +0.03 % at OD 0.6 for a 0.2 m dither), and
 the integer mean of prc_pub.cpp (at most 1 intensity unit low).
 
+**Between the experiments.** The model-guided rows ran on another day than the ESC-only ones,
+and the plant moved between them: the gain a model-guided row implies differs from its OD's
+identified gain by 3 to 5 % (``session_ratio``). The model-guided runs' gain is therefore the
+identified gain times a session ratio r, whose size no table of the predicted OD may set: at
+each OD, |r - 1| is bounded by the largest difference the *other* ODs' rows state
+(``session_spread``, leave-one-OD-out), and the sign is unknown. Which rows each number sees is
+in ``SEES``.
+
 **Noise.** A final state's mean cost exceeds the cost of its mean features by the scatter
 E[J] - J(E[I], E[PN], E[FOV]) >= 0 (J is convex in I and PN, linear in FOV), and sensor noise
 is one part of that scatter, the loop's own motion another. A consistent ESC-only row's scatter
@@ -148,6 +156,43 @@ def validate(od: float) -> Validation:
     i = tt.TABLE_5_5_ODS.index(od)
     return Validation(od, g, gain_of(mg, od), Interval(g.lo * i51.lo, g.hi * i51.hi),
                       float(tt.TABLE_5_7_INTENSITY[VALIDATION_ROWS][i]))
+
+
+def session_ratio(od: float, tables: dict | None = None) -> Interval:
+    """The model-guided row's gain over the ESC-only row's at one OD (both from their printed
+    intervals): how much the plant moved between the two experiments."""
+    mg = gain_of(final_state(VALIDATION_ROWS, od, tables), od)
+    eo = identified_gain(od, tables)
+    return Interval(mg.lo / eo.hi, mg.hi / eo.lo)
+
+
+def session_spread(ods, tables: dict | None = None) -> float:
+    """The largest |r - 1| the rows of these ODs state, each r at its interval's middle (the
+    ratio of the two rows' stated values; the rounding of OD 1.9's FOV alone would otherwise
+    make the bound 12 %)."""
+    return max(abs(session_ratio(od, tables).mid - 1.0) for od in ods)
+
+
+def model_guided_gain(od: float, pooled: bool = False, tables: dict | None = None
+                      ) -> Interval:
+    """The gain prior of the model-guided runs at this OD: the identified gain times a session
+    ratio within 1 -/+ the spread of the other ODs (leave-one-OD-out; ``pooled``: of all four,
+    which then sees this OD's own model-guided row)."""
+    others = [o for o in tt.TABLE_5_5_ODS if pooled or o != od]
+    s = session_spread(others, tables)
+    g = identified_gain(od, tables)
+    return Interval(g.lo * (1.0 - s), g.hi * (1.0 + s))
+
+
+#: Which rows of the thesis each identified number sees (the report prints it).
+SEES = {
+    "identified gain at OD k": "ESC-only Tables 5.7 to 5.9 at OD k, Table 5.1",
+    "noise bound": "ESC-only Tables 5.6 to 5.9 at OD 0.6",
+    "model-guided gain prior at OD k (leave-one-OD-out)":
+        "ESC-only Tables 5.7 to 5.9 at every OD; model-guided Tables 5.7 to 5.9 at the other "
+        "three ODs; never OD k's model-guided row, nor Tables 5.5 and 5.6",
+    "the posterior of the unknowns at OD k": "ESC-only Tables 5.5 to 5.9 at OD k",
+}
 
 
 def scatter(method: str, od: float, cost: str = "deployed",

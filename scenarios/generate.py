@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from models import identification as idf
+from models.identification import Interval
 from models.model_guided import EI_WEIGHTS_OF, SPEED_LAW_OF
 from models.thesis_tables import TABLE_5_5_ODS, THESIS_ODS
 
@@ -24,7 +25,8 @@ TARGET_X = 10.0
 START_M = 1.0
 ODS = THESIS_ODS
 # The scenario label of each ESC preset; its speed law is the one it ran with (SPEED_LAW_OF).
-PRESET_OF = {"model-guided": "thesis-deployed", "esc-only": "esc-only", "no-lookup": "no-lookup",
+PRESET_OF = {"model-guided": "thesis-deployed", "esc-only": "esc-only",
+             "esc-only-measured": "esc-only-measured", "no-lookup": "no-lookup",
              "thesis-0.5s": "thesis-0.5s", "algorithm1": "algorithm1", "improved": "improved"}
 # (ESC preset, its speed law, its EI network) per scenario label.
 METHODS = {label: (preset, SPEED_LAW_OF[preset], EI_WEIGHTS_OF[preset])
@@ -168,55 +170,71 @@ def _list(values) -> str:
 
 BAND_SEEDS = (1, 2, 3)
 BAND_STARTS = tuple(round(float(v), 3) for v in np.linspace(*idf.START_RANGE_M, 8))
-GAIN_STRATA = (0.25, 0.75)  # quantiles of the identified gain interval (a uniform prior)
+# Strata of each gain prior (uniform): the ESC-only runs' identified interval, the model-guided
+# runs' session prior (models.identification.model_guided_gain, leave-one-OD-out).
+GAIN_STRATA = {"identified": (0.25, 0.75), "session": (0.125, 0.375, 0.625, 0.875)}
+# Each band sweep: (its methods, its plant, its ODs, its seeds). esc-only-measured runs where
+# the ESC-only start R_hat0 is not known: the 2 m snapshot saves to data/OD13/.
+BANDS = {
+    "bands.yaml": (("model-guided",), "session", TABLE_ODS, BAND_SEEDS),
+    "bands_esc_only.yaml": (("esc-only",), "identified", TABLE_ODS, BAND_SEEDS),
+    "bands_esc_only_measured.yaml": (("esc-only-measured",), "identified",
+                                     tuple(od for od in TABLE_ODS if od != 1.3), BAND_SEEDS),
+    "bands_calibrated.yaml": (("model-guided", "esc-only"), "calibrated", TABLE_ODS,
+                              BAND_SEEDS[:1]),
+}
+BAND_HEAD = {
+    "session": "the model-guided runs: the plant gain within\n# the identified gain times "
+               "the session ratio that the other ODs' rows bound\n# "
+               "(models.identification.model_guided_gain, four strata)",
+    "identified": "the ESC-only runs: the plant gain within the\n# interval that the ESC-only "
+                  "rows of Tables 5.7 to 5.9 identify (two strata)",
+    "calibrated": "the runs of seed 1 again on the\n# calibrated plant (gain 1), with the same "
+                  "draws of the other unknowns: the gain is the\n# only difference, so the "
+                  "pairs measure what the plant changes",
+}
 
 
-def _plant_axis(calibrated: bool) -> str:
-    """Each table OD with its identified gain (two strata), or with the calibrated plant."""
+def _gain(od: float, plant: str) -> Interval:
+    return idf.model_guided_gain(od) if plant == "session" else idf.identified_gain(od)
+
+
+def _plant_axis(plant: str, ods) -> str:
+    """Each OD with its gain strata, or with the calibrated plant."""
     lines = []
-    for od in TABLE_ODS:
-        if calibrated:
+    for od in ods:
+        if plant == "calibrated":
             lines.append(f"    od{od:g}-calibrated: {{sensor.od: {od}, sensor.gain: 1.0}}")
             continue
-        g = idf.identified_gain(od)
-        for k, q in enumerate(GAIN_STRATA, 1):
-            lines.append(f"    od{od:g}-identified{k}: {{sensor.od: {od}, "
+        g = _gain(od, plant)
+        for k, q in enumerate(GAIN_STRATA[plant], 1):
+            lines.append(f"    od{od:g}-{plant}{k}: {{sensor.od: {od}, "
                          f"sensor.gain: {g.lo + q * (g.hi - g.lo):.5f}}}")
     return "\n".join(lines)
 
 
-def _bands(calibrated: bool) -> str:
-    """The band sweep (bands.yaml) or its calibrated-plant twin (bands_calibrated.yaml)."""
+def _bands(name: str) -> str:
+    """One of the band sweeps (BANDS): Tables 5.5 to 5.9 over their unknowns."""
+    methods, plant, ods, seeds = BANDS[name]
     lo, hi = idf.PSD_LIMIT_RANGE_M
-    seeds = BAND_SEEDS[:1] if calibrated else BAND_SEEDS
-    plants = 1 if calibrated else len(GAIN_STRATA)
-    n = plants * len(TABLE_ODS) * len(BAND_STARTS) * 2 * len(seeds)
-    if calibrated:
-        head = f"""\
-# `lidar-esc reproduce`: the runs of bands.yaml's seed {seeds[0]} again on the calibrated plant
-# (gain 1), with the same draws of the other unknowns: the gain is the only difference, so the
-# pairs measure what the identified plant changes. {n} runs.
-description: Experiment I, the band runs on the calibrated plant.
-"""
-    else:
-        head = f"""\
+    strata = 1 if plant == "calibrated" else len(GAIN_STRATA[plant])
+    n = strata * len(ods) * len(BAND_STARTS) * len(methods) * len(seeds)
+    return f"""\
 # `lidar-esc reproduce`, Experiment I's Tables 5.5 to 5.9 as bands over what the thesis does not
-# give (models/identification.py): the start ({idf.START_RANGE_M[0]:g} to \
-{idf.START_RANGE_M[1]:g} m, {len(BAND_STARTS)} starts), the seed, the dither
-# phase, the beam intensity noise (0 to {idf.INTENSITY_NOISE_MAX:g}), the PSD limit \
-({lo:g} to {hi:g} m) and the plant gain
-# within the interval the ESC-only rows of Tables 5.7 and 5.9 identify (two strata). Both
-# methods see the same draws at each start and seed. {n} runs of 300 s.
-description: Experiment I, Tables 5.5 to 5.9 over their unknowns.
-"""
-    return head + f"""\
+# give (models/identification.py), {BAND_HEAD[plant]}.
+# Every band sweep draws the same unknowns at each start and seed (random.per): the start
+# ({idf.START_RANGE_M[0]:g} to {idf.START_RANGE_M[1]:g} m, {len(BAND_STARTS)} starts), the \
+dither phase, the beam intensity noise
+# (0 to {idf.INTENSITY_NOISE_MAX:g}) and the PSD limit ({lo:g} to {hi:g} m). {n} runs of 300 s.
+description: Experiment I, Tables 5.5 to 5.9 over their unknowns ({", ".join(methods)}, \
+{plant} plant).
 base: ../../experiment1/model-guided_wooden_door_od0.yaml
 grid:
   plant:
-{_plant_axis(calibrated)}
+{_plant_axis(plant, ods)}
   carrier.x0: {_list(round(TARGET_X - v, 3) for v in BAND_STARTS)}
   method:
-{_method_axis(("model-guided", "esc-only"))}
+{_method_axis(methods)}
   seed: {_list(seeds)}
 random:
   seed: 2024
@@ -260,8 +278,7 @@ def sweeps() -> dict[str, str]:
     """The reproduction's sweep files (scenarios/sweeps/reproduce/)."""
     ods, table, seeds = _list(ODS), _list(TABLE_ODS), _list(SEEDS)
     return {
-        "bands.yaml": _bands(calibrated=False),
-        "bands_calibrated.yaml": _bands(calibrated=True),
+        **{name: _bands(name) for name in BANDS},
         "experiment1.yaml": f"""\
 # `lidar-esc reproduce`, Experiment I (thesis 5.3.1): three methods x two targets x seven ODs
 # x ten seeds = 420 runs of 300 s from the documented start of the base scenario ({START_M} m).

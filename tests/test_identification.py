@@ -52,3 +52,26 @@ def test_the_noise_bound_is_where_the_still_sensor_reaches_the_esc_only_scatter(
     at = idf.noise_scatter(idf.INTENSITY_NOISE_MAX, 0.6, state.R.mid, gain)
     beyond = idf.noise_scatter(idf.INTENSITY_NOISE_MAX + 0.02, 0.6, state.R.mid, gain)
     assert at <= bound < beyond
+
+
+@pytest.mark.parametrize("od", tt.TABLE_5_5_ODS)
+def test_the_model_guided_gain_prior_never_sees_its_own_ods_model_guided_row(od):
+    """Leave-one-OD-out: the held-out OD's model-guided row can be anything; another OD's row
+    moves the prior (it is what the prior is made from)."""
+    i = tt.TABLE_5_5_ODS.index(od)
+
+    def with_row(at: int, factor: float) -> dict:
+        out = {k: {m: tuple(v) for m, v in t.items()} for k, t in idf.TABLES.items()}
+        row = list(out["I"]["model-guided"])
+        row[at] *= factor
+        out["I"]["model-guided"] = tuple(row)
+        return out
+
+    base = idf.model_guided_gain(od)
+    assert idf.model_guided_gain(od, tables=with_row(i, 1.5)) == base
+    other = (i + 1) % 4
+    assert idf.model_guided_gain(od, tables=with_row(other, 1.5)) != base
+    assert idf.model_guided_gain(od, pooled=True, tables=with_row(i, 1.5)) != idf.model_guided_gain(
+        od, pooled=True)
+    g = idf.identified_gain(od)
+    assert base.lo < g.lo and base.hi > g.hi  # it covers the ESC-only plant, and more

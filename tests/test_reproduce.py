@@ -16,8 +16,10 @@ def test_reduced_reproduction_builds_a_report_with_numbers(tmp_path):
     for section in ("## 1. Data fitting", "## 2. Off-line optimum", "## 3. EI classifier",
                     "## 4. Experiment I", "## 5. Experiment II", "## 6. Environment change",
                     "## 7. Model mismatch", "## 8. Discussion", "## Acceptance checks",
-                    "### 4.1 The plant, identified", "### 4.2 Tables 5.5 to 5.9 as bands",
-                    "### 4.5 Which settling reading", "### 4.6 What the identified plant",
+                    "### 4.1 The plant, identified", "### 4.2 Tables 5.5 to 5.9 as forecasts",
+                    "### 4.3 The unknowns conditioned", "### 4.4 The model-guided rows, held out",
+                    "### 4.5 The joint headline", "### 4.9 Which settling reading",
+                    "### 4.10 What the in-experiment plant",
                     "statement by statement", "Sensitivity of each verdict",
                     "PN beyond Table 5.2's 4.5 m"):
         assert section in text, section
@@ -28,16 +30,19 @@ def test_reduced_reproduction_builds_a_report_with_numbers(tmp_path):
         run = spec.directory(tmp_path)
         assert (run / "results.csv").exists() and (run / "summary.json").exists()
     assert {s.experiment for s in specs} >= {"bands", "corridor_sensitivity"}
-    after = text[text.index("**Table 5.5: settling time"):]
-    settling = next(line for line in after.splitlines() if line.startswith("| model-guided |"))
-    # the Table 5.5 band row at OD 1.9: thesis, median [10 %, 90 %], verdict
-    assert re.search(r"\| 17 \| \d+\.\d \[\d+\.\d, \d+\.\d\] \| (IN|OUT)SIDE \|",
+    # the Table 5.5 forecast at OD 1.9: thesis, median [p10, p90], coverage, interval score,
+    # runs in the printed interval, verdict
+    settling = next(line for line in text.splitlines()
+                    if line.startswith("| Table 5.5 | model-guided | 1.9 | 17 |"))
+    assert re.search(r"\| 17 \| (\d+\.\d|never) \[\d+\.\d, (\d+\.\d|never)\] \| (yes|no|-) "
+                     r"\| (\d+\.\d\d|never) \| \d+% \| (INSIDE|OUTSIDE|no evidence) \|",
                      settling), settling
     checks = [line for line in text.splitlines() if line.startswith("| ") and (
         "| PASS |" in line or "| FAIL |" in line or "| no evidence |" in line)]
     assert len(checks) > 20
-    goal = [line for line in checks if "of 4 ODs" in line or "of 8 cells" in line]
-    assert len(goal) == 2 and all("| no evidence |" in line for line in goal)  # one OD ran
+    goal = [line for line in checks if "of the 48 entries" in line or "of 8 cells" in line
+            or "median interval score" in line]
+    assert len(goal) == 3 and all("| no evidence |" in line for line in goal)  # one OD ran
     failed = [line for line in checks if "| FAIL |" in line or "| no evidence |" in line]
     assert all(line.split("|")[-2].strip() for line in failed)  # each says why
     for fig in ("fig5_7_intensity.png", "fig5_8_pn.png", "fig_envchange.png",
@@ -87,7 +92,7 @@ def test_the_mismatch_plan_covers_every_case_the_study_needs():
             if "sensor.exponent_shift" in v} == {-0.2, 0.2}
     assert {float(v["sensor.visibility_m"]) for v in sets.values()
             if "sensor.visibility_m" in v} == {3.0, 6.0, 12.0}
-    assert any(v.get("ei.weights") == "thesis" for v in sets.values())
+    assert any(v.get("ei.weights") == "lidar-esc" for v in sets.values())
     assert {s.method for s in specs} == set(METHODS) and {s.od for s in specs} == {"0.6", "1.5"}
 
 

@@ -1,6 +1,6 @@
-"""Report sections of Experiment I's bands: the identification, Tables 5.5 to 5.9 as bands, the
-goal, the consistent starts, the settling reading, the identified plant's effect and, for
-each entry outside its band, the unknown that moves it."""
+"""Report sections of Experiment I's bands: the identification, Tables 5.5 to 5.9 as
+forecasts before and after conditioning (``held_out``), the consistent starts, the settling
+reading, the plant's effect, why an entry lies outside, and the settling ratio."""
 
 from __future__ import annotations
 
@@ -8,12 +8,13 @@ import numpy as np
 
 from lidar_esc.reproduce import analysis as an
 from lidar_esc.reproduce import bands as bd
+from lidar_esc.reproduce import forecast as fc
+from lidar_esc.reproduce import held_out as ho
+from lidar_esc.reproduce import posterior as po
 from lidar_esc.reproduce.checks import NO_EVIDENCE, Check, table
 from models import identification as idf
 from models import thesis_tables as tt
 from models.model_guided import esc_preset
-
-GOAL_RANGE_ODS, GOAL_SETTLING_CELLS = 3, 6  # the reproduction's goal: of 4 ODs, of 8 cells
 
 
 def identification() -> str:
@@ -27,6 +28,11 @@ def identification() -> str:
                      v.error.fmt("{:+.1%}")])
     misses = [f"{v.od:g}" for v in map(idf.validate, bd.ODS) if not v.identified.overlaps(
         v.held_out)]
+    moved = (f"The held-out gain lies outside the identified interval at OD {', '.join(misses)}"
+             ": at those ODs the plant of the model-guided runs was not the plant of the "
+             "ESC-only runs, to more than the tables' rounding." if misses else
+             "The held-out gain lies inside the identified interval at every OD: the tables' "
+             "rounding allows one plant for both experiments.")
     scat = [[m] + [idf.scatter(m, od).fmt("{:.2f}") + ("" if idf.consistent(m, od) else
                                                         " (inconsistent)") for od in bd.ODS]
             for m in bd.ROW]
@@ -42,10 +48,7 @@ def identification() -> str:
         table(["OD", "ESC-only range (m)", "identified gain", "model-guided range (m)",
                "held-out model-guided gain", "predicted / Table 5.7 I (model-guided)",
                "prediction error"], rows),
-        f"The held-out gain lies outside the identified interval at OD "
-        f"{', '.join(misses) or 'none'}: the plant of the model-guided runs was not the plant "
-        "of the ESC-only runs, to more than the tables' rounding. The bands below use the "
-        "identified interval (two strata); the calibrated plant (gain 1) runs beside them.",
+        moved, session(),
         "**Scan noise.** A final state's mean cost minus the cost of its mean features "
         "(Table 5.6 minus J of Tables 5.7 to 5.9) is a scatter >= 0 that sensor noise and the "
         "loop's motion make:",
@@ -59,6 +62,33 @@ def identification() -> str:
         "limits, 0.1 m inside), the dither phase uniformly."])
 
 
+def session() -> str:
+    """The session ratio between the experiments and the model-guided gain prior it gives,
+    leave-one-OD-out and pooled, validated on the held-out gain."""
+    rows, held = [], 0
+    for od in bd.ODS:
+        r = idf.session_ratio(od)
+        loo, pooled = idf.model_guided_gain(od), idf.model_guided_gain(od, pooled=True)
+        h = idf.validate(od).held_out
+        inside = loo.lo <= h.mid <= loo.hi
+        held += inside
+        rows.append([f"{od:g}", r.fmt(), f"{r.mid - 1:+.1%}", loo.fmt(), "yes" if inside else
+                     "no", pooled.fmt(), "yes" if pooled.lo <= h.mid <= pooled.hi else "no"])
+    sees = table(["number", "the rows it sees"], [[k, v] for k, v in idf.SEES.items()])
+    return "\n\n".join([
+        "**Between the experiments.** The session ratio r is the model-guided row's gain over "
+        "the ESC-only row's (`models.identification.session_ratio`). The model-guided runs' "
+        "gain prior at an OD is the identified gain times 1 -/+ the largest |r - 1| of the "
+        "*other* three ODs (leave-one-OD-out, at each ratio's middle; the sign is unknown); "
+        "pooled over all four ODs it sees the predicted OD's own row, so its column holds that "
+        "row by construction.",
+        table(["OD", "session ratio r", "r - 1 (middle)", "model-guided gain prior "
+               "(leave-one-OD-out)", "held-out gain inside", "pooled prior",
+               "inside (pooled: by construction)"], rows),
+        f"Leave-one-OD-out, the held-out model-guided gain (its middle) lies inside the prior "
+        f"at {held} of {len(bd.ODS)} ODs.", sees])
+
+
 def _counts(runs) -> str:
     n = {(m, od): len(bd.select(runs, m, od)) for m in bd.ROW for od in bd.ODS}
     starts = sorted({r.start for r in runs})
@@ -66,25 +96,6 @@ def _counts(runs) -> str:
     count = f"{lo}" if lo == hi else f"{lo} to {hi}"
     return (f"{count} runs per cell ({len(starts)} starts from {starts[0]:g} to "
             f"{starts[-1]:g} m" if starts else "no runs (")
-
-
-def goal(cs: list[bd.Cell], ods) -> list[Check]:
-    ranges = [c for c in cs if c.entry.metric == "final_mean_range_m"
-              and c.method == "model-guided"]
-    settling = [c for c in cs if c.entry.metric == bd.SETTLING[bd.MAIN_SETTLING]]
-    n_r, n_s = sum(c.inside for c in ranges), sum(c.inside for c in settling)
-    names = (f"model-guided final-range band contains the implied range at >= "
-             f"{GOAL_RANGE_ODS} of 4 ODs", f"Table 5.5 inside the settling band over the start "
-             f"range in >= {GOAL_SETTLING_CELLS} of 8 cells")
-    if len(ods) < len(bd.ODS):
-        return [Check(n, f"{k} of {len(c)}", NO_EVIDENCE, "a reduced reproduction: not every "
-                      "table OD ran") for n, k, c in zip(names, (n_r, n_s), (ranges, settling),
-                                                        strict=True)]
-    return [Check.of(names[0], f"{n_r} of {len(ranges)}", n_r >= GOAL_RANGE_ODS,
-                     "OUTSIDE at OD " + ", ".join(f"{c.od:g}" for c in ranges if not c.inside)),
-            Check.of(names[1], f"{n_s} of {len(settling)}", n_s >= GOAL_SETTLING_CELLS,
-                     "OUTSIDE: " + ", ".join(f"{c.method} OD {c.od:g}" for c in settling
-                                             if not c.inside))]
 
 
 def consistent_starts(runs, ods) -> str:
@@ -106,7 +117,7 @@ def consistent_starts(runs, ods) -> str:
                          ", ".join(f"{s:g}" for s in both) or "none"])
     starts = sorted({r.start for r in runs})
     return "\n\n".join([
-        "### 4.4 Which starts are consistent with Table 5.5",
+        "### 4.8 Which starts are consistent with Table 5.5",
         "Settling on R's trend per start (median [10 %, 90 %] over the start's runs; starts "
         + ", ".join(f"{s:g}" for s in starts) + " m). A start is consistent with the entry "
         "when its runs' settling times (min to max over the other unknowns) span the entry "
@@ -128,7 +139,7 @@ def definitions(runs, ods) -> str:
                f"the readings {', '.join(winners)} tie at {best} of {n} entries: the bands "
                "cannot tell which one the thesis used")
     return "\n\n".join([
-        "### 4.5 Which settling reading Table 5.5 follows",
+        "### 4.9 Which settling reading Table 5.5 follows",
         "Table 5.5 entries inside the model's band under each reading of \"10 % of final "
         "state\" (R itself or its trend, a centred mean over one dither period; from the start "
         "of the run or from the look-up's hand-over to the ESC):",
@@ -140,8 +151,10 @@ def gain_effect(runs, ods) -> str:
     rows = []
     for method in bd.ROW:
         for od in ods:
-            pr = bd.paired(runs, method, od, "final_mean_range_m")
-            pi = bd.paired(runs, method, od, "final_mean_intensity")
+            pr = [p for p in bd.paired(runs, method, od, "final_mean_range_m")
+                  if np.isfinite(p).all()]  # a run that ended without a return: no range
+            pi = [p for p in bd.paired(runs, method, od, "final_mean_intensity")
+                  if np.isfinite(p).all()]
             if not pr:
                 continue
             ident, cal = (np.array(v) for v in zip(*pr, strict=True))
@@ -154,7 +167,7 @@ def gain_effect(runs, ods) -> str:
                          f"{np.median(d):+.2f} [{d.min():+.2f}, {d.max():+.2f}]",
                          f"{np.median(di):+.0f}", f"{inside[0]} -> {inside[1]}"])
     return "\n\n".join([
-        "### 4.6 What the identified plant changes",
+        "### 4.10 What the in-experiment plant changes",
         "The same runs (start, seed, phase, noise, PSD limit) on the calibrated plant (gain 1) "
         "and on the identified one: the gain is the only difference. Final range (median, "
         "calibrated -> identified), the paired difference (median [min, max]), the intensity's "
@@ -185,7 +198,7 @@ def why_outside(runs, cs: list[bd.Cell]) -> str:
     if not rows:
         return ""
     return "\n\n".join([
-        "### 4.7 Why an entry lies outside its band",
+        "### 4.11 Why an entry lies outside its band",
         "For each entry outside its band: how many of the cell's runs reach the thesis value "
         "at all (if none, none of the sampled combinations of the unknowns gives it: the runs' "
         "full span is shown), and the unknown that moves the entry most, measured by "
@@ -193,7 +206,34 @@ def why_outside(runs, cs: list[bd.Cell]) -> str:
         "half). Neither is a fitted cause: both are measurements on the band's own runs.",
         table(["table", "method", "OD", "thesis", "model band", "runs that reach it",
                "unknown that moves it most", "median below / above the split"], rows),
-        _trapped(runs)])
+        _trapped(runs), lost(runs, bd.ODS)])
+
+
+def lost(runs, ods) -> str:
+    """The runs that end without a return: the carrier passed the PSD limit and, as the
+    robot's code does, drove on with its last command (models.speed_controller)."""
+    rows = []
+    for method in bd.ROW:
+        for od in ods:
+            rs = bd.select(runs, method, od)
+            gone = [r for r in rs if not np.isfinite(r.value("final_mean_intensity"))]
+            if not gone:
+                continue
+            psd = np.array([r.unknown("PSD limit (m)") for r in rs])
+            lim = np.array([r.unknown("PSD limit (m)") for r in gone])
+            rows.append([method, f"{od:g}", f"{len(gone)} of {len(rs)}",
+                         f"{np.median(lim):.2f} / {np.median(psd):.2f}",
+                         f"{np.mean(lim < 4.8):.0%}"])
+    if not rows:
+        return ""
+    return "\n\n".join([
+        "**Runs that end without a return.** The carrier passed the PSD limit (every beam "
+        "beyond it at once: the outer beams lie only 1.4 % farther than the central one) and, "
+        "as the robot's nodes do with no return, went on with its last command. Per cell: "
+        "how many, their PSD limit's median against the cell's, and the share of them whose "
+        "limit lies below the 4.8 m protection limit (which then never engages):",
+        table(["method", "OD", "runs", "PSD limit: lost / all (m)", "lost with a limit < "
+               "4.8 m"], rows)])
 
 
 def _trapped(runs) -> str:
@@ -212,46 +252,54 @@ def _trapped(runs) -> str:
             f"{j_abn:g}** (not converged): " + "; ".join(parts) + ".")
 
 
-def ratio_checks(runs, ods) -> tuple[str, list[Check]]:
-    """ESC-only over model-guided settling on the same draws; evidence only where the
-    ESC-only run converged (final cost below J_abn)."""
+def ratio_checks(runs, ods, weights: dict) -> tuple[str, list[Check]]:
+    """The share of (ESC-only, model-guided) pairs on one start and seed whose settling ratio
+    is at least 2, with its 90 % interval, weighted by both runs' weights; a pair counts only
+    when its ESC-only run converged (final cost below J_abn)."""
     j_abn = esc_preset("esc-only").esc.J_abn
     metric = bd.SETTLING[bd.MAIN_SETTLING]
     rows, checks = [], []
     for od in ods:
-        mg = {(r.start, r.seed, r.params["sensor.gain"]): r for r in
-              bd.select(runs, "model-guided", od)}
-        ratios, trapped = [], 0
+        mg = bd.select(runs, "model-guided", od)
+        hits, w, trapped, n = [], [], 0, 0
         for r in bd.select(runs, "esc-only", od):
-            m = mg.get((r.start, r.seed, r.params["sensor.gain"]))
-            if m is None:
-                continue
+            partners = [m for m in mg if (m.start, m.seed) == (r.start, r.seed)]
+            n += len(partners)
             if r.value("final_mean_esc_cost") > j_abn:
-                trapped += 1
+                trapped += len(partners)
                 continue
-            eo, g = r.value(metric), m.value(metric)
-            ratios.append(eo / g if g > 0 else (np.inf if eo > 0 else np.nan))
-        ratios = [x for x in ratios if x == x]
+            for m in partners:
+                eo, g = r.value(metric), m.value(metric)
+                hits.append(eo >= 2 * g and np.isfinite(eo))
+                w.append(weights[id(r)] * weights[id(m)])
         thesis = (tt.TABLE_5_5_SETTLING_S["esc-only"][bd.ODS.index(od)]
                   / tt.TABLE_5_5_SETTLING_S["model-guided"][bd.ODS.index(od)])
-        b = bd.band(ratios)
-        rows.append([f"{od:g}", f"{len(ratios)} ({trapped} not converged)", b.fmt("{:.1f}"),
-                     f"{thesis:.1f}"])
         name = f"model-guided settles >= 2x faster than esc-only (paired runs), OD {od:g}"
-        if len(ratios) < trapped or not ratios:
-            checks.append(Check(name, b.fmt("{:.1f}"), NO_EVIDENCE,
-                                f"esc-only did not converge in {trapped} of "
-                                f"{trapped + len(ratios)} pairs"))
+        w = np.array(w)
+        if not len(w) or w.sum() <= 0:
+            checks.append(Check(name, "no converged pair", NO_EVIDENCE,
+                                f"esc-only did not converge in {trapped} of {n} pairs"))
+            rows.append([f"{od:g}", f"0 ({trapped} not converged)", "-", f"{thesis:.1f}"])
+            continue
+        share = float(w[np.array(hits)].sum() / w.sum())
+        lo, hi = fc.wilson(share, fc.effective_size(w))
+        measured = f"{share:.0%} of pairs [{lo:.0%}, {hi:.0%}]"
+        rows.append([f"{od:g}", f"{len(w)} ({trapped} not converged), {fc.effective_size(w):.0f}"
+                     " effective", measured, f"{thesis:.1f}"])
+        if lo > 0.5 or hi < 0.5:
+            checks.append(Check.of(name, measured, lo > 0.5,
+                                   "most pairs are not 2x apart (the interval lies below 50 %)"))
         else:
-            checks.append(Check.of(name, f"median {an.fmt(b.median, '{:.1f}')}",
-                                   bool(b.median >= 2),
-                                   f"10 to 90 %: {an.fmt(b.lo, '{:.1f}')} to "
-                                   f"{an.fmt(b.hi, '{:.1f}')}"))
+            checks.append(Check(name, measured, NO_EVIDENCE,
+                                "the share's 90 % interval holds 50 %"))
     return "\n\n".join([
-        "### 4.8 Settling ratio, ESC-only over model-guided, on the same draws",
-        "Pairs share start, seed, phase, noise, PSD limit and gain; a pair counts only when "
-        "its ESC-only run converged.",
-        table(["OD", "pairs", "ratio: median [10 %, 90 %]", "thesis"], rows)]), checks
+        "### 4.12 Settling ratio, ESC-only over model-guided, on the same start and seed",
+        "Each ESC-only run paired with each model-guided run of its start and seed, weighted "
+        "by the posterior and the predictive weight; a pair counts only when its ESC-only run "
+        "converged. The share of pairs at least 2x apart with its 90 % (Wilson) interval over "
+        "the effective number of pairs: PASS when the interval lies above one half, FAIL below, "
+        "no evidence when it holds one half.",
+        table(["OD", "pairs", "share >= 2x [90 %]", "thesis ratio"], rows)]), checks
 
 
 def section(specs, root, ods) -> tuple[str, list[Check]]:
@@ -259,25 +307,34 @@ def section(specs, root, ods) -> tuple[str, list[Check]]:
     table_ods = [od for od in bd.ODS if od in ods]
     if not runs or not table_ods:
         return "", []
-    cs = bd.cells(runs, table_ods)
-    checks = goal(cs, table_ods)
-    ratio_text, ratio = ratio_checks(runs, table_ods)
+    prior = bd.cells(runs, table_ods)
+    conds = [po.condition(runs, od) for od in table_ods]
+    after = {h: bd.cells(runs, table_ods, weights=po.weights(conds, h))
+             for h in po.HYPOTHESES}
+    weights = po.weights(conds)
+    checks = ho.goal(after[po.MAIN], runs, table_ods)
+    ratio_text, ratio = ratio_checks(runs, table_ods, weights)
+    ei_text, ei = ho.ei_split(runs, weights) if 0.6 in table_ods else ("", [])
     parts = [identification(),
-             "### 4.2 Tables 5.5 to 5.9 as bands",
-             f"The `bands` sweep: {_counts(runs)}). Cells: thesis value, the model's median "
-             "[10 %, 90 %] over the unknowns on the identified plant, and whether the band "
-             "overlaps the interval the thesis value was printed to. Table 5.6 is the mean of "
-             "the robot's cost messages (its tuneJ.txt: the median of each 3 scans), Tables 5.7 "
-             "to 5.9 the mean of the scans' features, over the last 20 % of each 300 s run. An "
-             "ESC-only entry of Tables 5.7 to 5.9 was an identification input: its band is "
-             "near the thesis value by construction if the loop ends where the ESC-only robot "
-             "ended.",
-             bd.band_table(cs, table_ods),
-             "### 4.3 The goal",
+             "### 4.2 Tables 5.5 to 5.9 as forecasts: the prior bands",
+             f"The `bands` sweeps: {_counts(runs)}). Table 5.6 is the mean of the robot's cost "
+             "messages (its tuneJ.txt: the median of each 3 scans), Tables 5.7 to 5.9 the mean "
+             "of the scans' features, over the last 20 % of each 300 s run. Each band is "
+             "scored as a forecast (`lidar_esc/reproduce/forecast.py`): the thesis value in "
+             "[p10, p90] or not, the interval score (width plus 10 times the miss, over the "
+             "thesis value), the share of runs in the printed interval; INSIDE needs the "
+             f"first and {fc.MIN_IN_PRINTED:.0%} of the second, and a band reaching never is no "
+             "evidence. An ESC-only entry of Tables 5.7 to 5.9 was an identification input.",
+             ho.scores("Before conditioning", prior),
+             ho.conditioning(conds), ho.held_out(prior, after, conds),
+             ho.joint_section(runs, table_ods, weights), ei_text,
+             "### 4.7 After: the 48 entries and the goal",
+             ho.scores(f"After (ESC-only: the posterior, conditioned on these very rows; "
+                       f"model-guided: predicted, held out, {po.MAIN})", after[po.MAIN]),
              checks_text(checks),
              consistent_starts(runs, table_ods), definitions(runs, table_ods),
-             gain_effect(runs, table_ods), why_outside(runs, cs), ratio_text]
-    return "\n\n".join(p for p in parts if p), checks + ratio
+             gain_effect(runs, table_ods), why_outside(runs, after[po.MAIN]), ratio_text]
+    return "\n\n".join(p for p in parts if p), checks + ei + ratio
 
 
 def checks_text(checks: list[Check]) -> str:

@@ -1,10 +1,11 @@
-"""Experiment I's Tables 5.5 to 5.9 as bands over the unknowns (the ``bands`` sweep).
+"""Experiment I's Tables 5.5 to 5.9 as bands over the unknowns (the ``bands`` sweeps).
 
-Each (method, OD) cell pools the runs on the identified plant over every start, seed, dither
-phase, intensity noise, PSD limit and gain stratum. A band is the median and the 10 to 90 %
-quantiles (inverted-CDF, so a run that never settled counts as never); the thesis value is the
-interval it was printed to (``models.identification.printed``), and a band is INSIDE when it
-overlaps that interval.
+Each (method, OD) cell pools the runs on the in-experiment plant over every start, seed, dither
+phase, intensity noise, PSD limit and gain stratum (and, for ESC-only, both starts of its ESC).
+A band is the median and the 10 to 90 % quantiles (inverted-CDF, so a run that never settled
+counts as never), weighted where the runs carry weights (``posterior``), and it is scored as a
+forecast of the thesis value (``forecast``); the thesis value is printed to an interval
+(``models.identification.printed``).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from lidar_esc.reproduce import analysis as an
+from lidar_esc.reproduce.forecast import Forecast
 from lidar_esc.reproduce.runs import RunSpec
 from models import identification as idf
 from models import thesis_tables as tt
@@ -22,6 +24,11 @@ from models.identification import Interval
 
 ODS = tt.TABLE_5_5_ODS
 ROW = {"model-guided": "model-guided", "esc-only": "esc-only"}
+# The thesis row of each band method: both starts of the robot's ESC-only code are ESC-only.
+ROW_OF = {"model-guided": "model-guided", "esc-only": "esc-only", "esc-only-measured": "esc-only"}
+# The plants of the runs in the experiments' own conditions: the ESC-only runs' identified gain,
+# the model-guided runs' session gain (models.identification.model_guided_gain).
+IN_EXPERIMENT = ("identified", "session")
 TARGET_X = 10.0
 SETTLING = {  # Table 5.5 under the four readings of "settling time (10 % of final state)"
     "trend, from the start": "settling_time_trend_s",
@@ -63,7 +70,7 @@ ENTRIES = (
 class Run:
     method: str
     od: float
-    plant: str  # identified or calibrated
+    plant: str  # identified, session or calibrated
     start: float
     seed: int
     params: dict
@@ -72,6 +79,14 @@ class Run:
     def value(self, name: str) -> float:
         v = self.metrics.get(name)
         return np.inf if v is None else float(v)
+
+    @property
+    def row(self) -> str:
+        return ROW_OF[self.method]
+
+    def unknown(self, name: str) -> float:
+        """The run's value of one unknown (``UNKNOWNS``)."""
+        return UNKNOWNS[name](self)
 
 
 def load(specs: list[RunSpec], root: Path) -> list[Run]:
@@ -107,8 +122,11 @@ def band(values) -> Band:
     return Band(float(q[0]), float(q[1]), float(q[2]), len(v))
 
 
-def select(runs: list[Run], method: str, od: float, plant: str = "identified") -> list[Run]:
-    return [r for r in runs if r.method == method and r.od == od and r.plant == plant]
+def select(runs: list[Run], method: str, od: float, plant: str | None = None) -> list[Run]:
+    """The runs of one thesis row (``method``: model-guided or esc-only) at one OD, on the
+    in-experiment plant (or on ``plant``)."""
+    plants = IN_EXPERIMENT if plant is None else (plant,)
+    return [r for r in runs if r.row == method and r.od == od and r.plant in plants]
 
 
 def thesis_interval(e: Entry, method: str, od: float) -> Interval:
@@ -118,7 +136,14 @@ def thesis_interval(e: Entry, method: str, od: float) -> Interval:
     return idf.printed(value, cap=20.0 if e.metric == "final_mean_pn" else None)
 
 
-def _thesis_text(e: Entry, method: str, od: float) -> str:
+def thesis_value(e: Entry, method: str, od: float) -> float:
+    """The entry's thesis value; for the final range, the one Tables 5.8 and 5.9 imply."""
+    if e.thesis is None:
+        return tt.implied_final_range(method, od)
+    return float(e.thesis[ROW[method]][ODS.index(od)])
+
+
+def thesis_text(e: Entry, method: str, od: float) -> str:
     if e.thesis is None:
         return thesis_interval(e, method, od).fmt("{:.2f}")
     return f"{e.thesis[ROW[method]][ODS.index(od)]}"
@@ -129,53 +154,64 @@ class Cell:
     entry: Entry
     method: str
     od: float
-    band: Band
-    thesis: Interval
+    forecast: Forecast
+
+    @property
+    def band(self) -> Band:
+        med, lo, hi = self.forecast.quantiles
+        return Band(med, lo, hi, self.forecast.n)
+
+    @property
+    def thesis(self) -> Interval:
+        return self.forecast.printed
 
     @property
     def inside(self) -> bool:
-        return self.band.overlaps(self.thesis)
+        return self.forecast.verdict == "INSIDE"
 
     @property
     def verdict(self) -> str:
-        v = "INSIDE" if self.inside else "OUTSIDE"
-        return v + (" (identification input)" if self.identified else "")
+        return self.forecast.verdict + (" (conditioned on)" if self.conditioned else "")
 
     @property
-    def identified(self) -> bool:
-        return self.entry.identifies and self.method == idf.IDENTIFICATION_ROWS
+    def conditioned(self) -> bool:
+        """An ESC-only entry: the identification, and the posterior, saw it."""
+        return self.method == idf.IDENTIFICATION_ROWS
 
 
-def cells(runs: list[Run], ods, entries=ENTRIES, plant: str = "identified") -> list[Cell]:
+def cells(runs: list[Run], ods, entries=ENTRIES, plant: str | None = None,
+          weights: dict | None = None) -> list[Cell]:
+    """Each entry's forecast per method and OD; ``weights`` maps a run's id to its weight
+    (None: every run counts once, the prior band)."""
     out = []
     for e in entries:
         for method in ROW:
             for od in ods:
-                b = band(r.value(e.metric) for r in select(runs, method, od, plant))
-                if b.n:
-                    out.append(Cell(e, method, od, b, thesis_interval(e, method, od)))
+                rs = select(runs, method, od, plant)
+                if not rs:
+                    continue
+                w = None if weights is None else [weights[id(r)] for r in rs]
+                f = Forecast.of([r.value(e.metric) for r in rs], thesis_value(e, method, od),
+                                thesis_interval(e, method, od), w)
+                out.append(Cell(e, method, od, f))
     return out
 
 
 def band_table(cs: list[Cell], ods) -> str:
+    """Per entry: the thesis value, the band, whether the band holds it, its interval score
+    over the thesis value, the share of runs in the printed interval and the verdict."""
     from lidar_esc.reproduce.checks import table
 
-    parts = []
-    for e in dict.fromkeys(c.entry.table for c in cs):
-        e = next(c.entry for c in cs if c.entry.table == e)
-        rows = []
-        for method in ROW:
-            row = [method]
-            for od in ods:
-                c = next((c for c in cs if c.entry is e and c.method == method and c.od == od),
-                         None)
-                row += (["-"] * 3 if c is None else
-                        [_thesis_text(e, method, od), c.band.fmt(e.fmt), c.verdict])
-            rows.append(row)
-        header = ["method"] + [h for od in ods for h in (f"OD {od:g} thesis", "model",
-                                                         "verdict")]
-        parts += [f"**{e.table}**", table(header, rows)]
-    return "\n\n".join(parts)
+    rows = []
+    for c in cs:
+        f = c.forecast
+        rows.append([c.entry.table.split(":")[0], c.method, f"{c.od:g}",
+                     thesis_text(c.entry, c.method, c.od), c.band.fmt(c.entry.fmt),
+                     "-" if f.never else ("yes" if f.covered else "no"),
+                     an.fmt(f.score, "{:.2f}"), f"{f.in_printed:.0%}", c.verdict])
+    return table(["table", "method", "OD", "thesis", "band: median [p10, p90]",
+                  "thesis in [p10, p90]", "interval score / thesis", "runs in printed interval",
+                  "verdict"], rows)
 
 
 def consistent_starts(runs: list[Run], method: str, od: float, metric: str,
@@ -210,16 +246,23 @@ def definition_counts(runs: list[Run], ods) -> dict[str, int]:
 def paired(runs: list[Run], method: str, od: float, metric: str) -> list[tuple[float, float]]:
     """(identified, calibrated) values of runs that share a start, seed and method: the gain
     is the only difference between them (the bands draw the rest per start and seed)."""
-    cal = {(r.start, r.seed): r.value(metric) for r in select(runs, method, od, "calibrated")}
+    cal = {(r.start, r.seed): r.value(metric) for r in select(runs, method, od, "calibrated")
+           if r.method == method}
     return [(r.value(metric), cal[(r.start, r.seed)]) for r in select(runs, method, od)
-            if (r.start, r.seed) in cal]
+            if (r.start, r.seed) in cal and r.method == method]
+
+
+def _r_hat0(r: Run) -> float:
+    """Where the ESC-only run's ESC starts: 2 m, or the measured range (about the start)."""
+    return 2.0 if r.method == "esc-only" else r.start
 
 
 UNKNOWNS = {"start (m)": lambda r: r.start, "dither phase (rad)":
             lambda r: float(r.params["esc.dither_phase"]),
             "intensity noise": lambda r: float(r.params["sensor.intensity_noise"]),
             "PSD limit (m)": lambda r: float(r.params["sensor.psd_limit_m"]),
-            "gain": lambda r: float(r.params["sensor.gain"])}
+            "gain": lambda r: float(r.params["sensor.gain"]),
+            "ESC-only R_hat0 (m)": _r_hat0}
 
 
 def sensitivity(runs: list[Run], method: str, od: float, metric: str) -> dict[str, tuple]:
@@ -228,6 +271,8 @@ def sensitivity(runs: list[Run], method: str, od: float, metric: str) -> dict[st
     rs = select(runs, method, od)
     out = {}
     for name, get in UNKNOWNS.items():
+        if name == "ESC-only R_hat0 (m)" and method != "esc-only":
+            continue
         x = np.array([get(r) for r in rs])
         y = np.array([r.value(metric) for r in rs])
         if len(set(x)) < 2:

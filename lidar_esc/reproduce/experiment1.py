@@ -66,9 +66,9 @@ def movement(runs: list[bd.Run], ods) -> str:
                      f"{lu:.2f} -> {implied:.2f} ({implied - lu:+.2f})"])
     robot = esc_preset("thesis-deployed")
     return "\n\n".join([
-        "### 4.9 How far the deployed ESC moves once it takes over",
+        "### 4.13 How far the deployed ESC moves once it takes over",
         "R at the hand-over to the ESC -> final mean R (change), medians over the band runs on "
-        f"the identified plant. The ESC runs once per cost message (every "
+        f"the in-experiment plant. The ESC runs once per cost message (every "
         f"{robot.cost_message_scans} scans, {robot.esc.update_period:g} s at 10 Hz, as the "
         "robot's pred.py, twist.py and controllers.py chain them). The robot's own move is "
         "from its look-up value to the range its Tables 5.8 and 5.9 imply.",
@@ -81,7 +81,7 @@ def readings(c: Cells, ods) -> str:
     rows = [[m] + [f"{c.cell(key, m, od)}; {c.cell('final_mean_range_m', m, od, '{:.2f}')}"
                    for od in ods] for m in ("model-guided",) + BASELINES + ("esc-only",)]
     return "\n\n".join([
-        "### 4.10 Other readings of the thesis's methods",
+        "### 4.14 Other readings of the thesis's methods",
         "From the scenario files' start: settling on R's trend (s); final mean range (m), "
         "median (min to max) over seeds. `algorithm1` is the thesis text's switching (EI "
         "changes re-initialize through the look-up; delta_1 = "
@@ -108,7 +108,7 @@ def section(specs, root: Path, out: Path, seeds, ods, targets) -> tuple[str, lis
     parts = ["## 4. Experiment I (thesis 5.3.1)",
              "The thesis gives no start for Experiment I, no dither phase, and not the plant "
              "its runs met. Tables 5.5 to 5.9 are therefore bands over those unknowns (4.1 to "
-             "4.8); the rest of this section runs the scenario files' one start, "
+             "4.12); the rest of this section runs the scenario files' one start, "
              f"{start:g} m, seeds {list(seeds)}.", bands_text]
     if runs and table_ods:
         parts.append(movement(runs, table_ods))

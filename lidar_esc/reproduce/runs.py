@@ -23,6 +23,8 @@ MISMATCH_SWEEP = SWEEPS / "mismatch.yaml"
 # experiment -> (its sweep file, the experiment label of its runs)
 EXPERIMENTS = {
     "bands": (SWEEPS / "reproduce" / "bands.yaml", "bands"),
+    "bands_esc_only": (SWEEPS / "reproduce" / "bands_esc_only.yaml", "bands"),
+    "bands_esc_only_measured": (SWEEPS / "reproduce" / "bands_esc_only_measured.yaml", "bands"),
     "bands_calibrated": (SWEEPS / "reproduce" / "bands_calibrated.yaml", "bands"),
     "experiment1": (SWEEPS / "reproduce" / "experiment1.yaml", "experiment1"),
     "baselines": (SWEEPS / "reproduce" / "baselines.yaml", "experiment1"),

@@ -1,7 +1,11 @@
-# `lidar-esc reproduce`: the runs of bands.yaml's seed 1 again on the calibrated plant
-# (gain 1), with the same draws of the other unknowns: the gain is the only difference, so the
-# pairs measure what the identified plant changes. 64 runs.
-description: Experiment I, the band runs on the calibrated plant.
+# `lidar-esc reproduce`, Experiment I's Tables 5.5 to 5.9 as bands over what the thesis does not
+# give (models/identification.py), the runs of seed 1 again on the
+# calibrated plant (gain 1), with the same draws of the other unknowns: the gain is the
+# only difference, so the pairs measure what the plant changes.
+# Every band sweep draws the same unknowns at each start and seed (random.per): the start
+# (0.8 to 4.7 m, 8 starts), the dither phase, the beam intensity noise
+# (0 to 0.215) and the PSD limit (4.56 to 5 m). 64 runs of 300 s.
+description: Experiment I, Tables 5.5 to 5.9 over their unknowns (model-guided, esc-only, calibrated plant).
 base: ../../experiment1/model-guided_wooden_door_od0.yaml
 grid:
   plant:
