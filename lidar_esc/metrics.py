@@ -12,7 +12,7 @@ from typing import BinaryIO
 import numpy as np
 
 from models.cost import cost_preset
-from models.optimum import true_optimum
+from models.optimum import cost_resolution, plateau, true_optimum
 from models.run_metrics import (
     ei_accuracy,
     regulation_metrics,
@@ -63,6 +63,29 @@ def _true_optimum(sensor: tuple, response: tuple, cost: str):
         return None
 
 
+@functools.lru_cache(maxsize=256)
+def _plateau(sensor: tuple, response: tuple, cost: str) -> tuple[float, float] | None:
+    """The ranges around the true optimum within one resolvable cost step of it (cached)."""
+    opt = _true_optimum(sensor, response, cost)
+    if opt is None:
+        return None
+    r = dict(response)
+    params = SensorParams(response_gain=float(r["gain"]),
+                          response_exponent_shift=float(r["exponent_shift"]),
+                          psd_range_limit_m=float(r["psd_limit_m"]))
+    c = cost_preset(cost)
+    return plateau(environment(**dict(sensor)), c, opt, cost_resolution(c),
+                   sensor_params=params)
+
+
+def _window(sensor: tuple, response: tuple, cost: str) -> tuple[float, float] | None:
+    """The ranges as good as the optimum: within 0.1 m of it, or on its plateau."""
+    opt, flat = _true_optimum(sensor, response, cost), _plateau(sensor, response, cost)
+    if opt is None or flat is None:
+        return None
+    return min(flat[0], opt.R - 0.1), max(flat[1], opt.R + 0.1)
+
+
 # The columns the metrics and the plot read; a run that records fewer (--record) gets neither.
 NEEDED = ("sensor.R", "sensor.valid", "sensor.I", "sensor.PN", "sensor.FOV", "esc.J",
           "esc.R_ref", "ei.EI")
@@ -82,20 +105,22 @@ def metrics(cols: dict[str, np.ndarray], scenario, applied: list) -> dict:
     cost = str(_final(scenario, applied, "esc", "cost", "deployed"))
     changes = [ev["t"] for ev in applied if any(k.startswith("sensor.") for k in ev["set"])]
     segment_start = max(changes) if changes else float(t[0])
-    opt = None
+    opt = window = None
     if not sensor["layout"]:  # one target: the optimum is defined; a corridor has none
-        opt = _true_optimum(tuple(sorted(sensor.items())), tuple(sorted(response.items())), cost)
+        key = (tuple(sorted(sensor.items())), tuple(sorted(response.items())), cost)
+        opt, window = _true_optimum(*key), _window(*key)
     # Every method is scored with the same per-scan cost of its features; esc.J is what the
     # ESC itself saw (a median of 3 for the deployed preset, which biases it low).
     I, PN, FOV = cols["sensor.I"], cols["sensor.PN"], cols["sensor.FOV"]
     J_scan = cost_preset(cost)(I, PN, FOV)
     out = regulation_metrics(t, cols["sensor.R"], cols["sensor.valid"], J_scan, I, PN, FOV,
-                             segment_start, opt.R if opt else None)
+                             segment_start, opt.R if opt else None, window)
     out["final_mean_esc_cost"] = regulation_metrics(
         t, cols["sensor.R"], cols["sensor.valid"], cols["esc.J"], I, PN, FOV)["final_mean_cost"]
     out.update(_from_handover(cols, J_scan))
     out["true_optimal_range_m"] = opt.R if opt else None
     out["true_optimal_cost"] = opt.J if opt else None
+    out["plateau_lo_m"], out["plateau_hi_m"] = _plateau(*key) if opt else (None, None)
     true_ei = np.array([ei_of_od(o) for o in _od_timeline(scenario, applied, t)])
     out["ei_accuracy"] = ei_accuracy(cols["ei.EI"], true_ei)
     return out

@@ -53,24 +53,30 @@ def _both(table, start: float):
     return zip(_valid(table, start), trend, strict=True)
 
 
-def _segment(table, start: float, n: int, R_opt: float | None = None) -> dict:
+def _segment(table, start: float, n: int, R_opt: float | None = None,
+             window: tuple[float, float] | None = None) -> dict:
     """``regulation_metrics``' settling times of the n valid scans from ``start`` on."""
-    out = {"settling_time_s": None, "settling_time_trend_s": None, "time_to_optimum_s": None}
+    out = {"settling_time_s": None, "settling_time_trend_s": None, "time_to_optimum_s": None,
+           "time_to_plateau_s": None}
     if n == 0:
         return out
     w0 = _window_start(n)
     R_mean, trend_mean = StreamMean(n - w0), StreamMean(n - w0)
-    hit = StreamStaysWithin(R_opt, 0.1) if R_opt is not None else None
+    hits = {"time_to_optimum_s": StreamStaysWithin(R_opt, 0.1) if R_opt is not None else None,
+            "time_to_plateau_s": None if window is None else StreamStaysWithin(
+                0.5 * (window[0] + window[1]), 0.5 * (window[1] - window[0]))}
     first = None
     for k, ((t, R), (_, trend)) in enumerate(_both(table, start)):
         first = t if first is None else first
         if k >= w0:
             R_mean.add(R)
             trend_mean.add(trend)
-        if hit is not None:
-            hit.add(t, R)
-    if hit is not None and hit.value is not None:
-        out["time_to_optimum_s"] = hit.value - start
+        for hit in hits.values():
+            if hit is not None:
+                hit.add(t, R)
+    for key, hit in hits.items():
+        if hit is not None and hit.value is not None:
+            out[key] = hit.value - start
     final, final_trend = R_mean.value, trend_mean.value
     band = 0.1 * abs(final)
     settled = StreamStaysWithin(final, band)
@@ -135,17 +141,18 @@ def metrics_table(table, scenario, applied: list) -> dict:
                 for k, d in m.RESPONSE_DEFAULTS.items()}
     cost_name = str(m._final(scenario, applied, "esc", "cost", "deployed"))
     changes = [ev["t"] for ev in applied if any(k.startswith("sensor.") for k in ev["set"])]
-    opt = None
+    opt = window = None
     if not sensor["layout"]:
-        opt = m._true_optimum(tuple(sorted(sensor.items())), tuple(sorted(response.items())),
-                              cost_name)
+        key = (tuple(sorted(sensor.items())), tuple(sorted(response.items())), cost_name)
+        opt, window = m._true_optimum(*key), m._window(*key)
     od_steps = [(ev["t"], float(ev["set"]["sensor.od"])) for ev in applied
                 if "sensor.od" in ev["set"]]
     c = _Counts(table, max(changes) if changes else None, od_steps,
                 float(m._start(scenario, "sensor", "od", 0.0)))
     out = _segment(table, max(changes) if changes else c.first_t, c.in_segment,
-                   opt.R if opt else None)
-    out = {k: out[k] for k in ("settling_time_s", "settling_time_trend_s", "time_to_optimum_s")}
+                   opt.R if opt else None, window)
+    out = {k: out[k] for k in ("settling_time_s", "settling_time_trend_s", "time_to_optimum_s",
+                               "time_to_plateau_s")}
     out.update(_final_means(table, c, cost_preset(cost_name)))
     if c.handover is None:
         out.update(dict.fromkeys(m.HANDOVER_KEYS))
@@ -157,6 +164,7 @@ def metrics_table(table, scenario, applied: list) -> dict:
                     "settling_from_handover_raw_s": h["settling_time_s"]})
     out["true_optimal_range_m"] = opt.R if opt else None
     out["true_optimal_cost"] = opt.J if opt else None
+    out["plateau_lo_m"], out["plateau_hi_m"] = m._plateau(*key) if opt else (None, None)
     out["ei_accuracy"] = c.right / c.published if c.published else None
     return out
 

@@ -112,7 +112,10 @@ class NewtonESCParams:
     dither: DitherParams = field(default_factory=lambda: DitherParams(
         a0=0.08, decay_rate=0.25, a_min=0.02, n_abnormal=4, n_stable=5))
     r_min: float = 0.5
-    r_max: float = 4.7
+    # The robot's protection limit, 4.8 m (twist.py line 105): the thesis text's 4.7 m would
+    # hold the ESC short of optima that lie against the limit (OD 0), where the robot's own
+    # ESC, which does not project, holds the carrier.
+    r_max: float = 4.8
 
 
 class NewtonESC(Stateful):

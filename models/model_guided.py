@@ -144,10 +144,15 @@ ESC_PRESETS: dict[str, ModelGuidedParams] = {
     # data/OD13/ (controllers.py lines 29-35), so it is the OD 1.3 run's; the other ODs may have
     # run either.
     "esc-only-measured": replace(_ESC_ONLY, esc_start="measured"),
-    # A misclassified scan triplet must not send the carrier to another table entry: the EI
-    # change has to persist for 1.5 s.
+    # Our design: the look-up is the off-line optimum of the OD its scans estimate (no EI
+    # table), so an EI class, right or wrong, never re-initializes it (the thesis 5.4: "once
+    # the prediction of EI deviates greatly from the actual one, the system will take longer
+    # time"); a large change of environment still comes back through delta_1's fallback.
+    # Its protection releases as the robot's does (no hysteresis), so an optimum against the
+    # 4.8 m limit is held there.
     "improved": ModelGuidedParams(esc=NewtonESCParams(), cost_median=1, esc_start="table",
-                                  supervisor=replace(ALGORITHM_1, ei_debounce=15),
+                                  supervisor=replace(ALGORITHM_1, relookup_on_ei_change=False,
+                                                     protect_hysteresis=0.0),
                                   model_lookup=True),
 }
 
@@ -161,7 +166,7 @@ SPEED_LAW_OF = {"thesis-deployed": "thesis-deployed", "algorithm1": "thesis-depl
 #: methods (shared/reference/thesis_ei_mlp.json), the one trained here for ours.
 EI_WEIGHTS_OF = {"thesis-deployed": "thesis", "algorithm1": "thesis", "thesis-0.5s": "thesis",
                  "no-lookup": "thesis", "esc-only": "thesis", "esc-only-measured": "thesis",
-                 "improved": "lidar-esc"}
+                 "improved": "thesis"}
 
 
 def esc_preset(name: str, **overrides) -> ModelGuidedParams:
@@ -200,7 +205,10 @@ class ModelGuidedESC(Stateful):
         self.R_ref = 0.0
         self.esc_rate = Every(self.esc.params.update_period)
         self.od_estimate: float | None = None
-        self.optimum_map = _cached_map(self.cost) if self.params.model_lookup else None
+        # The map's optima lie within the ESC's own range (improved: up to near the robot's
+        # protection limit), so the look-up and the ESC's anchor aim where the ESC may go.
+        self.optimum_map = (_cached_map(self.cost, esc_p.r_min, esc_p.r_max)
+                            if self.params.model_lookup else None)
         self.restart = False
         self.clock = self.params.dither_phase / esc_p.omega
         # The robot counts every cost sample, in look-up and protection too.
@@ -300,8 +308,8 @@ class ModelGuidedESC(Stateful):
 
 
 @functools.lru_cache(maxsize=8)
-def _cached_map(cost: Cost) -> OptimumMap:
-    return optimum_map(cost)
+def _cached_map(cost: Cost, r_min: float, r_max: float) -> OptimumMap:
+    return optimum_map(cost, r_min, r_max)
 
 
 def build_model_guided(method: str = "thesis-deployed", cost: str = "deployed",

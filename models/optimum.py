@@ -59,7 +59,13 @@ class TrueOptimum:
     J: float
 
 
-def true_optimum(env: Environment, cost: Cost, r_min: float = 0.5, r_max: float = 4.7,
+#: The largest range the loop holds: the robot's protection limit, 4.8 m (twist.py line 105).
+#: (The thesis text's R_max = 4.7 m would put the optimum of every cost still falling there,
+#: OD 0, short of where the robot's code, which does not project, holds the carrier.)
+R_HOLD_MAX = 4.8
+
+
+def true_optimum(env: Environment, cost: Cost, r_min: float = 0.5, r_max: float = R_HOLD_MAX,
                  sensor_params: SensorParams | None = None, step_m: float = 0.002,
                  y: float = 0.0) -> TrueOptimum:
     """argmin of J over ranges in [r_min, r_max], on a grid of ``step_m`` then refined."""
@@ -80,3 +86,31 @@ def true_optimum(env: Environment, cost: Cost, r_min: float = 0.5, r_max: float 
         raise ValueError("no range in [r_min, r_max] returns any point")
     J, R, D = scan_grid(np.linspace(D - step_m, D + step_m, 41))
     return TrueOptimum(R=R, D=D, J=J)
+
+
+def cost_resolution(cost: Cost, intensity_step: float = 100.0, beams: int = 20) -> float:
+    """The smallest change of J a scan resolves near I*: one driver step on one of the 20 beams
+    (n301n_lidar.cpp's steps of 100) moves the scan's mean intensity by step / beams
+    (prc_pub.cpp), which moves J by w_I (step / beams)^2 at I = I* (thesis Eq. 3.2)."""
+    return cost.weights[0] * (intensity_step / beams) ** 2
+
+
+def plateau(env: Environment, cost: Cost, opt: TrueOptimum, tol: float,
+            sensor_params: SensorParams | None = None, r_min: float = 0.5,
+            r_max: float = R_HOLD_MAX, step_m: float = 0.005, y: float = 0.0
+            ) -> tuple[float, float]:
+    """The measured ranges around the optimum over which the noise-free J stays within ``tol``
+    of J*: where the cost is flat, every range of it is as good as the optimum to a scan."""
+    sensor = LidarSensor(sensor_params)
+    Ds = np.arange(max(opt.D - 2.0, 0.05), opt.D + 2.0, step_m)
+    feats = features_along(sensor, Ds, env, y)
+    R = np.array([e.R for e in feats])
+    ok = np.array([e.PN > 0.0 and r_min <= e.R <= r_max
+                   and float(cost(e.I, e.PN, e.FOV)) <= opt.J + tol for e in feats])
+    i = int(np.argmin(np.abs(Ds - opt.D)))
+    lo = hi = i
+    while lo > 0 and ok[lo - 1]:
+        lo -= 1
+    while hi < len(ok) - 1 and ok[hi + 1]:
+        hi += 1
+    return float(min(R[lo], opt.R)), float(max(R[hi], opt.R))

@@ -60,15 +60,20 @@ def settling_time_trend(t: np.ndarray, R: np.ndarray, fraction: float = 0.1,
 
 def regulation_metrics(t: np.ndarray, R: np.ndarray, valid: np.ndarray, J: np.ndarray,
                        I: np.ndarray, PN: np.ndarray, FOV: np.ndarray,
-                       segment_start: float = 0.0, R_opt: float | None = None) -> dict:
-    """Settling, time to optimum and final means; invalid scans (no return) are left out."""
+                       segment_start: float = 0.0, R_opt: float | None = None,
+                       window: tuple[float, float] | None = None) -> dict:
+    """Settling, time to optimum (to stay within 0.1 m of R_opt, and within ``window``, the
+    ranges as good as it) and final means; invalid scans (no return) are left out."""
     ok = valid > 0
     seg = ok & (t >= segment_start)
     ts, Rs = t[seg], R[seg]
-    tto = None
+    tto = ttw = None
     if R_opt is not None and len(Rs):
         hit = stays_within(ts, Rs, R_opt, 0.1)
         tto = None if hit is None else hit - segment_start
+    if window is not None and len(Rs):
+        hit = stays_within(ts, Rs, 0.5 * (window[0] + window[1]), 0.5 * (window[1] - window[0]))
+        ttw = None if hit is None else hit - segment_start
     final = final_window(np.flatnonzero(np.ones_like(t, dtype=bool)))
     fv = final[ok[final]]
 
@@ -79,6 +84,7 @@ def regulation_metrics(t: np.ndarray, R: np.ndarray, valid: np.ndarray, J: np.nd
         "settling_time_s": settling_time(ts, Rs),
         "settling_time_trend_s": settling_time_trend(ts, Rs),
         "time_to_optimum_s": tto,
+        "time_to_plateau_s": ttw,
         "final_mean_cost": mean(J, fv),
         "final_mean_intensity": mean(I, fv),
         "final_mean_pn": mean(PN, final),

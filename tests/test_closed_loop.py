@@ -149,11 +149,11 @@ def test_the_deployed_esc_does_not_project_and_an_r_ref_beyond_6_m_sends_it_back
     assert again.mode == Mode.LOOKUP and again.R_ref == 4.7  # EI1's look-up value
 
 
-def test_the_thesis_methods_run_the_robots_classifier_and_ours_is_the_named_alternative():
+def test_every_method_runs_the_robots_classifier_and_ours_is_the_named_alternative():
     from models.ei_classifier import THESIS_WEIGHTS, MLPWeights
 
     thesis = MLPWeights.load(THESIS_WEIGHTS).W1
-    for method in ("thesis-deployed", "esc-only", "algorithm1"):
+    for method in ("thesis-deployed", "esc-only", "algorithm1", "improved"):
         assert np.array_equal(ClosedLoop(LoopConfig(method=method)).ei.weights.W1, thesis)
-    for cfg in (LoopConfig(method="improved"), LoopConfig(ei_weights="lidar-esc")):
-        assert not np.array_equal(ClosedLoop(cfg).ei.weights.W1, thesis)
+    cfg = LoopConfig(method="improved", ei_weights="lidar-esc")
+    assert not np.array_equal(ClosedLoop(cfg).ei.weights.W1, thesis)

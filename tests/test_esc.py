@@ -42,7 +42,9 @@ def test_esc_never_leaves_the_range_limits(make):
     for _ in range(3000):  # a cost that keeps falling with R pushes against R_max
         R = esc.R_ref
         esc.update(100.0 - 30.0 * R + rng.normal(0, 2.0), R + rng.normal(0, 0.01))
-        assert 0.5 <= esc.R_hat <= 4.7 and 0.5 <= esc.R_ref <= 4.7
+        p = esc.params  # 4.7 m (thesis 4.3.2), 4.8 m for the Newton ESC (the robot's limit)
+        assert p.r_min <= esc.R_hat <= p.r_max and p.r_min <= esc.R_ref <= p.r_max
+    assert esc.params.r_max in (4.7, 4.8)
 
 
 def test_esc_without_projection_leaves_the_range_limits():

@@ -24,7 +24,9 @@ QUIET_ODS = (0.0, 0.6, 1.3)  # thesis: "OD=0, 0.6 and 1.3 had little responses" 
 SMALL_ODS = (0.0, 1.3)  # thesis: "unless the cost value was already small like OD=0, 1.3"
 EI_WINDOW_S = 5.0  # EI before and after the central beam moves onto the next surface
 COST_WINDOW_S = 10.0  # the first and the last seconds of a run, for "reduces J"
-TUNED = ("the bin's position (first seen near 45 s) was chosen from this statement", )
+TUNED = ("the bin's position (first seen near 45 s) was chosen from this statement",
+         "the smooth metal's diffuse haze (26 % of SICK's white, models/materials.py) was "
+         "chosen from this statement")
 
 
 def _layout(spec: RunSpec) -> str:
@@ -101,7 +103,7 @@ STATEMENTS = (
               "filters)"),
     Statement("OD=0, 0.6 and 1.3 had little responses to this disturbance (the smooth metal)",
               f"with the smooth metal in view J exceeds J_abn for less than {LITTLE:.0%} of the "
-              "time at OD " + ", ".join(f"{od:g}" for od in QUIET_ODS)),
+              "time at OD " + ", ".join(f"{od:g}" for od in QUIET_ODS), TUNED[1]),
     Statement("When the detection target changed, EI changed accordingly in most cases",
               f"the published EI takes a new value within {EI_WINDOW_S:g} s after the central "
               "beam moves onto another material, in more than half of those moves"),
@@ -183,7 +185,8 @@ def section(specs, root: Path, out: Path, ods) -> tuple[str, list[Check]]:
         lines.append(f"- *\"{st.quote}\"*. Prediction: {st.prediction}. Measured: {value}. "
                      f"Verdict: {_word(ok)}" + (f" ({st.tuned}, so no evidence either way)"
                                                 if st.tuned else "") + ".")
-    parts += ["\n".join(lines), sensitivity(specs, root, measured["model-guided"])]
+    parts += ["\n".join(lines), stops(specs, root),
+              sensitivity(specs, root, measured["model-guided"])]
     for method in METHODS:
         panels = [(f"OD {s.od}", an.columns(s, root, ["time", "sensor.R", "sensor.valid",
                                                       "esc.R_ref", "ei.EI"]))
@@ -192,6 +195,51 @@ def section(specs, root: Path, out: Path, ods) -> tuple[str, list[Check]]:
         figures.runs(panels, out / f"fig5_16_{method}.png")
         parts.append(f"![{method} in the corridor](fig5_16_{method}.png)")
     return "\n\n".join(p for p in parts if p), checks
+
+
+STALL_COLUMNS = ["time", "carrier.y", "esc.mode", "ei.EI", "esc.R_ref", "sensor.valid"]
+
+
+def stall(spec: RunSpec, root: Path) -> tuple[float, float, float, float] | None:
+    """A corridor run that stops short of the wood/wall mix: (y where it stopped, when, the
+    share of its later scans in look-up mode, the share of its later EI votes that differ
+    from the one before); None if it reaches the mix."""
+    c = an.columns(spec, root, STALL_COLUMNS)
+    t, y = c["time"], c["carrier.y"]
+    mix = next(v for v in segment_views(t, np.zeros_like(t), y, np.zeros_like(t),
+                                        _layout(spec)) if v.material.startswith("wood_wall"))
+    if mix.centre_reached_s is not None:
+        return None
+    moving = np.flatnonzero(np.abs(np.diff(y)) > 1e-6)
+    k = int(moving[-1]) + 1 if len(moving) else 0
+    after = slice(k, None)
+    changes = int(np.count_nonzero(np.diff(c["ei.EI"][after]) != 0))
+    messages = max(1, int(np.count_nonzero(c["sensor.valid"][after])) // 3)  # 3 returns each
+    return (float(y[k]), float(t[k]), float(np.mean(c["esc.mode"][after] == 0)),
+            min(changes / messages, 1.0))
+
+
+def stops(specs, root: Path) -> str:
+    """Which model-guided corridor runs stop before the wood/wall mix, and what they do then."""
+    runs = [s for s in specs if s.experiment == "experiment2" and s.method == "model-guided"]
+    rows = []
+    for s in runs:
+        st = stall(s, root)
+        if st is not None:
+            rows.append([s.od, s.seed, f"{st[0]:.2f}", f"{st[1]:.0f}", f"{st[2]:.0%}",
+                         f"{st[3]:.0%}"])
+    if not rows:
+        return (f"Every one of the {len(runs)} model-guided corridor runs reaches the wood/wall "
+                "mix past the smooth metal.")
+    return "\n\n".join([
+        f"**Where the corridor stops.** {len(rows)} of {len(runs)} model-guided runs never "
+        "bring the central beam onto the wood/wall mix past the smooth metal. For each, where "
+        "and when its lateral motion stopped for good, the share of its later scans in "
+        "look-up mode (the lateral motion moves only in ESC mode), and the share of its later "
+        "cost messages whose EI differs from the last (the robot's look-up follows the latest "
+        "EI, so a flickering EI moves its target at every message):",
+        table(["OD", "seed", "stopped at y (m)", "at t (s)", "scans in look-up after",
+               "EI changes per message after"], rows)])
 
 
 def sensitivity(specs, root: Path, base: list[Corridor]) -> str:

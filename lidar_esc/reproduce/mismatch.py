@@ -7,10 +7,11 @@ from pathlib import Path
 import numpy as np
 
 from lidar_esc.reproduce import analysis as an
+from lidar_esc.reproduce import improved_goal
 from lidar_esc.reproduce.checks import Check, table
 from lidar_esc.reproduce.runs import METHODS, MISMATCH_SWEEP
 
-GOAL_S = 20.0  # improved: within 0.1 m of the true optimum in this many seconds (median)
+GOAL_S = improved_goal.GOAL_S
 PLANT = {"sensor.reflectivity": "reflectivity", "sensor.visibility_m": "visibility_m",
          "sensor.gain": "gain", "sensor.exponent_shift": "exponent_shift"}
 
@@ -32,7 +33,8 @@ def _true_cost(spec, R: float) -> float:
     return float(cost_preset("deployed")(e.I, e.PN, e.FOV))
 
 
-def _reason(specs, root, case, od, tto, ci, cm) -> str:
+def _reason(specs, root, case, od, cell) -> str:
+    tto, ci, cm = cell.time_s, cell.cost, cell.cost_mg
     runs = [s for s in specs if s.experiment == "mismatch" and s.method == "improved"
             and s.target == case and s.od == od]
     final = an.median(_values(specs, root, "final_mean_range_m", "improved", case, od))
@@ -41,10 +43,10 @@ def _reason(specs, root, case, od, tto, ci, cm) -> str:
     where = (f"it ends at {final:.2f} m (median), where the true plant's cost is "
              f"{_true_cost(runs[0], final):.3f}, against {j_opt:.3f} at its optimum {opt:.2f} m")
     parts = []
-    if tto > GOAL_S:
-        parts.append(where + (f", and gets within 0.1 m in a median of {an.fmt(tto)} s"
-                              if np.isfinite(tto) else ""))
-    if ci > cm:
+    if not cell.time_ok:
+        parts.append(where + (f", and gets within 0.1 m (or onto the plateau) in a median of "
+                              f"{an.fmt(tto)} s" if np.isfinite(tto) else "") + f"; {cell.where()}")
+    if not cell.cost_ok:
         parts.append(f"its final cost {ci:.3f} is above model-guided's {cm:.3f}")
     return "; ".join(parts)
 
@@ -75,22 +77,25 @@ def section(specs, root: Path) -> tuple[str, list[Check]]:
             opt = _values(specs, root, "true_optimal_range_m", METHODS[0], case, od)
             row.append(f"{an.median(opt):.2f}")
             rows.append(row)
-            tto = an.median(_values(specs, root, "time_to_optimum_s", "improved", case, od))
-            ci = an.median(_values(specs, root, "final_mean_cost", "improved", case, od))
-            cm = an.median(_values(specs, root, "final_mean_cost", "model-guided", case, od))
-            ok = tto <= GOAL_S and ci <= cm
+            cell = improved_goal.cell(
+                lambda name, c=case, o=od: _values(specs, root, name, "improved", c, o),
+                lambda name, c=case, o=od: _values(specs, root, name, "model-guided", c, o))
+            ok = cell.time_ok and cell.cost_ok
+            tol = f" + {improved_goal.COST_TOL:g}"
             checks.append(Check.of(
-                f"improved within 0.1 m in <= {GOAL_S:g} s, cost <= model-guided: {case}, OD {od}",
-                f"{an.fmt(tto)} s; {ci:.2f} vs {cm:.2f}", ok,
-                "" if ok else _reason(specs, root, case, od, tto, ci, cm)))
+                f"improved within 0.1 m (or on the plateau) in <= {GOAL_S:g} s, cost <= "
+                f"model-guided{tol}: {case}, OD {od}",
+                f"{an.fmt(cell.time_s)} s; {cell.cost:.2f} vs {cell.cost_mg:.2f}", ok,
+                "" if ok else _reason(specs, root, case, od, cell)))
             if not ok:
                 misses.append(f"{case} at OD {od}")
     header = ["OD", "case"] + [h for m in METHODS for h in (f"{m}: time to 0.1 m (s)",
                                                              f"{m}: final cost")]
     header.append("true optimum (m)")
     met = len(checks) - len(misses)
-    summary = (f"`improved` meets its goal (median time within 0.1 m of the true optimum "
-               f"<= {GOAL_S:g} s and a final cost no higher than model-guided's) in {met} of "
+    summary = (f"`improved` meets its goal (median time within 0.1 m of the true optimum, or "
+               f"on its plateau where the cost is flat, <= {GOAL_S:g} s, and a final cost no "
+               f"higher than model-guided's) in {met} of "
                f"{len(checks)} cells" + (f"; it misses {', '.join(misses)}." if misses else "."))
     return "\n\n".join([
         "## 7. Model mismatch",

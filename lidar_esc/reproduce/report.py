@@ -12,8 +12,8 @@ import numpy as np
 
 from lidar_esc.offline_report import door_sweep, offline_table
 from lidar_esc.reproduce import analysis as an
-from lidar_esc.reproduce import experiment1, experiment2, figures, mismatch
-from lidar_esc.reproduce.checks import Check, checks_table, table
+from lidar_esc.reproduce import experiment1, experiment2, figures, improved_goal, mismatch
+from lidar_esc.reproduce.checks import NO_EVIDENCE, Check, checks_table, table
 from lidar_esc.reproduce.runs import (
     METHODS,
     ODS,
@@ -33,6 +33,7 @@ from models.offline import fitted_model, power2
 
 TABLE_ODS = tt.TABLE_5_5_ODS
 POWER2_TOL, PN_TOL = 0.01, 1.5  # calibration: refit RMS where Table 5.1 is monotone; PN RMS
+PN_VACUOUS = (1.0, 19.5)  # a model PN range holding both admits any PN the table prints there
 
 
 def data_fitting(out: Path) -> tuple[str, list[Check]]:
@@ -118,10 +119,17 @@ def pn_beyond_table_5_2() -> tuple[str, list[Check]]:
             ok = bool(fits)
             thesis = tt.TABLE_5_8_PN[method][TABLE_ODS.index(od)]
             where = f"{min(fits):.2f} to {max(fits):.2f}" if fits else "none"
+            # A range that gives every PN the table could print there cannot fail.
+            vacuous = lo <= PN_VACUOUS[0] and hi >= PN_VACUOUS[1]
             rows.append([method, f"{od:g}", state.R.fmt("{:.2f}"), f"{thesis}",
-                         f"{lo:.1f} to {hi:.1f}", where, "INSIDE" if ok else "OUTSIDE"])
-            checks.append(Check.of(f"PN beyond 4.5 m within reach of Table 5.8, {method} OD "
-                                   f"{od:g}", f"PSD limits {where} m give {thesis}", ok,
+                         f"{lo:.1f} to {hi:.1f}", where, NO_EVIDENCE if vacuous else
+                         "INSIDE" if ok else "OUTSIDE"])
+            name = f"PN beyond 4.5 m within reach of Table 5.8, {method} OD {od:g}"
+            measured = f"PSD limits {where} m give {thesis}"
+            checks.append(Check(name, measured, NO_EVIDENCE, f"the PSD limit's range gives any "
+                                f"PN from {lo:.1f} to {hi:.1f} there: it cannot fail (section "
+                                "4.4 forecasts the held-out PN instead)") if vacuous else
+                          Check.of(name, measured, ok,
                                    "no PSD limit in its documented range gives that PN"))
     text = "\n\n".join([
         "**PN beyond Table 5.2's 4.5 m.** Table 5.2 stops at 4.5 m; the robot's final states "
@@ -129,7 +137,10 @@ def pn_beyond_table_5_2() -> tuple[str, list[Check]]:
         f"ranges, over the PSD limit's documented range ({PSD_LIMIT_RANGE_M[0]:g} to "
         f"{PSD_LIMIT_RANGE_M[1]:g} m):",
         table(["method", "OD", "implied range (m)", "Table 5.8 PN", "model PN",
-               "PSD limits that give it (m)", "verdict"], rows)])
+               "PSD limits that give it (m)", "verdict"], rows),
+        f"A row whose model PN spans {PN_VACUOUS[0]:g} to {PN_VACUOUS[1]:g} or more admits "
+        "every value Table 5.8 could print there, so it is no evidence either way; the "
+        "PSD limit conditioned on the ESC-only rows forecasts the model-guided PN in 4.4."])
     return text, checks
 
 
@@ -259,20 +270,14 @@ def envchange(specs, root: Path, out: Path) -> tuple[str, list[Check]]:
 
 
 def improved_checks(c: experiment1.Cells, ods, targets) -> list[Check]:
-    checks = []
+    out = []
     for target in targets:
         for od in ods:
-            tto = c.median("time_to_optimum_s", "improved", od, target)
-            spread = an.median_range(c.values("time_to_optimum_s", "improved", od, target))
-            checks.append(Check.of(f"improved within 0.1 m of the optimum in <= 20 s, {target} "
-                                   f"OD {od:g}", f"median {an.fmt(tto)} s", bool(tto <= 20),
-                                   f"over seeds {spread} s"))
-            ci = c.median("final_mean_cost", "improved", od, target)
-            cm = c.median("final_mean_cost", "model-guided", od, target)
-            checks.append(Check.of(f"improved final mean cost <= model-guided, {target} OD "
-                                   f"{od:g}", f"{ci:.2f} vs {cm:.2f}", bool(ci <= cm),
-                                   f"{ci:.3f} against {cm:.3f}"))
-    return checks
+            cell = improved_goal.cell(
+                lambda name, od=od, t=target: c.values(name, "improved", od, t),
+                lambda name, od=od, t=target: c.values(name, "model-guided", od, t))
+            out += improved_goal.checks(cell, f"{target} OD {od:g}")
+    return out
 
 
 def discussion(net: dict[float, float], checks: list[Check]) -> str:

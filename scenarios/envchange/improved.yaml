@@ -7,7 +7,7 @@ parameters:
   sensor.od: 0.0
   sensor.target: wooden_door
   carrier.x0: 7.5
-  ei.weights: lidar-esc
+  ei.weights: thesis
   esc.method: improved
   esc.cost: deployed
   pid.controller: pid

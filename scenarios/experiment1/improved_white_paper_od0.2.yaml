@@ -8,7 +8,7 @@ parameters:
   sensor.target: white_paper
   sensor.target_x: 10.0
   carrier.x0: 9.0  # 1.0 m from the target (the thesis gives no start)
-  ei.weights: lidar-esc
+  ei.weights: thesis
   esc.method: improved
   esc.cost: deployed
   pid.controller: pid

@@ -11,7 +11,7 @@ parameters:
   sensor.layout: "10:white_wall:-100:6.4;9.6:matte_metal:6.4:6.9;10:white_wall:6.9:8;10:smooth_metal:8:8.9;10:wood_wall_mix:8.9:100"
   carrier.x0: 7.0
   pid.lateral_speed: 0.15
-  ei.weights: lidar-esc
+  ei.weights: thesis
   esc.method: improved
   esc.cost: deployed
   pid.controller: pid

@@ -7,7 +7,7 @@ grid:
   method:
     model-guided: {esc.method: thesis-deployed, pid.controller: thesis-deployed, ei.weights: thesis}
     esc-only: {esc.method: esc-only, pid.controller: thesis-esc-only, ei.weights: thesis}
-    improved: {esc.method: improved, pid.controller: pid, ei.weights: lidar-esc}
+    improved: {esc.method: improved, pid.controller: pid, ei.weights: thesis}
   seed: [1, 2, 3]
 random:
   seed: 2026
