@@ -114,3 +114,31 @@ def test_a_density_ratio_is_one_where_the_weights_say_nothing():
     assert ratio == pytest.approx([1.0, 1.0])
     ratio = po.density_ratio(po.NOISE, x, (x < 0.1).astype(float), np.array([0.0, 0.2]))
     assert ratio[0] > 1.5 > 0.5 > ratio[1]
+
+
+def test_the_joint_headline_counts_runs_that_meet_table_5_5_and_the_range_together():
+    from lidar_esc.reproduce import held_out as ho
+
+    both = run(od=1.9, settling_time_trend_s=18.0, final_mean_range_m=1.85)  # 17 s, [1.78, 1.95]
+    late = run(od=1.9, settling_time_trend_s=30.0, final_mean_range_m=1.85)
+    short = run(od=1.9, settling_time_trend_s=17.0, final_mean_range_m=1.6)
+    counts = ho.joint([both, late, short], (1.9,))
+    assert counts[("model-guided", 1.9)] == (1, 3, pytest.approx(1 / 3))
+    assert ho.joint([both, late, short], (1.9,), tol=0.8)[("model-guided", 1.9)][0] == 2
+
+
+def test_the_ei1_hypothesis_is_checked_on_the_runs_that_end_in_the_implied_range():
+    """OD 0.6: the thesis's 4.27 to 4.35 m is EI1's 4.7 m less delta0."""
+    from lidar_esc.reproduce import held_out as ho
+
+    thesis = {"settling_time_trend_s": 14.0, "final_mean_esc_cost": 10.6,
+              "final_mean_intensity": 449.0, "final_mean_pn": 19.1, "final_mean_fov": 3.1}
+    ei1 = [run(handover_ei=1, final_mean_range_m=4.31, seed=k, **thesis) for k in range(4)]
+    ei2 = [run(handover_ei=2, final_mean_range_m=3.5, seed=k, **{**thesis, "final_mean_fov":
+                                                                2.1}) for k in range(4)]
+    weights = {id(r): 1.0 for r in ei1 + ei2}
+    text, (check,) = ho.ei_split(ei1 + ei2, weights)
+    assert check.verdict == "PASS" and "4 of 4 in-range runs under EI1" in check.measured
+    assert "| EI1 (4.7 m) | 4 of 8 |" in text
+    text, (check,) = ho.ei_split(ei2, {id(r): 1.0 for r in ei2})
+    assert check.verdict == "no evidence"
