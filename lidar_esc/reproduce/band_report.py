@@ -53,13 +53,26 @@ def identification() -> str:
         "(Table 5.6 minus J of Tables 5.7 to 5.9) is a scatter >= 0 that sensor noise and the "
         "loop's motion make:",
         table(["row"] + [f"OD {od:g}" for od in bd.ODS], scat),
-        f"The ESC-only OD 0.6 row is the only small consistent one; a sensor held still at its "
-        f"range, with the driver's steps of 100 and integer mean, stays within its upper bound "
-        f"up to a beam intensity noise of {idf.INTENSITY_NOISE_MAX:g} (relative 1-sigma), so "
-        f"the bands draw the noise uniformly from 0 to that. The PSD limit is drawn from "
+        _noise_row() + f" A sensor held still at the OD 0.6 row's range, with the driver's "
+        f"steps of 100 and integer mean, stays within its upper bound up to a beam intensity "
+        f"noise of {idf.INTENSITY_NOISE_MAX:g} (relative 1-sigma), so the bands draw the noise "
+        f"uniformly from 0 to that. The PSD limit is drawn from "
         f"{lo:g} to {hi:g} m (Table 5.2's 20 points to 4.5 m; the LS02A's 5 m), the start from "
         f"{idf.START_RANGE_M[0]:g} to {idf.START_RANGE_M[1]:g} m (the robot's protection "
         "limits, 0.1 m inside), the dither phase uniformly."])
+
+
+def _noise_row() -> str:
+    """Which ESC-only rows bound the noise: the consistent ones, the smallest bound first."""
+    rows = {od: idf.scatter(idf.IDENTIFICATION_ROWS, od) for od in bd.ODS
+            if idf.consistent(idf.IDENTIFICATION_ROWS, od)}
+    if not rows:
+        return "No ESC-only row is consistent, so none bounds the noise."
+    od = min(rows, key=lambda o: rows[o].hi)
+    others = [f"OD {o:g} ({rows[o].hi:.1f})" for o in rows if o != od]
+    return (f"Of the consistent ESC-only rows, OD {od:g}'s bound is the smallest "
+            f"({rows[od].hi:.2f})" + (f"; the others': {', '.join(others)}." if others
+                                       else "; it is the only one."))
 
 
 def session() -> str:
@@ -226,6 +239,8 @@ def lost(runs, ods) -> str:
                          f"{np.mean(lim < 4.8):.0%}"])
     if not rows:
         return ""
+    lo, hi = _pn_cliff()
+    a0 = esc_preset("esc-only").esc.dither.a0
     return "\n\n".join([
         "**Runs that end without a return.** The carrier passed the PSD limit (every beam "
         "beyond it at once: the outer beams lie only 1.4 % farther than the central one) and, "
@@ -233,7 +248,30 @@ def lost(runs, ods) -> str:
         "how many, their PSD limit's median against the cell's, and the share of them whose "
         "limit lies below the 4.8 m protection limit (which then never engages):",
         table(["method", "OD", "runs", "PSD limit: lost / all (m)", "lost with a limit < "
-               "4.8 m"], rows)])
+               "4.8 m"], rows),
+        f"Measured on the model: at OD 0 and a PSD limit of {PN_CLIFF_LIMIT:g} m the expected "
+        f"PN falls from 19.5 to 1.5 between {lo:.2f} and {hi:.2f} m from the target "
+        f"({hi - lo:.2f} m, against the ESC-only dither's {a0:g} m), so the cost's PN term "
+        "turns a loop back only within that cliff. The robot's OD 0 rows kept 18 to 19 points "
+        "at 4.5 to 4.75 m (Table 5.8) with that dither and were not lost."])
+
+
+PN_CLIFF_LIMIT = 4.7  # m, a PSD limit inside its documented range
+
+
+def _pn_cliff() -> tuple[float, float]:
+    """Where the noise-free PN at OD 0 passes 19.5 and 1.5 as the target recedes."""
+    from dataclasses import replace
+
+    from models.environment import Environment
+    from models.optimum import expected_features
+    from models.sensor import LidarSensor, SensorParams
+
+    sensor = LidarSensor(replace(SensorParams(), psd_range_limit_m=PN_CLIFF_LIMIT))
+    env = Environment.wall(10.0, od=0.0)
+    Ds = np.arange(4.4, 4.9, 0.005)
+    pn = np.array([expected_features(sensor, float(D), env).PN for D in Ds])
+    return float(Ds[np.argmax(pn < 19.5)]), float(Ds[np.argmax(pn < 1.5)])
 
 
 def _trapped(runs) -> str:

@@ -108,9 +108,20 @@ def goal(after: list[bd.Cell], runs, ods) -> list[Check]:
 
 
 def _outside(cs: list[bd.Cell]) -> str:
+    """How many misses no run reaches at all: no combination of the unknowns, each within its
+    documented range, gives that value (a run within the printed interval, or on both sides
+    of it)."""
     miss = [c for c in cs if not c.forecast.covered]
-    return (f"{len(miss)} values outside their band; section 4.11 splits each by the unknown "
-            "that moves it and counts the runs that reach it")
+    unreached = [c for c in miss if not _reached(c.forecast)]
+    return (f"{len(miss)} values outside their band, {len(unreached)} of them reached by no run "
+            "of any start, phase, noise, PSD limit or gain in its range (section 4.11 lists "
+            "each with the unknown that moves it)")
+
+
+def _reached(f: fc.Forecast) -> bool:
+    v = np.array(f.values)
+    return bool(f.share(lambda x: x in f.printed) > 0
+                or ((v < f.value).any() and (v > f.value).any()))
 
 
 def _widest(cs: list[bd.Cell]) -> str:

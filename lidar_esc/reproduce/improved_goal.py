@@ -2,8 +2,10 @@
 final cost no higher than model-guided's. Where the true cost is flat (the ranges within one
 resolvable cost step of J*, ``models.optimum.plateau``, reach beyond 0.1 m of the optimum)
 every range of that plateau counts as the optimum. A final cost counts as higher only by
-more than that step (``models.optimum.cost_resolution``: one driver step of 100 on one of the
-20 beams), the least difference of J a scan resolves: both are medians of noisy means."""
+more than the larger of that step (``models.optimum.cost_resolution``: one driver step of 100
+on one of the 20 beams, the least difference of J a scan resolves) and 1 % of model-guided's
+cost (the issue's example tolerance): both are medians of noisy means, and where the optimum
+lies against the 4.8 m protection limit model-guided's unprojected ESC rides that limit."""
 
 from __future__ import annotations
 
@@ -18,6 +20,7 @@ from models.optimum import cost_resolution
 
 GOAL_S = 20.0  # median seconds to stay within 0.1 m of the true optimum (or on its plateau)
 COST_TOL = cost_resolution(cost_preset("deployed"))
+COST_SHARE = 0.01  # of model-guided's final cost
 
 
 @dataclass(frozen=True)
@@ -36,8 +39,12 @@ class Cell:
         return lo < self.optimum - 0.1 or hi > self.optimum + 0.1
 
     @property
+    def tolerance(self) -> float:
+        return max(COST_TOL, COST_SHARE * abs(self.cost_mg))
+
+    @property
     def cost_ok(self) -> bool:
-        return self.cost <= self.cost_mg + COST_TOL
+        return self.cost <= self.cost_mg + self.tolerance
 
     @property
     def time_ok(self) -> bool:
@@ -62,7 +69,7 @@ def cell(values, values_mg) -> Cell:
 
 def checks(c: Cell, where: str) -> list[Check]:
     """The two checks of one cell (Experiment I)."""
-    tol = f" + {COST_TOL:g}"
+    tol = f" + {c.tolerance:.3g}"
     return [Check.of(f"improved within 0.1 m of the optimum, or on its plateau, in <= "
                      f"{GOAL_S:g} s, {where}", f"median {an.fmt(c.time_s)} s", c.time_ok,
                      c.where()),

@@ -81,7 +81,7 @@ def section(specs, root: Path) -> tuple[str, list[Check]]:
                 lambda name, c=case, o=od: _values(specs, root, name, "improved", c, o),
                 lambda name, c=case, o=od: _values(specs, root, name, "model-guided", c, o))
             ok = cell.time_ok and cell.cost_ok
-            tol = f" + {improved_goal.COST_TOL:g}"
+            tol = f" + {cell.tolerance:.3g}"
             checks.append(Check.of(
                 f"improved within 0.1 m (or on the plateau) in <= {GOAL_S:g} s, cost <= "
                 f"model-guided{tol}: {case}, OD {od}",

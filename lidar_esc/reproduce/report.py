@@ -33,6 +33,7 @@ from models.offline import fitted_model, power2
 
 TABLE_ODS = tt.TABLE_5_5_ODS
 POWER2_TOL, PN_TOL = 0.01, 1.5  # calibration: refit RMS where Table 5.1 is monotone; PN RMS
+GOAL_NAMES = ("coverage of the 48 entries", "median interval score", "a jointly consistent")
 PN_VACUOUS = (1.0, 19.5)  # a model PN range holding both admits any PN the table prints there
 
 
@@ -79,11 +80,13 @@ def data_fitting(out: Path) -> tuple[str, list[Check]]:
         "`collect` sweeps on the wooden door, 0.5 m out to where returns vanish (seed 0). "
         "Fitted value / thesis value:",
         table(["OD", "a", "b", "c", "PN break (m)", "PN tail (fit)"], rows),
-        "Fit quality against the thesis's curves (seed 11, as `lidar-esc check-sensor`). Below "
-        f"{crossing:.2f} m two of Table 5.1's curves cross (a stronger filter up to "
-        f"{gap:.1%} brighter); the sensor's response is monotone in the signal, so there it "
-        "meets them halfway, and the refit over the whole range is worst at OD "
-        f"{worst.od:g} ({worst.power2_rms_rel:.2%}).",
+        "Fit quality against the thesis's curves (seed 11, as `lidar-esc check-sensor`). "
+        + (f"Below {crossing:.2f} m two of Table 5.1's curves cross (a stronger filter up to "
+           f"{gap:.1%} brighter); the sensor's response is monotone in the signal, so there "
+           "it meets them halfway. " if crossing > 0 else
+           "Table 5.1's curves do not cross from 0.5 to 4.9 m. ")
+        + f"The refit over the whole range is worst at OD {worst.od:g} "
+        f"({worst.power2_rms_rel:.2%}).",
         table(["OD", "Power2 vs Table 5.1 (RMS)", "where Table 5.1 is monotone",
                "PN vs Table 5.2 (RMS points)"], fit_rows), pn_text,
         "![intensity fits](fig5_7_intensity.png)\n\n![PN fits](fig5_8_pn.png)"]), checks
@@ -288,11 +291,11 @@ def discussion(net: dict[float, float], checks: list[Check]) -> str:
         + ", ".join(f"OD {od:g} {a:.0%}" for od, a in net.items()) + "; below 80 % at OD "
         + (", ".join(f"{od:g}" for od in low) or "none") + " (section 3). A mean over the "
         "ODs would hide those."]
-    goal = [c for c in checks if "of 4 ODs" in c.name or "of 8 cells" in c.name]
+    goal = [c for c in checks if c.name.startswith(GOAL_NAMES)]
     if goal:
         bullets.append("- **The goal** (the robot's presets, the identified plant, the thesis's "
                        "classifier): " + "; ".join(f"{c.name}: {c.measured}, {c.verdict}"
-                                                    for c in goal) + " (section 4.3).")
+                                                    for c in goal) + " (section 4.7).")
     failed = [ch for ch in checks if ch.verdict == "FAIL"]
     reasoned = sum(bool(ch.reason) for ch in failed)
     bullets.append(f"- **Acceptance:** {sum(ch.verdict == 'PASS' for ch in checks)} checks pass, "
