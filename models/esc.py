@@ -212,12 +212,7 @@ class NewtonESC(Stateful):
             gain = p.newton_gain * self.dither.a / p.dither.a0
             step = min(max(-gain * g / hh, -p.max_step_m), p.max_step_m)
             if g == 0.0 and anchor is not None:
-                # The model's optimum guides only while the dither explores: once it has
-                # decayed to a_min the ESC has found its optimum, and a model off its plant
-                # (a mismatch) must not pull it away along a flat cost.
-                d = p.dither
-                explore = (self.dither.a - d.a_min) / (d.a0 - d.a_min)
-                step = p.anchor_gain * explore * (anchor - self.R_hat)
+                step = p.anchor_gain * (anchor - self.R_hat)
             # Trust region: never extrapolate the local fit far beyond the ranges it has seen.
             seen = self._R[: min(self._n, p.window)]
             lo, hi = float(seen.min()) - p.trust_margin_m, float(seen.max()) + p.trust_margin_m
