@@ -190,9 +190,11 @@ def test_a_lidar_that_sees_nothing_never_crashes_the_loop(tmp_path, params, even
 
     ours()
     sc = tmp_path / "s.yaml"
+    # Our supervisor (algorithm1's): the robot's nodes do nothing without a return, so their
+    # carrier keeps its last command (tests/test_robot_behaviours.py).
     sc.write_text(json.dumps({"system": str(REPO / "scenarios" / "systems" / "loop.yaml"),
-                              "stop_time": 40.0, "parameters": params, "events": events,
-                              "metrics": "lidar-esc"}))
+                              "stop_time": 40.0, "events": events, "metrics": "lidar-esc",
+                              "parameters": {**params, "esc.method": "algorithm1"}}))
     s = run_scenario(sc, tmp_path / "o", progress=False, plot=False)
     assert s["status"] == "completed"
     assert 0.0 < s["metrics"]["valid_fraction"] < 1.0

@@ -263,10 +263,10 @@ def _at_the_bounds() -> list[dict]:
         for bound in (b for b, _ in schedule if math.isfinite(b)):
             e = 2 * bound
             assert 0.15 * e + 0.15 * (e + 0.0) + 0.2 * (e - 0.0) == bound
-            for R, R_ref in ((e, 0.0), (0.0, e)):
+            for R, R_ref in ((e, 0.0), (e, 2 * e)):  # e and -e, exactly, with a return
                 steps.append({**base, "controller": "pid", "R": 0.0, "R_ref": 0.0, "mode": 1})
                 steps += [{**base, "controller": controller, "R": R, "R_ref": R_ref,
-                           "mode": mode}] * 3  # the third step ticks
+                           "mode": mode}] * 3  # the third return is an R_d message
     return steps
 
 
@@ -323,8 +323,8 @@ def test_the_c_fmu_computes_what_the_python_model_does_bit_for_bit(inst, monkeyp
     got, _ = _run(inst, steps)
     assert got == expected
     # Every path was taken, so the equality says something about each.
-    assert branches == {("esc", i) for i in range(5)} | {("lookup", i) for i in range(3)} | {
-        ("esc-only", i) for i in (0, 1, 2, 3, 4, None)} | {
+    assert branches == {("esc", i) for i in (0, 1, 2, 3, 4, None)} | {
+        ("lookup", i) for i in range(3)} | {("esc-only", i) for i in (0, 1, 2, 3, 4, None)} | {
         ("pid", False, True), ("pid", True, False), ("pid", True, True)}
     assert {s["mode"] for s in steps} == {0, 1, 2} and {v_y for _, v_y, _ in got} != {0.0}
 

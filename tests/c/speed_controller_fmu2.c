@@ -32,31 +32,32 @@ typedef struct {
     double bound, factor;
 } Tier;  /* factor * u for the first bound above |u| */
 
-/* models/speed_controller.py: _ESC_SCHEDULE, _LOOKUP_SCHEDULE, _ESC_ONLY_SCHEDULE */
+/* models/speed_controller.py: _ESC_SCHEDULE, _LOOKUP_SCHEDULE, _ESC_ONLY_SCHEDULE. In ESC
+ * mode no tier for |u| >= 1.2: the carrier keeps its last speed there (the robot's nodes). */
 static const Tier ESC_SCHEDULE[] = {{0.01, 0.0}, {0.15, 2.0}, {0.4, 1.0}, {0.8, 0.5},
-                                    {INFINITY, 0.2}};
+                                    {1.2, 0.2}};
 static const Tier LOOKUP_SCHEDULE[] = {{0.4, 1.0}, {0.8, 0.5}, {INFINITY, 0.1}};
-/* No tier for |u| >= 1.2: the carrier keeps its last speed there (the robot's ESC-only node). */
 static const Tier ESC_ONLY_SCHEDULE[] = {{0.01, 0.0}, {0.15, 2.0}, {0.3, 1.0}, {0.6, 0.5},
                                          {1.2, 0.2}};
 
-/* models/speed_controller.py: DeployedLawParams (thesis-facts) and PIDParams (pid_design) */
-static const double LAW_KP = 0.15, LAW_KS = 0.15, LAW_KD = 0.2, LAW_PERIOD = 0.3;
+/* models/speed_controller.py: DeployedLawParams (the robot's twist.py) and PIDParams */
+static const double LAW_KP = 0.15, LAW_KS = 0.15, LAW_KD = 0.2;
+static const double LAW_RETURNS = 3;  /* one R_d message per 3 scans with a return */
+static const double LAW_ZERO_ERROR = 0.01;
 static const double PID_KP = 1.8, PID_KI = 0.01, PID_KD = 0.1, PID_TF = 0.2, PID_UMAX = 1.2;
-static const double RATE_TOLERANCE = 1e-9;  /* models/rate.py: Every's 1 ns */
 
 typedef struct {
     const char *name;
     const Tier *esc;  /* NULL: the designed PID */
     size_t n_esc;
-    int keep_through_protection;
+    double lookup_stop;  /* look-up stops within this error; < 0: never */
 } Controller;
 
 /* models/speed_controller.py: CONTROLLERS and speed_law() */
 static const Controller CONTROLLERS[] = {
-    {"thesis-deployed", ESC_SCHEDULE, sizeof ESC_SCHEDULE / sizeof(Tier), 0},
-    {"thesis-esc-only", ESC_ONLY_SCHEDULE, sizeof ESC_ONLY_SCHEDULE / sizeof(Tier), 1},
-    {"pid", NULL, 0, 0},
+    {"thesis-deployed", ESC_SCHEDULE, sizeof ESC_SCHEDULE / sizeof(Tier), 0.4},
+    {"thesis-esc-only", ESC_ONLY_SCHEDULE, sizeof ESC_ONLY_SCHEDULE / sizeof(Tier), -1.0},
+    {"pid", NULL, 0, -1.0},
 };
 #define N_CONTROLLERS ((int)(sizeof CONTROLLERS / sizeof CONTROLLERS[0]))
 #define VALID_CONTROLLERS "thesis-deployed, thesis-esc-only, pid"
@@ -72,8 +73,8 @@ typedef struct {
     double R, R_ref, v_protect, heading, lateral_speed, v_x, v_y, w_z;
     int mode, hold_lateral, controller;
     int law;  /* the controller whose law runs (-1 before Initialization Mode ends) */
-    /* DeployedSpeedLaw: e_prev, its Every's clock, the speed it holds */
-    double law_e_prev, law_clock, law_v;
+    /* DeployedSpeedLaw: e_prev, the returns since its last R_d message, the speed it holds */
+    double law_e_prev, law_returns, law_v;
     /* DiscretePID: integral, filtered derivative, e_prev (valid when pid_has_prev) */
     double pid_integral, pid_d_state, pid_e_prev;
     int pid_has_prev;
@@ -122,17 +123,9 @@ static void defaults(State *s) {
     s->phase = INSTANTIATED;
 }
 
-/* Every.tick */
-static int tick(double *clock, double dt) {
-    *clock += dt;
-    if (*clock + RATE_TOLERANCE < LAW_PERIOD) return 0;
-    *clock -= LAW_PERIOD;
-    return 1;
-}
-
 static void law_reset(State *s) {  /* DeployedSpeedLaw.reset */
     s->law_e_prev = 0.0;
-    s->law_clock = 0.0;
+    s->law_returns = 0.0;
     s->law_v = 0.0;
 }
 
@@ -143,19 +136,33 @@ static void pid_reset(State *s) {  /* DiscretePID.reset */
     s->pid_has_prev = 0;
 }
 
-static void law_start(State *s) {  /* speed_law(controller): a fresh law */
+static void law_start(State *s) {  /* speed_law(controller): a fresh law, a zero command */
     s->law = s->controller;
     law_reset(s);
     pid_reset(s);
+    s->v_x = s->v_y = s->w_z = 0.0;
 }
 
-static double deployed_step(State *s, const Controller *k, double e, int mode, double dt) {
+/* DeployedSpeedLaw.due: once per R_d message, the 3rd scan with a return (R > 0) */
+static int law_due(State *s) {
+    if (s->R <= 0.0) return 0;
+    s->law_returns += 1.0;
+    if (s->law_returns < LAW_RETURNS) return 0;
+    s->law_returns = 0.0;
+    return 1;
+}
+
+static double deployed_step(State *s, const Controller *k, double e, int mode) {
     double u;
     const Tier *tiers = mode == ESC ? k->esc : LOOKUP_SCHEDULE;
     size_t i, n = mode == ESC ? k->n_esc : sizeof LOOKUP_SCHEDULE / sizeof(Tier);
-    if (!tick(&s->law_clock, dt)) return s->law_v;
     u = LAW_KP * e + LAW_KS * (e + s->law_e_prev) + LAW_KD * (e - s->law_e_prev);
     s->law_e_prev = e;
+    if (fabs(e) <= LAW_ZERO_ERROR) s->law_v = 0.0;
+    if (mode == LOOKUP && k->lookup_stop >= 0.0 && fabs(e) <= k->lookup_stop) {
+        s->law_v = 0.0;
+        return s->law_v;
+    }
     for (i = 0; i < n; i++) {
         if (fabs(u) < tiers[i].bound) {
             s->law_v = tiers[i].factor * u;
@@ -163,15 +170,6 @@ static double deployed_step(State *s, const Controller *k, double e, int mode, d
         }
     }
     return s->law_v;
-}
-
-static void deployed_override(State *s, const Controller *k, double e, double v, double dt) {
-    if (!k->keep_through_protection) {
-        law_reset(s);
-        return;
-    }
-    if (tick(&s->law_clock, dt)) s->law_e_prev = e;
-    s->law_v = v;
 }
 
 static double pid_step(State *s, double e, double dt) {
@@ -195,12 +193,23 @@ static void command_step(State *s, double dt) {
     double e = s->R - s->R_ref;
     if (s->controller != s->law) law_start(s);
     k = &CONTROLLERS[s->law];
+    if (k->esc && !law_due(s)) {  /* the robot re-sends its last command */
+        if (s->mode == PROTECT) {
+            s->v_x = s->v_protect;
+            s->v_y = 0.0;
+        }
+        return;
+    }
     if (s->mode == PROTECT) {
-        if (k->esc) deployed_override(s, k, e, s->v_protect, dt);
-        else pid_reset(s);
+        if (k->esc) {  /* DeployedSpeedLaw.override: the robot keeps its error history */
+            s->law_e_prev = e;
+            s->law_v = s->v_protect;
+        } else {
+            pid_reset(s);
+        }
         s->v_x = s->v_protect;
     } else {
-        s->v_x = k->esc ? deployed_step(s, k, e, s->mode, dt) : pid_step(s, e, dt);
+        s->v_x = k->esc ? deployed_step(s, k, e, s->mode) : pid_step(s, e, dt);
     }
     s->v_y = s->hold_lateral || s->mode == PROTECT ? 0.0 : s->lateral_speed;
     s->w_z = -sin(s->heading / 2.0);  /* heading_hold, thesis-facts */
