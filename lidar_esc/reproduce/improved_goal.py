@@ -40,7 +40,8 @@ class Cell:
 
     @property
     def tolerance(self) -> float:
-        return max(COST_TOL, COST_SHARE * abs(self.cost_mg))
+        share = COST_SHARE * abs(self.cost_mg) if np.isfinite(self.cost_mg) else 0.0
+        return max(COST_TOL, share)
 
     @property
     def cost_ok(self) -> bool:
