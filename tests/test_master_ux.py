@@ -242,8 +242,7 @@ def test_vars_plot_labels_each_axis_with_its_unit_and_leaves_the_start_row_out()
     cols = {"time": t, "sensor.R": np.where(t > 0, 2.5, 0.0), "esc.mode": np.zeros_like(t),
             "odd.$x$": t}
     fig = vars_figure(cols, {"sensor.R": "m", "odd.$x$": "$m$"})
-    assert [a.get_ylabel() for a in fig.axes] == ["sensor.R (m)", "esc.mode",
-                                                  r"odd.\$x\$ (\$m\$)"]
+    assert [a.get_ylabel() for a in fig.axes] == ["sensor.R (m)", "esc.mode", "odd.$x$ ($m$)"]
     assert min(fig.axes[0].lines[0].get_ydata()) == 2.5  # no start value 0
     fig.canvas.draw()  # a '$' from the files is text, not mathtext that fails to parse
 
