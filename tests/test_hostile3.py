@@ -374,7 +374,7 @@ def test_every_interface_prints_a_warning_and_the_real_urls(workspace, recwarn):
                    on_ready=stop, grace_s=0.01, paused=True)
     assert summary["status"] == "stopped"
     warned = [str(w.message) for w in recwarn if "--host" in str(w.message)]
-    assert len(warned) == 1 and "every interface" in warned[0]
+    assert len(warned) == 1 and "every IPv4 interface" in warned[0]
     assert urls[-1].startswith("http://127.0.0.1:") and "0.0.0.0" not in " ".join(urls)
     assert len({u.split("/?token=")[1] for u in urls}) == 1  # one token, every address
 

@@ -130,7 +130,8 @@ async def _serve(control: LiveControl, server: LiveServer, thread: _Run, say,
                 handlers.append(sig)
         if beyond_this_machine(server.host):
             warnings.warn(f"--host {server.host}: the page listens beyond this machine ("
-                          + ("every interface" if server.unspecified() else server.host)
+                          + (f"every {server.family()} interface" if server.unspecified()
+                             else server.host)
                           + "): anyone who can reach it and learns the URL's token can watch "
                           "and steer the run", LiveHostWarning, stacklevel=1)
         for url in server.urls():

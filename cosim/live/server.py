@@ -179,6 +179,11 @@ class LiveServer:
     def unspecified(self) -> bool:
         return self.host != "localhost" and ipaddress.ip_address(self.host).is_unspecified
 
+    def family(self) -> str:
+        """'IPv4' or 'IPv6': what an unspecified address listens on (asyncio binds '::' with
+        IPV6_V6ONLY, so '::' is IPv6 alone)."""
+        return f"IPv{ipaddress.ip_address(self.host).version}"
+
     def _url(self, host: str) -> str:
         host = f"[{host}]" if ":" in host else host
         return f"http://{host}:{self.port}/?token={self.token}"
