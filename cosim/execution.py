@@ -296,7 +296,7 @@ class Execution:
                        "reason": _os_reason(exc)}
         except MemoryError:
             status = "failed"
-            failure = {"component": "master", "time_s": s.start_time + self._k * s.step,
+            failure = {"component": "master", "time_s": self.clock.time(self._k),
                        "reason": "out of memory (the recorded rows and the FMUs need more "
                                  "than this process may have)"}
         finally:
@@ -315,7 +315,8 @@ class Execution:
         """The macro steps. An exception inside is the current component's failure."""
         s, w, alg, clock = self.scenario, self._wiring, self.algorithm, self.clock
         n = s.n_steps
-        every = round(self.checkpoints.every_s / s.step) if self.checkpoints else 0
+        every = clock.whole_steps(self.checkpoints.every_s, "checkpoint_every") \
+            if self.checkpoints else 0
         every_row = s.output_every
         plan = [(name, m, *comps[name].step_function(), alg.publishes_at_once(m),
                  clock.span(m)) for name in self.order for m in (s.steps.get(name, 1),)]

@@ -35,6 +35,7 @@ import math
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+from cosim.clock import Clock
 from cosim.errors import ConfigError, brief
 from cosim.fmitypes import kind
 from cosim.ssp import MAP_ANNOTATION, MAP_NS, _float_attr
@@ -557,11 +558,10 @@ def osp_steps(sys_el: ET.Element, step: float, where: str, prefix: str = "") -> 
         if hints:
             w = f"{where}: Component {el.get('name')!r}: osp:StepSizeHint"
             hint = _float_attr(hints[-1], "value", w, None)
-            ratio = hint / step
-            if not (math.isfinite(ratio) and ratio >= 1 and abs(ratio - round(ratio)) <= 1e-9):
+            if not (math.isfinite(hint) and math.isfinite(step) and 0 < step <= hint):
                 raise ConfigError(f"{w} {hint!r} is not a whole number of the macro step "
                                   f"{step!r}")
-            steps[prefix + el.get("name")] = round(ratio)
+            steps[prefix + el.get("name")] = Clock(0.0, step).whole_steps(hint, f"{w} {hint!r}")
         if _osp(el, "osp:Algorithm"):
             raise ConfigError(f"{where}: Component {el.get('name')!r}: osp:Algorithm belongs to "
                               "the default experiment; remove it")
