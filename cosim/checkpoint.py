@@ -38,17 +38,15 @@ import json
 import math
 from pathlib import Path
 
+from cosim import options as run_options
 from cosim.errors import ConfigError
 from cosim.fmitypes import INT_RANGE, kind
 
 FORMAT = 2
 MAX_BYTES = 512 * 1024 * 1024  # far above any real checkpoint (the loop's is about 60 kB)
-RUN_KEYS = {"scenario": str, "sets": list, "seed": (int, type(None)),
-            "stop_time": (int, float, type(None)), "algorithm": str,
-            "checkpoint_every": (int, float, type(None)), "plot": bool, "allow_large": bool}
-# Keys a run.json of an older version may lack, with the value they then have.
-OPTIONAL_RUN_KEYS = {"system": ((str, type(None)), None), "swaps": (dict, {}),
-                     "start_values": (dict, {}), "options": (dict, {})}
+# run.json's own keys; those of the run's options come from cosim.options' table (one a
+# run.json of an older version lacks has the value of an option not given).
+RUN_KEYS = {"scenario": str, "plot": bool}
 
 
 def sha256_file(path: str | Path) -> str:
@@ -83,10 +81,9 @@ def fingerprint(scenario, resolved: dict, invocation: dict | None = None) -> dic
                      "fmus": {n: _component_origin(c) for n, c in comps.items()},
                      "sources": {n: [str(p) for p in _sources(c)] for n, c in comps.items()
                                  if c.fmu is None}},
-           "invocation": {**{k: None for k in RUN_KEYS},
-                          **{k: d for k, (_, d) in OPTIONAL_RUN_KEYS.items()},
+           "invocation": {**invocation_keys(),
                           **{k: v for k, v in (invocation or {}).items()
-                             if k in RUN_KEYS or k in OPTIONAL_RUN_KEYS}}}
+                             if k in invocation_keys()}}}
     subsystems = {n: sha256_file(sub.path) for n, sub in
                   getattr(scenario.system, "subsystems", {}).items()
                   if Path(sub.path).suffix.lower() != ".ssp"}  # an SSP's: its system file
@@ -96,6 +93,12 @@ def fingerprint(scenario, resolved: dict, invocation: dict | None = None) -> dic
         doc["inputs"] = sha256_file(scenario.inputs.path)
         doc["paths"]["inputs"] = str(Path(scenario.inputs.path).resolve())
     return doc
+
+
+def invocation_keys() -> dict:
+    """run.json's keys that say how to run it again, each with its value when absent."""
+    return {**dict.fromkeys(RUN_KEYS), "options": {},
+            **{o.name: o.json_default() for o in run_options.OPTIONS if not o.in_options}}
 
 
 def _component_origin(c) -> str:
@@ -195,22 +198,24 @@ def check_invocation(doc: dict, path: Path) -> dict:
     their types."""
     if not isinstance(doc, dict):
         raise misfit(path, "it records no invocation")
-    for key, expected in RUN_KEYS.items():
+    for key in RUN_KEYS:
         if key not in doc:
             raise ConfigError(f"{path}: '{key}' is missing; this is not a run's run.json")
-        value = doc[key]
-        if not isinstance(value, expected) or (isinstance(value, bool) and expected is not bool):
-            raise ConfigError(f"{path}: '{key}' has the wrong type ({type(value).__name__}); "
-                              "the file was edited; run the scenario again")
+    doc.setdefault("options", {})
+    _check_type(doc, "options", (dict,), path)
+    nested = {o.name for o in run_options.OPTIONS if o.in_options}
+    if set(doc["options"]) - nested:
+        raise ConfigError(f"{path}: 'options' holds an unknown key; the file was edited")
+    for key, expected in RUN_KEYS.items():
+        _check_type(doc, key, (expected,), path)
+    for o in run_options.OPTIONS:
+        holder = doc["options"] if o.in_options else doc
+        if not o.in_options:
+            holder.setdefault(o.name, o.json_default())
+        if o.name in holder:
+            _check_type(holder, o.name, o.json_types(), path)
     if not all(isinstance(s, str) for s in doc["sets"]):
         raise ConfigError(f"{path}: 'sets' must be a list of INSTANCE.VARIABLE=VALUE strings")
-    for key, (expected, default) in OPTIONAL_RUN_KEYS.items():
-        doc.setdefault(key, default)
-        if not isinstance(doc[key], expected):
-            raise ConfigError(f"{path}: '{key}' has the wrong type ({type(doc[key]).__name__})"
-                              "; the file was edited; run the scenario again")
-    if set(doc["options"]) - {"record", "output_interval", "input_file", "relative_tolerance"}:
-        raise ConfigError(f"{path}: 'options' holds an unknown key; the file was edited")
     if not all(isinstance(k, str) and isinstance(v, str) for k, v in doc["swaps"].items()):
         raise ConfigError(f"{path}: 'swaps' must map instance names to FMU paths or "
                           "python:module:Class")
@@ -223,6 +228,13 @@ def check_invocation(doc: dict, path: Path) -> dict:
         raise ConfigError(f"{path}: 'algorithm' {doc['algorithm'][:40]!r} is not one of "
                           f"{', '.join(ALGORITHMS)}")
     return doc
+
+
+def _check_type(doc: dict, key: str, expected: tuple, path: Path) -> None:
+    value = doc[key]
+    if not isinstance(value, expected) or (isinstance(value, bool) and bool not in expected):
+        raise ConfigError(f"{path}: '{key}' has the wrong type ({type(value).__name__}); "
+                          "the file was edited; run the scenario again")
 
 
 def check_sealed(doc: dict, path: Path) -> dict:
@@ -241,7 +253,7 @@ def check_sealed(doc: dict, path: Path) -> dict:
 def same_invocation(on_disk: dict, sealed: dict, path: Path) -> None:
     """run.json must say what the sealed record says."""
     check_invocation(on_disk, path)
-    changed = [k for k in (*RUN_KEYS, *OPTIONAL_RUN_KEYS) if on_disk.get(k) != sealed.get(k)]
+    changed = [k for k in invocation_keys() if on_disk.get(k) != sealed.get(k)]
     if changed:
         raise ConfigError(f"{path}: '{changed[0]}' differs from the run its sealed checkpoint "
                           "records (run.json was edited); resume runs only what the "

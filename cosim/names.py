@@ -97,3 +97,33 @@ def default_record(system) -> list[tuple[str, str]]:
     for name in system.members:
         visit(name)
     return out
+
+
+def unimported(system, inst: str) -> bool:
+    """Whether ``inst`` is a python: component (or holds one) that was not imported, so that
+    its variables are unknown (``import_python=False``)."""
+    found = system.components.get(inst) or system.subsystems.get(inst)
+    return found is not None and not found.imported
+
+
+def recorded(system, refs, where: str, portable=None) -> list[tuple[str, str]]:
+    """What to record, by the names the user gives (a connector, an absent optional output's
+    default too): every output the master exchanges, or the listed variables; ``portable``
+    (``cosim.scenario.Portable``) may drop a name a swapped system does not have."""
+    if refs is None:
+        return default_record(system)
+    record = []
+    for ref in refs:
+        inst, var = locate(system, ref, where)
+        if (inst, var) not in system.defaults and not unimported(system, inst):
+            try:
+                variable_of(system, inst, var, where)
+            except ConfigError:
+                note = portable.note(inst, var, where) if portable is not None else None
+                if note is None:
+                    raise
+                portable.drop(note)
+                continue
+        if (inst, var) not in record:
+            record.append((inst, var))
+    return record

@@ -17,6 +17,8 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 from cosim import checkpoint, outdir
+from cosim import options as run_options
+from cosim.clock import Clock
 from cosim.errors import ConfigError, OutputsLostError
 from cosim.execution import ENDED, Checkpoints, Execution, Restore
 from cosim.interface import STATUS_NAMES
@@ -105,88 +107,70 @@ def _stop_on_signals(execution: Execution):
 
 
 def resolved(s: Scenario, algorithm: str) -> dict:
+    """summary.json's record of the scenario as it ran: every option (``cosim.options``) by its
+    scenario file key, and what the file and the system set."""
+    clock = Clock(s.start_time, s.step)
     return {
         "file": str(s.path), "system": str(s.system.path), "algorithm": algorithm,
-        "start_time": s.start_time, "stop_time": s.stop_time, "step": s.step,
-        "steps": {k: v * s.step for k, v in s.steps.items()},
+        "start_time": s.start_time, "step": s.step,
+        "steps": {k: clock.span(v) for k, v in s.steps.items()},
         "parameters": {f"{c}.{v}": val for (c, v), val in s.parameters.items()},
         "events": [{"t": e.t, "set": {f"{c}.{v}": val for (c, v), val in e.values.items()}}
                    for e in s.events],
-        "seed": s.seed, "metrics": s.metrics, "output_interval": s.output_interval,
-        "description": s.doc.get("description"),
-        "relative_tolerance": s.relative_tolerance,
-        "inputs": None if s.inputs is None else str(s.inputs.path),
+        "metrics": s.metrics, "description": s.doc.get("description"),
+        **run_options.recorded(s),
         "components": {n: {("fmu" if c.fmu else "python"): str(c.fmu or c.python),
                            "parameters": c.parameters}
                        for n, c in s.system.components.items()},
     }
 
 
-def _load(path, sets, seed, stop_time, system=None, swaps=None, record=None,
-          import_python=True) -> Scenario:
-    if str(path).lower().endswith(".fmu"):
-        return _load_fmu(path, sets, seed, stop_time, system, swaps, record)
-    if str(path).lower().endswith((".ssp", ".ssd")):
-        if seed is not None:
-            raise ConfigError(f"{path}: an SSP declares no seed parameter; set instance.seed "
-                              "instead")
-        if system is not None or swaps:
-            raise ConfigError(f"{path}: an SSP holds its own system; it takes no other system "
-                              "or swaps")
-        return load_ssp_scenario(path, sets=sets, stop_time=stop_time)
-    return load_scenario(path, sets=sets, seed=seed, stop_time=stop_time, system=system,
-                         swaps=swaps, import_python=import_python)
+def _load_archive(path, options: dict) -> Scenario:
+    """An SSP's or one FMU's scenario; takes the options it applies from ``options``."""
+    stop_time = options.pop("stop_time", None)
+    if stop_time is not None:
+        run_options.number(stop_time, run_options.BY_NAME["stop_time"].where(stop_time, path))
+    seed, system, swaps = (options.pop(k, None) for k in ("seed", "system", "swaps"))
+    sets = options.pop("sets", None)
+    if str(path).lower().endswith(".fmu"):  # one FMU, as ``fmpy simulate`` runs it
+        from cosim.single_fmu import load_fmu_scenario
+
+        if seed is not None or system is not None or swaps:
+            raise ConfigError(f"{path}: one FMU has no seed, system or swaps; set its own "
+                              "variables with --set VARIABLE=VALUE")
+        # (its variables are named as in the FMU)
+        return load_fmu_scenario(path, sets, stop_time, options.pop("record", None))
+    if seed is not None:
+        raise ConfigError(f"{path}: an SSP declares no seed parameter; set instance.seed "
+                          "instead")
+    if system is not None or swaps:
+        raise ConfigError(f"{path}: an SSP holds its own system; it takes no other system "
+                          "or swaps")
+    return load_ssp_scenario(path, sets=sets, stop_time=stop_time)
 
 
-def _load_fmu(path, sets, seed, stop_time, system, swaps, record) -> Scenario:
-    """One FMU, as ``fmpy simulate`` runs it (``cosim.single_fmu``)."""
-    from cosim.single_fmu import load_fmu_scenario
-
-    if seed is not None or system is not None or swaps:
-        raise ConfigError(f"{path}: one FMU has no seed, system or swaps; set its own "
-                          "variables with --set VARIABLE=VALUE")
-    return load_fmu_scenario(path, sets, stop_time, record)
-
-
-def prepared(scenario: str | Path | Scenario, sets: list[str] | None = None,
-             seed: int | None = None, stop_time: float | None = None,
-             start_values: dict | None = None, system: str | Path | None = None,
-             swaps: dict[str, str] | None = None, *, import_python: bool = True,
+def prepared(scenario: str | Path | Scenario, *, import_python: bool = True,
              **options) -> Scenario:
-    """A scenario (a file, an SSP or a loaded ``Scenario``) with the arguments applied, each
-    checked as if it had been in the file: ``sets`` are 'instance.variable=value' texts of
-    tunable parameters, ``start_values`` {'instance.variable': value} of any parameter,
-    ``system`` another system file and ``swaps`` {instance: FMU path or 'python:module:Class'}
-    (a file only: a loaded scenario has its system already). ``options`` are ``record``
-    ('instance.variable' list), ``output_interval`` (s), ``input_file`` (cosim.inputs) and
-    ``relative_tolerance``. ``import_python=False`` imports no ``python:`` module
+    """A scenario (a file, an SSP, one FMU or a loaded ``Scenario``) with ``options`` applied,
+    each checked as if it had been in the file: the scenario's keywords of ``cosim.options``
+    (``sets``: 'instance.variable=value' texts of tunable parameters, ``start_values``
+    {'instance.variable': value} of any parameter, ``system`` another system file and
+    ``swaps`` {instance: FMU path or 'python:module:Class'}, a file's only; ``seed``,
+    ``stop_time``, ``record``, ``output_interval``, ``input_file``, ``relative_tolerance``, and
+    any other of the table). ``import_python=False`` imports no ``python:`` module
     (``cosim.system.load_system``)."""
-    if stop_time is not None and (isinstance(stop_time, bool) or not isinstance(
-            stop_time, int | float) or not math.isfinite(stop_time)):
-        raise ConfigError(f"stop_time={stop_time!r}: must be a finite number of seconds")
+    options = run_options.keywords(options, run_options.scenario_names())
+    start_values = options.pop("start_values", None)
     if isinstance(scenario, Scenario):
-        if system is not None or swaps:
+        if options.pop("system", None) is not None or options.pop("swaps", None):
             raise ConfigError(f"{scenario.path}: a loaded scenario has its system; pass the "
                               "scenario file to change it")
-        return adjusted(scenario, sets, seed, stop_time, start_values, **_options(options))
-    options = _options(options)
-    if str(scenario).lower().endswith(".fmu"):  # its variables are named as in the FMU
-        loaded = _load(scenario, sets, seed, stop_time, system, swaps, options.pop("record",
-                                                                                   None))
-    else:
-        loaded = _load(scenario, sets, seed, stop_time, system, swaps,
-                       import_python=import_python)
-    return adjusted(loaded, start_values=start_values, **options)
-
-
-_OPTIONS = ("record", "output_interval", "input_file", "relative_tolerance")
-
-
-def _options(options: dict) -> dict:
-    unknown = set(options) - set(_OPTIONS)
-    if unknown:
-        raise TypeError(f"unknown argument {sorted(unknown)[0]!r}; valid: {', '.join(_OPTIONS)}")
-    return {k: v for k, v in options.items() if v is not None}
+        return adjusted(scenario, start_values=start_values, **options)
+    if str(scenario).lower().endswith((".fmu", ".ssp", ".ssd")):
+        loaded = _load_archive(scenario, options)
+        return adjusted(loaded, start_values=start_values, **options)
+    return adjusted(load_scenario(scenario, import_python=import_python, **options),
+                    start_values=start_values)
 
 
 class SimulationFailedError(RuntimeError):
@@ -200,17 +184,13 @@ class SimulationFailedError(RuntimeError):
         self.status, self.failure, self.results = status, failure, results
 
 
-def simulate(scenario: str | Path | Scenario, sets: list[str] | None = None,
-             seed: int | None = None, stop_time: float | None = None,
-             algorithm: str | None = None, observers=(), instances=None,
-             manipulators=(), start_values: dict | None = None,
-             system: str | Path | None = None, swaps: dict[str, str] | None = None,
-             **options) -> dict:
-    """Run a scenario (a file, an SSP or a loaded ``Scenario``) in memory, writing nothing;
-    returns {'time' or 'instance.variable': numpy array}. Every argument applies to any kind
-    of scenario (see ``prepared``). A run that does not complete (or that an observer stops)
-    raises ``SimulationFailedError`` carrying the results so far."""
-    scenario = prepared(scenario, sets, seed, stop_time, start_values, system, swaps, **options)
+def simulate(scenario: str | Path | Scenario, *, algorithm: str | None = None,
+             observers=(), instances=None, manipulators=(), **options) -> dict:
+    """Run a scenario (a file, an SSP, one FMU or a loaded ``Scenario``) in memory, writing
+    nothing; returns {'time' or 'instance.variable': numpy array}. ``options`` are the
+    scenario's of ``cosim.options`` (``prepared``'s). A run that does not complete (or that an
+    observer stops) raises ``SimulationFailedError`` carrying the results so far."""
+    scenario = prepared(scenario, **options)
     collector = Collector()
     execution = Execution(scenario, algorithm_of(scenario, algorithm),
                           observers=[collector, *observers], instances=instances,
@@ -223,30 +203,23 @@ def simulate(scenario: str | Path | Scenario, sets: list[str] | None = None,
 
 def check_checkpoint_every(scenario: Scenario, every: float) -> None:
     """Checkpoints every ``every`` simulated seconds fit the run and its components."""
-    span, h = scenario.stop_time - scenario.start_time, scenario.step
+    where = run_options.BY_NAME["checkpoint_every"].where(every, scenario.path)
+    span = scenario.stop_time - scenario.start_time
     if isinstance(every, bool) or not isinstance(every, int | float) or not 0 < every <= span:
-        raise ConfigError(f"checkpoint_every={every!r}: must be positive and at most the "
-                          f"run's {span:g} s")
-    if abs(every / h - round(every / h)) > 1e-9:
-        raise ConfigError(f"checkpoint_every={every:g}: must be a whole number of steps of "
-                          f"{h:g} s")
+        raise ConfigError(f"{where}: must be positive and at most the run's {span:g} s")
+    Clock(scenario.start_time, scenario.step).whole_steps(every, where)
     for name, c in scenario.system.components.items():
         cs = c.model.coSimulation
         if not (cs.canGetAndSetFMUstate and cs.canSerializeFMUstate):
-            raise ConfigError(f"checkpoint_every: component {name} ({c.label}) cannot save its "
-                              "state (its modelDescription does not declare "
-                              "canGetAndSetFMUstate and canSerializeFMUstate); run without "
-                              "checkpoints")
+            raise ConfigError(f"{where}: component {name} ({c.label}) cannot save its state "
+                              "(its modelDescription does not declare canGetAndSetFMUstate "
+                              "and canSerializeFMUstate); run without checkpoints")
 
 
-def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = None,
-                 seed: int | None = None, stop_time: float | None = None,
-                 algorithm: str | None = None, progress: bool = True,
-                 plot: bool = True, checkpoint_every: float | None = None,
-                 instances=None, observers=(), overwrite: bool = False,
-                 start_values: dict | None = None, system: str | Path | None = None,
-                 swaps: dict[str, str] | None = None, allow_large: bool = False,
-                 **options) -> dict:
+def run_scenario(path: str | Path, out: str | Path, *, algorithm: str | None = None,
+                 checkpoint_every: float | None = None, allow_large: bool = False,
+                 plot: bool = True, progress: bool = True, instances=None, observers=(),
+                 overwrite: bool = False, **options) -> dict:
     """Run one scenario into ``out``; returns the summary (its 'status' says how it ended).
 
     With ``checkpoint_every`` (simulated seconds) the run saves ``out/checkpoint.json``
@@ -257,38 +230,27 @@ def run_scenario(path: str | Path, out: str | Path, sets: list[str] | None = Non
     removes that run's files first; a folder another run is writing is always refused. A run
     of more than ``LARGE_STEPS`` steps or ``LARGE_BYTES`` of results needs ``allow_large``.
     ``algorithm`` (default: a session file's own, else Gauss-Seidel) names the step algorithm.
-    The other arguments are ``prepared``'s.
+    ``options`` are the scenario's of ``cosim.options`` (``prepared``'s).
     """
     out = Path(out)
     outdir.check_fresh(out, overwrite)  # cheap, before loading anything
-    scenario = prepared(path, sets, seed, stop_time, start_values, system, swaps, **options)
+    scenario = prepared(path, **options)
     algorithm = algorithm_of(scenario, algorithm)
     check_size(scenario, allow_large)
     if checkpoint_every is not None:
         check_checkpoint_every(scenario, checkpoint_every)
         checkpoint.key()  # the sealing key exists and is this account's, before the run starts
-    how = invocation(path, sets, seed, stop_time, algorithm, checkpoint_every, plot,
-                     start_values, system, swaps, allow_large=allow_large, **options)
+    how = invocation(path, plot=plot, algorithm=algorithm, checkpoint_every=checkpoint_every,
+                     allow_large=allow_large, **options)
     return run_loaded(scenario, out, how, progress, instances, observers, overwrite)
 
 
-def invocation(path: str | Path, sets: list[str] | None = None, seed: int | None = None,
-               stop_time: float | None = None, algorithm: str = "gauss-seidel",
-               checkpoint_every: float | None = None, plot: bool = True,
-               start_values: dict | None = None, system: str | Path | None = None,
-               swaps: dict[str, str] | None = None, allow_large: bool = False,
-               **options) -> dict:
-    """run.json's record of ``run_scenario``'s arguments: how to run the scenario again."""
-    return {"scenario": str(Path(path).resolve()), "sets": list(sets or []),
-            "seed": seed, "stop_time": stop_time, "algorithm": algorithm,
-            "checkpoint_every": checkpoint_every, "plot": plot,
-            "allow_large": allow_large,
-            "system": None if system is None else str(Path(system).resolve()),
-            "swaps": {k: v if v.startswith("python:") else str(Path(v).resolve())
-                      for k, v in (swaps or {}).items()},
-            "start_values": dict(start_values or {}),
-            "options": {k: str(Path(v).resolve()) if k == "input_file" else v
-                        for k, v in _options(options).items()}}
+def invocation(path: str | Path, *, plot: bool = True, **options) -> dict:
+    """run.json's record of ``run_scenario``'s arguments (``options``: those of
+    ``cosim.options``): how to run the scenario again."""
+    run_options.keywords(options, run_options.BY_NAME)
+    return {"scenario": str(Path(path).resolve()), "plot": plot,
+            **run_options.to_invocation(options)}
 
 
 def run_loaded(scenario: Scenario, out: str | Path, invocation: dict, progress: bool = False,
@@ -331,10 +293,8 @@ def resume_run(out: str | Path, progress: bool = True) -> dict:
             checkpoint.read_json(folder, "run.json", "run.json", fix), invocation,
             out / "run.json")
         checkpoint.check_unchanged_code(doc, path)  # before a system imports its classes
-        scenario = prepared(invocation["scenario"], invocation["sets"], invocation["seed"],
-                            invocation["stop_time"], invocation["start_values"] or None,
-                            invocation["system"], invocation["swaps"] or None,
-                            **invocation["options"])
+        scenario = prepared(invocation["scenario"], **run_options.of_invocation(
+            invocation, run_options.scenario_names()))
         check_size(scenario, invocation["allow_large"])
         fingerprint = checkpoint.fingerprint(
             scenario, resolved(scenario, invocation["algorithm"]), invocation)

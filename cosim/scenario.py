@@ -32,8 +32,11 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from cosim import options as run_options
+from cosim.clock import Clock
 from cosim.errors import ConfigError, brief
-from cosim.names import default_record, ends, instance, locate, variable_of
+from cosim.names import default_record, ends, instance, locate, unimported
+from cosim.options import check_horizon, check_steps
 from cosim.system import (
     SystemNote,
     SystemSpec,
@@ -47,9 +50,8 @@ from cosim.system import (
     slot_of,
 )
 
-KEYS = {"system", "start_time", "stop_time", "step", "steps", "parameters", "events", "record",
-        "output_interval", "inputs", "relative_tolerance",
-        "seed", "metrics", "description", "session"}
+KEYS = {"system", "start_time", "step", "steps", "parameters", "events", "metrics",
+        "description", "session", *(o.key for o in run_options.OF_SCENARIO)}
 EVENT_KEYS = {"t", "set"}
 
 
@@ -78,10 +80,11 @@ class Scenario:
     output_every: int = 1  # record a row every this many macro steps
     algorithm: str | None = None  # a session's own (``session.algorithm``); None: the default
     sets: tuple = ()  # the ``--set`` texts applied, for messages that name them
+    options: dict = field(default_factory=dict)  # cosim.options' without a field of their own
 
     @property
     def output_interval(self) -> float:
-        return self.output_every * self.step
+        return Clock(self.start_time, self.step).span(self.output_every)
 
     @property
     def n_steps(self) -> int:
@@ -102,18 +105,13 @@ class Scenario:
 _SHAPES = {"system": (str, "a file name"), "steps": (dict, "a mapping of component to step"),
            "parameters": (dict, "a mapping of 'instance.variable' to a value"),
            "events": (list, "a list of {t: ..., set: {...}}"),
-           "record": (list, "a list of 'instance.variable'"), "metrics": (str, "a plug-in name"),
-           "description": (str, "text"), "inputs": (str, "the input file's path")}
+           "metrics": (str, "a plug-in name"), "description": (str, "text")}
 
 
 def _check_shapes(doc: dict, where: str) -> None:
     for key, (kind, what) in _SHAPES.items():
         if doc.get(key) is not None and not isinstance(doc[key], kind):
             raise ConfigError(f"{where}: '{key}' must be {what}, got {brief(doc[key])}")
-    for ref in doc.get("record") or []:
-        if not isinstance(ref, str):
-            raise ConfigError(f"{where}: record entries must be 'instance.variable', got "
-                              f"{brief(ref)}")
 
 
 def _number(doc: dict, key: str, where: str, default=None) -> float:
@@ -127,7 +125,6 @@ def _number(doc: dict, key: str, where: str, default=None) -> float:
     return float(value)
 
 
-MAX_STEPS = 10**9  # rows of a run; far beyond any scenario, short of exhausting the disk
 # Above these a run needs an explicit flag (--allow-large): 10^7 steps of 0.1 s are 11.6 days
 # simulated and about an hour of the loop; results.csv is estimated at BYTES_PER_VALUE a value.
 LARGE_STEPS = 10**7
@@ -135,22 +132,25 @@ LARGE_BYTES = 4 << 30
 BYTES_PER_VALUE = 20
 
 
-def _check_horizon(where: str, start: float, stop: float, step: float) -> None:
-    """stop after start, a positive step no longer than the run, and a whole number of steps."""
-    if not all(math.isfinite(x) for x in (start, stop, step)):
-        raise ConfigError(f"{where}: start_time, stop_time and step must be finite, got "
-                          f"{start:g}, {stop:g} and {step:g}")
+def _check_clock(where: str, start: float, step: float) -> None:
+    if not all(math.isfinite(x) for x in (start, step)):
+        raise ConfigError(f"{where}: start_time and step must be finite, got {start:g} and "
+                          f"{step:g}")
     if step <= 0:
         raise ConfigError(f"{where}: 'step' must be positive, got {step:g}")
-    if stop <= start:
-        raise ConfigError(f"{where}: 'stop_time' ({stop:g}) must be after 'start_time' ({start:g})")
-    n = (stop - start) / step
-    if step > stop - start or abs(n - round(n)) > 1e-9 * max(1.0, n):
-        raise ConfigError(f"{where}: 'stop_time' - 'start_time' ({stop - start:g} s) must be a "
-                          f"whole number of steps of {step:g} s")
-    if n > MAX_STEPS:
-        raise ConfigError(f"{where}: {n:.3g} steps is more than {MAX_STEPS:.0e}; use a longer "
-                          "step or a shorter run")
+
+
+def check_run(where: str, start: float, stop: float, step: float,
+              steps: dict[str, int] | None = None, stop_where: str | None = None) -> None:
+    """A finite start and a positive step, a stop after them a whole number of steps later,
+    which each component's own step (``steps``) divides; ``stop_where`` names the stop time
+    if it is not the file's (``where``)."""
+    _check_clock(where, start, step)
+    stop_where = stop_where or f"{where}: stop_time"
+    if not math.isfinite(stop):
+        raise ConfigError(f"{stop_where}: must be a finite number, got {stop:g}")
+    check_horizon(start, stop, step, stop_where)
+    check_steps(steps or {}, start, stop, step, stop_where)
 
 
 def check_size(scenario: Scenario, allow_large: bool, flag: str = "allow_large=True") -> None:
@@ -237,13 +237,6 @@ def _has_name(member, var: str) -> bool:
     return _has(member, var)
 
 
-def _unimported(system: SystemSpec, inst: str) -> bool:
-    """Whether ``inst`` is a python: component (or holds one) that was not imported, so that
-    its variables are unknown (``import_python=False``)."""
-    found = system.components.get(inst) or system.subsystems.get(inst)
-    return found is not None and not found.imported
-
-
 def _resolve(system: SystemSpec, ref, where: str, portable: Portable | None):
     """(instance, variable, its real ends) of a name, or None if ``portable`` drops it."""
     inst, var = locate(system, ref, where)
@@ -267,7 +260,7 @@ def assignments(mapping, where: str, system: SystemSpec, initial: bool,
     out = {}
     for ref, value in mapping.items():
         inst, var = locate(system, ref, where)
-        if _unimported(system, inst):  # its variables are unknown: the value stays as written
+        if unimported(system, inst):  # its variables are unknown: the value stays as written
             system.unchecked.append(f"{where}: {ref}")
             out[(inst, var)] = value
             continue
@@ -308,7 +301,7 @@ def _apply_sets(system: SystemSpec, parameters: dict, sets: list[str] | None,
     for text in sets or []:
         ref, value = parse_set_option(text)
         inst, var = locate(system, ref, f"--set {text}")
-        if _unimported(system, inst):
+        if unimported(system, inst):
             system.unchecked.append(f"--set {text}")
             parameters[(inst, var)] = applied[ref] = value
             continue
@@ -319,21 +312,14 @@ def _apply_sets(system: SystemSpec, parameters: dict, sets: list[str] | None,
     return applied
 
 
-def check_seed(system: SystemSpec, seed: int, where: str) -> None:
-    """The seed (plus i for the i-th seeded variable) must fit every variable it goes to."""
-    for i, (comp, var) in enumerate(system.seeds):
-        c = component(system, comp, where)
-        if not c.imported:
-            continue  # validate_system listed it
-        coerce(c.variable(var, where), seed + i, f"{where} as {comp}.{var}", c.fmi)
-
-
-def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | None = None,
-                  stop_time: float | None = None, system: str | Path | None = None,
-                  swaps: dict[str, str] | None = None, import_python: bool = True) -> Scenario:
+def load_scenario(path: str | Path, *, sets: list[str] | None = None,
+                  system: str | Path | None = None, swaps: dict[str, str] | None = None,
+                  import_python: bool = True, **options) -> Scenario:
     """Read, resolve and check a scenario; the arguments win over the file: ``system``
     replaces its system file, ``swaps`` components of it (``cosim.system.load_system``, as
-    ``import_python`` is)."""
+    ``import_python`` is), and ``options`` (the scenario's of ``cosim.options``: ``seed``,
+    ``stop_time``, ``record``, ...) the file's keys."""
+    options = run_options.keywords(options, [o.name for o in run_options.OF_SCENARIO])
     path = Path(path)
     doc = load_yaml(path)
     where = str(path)
@@ -352,25 +338,12 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
         swaps = {**session["swaps"], **(swaps or {})}
     system = _system(system_path, swaps, where, import_python=import_python)
     portable = Portable(system, own if swaps or other else None)
-    if stop_time is not None:
-        doc["stop_time"] = stop_time
-    if seed is not None:
-        doc["seed"] = seed
     start = _number(doc, "start_time", where, 0.0)
-    stop = _number(doc, "stop_time", where)
     step = _number(doc, "step", where, 0.1)
-    _check_horizon(where, start, stop, step)
-    steps = {}
-    for name, value in (doc.get("steps") or {}).items():
-        found = instance(system, name, f"{where}: steps")
-        h = _number({"v": value}, "v", f"{where}: steps.{name}")
-        ratio = h / step
-        if h <= 0 or abs(ratio - round(ratio)) > 1e-9:
-            raise ConfigError(f"{where}: steps.{name} ({h:g}) must be a positive multiple of "
-                              f"the macro step {step:g}")
-        for comp in _components_of(system, found):  # a subsystem's: each of its components'
-            steps[comp] = round(ratio)
-    _check_steps(where, steps, start, stop, step)
+    _check_clock(where, start, step)
+    if doc.get("stop_time") is None and "stop_time" not in options:
+        raise ConfigError(f"{where}: 'stop_time' is required")
+    steps = _component_steps(doc, where, system, Clock(start, step))
     parameters = assignments(doc.get("parameters") or {}, f"{where}: parameters", system, True,
                              portable)
     for ref, value in _apply_sets(system, parameters, sets, portable).items():
@@ -385,17 +358,6 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
         if values or not ev.get("set"):
             events.append(Event(_number(ev, "t", w), values))
     events.sort(key=lambda e: e.t)
-    record = _record(system, doc.get("record"), f"{where}: record", portable)
-    inputs = None
-    if doc.get("inputs") is not None:
-        from cosim.inputs import InputSignals
-
-        inputs = InputSignals(path.parent / file_value(doc["inputs"], f"{where}: inputs"),
-                              system)
-    tolerance = _tolerance(doc.get("relative_tolerance"), f"{where}: relative_tolerance")
-    every = _output_every(doc.get("output_interval"), step, f"{where}: output_interval")
-    seed_value = doc.get("seed", 0)
-    _check_seed(where, system, seed_value)
     metrics = doc.get("metrics")
     if metrics is not None:
         from cosim.plugins import names
@@ -403,11 +365,29 @@ def load_scenario(path: str | Path, sets: list[str] | None = None, seed: int | N
         if metrics not in names():
             raise ConfigError(f"{where}: unknown metrics plug-in {brief(metrics)}; valid: "
                               + (", ".join(names()) or "none installed"))
-    scenario = Scenario(path, system, start, stop, step, steps, parameters, events, record,
-                        seed_value, metrics, doc, inputs, tolerance, every,
-                        (session or {}).get("algorithm"), tuple(sets or ()))
+    # The stop time and the rest of the options apply to the scenario once it holds the rest.
+    scenario = Scenario(path, system, start, start, step, steps, parameters, events,
+                        default_record(system), 0, metrics, doc,
+                        algorithm=(session or {}).get("algorithm"), sets=tuple(sets or ()))
+    given = {**run_options.from_file(doc, where, path.parent, portable),
+             **run_options.from_keywords(options, where)}
+    scenario = run_options.apply(scenario, given)
     check_one_source(scenario)
     return scenario
+
+
+def _component_steps(doc: dict, where: str, system: SystemSpec, clock: Clock) -> dict:
+    """Each component's own step, in macro steps (a subsystem's: each of its components')."""
+    steps = {}
+    for name, value in (doc.get("steps") or {}).items():
+        found = instance(system, name, f"{where}: steps")
+        h = _number({"v": value}, "v", f"{where}: steps.{name}")
+        if h <= 0:
+            raise ConfigError(f"{where}: steps.{name} ({h:g}) must be positive")
+        m = clock.whole_steps(h, f"{where}: steps.{name}")
+        for comp in _components_of(system, found):
+            steps[comp] = m
+    return steps
 
 
 def _components_of(system: SystemSpec, found) -> list[str]:
@@ -477,116 +457,21 @@ def _system(path: Path, swaps: dict[str, str] | None, where: str,
     return read_ssp(path)[0]
 
 
-def _record(system: SystemSpec, refs, where: str,
-            portable: Portable | None = None) -> list[tuple[str, str]]:
-    """What to record, by the names the user gives (a connector, an absent optional output's
-    default too): every output the master exchanges, or the listed variables."""
-    if refs is None:
-        return default_record(system)
-    record = []
-    for ref in refs:
-        inst, var = locate(system, ref, where)
-        if (inst, var) not in system.defaults and not _unimported(system, inst):
-            try:
-                variable_of(system, inst, var, where)
-            except ConfigError:
-                note = portable.note(inst, var, where) if portable is not None else None
-                if note is None:
-                    raise
-                portable.drop(note)
-                continue
-        if (inst, var) not in record:
-            record.append((inst, var))
-    return record
-
-
-def _tolerance(value, where: str) -> float | None:
-    if value is None:
-        return None
-    if isinstance(value, bool) or not isinstance(value, int | float) or not (
-            math.isfinite(value) and 0 < value < 1):
-        raise ConfigError(f"{where}: must be a number between 0 and 1, like 1e-6, got "
-                          f"{brief(value)}")
-    return float(value)
-
-
-def _output_every(value, step: float, where: str) -> int:
-    """Macro steps between recorded rows; the interval must be a whole number of steps."""
-    if value is None:
-        return 1
-    if isinstance(value, bool) or not isinstance(value, int | float) or not (
-            math.isfinite(value) and value > 0):
-        raise ConfigError(f"{where}: must be a positive number of seconds, got {brief(value)}")
-    if value / step > MAX_STEPS:  # (1e308 / 0.1 is no number of steps at all)
-        raise ConfigError(f"{where}: {value:g} s is more than {MAX_STEPS:.0e} steps; at most "
-                          "the run's length is useful")
-    every = round(value / step)
-    if every < 1 or abs(value / step - every) > 1e-9 * max(1.0, every):
-        raise ConfigError(f"{where}: {value:g} s must be a whole number of steps of {step:g} s")
-    return every
-
-
-def _check_steps(where: str, steps: dict[str, int], start: float, stop: float,
-                 step: float) -> None:
-    n = round((stop - start) / step)
-    for name, m in steps.items():
-        if n % m:
-            # FMI 2.0 forbids a step past the stopTime given in fmi2SetupExperiment.
-            h = m * step
-            fits = [f"{start + k * h:g}" for k in (n // m, n // m + 1)]
-            raise ConfigError(f"{where}: steps.{name} ({h:g} s) must divide the run "
-                              f"({stop - start:g} s), or its last step would end after the stop "
-                              f"time; use stop_time {fits[0]} or {fits[1]}")
-
-
-def _check_seed(where: str, system: SystemSpec, seed) -> None:
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**32:
-        raise ConfigError(f"{where}: 'seed' must be an integer in [0, 2^32), got "
-                          f"{str(seed)[:40]}")
-    check_seed(system, seed, f"{where}: seed {seed}")
-
-
-def adjusted(scenario: Scenario, sets: list[str] | None = None, seed: int | None = None,
-             stop_time: float | None = None, start_values: dict | None = None,
-             record: list[str] | None = None, output_interval: float | None = None,
-             input_file: str | Path | None = None,
-             relative_tolerance: float | None = None) -> Scenario:
-    """The scenario with another stop time, seed, ``--set`` options, start values
-    ({'instance.variable': value}, set before initialization), recorded variables, output
-    interval, input file or tolerance, each checked as if it had been in the file."""
-    s, where = scenario, str(scenario.path)
-    changes: dict = {}
-    if record is not None:
-        changes["record"] = _record(s.system, record, "record")
-    if output_interval is not None:
-        changes["output_every"] = _output_every(output_interval, s.step,
-                                                f"output_interval={output_interval!r}")
-    if input_file is not None:
-        from cosim.inputs import InputSignals
-
-        changes["inputs"] = InputSignals(Path(input_file), s.system)
-    if relative_tolerance is not None:
-        changes["relative_tolerance"] = _tolerance(
-            relative_tolerance, f"relative_tolerance={relative_tolerance!r}")
-    if stop_time is not None:
-        stop = _number({"stop_time": stop_time}, "stop_time", "stop_time")
-        _check_horizon(where, s.start_time, stop, s.step)
-        _check_steps(where, s.steps, s.start_time, stop, s.step)
-        changes["stop_time"] = stop
-    if seed is not None:
-        _check_seed(f"{where} (seed={seed!r})", s.system, seed)
-        changes["seed"] = seed
+def adjusted(scenario: Scenario, *, sets: list[str] | None = None,
+             start_values: dict | None = None, **options) -> Scenario:
+    """The scenario with ``--set`` options, start values ({'instance.variable': value}, set
+    before initialization) and ``options`` (the scenario's of ``cosim.options``: ``seed``,
+    ``stop_time``, ``record``, ...), each checked as if it had been in the file."""
+    options = run_options.keywords(options, [o.name for o in run_options.OF_SCENARIO])
+    s = run_options.apply(scenario, run_options.from_keywords(options, scenario.path))
     if sets or start_values:
         params = dict(s.parameters)
         params.update(assignments(start_values or {}, "start_values", s.system, True))
         _apply_sets(s.system, params, sets)
-        changes["parameters"] = params
-        changes["sets"] = (*s.sets, *(sets or ()))
-    if not changes:
-        return s
-    out = dataclasses.replace(s, **changes)
-    check_one_source(out)
-    return out
+        s = dataclasses.replace(s, parameters=params, sets=(*s.sets, *(sets or ())))
+    if s is not scenario:
+        check_one_source(s)
+    return s
 
 
 def load_ssp_scenario(path: str | Path, sets: list[str] | None = None,
@@ -622,9 +507,10 @@ def _ssp_scenario(path, system, bound, experiment, sets, stop_time, step) -> Sce
         raise ConfigError(f"{path}: the SSP has no stop time; pass --stop-time")
     start = experiment["start_time"]
     step = experiment.get("step") or step  # an SSP of libcosim's says its macro step
-    _check_horizon(str(path), start, stop, step)
     steps = experiment.get("steps") or {}
-    _check_steps(str(path), steps, start, stop, step)
+    check_run(str(path), start, stop, step, steps,
+              None if stop_time is None else
+              run_options.BY_NAME["stop_time"].where(stop_time, path))
     _apply_sets(system, parameters, sets)
     record = default_record(system)
     seed = next((int(v) for (c, var), v in parameters.items() if var == "seed"), 0)

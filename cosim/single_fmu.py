@@ -60,12 +60,16 @@ def _whole_steps(where: str, start: float, stop: float, step: float, md) -> floa
     of one that can; either way one warning line says so."""
     import warnings
 
+    from cosim.clock import Clock
     from cosim.system import SystemWarning
 
-    n = (stop - start) / step
-    if not math.isfinite(n) or n < 1 or abs(n - round(n)) <= 1e-9 * max(1.0, n):
+    if not all(math.isfinite(x) for x in (start, stop, step)) or step <= 0:
+        return stop  # cosim.scenario.check_run names it
+    clock = Clock(start, step)
+    n = clock.index(stop)
+    if n < 1 or n.denominator == 1:
         return stop
-    end = start + math.floor(n) * step
+    end = clock.time(math.floor(n))
     shorter = "shortens its last step to reach it" if \
         md.coSimulation.canHandleVariableCommunicationStepSize else "ends there too"
     warnings.warn(f"{where}: {stop - start:g} s is not a whole number of steps of {step:g} s; "
@@ -89,7 +93,9 @@ def qualified(name: str, instance: str, variables: set[str]) -> str:
 def load_fmu_scenario(path: str | Path, sets: list[str] | None = None,
                       stop_time: float | None = None, record: list[str] | None = None):
     """A scenario of the FMU alone (the module docstring)."""
-    from cosim.scenario import Scenario, _check_horizon, _record, assignments, parse_set_option
+    from cosim.names import recorded
+    from cosim.options import BY_NAME
+    from cosim.scenario import Scenario, assignments, check_run, parse_set_option
     from cosim.system import ComponentSpec, SystemSpec, read_fmu, validate_system
 
     path = Path(path)
@@ -103,15 +109,17 @@ def load_fmu_scenario(path: str | Path, sets: list[str] | None = None,
     variables = {v.name for v in model.modelVariables}
     start, stop, step = experiment(model, stop_time)
     stop = _whole_steps(where, start, stop, step, model)
-    _check_horizon(f"{where} (its DefaultExperiment, as FMPy reads it)", start, stop, step)
+    check_run(f"{where} (its DefaultExperiment, as FMPy reads it)", start, stop, step,
+              stop_where=None if stop_time is None else BY_NAME["stop_time"].where(stop_time,
+                                                                                   where))
     values = {}
     for text in sets or []:
         ref, value = parse_set_option(text)
         values[qualified(ref, name, variables)] = value
     parameters = assignments(values, "--set", system, initial=True)
-    recorded = _record(system, None if record is None else
-                       [qualified(r, name, variables) for r in record], "--record")
+    record = recorded(system, None if record is None else
+                      [qualified(r, name, variables) for r in record],
+                      BY_NAME["record"].where(record or [], where))
     doc = {"system": str(path), "start_time": start, "stop_time": stop, "step": step,
            "description": f"{path.name} alone, as fmpy simulate runs it"}
-    return Scenario(path, system, start, stop, step, {}, parameters, [], recorded, 0, None,
-                    doc)
+    return Scenario(path, system, start, stop, step, {}, parameters, [], record, 0, None, doc)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import functools
 import json
 import re
 import sys
@@ -103,17 +104,6 @@ def _cmd_build_fmus(args: argparse.Namespace) -> int:
     return 0
 
 
-def _swaps(texts: list[str]) -> dict[str, str]:
-    swaps = {}
-    for text in texts:
-        name, sep, source = text.partition("=")
-        if not sep or not name.strip() or not source.strip():
-            raise ConfigError(f"--swap {text!r}: write INSTANCE=FMU_PATH, "
-                              "INSTANCE=SUBSYSTEM.yaml or INSTANCE=python:module:Class")
-        swaps[name.strip()] = source.strip()
-    return swaps
-
-
 def fresh_out(scenario: str) -> Path:
     """runs/<scenario>-<UTC time>[-n]: a folder no earlier run holds, so a default --out never
     traps anyone."""
@@ -126,21 +116,24 @@ def fresh_out(scenario: str) -> Path:
     return out
 
 
-def _scenario_options(args: argparse.Namespace) -> dict:
-    return {"sets": args.set, "seed": args.seed, "stop_time": args.stop_time,
-            "system": args.system, "swaps": _swaps(args.swap), "record": args.record,
-            "output_interval": args.output_interval, "input_file": args.input_file,
-            "relative_tolerance": args.relative_tolerance}
+def _run_options(args: argparse.Namespace) -> dict:
+    """The run options (``cosim.options``) the command was given, as the library takes them."""
+    from cosim.options import OPTIONS
+
+    out = {}
+    for o in OPTIONS:
+        if o.flag is not None and hasattr(args, o.name):
+            value = getattr(args, o.name)
+            out[o.name] = o.from_cli(value) if o.from_cli is not None else value
+    return out
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from cosim.run import run_scenario
 
     out = Path(args.out) if args.out else fresh_out(args.scenario)
-    summary = run_scenario(args.scenario, out, algorithm=args.algorithm,
-                           checkpoint_every=args.checkpoint_every, overwrite=args.overwrite,
-                           allow_large=args.allow_large, plot=not args.no_plot,
-                           **_scenario_options(args))
+    summary = run_scenario(args.scenario, out, overwrite=args.overwrite, plot=not args.no_plot,
+                           **_run_options(args))
     return _report(summary, out)
 
 
@@ -158,13 +151,14 @@ def _cmd_check(args: argparse.Namespace) -> int:
     from cosim.run import prepared
     from cosim.scenario import algorithm_of
 
-    scenario = prepared(args.scenario, import_python=args.import_python,
-                        **_scenario_options(args))
+    options = _run_options(args)
+    algorithm = options.pop("algorithm")
+    scenario = prepared(args.scenario, import_python=args.import_python, **options)
     hidden = _not_imported(scenario.system, f"{args.scenario}: nothing was initialized")
     if hidden:
         print(printable(f"lidar-esc: {hidden}"), file=sys.stderr)
         return CHECKS_FAILED
-    with Execution(scenario, algorithm_of(scenario, args.algorithm)) as execution:
+    with Execution(scenario, algorithm_of(scenario, algorithm)) as execution:
         execution.initialize()
     for line in scenario.system.warnings:
         print(printable(f"warning: {line}"), file=sys.stderr)
@@ -202,9 +196,9 @@ def _cmd_live(args: argparse.Namespace) -> int:
                   "it; nothing is opened for you)", flush=True)
 
     out = Path(args.out) if args.out else fresh_out(args.scenario)
-    summary = live(args.scenario, out, algorithm=args.algorithm, overwrite=args.overwrite,
-                   host=args.host, port=args.port, pace=args.pace, paused=args.paused,
-                   view=args.view, say=say, **_scenario_options(args))
+    summary = live(args.scenario, out, overwrite=args.overwrite, host=args.host,
+                   port=args.port, pace=args.pace, paused=args.paused, view=args.view, say=say,
+                   **_run_options(args))
     code = _report(summary, out)
     print(f"session: {out / FILE} (replay: lidar-esc run {out / FILE} --out DIR)")
     return code
@@ -212,9 +206,10 @@ def _cmd_live(args: argparse.Namespace) -> int:
 
 def _cmd_check_system(args: argparse.Namespace) -> int:
     from cosim.describe import contract_report
+    from cosim.options import swaps_of
     from cosim.system import load_system
 
-    system = load_system(args.system, _swaps(args.swap), check_contracts=False,
+    system = load_system(args.system, swaps_of(args.swap), check_contracts=False,
                          import_python=args.import_python)
     lines, failing = contract_report(system)
     print("\n".join(printable(line) for line in lines))  # FMUs' own text, escaped
@@ -333,29 +328,23 @@ def _cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
-def _add_scenario_options(p: argparse.ArgumentParser) -> None:
-    from cosim.algorithms import ALGORITHMS
+def _add_run_options(p: argparse.ArgumentParser, run: bool = False) -> None:
+    """The run options' flags (``cosim.options``; ``run``: also those of `run` only)."""
+    from cosim.options import OPTIONS
 
-    p.add_argument("--set", action="append", default=[], metavar="INSTANCE.VARIABLE=VALUE",
-                   help="start a tunable parameter or an input at VALUE (repeatable)")
-    p.add_argument("--seed", type=int, help="the run's seed, instead of the scenario's")
-    p.add_argument("--stop-time", type=float, help="simulated seconds, instead of the scenario's")
-    p.add_argument("--algorithm", choices=tuple(ALGORITHMS),
-                   help="step algorithm (default: a session file's own, else gauss-seidel)")
-    p.add_argument("--system", help="run the scenario on this system file instead of its own")
-    p.add_argument("--swap", action="append", default=[], metavar="INSTANCE=SOURCE",
-                   help="replace a component by an FMU (a path), a subsystem file (.yaml) or "
-                        "python:module:Class, keeping its slot and parameters (repeatable)")
-    p.add_argument("--record", nargs="+", metavar="INSTANCE.VARIABLE",
-                   help="record only these variables (default: the scenario's, or every output)")
-    p.add_argument("--output-interval", type=float, metavar="S",
-                   help="a row every S seconds, a whole number of steps (default: every step)")
-    p.add_argument("--input-file", metavar="CSV",
-                   help="input signals (time, then instance.variable columns), as FMPy reads "
-                        "them: linear for continuous Reals, held for the rest")
-    p.add_argument("--relative-tolerance", type=float, metavar="TOL",
-                   help="for FMUs with their own solver (default: each FMU's DefaultExperiment "
-                        "tolerance, as FMPy)")
+    for o in OPTIONS:
+        if o.flag is None or (o.run_only and not run):
+            continue
+        how: dict = {"action": "store_true"} if o.type is bool else {"type": o.type}
+        if o.many == "append":
+            how.update(action="append", default=[])
+        elif o.many:
+            how["nargs"] = o.many
+        if o.choices is not None:
+            how["choices"] = o.choices()
+        if o.metavar and o.type is not bool:
+            how["metavar"] = o.metavar
+        p.add_argument(o.flag, dest=o.name, help=o.help, **how)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -413,13 +402,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("scenario", help="a scenario YAML file or an SSP archive")
     r.add_argument("--out", help="folder for results.csv, summary.json, plot.png (default: a "
                    "new runs/<scenario>-<time>, printed)")
-    _add_scenario_options(r)
-    r.add_argument("--checkpoint-every", type=float, metavar="T",
-                   help="save a resumable checkpoint every T simulated seconds")
+    _add_run_options(r, run=True)
     r.add_argument("--overwrite", action="store_true",
                    help="replace an earlier run in --out (refused without it)")
-    r.add_argument("--allow-large", action="store_true",
-                   help="allow a run above 10^7 steps or about 4 GiB of results")
     r.add_argument("--no-plot", action="store_true",
                    help="no plot.png (`lidar-esc plot` draws it later from the folder)")
     r.set_defaults(func=_cmd_run)
@@ -440,14 +425,14 @@ def build_parser() -> argparse.ArgumentParser:
     lv.add_argument("--paused", action="store_true", help="start paused")
     lv.add_argument("--view", help="live-view plug-in (default: the scenario's metrics "
                     "plug-in's, if installed; none: plots from the outputs only)")
-    _add_scenario_options(lv)
+    _add_run_options(lv)
     lv.add_argument("--overwrite", action="store_true",
                     help="replace an earlier run in --out (refused without it)")
     lv.set_defaults(func=_cmd_live)
 
     ck = sub.add_parser("check", help="every check a run makes first, nothing written")
     ck.add_argument("scenario", help="a scenario YAML file or an SSP archive")
-    _add_scenario_options(ck)
+    _add_run_options(ck)
     _add_import(ck)
     ck.set_defaults(func=_cmd_check)
 
@@ -624,19 +609,26 @@ def _sigterm_interrupts():
     return installed()
 
 
-# The library names its arguments (run_scenario(stop_time=...)); the command line, its flags.
-_CLI_WORDS = [(re.compile(pattern), flag) for pattern, flag in (
-    (r"\bstop_time=", "--stop-time "), (r"\bcheckpoint_every(?=[=:])=?", "--checkpoint-every "),
+# The library names its arguments (run_scenario(stop_time=...)); the command line, its flags:
+# the run options' (cosim.options), and these of the commands' own.
+_OWN_WORDS = (
     (r"\bpass overwrite=True\b", "add --overwrite"), (r"\boverwrite=True\b", "--overwrite"),
-    (r"\ballow_large=True\b", "--allow-large"), (r"\bout=", "--out "),
-    (r"\banother out\b", "another --out"),
-    (r"\bsets: ", "--set "), (r"\bscheduler=", "--scheduler "), (r"\bworkers=", "--workers "),
-    (r"\boutput_interval=", "--output-interval "))]
+    (r"\bout=", "--out "), (r"\banother out\b", "another --out"), (r"\bsets: ", "--set "),
+    (r"\bscheduler=", "--scheduler "), (r"\bworkers=", "--workers "))
+
+
+@functools.cache
+def _cli_words() -> list:
+    from cosim.options import OPTIONS
+
+    words = [(rf"\b{o.name}=True\b", o.flag) if o.type is bool else (rf"\b{o.name}=", f"{o.flag} ")
+             for o in OPTIONS if o.flag is not None]
+    return [(re.compile(pattern), flag) for pattern, flag in (*words, *_OWN_WORDS)]
 
 
 def cli_words(text: str) -> str:
     """A library message in the command line's words: its arguments become flags."""
-    for pattern, flag in _CLI_WORDS:
+    for pattern, flag in _cli_words():
         text = pattern.sub(lambda m, f=flag: f if m.group(0).endswith(("=", " ")) else
                            f.rstrip(), text)
     return text

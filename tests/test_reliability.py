@@ -289,7 +289,7 @@ BAD_SCENARIOS = [
     ("system: systems/loop.yaml\nstop_time: 10\nstep: 0\n", "'step' must be positive"),
     ("system: systems/loop.yaml\nstop_time: 10\nstep: -0.1\n", "'step' must be positive"),
     ("system: systems/loop.yaml\nstart_time: 5\nstop_time: 1\n", "must be after 'start_time'"),
-    ("system: systems/loop.yaml\nstop_time: ten\n", "'stop_time' must be a number"),
+    ("system: systems/loop.yaml\nstop_time: ten\n", "stop_time: must be a number"),
     ("system: systems/loop.yaml\nstop_time: 10\nparameters: {sensor.od: high}\n",
      "not a valid Real"),
     ("system: systems/loop.yaml\nstop_time: 10\nparameters: {sensr.od: 1}\n",
@@ -299,7 +299,7 @@ BAD_SCENARIOS = [
     ("system: systems/loop.yaml\nstop_time: 10\nstep: 20\n", "whole number of steps"),
     ("system: systems/loop.yaml\nstop_time: 19.95\nstep: 0.1\n", "whole number of steps"),
     ("system: systems/loop.yaml\nstop_time: 10\nseed: 1180591620717411303424\n",
-     "'seed' must be an integer in [0, 2^32)"),
+     "seed: must be an integer in [0, 2^32)"),
     ("system: systems/loop.yaml\nstop_time: 10\nseed: 4294967297\n", "in [0, 2^32)"),
     ("system: systems/loop.yaml\nstop_time: 10\nseed: -1\n", "in [0, 2^32)"),
     ("system: systems/loop.yaml\nstop_time: 10\nstop_time: 20\n",
@@ -330,7 +330,7 @@ def test_yaml_1_2_floats_are_numbers_and_non_utf8_is_one_line(tmp_path, capsys):
     (["--checkpoint-every", "inf"], "--checkpoint-every inf: must be positive and at most"),
     (["--checkpoint-every", "0"], "--checkpoint-every 0.0: must be positive"),
     (["--stop-time", "inf"], "--stop-time inf: must be a finite number"),
-    (["--seed", str(2**70)], "'seed' must be an integer in [0, 2^32)"),
+    (["--seed", str(2**70)], f"--seed {2**70}: must be an integer in [0, 2^32)"),
 ])
 def test_bad_run_options_are_one_line(tmp_path, capsys, option, expected):
     ours()

@@ -51,8 +51,8 @@ def live(scenario_path: str | Path, out: str | Path, *, algorithm: str | None = 
          grace_s: float = GRACE_S, plot: bool = True, **options) -> dict:
     """Serve the page, run the scenario as it asks, and return the run's summary.
 
-    ``options`` are ``cosim.run.run_scenario``'s (sets, seed, stop_time, system, swaps,
-    record, output_interval, input_file, relative_tolerance). ``say(url)`` gets each URL the
+    ``options`` are the scenario's of ``cosim.options`` (``cosim.run.prepared``'s).
+    ``say(url)`` gets each URL the
     page answers at (one per address of this machine for 0.0.0.0 or ::), after a warning
     (``LiveHostWarning``, one line) if other machines can reach it;
     ``on_ready(server)``, if given, is called once the page can be opened (tests and

@@ -22,7 +22,9 @@ from pathlib import Path
 
 import yaml
 
+from cosim import options as run_options
 from cosim import safefs
+from cosim.clock import Clock
 from cosim.errors import ConfigError
 from cosim.scenario import Scenario
 
@@ -65,17 +67,15 @@ def document(scenario: Scenario, events: list[tuple[float, dict]],
     and the replay's first rows are the session's). ``session``: the ``session`` key
     (algorithm, swaps, digests; the scenario's path is added)."""
     s = scenario
+    clock = Clock(s.start_time, s.step)
     doc = {"description": s.doc.get("description"), "system": str(Path(s.system.path).resolve()),
-           "start_time": s.start_time, "stop_time": s.stop_time, "step": s.step,
-           "steps": {name: m * s.step for name, m in s.steps.items()},
+           "start_time": s.start_time, "step": s.step,
+           "steps": {name: clock.span(m) for name, m in s.steps.items()},
            "parameters": {f"{c}.{v}": x for (c, v), x in s.parameters.items()},
            "events": [*({"t": e.t, "set": {f"{c}.{v}": x for (c, v), x in e.values.items()}}
                         for e in s.events),
                       *({"t": t, "set": dict(values)} for t, values in events)],
-           "record": [f"{c}.{v}" for c, v in s.record],
-           "output_interval": s.output_interval,
-           "inputs": None if s.inputs is None else str(Path(s.inputs.path).resolve()),
-           "relative_tolerance": s.relative_tolerance, "seed": s.seed, "metrics": s.metrics,
+           **run_options.recorded(s), "metrics": s.metrics,
            "session": {"scenario": str(Path(s.path).resolve()), **(session or {})}}
     if stopped_at is not None and stopped_at > s.start_time and _divides(s, stopped_at):
         doc["stop_time"] = stopped_at
@@ -83,8 +83,8 @@ def document(scenario: Scenario, events: list[tuple[float, dict]],
 
 
 def _divides(scenario: Scenario, stop: float) -> bool:
-    n = round((stop - scenario.start_time) / scenario.step)
-    return all(n % m == 0 for m in scenario.steps.values())
+    n = Clock(scenario.start_time, scenario.step).index(stop)
+    return n.denominator == 1 and all(n % m == 0 for m in scenario.steps.values())
 
 
 def text(scenario: Scenario, events: list[tuple[float, dict]], session: dict | None = None,

@@ -39,7 +39,8 @@ from pathlib import Path
 import numpy as np
 
 from cosim.errors import ConfigError, brief, suggest
-from cosim.scenario import Scenario, assignments, check_seed, check_size, load_scenario
+from cosim.options import check_seed
+from cosim.scenario import Scenario, assignments, check_size, load_scenario
 from cosim.system import check_keys, file_value, load_yaml
 
 KEYS = {"description", "base", "stop_time", "algorithm", "grid", "random", "report"}
