@@ -244,6 +244,21 @@ CASES = [
     ("input-file-a-string-column", lambda ws: _input_run(
         ws, "time,a.label\n0,1\n", system=ws.system({"a": "probe3"})), 2,
      ["in.csv", "a.label is a String"]),
+    # --- issue 37: a run option's bad value names its flag; whole steps are exact ---------
+    ("stop-time-a-billionth-past-a-step", lambda ws: ["run", str(ws.scenario()),
+                                                      "--stop-time", "1.000000001"], 2,
+     ["s.yaml: --stop-time 1.000000001: must be a whole number of steps", "use 1 or 1.1"]),
+    ("output-interval-float-noise", lambda ws: ["run", str(ws.scenario()), "--output-interval",
+                                                "0.30000000000000004"], 2,
+     ["--output-interval 0.30000000000000004: must be a whole number", "use 0.3 or 0.4"]),
+    ("relative-tolerance-2", lambda ws: ["run", str(ws.scenario()), "--relative-tolerance",
+                                         "2"], 2,
+     ["s.yaml: --relative-tolerance 2.0: must be a number between 0 and 1"]),
+    ("record-an-unknown-instance", lambda ws: ["check", str(ws.scenario()), "--record",
+                                               "q.y"], 2,
+     ["s.yaml: --record q.y: unknown component 'q'"]),
+    ("seed-negative", lambda ws: ["check", str(ws.scenario()), "--seed", "-1"], 2,
+     ["s.yaml: --seed -1: must be an integer in [0, 2^32)"]),
 ]
 
 

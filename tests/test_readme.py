@@ -86,3 +86,15 @@ def test_the_readme_walks_in_order_with_no_warning_noise(tmp_path):
             said = done.stdout + done.stderr
             assert done.returncode == 0, f"export README: {code!r}: {said[-600:]}"
             assert not [line for line in said.splitlines() if NOISE.search(line)], said[:300]
+
+
+def test_the_readme_lists_every_run_option_with_its_flag_as_the_table_says():
+    """README's list of run options is cosim/options.py's table, as `python -m cosim.options
+    README.md` writes it: every option by its flag, keyword and scenario key."""
+    from cosim.options import BEGIN, END, OPTIONS, markdown
+
+    block = (REPO / "README.md").read_text().partition(BEGIN)[2].partition(END)[0]
+    assert block == markdown(), "README's run options are stale: python -m cosim.options README.md"
+    rows = {line.split(" | ")[1]: line for line in block.splitlines()[2:]}
+    assert set(rows) == {f"`{o.name}`" for o in OPTIONS}
+    assert all(o.flag is None or f"| `{o.flag}" in rows[f"`{o.name}`"] for o in OPTIONS)
