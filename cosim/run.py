@@ -155,10 +155,9 @@ def prepared(scenario: str | Path | Scenario, *, import_python: bool = True,
     each checked as if it had been in the file: the scenario's keywords of ``cosim.options``
     (``sets``: 'instance.variable=value' texts of tunable parameters, ``start_values``
     {'instance.variable': value} of any parameter, ``system`` another system file and
-    ``swaps`` {instance: FMU path or 'python:module:Class'}, a file's only; ``seed``,
-    ``stop_time``, ``record``, ``output_interval``, ``input_file``, ``relative_tolerance``, and
-    any other of the table). ``import_python=False`` imports no ``python:`` module
-    (``cosim.system.load_system``)."""
+    ``swaps`` {instance: FMU path or 'python:module:Class'}, a file's only; then those with a
+    check: ``seed``, ``stop_time``, ``record``, ...). ``import_python=False`` imports no
+    ``python:`` module (``cosim.system.load_system``)."""
     options = run_options.keywords(options, run_options.scenario_names())
     start_values = options.pop("start_values", None)
     if isinstance(scenario, Scenario):

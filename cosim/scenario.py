@@ -17,6 +17,7 @@
     seed: 1
     metrics: lidar-esc               # optional named metrics and plot plug-in
     session: {algorithm: jacobi, swaps: {...}, digests: {...}}   # a live session's replay
+    # and the key of any other run option of cosim.options (README, "Run options")
 
 Scenarios are data: loaded with ``yaml.safe_load``, never evaluated. A scenario runs the code
 of the system it names (its FMUs and ``python:`` modules) when it is run, and no other.
