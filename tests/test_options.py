@@ -84,19 +84,28 @@ def test_each_option_is_a_flag_that_reaches_the_library_by_its_keyword(option):
         assert cli_words(f"s.yaml: {option.name}=2: must") == f"s.yaml: {option.flag} 2: must"
 
 
+def _library_value(option):
+    """A value of the option as the library takes it."""
+    if dict in option.json_types():
+        return {"p": "python:m:C"}
+    if option.many:
+        return ["a.b=1"]
+    if option.choices is not None:
+        return "jacobi"
+    return {str: "x", float: 0.5, int: 3, bool: True}[option.type]
+
+
 def test_run_json_holds_every_option_and_gives_each_back(tmp_path):
-    given = {"sets": ["a.b=1"], "seed": 3, "stop_time": 5.0, "algorithm": "jacobi",
-             "system": "sys.yaml", "swaps": {"p": "x.fmu", "q": "python:m:C"},
-             "start_values": {"a.b": 2}, "record": ["a.b"], "output_interval": 0.5,
-             "input_file": "in.csv", "relative_tolerance": 1e-6, "checkpoint_every": 1.0,
-             "allow_large": True}
-    assert set(given) == set(run_options.BY_NAME)  # (a new option joins this test)
+    given = {o.name: _library_value(o) for o in run_options.OPTIONS}
     doc = json.loads(json.dumps(invocation("s.yaml", plot=False, **given)))
     checkpoint.check_invocation(doc, tmp_path / "run.json")
     back = run_options.of_invocation(doc, run_options.BY_NAME)
-    files = {"system": "sys.yaml", "input_file": "in.csv"}
-    assert back == {**given, **{k: str(Path(v).resolve()) for k, v in files.items()},
-                    "swaps": {"p": str(Path("x.fmu").resolve()), "q": "python:m:C"}}
+    assert back == {k: v if o.to_json is None else o.to_json(v)
+                    for k, v, o in ((o.name, given[o.name], o) for o in run_options.OPTIONS)}
+    assert back["system"] == str(Path("x").resolve())  # files by their absolute paths
+    paths = invocation("s.yaml", input_file="in.csv", swaps={"p": "x.fmu", "q": "python:m:C"})
+    assert (paths["options"]["input_file"], paths["swaps"]) == (
+        str(Path("in.csv").resolve()), {"p": str(Path("x.fmu").resolve()), "q": "python:m:C"})
     assert set(checkpoint.invocation_keys()) >= {o.name for o in run_options.OPTIONS
                                                   if not o.in_options}
     older = {"scenario": "s.yaml", "plot": True, "algorithm": "jacobi"}  # names no option
