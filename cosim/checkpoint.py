@@ -44,9 +44,12 @@ from cosim.fmitypes import INT_RANGE, kind
 
 FORMAT = 2
 MAX_BYTES = 512 * 1024 * 1024  # far above any real checkpoint (the loop's is about 60 kB)
-# run.json's own keys; those of the run's options come from cosim.options' table (one a
-# run.json of an older version lacks has the value of an option not given).
+# run.json's own keys, with their types; the run options' come from cosim.options' table,
+# each with the value of an option not given (which a run.json lacking it, an older one, has).
 RUN_KEYS = {"scenario": str, "plot": bool}
+OPTIONAL_RUN_KEYS = {"options": (dict, {}),
+                     **{o.name: (o.json_types(), o.json_default())
+                        for o in run_options.OPTIONS if not o.in_options}}
 
 
 def sha256_file(path: str | Path) -> str:
@@ -81,9 +84,10 @@ def fingerprint(scenario, resolved: dict, invocation: dict | None = None) -> dic
                      "fmus": {n: _component_origin(c) for n, c in comps.items()},
                      "sources": {n: [str(p) for p in _sources(c)] for n, c in comps.items()
                                  if c.fmu is None}},
-           "invocation": {**invocation_keys(),
+           "invocation": {**{k: None for k in RUN_KEYS},
+                          **{k: d for k, (_, d) in OPTIONAL_RUN_KEYS.items()},
                           **{k: v for k, v in (invocation or {}).items()
-                             if k in invocation_keys()}}}
+                             if k in RUN_KEYS or k in OPTIONAL_RUN_KEYS}}}
     subsystems = {n: sha256_file(sub.path) for n, sub in
                   getattr(scenario.system, "subsystems", {}).items()
                   if Path(sub.path).suffix.lower() != ".ssp"}  # an SSP's: its system file
@@ -93,12 +97,6 @@ def fingerprint(scenario, resolved: dict, invocation: dict | None = None) -> dic
         doc["inputs"] = sha256_file(scenario.inputs.path)
         doc["paths"]["inputs"] = str(Path(scenario.inputs.path).resolve())
     return doc
-
-
-def invocation_keys() -> dict:
-    """run.json's keys that say how to run it again, each with its value when absent."""
-    return {**dict.fromkeys(RUN_KEYS), "options": {},
-            **{o.name: o.json_default() for o in run_options.OPTIONS if not o.in_options}}
 
 
 def _component_origin(c) -> str:
@@ -198,22 +196,18 @@ def check_invocation(doc: dict, path: Path) -> dict:
     their types."""
     if not isinstance(doc, dict):
         raise misfit(path, "it records no invocation")
-    for key in RUN_KEYS:
+    for key, expected in RUN_KEYS.items():
         if key not in doc:
             raise ConfigError(f"{path}: '{key}' is missing; this is not a run's run.json")
-    doc.setdefault("options", {})
-    _check_type(doc, "options", (dict,), path)
-    nested = {o.name for o in run_options.OPTIONS if o.in_options}
-    if set(doc["options"]) - nested:
-        raise ConfigError(f"{path}: 'options' holds an unknown key; the file was edited")
-    for key, expected in RUN_KEYS.items():
         _check_type(doc, key, (expected,), path)
-    for o in run_options.OPTIONS:
-        holder = doc["options"] if o.in_options else doc
-        if not o.in_options:
-            holder.setdefault(o.name, o.json_default())
-        if o.name in holder:
-            _check_type(holder, o.name, o.json_types(), path)
+    for key, (expected, default) in OPTIONAL_RUN_KEYS.items():
+        doc.setdefault(key, default)
+        _check_type(doc, key, expected, path)
+    nested = {o.name: o.json_types() for o in run_options.OPTIONS if o.in_options}
+    if set(doc["options"]) - set(nested):
+        raise ConfigError(f"{path}: 'options' holds an unknown key; the file was edited")
+    for key in doc["options"]:
+        _check_type(doc["options"], key, nested[key], path)
     if not all(isinstance(s, str) for s in doc["sets"]):
         raise ConfigError(f"{path}: 'sets' must be a list of INSTANCE.VARIABLE=VALUE strings")
     if not all(isinstance(k, str) and isinstance(v, str) for k, v in doc["swaps"].items()):
@@ -253,7 +247,7 @@ def check_sealed(doc: dict, path: Path) -> dict:
 def same_invocation(on_disk: dict, sealed: dict, path: Path) -> None:
     """run.json must say what the sealed record says."""
     check_invocation(on_disk, path)
-    changed = [k for k in invocation_keys() if on_disk.get(k) != sealed.get(k)]
+    changed = [k for k in (*RUN_KEYS, *OPTIONAL_RUN_KEYS) if on_disk.get(k) != sealed.get(k)]
     if changed:
         raise ConfigError(f"{path}: '{changed[0]}' differs from the run its sealed checkpoint "
                           "records (run.json was edited); resume runs only what the "

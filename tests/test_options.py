@@ -106,7 +106,7 @@ def test_run_json_holds_every_option_and_gives_each_back(tmp_path):
     paths = invocation("s.yaml", input_file="in.csv", swaps={"p": "x.fmu", "q": "python:m:C"})
     assert (paths["options"]["input_file"], paths["swaps"]) == (
         str(Path("in.csv").resolve()), {"p": str(Path("x.fmu").resolve()), "q": "python:m:C"})
-    assert set(checkpoint.invocation_keys()) >= {o.name for o in run_options.OPTIONS
+    assert set(checkpoint.OPTIONAL_RUN_KEYS) >= {o.name for o in run_options.OPTIONS
                                                   if not o.in_options}
     older = {"scenario": "s.yaml", "plot": True, "algorithm": "jacobi"}  # names no option
     checkpoint.check_invocation(older, tmp_path / "run.json")
