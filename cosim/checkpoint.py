@@ -1,9 +1,10 @@
 """Checkpoint files: versioned JSON data, sealed with this account's key, validated before
 anything in them is used.
 
-Format 2 (``checkpoint.json``)::
+Format 3 (``checkpoint.json``; format 2's settings digest left the recorded variables out and
+took a relative input file's path as given, so it is refused by its format, not as changed)::
 
-    {"format": 2, "k_next": int, "rows": int, "n_steps": int, "t_next": float,
+    {"format": 3, "k_next": int, "rows": int, "n_steps": int, "t_next": float,
      "columns": [str], "fingerprint": {"scenario": sha256, "system": sha256,
                                        "resolved": sha256, "fmus": {instance: sha256},
                                        "inputs": sha256 (with an input file),
@@ -42,7 +43,7 @@ from cosim import options as run_options
 from cosim.errors import ConfigError
 from cosim.fmitypes import INT_RANGE, kind
 
-FORMAT = 2
+FORMAT = 3
 MAX_BYTES = 512 * 1024 * 1024  # far above any real checkpoint (the loop's is about 60 kB)
 # run.json's own keys, with their types; the run options' come from cosim.options' table,
 # each with the value of an option not given (which a run.json lacking it, an older one, has).

@@ -54,7 +54,7 @@ class Option:
     json: tuple = ()  # the types run.json may hold (default: from type and many)
     default: object = None  # an absent value (a file's: checked as if given, unless None)
     run_only: bool = False  # `run`'s (run_scenario's) only, not `check`'s or `live`'s
-    in_options: bool = False  # run.json (format 2) holds it in its "options" object
+    in_options: bool = False  # run.json holds it in its "options" object (as it always has)
     choices: Callable[[], tuple] | None = None
     from_cli: Callable | None = None  # the command line's value -> the library's
     to_json: Callable | None = None  # the library's value -> run.json's (default: as it is)
