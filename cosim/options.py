@@ -8,8 +8,9 @@ checkpoint's sealed copy of it (``cosim.checkpoint``), summary.json's resolved r
 
 An option of the scenario (one with a ``check``) is checked by that one function whether its
 value comes from the scenario file or from a keyword (a flag), and the message names where it
-came from: ``s.yaml: 'output_interval'``, or ``output_interval=0.15``, which the command line
-says as ``--output-interval 0.15`` (``lidar_esc.cli.cli_words``). The others are checked where
+came from: ``s.yaml: output_interval: ...`` (the file's key), or ``s.yaml:
+output_interval=0.15: ...`` (a keyword, which the command line says as ``--output-interval
+0.15``: ``lidar_esc.cli.cli_words``). The others are checked where
 they act: ``sets``, ``start_values``, ``system`` and ``swaps`` as the scenario is loaded,
 ``algorithm``, ``checkpoint_every`` and ``allow_large`` before the run starts.
 """
@@ -63,7 +64,7 @@ class Option:
         """The keyword and its value, as a message names them (after the scenario ``file``
         they apply to, if given)."""
         shown = (" ".join(str(v) for v in value) if isinstance(value, list | tuple)
-                 else brief(value))
+                 else brief(str(value) if isinstance(value, Path) else value))
         return f"{file}: {self.name}={shown}" if file is not None else f"{self.name}={shown}"
 
     def json_types(self) -> tuple:
@@ -116,24 +117,22 @@ def check_horizon(start: float, stop: float, step: float, where: str) -> int:
     return Clock(start, step).whole_steps(stop, where, since_t0=True)
 
 
-def check_steps(steps: dict[str, int], start: float, stop: float, step: float,
-                where: str) -> None:
-    """Each component's own step (``steps``: macro steps) divides the run."""
+def check_steps(steps: dict[str, int], start: float, step: float, n: int, where: str) -> None:
+    """Each component's own step (``steps``: macro steps) divides the run of ``n`` steps."""
     clock = Clock(start, step)
-    n = clock.whole_steps(stop, where, since_t0=True)
     for name, m in steps.items():
         if n % m:
             # FMI 2.0 forbids a step past the stopTime given in fmi2SetupExperiment.
             fits = " or ".join(f"{clock.time(k * m):.15g}" for k in (n // m, n // m + 1))
             raise ConfigError(f"{where}: steps.{name} ({clock.span(m):g} s) must divide the "
-                              f"run ({stop - start:g} s), or its last step would end after the "
-                              f"stop time; use stop_time {fits}")
+                              f"run ({clock.span(n):g} s), or its last step would end after "
+                              f"the stop time; use stop_time {fits}")
 
 
 def _stop_time(value, s, given: Given) -> float:
     stop = number(value, given.where)
-    check_horizon(s.start_time, stop, s.step, given.where)
-    check_steps(s.steps, s.start_time, stop, s.step, given.where)
+    n = check_horizon(s.start_time, stop, s.step, given.where)
+    check_steps(s.steps, s.start_time, s.step, n, given.where)
     return stop
 
 
@@ -152,7 +151,7 @@ def _seed(value, s, given: Given) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value < 2**32:
         raise ConfigError(f"{given.where}: must be an integer in [0, 2^32), got "
                           f"{str(value)[:40]}")
-    check_seed(s.system, value, f"{given.where} ({value})")
+    check_seed(s.system, value, given.where)
     return value
 
 
@@ -266,9 +265,8 @@ OPTIONS = (
 )
 BY_NAME = {o.name: o for o in OPTIONS}
 OF_SCENARIO = tuple(o for o in OPTIONS if o.check is not None)  # in the order they apply
-# Checked as the scenario is loaded; the rest of the table's are the run's (run_scenario's).
+# Checked as the scenario is loaded; the rest without a check are the run's (run_scenario's).
 OF_LOADING = ("sets", "start_values", "system", "swaps")
-OF_RUN = tuple(o.name for o in OPTIONS if o.check is None and o.name not in OF_LOADING)
 
 
 def keywords(given: dict, allowed) -> dict:

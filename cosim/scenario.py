@@ -150,8 +150,8 @@ def check_run(where: str, start: float, stop: float, step: float,
     stop_where = stop_where or f"{where}: stop_time"
     if not math.isfinite(stop):
         raise ConfigError(f"{stop_where}: must be a finite number, got {stop:g}")
-    check_horizon(start, stop, step, stop_where)
-    check_steps(steps or {}, start, stop, step, stop_where)
+    n = check_horizon(start, stop, step, stop_where)
+    check_steps(steps or {}, start, step, n, stop_where)
 
 
 def check_size(scenario: Scenario, allow_large: bool, flag: str = "allow_large=True") -> None:
