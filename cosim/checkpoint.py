@@ -1,9 +1,10 @@
 """Checkpoint files: versioned JSON data, sealed with this account's key, validated before
 anything in them is used.
 
-Format 2 (``checkpoint.json``)::
+Format 3 (``checkpoint.json``; format 2's settings digest left the recorded variables out and
+took a relative input file's path as given, so it is refused by its format, not as changed)::
 
-    {"format": 2, "k_next": int, "rows": int, "n_steps": int, "t_next": float,
+    {"format": 3, "k_next": int, "rows": int, "n_steps": int, "t_next": float,
      "columns": [str], "fingerprint": {"scenario": sha256, "system": sha256,
                                        "resolved": sha256, "fmus": {instance: sha256},
                                        "inputs": sha256 (with an input file),
@@ -38,17 +39,18 @@ import json
 import math
 from pathlib import Path
 
+from cosim import options as run_options
 from cosim.errors import ConfigError
 from cosim.fmitypes import INT_RANGE, kind
 
-FORMAT = 2
+FORMAT = 3
 MAX_BYTES = 512 * 1024 * 1024  # far above any real checkpoint (the loop's is about 60 kB)
-RUN_KEYS = {"scenario": str, "sets": list, "seed": (int, type(None)),
-            "stop_time": (int, float, type(None)), "algorithm": str,
-            "checkpoint_every": (int, float, type(None)), "plot": bool, "allow_large": bool}
-# Keys a run.json of an older version may lack, with the value they then have.
-OPTIONAL_RUN_KEYS = {"system": ((str, type(None)), None), "swaps": (dict, {}),
-                     "start_values": (dict, {}), "options": (dict, {})}
+# run.json's own keys, with their types; the run options' come from cosim.options' table,
+# each with the value of an option not given (which a run.json lacking it, an older one, has).
+RUN_KEYS = {"scenario": str, "plot": bool}
+OPTIONAL_RUN_KEYS = {"options": (dict, {}),
+                     **{o.name: (o.json_types(), o.json_default())
+                        for o in run_options.OPTIONS if not o.in_options}}
 
 
 def sha256_file(path: str | Path) -> str:
@@ -198,19 +200,17 @@ def check_invocation(doc: dict, path: Path) -> dict:
     for key, expected in RUN_KEYS.items():
         if key not in doc:
             raise ConfigError(f"{path}: '{key}' is missing; this is not a run's run.json")
-        value = doc[key]
-        if not isinstance(value, expected) or (isinstance(value, bool) and expected is not bool):
-            raise ConfigError(f"{path}: '{key}' has the wrong type ({type(value).__name__}); "
-                              "the file was edited; run the scenario again")
-    if not all(isinstance(s, str) for s in doc["sets"]):
-        raise ConfigError(f"{path}: 'sets' must be a list of INSTANCE.VARIABLE=VALUE strings")
+        _check_type(doc, key, (expected,), path)
     for key, (expected, default) in OPTIONAL_RUN_KEYS.items():
         doc.setdefault(key, default)
-        if not isinstance(doc[key], expected):
-            raise ConfigError(f"{path}: '{key}' has the wrong type ({type(doc[key]).__name__})"
-                              "; the file was edited; run the scenario again")
-    if set(doc["options"]) - {"record", "output_interval", "input_file", "relative_tolerance"}:
+        _check_type(doc, key, expected, path)
+    nested = {o.name: o.json_types() for o in run_options.OPTIONS if o.in_options}
+    if set(doc["options"]) - set(nested):
         raise ConfigError(f"{path}: 'options' holds an unknown key; the file was edited")
+    for key in doc["options"]:
+        _check_type(doc["options"], key, nested[key], path)
+    if not all(isinstance(s, str) for s in doc["sets"]):
+        raise ConfigError(f"{path}: 'sets' must be a list of INSTANCE.VARIABLE=VALUE strings")
     if not all(isinstance(k, str) and isinstance(v, str) for k, v in doc["swaps"].items()):
         raise ConfigError(f"{path}: 'swaps' must map instance names to FMU paths or "
                           "python:module:Class")
@@ -223,6 +223,13 @@ def check_invocation(doc: dict, path: Path) -> dict:
         raise ConfigError(f"{path}: 'algorithm' {doc['algorithm'][:40]!r} is not one of "
                           f"{', '.join(ALGORITHMS)}")
     return doc
+
+
+def _check_type(doc: dict, key: str, expected: tuple, path: Path) -> None:
+    value = doc[key]
+    if not isinstance(value, expected) or (isinstance(value, bool) and bool not in expected):
+        raise ConfigError(f"{path}: '{key}' has the wrong type ({type(value).__name__}); "
+                          "the file was edited; run the scenario again")
 
 
 def check_sealed(doc: dict, path: Path) -> dict:
