@@ -15,3 +15,22 @@ def figure(**kwargs):
     fig = Figure(**kwargs)
     FigureCanvasAgg(fig)
     return fig
+
+
+def envelope(t, y, buckets: int = 2000):
+    """(t, y) thinned for a line plot: in each of ``buckets`` equal runs of samples, the first
+    minimum and the first maximum, in time order. A line through them looks like the line
+    through every sample at any figure width below ``buckets`` pixels, and the figure then
+    holds at most 2 * buckets points whatever the length of the run (a plot's memory is the
+    file's read, not its drawing). Shorter series are returned as they are."""
+    import numpy as np
+
+    t, y = np.asarray(t), np.asarray(y)
+    n = len(y) // buckets
+    if n < 2:
+        return t, y
+    head = y[: n * buckets].reshape(buckets, n)
+    base = np.arange(buckets) * n
+    lo, hi = base + np.argmin(head, axis=1), base + np.argmax(head, axis=1)
+    keep = np.unique(np.concatenate([lo, hi, np.arange(n * buckets, len(y))]))
+    return t[keep], y[keep]

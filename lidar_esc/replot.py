@@ -174,14 +174,14 @@ def _plot_vars(cols: dict[str, np.ndarray], units: dict | None = None) -> bytes:
 def vars_figure(cols: dict[str, np.ndarray], units: dict | None = None):
     """Each column against time, labelled with its unit (``units``: the run summary's). The
     first row holds the components' start values, not results, so it is not drawn."""
-    from cosim.figure import figure
+    from cosim.figure import envelope, figure
 
     names = [c for c in cols if c != "time"]
     fig = figure(figsize=(10, 1.6 + 1.6 * len(names)))
     axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)
     units = units if isinstance(units, dict) else {}
     for ax, name in zip(axes[:, 0], names, strict=True):
-        ax.plot(cols["time"][1:], cols[name][1:], "-", lw=1.0)
+        ax.plot(*envelope(cols["time"][1:], cols[name][1:]), "-", lw=1.0)
         unit = units.get(name)
         # a column's name and unit are text from the files, never mathtext
         ax.set_ylabel(_label(name, unit if isinstance(unit, str) else None), parse_math=False)

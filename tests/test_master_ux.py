@@ -247,6 +247,19 @@ def test_vars_plot_labels_each_axis_with_its_unit_and_leaves_the_start_row_out()
     fig.canvas.draw()  # a '$' from the files is text, not mathtext that fails to parse
 
 
+def test_a_long_column_is_drawn_through_its_envelope_with_its_extremes():
+    from lidar_esc.replot import vars_figure
+
+    t = np.arange(1_000_001) * 0.1
+    y = np.sin(t / 7.0)
+    y[[5, 123_456, 999_999]] = (9.0, -9.0, 4.0)  # single-sample spikes a thinned line must keep
+    line = vars_figure({"time": t, "p.y": y}).axes[0].lines[0]
+    drawn = line.get_ydata()
+    assert len(drawn) <= 4_001  # 2 a bucket (+ the tail): memory of the drawing is bounded
+    assert drawn.max() == 9.0 and drawn.min() == -9.0 and 4.0 in drawn
+    assert np.all(np.diff(line.get_xdata()) > 0)  # in time order
+
+
 def test_an_error_costs_no_dask_import():
     code = ("import sys; from lidar_esc.cli import main; "
             "c = main(['run', 'no-such-scenario.yaml']); "
