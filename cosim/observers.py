@@ -235,7 +235,9 @@ class Collector(Observer):
 class ResultsTable:
     """A results CSV read back as it was written, a few columns at a time and streaming: what a
     metrics plug-in reads after the run (``cosim.plugins``), in memory that does not grow with
-    the run's length. Each ``rows(names)`` is a new pass over the file."""
+    the run's length. Each ``blocks(names)`` is a new pass over the file."""
+
+    BLOCK = 4096  # rows a block holds
 
     def __init__(self, path: Path, opener=None) -> None:
         """``opener()``, if given, opens the file for reading (a run's opens it in its locked
@@ -257,28 +259,46 @@ class ResultsTable:
             self._n = max(lines - 1, 0)
         return self._n
 
-    def rows(self, names: list[str]):
-        """Each row's values of the columns ``names`` (floats, as ``Collector.arrays`` gives
-        them), in order; a missing column raises KeyError."""
+    def blocks(self, names: list[str]):
+        """The columns ``names`` (floats, as ``Collector.arrays`` gives them), in order, as
+        float arrays of up to ``BLOCK`` rows by ``len(names)``; a missing column raises
+        KeyError. A row beyond the counted ones (the file grew) is left out."""
         index = [self.columns.index(n) if n in self.columns else _missing(n) for n in names]
-        width = len(self.columns)
+        width, left = len(self.columns), len(self)
+        block, k = np.empty((min(self.BLOCK, left), len(names))), 0
         with self._open() as fh:
             reader = csv.reader(fh)
             next(reader, None)
             for row in reader:
+                if left == 0:
+                    break
                 if len(row) == width:
-                    yield tuple(float(row[i]) for i in index)
+                    block[k] = [float(row[i]) for i in index]
+                    k, left = k + 1, left - 1
+                    if k == len(block):
+                        yield block
+                        block, k = np.empty((min(self.BLOCK, left), len(names))), 0
+        if k:
+            yield block[:k]
 
 
-    def arrays(self, names: list[str]) -> dict[str, np.ndarray]:
-        """The columns ``names`` as float arrays (``Collector.arrays``'s values), in one pass
-        into ``len(self) x len(names)`` floats: for a file known to be short enough."""
-        data = np.empty((len(self), len(names)))
-        n = 0
-        # a row beyond the counted ones (the file grew) is dropped
-        for row, n in zip(self.rows(names), range(1, len(data) + 1), strict=False):
-            data[n - 1] = row
-        return {name: data[:n, i] for i, name in enumerate(names)}
+class ColumnsTable:
+    """Columns in memory ({'time' or 'instance.variable': array}) read as a ``ResultsTable``
+    is: what takes a run's results file takes them too (``lidar-esc plot``, tests)."""
+
+    def __init__(self, columns: dict[str, np.ndarray]) -> None:
+        self._data = columns
+        self.columns = list(columns)
+
+    def __len__(self) -> int:
+        return len(next(iter(self._data.values()))) if self._data else 0
+
+    def blocks(self, names: list[str]):
+        """As ``ResultsTable.blocks``."""
+        cols = [np.asarray(self._data[n], dtype=float) if n in self._data else _missing(n)
+                for n in names]
+        for start in range(0, len(self), ResultsTable.BLOCK):
+            yield np.column_stack([c[start:start + ResultsTable.BLOCK] for c in cols])
 
 
 def _missing(name: str):

@@ -1,14 +1,14 @@
 """Named metric-and-plot plug-ins a scenario may ask for (``metrics: NAME``).
 
-The master core knows only this interface: ``metrics(columns, scenario, applied) -> dict``
-and ``plot(columns, out, summary)`` (the run's summary.json as a dict, so that a finished
-run can be plotted again from its folder), where ``columns`` maps 'time' and 'instance.variable' to
-arrays, ``out`` is a binary file to write the PNG to (the run opens it in its locked folder),
-and ``applied`` lists what the run's events set, and when:
-``[{"t": 60.0, "set": {"sensor.od": 0.6}}, ...]``. A plug-in that also has
-``metrics_table(table, scenario, applied)`` and ``plot_table(table, out, summary)`` is given
-the run's results file instead (``cosim.observers.ResultsTable``, read back in streaming
-passes), and the run then keeps no rows in memory: its memory does not grow with its length.
+The master core knows only this interface: ``metrics(table, scenario, applied) -> dict``
+and ``plot(table, out, summary)`` (the run's summary.json as a dict, so that a finished run
+can be plotted again from its folder). ``table`` is the run's results file read back
+(``cosim.observers.ResultsTable``): its ``columns`` ('time', then 'instance.variable'), its
+length, and ``blocks(names)``, each call a new pass over those columns as float arrays of up
+to ``ResultsTable.BLOCK`` rows; the run keeps no rows in memory, so its memory does not grow
+with its length. ``ColumnsTable`` offers the same over columns in memory. ``out`` is a binary
+file to write the PNG to (the run opens it in its locked folder), and ``applied`` lists what
+the run's events set, and when: ``[{"t": 60.0, "set": {"sensor.od": 0.6}}, ...]``.
 Plug-ins register as entry points of the
 group ``cosim.metrics`` (an application declares its own in its pyproject.toml), so the master
 names none of them.

@@ -4,7 +4,6 @@ memory (``simulate``)."""
 from __future__ import annotations
 
 import contextlib
-import csv
 import functools
 import hashlib
 import io
@@ -345,9 +344,9 @@ def resume_run(out: str | Path, progress: bool = True) -> dict:
                          fingerprint_now=fingerprint,
                          components=list(scenario.system.components),
                          output_every=scenario.output_every)
-        preload = _kept_rows(folder, doc, path, bool(scenario.metrics))
+        _check_kept_rows(folder, doc, path)
         return _execute(scenario, out, invocation, progress, CSVWriter(keep_rows=doc["rows"]),
-                        preload=preload, restore=Restore(doc, path), fingerprint=fingerprint,
+                        resumed=True, restore=Restore(doc, path), fingerprint=fingerprint,
                         folder=folder)
 
 
@@ -363,9 +362,9 @@ def _ended_summary(out: Path) -> dict | None:
     return doc if doc.get("status") in ENDED else None
 
 
-def _kept_rows(folder, doc: dict, path: Path, keep: bool) -> list[list]:
+def _check_kept_rows(folder, doc: dict, path: Path) -> None:
     """The rows before the checkpoint (whose schema ``checkpoint.check`` passed), checked
-    against its digest of them; returned (as numbers, a String as NaN) only if ``keep``."""
+    against its digest of them."""
     name = "results.csv"
     rows, saved = doc["rows"], doc["files"].get(name)
     if not isinstance(saved, dict) or saved.get("rows") != rows:
@@ -382,17 +381,6 @@ def _kept_rows(folder, doc: dict, path: Path, keep: bool) -> list[list]:
     if hashlib.sha256(b"".join(records)).hexdigest() != saved.get("sha256"):
         raise checkpoint.misfit(path, f"the first {rows} rows of {folder.path / name} differ "
                                 "from those it was written after")
-    if not keep:
-        return []
-    text = b"".join(records[1:]).decode("utf-8", errors="replace")
-    return [[_number(v) for v in cells] for cells in csv.reader(io.StringIO(text))]
-
-
-def _number(text: str) -> float:
-    try:
-        return float(text)
-    except ValueError:
-        return math.nan
 
 
 class _SummaryReservation(Observer):
@@ -471,7 +459,7 @@ class FMULog:
 
 
 def _execute(scenario: Scenario, out: Path, invocation: dict, progress: bool,
-             writer: CSVWriter, preload: list | None = None, instances=None, observers=(),
+             writer: CSVWriter, resumed: bool = False, instances=None, observers=(),
              overwrite: bool = False, restore: Restore | None = None,
              fingerprint: dict | None = None, folder=None, root=None,
              manipulators=()) -> dict:
@@ -479,11 +467,7 @@ def _execute(scenario: Scenario, out: Path, invocation: dict, progress: bool,
     or keep its lock (a resume: ``folder`` is the locked one), run, and write the summary and
     plot. Every file is opened in the locked folder (``cosim.safefs``), never through a link."""
     algorithm = invocation.get("algorithm", "gauss-seidel")
-    log = FMULog(append=preload is not None)
-    # A plug-in that reads the results file back (metrics_table) needs no rows in memory, so a
-    # run's memory does not grow with its length.
-    streamed = bool(scenario.metrics) and hasattr(plugin(scenario.metrics), "metrics_table")
-    collector = Collector() if scenario.metrics and not streamed else None
+    log = FMULog(append=resumed)
     checkpoints = None
     reservation = _SummaryReservation()
     if invocation.get("checkpoint_every"):
@@ -492,8 +476,7 @@ def _execute(scenario: Scenario, out: Path, invocation: dict, progress: bool,
                                       scenario, resolved(scenario, algorithm), invocation),
                                   lambda text: _write_own(reservation.folder,
                                                           "checkpoint.json", text))
-    observers = [reservation, writer, *([collector] if collector is not None else []),
-                 *observers, *([Progress()] if progress else [])]
+    observers = [reservation, writer, *observers, *([Progress()] if progress else [])]
     execution = Execution(scenario, algorithm, observers=observers, instances=instances,
                           log_sink=log, checkpoints=checkpoints, restore=restore,
                           manipulators=list(manipulators))
@@ -507,12 +490,7 @@ def _execute(scenario: Scenario, out: Path, invocation: dict, progress: bool,
                 outdir.mark_run(folder, invocation)
             # (a resume: resume_run holds the folder's lock already)
             result = _run_logged(execution, log, folder, writer, reservation)
-        if collector is not None and preload:
-            collector.prepend(preload)
-        out_of_memory = (result.failure or {}).get("reason", "").startswith("out of memory")
-        if out_of_memory and collector is not None:
-            collector.clear()  # what is left of memory goes to writing the summary
-        return _finish(scenario, folder, invocation, execution, result, collector)
+        return _finish(scenario, folder, invocation, execution, result)
 
 
 def _run_logged(execution: Execution, log: FMULog, folder, writer: CSVWriter,
@@ -527,25 +505,21 @@ def _run_logged(execution: Execution, log: FMULog, folder, writer: CSVWriter,
         log.close()
 
 
-def _finish(scenario: Scenario, folder, invocation: dict, execution: Execution, result,
-            collector: Collector | None) -> dict:
-    """The summary and plot, from the rows in memory (a Collector) or, for a plug-in with
-    metrics_table and plot_table, from the results file, read back in the locked folder."""
+def _finish(scenario: Scenario, folder, invocation: dict, execution: Execution,
+            result) -> dict:
+    """The summary and plot, from the results file read back in the locked folder: the run
+    keeps no rows in memory, so its memory does not grow with its length."""
     out = folder.path
     summary = {"status": result.status, "seed": scenario.seed,
                "wall_time_s": result.wall_time_s, "steps_done": result.steps_done,
                "failure": result.failure, "applied": result.applied,
                "scenario": resolved(scenario, execution.algorithm.name),
                "versions": versions(), "units": recorded_units(scenario), "metrics": {}}
-    streamed = bool(scenario.metrics) and collector is None
     table = (ResultsTable(out / "results.csv", lambda: folder.open_file("results.csv"))
-             if streamed and folder.is_file("results.csv") else None)
-    recorded = len(table) if table is not None else len(collector) if collector else 0
-    extension = plugin(scenario.metrics) if scenario.metrics and recorded else None
+             if scenario.metrics and folder.is_file("results.csv") else None)
+    extension = plugin(scenario.metrics) if table is not None and len(table) else None
     if extension:
-        summary["metrics"] = (extension.metrics(collector.arrays(), scenario, result.applied)
-                              if table is None else
-                              extension.metrics_table(table, scenario, result.applied))
+        summary["metrics"] = extension.metrics(table, scenario, result.applied)
     try:
         folder.write_atomic("summary.json", strict_json(summary) + "\n")
     except OSError as exc:
@@ -558,10 +532,7 @@ def _finish(scenario: Scenario, folder, invocation: dict, execution: Execution, 
     disk_failed = (result.failure or {}).get("component") == "master"
     if extension and invocation.get("plot", True) and not disk_failed:
         png = io.BytesIO()
-        if table is None:
-            extension.plot(collector.arrays(), png, summary)
-        else:
-            extension.plot_table(table, png, summary)
+        extension.plot(table, png, summary)
         _write_own(folder, "plot.png", png.getvalue())
     return summary
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import BinaryIO
 
@@ -9,6 +10,56 @@ import numpy as np
 
 EI_COLOURS = {0: "#bbbbbb", 1: "black", 2: "gold", 3: "green", 4: "red"}  # thesis 5.3
 EI_LABELS = {0: "no EI yet", 1: "EI 1", 2: "EI 2", 3: "EI 3", 4: "EI 4"}
+MAX_PLOT_ROWS = 20_000  # 2,000 s at 10 Hz: every shorter run is plotted from every row
+# How a title names the ESC presets: the deployed one is the thesis's model-guided method.
+METHOD_LABELS = {"thesis-deployed": "model-guided (thesis-deployed)",
+                 "algorithm1": "model-guided (thesis Algorithm 1)",
+                 "thesis-0.5s": "model-guided (updates every 0.5 s)",
+                 "esc-only": "ESC-only (the robot's)",
+                 "esc-only-measured": "ESC-only (the robot's, started at the measured range)",
+                 "no-lookup": "ESC without look-up",
+                 "improved": "improved (Newton ESC)"}
+
+
+def _setting(summary: dict, ref: str, default):
+    """A variable's start value from a summary's resolved scenario."""
+    resolved = summary.get("scenario") or {}
+    comp, var = ref.split(".", 1)
+    value = ((resolved.get("components") or {}).get(comp) or {}).get("parameters", {}).get(
+        var, default)
+    return (resolved.get("parameters") or {}).get(ref, value)
+
+
+def plot_table(table, path: str | Path | BinaryIO, summary: dict) -> None:
+    """The run plot from its results table (``cosim.observers.ResultsTable`` or
+    ``ColumnsTable``) and its summary.json (so a finished run can be plotted again from its
+    folder): the title, the OD at each change, carrier y for a corridor; every k-th row of a
+    run longer than ``MAX_PLOT_ROWS``."""
+    names = ["time", "sensor.R", "esc.R_ref", "esc.J", "ei.EI"]
+    y_name = "carrier.y" if "carrier.y" in table.columns else None
+    every = max(1, math.ceil(len(table) / MAX_PLOT_ROWS))
+    kept, lo, hi, k = [], math.inf, -math.inf, 0
+    for block in table.blocks([*names, *([y_name] if y_name else [])]):
+        kept.append(block[(-k) % every::every])
+        k += len(block)
+        if y_name and len(block):
+            lo, hi = min(lo, float(block[:, -1].min())), max(hi, float(block[:, -1].max()))
+    data = np.concatenate(kept) if kept else np.zeros((0, len(names) + bool(y_name)))
+    cols = dict(zip(names, data.T, strict=False))
+    y = data[:, -1] if y_name else None
+    od = _setting(summary, "sensor.od", 0.0)
+    steps = [(ev["t"], float(ev["set"]["sensor.od"])) for ev in summary.get("applied") or []
+             if "sensor.od" in ev["set"]]
+    ods = " -> ".join(f"{x:g}" for x in [float(od), *(x for _, x in steps)])
+    layout = _setting(summary, "sensor.layout", "")
+    method = str(_setting(summary, "esc.method", "thesis-deployed"))
+    where = "a corridor" if layout else _setting(summary, "sensor.target", "wooden_door")
+    title = f"{METHOD_LABELS.get(method, method)} on {where}, OD {ods}"
+    description = ((summary.get("scenario") or {}).get("description") or "").strip()
+    moves = y is not None and k > 1 and hi - lo > 1e-6
+    plot_run(cols["time"], cols["sensor.R"], cols["esc.R_ref"], cols["esc.J"], cols["ei.EI"],
+             path, title=f"{description}\n{title}" if description else title,
+             changes=[(t, f"OD {x:g}") for t, x in steps], y=y if (layout or moves) else None)
 
 
 def plot_run(time: np.ndarray, R: np.ndarray, R_ref: np.ndarray, J: np.ndarray,

@@ -17,6 +17,7 @@ import numpy as np
 
 from cosim import outdir, safefs
 from cosim.errors import ConfigError
+from cosim.observers import ColumnsTable
 from cosim.plugins import plugin
 
 MAX_RESULTS_BYTES = 2 << 30  # a results.csv this large is plotted from a narrower --record
@@ -114,7 +115,7 @@ def replot(run: Path, variables: list[str] | None = None, out: str | None = None
             raise ConfigError(f"{run}: the scenario names no metrics plug-in, so it has no plot "
                               "of its own; use --vars")
         png = io.BytesIO()
-        _plugin(name, run).plot(read_results(folder), png, summary)
+        _plugin(name, run).plot(ColumnsTable(read_results(folder)), png, summary)
         return _write(folder, "plot.png", out, png.getvalue(), overwrite)
 
 

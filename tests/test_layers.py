@@ -1,5 +1,6 @@
 """The layers: cosim (the generic master) knows no LiDAR, models knows no FMI or master, and
-the FMU wrappers know neither the master nor the application."""
+the FMU wrappers know neither the master nor the application; the application's modules
+import one another in no circle."""
 
 import ast
 from pathlib import Path
@@ -46,3 +47,75 @@ def test_the_check_sees_every_kind_of_import(tmp_path, code):
     sample = tmp_path / "x.py"
     sample.write_text(code)
     assert "models" in imported_packages(sample)
+
+
+def module_imports(root: Path, package: str) -> dict[str, set[str]]:
+    """The package's import graph: each module's name to the package's modules it imports,
+    at the top or inside functions (relative imports resolved; ``from p import m`` names the
+    module p.m when there is one, else p)."""
+    files = {".".join(p.relative_to(root).with_suffix("").parts).removesuffix(".__init__"): p
+             for p in (root / package).rglob("*.py")}
+    graph = {}
+    for name, path in files.items():
+        here = name if path.name == "__init__.py" else name.rpartition(".")[0]
+        found = set()
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Import):
+                found |= {a.name for a in node.names}
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:
+                    up = here.split(".")[: len(here.split(".")) - node.level + 1]
+                    base = ".".join([*up, *([base] if base else [])])
+                found |= {f"{base}.{a.name}" if f"{base}.{a.name}" in files else base
+                          for a in node.names}
+            elif isinstance(node, ast.Call) and node.args and isinstance(
+                    node.args[0], ast.Constant) and getattr(
+                    node.func, "attr", getattr(node.func, "id", None)) in DYNAMIC:
+                found.add(str(node.args[0].value))
+        graph[name] = {m for m in found if m in files and m != name}
+    return graph
+
+
+def import_cycle(graph: dict[str, set[str]]) -> list[str]:
+    """One circle of imports (its modules in order, the first again at the end), or []."""
+    state: dict[str, int] = {}  # 1: on the current path, 2: done
+    path: list[str] = []
+
+    def visit(m: str) -> list[str]:
+        state[m] = 1
+        path.append(m)
+        for n in sorted(graph[m]):
+            if state.get(n) == 1:
+                return [*path[path.index(n):], n]
+            if n not in state and (cycle := visit(n)):
+                return cycle
+        state[m] = 2
+        path.pop()
+        return []
+
+    for m in sorted(graph):
+        if m not in state and (cycle := visit(m)):
+            return cycle
+    return []
+
+
+def test_the_application_has_no_import_circle():
+    graph = module_imports(REPO, "lidar_esc")
+    assert "lidar_esc.replot" in graph["lidar_esc.cli"]  # imported inside a function
+    assert import_cycle(graph) == []
+
+
+def test_the_circle_check_sees_a_circle_through_a_function_level_import(tmp_path):
+    pkg = tmp_path / "app"
+    (pkg / "sub").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "sub" / "__init__.py").write_text("")
+    (pkg / "a.py").write_text("from app.sub import b\n")
+    (pkg / "sub" / "b.py").write_text("from . import c\n")
+    (pkg / "sub" / "c.py").write_text("def f():\n    from ..a import f\n")
+    graph = module_imports(tmp_path, "app")
+    assert graph["app.sub.c"] == {"app.a"}
+    assert import_cycle(graph) == ["app.a", "app.sub.b", "app.sub.c", "app.a"]
+    (pkg / "sub" / "c.py").write_text("def f():\n    import app.sub\n")
+    assert import_cycle(module_imports(tmp_path, "app")) == []

@@ -50,32 +50,41 @@ def test_segment_views_see_a_segment_through_the_edge_beams_first():
     assert wall.first_seen_s == 0.0
 
 
-def test_the_streaming_forms_equal_the_array_forms_bit_for_bit():
-    """What a long run's metrics are computed with (lidar_esc.metrics reads results.csv in
-    passes): numpy's own pairwise mean, the centred mean and stays_within, value for value."""
-    from models.run_metrics import (
-        StreamMean,
-        StreamStaysWithin,
-        centred_mean,
-        centred_mean_stream,
-        stays_within,
-    )
+def _cuts(rng, n: int) -> list[tuple[int, int]]:
+    """n samples cut into blocks at random places (empty blocks included)."""
+    at = sorted([0, n, *rng.integers(0, n + 1, rng.integers(0, 30)).tolist()])
+    return list(zip(at, at[1:], strict=False))
 
-    rng = np.random.default_rng(4)
-    for n in (0, 1, 7, 8, 9, 127, 128, 129, 300, 1000, 8193, 20001):
-        x = rng.normal(2.0, 0.5, n) * 10 ** rng.uniform(-2, 2)
-        m = StreamMean(n)
-        for v in x.tolist():
-            m.add(v)
-        assert m.value == (float(x.mean()) if n else None), n
-        t = np.cumsum(rng.choice([0.1, 0.1, 0.2, 0.7], n)) if n else np.zeros(0)
-        for window in (0.35, DITHER_PERIOD_S):
-            pairs = zip(t.tolist(), x.tolist(), strict=True)
-            got = [v for _, v in centred_mean_stream(pairs, window)]
-            assert np.array(got).tobytes() == centred_mean(t, x, window).tobytes(), n
-        if n:
-            target, band = float(x.mean()), float(x.std()) * rng.uniform(0.5, 4.0)
-            s = StreamStaysWithin(target, band)
-            for a, b in zip(t.tolist(), x.tolist(), strict=True):
-                s.add(a, b)
-            assert s.value == stays_within(t, x, target, band), n
+
+@pytest.mark.parametrize("n", [0, 1, 7, 8, 9, 127, 128, 129, 300, 1000, 8193, 20001])
+def test_the_streaming_forms_are_numpys_over_the_whole_arrays_whatever_the_blocks(n):
+    """What every metric is computed with (lidar_esc.metrics reads results.csv in blocks):
+    numpy's own pairwise mean, the centred mean, stays_within and both settling times, value
+    for value (tests/metrics_reference.py), however the samples are cut into blocks."""
+    from models.run_metrics import CentredMean, PairwiseMean, Settling, StaysWithin
+    from tests import metrics_reference as ref
+
+    rng = np.random.default_rng(n)
+    t = np.round(np.cumsum(rng.choice([0.1, 0.1, 0.2, 0.7], n)), 10)
+    x = (2.0 + np.cumsum(rng.normal(0, 0.05, n)) + 0.3 * np.sin(0.5 * t)) * 10 ** rng.uniform(
+        -2, 2)
+    mean = PairwiseMean(n)
+    for a, b in _cuts(rng, n):
+        mean.add(x[a:b])
+    assert mean.value == (float(x.mean()) if n else None)
+    for window in (0.35, DITHER_PERIOD_S):
+        centred = CentredMean(window)
+        got = [centred.add(t[a:b], x[a:b])[1] for a, b in _cuts(rng, n)] + [centred.finish()[1]]
+        assert np.concatenate(got).tobytes() == ref.centred_mean(t, x, window).tobytes()
+    target, band = (float(x.mean()), float(x.std()) * rng.uniform(0.3, 3.0)) if n else (0, 1)
+    hit = StaysWithin(target, band)
+    for a, b in _cuts(rng, n):
+        hit.add(t[a:b], x[a:b])
+    assert hit.value == ref.stays_within(t, x, target, band)
+    settling = Settling(n)
+    for a, b in _cuts(rng, n):
+        settling.first(t[a:b], x[a:b])
+    settling.start_second()
+    for a, b in _cuts(rng, n):
+        settling.second(t[a:b], x[a:b])
+    assert settling.result() == ref.settling(t, x)

@@ -1,17 +1,18 @@
-"""A run's metrics from its results file (streaming, memory flat in run length) equal the
-metrics from its rows in memory, value for value; a run keeps no rows in memory for them."""
+"""The lidar-esc metrics read a run's results file in three passes over its blocks: each value
+is numpy's over the whole columns, bit for bit, whatever the blocks, whether the parsed blocks
+are kept between the passes or the file is read again; a run keeps no rows in memory."""
 
 import csv
-import math
 
 import numpy as np
 import pytest
 
 from cosim import safefs
-from cosim.observers import ResultsTable
+from cosim.observers import ColumnsTable, ResultsTable
 from cosim.scenario import load_scenario
-from lidar_esc import metrics, metrics_table
+from lidar_esc import metrics, plotting
 from lidar_esc.replot import read_results as _read_folder
+from tests import metrics_reference
 from tests.fmu_helpers import REPO
 
 DEFAULT = REPO / "scenarios" / "default.yaml"
@@ -47,6 +48,12 @@ def _write(path, rng, n: int, valid_share: float, handover: bool, columns=COLUMN
     return path
 
 
+def _same(got: dict, expected: dict) -> None:
+    assert list(got) == list(expected)
+    for key, value in expected.items():  # NaN-free: every value equal, None where None
+        assert got[key] == value and type(got[key]) is type(value), key
+
+
 @pytest.mark.parametrize("n, valid_share, handover, applied", [
     (2401, 0.95, True, [{"t": 60.0, "set": {"sensor.od": 0.6}},
                         {"t": 120.0, "set": {"sensor.od": 1.3}}]),
@@ -54,69 +61,66 @@ def _write(path, rng, n: int, valid_share: float, handover: bool, columns=COLUMN
     (901, 0.0, True, [{"t": 10.0, "set": {"sensor.od": 1.9}}]),
     (1, 1.0, True, []),
 ])
-def test_the_streamed_metrics_equal_the_in_memory_ones(tmp_path, monkeypatch, n, valid_share,
-                                                       handover, applied):
-    monkeypatch.setattr(metrics_table, "IN_MEMORY_ROWS", 0)  # the streaming passes, always
+def test_the_metrics_are_numpys_over_the_whole_columns_whatever_the_blocks(
+        tmp_path, monkeypatch, n, valid_share, handover, applied):
     scenario = load_scenario(DEFAULT)
     path = _write(tmp_path / "results" / "results.csv", np.random.default_rng(n), n,
                   valid_share, handover)
-    streamed = metrics_table.metrics_table(ResultsTable(path), scenario, applied)
-    in_memory = metrics.metrics(read_results(path), scenario, applied)
-    assert list(streamed) == list(in_memory)
-    for key, value in in_memory.items():  # NaN-free: every value equal, None where None
-        assert streamed[key] == value or (math.isnan(value) and math.isnan(streamed[key])), key
+    cols = read_results(path)
+    expected = metrics_reference.summary(cols, metrics._Run(scenario, applied))
+    _same(metrics.metrics(ResultsTable(path), scenario, applied), expected)
+    _same(metrics.metrics(ColumnsTable(cols), scenario, applied), expected)
+    monkeypatch.setattr(ResultsTable, "BLOCK", 7)  # blocks that cut every window
+    monkeypatch.setattr(metrics, "KEEP_VALUES", 0)  # the file read again for each pass
+    _same(metrics.metrics(ResultsTable(path), scenario, applied), expected)
 
 
-@pytest.mark.parametrize("in_memory_rows", [0, 50_000])
-def test_without_a_mode_column_there_is_no_handover_and_a_narrow_record_gets_none(
-        tmp_path, monkeypatch, in_memory_rows):
-    monkeypatch.setattr(metrics_table, "IN_MEMORY_ROWS", in_memory_rows)
+def test_without_a_mode_column_there_is_no_handover_and_a_narrow_record_gets_none(tmp_path):
     scenario = load_scenario(DEFAULT)
     rng = np.random.default_rng(0)
     no_mode = [c for c in COLUMNS if c != "esc.mode"]
     path = _write(tmp_path / "a" / "results.csv", rng, 500, 0.9, True, no_mode)
-    streamed = metrics_table.metrics_table(ResultsTable(path), scenario, [])
-    assert streamed == metrics.metrics(read_results(path), scenario, [])
-    assert streamed["handover_time_s"] is None
+    got = metrics.metrics(ResultsTable(path), scenario, [])
+    _same(got, metrics_reference.summary(read_results(path), metrics._Run(scenario, [])))
+    assert got["handover_time_s"] is None and got["settling_time_s"] is not None
     narrow = _write(tmp_path / "b" / "results.csv", rng, 50, 0.9, True, ["time", "sensor.R"])
-    assert "not_computed" in metrics_table.metrics_table(ResultsTable(narrow), scenario, [])
+    assert metrics.metrics(ResultsTable(narrow), scenario, []) == {
+        "not_computed": "the run did not record sensor.valid, sensor.I, sensor.PN, sensor.FOV, "
+                        "esc.J, esc.R_ref, ei.EI"}
 
 
-def test_a_short_run_reads_its_columns_in_one_pass_as_the_rows_in_memory(tmp_path,
-                                                                          monkeypatch):
-    """Up to IN_MEMORY_ROWS the metrics read the file once (not the streaming passes), into the
-    arrays ``lidar-esc plot`` reads; a longer one streams."""
+def test_a_short_run_is_parsed_once_and_a_long_one_read_again_for_each_pass(tmp_path,
+                                                                            monkeypatch):
+    """Up to KEEP_VALUES the parsed blocks are kept for the three passes; beyond, each pass
+    reads the file again, in memory that does not grow with it."""
     path = _write(tmp_path / "results" / "results.csv", np.random.default_rng(7), 1200, 0.9,
                   True)
-    table, opened = ResultsTable(path), []
-    monkeypatch.setattr(table, "_open", lambda: opened.append(1) or path.open(newline=""))
-    names = ["time", *metrics.NEEDED, "esc.mode"]
-    arrays, expected = table.arrays(names), read_results(path)
-    for name in names:
-        assert arrays[name].tobytes() == np.asarray(expected[name], float).tobytes(), name
     scenario = load_scenario(DEFAULT)
+    opened = []
+    table = ResultsTable(path, lambda: opened.append(1) or path.open(newline=""))
+    len(table)
     opened.clear()
-    assert metrics_table.metrics_table(table, scenario, []) == metrics.metrics(
-        expected, scenario, [])
-    assert len(opened) == 1  # its length was counted once, above; then one pass
-    monkeypatch.setattr(metrics_table, "IN_MEMORY_ROWS", 1199)
+    kept = metrics.metrics(table, scenario, [])
+    assert len(opened) == 1
+    monkeypatch.setattr(metrics, "KEEP_VALUES", 1200 * 10 - 1)  # the 10 columns read
     opened.clear()
-    metrics_table.metrics_table(table, scenario, [])
-    assert len(opened) > 3  # the streaming passes
+    assert metrics.metrics(table, scenario, []) == kept
+    assert len(opened) == 3
 
 
 def test_a_long_run_is_plotted_from_a_bounded_number_of_rows(tmp_path, monkeypatch):
     seen = {}
-    monkeypatch.setattr(metrics_table, "MAX_PLOT_ROWS", 100)
-    monkeypatch.setattr(metrics, "plot", lambda cols, path, summary, y_span=None:
-                        seen.update(rows=len(cols["time"]), y_span=y_span))
+    monkeypatch.setattr(plotting, "MAX_PLOT_ROWS", 100)
+    monkeypatch.setattr(plotting, "plot_run", lambda time, *a, y=None, **kw:
+                        seen.update(rows=len(time), first=time[0], last=time[-1], y=y))
     path = _write(tmp_path / "results" / "results.csv", np.random.default_rng(1), 1001, 0.9, True)
-    metrics_table.plot_table(ResultsTable(path), tmp_path / "plot.png", {})
-    assert seen == {"rows": 91, "y_span": 0.0}  # every 11th row of 1001
+    monkeypatch.setattr(ResultsTable, "BLOCK", 64)  # a block length that is no multiple of 11
+    metrics.plot(ResultsTable(path), tmp_path / "plot.png", {})
+    assert seen == {"rows": 91, "first": 0.0, "last": 99.0, "y": None}  # every 11th row
 
 
 def test_a_run_keeps_no_rows_in_memory_for_its_metrics(tmp_path, monkeypatch):
-    """The master hands a plug-in with metrics_table the results file, not a Collector."""
+    """The master hands the plug-in the results file, never a Collector."""
     import cosim.run
 
     class NoCollector:
