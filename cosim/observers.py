@@ -178,7 +178,7 @@ def _number(value) -> float:
 
 
 class Collector(Observer):
-    """Keeps the rows in memory for metrics and plots: float64 blocks of ``BLOCK`` rows, 8
+    """Keeps the rows in memory (``simulate``'s results): float64 blocks of ``BLOCK`` rows, 8
     bytes a value (a String value is NaN)."""
 
     BLOCK = 4096
@@ -188,7 +188,6 @@ class Collector(Observer):
         self.clear()
 
     def clear(self) -> None:
-        self._head = np.zeros((0, len(self.columns)))  # rows recorded before (resume)
         self._blocks: list[np.ndarray] = []
         self._fill = 0
 
@@ -197,8 +196,7 @@ class Collector(Observer):
         self.clear()
 
     def __len__(self) -> int:
-        blocks = (len(self._blocks) - 1) * self.BLOCK + self._fill if self._blocks else 0
-        return len(self._head) + blocks
+        return (len(self._blocks) - 1) * self.BLOCK + self._fill if self._blocks else 0
 
     def row(self, row: list) -> None:
         if not self._blocks or self._fill == self.BLOCK:
@@ -210,13 +208,6 @@ class Collector(Observer):
             self._blocks[-1][self._fill] = [_number(v) for v in row]
         self._fill += 1
 
-    def prepend(self, rows: list[list]) -> None:
-        """Rows recorded before (a resumed run's, as numbers): they go first."""
-        if not rows or not self.columns:
-            return
-        head = np.array(rows, dtype=float).reshape(len(rows), len(self.columns))
-        self._head = np.concatenate([head, self._head])
-
     @property
     def rows(self) -> list[list[float]]:
         """The rows as lists (for small runs and tests; ``arrays`` is the cheap view)."""
@@ -225,7 +216,7 @@ class Collector(Observer):
 
     def _data(self) -> np.ndarray:
         tail = [self._blocks[-1][: self._fill]] if self._blocks else []
-        return np.concatenate([self._head, *self._blocks[:-1], *tail])
+        return np.concatenate([np.zeros((0, len(self.columns))), *self._blocks[:-1], *tail])
 
     def arrays(self) -> dict[str, np.ndarray]:
         data = self._data()
