@@ -20,9 +20,11 @@ The time loop sees only the flat system: nothing is looked up per step.
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
-from cosim.errors import ConfigError, brief, suggest
+from cosim.cycles import listing_warning
+from cosim.errors import ConfigError, CycleWarning, brief, suggest
 from cosim.system import (
     Connection,
     SystemSpec,
@@ -58,7 +60,7 @@ def assemble(path: Path, members: dict, links: list[Connection], seeds: list[tup
         if sub.name in members:  # a top-level one carries those of the subsystems inside it
             report(system, sub.unitless, sub.notes, sub.path)
     system.links = links
-    system.connections = [*real_connections(members, links), *inner]
+    system.connections = [*real_connections(members, links, str(path)), *inner]
     from cosim.names import ends, locate
 
     for text, where in seeds:
@@ -66,12 +68,21 @@ def assemble(path: Path, members: dict, links: list[Connection], seeds: list[tup
         hidden = inst in system.members and not system.members[inst].imported
         system.seeds += [(inst, var)] if hidden else ends(system, inst, var, where)
     system.order = _order(system, order)
+    _warn_listing_order(system)
     for (comp, var), value in system.held.items():
         v = system.components[comp].variable(var, str(path))
         system.held[(comp, var)] = coerce(v, value, f"{path}: the default for {comp}.{var}",
                                           system.components[comp].fmi)
     check_values(system)
     return system
+
+
+def _warn_listing_order(system: SystemSpec) -> None:
+    """One warning line if a cycle is cut only where its components happen to be listed."""
+    line = listing_warning(system)
+    if line:
+        system.warnings.append(line)
+        warnings.warn(line, CycleWarning, stacklevel=3)
 
 
 def check_slots(system: SystemSpec, strict: bool) -> set[str]:

@@ -1,9 +1,11 @@
-"""Text reports of a system: its components, their variables with units and ranges, and how
-each fulfils its slot's contract (``cosim.contracts``)."""
+"""Text reports of a system: its components, their variables with units and ranges, how
+each fulfils its slot's contract (``cosim.contracts``), and where its step order cuts each cycle
+of connections (``cosim.cycles``)."""
 
 from __future__ import annotations
 
 from cosim.contracts import check
+from cosim.cycles import cut_lines
 from cosim.fmitypes import kind
 from cosim.system import SystemSpec, declared_bound, slot_of
 from cosim.units import unit_of
@@ -114,7 +116,7 @@ def contract_report(system: SystemSpec) -> tuple[list[str], int]:
     for slot in unfilled(system):
         lines.append(f"slot {slot}: unfilled: {unfilled_reason(system, slot)}")
         failing += 1
-    return lines, failing
+    return lines + cut_lines(system), failing
 
 
 def _start(v) -> str:
@@ -146,11 +148,11 @@ def system_lines(system: SystemSpec) -> list[str]:
     from cosim.transforms import transform_of
 
     hidden = {n for n, c in system.components.items() if not c.imported}
-    lines += [f"  {conn}{transform_of(conn).text()}"
+    lines += [f"  {conn}{transform_of(conn).text()}{' (delay: 1)' if conn.delay else ''}"
               + (" (not checked: a component is not imported)"
                  if {conn.src, conn.dst} & hidden else "")
               for conn in system.connections]
-    return lines + code_lines(system)
+    return lines + cut_lines(system) + code_lines(system)
 
 
 def code_lines(system: SystemSpec) -> list[str]:

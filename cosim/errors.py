@@ -35,6 +35,13 @@ class ConfigError(ValueError):
 class Note(UserWarning):
     """What the master did as documented that the user should know of (a unit conversion, a
     dropped value): printed as 'note:', one line each, where a warning says 'warning:'."""
+
+
+class CycleWarning(UserWarning):
+    """A cycle of connections cut where the components happen to be listed: another listing
+    would give other results (``cosim.cycles``); ``delay: 1`` on a connection says where."""
+
+
 class Interrupted(KeyboardInterrupt):
     """Ctrl-C or SIGTERM, raised by the program's own signal handlers. It ends what runs (a
     run's status 'interrupted', exit 130), also from inside an in-process component's call; a

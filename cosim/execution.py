@@ -322,6 +322,7 @@ class Execution:
         if self.timer:
             plan = [(n, m, self.timer.wrap(f), c, now, h) for n, m, f, c, now, h in plan]
         late = [(name, m) for name, m, *_, now, _h in plan if not now]
+        latch = w.latch if w.latched else None  # delayed connections whose writer steps first
         # `name` and `at` say which component an exception belongs to and after how many macro
         # steps; None outside the component calls, so a master error (a full disk, say) is not
         # blamed on a component. The time is computed only for a failure.
@@ -338,6 +339,8 @@ class Execution:
                 for m in self.manipulators:
                     m.before_step(t, lambda values, t=t, m=m: self._apply(comps, values, t,
                                                                           m.records))
+                if latch:
+                    latch()
                 source = alg.inputs(w.store)
                 for name, m, do_step, handle, now, h in plan:
                     if k % m:

@@ -163,7 +163,7 @@ def load_subsystem(name: str, path: Path, depth: int, load_entry, units=()) -> S
             isinstance(t, str) or (isinstance(t, dict) and len(t) == 1) for t in texts):
         raise ConfigError(f"{where}: 'connections' must be a list of strings, like "
                           "['R -> err.u1', 'ctrl.y -> v_x'] (each optionally a key of "
-                          "{factor: F, offset: O, convert: false})")
+                          "{factor: F, offset: O, convert: false, delay: 1})")
     links = [parse_link(t, f"{where}: connections[{i}]") for i, t in enumerate(texts)]
     sub = build(name, path, members, inputs, outputs, links, where, units)
     sub.description = str(doc.get("description") or "")
@@ -177,7 +177,7 @@ def parse_link(text, where: str):
     from cosim.system import Connection, split_ref
     from cosim.transforms import entry
 
-    text, transform = entry(text, where)
+    text, transform, delay = entry(text, where)
     if not isinstance(text, str) or "->" not in text:
         raise ConfigError(f"{where}: connection {brief(text)} must read 'R -> err.u1' or "
                           "'ctrl.y -> v_x'")
@@ -185,7 +185,7 @@ def parse_link(text, where: str):
     ends = [split_ref(s, where) if "." in s else ("", s) for s in sides]
     if not all(e[1] for e in ends):
         raise ConfigError(f"{where}: connection {brief(text)} must read 'R -> err.u1'")
-    return Connection(*ends[0], *ends[1], transform)
+    return Connection(*ends[0], *ends[1], transform, delay)
 
 
 def build(name: str, path: Path, members: dict, inputs: dict, outputs: dict, links: list,
@@ -231,7 +231,7 @@ def build(name: str, path: Path, members: dict, inputs: dict, outputs: dict, lin
             connectors[link.dst_var].hops[end] = (*hops, hop(instances, link))
     for c in connectors.values():
         c.ends = tuple(c.hops)
-    connections = real_connections(instances, links)
+    connections = real_connections(instances, links, where)
     for m in members.values():
         connections += getattr(m, "connections", None) or []
     sub = Subsystem(name, path, connectors, model, dict(members), list(links), connections, fmi)
@@ -300,10 +300,10 @@ def routes(instances: dict, inst: str, var: str) -> list[tuple[tuple[str, str], 
     return [((member.name, var), ())]
 
 
-def real_connections(instances: dict, links: list) -> list:
+def real_connections(instances: dict, links: list, where: str) -> list:
     """The links between ``instances`` (not those of a subsystem's own connectors) as real
     connections, each keeping the route of the connections it passes
-    (``cosim.transforms.route``)."""
+    (``cosim.transforms.route``) and delayed if one of them is (``cosim.cycles``)."""
     from cosim.system import Connection
     from cosim.transforms import route
 
@@ -311,9 +311,20 @@ def real_connections(instances: dict, links: list) -> list:
     for link in links:
         if link.src and link.dst:
             ((src, before),) = routes(instances, link.src, link.src_var)
-            out += [Connection(*src, *dst, route((*before, hop(instances, link), *after)))
-                    for dst, after in routes(instances, link.dst, link.dst_var)]
+            for dst, after in routes(instances, link.dst, link.dst_var):
+                hops = (*before, hop(instances, link), *after)
+                out.append(Connection(*src, *dst, route(hops), _delay(hops, where)))
     return out
+
+
+def _delay(hops: tuple, where: str) -> int:
+    """The delay along the hops: one step at most (``cosim.wiring`` keeps one copy)."""
+    delayed = [h.link for h in hops if h.link.delay]
+    if len(delayed) > 1:
+        raise ConfigError(f"{where}: connections {', '.join(repr(str(c)) for c in delayed)} "
+                          "each delay one step on one way through a subsystem's connector; "
+                          "a value is delayed one step at most: keep one of the delays")
+    return len(delayed)
 
 
 def _units(members) -> list:

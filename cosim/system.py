@@ -34,6 +34,7 @@ from pathlib import Path
 
 import yaml
 
+from cosim import cycles
 from cosim.errors import ConfigError, Note, brief, exhausted, reason, suggest
 from cosim.fmitypes import connectable, int_range, kind, unsupported
 
@@ -54,6 +55,7 @@ class Connection:
     dst: str
     dst_var: str
     transform: object = None  # cosim.transforms.Transform: a factor, units, a mapping
+    delay: int = 0  # 1: the reader gets the value of the previous step (cosim.cycles)
 
     def __str__(self) -> str:
         return f"{_end(self.src, self.src_var)} -> {_end(self.dst, self.dst_var)}"
@@ -307,16 +309,16 @@ def split_ref(ref: str, where: str) -> tuple[str, str]:
 
 
 def parse_connection(text, where: str) -> Connection:
-    """'a.out -> b.in', or {'a.out -> b.in': {factor: F, offset: O, convert: false}}
-    (``cosim.transforms``)."""
+    """'a.out -> b.in', or {'a.out -> b.in': {factor: F, offset: O, convert: false, delay: 1}}
+    (``cosim.transforms``, ``cosim.cycles``)."""
     from cosim.transforms import entry
 
-    text, transform = entry(text, where)
+    text, transform, delay = entry(text, where)
     if not isinstance(text, str) or "->" not in text:
         raise ConfigError(f"{where}: connection {brief(text)} must read 'a.out -> b.in', or "
-                          "'a.out -> b.in': {factor: 0.5, offset: 0}")
+                          "'a.out -> b.in': {factor: 0.5, offset: 0, delay: 1}")
     left, right = (s.strip() for s in text.split("->", 1))
-    return Connection(*split_ref(left, where), *split_ref(right, where), transform)
+    return Connection(*split_ref(left, where), *split_ref(right, where), transform, delay)
 
 
 def read_fmu(path: Path, where: str):
@@ -704,7 +706,8 @@ def _connection_list(doc: dict, path: Path) -> list:
     if not isinstance(value, list) or not all(
             isinstance(v, str) or (isinstance(v, dict) and len(v) == 1) for v in value):
         raise ConfigError(f"{path}: 'connections' must be a list of 'a.out -> b.in' (each "
-                          "optionally a key of {factor: F, offset: O, convert: false})")
+                          "optionally a key of {factor: F, offset: O, convert: false, "
+                          "delay: 1})")
     return value
 
 
@@ -954,15 +957,7 @@ def _items(v) -> dict[int, str]:
 
 
 def step_order(system: SystemSpec) -> list[str]:
-    """Gauss-Seidel order: dependency order of the connections (Kahn); a cycle is broken at its
-    component listed first in the system file. An explicit ``order`` wins."""
-    if system.order:
-        rest = [n for n in system.components if n not in system.order]
-        return list(system.order) + rest
-    names = list(system.components)
-    deps = {n: {c.src for c in system.connections if c.dst == n and c.src != n} for n in names}
-    order: list[str] = []
-    while len(order) < len(names):
-        ready = [n for n in names if n not in order and deps[n] <= set(order)]
-        order.append(ready[0] if ready else next(n for n in names if n not in order))
-    return order
+    """Gauss-Seidel order: dependency order of the connections, the delayed ones left out; a
+    cycle is cut before its component listed first. An explicit ``order`` wins
+    (``cosim.cycles``)."""
+    return cycles.step_order(list(system.components), system.connections, system.order)

@@ -230,30 +230,44 @@ def function(system, conn) -> Callable | None:
     return along((hop,), where)
 
 
-OPTION_KEYS = ("factor", "offset", "convert")
+OPTION_KEYS = ("factor", "offset", "convert", "delay")
 
 
-def entry(item, where: str) -> tuple[object, Transform | None]:
-    """A YAML connection entry as (its text, its transformation or None): 'a.y -> b.u', or
-    {'a.y -> b.u': {factor: F, offset: O, convert: false}}."""
+def entry(item, where: str) -> tuple[object, Transform | None, int]:
+    """A YAML connection entry as (its text, its transformation or None, its delay in steps):
+    'a.y -> b.u', or {'a.y -> b.u': {factor: F, offset: O, convert: false, delay: 1}}."""
     if isinstance(item, dict) and len(item) == 1:
         from cosim.errors import brief
 
         text, options = next(iter(item.items()))
-        return text, parse_options(options, f"{where}: {brief(text)}")
-    return item, None
+        where = f"{where}: {brief(text)}"
+        transform = parse_options(options, where)
+        return text, (None if transform == IDENTITY else transform), delay_of(options, where)
+    return item, None, 0
+
+
+def delay_of(options: dict, where: str) -> int:
+    """A connection's ``delay``: 0, or 1 (its reader gets the value of the previous step,
+    ``cosim.cycles``)."""
+    from cosim.errors import brief
+
+    delay = options.get("delay", 0)
+    if isinstance(delay, bool) or delay not in (0, 1):
+        raise ConfigError(f"{where}: delay must be 0 or 1 (1: the reader gets the value of the "
+                          f"previous step), got {brief(delay)}")
+    return int(delay)
 
 
 def parse_options(options, where: str) -> Transform:
-    """A YAML connection's ``{factor: F, offset: O, convert: false}``: finite numbers, and
-    ``convert`` true or false."""
+    """A YAML connection's ``{factor: F, offset: O, convert: false}`` (and ``delay``, read by
+    ``delay_of``): finite numbers, and ``convert`` true or false."""
     import math
 
     from cosim.errors import brief
 
     if not isinstance(options, dict):
-        raise ConfigError(f"{where}: must map to {{factor: F, offset: O, convert: false}}, got "
-                          f"{brief(options)}")
+        raise ConfigError(f"{where}: must map to {{factor: F, offset: O, convert: false, "
+                          f"delay: 1}}, got {brief(options)}")
     for key in options:
         if key not in OPTION_KEYS:
             raise ConfigError(f"{where}: unknown key {brief(key)}; valid: "

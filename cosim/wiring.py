@@ -70,12 +70,23 @@ class Wiring:
         constants = [system.defaults[ref] for ref, src in zip(scenario.record, shown,
                                                               strict=True) if src is None]
         self.store: list = [0.0] * size + constants
+        # A delayed connection (delay: 1) reads its source as it was when the macro step
+        # began. Where the reader steps first the store still holds that value; where the
+        # writer steps first the reader reads a copy taken then (``latch``), after the
+        # constants. The copies follow the live values in Initialization Mode (no step yet).
+        pos = {n: i for i, n in enumerate(order)}
+        copies: dict[int, int] = {}  # source's index -> its copy's
+        for c in system.connections:
+            if c.delay and pos[c.src] < pos[c.dst]:
+                copies.setdefault(self.slot[(c.src, c.src_var)], len(self.store) + len(copies))
+        self.store += [0.0] * len(copies)
+        self.latched = [(copy, src) for src, copy in copies.items()]
         # Values read but published later (slow components, Jacobi), and whose they are.
         self.buffers = {n: [0.0] * b.size for n, b in self.readers.items()}
         self.pending: set[str] = set()
         self.writers: dict[str, tuple[ValueBlock, object]] = {}
         for name in order:
-            links = {c.dst_var: (self.slot[(c.src, c.src_var)], transforms.function(system, c))
+            links = {c.dst_var: (self._source(c, pos, copies), transforms.function(system, c))
                      for c in system.connections if c.dst == name}
             block = comps[name].block(list(links))
             pick = _picker([links[v][0] for v in block.names])
@@ -95,6 +106,17 @@ class Wiring:
         # Each block's slices of Real values, checked for NaN and infinity after every read.
         self.reals = {n: [(a, b) for typ, _, _, a, b in block.groups if kind(typ) == "Real"]
                       for n, block in self.readers.items()}
+
+    def _source(self, c, pos: dict[str, int], copies: dict[int, int]) -> int:
+        """The store index a connection's reader reads: its source, or the source's copy."""
+        src = self.slot[(c.src, c.src_var)]
+        return copies[src] if c.delay and pos[c.src] < pos[c.dst] else src
+
+    def latch(self) -> None:
+        """Copy the delayed connections' sources, as they are when a macro step begins."""
+        store = self.store
+        for copy, src in self.latched:
+            store[copy] = store[src]
 
     def bind(self) -> None:
         for block in self.readers.values():
@@ -139,6 +161,7 @@ class Wiring:
         block.get_into(buffer, 0)
         for i, slot in enumerate(slots):
             self.store[slot] = buffer[i]
+        self.latch()
         for typ, _, _, a, b in block.groups:
             if kind(typ) == "Real":
                 for i in range(a, b):

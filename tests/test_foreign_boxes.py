@@ -170,7 +170,7 @@ def test_a_slot_filled_by_instances_of_other_names_fails_its_check(boxes, tmp_pa
                          for n, c in doc["components"].items() if n != "pid"}
     doc["components"].update(err={"fmu": str(boxes["Feedback"])},
                              ctrl={"fmu": str(boxes["PID"])})
-    doc["connections"] = [c for c in doc["connections"] if "pid." not in c] + [
+    doc["connections"] = [c for c in doc["connections"] if "pid." not in str(c)] + [
         "sensor.R -> err.u1", "esc.R_ref -> err.u2", "err.y -> ctrl.u", "ctrl.y -> carrier.v_x"]
     system = tmp_path / "split.yaml"
     system.write_text(yaml.safe_dump(doc))

@@ -7,10 +7,14 @@ components:
   esc:     {fmu: ../../build/fmus/ModelGuidedESC.fmu}
   pid:     {fmu: ../../build/fmus/SpeedController.fmu}
   carrier: {fmu: ../../build/fmus/Carrier.fmu}
+# The carrier's pose is its state: the sensor scans from, and the speed controller holds the
+# heading of, the pose the step starts at. So those connections carry the previous step's
+# value (delay: 1), and that is where the loop's two cycles are cut (`lidar-esc check-system`
+# names them): listing the components in another order changes nothing.
 connections:
-  - carrier.x -> sensor.x
-  - carrier.y -> sensor.y
-  - carrier.heading -> sensor.heading
+  - 'carrier.x -> sensor.x': {delay: 1}
+  - 'carrier.y -> sensor.y': {delay: 1}
+  - 'carrier.heading -> sensor.heading': {delay: 1}
   - sensor.R -> ei.R
   - sensor.I -> ei.I
   - sensor.beta -> ei.beta
@@ -29,7 +33,7 @@ connections:
   - esc.mode -> pid.mode
   - esc.v_protect -> pid.v_protect
   - esc.hold_lateral -> pid.hold_lateral
-  - carrier.heading -> pid.heading
+  - 'carrier.heading -> pid.heading': {delay: 1}
   - pid.v_x -> carrier.v_x
   - pid.v_y -> carrier.v_y
   - pid.w_z -> carrier.w_z
