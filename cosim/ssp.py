@@ -4,7 +4,8 @@ The archive holds ``SystemStructure.ssd`` (components, connectors, connections w
 transformations, subsystems as nested ``ssd:System`` elements, and the parameter values of the
 scenario as inline ``ssv`` parameter sets) and the FMUs under ``resources/``. Only the
 standard's elements are used, so third-party engines (libcosim, FMPy's SSP runner) can read
-it, and one annotation of our own type, which they ignore (a component's ``variables:`` map).
+it, and annotations of our own types, which they ignore (a component's ``variables:`` map, a
+connection's ``delay``).
 Reading applies what ``cosim.ssp_content`` lists and refuses the rest by name.
 """
 
@@ -101,7 +102,10 @@ def _write_body(sys_el: ET.Element, system: SystemSpec, owner, members: dict, li
                 var = local[inst].own_name(var) if hasattr(local[inst], "own_name") else var
             ends[f"{side}Connector"] = var
         source = (local[c.src] if c.src else owner).variable(c.src_var, str(system.path))
-        _write_transform(ET.SubElement(conns, _q("ssd", "Connection"), **ends), c, source.type)
+        el = ET.SubElement(conns, _q("ssd", "Connection"), **ends)
+        _write_transform(el, c, source.type)
+        if c.delay:
+            _write_delay(el, c.delay)
 
 
 def _local(name: str) -> str:
@@ -167,6 +171,20 @@ def _read_map(el: ET.Element, where: str) -> dict[str, str]:
             return check_map({v.get("slot"): v.get("own")
                               for v in note.iter(f"{{{MAP_NS}}}Variable")}, where)
     return {}
+
+
+# A connection's delay: 1 (``cosim.cycles``), for which SSP 1.0 has no attribute: an
+# annotation of our own type on the ssd:Connection, which other tools ignore (they order the
+# components by their own rule; libcosim and FMPy's container read every input at t).
+DELAY_ANNOTATION = "org.lidar-esc.delay"
+DELAY_NS = "urn:lidar-esc:ssp:delay"
+ET.register_namespace("lidar-delay", DELAY_NS)
+
+
+def _write_delay(el: ET.Element, steps: int) -> None:
+    notes = ET.SubElement(el, _q("ssd", "Annotations"))
+    note = ET.SubElement(notes, _q("ssc", "Annotation"), type=DELAY_ANNOTATION)
+    ET.SubElement(note, f"{{{DELAY_NS}}}Delay", steps=str(steps))
 
 
 def _write_nested(elements: ET.Element, system: SystemSpec, sub, parameters: dict,

@@ -14,7 +14,8 @@ every inner end it feeds; later bindings win, an enclosing system's over its ele
 ``ssc:IntegerMappingTransformation``, the default experiment, libcosim's annotations
 (``com.opensimulationplatform``: ``osp:FixedStepAlgorithm``'s macro step and a component's
 ``osp:StepSizeHint``, which must be a whole number of macro steps), and our own
-(``org.lidar-esc.variables`` on a component: its ``variables:`` map, ``cosim.ssp``).
+(``org.lidar-esc.variables`` on a component: its ``variables:`` map; ``org.lidar-esc.delay`` on
+a connection: its ``delay: 1``; ``cosim.ssp``), each only where it applies.
 
 Accepted as having no effect on a run: the common meta-data attributes (``id``,
 ``description``, ``author``, ...) and the purely graphical elements (``*Geometry``,
@@ -37,7 +38,7 @@ from pathlib import Path
 
 from cosim.errors import ConfigError, brief
 from cosim.fmitypes import kind
-from cosim.ssp import MAP_ANNOTATION, MAP_NS, _float_attr
+from cosim.ssp import DELAY_ANNOTATION, DELAY_NS, MAP_ANNOTATION, MAP_NS, _float_attr
 from cosim.transforms import Transform
 from cosim.units import EXPONENTS, Unit, check_unit, defined, relation, unit_of
 
@@ -45,10 +46,15 @@ NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
       "ssm": "http://ssp-standard.org/SSP1/SystemStructureParameterMapping",
-      "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations", "lidar": MAP_NS}
+      "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations", "lidar": MAP_NS,
+      "lidar-delay": DELAY_NS}
 OSP = "com.opensimulationplatform"  # libcosim's annotations (its OSPAnnotations.xsd)
-# The annotation types applied, and what each holds: libcosim's, and our own variables: map.
-ANNOTATIONS = {OSP: {"osp:Algorithm", "osp:StepSizeHint"}, MAP_ANNOTATION: {"lidar:Variables"}}
+# The annotation types applied, and what each holds: libcosim's, and our own variables: map
+# and connection delay; and the elements each applies on (anywhere else it is refused).
+ANNOTATIONS = {OSP: {"osp:Algorithm", "osp:StepSizeHint"}, MAP_ANNOTATION: {"lidar:Variables"},
+               DELAY_ANNOTATION: {"lidar-delay:Delay"}}
+PLACES = {"ssd:Component": {OSP, MAP_ANNOTATION}, "ssd:DefaultExperiment": {OSP},
+          "ssd:Connection": {DELAY_ANNOTATION}}
 _PREFIX = {uri: prefix for prefix, uri in NS.items()}
 XSI = "{http://www.w3.org/2001/XMLSchema-instance}"
 MAX_FILE_BYTES = 16 << 20  # an .ssv or .ssm file: parameter sets are kB
@@ -76,6 +82,7 @@ RULES: dict[str, tuple[set, set]] = {
     "osp:StepSizeHint": ({"value"}, set()),
     "lidar:Variables": (set(), {"lidar:Variable"}),
     "lidar:Variable": ({"slot", "own"}, set()),
+    "lidar-delay:Delay": ({"steps"}, set()),
     # A nested system's connectors are its inputs and outputs (the top level's are refused,
     # ``check_top``).
     "ssd:System": ({"name", *_BASE}, {"ssd:Connectors", "ssd:Elements", "ssd:Connections",
@@ -104,7 +111,7 @@ RULES: dict[str, tuple[set, set]] = {
     "ssm:MappingEntry": ({"source", "target", "suppressUnitConversion", *_BASE}, _TRANSFORMS),
     "ssd:Connections": (set(), {"ssd:Connection"}),
     "ssd:Connection": ({"startElement", "startConnector", "endElement", "endConnector",
-                        "suppressUnitConversion", *_BASE}, _TRANSFORMS),
+                        "suppressUnitConversion", *_BASE}, {*_TRANSFORMS, "ssd:Annotations"}),
     "ssc:LinearTransformation": ({"factor", "offset"}, set()),
     "ssc:BooleanMappingTransformation": (set(), {"ssc:MapEntry"}),
     "ssc:IntegerMappingTransformation": (set(), {"ssc:MapEntry"}),
@@ -154,6 +161,10 @@ def check_tree(el: ET.Element, where: str, trail: str = "") -> None:
                               "does not apply; remove it, or run the SSP in a tool that "
                               "applies it")
         children = ANNOTATIONS[el.get("type")]
+    for note in el.findall("ssd:Annotations/ssc:Annotation", NS):
+        if note.get("type") in ANNOTATIONS and note.get("type") not in PLACES.get(qname(el), ()):
+            raise ConfigError(f"{where}: {here} > {_label(note)}: an annotation of this type "
+                              f"on {qname(el)}, where this master does not apply it; remove it")
     for attr in el.attrib:
         if attr not in attributes and not attr.startswith(XSI):
             raise ConfigError(f"{where}: {here}: attribute {brief(attr)}, which this master "
@@ -332,8 +343,19 @@ def connections(sys_el: ET.Element, members: dict, ports: dict, where: str,
                                   "be declared (SSP 1.0 5.2.1)")
         transform = _transform(c, ports.get(ends[0], {}).get(ends[1]),
                                ports.get(ends[2], {}).get(ends[3]), members, ends, w)
-        out.append(Connection(*ends, transform))
+        out.append(Connection(*ends, transform, _delay(c, w)))
     return out
+
+
+def _delay(c: ET.Element, where: str) -> int:
+    """A connection's delay in steps, from our own annotation (``cosim.ssp``), or 0."""
+    for note in c.findall("ssd:Annotations/ssc:Annotation", NS):
+        steps = [d.get("steps") for d in note.findall("lidar-delay:Delay", NS)]
+        if steps != ["1"]:
+            raise ConfigError(f"{where}: {DELAY_ANNOTATION} must hold one lidar-delay:Delay "
+                              f"of steps=\"1\" (the previous step's value), got {brief(steps)}")
+        return 1
+    return 0
 
 
 def _transform(c: ET.Element, start: Unit | None, end: Unit | None, components: dict,

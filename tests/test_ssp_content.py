@@ -213,8 +213,20 @@ def test_an_integer_mapping_maps_and_passes_the_rest(tmp_path, c_fmus):
                          '</ssd:Component><ssd:Component name="p"'), []),  # unchanged: runs
     (lambda s: s.replace('startElement="s"', 'startElement="s" suppressUnitConversion="true" '
                          'name="x"'), ["ssd:Connection", "attribute 'name'"]),
+    (lambda s: s.replace('<ssc:LinearTransformation factor="0.5"/>',
+                         '<ssc:LinearTransformation factor="0.5"/>' + DELAY.format(steps=2)),
+     ["Connection[0]", "org.lidar-esc.delay", "steps=\"1\"", "['2']"]),
+    (lambda s: s.replace("</ssd:Component></ssd:Elements>",
+                         DELAY.format(steps=1) + "</ssd:Component></ssd:Elements>"),
+     ["ssd:Component 'p' > ssc:Annotation 'org.lidar-esc.delay'", "on ssd:Component",
+      "does not apply it"]),
+    (lambda s: s.replace('<ssc:LinearTransformation factor="0.5"/>',
+                         '<ssc:LinearTransformation factor="0.5"/><ssd:Annotations>'
+                         '<ssc:Annotation type="org.lidar-esc.variables"/></ssd:Annotations>'),
+     ["ssd:Connection > ssc:Annotation 'org.lidar-esc.variables'", "on ssd:Connection"]),
 ], ids=["annotation", "nested-system", "enumeration-mapping", "nested-ssp", "system-connector",
-        "wrong-kind", "plain", "unknown-attribute"])
+        "wrong-kind", "plain", "unknown-attribute", "delay-of-two-steps", "delay-on-a-component",
+        "a-map-on-a-connection"])
 def test_content_the_master_does_not_apply_is_refused_by_name(tmp_path, c_fmus, edit, needles):
     path = ssp(tmp_path, c_fmus, '<ssc:LinearTransformation factor="0.5"/>')
     text = zipfile.ZipFile(path).read("SystemStructure.ssd").decode()
@@ -247,6 +259,35 @@ def test_the_export_writes_a_yaml_factor_as_ssps_linear_transformation(tmp_path,
     np.testing.assert_allclose(ours(path)["p.y"], libcosim(path)["p.y"], rtol=1e-15, atol=0)
     np.testing.assert_allclose(ours(path)["p.y"], 0.5 * (0.5 * _t_prev() + 1.0) + 1.0,
                                rtol=0, atol=1e-15)
+
+
+DELAY = ('<ssd:Annotations><ssc:Annotation type="org.lidar-esc.delay"><lidar-delay:Delay '
+         'xmlns:lidar-delay="urn:lidar-esc:ssp:delay" steps="{steps}"/></ssc:Annotation>'
+         '</ssd:Annotations>')
+
+
+def test_the_export_writes_a_delay_as_our_annotation_which_libcosim_ignores(tmp_path, c_fmus):
+    """A YAML 's.y -> p.u': {delay: 1} exported: the SSD (valid SSP 1.0) holds our annotation
+    on the connection, reads back delayed, and libcosim runs it. Our Gauss-Seidel steps s
+    first, so the delay alone makes p read s's y of the step before, as libcosim reads it."""
+    from cosim.ssp import read_ssp, write_ssp
+    from cosim.system import load_system
+
+    (tmp_path / "sys.yaml").write_text(
+        f"components:\n  s: {{fmu: {c_fmus['stopper']}}}\n  p: {{fmu: {c_fmus['probe']}}}\n"
+        "connections:\n  - 's.y -> p.u': {delay: 1}\n")
+    path = write_ssp(load_system(tmp_path / "sys.yaml"), {}, tmp_path / "w.ssp", 0.0, STOP)
+    ssd = zipfile.ZipFile(path).read("SystemStructure.ssd").decode()
+    assert 'type="org.lidar-esc.delay"' in ssd and '<lidar-delay:Delay steps="1"' in ssd
+    (conn,) = read_ssp(path)[0].connections
+    assert (str(conn), conn.delay) == ("s.y -> p.u", 1)
+    import dataclasses
+
+    s = dataclasses.replace(load_ssp_scenario(path), record=[("p", "y")])
+    gauss_seidel = simulate(s, algorithm="gauss-seidel")["p.y"]
+    np.testing.assert_allclose(gauss_seidel, libcosim(path)["p.y"], rtol=1e-15, atol=0)
+    # The Probe's a = 0.5, b = 1: y = 0.5 y_s + 1, y_s = t_(k-1) (without the delay: t_k).
+    np.testing.assert_allclose(gauss_seidel[1:], 0.5 * _t_prev()[1:] + 1.0, rtol=0, atol=1e-15)
 
 
 def test_an_unpacked_ssd_takes_its_parameter_file_from_beside_it_and_nothing_outside(
