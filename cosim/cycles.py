@@ -8,9 +8,12 @@ where it is cut decides the results. A connection with ``delay: 1`` says where: 
 carries the value its source had when the macro step began (``cosim.wiring`` keeps a copy
 where the writer steps first) and is left out of the graph the order follows, as mosaik makes
 a cycle's delay explicit on a connection (its ``time_shifted`` connections). A cycle that no
-delay cuts is cut at its component listed first, and ``cut_lines`` says so; that is the one
-case in which listing the components in another order changes the results
-(``CycleWarning``). An explicit ``order:`` of the system cuts where it says.
+delay cuts is cut before its component listed first (of a cycle that nothing else still
+waiting feeds), and ``cut_lines`` says so; that is the one case in which listing the
+components in another order changes the results (``CycleWarning``). An explicit ``order:`` of
+the system cuts where it says. In Initialization Mode a delayed connection carries its value
+like any other (there is no step before t0: the initial values are solved over every
+connection, as under Jacobi).
 
 An algebraic loop in FMI's sense is a narrower thing: a cycle along which every component
 passes its input on to its output within the same instant (direct feedthrough), which each
@@ -232,14 +235,21 @@ def algebraic_loops(components: dict, connections) -> list[tuple]:
             for i, c in enumerate(conns)}
     loops = []
     for group in strongly_connected(list(succ), succ):
-        first = min(group)
+        first, members = min(group), set(group)
         if len(group) == 1 and first not in succ[first]:
             continue
-        inside = {i: [j for j in succ[i] if j in group] for i in group}
+        inside = {i: [j for j in succ[i] if j in members] for i in group}
         back = next(i for i in sorted(group) if first in inside[i])
         path = _path(inside, first, back) if back != first else (first,)
         loops.append(tuple(conns[i] for i in path))
     return loops
+
+
+def plan(system) -> tuple[list[str], list[Cut]]:
+    """A system's step order (``step_order``) and the cuts it makes (``cuts``)."""
+    names = list(system.components)
+    order = step_order(names, system.connections, system.order)
+    return order, cuts(names, system.connections, order, bool(system.order))
 
 
 def cut_lines(system) -> list[str]:
@@ -247,9 +257,7 @@ def cut_lines(system) -> list[str]:
     loops (none if there is no cycle); nothing for a system without connections."""
     if not system.connections:
         return []
-    names = list(system.components)
-    order = step_order(names, system.connections, system.order)
-    found = cuts(names, system.connections, order, bool(system.order))
+    order, found = plan(system)
     lines = [f"step order: {', '.join(order)}"] + [cut.text() for cut in found]
     hidden = [n for n, c in system.components.items() if c.model is None]
     if any(cut.cycle for cut in found):
@@ -273,17 +281,20 @@ def loop_line(loops: list[tuple]) -> str:
 def listing_warning(system) -> str | None:
     """The warning line for cycles cut only by listing order, or None: which cycles, where
     each is cut, and the fix that keeps the results (``delay: 1`` on those connections)."""
-    names = list(system.components)
-    order = step_order(names, system.connections, system.order)
-    found = [c for c in cuts(names, system.connections, order, bool(system.order))
-             if c.by == LISTING]
+    found = [c for c in plan(system)[1] if c.by == LISTING]
     if not found:
         return None
     conns = [c for cut in found for c in cut.connections]
-    where = "; ".join(f"{cut.cycle_text()} at {', '.join(repr(str(c)) for c in cut.connections)}"
+    where = "; ".join(f"{cut.cycle_text()} at {_listed(cut.connections)}"
                       for cut in found[:MAX_SHOWN])
     more = f" (and {len(found) - MAX_SHOWN} more)" if len(found) > MAX_SHOWN else ""
     return (f"{system.path}: {len(found)} connection cycle(s) cut by listing order, so listing "
             f"the components in another order changes the results: {where}{more}; to keep "
             f"these results say so with delay: 1 on {'it' if len(conns) == 1 else 'each'} "
             f"(- '{conns[0]}': {{delay: 1}})")
+
+
+def _listed(connections: tuple) -> str:
+    shown = ", ".join(f"'{c}'" for c in connections[:MAX_SHOWN])
+    return shown + (f" (and {len(connections) - MAX_SHOWN} more)"
+                    if len(connections) > MAX_SHOWN else "")
