@@ -203,3 +203,18 @@ def test_a_bad_delay_is_one_line_naming_the_file_and_the_connection(tmp_path, ca
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in err and "sys.yaml" in err, err
     assert all(n in err for n in needles), err
+
+
+def test_a_component_a_cycle_feeds_steps_after_the_cycle_even_when_listed_first():
+    """r reads b of the cycle a <-> b and is listed first: the cycle is cut inside itself
+    (before a) and r steps last, reading b's new value; aa1592d's rule stepped r first, which
+    cut 'b.y -> r.u', a connection on no cycle."""
+    from cosim.cycles import cuts, step_order
+    from cosim.system import Connection
+
+    conns = [Connection("a", "y", "b", "u"), Connection("b", "y", "a", "u"),
+             Connection("b", "y", "r", "u")]
+    order = step_order(["r", "a", "b"], conns)
+    assert order == ["a", "b", "r"]
+    (cut,) = cuts(["r", "a", "b"], conns, order, explicit=False)
+    assert (str(cut.connections[0]), cut.by, cut.cycle) == ("b.y -> a.u", "listing", ("a", "b"))
