@@ -136,7 +136,7 @@ def load_subsystem(name: str, path: Path, depth: int, load_entry, units=()) -> S
     file, depth)`` (``cosim.system.load_entry``) and flattened under ``name``; ``units``
     define the unit names of its connectors (the system's contracts' units), before its
     components' own."""
-    from cosim.system import check_keys, check_name, load_yaml
+    from cosim.system import check_keys, check_name, connection_list, load_yaml
 
     if depth > MAX_DEPTH:
         raise ConfigError(f"{path}: subsystems nest more than {MAX_DEPTH} deep")
@@ -158,12 +158,7 @@ def load_subsystem(name: str, path: Path, depth: int, load_entry, units=()) -> S
                               "no slot; the subsystem fills its slot as a whole")
         member = load_entry(f"{name}.{local}", entry, path, depth + 1)
         members[member.name] = member
-    texts = doc.get("connections") or []
-    if not isinstance(texts, list) or not all(
-            isinstance(t, str) or (isinstance(t, dict) and len(t) == 1) for t in texts):
-        raise ConfigError(f"{where}: 'connections' must be a list of strings, like "
-                          "['R -> err.u1', 'ctrl.y -> v_x'] (each optionally a key of "
-                          "{factor: F, offset: O, convert: false, delay: 1})")
+    texts = connection_list(doc, where, "'R -> err.u1', 'ctrl.y -> v_x'")
     links = [parse_link(t, f"{where}: connections[{i}]") for i, t in enumerate(texts)]
     sub = build(name, path, members, inputs, outputs, links, where, units)
     sub.description = str(doc.get("description") or "")

@@ -444,7 +444,7 @@ def load_system(path: str | Path, swaps: dict[str, str] | None = None,
         members[str(name)] = load_entry(str(name), spec, comp_homes[name], 0,
                                         kept.get(name, ()), notes, units, import_python)
     lists = {key: _list_of_str(doc, key, homes[key]) for key in ("seeds", "order")}
-    lists["connections"] = _connection_list(doc, homes["connections"])
+    lists["connections"] = connection_list(doc, homes["connections"])
     connections = [parse_connection(t, f"{homes['connections']}: connections[{i}]")
                    for i, t in enumerate(lists["connections"])]
     seeds = [(s, f"{homes['seeds']}: seeds") for s in lists["seeds"]]
@@ -700,12 +700,13 @@ def _list_of_str(doc: dict, key: str, path: Path) -> list[str]:
     return value
 
 
-def _connection_list(doc: dict, path: Path) -> list:
-    """The connections: strings, or one-key mappings of a string to its transformation."""
+def connection_list(doc: dict, where, example: str = "'a.out -> b.in'") -> list:
+    """The connections of a system or subsystem file: strings, or one-key mappings of a string
+    to its transformation."""
     value = doc.get("connections") or []
     if not isinstance(value, list) or not all(
             isinstance(v, str) or (isinstance(v, dict) and len(v) == 1) for v in value):
-        raise ConfigError(f"{path}: 'connections' must be a list of 'a.out -> b.in' (each "
+        raise ConfigError(f"{where}: 'connections' must be a list of {example} (each "
                           "optionally a key of {factor: F, offset: O, convert: false, "
                           "delay: 1})")
     return value
