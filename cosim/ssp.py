@@ -19,6 +19,7 @@ from pathlib import Path
 from cosim.assembly import assemble
 from cosim.errors import ConfigError, brief
 from cosim.fmitypes import KIND, kind
+from cosim.ssp_names import DELAY_ANNOTATION, DELAY_NS, MAP_ANNOTATION, MAP_NS, float_attr
 from cosim.system import (
     ComponentSpec,
     Connection,
@@ -149,9 +150,6 @@ def _write_component(elements: ET.Element, system: SystemSpec, comp, member: str
 # A component's variables: map, which SSP 1.0 cannot say: an annotation of our own type (SSP
 # 1.0, 3.2: a tool ignores the annotations it does not know), so that our master runs the
 # export under the slot's names and every other tool sees the FMU's own.
-MAP_ANNOTATION = "org.lidar-esc.variables"
-MAP_NS = "urn:lidar-esc:ssp:variables"
-ET.register_namespace("lidar", MAP_NS)
 
 
 def _write_map(el: ET.Element, mapping: dict[str, str]) -> None:
@@ -176,9 +174,6 @@ def _read_map(el: ET.Element, where: str) -> dict[str, str]:
 # A connection's delay: 1 (``cosim.cycles``), for which SSP 1.0 has no attribute: an
 # annotation of our own type on the ssd:Connection, which other tools ignore (they order the
 # components by their own rule; libcosim and FMPy's container read every input at t).
-DELAY_ANNOTATION = "org.lidar-esc.delay"
-DELAY_NS = "urn:lidar-esc:ssp:delay"
-ET.register_namespace("lidar-delay", DELAY_NS)
 
 
 def _write_delay(el: ET.Element, steps: int) -> None:
@@ -305,14 +300,6 @@ def _source(el: ET.Element, workdir: Path, where: str) -> Path:
     return fmu
 
 
-def _float_attr(el, name: str, where: str, default):
-    text = el.get(name) if el is not None else None
-    if text is None:
-        return default
-    try:
-        return float(text)
-    except ValueError:
-        raise ConfigError(f"{where}: {name}={text[:40]!r} is not a number") from None
 
 
 def read_ssp(path: str | Path) -> tuple[SystemSpec, dict[tuple[str, str], object], dict]:
@@ -400,8 +387,8 @@ def _read(path: Path, workdir: Path, ssd: Path | None = None):
 
         from cosim.system import SystemWarning
         warnings.warn(system.warnings[-1], SystemWarning, stacklevel=2)
-    experiment = {"start_time": _float_attr(exp, "startTime", f"{where}: DefaultExperiment", 0.0),
-                  "stop_time": _float_attr(exp, "stopTime", f"{where}: DefaultExperiment", None)}
+    experiment = {"start_time": float_attr(exp, "startTime", f"{where}: DefaultExperiment", 0.0),
+                  "stop_time": float_attr(exp, "stopTime", f"{where}: DefaultExperiment", None)}
     if step is not None:
         experiment["step"] = step
     experiment["steps"] = doc.steps

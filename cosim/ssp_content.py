@@ -39,7 +39,7 @@ from pathlib import Path
 from cosim.clock import Clock
 from cosim.errors import ConfigError, brief
 from cosim.fmitypes import kind
-from cosim.ssp import DELAY_ANNOTATION, DELAY_NS, MAP_ANNOTATION, MAP_NS, _float_attr
+from cosim.ssp_names import DELAY_ANNOTATION, DELAY_NS, MAP_ANNOTATION, MAP_NS, float_attr
 from cosim.transforms import Transform
 from cosim.units import EXPONENTS, Unit, check_unit, defined, relation, unit_of
 
@@ -242,7 +242,7 @@ def read_units(el: ET.Element | None, where: str) -> dict[str, Unit]:
     for u in [] if el is None else el.findall("ssc:Unit", NS):
         b = u.find("ssc:BaseUnit", NS)
         unit = Unit(u.get("name"), tuple(int(b.get(e, "0")) for e in EXPONENTS),
-                    _float_attr(b, "factor", where, 1.0), _float_attr(b, "offset", where, 0.0))
+                    float_attr(b, "factor", where, 1.0), float_attr(b, "offset", where, 0.0))
         check_unit(unit, where)
         units[unit.name] = unit
     return units
@@ -365,8 +365,8 @@ def _transform(c: ET.Element, start: Unit | None, end: Unit | None, components: 
     mapping: tuple = ()
     for t in c:
         if qname(t) == "ssc:LinearTransformation":
-            factor = _float_attr(t, "factor", where, 1.0)
-            offset = _float_attr(t, "offset", where, 0.0)
+            factor = float_attr(t, "factor", where, 1.0)
+            offset = float_attr(t, "offset", where, 0.0)
             if not (math.isfinite(factor) and math.isfinite(offset)):
                 raise ConfigError(f"{where}: ssc:LinearTransformation's factor and offset must "
                                   "be finite")
@@ -507,7 +507,7 @@ def _applied(value, unit: Unit | None, target, model, entry: ET.Element | None, 
             value = conversion(float(value))
     for t in [] if entry is None else list(entry):
         if qname(t) == "ssc:LinearTransformation":
-            value = _float_attr(t, "offset", where, 0.0) + _float_attr(t, "factor", where, 1.0) * \
+            value = float_attr(t, "offset", where, 0.0) + float_attr(t, "factor", where, 1.0) * \
                 float(value)
         elif qname(t) in ("ssc:BooleanMappingTransformation",
                           "ssc:IntegerMappingTransformation"):
@@ -567,7 +567,7 @@ def osp_step(experiment: ET.Element | None, where: str) -> float | None:
         raise ConfigError(f"{where}: ssd:DefaultExperiment: osp:StepSizeHint belongs to a "
                           "component; remove it")
     found = _osp(experiment, "osp:Algorithm/osp:FixedStepAlgorithm")
-    return _float_attr(found[-1], "baseStepSize", f"{where}: osp:FixedStepAlgorithm", None) \
+    return float_attr(found[-1], "baseStepSize", f"{where}: osp:FixedStepAlgorithm", None) \
         if found else None
 
 
@@ -579,7 +579,7 @@ def osp_steps(sys_el: ET.Element, step: float, where: str, prefix: str = "") -> 
         hints = _osp(el, "osp:StepSizeHint")
         if hints:
             w = f"{where}: Component {el.get('name')!r}: osp:StepSizeHint"
-            hint = _float_attr(hints[-1], "value", w, None)
+            hint = float_attr(hints[-1], "value", w, None)
             if not (math.isfinite(hint) and math.isfinite(step) and 0 < step <= hint):
                 raise ConfigError(f"{w} {hint!r} is not a whole number of the macro step "
                                   f"{step!r}")

@@ -19,6 +19,7 @@ from outside is written where YAML would not escape it.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import yaml
 
@@ -26,7 +27,9 @@ from cosim import options as run_options
 from cosim import safefs
 from cosim.clock import Clock
 from cosim.errors import ConfigError
-from cosim.scenario import Scenario
+
+if TYPE_CHECKING:  # a type only: cosim.scenario imports this module to check a session
+    from cosim.scenario import Scenario
 
 FILE = "session.yaml"
 KEYS = {"scenario", "algorithm", "swaps", "digests"}
