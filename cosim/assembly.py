@@ -134,8 +134,9 @@ def unfilled(system: SystemSpec) -> list[str]:
 def unfilled_reason(system: SystemSpec, slot: str) -> str:
     """Why a slot is unfilled, and the fix."""
     others = [n for n, m in system.members.items() if slot_of(system, m) is None]
-    fix = (f"; {', '.join(others)} fill no slot: give the one that does 'slot: {slot}', or make "
-           "them one subsystem (system: FILE.yaml) in it" if others else
+    verb = "fills" if len(others) == 1 else "fill"
+    fix = (f"; {', '.join(others)} {verb} no slot: give the one that does 'slot: {slot}', or "
+           "make them one subsystem (system: FILE.yaml) in it" if others else
            f"; add a component named {slot} (or one with 'slot: {slot}')")
     return f"no component fills it{fix}"
 
