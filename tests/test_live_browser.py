@@ -65,13 +65,14 @@ def browse(tmp_path, scenario: Path, drive) -> tuple[dict, dict]:
     return run.summary(timeout=TIMEOUT_MS / 1000), seen
 
 
-def advance(page) -> float:
-    """Resume, see the plot's last time pass two further rows, pause; the time held at."""
+def advance(page, span: float = 1.0) -> float:
+    """Resume, see the plot's last time pass ``span`` seconds further, pause; the time held
+    at."""
     page.click("#resume")
     # A page that has drawn no row yet has no last time (null): wait for its first one.
     until(page, "() => typeof window.liveStats.lastT === 'number'")
     t0 = page.evaluate("() => window.liveStats.lastT")
-    until(page, f"() => window.liveStats.lastT > {t0} + 1")
+    until(page, f"() => window.liveStats.lastT > {t0} + {span}")
     page.click("#pause")
     page.wait_for_selector("#status.paused")
     until(page, "() => document.querySelector('#pause').disabled")
@@ -89,6 +90,17 @@ def not_blank(png: Path, colour: tuple[int, int, int], top: float = 1.0) -> tupl
     background = np.all(img >= 245, axis=-1)
     near = np.all(np.abs(img - np.array(colour)) <= 12, axis=-1)
     return 1 - background.mean(), int(near.sum())
+
+
+def trace_extent(page, panel: int, colour: tuple[int, int, int], png: Path) -> tuple[int, float]:
+    """How many pixel columns of panel ``panel``'s plot area hold ``colour`` (from its first
+    to its last such column), and the area's width in pixels."""
+    over = page.locator("#plots .panel").nth(panel).locator(".u-over")
+    over.screenshot(path=png)
+    img = (imread(png)[..., :3] * 255).round().astype(int)
+    near = np.all(np.abs(img - np.array(colour)) <= 12, axis=-1).any(axis=0)
+    columns = np.flatnonzero(near)
+    return (int(columns[-1] - columns[0] + 1) if len(columns) else 0), img.shape[1]
 
 
 def blocks(mask: np.ndarray) -> list[tuple[int, int]]:
@@ -114,7 +126,7 @@ def tick_label_layout(page, png: Path) -> tuple[list, list]:
 
 def test_the_page_plots_the_run_and_its_od_control_becomes_a_replayable_event(tmp_path):
     def drive(page) -> dict:
-        t_paused = advance(page)
+        t_paused = advance(page, span=8.0)
         od = page.locator('#featured .control[data-ref="sensor.od"]')
         number = od.locator('input[type="number"]')
         number.fill("-1")  # outside the declared range: a message, and nothing changes
@@ -139,6 +151,9 @@ def test_the_page_plots_the_run_and_its_od_control_becomes_a_replayable_event(tm
         return {"t_paused": t_paused, "message": message, "moved": moved, "shot": shot,
                 "events": page.locator("#events li.user").all_inner_texts(),
                 "first": page.evaluate("() => window.liveStats.firstDrawn"),
+                "last": page.evaluate("() => window.liveStats.lastT"),
+                "extents": [trace_extent(page, i, c, tmp_path / f"trace{i}.png")
+                            for i, c in enumerate(TRACES)],
                 "mode_axis": tick_label_layout(page, tmp_path / "mode.png")}
 
     summary, seen = browse(tmp_path, DEFAULT, drive)
@@ -153,9 +168,14 @@ def test_the_page_plots_the_run_and_its_od_control_becomes_a_replayable_event(tm
     assert applied[0]["t"] == pytest.approx(r["t_paused"])  # before the step after the pause
     doc = yaml.safe_load((tmp_path / "live" / "session.yaml").read_text())
     assert doc["events"][-1] == applied[0]
-    for colour in TRACES:  # above the legend (which shows each colour too): the traces drawn
-        share, pixels = not_blank(tmp_path / "plots.png", colour, top=0.85)
-        assert share > 0.01 and pixels > 30, (colour, share, pixels)
+    # Each trace is drawn over the time it has, on the run's time axis (start to stop time):
+    # its colour spans that share of its panel's width, to within two pixels either end.
+    scenario = yaml.safe_load(DEFAULT.read_text())
+    first, span = r["first"], scenario["stop_time"] - scenario.get("start_time", 0.0)
+    refs = ["esc.R_ref", "esc.J", "sensor.I", "sensor.PN"]
+    for ref, (columns, width) in zip(refs, r["extents"], strict=True):
+        drawn = (r["last"] - first[ref]) / span * width
+        assert drawn > 15 and abs(columns - drawn) <= 4, (ref, columns, drawn)
     # Start values are not drawn: R from the first step, J from the ESC's first cost.
     rows = np.genfromtxt(tmp_path / "live" / "results.csv", delimiter=",", names=True)
     J = rows["escJ"]
