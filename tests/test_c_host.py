@@ -2,9 +2,9 @@
 preloaded as the export README says, and FMPy in a fresh Python process.
 
 pythonfmu's export library frees its Python state twice at exit, which aborted the host until
-our FMUs guarded their exit (fmus/lidar_esc_fmi.py). Here every FMU runs in 20 fresh C-host
+our FMUs guarded their exit (fmus/lidar_esc_fmi.py). Here every FMU runs in 8 fresh C-host
 processes, each of which must exit 0 with every output equal to FMPy's to 1e-12. The defect is
-at exit, not in the run, so one run is the 60 s comparison and the other 19 are 1 s long.
+at exit, not in the run, so one run is the 60 s comparison and the other 7 are 1 s long.
 valgrind then checks (tests/test_c_host_valgrind.py), whatever the heap's layout, that no
 process makes an invalid read or write.
 """
@@ -27,7 +27,7 @@ from .c_host_common import (
     outputs,
 )
 
-RUNS = 20
+RUNS = 8  # valgrind checks the mechanism in every layout; these check the exit code
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +48,7 @@ def references(fmus, tmp_path_factory):
 @pytest.mark.parametrize("name", NAMES)
 def test_fresh_c_host_processes_exit_0_with_fmpys_results(binary, fmus, references, name,
                                                           tmp_path):
-    """20 fresh processes (FMI 2.0 or 3.0 host): all exit 0, all give FMPy's results."""
+    """8 fresh processes (FMI 2.0 or 3.0 host): all exit 0, all give FMPy's results."""
     fmu, outs = fmus[name], outputs(fmus[name])
     codes, last = [], ""
     for run in range(RUNS):

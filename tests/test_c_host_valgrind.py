@@ -1,6 +1,6 @@
 """Each of our FMUs and the container FMU, its exit included, in the C hosts of tests/c under
 valgrind's memcheck: whatever the heap's layout, no process makes an invalid read or write
-(tests/test_c_host.py runs them in 20 fresh processes each)."""
+(tests/test_c_host.py runs them in 8 fresh processes each)."""
 
 from __future__ import annotations
 
