@@ -77,12 +77,12 @@ def fingerprint(scenario, resolved: dict, invocation: dict | None = None) -> dic
     doc = {"scenario": sha256_file(scenario.path), "system": sha256_file(scenario.system.path),
            "resolved": hashlib.sha256(json.dumps(settings, sort_keys=True).encode())
            .hexdigest(),
-           "fmus": {n: _component_digest(c) for n, c in comps.items()},
+           "fmus": {n: c.kind.digest(c) for n, c in comps.items()},
            "paths": {"scenario": str(Path(scenario.path).resolve()),
                      "system": str(Path(scenario.system.path).resolve()),
-                     "fmus": {n: _component_origin(c) for n, c in comps.items()},
-                     "sources": {n: [str(p) for p in _sources(c)] for n, c in comps.items()
-                                 if c.fmu is None}},
+                     "fmus": {n: c.kind.origin(c) for n, c in comps.items()},
+                     "sources": {n: [str(p) for p in files] for n, c in comps.items()
+                                 if (files := c.kind.sources(c)) is not None}},
            "invocation": {**{k: None for k in RUN_KEYS},
                           **{k: d for k, (_, d) in OPTIONAL_RUN_KEYS.items()},
                           **{k: v for k, v in (invocation or {}).items()
@@ -98,29 +98,8 @@ def fingerprint(scenario, resolved: dict, invocation: dict | None = None) -> dic
     return doc
 
 
-def _component_origin(c) -> str:
-    """Where a component's code came from: its FMU (an SSP's member) or its python: class."""
-    if c.fmu is None:
-        return f"python:{c.python}"
-    return c.origin or str(Path(c.fmu).resolve())
-
-
-def _sources(c) -> list[Path]:
-    if c.source is None:
-        return []
-    from cosim.python_component import source_files
-
-    return source_files(c.source)
-
-
-def _component_digest(c) -> str | None:
-    """An FMU's file, or every source file a python: component's module imports."""
-    if c.fmu is not None:
-        return sha256_file(c.fmu)
-    return _sources_digest(_sources(c)) if c.source is not None else None
-
-
-def _sources_digest(paths: list[Path]) -> str:
+def sources_digest(paths: list[Path]) -> str:
+    """One digest of source files, by their names and contents (a python: component's)."""
     h = hashlib.sha256()
     for path in paths:
         h.update(path.name.encode() + b"\0" + sha256_file(path).encode())
@@ -143,7 +122,7 @@ def check_unchanged_code(doc: dict, path: Path) -> None:
         if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
             raise misfit(path, f"component {name}'s source files must be a list of paths")
         try:
-            digest = _sources_digest([Path(f) for f in files])
+            digest = sources_digest([Path(f) for f in files])
         except OSError:
             digest = None
         if digest is None or digest != fmus.get(name):

@@ -1,6 +1,6 @@
 """One FMU instance as the master sees it (``cosim.interface``'s Component, for FMUs): value
 references grouped by type, the FMI logger, and the instance's life cycle (instantiate,
-initialize, reset for reuse, free).
+initialize, step, reset for reuse, free); and what an FMU is as a kind of box (``FMU``).
 
 This is the master's only use of FMPy (its public API: ``read_model_description``,
 ``FMU2Slave``/``FMU3Slave`` and the ctypes functions on their ``dll``). FMI 2.0 and FMI 3.0
@@ -13,6 +13,7 @@ import contextlib
 import ctypes
 import itertools
 import re
+import shutil
 import weakref
 from pathlib import Path
 
@@ -20,8 +21,10 @@ from fmpy import fmi2, fmi3, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
+from cosim.archive import extract
+from cosim.checkpoint import sha256_file
 from cosim.errors import FMIStatusError
-from cosim.interface import Component, ValueBlock
+from cosim.interface import Component, Kind, ValueBlock
 
 _CALLBACKS: list = []
 
@@ -67,6 +70,58 @@ def _route(env, instance, status, category, message) -> None:
 _LOGGER = fmi2.fmi2CallbackLoggerTYPE(_route)  # referenced for the whole process
 
 
+class FMUKind(Kind):
+    """An FMU file (``fmu: PATH``), run through its binary."""
+
+    name = "fmu"
+    exportable = True
+
+    def reference(self, spec) -> str:
+        return str(spec.fmu)
+
+    def label(self, spec) -> str:
+        return spec.fmu.name
+
+    def runs_as(self, spec) -> str:
+        return f"FMI {spec.model.fmiVersion}"
+
+    def code(self, spec) -> str:
+        return str(spec.origin or spec.fmu)
+
+    def origin(self, spec) -> str:
+        return spec.origin or str(Path(spec.fmu).resolve())
+
+    def digest(self, spec) -> str:
+        return sha256_file(spec.fmu)
+
+    def pool_key(self, spec) -> tuple | None:
+        """The file, its modification time and size (a rebuilt FMU gets new instances)."""
+        path = Path(spec.fmu).resolve()
+        try:
+            st = path.stat()
+        except OSError:
+            return None
+        return str(path), st.st_mtime_ns, st.st_size, spec.name
+
+    def instance(self, spec, folder: Path) -> FMUComponent:
+        """The FMU extracted into ``folder`` (after its binary for this platform is found
+        there), unless another instance of it extracted it there already."""
+        from cosim.system import check_binary
+
+        if not folder.exists():
+            where = f"component {spec.name}"
+            check_binary(Path(spec.fmu), spec.model, where)
+            try:
+                extract(Path(spec.fmu), folder, where, inside=folder.parent)
+            except BaseException:
+                shutil.rmtree(folder, ignore_errors=True)  # ours, and not fit for use
+                raise
+        return FMUComponent(spec, str(folder))
+
+
+FMU = FMUKind()
+
+
 class FMUComponent(Component):
     """One FMU instance with value references grouped by type."""
 
@@ -95,34 +150,48 @@ class FMUComponent(Component):
                               f"{member} cannot be loaded on {platform} ({said[-160:]}); "
                               f"rebuild the FMU for {platform}") from None
         self._terminate_requested = False  # FMI 3: doStep's terminateSimulation
+        self.stop_wording = ("asked to stop (fmi3DoStep's terminateSimulation)" if self.fmi == 3
+                             else "asked to stop (fmi2Discard with fmi2Terminated)")
         self._token = next(_TOKENS)
         _ROUTES[self._token] = self
 
     def block(self, names: list[str]) -> FMUValueBlock:
         return FMUValueBlock(self, names)
 
-    def step_function(self):
-        """(do_step, the instance handle): the call the time loop makes per step, as
-        ``do_step(handle, t, h, noSetFMUStatePriorToCurrentPoint) -> status``. For FMI 2 it is
-        the raw fmi2DoStep; for FMI 3 a wrapper that returns fmi3Discard when the FMU set
-        terminateSimulation (so the loop asks ``asked_to_stop``, as for FMI 2)."""
+    def _bind_step(self) -> None:
+        """``step(t, h)``, this instance's fmi2DoStep with its handle bound (and
+        noSetFMUStatePriorToCurrentPoint true: the master never sets an earlier state back
+        while it runs), an instance attribute so the loop's call goes straight to it. For
+        FMI 3 it returns fmi3Discard when the FMU set terminateSimulation (so the loop asks
+        ``asked_to_stop``, as for FMI 2)."""
+        handle = self.fmu.component
         if self.fmi == 2:
-            return self.fmu.dll.fmi2DoStep, self.fmu.component
+            raw2 = self.fmu.dll.fmi2DoStep
+
+            def step(t: float, h: float) -> int:
+                return raw2(handle, t, h, 1)
+
+            self.step = step
+            return
         raw = self.fmu.dll.fmi3DoStep
         event, stop, early = fmi3.fmi3Boolean(), fmi3.fmi3Boolean(), fmi3.fmi3Boolean()
         last = fmi3.fmi3Float64()
         refs = (ctypes.byref(event), ctypes.byref(stop), ctypes.byref(early),
                 ctypes.byref(last))
+        no_set_prior = fmi3.fmi3Boolean(True)
 
-        def do_step(handle, t, h, no_set_prior):
+        def step3(t: float, h: float) -> int:
             stop.value = False  # an FMU that leaves it unwritten has not asked
-            status = raw(handle, t, h, fmi3.fmi3Boolean(bool(no_set_prior)), *refs)
+            status = raw(handle, t, h, no_set_prior, *refs)
             if stop.value and status <= 2:
                 self._terminate_requested = True
                 return 2
             return status
 
-        return do_step, self.fmu.component
+        self.step = step3
+
+    def step_error(self, status: int) -> Exception:
+        return FMIStatusError(f"fmi{self.fmi}DoStep", status)
 
     def save_state(self) -> bytes:
         """The instance's whole state, serialized (fmi2GetFMUstate + fmi2SerializeFMUstate,
@@ -172,6 +241,7 @@ class FMUComponent(Component):
 
             self._log3 = log3  # FMPy keeps the ctypes wrapper; this keeps the function
             self.fmu.instantiate(visible=False, loggingOn=True, logMessage=log3)
+            self._bind_step()
             self.instantiated = True
             return
         callbacks = fmi2.fmi2CallbackFunctions()
@@ -189,6 +259,7 @@ class FMUComponent(Component):
         # callbacks are never freed (a few hundred bytes per instantiation).
         _CALLBACKS.append(callbacks)
         self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
+        self._bind_step()
         self.instantiated = True
 
     def enter_initialization(self, t0: float, stop: float, parameters: dict[str, object],
@@ -231,6 +302,7 @@ class FMUComponent(Component):
             if self.worst_status < 4:
                 self.fmu.freeInstance()
             self.instantiated = False
+            self.__dict__.pop("step", None)  # its handle is gone
 
 
 _CTYPES = {"Real": fmi2.fmi2Real, "Integer": fmi2.fmi2Integer, "Enumeration": fmi2.fmi2Integer,
@@ -249,7 +321,7 @@ class FMUValueBlock(ValueBlock):
 
     The value references and value buffers are ctypes arrays allocated once, and the calls go
     straight to the FMU's C functions (fmpy's checked wrappers allocate both on every call).
-    ``names`` is reordered so that each type is contiguous; ``spans`` gives each type's slice.
+    ``names`` is reordered so that each type is contiguous; ``groups`` gives each type's slice.
     """
 
     def __init__(self, comp: FMUComponent, names: list[str]) -> None:
@@ -258,9 +330,10 @@ class FMUValueBlock(ValueBlock):
         of = _FMI3_TYPE if fmi3_ else _FMI_TYPE
         types = [*_CTYPES3, "String"] if fmi3_ else ["Real", "Integer", "Boolean", "String"]
         self.names = sorted(names, key=lambda n: types.index(of[comp.vars[n].type]))
-        self.groups = []  # (type, vr array, value array or None, start, stop)
+        self.groups = []
         self._prefix, self._extra = ("fmi3", True) if fmi3_ else ("fmi2", False)
         c_types = _CTYPES3 if fmi3_ else _CTYPES
+        self._arrays = []  # per group: (value references, their count, value buffer)
         start = 0
         for typ in types:
             group = [n for n in self.names if of[comp.vars[n].type] == typ]
@@ -268,42 +341,44 @@ class FMUValueBlock(ValueBlock):
                 continue
             vrs = (fmi2.fmi2ValueReference * len(group))(
                 *[comp.vars[n].valueReference for n in group])
-            buf = (c_types[typ] * len(group))() if typ != "String" else None
-            self.groups.append((typ, vrs, buf, start, start + len(group)))
+            buf = (c_types[typ] * len(group))() if typ != "String" else [None] * len(group)
+            self.groups.append((typ, start, start + len(group)))
+            self._arrays.append((vrs, ctypes.c_size_t(len(group)), buf))
             start += len(group)
         self.size = start
-        self._counts = [ctypes.c_size_t(b - a) for *_, a, b in self.groups]
 
     def bind(self) -> None:
         """Look up the instance's C functions (after instantiation, once per run)."""
         fmu = self.comp.fmu
-        self._handle = ctypes.c_void_p(fmu.component)
-        # FMPy has set these ctypes functions' argtypes on its dll (its public attribute).
-        get = {t: _unconverted(getattr(fmu.dll, f"{self._prefix}Get{t}"))
-               for t, *_ in self.groups}
-        put = {t: _unconverted(getattr(fmu.dll, f"{self._prefix}Set{t}"))
-               for t, *_ in self.groups}
-        if self._extra:  # FMI 3 functions also take the number of values (no arrays here)
-            get = {t: _with_count(f) for t, f in get.items()}
-            put = {t: _with_count(f) for t, f in put.items()}
-        self._get, self._set = get, put
+        handle = ctypes.c_void_p(fmu.component)
+
+        def call(verb: str, typ: str):
+            if typ == "String":  # through FMPy: char pointers in and out
+                return (_get_strings if verb == "Get" else _set_strings)(fmu)
+            # FMPy has set these ctypes functions' argtypes on its dll (its public attribute).
+            fn = _unconverted(getattr(fmu.dll, f"{self._prefix}{verb}{typ}"))
+            return _with_count(fn) if self._extra else fn  # FMI 3: also the count of values
+
+        # Per group: (the C function, its arguments, where its values go, its name).
+        self._gets = [(call("Get", t), (handle, *arrays), arrays[2], a, b,
+                       f"{self._prefix}Get{t}")
+                      for (t, a, b), arrays in zip(self.groups, self._arrays, strict=True)]
+        self._sets = [(call("Set", t), (handle, *arrays), arrays[2], a, b,
+                       f"{self._prefix}Set{t}")
+                      for (t, a, b), arrays in zip(self.groups, self._arrays, strict=True)]
         self.forget()
 
     def wrap_calls(self, wrap) -> None:
         """Pass every C function this block calls through ``wrap`` (a timer, say)."""
-        self._get = {t: wrap(f) for t, f in self._get.items()}
-        self._set = {t: wrap(f) for t, f in self._set.items()}
+        self._gets = [(wrap(f), *rest) for f, *rest in self._gets]
+        self._sets = [(wrap(f), *rest) for f, *rest in self._sets]
 
     def get_into(self, store: list, base: int) -> None:
         """store[base : base + size] = the current values, in ``names`` order."""
-        for (typ, vrs, buf, a, b), n in zip(self.groups, self._counts, strict=True):
-            if buf is None:
-                store[base + a: base + b] = [v.decode() if isinstance(v, bytes) else v
-                                             for v in self.comp.fmu.getString(list(vrs))]
-                continue
-            status = self._get[typ](self._handle, vrs, n, buf)
+        for get, args, buf, a, b, what in self._gets:
+            status = get(*args)
             if status > 1:
-                raise FMIStatusError(f"{self._prefix}Get{typ}", status)
+                raise FMIStatusError(what, status)
             store[base + a: base + b] = buf[:]  # a list at once: 4 x faster than the array
 
     def forget(self) -> None:
@@ -318,20 +393,33 @@ class FMUValueBlock(ValueBlock):
         valid) rarely change, so this saves most of their calls.
         """
         called = False
-        for i, (typ, vrs, buf, a, b) in enumerate(self.groups):
+        last = self._last
+        for i, (put, args, buf, a, b, what) in enumerate(self._sets):
             group = values[a:b]
-            if group == self._last[i]:
+            if group == last[i]:
                 continue
-            self._last[i] = group
+            last[i] = group
             called = True
-            if buf is None:
-                self.comp.fmu.setString(list(vrs), list(group))
-                continue
             buf[:] = group
-            status = self._set[typ](self._handle, vrs, self._counts[i], buf)
+            status = put(*args)
             if status > 1:
-                raise FMIStatusError(f"{self._prefix}Set{typ}", status)
+                raise FMIStatusError(what, status)
         return called
+
+
+def _get_strings(fmu):
+    """An fmi2GetString called like the other getters, its values put in ``buf``, a list."""
+    def get(handle, vrs, n, buf):
+        buf[:] = [v.decode() if isinstance(v, bytes) else v for v in fmu.getString(list(vrs))]
+        return 0
+    return get
+
+
+def _set_strings(fmu):
+    def put(handle, vrs, n, buf):
+        fmu.setString(list(vrs), list(buf))
+        return 0
+    return put
 
 
 def _unconverted(fn):

@@ -49,7 +49,7 @@ def _how(c) -> str:
 
     if isinstance(c, Subsystem):
         return f"{c.label}, {len(c.members)} components"
-    return f"{c.label}, {f'FMI {c.model.fmiVersion}' if c.fmu is not None else 'in-process'}"
+    return f"{c.label}, {c.kind.runs_as(c)}"
 
 
 def _optional_line(c, slot) -> list[str]:
@@ -138,9 +138,8 @@ def _component_block(c) -> list[str]:
 def system_lines(system: SystemSpec) -> list[str]:
     lines = []
     for c in system.components.values():
-        how = f"FMI {c.model.fmiVersion}" if c.fmu is not None else "in-process"
         name = f"; {c.model.modelName}" if c.imported else ""
-        lines.append(f"{c.name} ({c.label}, {how}{name})")
+        lines.append(f"{c.name} ({c.label}, {c.kind.runs_as(c)}{name})")
         lines += _component_block(c)
     lines.append(f"connections ({len(system.connections)}):")
     from cosim.transforms import transform_of
@@ -158,8 +157,7 @@ def code_lines(system: SystemSpec) -> list[str]:
     modules): the only files of a run that can run code."""
     from cosim.subsystem import walk
 
-    files = [str(c.origin or c.fmu) if c.fmu is not None else f"{c.source} (python:)"
-             for c in walk(system.components.values())[0].values()]
+    files = [c.kind.code(c) for c in walk(system.components.values())[0].values()]
     return [f"code that runs when this runs: {', '.join(dict.fromkeys(files))}"]
 
 

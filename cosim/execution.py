@@ -28,7 +28,7 @@ from pathlib import Path
 from cosim import algorithms, checkpoint
 from cosim.algorithms import Algorithm
 from cosim.clock import Clock
-from cosim.errors import ConfigError, FMIStatusError, reason
+from cosim.errors import ConfigError, reason
 from cosim.instances import FreshInstances
 from cosim.interface import Component
 from cosim.manipulators import Manipulator, TimedEvents
@@ -53,11 +53,12 @@ ENDED = frozenset({"completed", "terminated", "stopped"})
 
 
 class StopRequested(Exception):  # noqa: N818 - not an error: a normal end
-    """A component returned fmi2Discard with fmi2Terminated set: the run ends normally."""
+    """A component asked to end the simulation (fmi2Discard with fmi2Terminated set, say):
+    the run ends normally. ``wording``: how the summary says it."""
 
-    def __init__(self, component: str, t: float) -> None:
+    def __init__(self, component: str, t: float, wording: str = "asked to stop") -> None:
         super().__init__(f"{component} asked to stop at t={t:g} s")
-        self.component, self.t = component, t
+        self.component, self.t, self.wording = component, t, wording
 
 
 class _ObserverStop(Exception):  # noqa: N818 - not an error: a normal end
@@ -281,10 +282,7 @@ class Execution:
                        "reason": self._explain(comps, exc)}
         except StopRequested as exc:
             status = "terminated"
-            how = ("fmi3DoStep's terminateSimulation" if comps[exc.component].fmi == 3 else
-                   "fmi2Discard with fmi2Terminated")
-            failure = {"component": exc.component, "time_s": exc.t,
-                       "reason": f"asked to stop ({how})"}
+            failure = {"component": exc.component, "time_s": exc.t, "reason": exc.wording}
         except _ObserverStop as exc:
             status = "stopped"
             failure = {"observer": exc.observer, "time_s": exc.t, "reason": exc.reason}
@@ -317,11 +315,11 @@ class Execution:
         n = s.n_steps
         every = round(self.checkpoints.every_s / s.step) if self.checkpoints else 0
         every_row = s.output_every
-        plan = [(name, m, *comps[name].step_function(), alg.publishes_at_once(m),
-                 clock.span(m)) for name in self.order for m in (s.steps.get(name, 1),)]
+        plan = [(name, m, comps[name].step, alg.publishes_at_once(m), clock.span(m))
+                for name in self.order for m in (s.steps.get(name, 1),)]
         if self.timer:
-            plan = [(n, m, self.timer.wrap(f), c, now, h) for n, m, f, c, now, h in plan]
-        late = [(name, m) for name, m, *_, now, _h in plan if not now]
+            plan = [(n, m, self.timer.wrap(f), now, h) for n, m, f, now, h in plan]
+        late = [(name, m) for name, m, _, now, _h in plan if not now]
         # `name` and `at` say which component an exception belongs to and after how many macro
         # steps; None outside the component calls, so a master error (a full disk, say) is not
         # blamed on a component. The time is computed only for a failure.
@@ -339,18 +337,19 @@ class Execution:
                     m.before_step(t, lambda values, t=t, m=m: self._apply(comps, values, t,
                                                                           m.records))
                 source = alg.inputs(w.store)
-                for name, m, do_step, handle, now, h in plan:
+                for name, m, step, now, h in plan:
                     if k % m:
                         continue
                     at = k
                     w.set_inputs(name, source)
-                    status = do_step(handle, t, h, 1)
+                    status = step(t, h)
                     if status == 2 and comps[name].asked_to_stop():
                         # FMI 2.0, 4.2.3: the slave ends the simulation; its outputs and the
                         # others' steps still complete this communication point.
-                        stopping = stopping or StopRequested(name, time_of(k + m))
+                        stopping = stopping or StopRequested(name, time_of(k + m),
+                                                             comps[name].stop_wording)
                     elif status > 1:
-                        raise FMIStatusError(f"fmi{comps[name].fmi}DoStep", status)
+                        raise comps[name].step_error(status)
                     at = k + m
                     problem = w.read(name, publish_now=now)
                     if problem:
@@ -503,8 +502,9 @@ class Execution:
 
     def _explain(self, comps: dict[str, Component], failure: ComponentError) -> str:
         """The FMU's own logged message, if it left one, after fmpy's status text."""
-        said = comps[failure.component].last_messages() if failure.component in comps else None
         reason = failure.reason.rstrip(".")
+        said = comps[failure.component].last_messages(besides=reason) \
+            if failure.component in comps else None
         return f"{reason}: {said}" if said and said not in reason else reason
 
 

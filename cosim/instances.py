@@ -1,11 +1,13 @@
-"""Where an execution gets its FMU instances from, and where it gives them back.
+"""Where an execution gets its component instances from, and where it gives them back.
 
-``FreshInstances`` extracts and instantiates every FMU for one run and frees it afterwards
-(a ``python:`` component needs no extraction: it is a class of this process).
-``InstancePool`` keeps them for the next run in the same process: each FMU is extracted and
-instantiated once, and fmi2Reset between runs, as FMPy's ``efficient_loops`` example does.
-Instantiating our five Python FMUs costs about a second (the interpreter imports numpy, scipy
-and the models); a reset costs milliseconds, and pythonfmu leaks memory per instantiation.
+Both lenders make an instance the one way, ``spec.kind.instance`` (an FMU is extracted into a
+folder of its own; a ``python:`` component is a class of this process and needs none).
+``FreshInstances`` makes every instance for one run and frees it afterwards; instances of one
+spec it lends at once (a live run's spares) share one extraction. ``InstancePool`` keeps them
+for the next run in the same process: each FMU is extracted and instantiated once, and
+fmi2Reset between runs, as FMPy's ``efficient_loops`` example does. Instantiating our five
+Python FMUs costs about a second (the interpreter imports numpy, scipy and the models); a
+reset costs milliseconds, and pythonfmu leaks memory per instantiation.
 """
 
 from __future__ import annotations
@@ -13,33 +15,23 @@ from __future__ import annotations
 import threading
 from pathlib import Path
 
-from cosim.archive import extract
-from cosim.component import FMUComponent
 from cosim.interface import Component
-from cosim.python_component import PythonComponent
-from cosim.system import check_binary
 from cosim.tempdirs import TempDir
 
 
 class FreshInstances:
-    """New instances, freed when released; each FMU is extracted once for all of them (a
-    run's preflight and the run share the extraction)."""
+    """New instances, freed when released."""
 
     def __init__(self) -> None:
         self._tmp = TempDir("run")
         self.workdir = str(self._tmp.path)
-        self._unzipped: dict[tuple[str, str], str] = {}
+        self._folders: dict[tuple[str, str], Path] = {}
 
     def acquire(self, spec) -> Component:
-        if spec.fmu is None:
-            return PythonComponent(spec)
-        key = (str(spec.fmu), spec.name)
-        if key not in self._unzipped:
-            check_binary(Path(spec.fmu), spec.model, f"component {spec.name}")
-            dest = Path(self.workdir) / f"{len(self._unzipped)}_{spec.name}"
-            self._unzipped[key] = str(extract(Path(spec.fmu), dest, f"component {spec.name}",
-                                              inside=Path(self.workdir)))
-        return FMUComponent(spec, self._unzipped[key])
+        key = (spec.kind.reference(spec), spec.name)
+        if key not in self._folders:
+            self._folders[key] = Path(self.workdir) / f"{len(self._folders)}_{spec.name}"
+        return spec.kind.instance(spec, self._folders[key])
 
     def release(self, comp: Component) -> None:
         comp.free()
@@ -60,32 +52,14 @@ class InstancePool:
         self.instantiated = 0  # how many instances this pool created
         self.reused = 0
 
-    @staticmethod
-    def _key(spec) -> tuple | None:
-        if spec.fmu is None:
-            return f"python:{spec.python}", id(spec.python_class), spec.name
-        path = Path(spec.fmu).resolve()
-        try:
-            st = path.stat()
-        except OSError:
-            return None
-        return str(path), st.st_mtime_ns, st.st_size, spec.name
-
     def acquire(self, spec) -> Component:
-        key = self._key(spec)
+        key = spec.kind.pool_key(spec)
         comp = self._idle.pop(key, None)
         if comp is not None:
             self.reused += 1
             return comp
         self.instantiated += 1
-        if spec.fmu is None:
-            comp = PythonComponent(spec)
-        else:
-            check_binary(Path(spec.fmu), spec.model, f"component {spec.name}")
-            dest = Path(self.workdir) / f"{self.instantiated}_{spec.name}"
-            comp = FMUComponent(spec, str(extract(Path(spec.fmu), dest,
-                                                  f"component {spec.name}",
-                                                  inside=Path(self.workdir))))
+        comp = spec.kind.instance(spec, Path(self.workdir) / f"{self.instantiated}_{spec.name}")
         comp.pool_key = key
         return comp
 
@@ -93,7 +67,7 @@ class InstancePool:
         """Reset the instance for the next run; free it if it failed badly, cannot reset, or
         its FMU file changed since it was extracted (a rebuilt FMU gets new instances)."""
         key = comp.pool_key
-        current = key is not None and key == self._key(comp.spec)
+        current = key is not None and key == comp.spec.kind.pool_key(comp.spec)
         if current and key not in self._idle and comp.reset():
             self._idle[key] = comp
         else:

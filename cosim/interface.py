@@ -7,15 +7,20 @@ their variables with the same model description (FMPy's ``ModelDescription``), s
 statuses (0 ok, 1 warning, 2 discard, 3 error, 4 fatal) and have the same life cycle:
 
     instantiate -> enter_initialization -> (set/get) -> exit_initialization
-    -> step ... -> [save_state / load_state] -> reset | free
+    -> step(t, h) ... -> [save_state / load_state] -> reset | free
 
 Values move through ``ValueBlock``s: a fixed list of the component's variables read into or
 written from the execution's flat value store with as few calls as the component allows.
+
+What a box is apart from its instances (how it is named, what a checkpoint's fingerprint
+covers, whether an export can hold it, how an instance is made) is its ``Kind``: each
+``ComponentSpec`` carries one (``spec.kind``), so no other module asks which kind it is.
 """
 
 from __future__ import annotations
 
 import collections
+from pathlib import Path
 
 LOG_KEPT = 1000  # messages kept per instance, the latest (a chatty FMU cannot fill memory)
 MESSAGES_KEPT = 100  # discard, error and fatal messages kept for failure reasons, the latest
@@ -25,7 +30,7 @@ STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal", "pending")
 
 class ValueBlock:
     """A fixed list of one component's variables (``names``, reordered so that each type is
-    contiguous); ``groups`` holds (type, value references, buffer, start, stop) per type."""
+    contiguous); ``groups`` holds (type, start, stop) per type: ``names[start:stop]``."""
 
     names: list[str]
     groups: list[tuple]
@@ -56,7 +61,8 @@ class Component:
     Subclasses implement the life cycle; this class keeps what the execution reads of any of
     them (messages for failure reasons, the log sink, the worst status)."""
 
-    fmi = 2  # the standard whose statuses and call rules apply (2 or 3)
+    # How the end a component asked for is named in the run's summary.
+    stop_wording = "asked to stop"
 
     def __init__(self, spec) -> None:
         self.name = spec.name
@@ -89,12 +95,13 @@ class Component:
         if self.log_sink is not None:
             self.log_sink(self.name, status, category, text)
 
-    def last_messages(self, count: int = 3) -> str | None:
-        """The last ``count`` distinct discard/error/fatal messages, oldest first: an FMU's own
-        reason and the wrapper's report of it often come as two."""
+    def last_messages(self, count: int = 3, besides: str = "") -> str | None:
+        """The last ``count`` distinct discard/error/fatal messages, oldest first, leaving out
+        those ``besides`` already says: an FMU's own reason and the wrapper's report of it
+        often come as two."""
         recent: list[str] = []
         for text in reversed(self.messages):
-            if text not in recent:
+            if text not in recent and text not in besides:
                 recent.insert(0, text)
             if len(recent) == count:
                 break
@@ -126,9 +133,14 @@ class Component:
         """A ValueBlock over these variables."""
         raise NotImplementedError
 
-    def step_function(self):
-        """(do_step, handle): the call the time loop makes per step, as
-        ``do_step(handle, t, h, noSetFMUStatePriorToCurrentPoint) -> status``."""
+    def step(self, t: float, h: float) -> int:
+        """One communication step from t to t + h; its status. An instance may bind this per
+        instance (an FMU binds its handle in a closure), so the loop calls it as it is."""
+        raise RuntimeError(f"{self.name} is not instantiated")
+
+    def step_error(self, status: int) -> Exception:
+        """What a step that returned ``status`` (a discard not asked for, an error, a fatal)
+        raises, in the words of the component's kind."""
         raise NotImplementedError
 
     def asked_to_stop(self) -> bool:
@@ -165,3 +177,52 @@ class Component:
     def _reset_record(self) -> None:
         self.messages.clear()
         self.worst_status = 0
+
+
+class Kind:
+    """What one kind of box is, apart from its instances; every ``ComponentSpec`` carries
+    one (``spec.kind``). Subclasses: ``cosim.component.FMUKind``,
+    ``cosim.python_component.PythonKind``."""
+
+    name = ""  # the system file's key for it: fmu, python
+    exportable = False  # an export or an SSP can hold it (an FMU file)
+
+    def reference(self, spec) -> str:
+        """What the system file names: the FMU's path, or 'module:Class'."""
+        raise NotImplementedError
+
+    def label(self, spec) -> str:
+        """How messages name what runs it: the FMU's file name, or 'python:module:Class'."""
+        raise NotImplementedError
+
+    def runs_as(self, spec) -> str:
+        """How it runs, for ``info`` and ``check-system``: 'FMI 2.0', 'in-process'."""
+        raise NotImplementedError
+
+    def code(self, spec) -> str:
+        """The file whose code runs when it runs."""
+        raise NotImplementedError
+
+    def origin(self, spec) -> str:
+        """Where its code came from, as a checkpoint records it."""
+        raise NotImplementedError
+
+    def digest(self, spec) -> str | None:
+        """The SHA-256 of its code, for a checkpoint's or a session's fingerprint."""
+        raise NotImplementedError
+
+    def sources(self, spec) -> list[Path] | None:
+        """The source files its digest covers, if a checkpoint lists them (None: its file
+        alone, ``origin``)."""
+        return None
+
+    def pool_key(self, spec) -> tuple | None:
+        """What an idle instance must match to serve ``spec`` again (None: never reused);
+        its first and last items name the box and the instance."""
+        raise NotImplementedError
+
+    def instance(self, spec, folder: Path) -> Component:
+        """The factory: a new instance of ``spec``. ``folder`` is its own for any files it
+        needs (not created unless it does); files already there from another instance of
+        the same spec are used as they are."""
+        raise NotImplementedError

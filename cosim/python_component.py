@@ -9,7 +9,9 @@ from it (the constructor with ``instance_name`` and ``resources``, ``setup_exper
 ``_get_fmu_state``/``_set_fmu_state``, ``terminate``), and maps their outcomes to FMI statuses
 the same way: ``do_step`` returning False is fmi2Discard with fmi2Terminated set, and an
 exception is fmi2Fatal with the exception logged. So the class gives the same results in-process
-as the FMU that ``pythonfmu build`` makes of it, without the FMI round trip.
+as the FMU that ``pythonfmu build`` makes of it, without the FMI round trip. Its failures are
+told in its own words, not FMI's: the method that raised, what it raised, and the file and
+line it raised at.
 
 Its model description is the one the FMU would carry: the class's own ``to_xml()``, read and
 validated by FMPy. It declares state support only if the class overrides ``_get_fmu_state``
@@ -30,8 +32,9 @@ import zipfile
 from pathlib import Path
 from xml.etree.ElementTree import tostring
 
+from cosim.checkpoint import sources_digest
 from cosim.errors import ConfigError, Interrupted, brief, exhausted, reason
-from cosim.interface import Component, ValueBlock
+from cosim.interface import Component, Kind, ValueBlock
 
 _CONVERT = {"Real": float, "Integer": int, "Enumeration": int, "Boolean": bool, "String": str}
 
@@ -189,42 +192,83 @@ def _keeps_state(cls: type) -> bool:
     return cls._get_fmu_state is not _slave_base()._get_fmu_state
 
 
+class PythonKind(Kind):
+    """A pythonfmu-style class (``python: module:Class``), run in this process."""
+
+    name = "python"
+
+    def reference(self, spec) -> str:
+        return spec.python
+
+    def label(self, spec) -> str:
+        return f"python:{spec.python}"
+
+    def runs_as(self, spec) -> str:
+        return "in-process"
+
+    def code(self, spec) -> str:
+        return f"{spec.source} (python:)"
+
+    def origin(self, spec) -> str:
+        return f"python:{spec.python}"
+
+    def sources(self, spec) -> list[Path]:
+        """Its module and every module of the project it imports."""
+        return [] if spec.source is None else source_files(spec.source)
+
+    def digest(self, spec) -> str | None:
+        return None if spec.source is None else sources_digest(self.sources(spec))
+
+    def pool_key(self, spec) -> tuple:
+        return f"python:{spec.python}", id(spec.python_class), spec.name
+
+    def instance(self, spec, folder: Path) -> PythonComponent:
+        return PythonComponent(spec)  # a class of this process: no files
+
+
+PYTHON = PythonKind()
+
+
 class PythonComponent(Component):
     """A pythonfmu-style slave class, instantiated and stepped in this process."""
+
+    stop_wording = "asked to stop (do_step returned False)"
 
     def __init__(self, spec) -> None:
         super().__init__(spec)
         self.cls = spec.python_class
         self.slave = None
         self._stop = False
+        self._failure = "do_step failed"  # what the last failed step raised
 
     # --- calls, with pythonfmu's export library's outcomes ------------------------------------
     # Whatever a slave raises is its failure, SystemExit and KeyboardInterrupt included (as
     # the FMU's C code would catch them); only the program's own signal (``Interrupted``)
     # goes through, so that Ctrl-C and SIGTERM still end a run whose component hangs.
     def _run(self, what: str, fn):
+        """``fn()``, a call of the class's method ``what``."""
         try:
             result = fn()
         except Interrupted:
             raise
         except BaseException as exc:
-            self.fatal(what, exc)
-            raise _FatalError(what) from exc
+            raise _FatalError(self.fatal(what, exc)) from exc
         self._drain()
         return result
 
-    def fatal(self, what: str, exc: BaseException, said: str | None = None) -> None:
-        """An exception in the class: fmi2Fatal, as pythonfmu's export library reports it
-        (or ``said``, what is wrong with a value it returned), with the file and line it came
-        from (the run's message shows it) and, in the log sink only (fmu.log), its whole
-        traceback."""
+    def fatal(self, what: str, exc: BaseException, said: str | None = None) -> str:
+        """An exception in the class's method ``what``: fmi2Fatal, as pythonfmu's export
+        library has it, logged as 'do_step raised ValueError(...) at FILE line N (in FN)' (or
+        ``said``, what is wrong with a value it returned) and, in the log sink only
+        (fmu.log), with its whole traceback. Returns the logged line."""
         self._drain()
-        self.logged(4, "logStatusFatal", (said or f"Fatal py exception encountered: [{what}] "
-                                          f"{exc!r}") + f" at {raised_at(exc)}")
+        text = said or f"{what} raised {exc!r} at {raised_at(exc)}"
+        self.logged(4, "logStatusFatal", text)
         if self.log_sink is not None:
             self.log_sink(self.name, 4, "logStatusFatal", "".join(
                 traceback.format_exception(type(exc), exc, exc.__traceback__)).rstrip())
         self.worst_status = 4
+        return text
 
     def _drain(self) -> None:
         queue = getattr(self.slave, "log_queue", None)
@@ -234,45 +278,52 @@ class PythonComponent(Component):
                         str(msg.msg))
 
     def instantiate(self) -> None:
-        self.slave = self._run("initialize", lambda: self.cls(
+        self.slave = self._run(f"{self.cls.__name__}()", lambda: self.cls(
             instance_name=self.name, resources=None, visible=False))
+        self._bind_step()
         self.instantiated = True
 
     def enter_initialization(self, t0: float, stop: float, parameters: dict[str, object],
                              tolerance: float | None = None) -> None:
         if not self.instantiated:
             self.instantiate()
-        self._run("setupExperiment", lambda: self.slave.setup_experiment(t0, stop, tolerance))
-        self._run("enterInitializationMode", self.slave.enter_initialization_mode)
+        self._run("setup_experiment", lambda: self.slave.setup_experiment(t0, stop, tolerance))
+        self._run("enter_initialization_mode", self.slave.enter_initialization_mode)
         if parameters:
             self.set(parameters)
 
     def exit_initialization(self) -> None:
-        self._run("exitInitializationMode", self.slave.exit_initialization_mode)
+        self._run("exit_initialization_mode", self.slave.exit_initialization_mode)
 
     def block(self, names: list[str]) -> PythonValueBlock:
         return PythonValueBlock(self, names)
 
-    def step_function(self):
-        step = self.slave.do_step
+    def _bind_step(self) -> None:
+        """``step(t, h)``, this slave's do_step with pythonfmu's outcomes (False: discard,
+        asking to stop; an exception: fatal), bound to the instance."""
+        slave = self.slave
+        do_step = slave.do_step
 
-        def do_step(handle, t, h, no_set_prior):
+        def step(t: float, h: float) -> int:
             try:
-                ok = step(t, h)
+                ok = do_step(t, h)
             except Interrupted:
                 raise
             except BaseException as exc:
-                self.fatal("doStep", exc)
+                self._failure = self.fatal("do_step", exc)
                 return 4
-            if self.slave.log_queue:
+            if slave.log_queue:
                 self._drain()
             if ok:
                 return 0
             self._stop = True
             return 2
 
-        _CALLS.add(do_step.__code__)
-        return do_step, None
+        _CALLS.add(step.__code__)
+        self.step = step
+
+    def step_error(self, status: int) -> Exception:
+        return _FatalError(self._failure)
 
     def asked_to_stop(self) -> bool:
         return self._stop
@@ -280,16 +331,18 @@ class PythonComponent(Component):
     def set(self, values: dict[str, object]) -> None:
         for typ, (vrs, vals) in self.by_type(values).items():
             vals = [_CONVERT[typ](x) for x in vals]
-            self._run(f"set{typ}", lambda t=typ, r=vrs, x=vals: getattr(self.slave, _SET[t])(r, x))
+            self._run(_SET[typ], lambda t=typ, r=vrs, x=vals: getattr(self.slave, _SET[t])(r, x))
 
     def save_state(self) -> bytes:
         if not _keeps_state(self.cls):
-            raise _FatalError("_get_fmu_state")
+            raise _FatalError(f"{self.cls.__name__} has no _get_fmu_state of its own: its "
+                              "state cannot be saved")
         state = self._run("_get_fmu_state", self.slave._get_fmu_state)
-        return self._run("SerializeFMUstate", lambda: self.cls._fmu_state_to_bytes(state))
+        return self._run("_fmu_state_to_bytes", lambda: self.cls._fmu_state_to_bytes(state))
 
     def load_state(self, blob: bytes) -> None:
-        state = self._run("DeSerializeFMUstate", lambda: self.cls._fmu_state_from_bytes(blob))
+        state = self._run("_fmu_state_from_bytes",
+                          lambda: self.cls._fmu_state_from_bytes(blob))
         self._run("_set_fmu_state", lambda: self.slave._set_fmu_state(state))
 
     def reset(self) -> bool:
@@ -309,6 +362,7 @@ class PythonComponent(Component):
             with contextlib.suppress(_FatalError):
                 self._run("terminate", self.slave.terminate)
         self.slave, self.instantiated = None, False
+        self.__dict__.pop("step", None)
 
 
 _CALLS: set = set()  # code objects of the calls into a slave (``in_call``)
@@ -328,7 +382,7 @@ class _MisreadError(Exception):
     """A get call returned the wrong number of values."""
 
 
-def _misconverted(block, get, values, a: int, b: int) -> str | None:
+def _misconverted(block, get: str, values, a: int, b: int) -> str | None:
     """'get_real returned 'abc' (a str) for y, a Real', if a value is of the wrong type."""
     for name, value in zip(block.names[a:b], values if isinstance(values, list | tuple)
                            else (), strict=False):
@@ -336,18 +390,16 @@ def _misconverted(block, get, values, a: int, b: int) -> str | None:
         try:
             _READ[typ](value)
         except Exception:  # noqa: BLE001 - any failure to convert is the wrong type
-            return (f"{get.__name__} returned {brief(value, 40)} (a {type(value).__name__}) "
+            return (f"{get} returned {brief(value, 40)} (a {type(value).__name__}) "
                     f"for {name}, a {typ}")
     return None
 
 
 class _FatalError(RuntimeError):
-    """A slave method raised: fmi2Fatal, as pythonfmu's export library reports it."""
+    """A slave method raised, or returned what it may not: fmi2Fatal, as pythonfmu's export
+    library has it; the message says what happened, in the class's words."""
 
     status = 4
-
-    def __init__(self, what: str) -> None:
-        super().__init__(f"{what} failed with status 4 (fatal).")
 
 
 class PythonValueBlock(ValueBlock):
@@ -358,22 +410,23 @@ class PythonValueBlock(ValueBlock):
         kinds = {n: comp.vars[n].type for n in names}
         self.names = sorted(names, key=lambda n: _TYPES.index(kinds[n]))
         self.groups = []
+        self._vrs = []  # per group: its value references
         start = 0
         for typ in _TYPES:
             group = [n for n in self.names if kinds[n] == typ]
             if group:
-                vrs = [comp.vars[n].valueReference for n in group]
-                self.groups.append((typ, vrs, None, start, start + len(group)))
+                self.groups.append((typ, start, start + len(group)))
+                self._vrs.append([comp.vars[n].valueReference for n in group])
                 start += len(group)
         self.size = start
         self._last: list = []
 
     def bind(self) -> None:
         slave = self.comp.slave
-        self._get = [(getattr(slave, _GET[t]), vrs, _READ[t], a, b)
-                     for t, vrs, _, a, b in self.groups]
-        self._put = [(getattr(slave, _SET[t]), vrs, _CONVERT[t], a, b)
-                     for t, vrs, _, a, b in self.groups]
+        self._get = [(getattr(slave, _GET[t]), vrs, _READ[t], a, b, _GET[t])
+                     for (t, a, b), vrs in zip(self.groups, self._vrs, strict=True)]
+        self._put = [(getattr(slave, _SET[t]), vrs, _CONVERT[t], a, b, _SET[t])
+                     for (t, a, b), vrs in zip(self.groups, self._vrs, strict=True)]
         self.forget()
 
     def wrap_calls(self, wrap) -> None:
@@ -381,7 +434,7 @@ class PythonValueBlock(ValueBlock):
         self._put = [(wrap(f), *rest) for f, *rest in self._put]
 
     def get_into(self, store: list, base: int) -> None:
-        for get, vrs, convert, a, b in self._get:
+        for get, vrs, convert, a, b, what in self._get:
             values = None  # what get returned, if it returned
             try:
                 values = get(vrs)
@@ -392,11 +445,12 @@ class PythonValueBlock(ValueBlock):
             except Interrupted:
                 raise
             except _MisreadError as exc:
-                self.comp.logged(4, "logStatusFatal", f"{get.__name__} returned {exc}")
-                raise _FatalError("get") from None
+                text = f"{what} returned {exc}"
+                self.comp.logged(4, "logStatusFatal", text)
+                raise _FatalError(text) from None
             except BaseException as exc:  # noqa: BLE001 - the slave's failure, as in _run
-                self.comp.fatal("get", exc, _misconverted(self, get, values, a, b))
-                raise _FatalError("get") from exc
+                said = _misconverted(self, what, values, a, b)
+                raise _FatalError(self.comp.fatal(what, exc, said)) from exc
             store[base + a: base + b] = values
 
     def forget(self) -> None:
@@ -404,7 +458,7 @@ class PythonValueBlock(ValueBlock):
 
     def set_values(self, values) -> bool:
         called = False
-        for i, (put, vrs, convert, a, b) in enumerate(self._put):
+        for i, (put, vrs, convert, a, b, what) in enumerate(self._put):
             group = values[a:b]
             if group == self._last[i]:
                 continue
@@ -415,8 +469,7 @@ class PythonValueBlock(ValueBlock):
             except Interrupted:
                 raise
             except BaseException as exc:
-                self.comp.fatal("set", exc)
-                raise _FatalError("set") from exc
+                raise _FatalError(self.comp.fatal(what, exc)) from exc
         return called
 
 

@@ -116,7 +116,7 @@ def resolved(s: Scenario, algorithm: str) -> dict:
         "description": s.doc.get("description"),
         "relative_tolerance": s.relative_tolerance,
         "inputs": None if s.inputs is None else str(s.inputs.path),
-        "components": {n: {("fmu" if c.fmu else "python"): str(c.fmu or c.python),
+        "components": {n: {c.kind.name: c.kind.reference(c),
                            "parameters": c.parameters}
                        for n, c in s.system.components.items()},
     }

@@ -90,14 +90,13 @@ def load_fmu_scenario(path: str | Path, sets: list[str] | None = None,
                       stop_time: float | None = None, record: list[str] | None = None):
     """A scenario of the FMU alone (the module docstring)."""
     from cosim.scenario import Scenario, _check_horizon, _record, assignments, parse_set_option
-    from cosim.system import ComponentSpec, SystemSpec, read_fmu, validate_system
+    from cosim.system import SystemSpec, fmu_component, read_fmu, validate_system
 
     path = Path(path)
     where = str(path)
     model = read_fmu(path.resolve(), where)
-    name = instance_name(model)
-    spec = ComponentSpec(name, path.resolve(), source=path.resolve())
-    spec.model = model
+    spec = fmu_component(instance_name(model), path.resolve(), where, model)
+    name = spec.name
     system = SystemSpec(path, {name: spec}, [], [])
     validate_system(system)
     variables = {v.name for v in model.modelVariables}

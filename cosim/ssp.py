@@ -23,7 +23,7 @@ from cosim.system import (
     Connection,
     SystemSpec,
     check_name,
-    read_fmu,
+    fmu_component,
 )
 from cosim.units import unit_of
 
@@ -110,7 +110,7 @@ def _local(name: str) -> str:
 
 def _write_component(elements: ET.Element, system: SystemSpec, comp, member: str,
                      parameters: dict, units: dict) -> None:
-    if comp.fmu is None:
+    if not comp.kind.exportable:
         raise ConfigError(f"{system.path}: components.{comp.name} runs in-process "
                           f"({comp.label}); an SSP holds FMUs: build it into one first")
     el = ET.SubElement(elements, _q("ssd", "Component"), name=_local(comp.name),
@@ -238,7 +238,7 @@ def fmu_members(system: SystemSpec) -> dict[str, str]:
     names: dict[str, str] = {}
     taken: dict[str, Path] = {}
     for comp in system.components.values():
-        if comp.fmu is None:  # in-process: no member
+        if not comp.kind.exportable:  # in-process: no member
             continue
         where = Path(comp.fmu).resolve()
         name = comp.fmu.name
@@ -256,7 +256,7 @@ def write_ssp(system: SystemSpec, parameters: dict, path: Path, start: float,
         z.writestr("SystemStructure.ssd", _xml(ssd_document(system, parameters, start, stop)))
         z.writestr(FMPY_SSV, _xml(fmpy_parameter_set(system, parameters)))
         for comp in system.components.values():
-            if comp.fmu is None:
+            if not comp.kind.exportable:
                 continue  # refused by ssd_document above, naming it
             member = f"resources/{members[comp.name]}"
             if member not in z.namelist():
@@ -435,9 +435,8 @@ def _read_component(el: ET.Element, i: int, prefix: str, doc: _Document,
         raise ConfigError(f"{w}: implementation {brief(el.get('implementation'))}; this "
                           "master runs FMUs as co-simulation")
     fmu = _source(el, doc.workdir, w)
-    spec = ComponentSpec(prefix + name, fmu, source=fmu)
+    spec = fmu_component(prefix + name, fmu, f"{doc.path}: component {prefix + name}")
     spec.origin = f"{Path(doc.path).resolve()}!/{el.get('source')}"
-    spec.model = read_fmu(spec.fmu, f"{doc.path}: component {spec.name}")
     ports = content.connectors(el, spec, doc.units, w)  # by the FMU's own names
     mapping = _read_map(el, f"{w}: annotation {MAP_ANNOTATION}")
     if mapping:

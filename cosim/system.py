@@ -36,6 +36,7 @@ import yaml
 
 from cosim.errors import ConfigError, Note, brief, exhausted, reason, suggest
 from cosim.fmitypes import connectable, int_range, kind, unsupported
+from cosim.interface import Kind
 
 
 class SystemWarning(UserWarning):
@@ -76,6 +77,13 @@ class ComponentSpec:
     slot: str | None = None
     origin: str | None = None  # where the FMU came from, if not ``fmu`` (an SSP's member)
     variables: dict = field(default_factory=dict)  # a map: slot's name -> the FMU's own name
+    # What kind of box it is (cosim.component.FMU, cosim.python_component.PYTHON): everything
+    # that differs between kinds, from its label to the factory of its instances.
+    kind: Kind | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind is None:
+            raise TypeError(f"component {self.name}: a ComponentSpec needs its kind")
 
     @property
     def fmi(self) -> int:
@@ -90,7 +98,7 @@ class ComponentSpec:
     @property
     def label(self) -> str:
         """How messages name what runs it: the FMU's file name or 'python:module:Class'."""
-        return self.fmu.name if self.fmu is not None else f"python:{self.python}"
+        return self.kind.label(self)
 
     def fmi_of(self, var: str) -> int:
         return self.fmi
@@ -658,11 +666,20 @@ def load_component(name: str, spec, path: Path, where: str | None = None,
             raise ConfigError(f"{where}.fmu: must be the FMU's path, relative to this file")
         file_value(spec["fmu"], f"{where}.fmu")
         fmu = (path.parent / spec["fmu"]).resolve()
-        c = ComponentSpec(name, fmu, source=fmu)
-        c.model = read_fmu(fmu, where)
+        c = fmu_component(name, fmu, where)
     if c.imported:  # a class not imported has no variables to map yet
         c.model = apply_map(c.model, mapping, f"{where}.variables", c.label)
     c.variables = mapping
+    return c
+
+
+def fmu_component(name: str, fmu: Path, where: str, model=None) -> ComponentSpec:
+    """An FMU component of the file ``fmu`` (resolved), its model description read (unless
+    given: ``model``)."""
+    from cosim.component import FMU
+
+    c = ComponentSpec(name, fmu, source=fmu, kind=FMU)
+    c.model = model or read_fmu(fmu, where)
     return c
 
 
@@ -670,7 +687,7 @@ def python_component(name: str, ref, base_dir: Path, where: str, parameters: dic
                      slot: str | None = None, import_python: bool = True) -> ComponentSpec:
     """A ``python: module:Class`` component: the class imported, its model description read
     (or, with ``import_python=False``, only its file located and read, nothing run)."""
-    from cosim.python_component import load_class, model_description
+    from cosim.python_component import PYTHON, load_class, model_description
 
     if not isinstance(ref, str) or not ref:
         raise ConfigError(f"{where}.python: must read 'package.module:Class' or 'file.py:Class'")
@@ -678,10 +695,11 @@ def python_component(name: str, ref, base_dir: Path, where: str, parameters: dic
         from cosim.python_source import locate
 
         return ComponentSpec(name, None, parameters or {}, python=ref,
-                             source=locate(ref, base_dir, f"{where}.python"), slot=slot)
+                             source=locate(ref, base_dir, f"{where}.python"), slot=slot,
+                             kind=PYTHON)
     cls, source = load_class(ref, base_dir, f"{where}.python")
     c = ComponentSpec(name, None, parameters or {}, python=ref, python_class=cls,
-                      source=source, slot=slot)
+                      source=source, slot=slot, kind=PYTHON)
     c.model = model_description(cls, name, f"{where}.python")
     return c
 
@@ -804,16 +822,17 @@ def check_values(system: SystemSpec) -> None:
 
 def _check_once_per_process(system: SystemSpec) -> None:
     """Two instances of an FMU that declares canBeInstantiatedOnlyOncePerProcess cannot run."""
-    seen: dict[Path, str] = {}
+    seen: dict[str, str] = {}
     for c in system.components.values():
         cs = getattr(c.model, "coSimulation", None)
-        if c.fmu is None or not getattr(cs, "canBeInstantiatedOnlyOncePerProcess", False):
+        if not getattr(cs, "canBeInstantiatedOnlyOncePerProcess", False):
             continue
-        if c.fmu in seen:
-            raise ConfigError(f"{system.path}: components {seen[c.fmu]} and {c.name} are both "
-                              f"{c.fmu.name}, which can be instantiated only once per process "
+        box = c.kind.reference(c)
+        if box in seen:
+            raise ConfigError(f"{system.path}: components {seen[box]} and {c.name} are both "
+                              f"{c.label}, which can be instantiated only once per process "
                               "(its modelDescription says so); give each its own FMU")
-        seen[c.fmu] = c.name
+        seen[box] = c.name
 
 
 def _check_units(conn: Connection, src_end: tuple, dst_end: tuple, w: str,

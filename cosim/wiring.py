@@ -93,7 +93,7 @@ class Wiring:
                 self.sources[name] = (block, [self.slot[(name, v)] for v in block.names],
                                       [0.0] * block.size)
         # Each block's slices of Real values, checked for NaN and infinity after every read.
-        self.reals = {n: [(a, b) for typ, _, _, a, b in block.groups if kind(typ) == "Real"]
+        self.reals = {n: [(a, b) for typ, a, b in block.groups if kind(typ) == "Real"]
                       for n, block in self.readers.items()}
 
     def bind(self) -> None:
@@ -139,7 +139,7 @@ class Wiring:
         block.get_into(buffer, 0)
         for i, slot in enumerate(slots):
             self.store[slot] = buffer[i]
-        for typ, _, _, a, b in block.groups:
+        for typ, a, b in block.groups:
             if kind(typ) == "Real":
                 for i in range(a, b):
                     if not math.isfinite(buffer[i]):
@@ -158,7 +158,7 @@ class Wiring:
 
     def kinds(self) -> dict[str, dict[str, str]]:
         """Each read variable's FMI type, by instance."""
-        return {n: {b.names[i]: typ for typ, _, _, a, z in b.groups for i in range(a, z)}
+        return {n: {b.names[i]: typ for typ, a, z in b.groups for i in range(a, z)}
                 for n, b in self.readers.items()}
 
     def pending_named(self) -> dict[str, dict[str, object]]:

@@ -144,8 +144,6 @@ def _ssp_pair(repeats: int) -> tuple[float, float]:
 _INSTANTIATE = """
 import json, sys, time
 from pathlib import Path
-from cosim.archive import extract
-from cosim.component import FMUComponent
 from cosim.scenario import load_scenario
 from lidar_esc.bench_live import bench_live
 s = load_scenario(sys.argv[1])
@@ -154,7 +152,7 @@ for (c, v), val in s.initial_values().items():
     init.setdefault(c, {})[v] = val
 out = {}
 for label in ("cold", "warm"):
-    comps = [FMUComponent(spec, str(extract(spec.fmu, Path(sys.argv[2], label, n), n)))
+    comps = [spec.kind.instance(spec, Path(sys.argv[2], label, n))
              for n, spec in s.system.components.items()]
     start = time.process_time()
     for c in comps:

@@ -299,7 +299,7 @@ def export(scenario_path: str | Path, out: str | Path, container: bool = False,
 def _refuse_in_process(scenario: Scenario) -> None:
     """An export holds FMUs: a python: component (located, never imported) is refused."""
     for comp in scenario.system.components.values():
-        if comp.fmu is None:
+        if not comp.kind.exportable:
             raise ConfigError(f"{scenario.system.path}: components.{comp.name} runs in-process "
                               f"({comp.label}); an export holds FMUs: build it into one first "
                               "(lidar-esc build-fmus)")
@@ -384,7 +384,7 @@ def _use_fmi3_builds(scenario: Scenario, fmi3: dict[str, Path], ours: set[Path])
     from cosim.varmap import apply_map
 
     for comp in scenario.system.components.values():
-        if comp.fmu is not None and Path(comp.fmu).resolve() in ours:
+        if comp.kind.exportable and Path(comp.fmu).resolve() in ours:
             comp.fmu = fmi3[Path(comp.fmu).stem]
             where = f"{scenario.path}: components.{comp.name}"
             comp.model = apply_map(read_fmu(comp.fmu, where), comp.variables, where, comp.label)

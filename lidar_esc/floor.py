@@ -101,4 +101,4 @@ def floor_fmu(fmu: Path, out: Path) -> Path:
 def floor_fmus(system, out: Path) -> dict[str, Path]:
     """{instance: its floor FMU} for every FMU component of a loaded system."""
     return {name: floor_fmu(Path(c.fmu), out) for name, c in system.components.items()
-            if c.fmu is not None}
+            if c.kind.exportable}

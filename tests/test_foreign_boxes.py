@@ -320,8 +320,9 @@ def test_an_in_process_exception_names_its_file_and_line_and_logs_its_traceback(
     line = next(i for i, text in enumerate(module.read_text().splitlines(), start=1)
                 if "injected fault" in text)
     reason = summary["failure"]["reason"]
-    assert summary["status"] == "failed" and "RuntimeError('injected fault')" in reason
-    assert f"{module} line {line} (in do_step)" in reason
+    assert summary["status"] == "failed"  # in the class's words, none of FMI's
+    assert reason == f"do_step raised RuntimeError('injected fault') at {module} line {line} " \
+                     "(in do_step)"
     log = (tmp_path / "run" / "fmu.log").read_text()
     assert "Traceback (most recent call last):" in log and f'line {line}, in do_step' in log
     assert 'raise RuntimeError("injected fault")' in log

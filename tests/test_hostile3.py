@@ -209,7 +209,7 @@ CASES = [
     ("input-file-a-column-twice", lambda ws: _input_run(ws, "time,p.u,p.u\n0,1,5\n1,2,6\n"), 2,
      ["in.csv", "'p.u' appears twice"]),
     ("python-do-step-calls-sys-exit", lambda ws: _box_run(ws, "Exits"), 1,
-     ["b at t=0.3 s", "SystemExit"]),
+     ["b at t=0.3 s: do_step raised SystemExit(0) at", "comp.py line"]),
     ("set-dither-phase-1e308", lambda ws: ["run", str(LOOP), "--set", "esc.dither_phase=1e308",
                                            "--out", str(ws.root / "o")], 2,
      ["--set esc.dither_phase=1e308", "declared range"]),

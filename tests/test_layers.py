@@ -2,6 +2,7 @@
 the FMU wrappers know neither the master nor the application."""
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -46,3 +47,11 @@ def test_the_check_sees_every_kind_of_import(tmp_path, code):
     sample = tmp_path / "x.py"
     sample.write_text(code)
     assert "models" in imported_packages(sample)
+
+
+def test_no_module_asks_which_kind_a_component_is():
+    """What differs between an FMU and an in-process class is its kind's (``spec.kind``):
+    no module of the master tells them apart by an absent FMU path."""
+    asks = {str(p.relative_to(REPO)): n for p in (REPO / "cosim").rglob("*.py")
+            if (n := len(re.findall(r"\.fmu is (?:not )?None", p.read_text())))}
+    assert asks == {}

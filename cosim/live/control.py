@@ -128,8 +128,7 @@ class Probe:
         else:
             t = s.start_time  # a fresh instance, from the start
         inst.call(lambda: inst.set(own))
-        do_step, handle = inst.step_function()
-        status = inst.call(lambda: do_step(handle, t, s.step * s.steps.get(comp, 1), 1))
+        status = inst.call(lambda: inst.step(t, s.step * s.steps.get(comp, 1)))
         if status > 1:
             return inst.last_message() or f"its step at t={t:g} s returned status {status}"
         return _not_finite(inst)

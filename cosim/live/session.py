@@ -34,10 +34,10 @@ def digests(scenario: Scenario) -> dict:
     """The sha256 of every file the run reads: the system file and its bases, each
     component's code (``cosim.checkpoint``'s digest: the FMU, or a python: component's
     source files) and the input file."""
-    from cosim.checkpoint import _component_digest, sha256_file
+    from cosim.checkpoint import sha256_file
 
     out = {"system": {str(p): sha256_file(p) for p in system_files(scenario.system.path)},
-           "components": {n: _component_digest(c)
+           "components": {n: c.kind.digest(c)
                           for n, c in scenario.system.components.items()}}
     if scenario.inputs is not None:
         out["inputs"] = sha256_file(scenario.inputs.path)
@@ -141,7 +141,7 @@ def check_digests(session: dict, system_path: Path | None, swaps: dict, replaced
     file is named instead of giving other results. ``system_path`` None: the command line
     named another system; ``replaced``: the components its swaps replace (neither is
     checked)."""
-    from cosim.checkpoint import _component_digest, sha256_file
+    from cosim.checkpoint import sha256_file
     from cosim.system import load_system
 
     recorded_ = session.get("digests")
@@ -167,7 +167,7 @@ def check_digests(session: dict, system_path: Path | None, swaps: dict, replaced
             if name in replaced:
                 continue
             try:
-                digest = _component_digest(c)
+                digest = c.kind.digest(c)
             except (OSError, ConfigError):
                 digest = None
             if not isinstance(wanted, dict) or wanted.get(name) != digest:
