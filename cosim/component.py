@@ -161,28 +161,32 @@ class FMUComponent(Component):
     def _bind_step(self) -> None:
         """``step(t, h)``, this instance's fmi2DoStep with its handle bound (and
         noSetFMUStatePriorToCurrentPoint true: the master never sets an earlier state back
-        while it runs), an instance attribute so the loop's call goes straight to it. For
-        FMI 3 it returns fmi3Discard when the FMU set terminateSimulation (so the loop asks
+        while it runs), an instance attribute so the loop's call goes straight to it. Its
+        arguments are ctypes objects made once, the times written into them (half the cost
+        of ctypes converting four arguments, ``_unconverted``). For FMI 3 it returns
+        fmi3Discard when the FMU set terminateSimulation (so the loop asks
         ``asked_to_stop``, as for FMI 2)."""
-        handle = self.fmu.component
+        handle = ctypes.c_void_p(self.fmu.component)
+        t_now, h_now = ctypes.c_double(), ctypes.c_double()
         if self.fmi == 2:
-            raw2 = self.fmu.dll.fmi2DoStep
+            do_step, true = _unconverted(self.fmu.dll.fmi2DoStep), fmi2.fmi2Boolean(1)
 
             def step(t: float, h: float) -> int:
-                return raw2(handle, t, h, 1)
+                t_now.value, h_now.value = t, h
+                return do_step(handle, t_now, h_now, true)
 
             self.step = step
             return
-        raw = self.fmu.dll.fmi3DoStep
+        do_step3 = _unconverted(self.fmu.dll.fmi3DoStep)
         event, stop, early = fmi3.fmi3Boolean(), fmi3.fmi3Boolean(), fmi3.fmi3Boolean()
         last = fmi3.fmi3Float64()
-        refs = (ctypes.byref(event), ctypes.byref(stop), ctypes.byref(early),
-                ctypes.byref(last))
-        no_set_prior = fmi3.fmi3Boolean(True)
+        after = (fmi3.fmi3Boolean(True), ctypes.byref(event), ctypes.byref(stop),
+                 ctypes.byref(early), ctypes.byref(last))
 
         def step3(t: float, h: float) -> int:
             stop.value = False  # an FMU that leaves it unwritten has not asked
-            status = raw(handle, t, h, no_set_prior, *refs)
+            t_now.value, h_now.value = t, h
+            status = do_step3(handle, t_now, h_now, *after)
             if stop.value and status <= 2:
                 self._terminate_requested = True
                 return 2

@@ -19,7 +19,9 @@ happened) then steps to the end and gives every instance back, however it ends.
 from __future__ import annotations
 
 import base64
+import functools
 import json
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -32,6 +34,7 @@ from cosim.errors import ConfigError, reason
 from cosim.instances import FreshInstances
 from cosim.interface import Component
 from cosim.manipulators import Manipulator, TimedEvents
+from cosim.observers import Observer
 from cosim.scenario import Scenario
 from cosim.system import step_order
 from cosim.wiring import Wiring
@@ -158,6 +161,7 @@ class Execution:
         self._pool = None
         self._state = "new"  # new -> initialized -> done
         self._k = 0
+        self._now = scenario.start_time  # the time of the step being taken
 
     def _initial_values(self) -> dict[str, dict[str, object]]:
         s = self.scenario
@@ -315,11 +319,14 @@ class Execution:
         n = s.n_steps
         every = round(self.checkpoints.every_s / s.step) if self.checkpoints else 0
         every_row = s.output_every
-        plan = [(name, m, comps[name].step, alg.publishes_at_once(m), clock.span(m))
-                for name in self.order for m in (s.steps.get(name, 1),)]
-        if self.timer:
-            plan = [(n, m, self.timer.wrap(f), now, h) for n, m, f, now, h in plan]
-        late = [(name, m) for name, m, _, now, _h in plan if not now]
+        plan = self._plan(comps)
+        late = [(p[0], p[1]) for p in plan if p[-1]]
+        # What each manipulator sets applies at the step's time, self._now.
+        asks = [(m.before_step, functools.partial(self._apply_now, comps, m.records))
+                for m in self.manipulators]
+        pending, isfinite = w.pending, math.isfinite
+        rows = self._row_writers()
+        record, store = w.record, w.store
         # `name` and `at` say which component an exception belongs to and after how many macro
         # steps; None outside the component calls, so a master error (a full disk, say) is not
         # blamed on a component. The time is computed only for a failure.
@@ -327,40 +334,51 @@ class Execution:
         stopping: StopRequested | None = None  # who asked to stop, in this macro step
         started = time.perf_counter()
         time_of = clock.time
+        t_next = time_of(first)
         try:
             for k in range(first, n):
                 self._k = k
                 if self.stop_requested:
                     raise KeyboardInterrupt
-                t, t_next = time_of(k), time_of(k + 1)
-                for m in self.manipulators:
-                    m.before_step(t, lambda values, t=t, m=m: self._apply(comps, values, t,
-                                                                          m.records))
-                source = alg.inputs(w.store)
-                for name, m, step, now, h in plan:
+                t, t_next = t_next, time_of(k + 1)
+                self._now = t
+                for before_step, set_values in asks:
+                    before_step(t, set_values)
+                source = alg.inputs(store)
+                for name, m, step, h, put, pick, get_into, target, base, reals, wait in plan:
                     if k % m:
                         continue
                     at = k
-                    w.set_inputs(name, source)
+                    if put is not None:
+                        put(pick(source))
                     status = step(t, h)
-                    if status == 2 and comps[name].asked_to_stop():
-                        # FMI 2.0, 4.2.3: the slave ends the simulation; its outputs and the
-                        # others' steps still complete this communication point.
-                        stopping = stopping or StopRequested(name, time_of(k + m),
-                                                             comps[name].stop_wording)
-                    elif status > 1:
-                        raise comps[name].step_error(status)
+                    if status:
+                        if status == 2 and comps[name].asked_to_stop():
+                            # FMI 2.0, 4.2.3: the slave ends the simulation; its outputs and
+                            # the others' steps still complete this communication point.
+                            stopping = stopping or StopRequested(name, time_of(k + m),
+                                                                 comps[name].stop_wording)
+                        elif status > 1:
+                            raise comps[name].step_error(status)
                     at = k + m
-                    problem = w.read(name, publish_now=now)
-                    if problem:
-                        raise ComponentError(name, time_of(at), problem)
+                    get_into(target, base)
+                    if wait:
+                        pending.add(name)
+                    for a, b in reals:
+                        if not isfinite(sum(target[a:b])):
+                            problem = w.non_finite(name, target, base)
+                            if problem:
+                                raise ComponentError(name, time_of(at), problem)
                 name = None
                 for late_name, m in late:  # published at the end of its own step
-                    if (k + 1) % m == 0 and late_name in w.pending:
+                    if (k + 1) % m == 0 and late_name in pending:
                         w.publish(late_name)
                 if (k + 1) % every_row == 0 or k + 1 == n:
                     self._k = k + 1  # an observer that stops the run here saw this step done
-                    self._record(t_next)
+                    row = [t_next, *record(store)]
+                    for observer, row_of in rows:
+                        if row_of(row) is False:
+                            self._stopped_by(observer, t_next)
                 if stopping:
                     self._k = k + 1
                     raise stopping
@@ -376,6 +394,28 @@ class Execution:
             raise ComponentError(name, time_of(at), reason(exc)) from exc
         finally:
             self.loop_seconds = time.perf_counter() - started
+
+    def _plan(self, comps: dict[str, Component]) -> list[tuple]:
+        """Per component in step order, everything its part of a macro step calls, bound
+        once: (name, its step in macro steps, step, its length, and ``Wiring.stepper``'s)."""
+        s, w, alg = self.scenario, self._wiring, self.algorithm
+        plan = []
+        for name in self.order:
+            m = s.steps.get(name, 1)
+            step = comps[name].step
+            if self.timer:
+                step = self.timer.wrap(step)
+            plan.append((name, m, step, self.clock.span(m),
+                         *w.stepper(name, alg.publishes_at_once(m))))
+        return plan
+
+    def _row_writers(self) -> list[tuple]:
+        """(observer, its row method) for each observer that looks at rows."""
+        return [(o, o.row) for o in self.observers
+                if getattr(o.row, "__func__", None) is not Observer.row]
+
+    def _stopped_by(self, observer, t: float) -> None:
+        raise _ObserverStop(type(observer).__name__, t, getattr(observer, "stop_reason", None))
 
     def _propagate_initial_values(self, comps: dict[str, Component]) -> None:
         """In Initialization Mode, set every connected input from its source's initial output,
@@ -470,6 +510,9 @@ class Execution:
         return k_next
 
     # --- events, rows, failures ----------------------------------------------------------------
+    def _apply_now(self, comps: dict[str, Component], record: bool, values: dict) -> None:
+        self._apply(comps, values, self._now, record)
+
     def _apply(self, comps: dict[str, Component], values: dict, t: float,
                record: bool = True) -> None:
         """Set ``{(component, variable): value}`` (a manipulator's change) before the step."""
@@ -487,7 +530,7 @@ class Execution:
         row = [t, *self._wiring.record(self._wiring.store)]
         for o in self.observers:
             if o.row(row) is False:  # its ``stop_reason``, if it gives one, says why
-                raise _ObserverStop(type(o).__name__, t, getattr(o, "stop_reason", None))
+                self._stopped_by(o, t)
 
     @staticmethod
     def _guard(name: str, t: float, fn):

@@ -125,9 +125,29 @@ class Wiring:
         block.get_into(target, offset)
         for a, b in self.reals[name]:
             if not math.isfinite(sum(target[offset + a: offset + b])):
-                for i in range(a, b):
-                    if not math.isfinite(target[offset + i]):
-                        return f"output {block.names[i]} is {target[offset + i]}"
+                return self.non_finite(name, target, offset)
+        return None
+
+    def stepper(self, name: str, publish_now: bool) -> tuple:
+        """What the time loop calls for the component, bound once: (set_values or None, the
+        pick of its inputs from the store, get_into, where its values go and from which
+        index, the absolute (start, stop) of each Real slice there, whether they wait to be
+        published). ``set_inputs`` and ``read`` do the same, looked up on each call."""
+        block, pick = self.writers[name]
+        reader = self.readers[name]
+        target, offset = (self.store, self.base[name]) if publish_now else \
+            (self.buffers[name], 0)
+        reals = [(offset + a, offset + b) for a, b in self.reals[name]]
+        return (block.set_values if block.size else None, pick, reader.get_into, target,
+                offset, reals, not publish_now)
+
+    def non_finite(self, name: str, target: list, offset: int) -> str | None:
+        """The name of the component's non-finite Real output in ``target``, if any."""
+        block = self.readers[name]
+        for a, b in self.reals[name]:
+            for i in range(a, b):
+                if not math.isfinite(target[offset + i]):
+                    return f"output {block.names[i]} is {target[offset + i]}"
         return None
 
     def read_sources(self, name: str) -> str | None:
