@@ -326,6 +326,16 @@ def test_an_in_process_exception_names_its_file_and_line_and_logs_its_traceback(
     log = (tmp_path / "run" / "fmu.log").read_text()
     assert "Traceback (most recent call last):" in log and f'line {line}, in do_step' in log
     assert 'raise RuntimeError("injected fault")' in log
+    # do_step returning False ends the run as pythonfmu's fmi2Discard does, told in its words.
+    stopped = run_scenario(scenario, tmp_path / "stop", progress=False, plot=False,
+                           sets=["f.mode=1"])
+    assert stopped["status"] == "terminated"
+    assert stopped["failure"]["reason"] == "asked to stop (do_step returned False)"
+    with pytest.raises(ConfigError, match=r"component f rejected its parameters .*: "
+                                          r"exit_initialization_mode raised ValueError"
+                                          r"\('fail_at must be >= 0'\) at .*faulty\.py line"):
+        run_scenario(scenario, tmp_path / "refused", progress=False, plot=False,
+                     sets=["f.fail_at=-1"])
 
 
 def test_an_invalid_model_description_keeps_fmpys_reason_and_an_undefined_unit_passes(
