@@ -25,9 +25,20 @@ two measurements taken side by side in the same run:
   results) over the five FMUs: what the FMI round trip costs;
 * per_step_overhead_us: the master's own time per macro step outside the components' calls,
   in the floor run (wall time: the timer wraps every call);
+* master_us_per_step, master_over_python_fmus_idle: the master's own time a step (the loop,
+  the store, results.csv's row, the observers and its calls) measured where nothing else
+  runs: the default loop on the floor FMUs with the observers ``lidar-esc run`` has (its rows
+  written to results.csv, none kept in memory); and its share of the idle loop on our five
+  FMUs (python_fmus_idle_us_per_step, which holds the same master);
+* added_less_idle_us_per_step, added_less_idle_over_python_fmus_idle: issue 37's figure,
+  cosim_added_us_per_step - python_fmus_idle_us_per_step, and its ratio to the idle cost.
+  It is not the master's time, which is in both terms and cancels: it is what the real run
+  does that the idle one does not, the set calls (an idle loop's inputs never change, and a
+  set of unchanged values is skipped) and the wrappers' work around the models, less the
+  plain loop's own overhead;
 * cosim_over_libcosim: our master against libcosim on the same exported SSP (120 s), wall;
-* sweep_speedup_2_workers: the throughput of a 40-run sweep on 2 Dask workers over 1 worker
-  (wall time, cluster start included: parallel speed-up is a wall-time figure);
+* sweep_speedup_2_workers and where it falls short of 2: a 40-run sweep on 2 Dask workers
+  over 1 worker (``lidar_esc.bench_sweep``);
 * fmu_instantiate_ms: instantiate and initialize all five FMUs in a fresh process (cold), in
   a process that already did (warm), and fmi2Reset + initialize (what a sweep pays);
 * rss_1000s_mb, rss_100000s_mb, rss_growth: the peak resident memory (getrusage) of
@@ -37,7 +48,7 @@ two measurements taken side by side in the same run:
   scenario for 10 s as a whole process, without and with its plot (``lidar_esc.bench_startup``).
 
 ``python -m lidar_esc.bench --loop`` prints the per-step figures only, ``--startup`` the
-start-up figures only.
+start-up figures only, ``--sweep`` the sweep's.
 """
 
 from __future__ import annotations
@@ -58,12 +69,12 @@ from cosim.run import simulate
 from cosim.scenario import load_scenario
 from lidar_esc.bench_live import bench_live
 from lidar_esc.bench_startup import bench_startup
+from lidar_esc.bench_sweep import bench_sweep
 from models.closed_loop import ClosedLoop, LoopConfig
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT = REPO / "scenarios" / "default.yaml"
 EXPERIMENT_I = REPO / "scenarios" / "experiment1" / "model-guided_wooden_door_od1.3.yaml"
-SWEEP_40 = REPO / "scenarios" / "sweeps" / "bench40.yaml"
 
 
 def _best_of(fn, repeats: int, clock=time.process_time) -> float:
@@ -75,21 +86,38 @@ def _best_of(fn, repeats: int, clock=time.process_time) -> float:
     return best
 
 
-def _loop_cpu(scenario, repeats: int, idle: bool = False) -> float:
+def _loop_cpu(scenario, repeats: int, idle: bool = False, observers=None) -> float:
     """The best CPU time of the run's loop alone: initialized first, then timed. ``idle``:
     with every pythonfmu model's do_step returning at once, what the five Python FMUs cost
-    through the same master with no model work (their get, set and doStep round trips).
-    pythonfmu runs an FMU's Python in this process's interpreter, so the loaded slave classes
-    are found among its objects and patched for this execution only."""
+    through the same master with no model work (their get and doStep round trips; their
+    inputs never change, so the master makes no set). pythonfmu runs an FMU's Python in this
+    process's interpreter, so the loaded slave classes are found among its objects and
+    patched for this execution only. ``observers()``: the run's observers (a Collector)."""
     best = float("inf")
     for _ in range(repeats):
-        execution = Execution(scenario, observers=[Collector()])
-        execution.initialize()
-        with _idle_slaves() if idle else contextlib.nullcontext():
-            start = time.process_time()
-            execution.run()
-            best = min(best, time.process_time() - start)
+        with observers() if observers else contextlib.nullcontext([Collector()]) as seen:
+            execution = Execution(scenario, observers=seen)
+            execution.initialize()
+            with _idle_slaves() if idle else contextlib.nullcontext():
+                start = time.process_time()
+                execution.run()
+                best = min(best, time.process_time() - start)
     return best
+
+
+@contextlib.contextmanager
+def _run_observers():
+    """What ``lidar-esc run`` observes a run with, the rows written to results.csv in a
+    temporary folder (the metrics read that file back after the run)."""
+    from cosim.observers import CSVWriter
+    from cosim.safefs import Folder
+
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Folder.open(tmp)
+        try:
+            yield [CSVWriter(folder)]
+        finally:
+            folder.close()
 
 
 @contextlib.contextmanager
@@ -194,19 +222,6 @@ def _peak_rss_mb(stop_time: float) -> float:
     return int(done.stdout.strip().splitlines()[-1]) / 1024.0
 
 
-def _sweep_throughput(workers: int) -> float:
-    """Runs per second of the 40-run sweep, cluster start included."""
-    from cosim.sweep.runner import run_sweep
-
-    with tempfile.TemporaryDirectory() as tmp:
-        start = time.perf_counter()
-        result = run_sweep(SWEEP_40, tmp, workers=workers, progress=False, plot=False)
-        wall = time.perf_counter() - start
-    if result.count("completed") != len(result.outcomes):
-        raise RuntimeError("the benchmark sweep had failed runs")
-    return len(result.outcomes) / wall
-
-
 def _floor(scenario, tmp: str):
     """The scenario with every FMU swapped for its trivial C twin."""
     from lidar_esc.floor import floor_fmus
@@ -224,6 +239,7 @@ def loop_figures(repeats: int) -> dict[str, tuple[float, str]]:
         models = _loop_cpu(default, repeats)
         floor = _loop_cpu(floor_scenario, repeats)
         idle = _loop_cpu(default, repeats, idle=True)
+        master = _loop_cpu(floor_scenario, repeats, observers=_run_observers)
         overhead = _overhead(floor_scenario, repeats)
     scenario = load_scenario(EXPERIMENT_I)
     cfg = LoopConfig(od=1.3, target="wooden_door", start_range_m=1.0, duration_s=300.0,
@@ -234,6 +250,7 @@ def loop_figures(repeats: int) -> dict[str, tuple[float, str]]:
                                "loop_python.yaml")
     python = _loop_cpu(in_process, repeats)
     n = default.n_steps
+    added = (cosim - direct) / scenario.n_steps * 1e6
     return {"floor_us_per_step": (floor / n * 1e6, "us"),
             "models_us_per_step": (models / n * 1e6, "us"),
             "models_over_floor": (models / floor, "ratio"),
@@ -242,9 +259,14 @@ def loop_figures(repeats: int) -> dict[str, tuple[float, str]]:
             "python_fmus_idle_us_per_step": (idle / n * 1e6, "us"),
             "model_work_us_per_step": ((models - idle) / n * 1e6, "us"),
             "per_step_overhead_us": (overhead * 1e6, "us"),
+            "master_us_per_step": (master / n * 1e6, "us"),
+            "master_over_python_fmus_idle": (master / idle, "ratio"),
             "cosim_over_direct": (cosim / direct, "ratio"),
             "direct_us_per_step": (direct / scenario.n_steps * 1e6, "us"),
-            "cosim_added_us_per_step": ((cosim - direct) / scenario.n_steps * 1e6, "us"),
+            "cosim_added_us_per_step": (added, "us"),
+            "added_less_idle_us_per_step": (added - idle / n * 1e6, "us"),
+            "added_less_idle_over_python_fmus_idle": ((added - idle / n * 1e6) / (idle / n * 1e6),
+                                                      "ratio"),
             "inprocess_over_fmu": (python / cosim, "ratio"),
             "cosim_300s_cpu": (cosim, "s"), "direct_300s_cpu": (direct, "s"),
             "inprocess_300s_cpu": (python, "s")}
@@ -254,19 +276,16 @@ def bench(repeats: int = 5) -> dict[str, tuple[float, str]]:
     out = loop_figures(repeats)
     ours_ssp, theirs_ssp = _ssp_pair(3)
     inst = _instantiate_times()
-    one, two = _sweep_throughput(1), _sweep_throughput(2)
+    out.update(bench_sweep())
     short, long = _peak_rss_mb(1000.0), _peak_rss_mb(100000.0)
     out.update(bench_live(repeats))
     out.update(bench_startup(repeats))
     out.update({
         "cosim_over_libcosim": (ours_ssp / theirs_ssp, "ratio"),
-        "sweep_speedup_2_workers": (two / one, "ratio"),
         "fmu_instantiate_ms": (inst["cold"] * 1e3, "ms"),
         "fmu_instantiate_warm_ms": (inst["warm"] * 1e3, "ms"),
         "fmu_reset_and_init_ms": (inst["reset"] * 1e3, "ms"),
         "ssp_120s_ours_wall": (ours_ssp, "s"), "ssp_120s_libcosim_wall": (theirs_ssp, "s"),
-        "sweep_1_worker_throughput": (one, "runs_per_s"),
-        "sweep_2_workers_throughput": (two, "runs_per_s"),
         "rss_1000s_mb": (short, "MB"), "rss_100000s_mb": (long, "MB"),
         "rss_growth": (long / short, "ratio"),
         "cores": (float(os.cpu_count() or 1), "count"),
@@ -276,7 +295,8 @@ def bench(repeats: int = 5) -> dict[str, tuple[float, str]]:
 
 def main() -> None:
     figures = (loop_figures(5) if "--loop" in sys.argv[1:] else
-               bench_startup(5) if "--startup" in sys.argv[1:] else bench())
+               bench_startup(5) if "--startup" in sys.argv[1:] else
+               bench_sweep() if "--sweep" in sys.argv[1:] else bench())
     for name, (value, unit) in figures.items():
         print(f"BENCH {name} {value:.4g} {unit}", flush=True)
 
