@@ -9,6 +9,7 @@ co-simulation FMUs are both instances of this class; where the standards differ,
 
 from __future__ import annotations
 
+import array
 import contextlib
 import ctypes
 import itertools
@@ -318,6 +319,23 @@ _CTYPES3 = {t: getattr(fmi3, f"fmi3{t}") for t in (
     "Float64", "Float32", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64",
     "UInt64", "Boolean")}
 _FMI3_TYPE = {**{t: t for t in _CTYPES3}, "Enumeration": "Int64", "String": "String"}
+# The array module's type code of each C type it shares (not bool).
+_CODES = {ctypes.c_double: "d", ctypes.c_float: "f", ctypes.c_int8: "b", ctypes.c_uint8: "B",
+          ctypes.c_int16: "h", ctypes.c_uint16: "H", ctypes.c_int32: "i", ctypes.c_uint32: "I",
+          ctypes.c_int64: "q", ctypes.c_uint64: "Q"}
+
+
+def _buffer(c_type, n: int) -> tuple:
+    """(a ctypes array of n values, a function that reads them as a list). Where the array
+    module has the C type, the ctypes array is a view of an array.array, whose tolist reads
+    a third faster than slicing the ctypes array (which looks its type up twice and then
+    converts value by value)."""
+    code = _CODES.get(c_type)
+    if code is None or array.array(code).itemsize != ctypes.sizeof(c_type):
+        buf = (c_type * n)()
+        return buf, lambda: buf[:]
+    values = array.array(code, bytes(n * ctypes.sizeof(c_type)))
+    return (c_type * n).from_buffer(values), values.tolist
 
 
 class FMUValueBlock(ValueBlock):
@@ -338,6 +356,7 @@ class FMUValueBlock(ValueBlock):
         self._prefix, self._extra = ("fmi3", True) if fmi3_ else ("fmi2", False)
         c_types = _CTYPES3 if fmi3_ else _CTYPES
         self._arrays = []  # per group: (value references, their count, value buffer)
+        self._reads = []  # per group: its buffer's values as a list
         start = 0
         for typ in types:
             group = [n for n in self.names if of[comp.vars[n].type] == typ]
@@ -345,9 +364,14 @@ class FMUValueBlock(ValueBlock):
                 continue
             vrs = (fmi2.fmi2ValueReference * len(group))(
                 *[comp.vars[n].valueReference for n in group])
-            buf = (c_types[typ] * len(group))() if typ != "String" else [None] * len(group)
+            if typ == "String":
+                buf = [None] * len(group)
+                read = buf.copy
+            else:
+                buf, read = _buffer(c_types[typ], len(group))
             self.groups.append((typ, start, start + len(group)))
             self._arrays.append((vrs, ctypes.c_size_t(len(group)), buf))
+            self._reads.append(read)
             start += len(group)
         self.size = start
 
@@ -363,10 +387,11 @@ class FMUValueBlock(ValueBlock):
             fn = _unconverted(getattr(fmu.dll, f"{self._prefix}{verb}{typ}"))
             return _with_count(fn) if self._extra else fn  # FMI 3: also the count of values
 
-        # Per group: (the C function, its arguments, where its values go, its name).
-        self._gets = [(call("Get", t), (handle, *arrays), arrays[2], a, b,
-                       f"{self._prefix}Get{t}")
-                      for (t, a, b), arrays in zip(self.groups, self._arrays, strict=True)]
+        # Per group: (the C function, its arguments, its values' reader or buffer, its
+        # slice, its name).
+        self._gets = [(call("Get", t), (handle, *arrays), read, a, b, f"{self._prefix}Get{t}")
+                      for (t, a, b), arrays, read in zip(self.groups, self._arrays,
+                                                          self._reads, strict=True)]
         self._sets = [(call("Set", t), (handle, *arrays), arrays[2], a, b,
                        f"{self._prefix}Set{t}")
                       for (t, a, b), arrays in zip(self.groups, self._arrays, strict=True)]
@@ -379,11 +404,11 @@ class FMUValueBlock(ValueBlock):
 
     def get_into(self, store: list, base: int) -> None:
         """store[base : base + size] = the current values, in ``names`` order."""
-        for get, args, buf, a, b, what in self._gets:
+        for get, args, read, a, b, what in self._gets:
             status = get(*args)
             if status > 1:
                 raise FMIStatusError(what, status)
-            store[base + a: base + b] = buf[:]  # a list at once: 4 x faster than the array
+            store[base + a: base + b] = read()  # a list at once: 4 x faster than the array
 
     def forget(self) -> None:
         """Forget what was set last (after anything else set these variables)."""
