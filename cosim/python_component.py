@@ -164,15 +164,6 @@ def source_files(path: Path) -> list[Path]:
     return sorted(seen)
 
 
-def _origin(name: str) -> Path | None:
-    try:
-        spec = importlib.util.find_spec(name)
-    except (ImportError, ValueError, AttributeError):
-        return None
-    origin = getattr(spec, "origin", None)
-    return Path(origin).resolve() if origin and origin.endswith(".py") else None
-
-
 def raised_at(exc: BaseException) -> str:
     """'my_esc.py line 42 (in do_step)': the innermost frame of the traceback in a file that
     is not installed (the component's own code, not numpy's), else the innermost."""
