@@ -118,7 +118,7 @@ def resolved(s: Scenario, algorithm: str) -> dict:
                    for e in s.events],
         "metrics": s.metrics, "description": s.doc.get("description"),
         **run_options.recorded(s),
-        "components": {n: {("fmu" if c.fmu else "python"): str(c.fmu or c.python),
+        "components": {n: {c.kind.name: c.kind.reference(c),
                            "parameters": c.parameters}
                        for n, c in s.system.components.items()},
     }

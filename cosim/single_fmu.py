@@ -96,14 +96,13 @@ def load_fmu_scenario(path: str | Path, sets: list[str] | None = None,
     from cosim.names import recorded
     from cosim.options import BY_NAME
     from cosim.scenario import Scenario, assignments, check_run, parse_set_option
-    from cosim.system import ComponentSpec, SystemSpec, read_fmu, validate_system
+    from cosim.system import SystemSpec, fmu_component, read_fmu, validate_system
 
     path = Path(path)
     where = str(path)
     model = read_fmu(path.resolve(), where)
-    name = instance_name(model)
-    spec = ComponentSpec(name, path.resolve(), source=path.resolve())
-    spec.model = model
+    spec = fmu_component(instance_name(model), path.resolve(), where, model)
+    name = spec.name
     system = SystemSpec(path, {name: spec}, [], [])
     validate_system(system)
     variables = {v.name for v in model.modelVariables}

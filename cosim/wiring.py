@@ -104,7 +104,7 @@ class Wiring:
                 self.sources[name] = (block, [self.slot[(name, v)] for v in block.names],
                                       [0.0] * block.size)
         # Each block's slices of Real values, checked for NaN and infinity after every read.
-        self.reals = {n: [(a, b) for typ, _, _, a, b in block.groups if kind(typ) == "Real"]
+        self.reals = {n: [(a, b) for typ, a, b in block.groups if kind(typ) == "Real"]
                       for n, block in self.readers.items()}
 
     def _source(self, c, pos: dict[str, int], copies: dict[int, int]) -> int:
@@ -147,9 +147,29 @@ class Wiring:
         block.get_into(target, offset)
         for a, b in self.reals[name]:
             if not math.isfinite(sum(target[offset + a: offset + b])):
-                for i in range(a, b):
-                    if not math.isfinite(target[offset + i]):
-                        return f"output {block.names[i]} is {target[offset + i]}"
+                return self.non_finite(name, target, offset)
+        return None
+
+    def stepper(self, name: str, publish_now: bool) -> tuple:
+        """What the time loop calls for the component, bound once: (set_values or None, the
+        pick of its inputs from the store, get_into, where its values go and from which
+        index, the absolute (start, stop) of each Real slice there, whether they wait to be
+        published). ``set_inputs`` and ``read`` do the same, looked up on each call."""
+        block, pick = self.writers[name]
+        reader = self.readers[name]
+        target, offset = (self.store, self.base[name]) if publish_now else \
+            (self.buffers[name], 0)
+        reals = [(offset + a, offset + b) for a, b in self.reals[name]]
+        return (block.set_values if block.size else None, pick, reader.get_into, target,
+                offset, reals, not publish_now)
+
+    def non_finite(self, name: str, target: list, offset: int) -> str | None:
+        """The name of the component's non-finite Real output in ``target``, if any."""
+        block = self.readers[name]
+        for a, b in self.reals[name]:
+            for i in range(a, b):
+                if not math.isfinite(target[offset + i]):
+                    return f"output {block.names[i]} is {target[offset + i]}"
         return None
 
     def read_sources(self, name: str) -> str | None:
@@ -162,7 +182,7 @@ class Wiring:
         for i, slot in enumerate(slots):
             self.store[slot] = buffer[i]
         self.latch()
-        for typ, _, _, a, b in block.groups:
+        for typ, a, b in block.groups:
             if kind(typ) == "Real":
                 for i in range(a, b):
                     if not math.isfinite(buffer[i]):
@@ -181,7 +201,7 @@ class Wiring:
 
     def kinds(self) -> dict[str, dict[str, str]]:
         """Each read variable's FMI type, by instance."""
-        return {n: {b.names[i]: typ for typ, _, _, a, z in b.groups for i in range(a, z)}
+        return {n: {b.names[i]: typ for typ, a, z in b.groups for i in range(a, z)}
                 for n, b in self.readers.items()}
 
     def pending_named(self) -> dict[str, dict[str, object]]:

@@ -320,11 +320,22 @@ def test_an_in_process_exception_names_its_file_and_line_and_logs_its_traceback(
     line = next(i for i, text in enumerate(module.read_text().splitlines(), start=1)
                 if "injected fault" in text)
     reason = summary["failure"]["reason"]
-    assert summary["status"] == "failed" and "RuntimeError('injected fault')" in reason
-    assert f"{module} line {line} (in do_step)" in reason
+    assert summary["status"] == "failed"  # in the class's words, none of FMI's
+    assert reason == f"do_step raised RuntimeError('injected fault') at {module} line {line} " \
+                     "(in do_step)"
     log = (tmp_path / "run" / "fmu.log").read_text()
     assert "Traceback (most recent call last):" in log and f'line {line}, in do_step' in log
     assert 'raise RuntimeError("injected fault")' in log
+    # do_step returning False ends the run as pythonfmu's fmi2Discard does, told in its words.
+    stopped = run_scenario(scenario, tmp_path / "stop", progress=False, plot=False,
+                           sets=["f.mode=1"])
+    assert stopped["status"] == "terminated"
+    assert stopped["failure"]["reason"] == "asked to stop (do_step returned False)"
+    with pytest.raises(ConfigError, match=r"component f rejected its parameters .*: "
+                                          r"exit_initialization_mode raised ValueError"
+                                          r"\('fail_at must be >= 0'\) at .*faulty\.py line"):
+        run_scenario(scenario, tmp_path / "refused", progress=False, plot=False,
+                     sets=["f.fail_at=-1"])
 
 
 def test_an_invalid_model_description_keeps_fmpys_reason_and_an_undefined_unit_passes(

@@ -3,6 +3,7 @@ the FMU wrappers know neither the master nor the application; the application's 
 import one another in no circle."""
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -119,3 +120,11 @@ def test_the_circle_check_sees_a_circle_through_a_function_level_import(tmp_path
     assert import_cycle(graph) == ["app.a", "app.sub.b", "app.sub.c", "app.a"]
     (pkg / "sub" / "c.py").write_text("def f():\n    import app.sub\n")
     assert import_cycle(module_imports(tmp_path, "app")) == []
+
+
+def test_no_module_asks_which_kind_a_component_is():
+    """What differs between an FMU and an in-process class is its kind's (``spec.kind``):
+    no module of the master tells them apart by an absent FMU path."""
+    asks = {str(p.relative_to(REPO)): n for p in (REPO / "cosim").rglob("*.py")
+            if (n := len(re.findall(r"\.fmu is (?:not )?None", p.read_text())))}
+    assert asks == {}
