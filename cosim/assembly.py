@@ -23,17 +23,12 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
+from cosim.checks import check_links, check_values
 from cosim.cycles import listing_warning
 from cosim.errors import ConfigError, CycleWarning, brief, suggest
-from cosim.system import (
-    Connection,
-    SystemSpec,
-    check_links,
-    check_values,
-    coerce,
-    slot_of,
-)
+from cosim.specs import Connection, SystemSpec, slot_of
 from cosim.transforms import report
+from cosim.values import coerce
 
 MAX_SHOWN = 6  # a component's own inputs or outputs named in a gap message
 GAPS_MESSAGE = 2000  # characters: every gap of a slot in one line (the loop's pid: 9 of them)

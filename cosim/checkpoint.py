@@ -40,6 +40,7 @@ import math
 from pathlib import Path
 
 from cosim import options as run_options
+from cosim.digests import sha256_file, sources_digest
 from cosim.errors import ConfigError
 from cosim.fmitypes import INT_RANGE, kind
 
@@ -51,14 +52,6 @@ RUN_KEYS = {"scenario": str, "plot": bool}
 OPTIONAL_RUN_KEYS = {"options": (dict, {}),
                      **{o.name: (o.json_types(), o.json_default())
                         for o in run_options.OPTIONS if not o.in_options}}
-
-
-def sha256_file(path: str | Path) -> str:
-    h = hashlib.sha256()
-    with Path(path).open("rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def key() -> bytes:
@@ -98,14 +91,6 @@ def fingerprint(scenario, resolved: dict, invocation: dict | None = None) -> dic
         doc["inputs"] = sha256_file(scenario.inputs.path)
         doc["paths"]["inputs"] = str(Path(scenario.inputs.path).resolve())
     return doc
-
-
-def sources_digest(paths: list[Path]) -> str:
-    """One digest of source files, by their names and contents (a python: component's)."""
-    h = hashlib.sha256()
-    for path in paths:
-        h.update(path.name.encode() + b"\0" + sha256_file(path).encode())
-    return h.hexdigest()
 
 
 def check_unchanged_code(doc: dict, path: Path) -> None:

@@ -2,8 +2,8 @@
 references grouped by type, the FMI logger, and the instance's life cycle (instantiate,
 initialize, step, reset for reuse, free); and what an FMU is as a kind of box (``FMU``).
 
-This is the master's only use of FMPy (its public API: ``read_model_description``,
-``FMU2Slave``/``FMU3Slave`` and the ctypes functions on their ``dll``). FMI 2.0 and FMI 3.0
+This is where the master runs FMPy (its public API: ``FMU2Slave``/``FMU3Slave`` and the ctypes
+functions on their ``dll``); ``cosim.fmufile`` reads the model description. FMI 2.0 and FMI 3.0
 co-simulation FMUs are both instances of this class; where the standards differ, ``self.fmi``
 (2 or 3) chooses the call."""
 
@@ -13,46 +13,21 @@ import array
 import contextlib
 import ctypes
 import itertools
-import re
 import shutil
 import weakref
 from pathlib import Path
 
-from fmpy import fmi2, fmi3, read_model_description
+from fmpy import fmi2, fmi3
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
 from cosim.archive import extract
-from cosim.checkpoint import sha256_file
-from cosim.errors import FMIStatusError
+from cosim.digests import sha256_file
+from cosim.errors import ConfigError, FMIStatusError
+from cosim.fmufile import binary_member, check_binary
 from cosim.interface import Component, Kind, ValueBlock
 
 _CALLBACKS: list = []
-
-
-# FMPy's one check whose failure the master does not depend on: a unit name without a
-# UnitDefinition (OpenModelica writes unit="1" on gains without defining it). Such a unit is
-# compared by its name alone (cosim.units), and `fmpy simulate` runs the FMU.
-_TOLERATED = re.compile(r'The unit "[^"]*" of variable "[^"]*" \(line \d+\) is not defined\.')
-
-
-def read_model(path: str):
-    """The FMU's model description, validated against the FMI schema (FMPy)."""
-    return read_model_checked(path)[0]
-
-
-def read_model_checked(path: str) -> tuple[object, list[str]]:
-    """(the model description, FMPy's problems with it that the master tolerates): validated
-    against the FMI schema and FMPy's checks, of which only an undefined unit is let pass."""
-    from fmpy.model_description import ValidationError
-
-    try:
-        return read_model_description(path, validate=True), []
-    except ValidationError as exc:
-        problems = list(exc.problems or [])
-        if not problems or not all(_TOLERATED.fullmatch(p) for p in problems):
-            raise
-    return read_model_description(path, validate=False), problems
 
 
 # FMPy's C proxy formats the variadic message, but it holds one logger per process; so every
@@ -107,8 +82,6 @@ class FMUKind(Kind):
     def instance(self, spec, folder: Path) -> FMUComponent:
         """The FMU extracted into ``folder`` (after its binary for this platform is found
         there), unless another instance of it extracted it there already."""
-        from cosim.system import check_binary
-
         if not folder.exists():
             where = f"component {spec.name}"
             check_binary(Path(spec.fmu), spec.model, where)
@@ -141,9 +114,6 @@ class FMUComponent(Component):
                              modelIdentifier=md.coSimulation.modelIdentifier,
                              instanceName=spec.name)
         except Exception as exc:  # noqa: BLE001 - FMPy raises plain Exceptions
-            from cosim.errors import ConfigError
-            from cosim.system import binary_member
-
             platform, member = binary_member(md)
             said = str(exc).strip().rsplit(": ", 1)[-1] if str(exc).strip() else \
                 type(exc).__name__  # the loader's reason, after FMPy's paths

@@ -37,6 +37,8 @@ from pathlib import Path
 from cosim.errors import ConfigError, brief
 from cosim.fmitypes import KIND, connectable
 from cosim.units import defined, relation, unit_of
+from cosim.values import declared_bound
+from cosim.yamlfile import check_keys, load_yaml
 
 VARIABLE_KEYS = {"causality", "type", "unit", "min", "max", "description", "optional", "default"}
 CAUSALITIES = {"input", "output", "parameter"}
@@ -91,8 +93,6 @@ def unit_definitions(contracts: dict[str, Slot] | None) -> list:
 
 def load_contracts(path: Path) -> dict[str, Slot]:
     """Every slot of a contracts file, checked as data."""
-    from cosim.system import check_keys, load_yaml
-
     doc = load_yaml(path)
     check_keys(doc, {"slots", "units", "description"}, str(path))
     units = doc.get("units") or {}
@@ -109,8 +109,6 @@ def load_contracts(path: Path) -> dict[str, Slot]:
 
 def _slot(name: str, spec, path: Path, units: dict) -> Slot:
     where = f"{path}: slots.{name}"
-    from cosim.system import check_keys
-
     if not isinstance(spec, dict) or not isinstance(spec.get("variables"), dict):
         raise ConfigError(f"{where}: needs 'variables', a mapping of names to "
                           "{causality, type, unit}")
@@ -162,12 +160,6 @@ def _optional(req: dict, w: str) -> tuple[bool, object]:
     if not fits:
         raise ConfigError(f"{w}.default: {brief(value)} is not a {req['type']} value")
     return True, float(value) if k == "Real" else value
-
-
-def _bound(v, side: str) -> float | None:
-    from cosim.system import declared_bound
-
-    return declared_bound(v, side)
 
 
 def check(spec, slot: Slot) -> tuple[list[str], list[str]]:
@@ -241,7 +233,7 @@ def _check_range(req: Requirement, v, gaps: list[str], notes: list[str],
     variable's)."""
     if req.min is None and req.max is None:
         return
-    lo, hi = _bound(v, "min"), _bound(v, "max")
+    lo, hi = declared_bound(v, "min"), declared_bound(v, "max")
     if conversion is not None:
         lo, hi = (None if b is None else conversion(b) for b in (lo, hi))
         if conversion.src.factor / conversion.dst.factor < 0:  # a unit of negative factor

@@ -7,8 +7,9 @@ from __future__ import annotations
 from cosim.contracts import check
 from cosim.cycles import cut_lines
 from cosim.fmitypes import kind
-from cosim.system import SystemSpec, declared_bound, slot_of
+from cosim.specs import SystemSpec, slot_of
 from cosim.units import unit_of
+from cosim.values import declared_bound
 
 
 def _number(x: float) -> str:
@@ -184,7 +185,7 @@ def info_lines(target, import_python: bool = False) -> list[str]:
         s = load_ssp_scenario(path)
         return [f"{path}: an SSP, {s.stop_time - s.start_time:g} s"] + system_lines(s.system)
 
-    from cosim.system import load_yaml
+    from cosim.yamlfile import load_yaml
 
     doc = load_yaml(path)
     if "system" in doc:

@@ -37,6 +37,15 @@ class Note(UserWarning):
     dropped value): printed as 'note:', one line each, where a warning says 'warning:'."""
 
 
+class SystemWarning(UserWarning):
+    """Something the master accepts but cannot check (a connection without units)."""
+
+
+class SystemNote(Note):
+    """Something the master did as documented that the user should know of: a scenario's or
+    a replaced component's value for a variable the new box does not have, dropped."""
+
+
 class CycleWarning(UserWarning):
     """A cycle of connections cut where the components happen to be listed: another listing
     would give other results (``cosim.cycles``); ``delay: 1`` on a connection says where."""

@@ -30,13 +30,13 @@ from pathlib import Path
 from cosim import algorithms, checkpoint
 from cosim.algorithms import Algorithm
 from cosim.clock import Clock
+from cosim.cycles import step_order
 from cosim.errors import ConfigError, reason
 from cosim.instances import FreshInstances
 from cosim.interface import Component
 from cosim.manipulators import Manipulator, TimedEvents
 from cosim.observers import Observer
 from cosim.scenario import Scenario
-from cosim.system import step_order
 from cosim.wiring import Wiring
 
 
@@ -147,7 +147,8 @@ class Execution:
         self.checkpoints = checkpoints
         self.restore = restore
         self.timer = timer
-        default = step_order(scenario.system)
+        system = scenario.system
+        default = step_order(list(system.components), system.connections, system.order)
         self.order = self.algorithm.order(default)
         if sorted(self.order) != sorted(default):
             raise ValueError(f"algorithm {self.algorithm.name!r} must order every component "

@@ -33,7 +33,7 @@ from pathlib import Path
 from cosim.errors import ConfigError, brief
 from cosim.fmitypes import kind
 from cosim.manipulators import Manipulator
-from cosim.system import coerce
+from cosim.values import coerce
 
 MAX_BYTES = 256 << 20  # an input file of a long run at 1 kHz is a few MB
 MAX_ROWS = 10_000_000

@@ -10,15 +10,16 @@ loop sees only real components and variables.
 
 from __future__ import annotations
 
+from cosim.connections import split_ref
 from cosim.errors import ConfigError, brief, suggest
+from cosim.specs import slot_of
+from cosim.units import unit_of
 
 
 def locate(system, ref: str, where: str) -> tuple[str, str]:
     """('instance', 'variable') of 'instance.variable': the instance is the longest leading run
     of names that is a component or a subsystem, so 'pid.ctrl.y' is pid.ctrl's y and
     'carrier.PI.k' carrier's 'PI.k' (an FMU's own dotted name)."""
-    from cosim.system import split_ref
-
     text = str(ref).strip()
     parts = text.split(".")
     for i in range(len(parts) - 1, 0, -1):
@@ -64,7 +65,6 @@ def default_variable(system, inst: str, var: str):
     from fmpy.model_description import ModelVariable
 
     from cosim.contracts import requirement
-    from cosim.system import slot_of
 
     req = requirement(system.contracts[slot_of(system, system.members[inst])], var)
     v = ModelVariable(name=var, type=req.type, causality="output", variability="constant",
@@ -127,3 +127,14 @@ def recorded(system, refs, where: str, portable=None) -> list[tuple[str, str]]:
         if (inst, var) not in record:
             record.append((inst, var))
     return record
+
+
+def recorded_units(scenario) -> dict[str, str]:
+    """{'instance.variable': unit} of the scenario's recorded variables that have a unit: a
+    run keeps them in its summary, so a plot of its results can label its axes."""
+    out = {}
+    for comp, var in scenario.record:  # a component's, a connector's or a slot default's
+        unit = unit_of(variable_of(scenario.system, comp, var, str(scenario.path)))
+        if unit:
+            out[f"{comp}.{var}"] = unit
+    return out

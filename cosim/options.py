@@ -138,7 +138,8 @@ def _stop_time(value, s, given: Given) -> float:
 
 def check_seed(system, seed: int, where: str) -> None:
     """The seed (plus i for the i-th seeded variable) fits every variable it goes to."""
-    from cosim.system import coerce, component
+    from cosim.specs import component
+    from cosim.values import coerce
 
     for i, (comp, var) in enumerate(system.seeds):
         c = component(system, comp, where)
@@ -178,7 +179,7 @@ def _output_every(value, s, given: Given) -> int:
 
 def _inputs(value, s, given: Given):
     from cosim.inputs import InputSignals
-    from cosim.system import file_value
+    from cosim.yamlfile import file_value
 
     name = file_value(str(value) if isinstance(value, Path) else value, given.where)
     return InputSignals(given.folder / name, s.system)

@@ -32,7 +32,7 @@ import zipfile
 from pathlib import Path
 from xml.etree.ElementTree import tostring
 
-from cosim.checkpoint import sources_digest
+from cosim.digests import sources_digest
 from cosim.errors import ConfigError, Interrupted, brief, exhausted, reason
 from cosim.interface import Component, Kind, ValueBlock
 

@@ -21,6 +21,7 @@ from cosim.clock import Clock
 from cosim.errors import ConfigError, OutputsLostError
 from cosim.execution import ENDED, Checkpoints, Execution, Restore
 from cosim.interface import STATUS_NAMES
+from cosim.names import recorded_units
 from cosim.observers import Collector, CSVWriter, Observer, Progress, ResultsTable, read_records
 from cosim.plugins import plugin
 from cosim.scenario import (
@@ -31,7 +32,6 @@ from cosim.scenario import (
     load_scenario,
     load_ssp_scenario,
 )
-from cosim.units import recorded_units
 
 MAX_LOG_LINE = 4000  # characters of one FMU message in fmu.log
 MAX_LOG_BYTES = 100 << 20  # fmu.log's size; later messages are counted, not written

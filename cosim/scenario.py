@@ -34,22 +34,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from cosim import options as run_options
+from cosim.checks import check_settable
 from cosim.clock import Clock
-from cosim.errors import ConfigError, brief
+from cosim.errors import ConfigError, SystemNote, brief
 from cosim.names import default_record, ends, instance, locate, unimported
 from cosim.options import check_horizon, check_steps
-from cosim.system import (
-    SystemNote,
-    SystemSpec,
-    check_keys,
-    check_settable,
-    coerce,
-    component,
-    file_value,
-    load_system,
-    load_yaml,
-    slot_of,
-)
+from cosim.specs import SystemSpec, component, slot_of
+from cosim.system import load_system
+from cosim.values import coerce
+from cosim.yamlfile import check_keys, file_value, load_yaml
 
 KEYS = {"system", "start_time", "step", "steps", "parameters", "events", "metrics",
         "description", "session", *(o.key for o in run_options.OF_SCENARIO)}
@@ -233,9 +226,9 @@ class Portable:
 def _has_name(member, var: str) -> bool:
     """Whether a slot-level instance has ``var``: a variable, a connector, or (a subsystem)
     a component's variable 'COMPONENT.VARIABLE'."""
-    from cosim.system import _has
+    from cosim.entries import has_variable
 
-    return _has(member, var)
+    return has_variable(member, var)
 
 
 def _resolve(system: SystemSpec, ref, where: str, portable: Portable | None):

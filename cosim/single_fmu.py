@@ -27,7 +27,7 @@ MAX_STEPS = 1000  # FMPy doubles the output interval until the run has at most t
 
 
 def instance_name(md) -> str:
-    """The model identifier as an instance name (``cosim.system.NAME``)."""
+    """The model identifier as an instance name (``cosim.yamlfile.NAME``)."""
     name = re.sub(r"\W", "_", str(md.coSimulation.modelIdentifier))[:64] or "fmu"
     return f"_{name[:63]}" if name[0].isdigit() else name
 
@@ -61,7 +61,7 @@ def _whole_steps(where: str, start: float, stop: float, step: float, md) -> floa
     import warnings
 
     from cosim.clock import Clock
-    from cosim.system import SystemWarning
+    from cosim.errors import SystemWarning
 
     if not all(math.isfinite(x) for x in (start, stop, step)) or step <= 0:
         return stop  # cosim.scenario.check_run names it
@@ -93,10 +93,13 @@ def qualified(name: str, instance: str, variables: set[str]) -> str:
 def load_fmu_scenario(path: str | Path, sets: list[str] | None = None,
                       stop_time: float | None = None, record: list[str] | None = None):
     """A scenario of the FMU alone (the module docstring)."""
+    from cosim.checks import validate_system
+    from cosim.entries import fmu_component
+    from cosim.fmufile import read_fmu
     from cosim.names import recorded
     from cosim.options import BY_NAME
     from cosim.scenario import Scenario, assignments, check_run, parse_set_option
-    from cosim.system import SystemSpec, fmu_component, read_fmu, validate_system
+    from cosim.specs import SystemSpec
 
     path = Path(path)
     where = str(path)

@@ -17,17 +17,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from cosim.assembly import assemble
+from cosim.entries import fmu_component
 from cosim.errors import ConfigError, brief
 from cosim.fmitypes import KIND, kind
+from cosim.specs import ComponentSpec, Connection, SystemSpec
 from cosim.ssp_names import DELAY_ANNOTATION, DELAY_NS, MAP_ANNOTATION, MAP_NS, float_attr
-from cosim.system import (
-    ComponentSpec,
-    Connection,
-    SystemSpec,
-    check_name,
-    fmu_component,
-)
 from cosim.units import unit_of
+from cosim.yamlfile import check_name
 
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
@@ -385,7 +381,7 @@ def _read(path: Path, workdir: Path, ssd: Path | None = None):
                                f"no variable and are not applied (SSP 1.0 5.2.3): {shown}")
         import warnings
 
-        from cosim.system import SystemWarning
+        from cosim.errors import SystemWarning
         warnings.warn(system.warnings[-1], SystemWarning, stacklevel=2)
     experiment = {"start_time": float_attr(exp, "startTime", f"{where}: DefaultExperiment", 0.0),
                   "stop_time": float_attr(exp, "stopTime", f"{where}: DefaultExperiment", None)}

@@ -321,7 +321,7 @@ def connections(sys_el: ET.Element, members: dict, ports: dict, where: str,
     each with its transformation (None if it has none), each end named as the system's
     instances name it (a mapped component's slot names). Only a ``nested`` system's may name
     its own connectors (no startElement or endElement: instance '', ``cosim.subsystem``)."""
-    from cosim.system import Connection
+    from cosim.specs import Connection
 
     out = []
     for i, c in enumerate(sys_el.findall("ssd:Connections/ssd:Connection", NS)):

@@ -33,7 +33,11 @@ from types import SimpleNamespace
 
 from attrs import evolve
 
+from cosim.checks import check_links
+from cosim.connections import connection_list, split_ref
 from cosim.errors import ConfigError, brief, suggest
+from cosim.specs import Connection
+from cosim.yamlfile import check_keys, check_name, load_yaml
 
 SUBSYSTEM_KEYS = {"description", "inputs", "outputs", "components", "connections"}
 MAX_DEPTH = 8  # subsystems inside subsystems ... this deep at most
@@ -119,8 +123,6 @@ class _Boundary:
 
 
 def _connectors(doc: dict, key: str, where: str) -> dict[str, str | None]:
-    from cosim.system import check_name
-
     value = doc.get(key) or {}
     if not isinstance(value, dict) or not all(u is None or isinstance(u, str)
                                               for u in value.values()):
@@ -133,11 +135,9 @@ def _connectors(doc: dict, key: str, where: str) -> dict[str, str | None]:
 
 def load_subsystem(name: str, path: Path, depth: int, load_entry, units=()) -> Subsystem:
     """A subsystem file, its components loaded with ``load_entry(flattened name, entry,
-    file, depth)`` (``cosim.system.load_entry``) and flattened under ``name``; ``units``
+    file, depth)`` (``cosim.entries.load_entry``) and flattened under ``name``; ``units``
     define the unit names of its connectors (the system's contracts' units), before its
     components' own."""
-    from cosim.system import check_keys, check_name, connection_list, load_yaml
-
     if depth > MAX_DEPTH:
         raise ConfigError(f"{path}: subsystems nest more than {MAX_DEPTH} deep")
     doc = load_yaml(path)
@@ -169,7 +169,6 @@ def parse_link(text, where: str):
     """A subsystem's connection: 'inner.var' names a component's variable, a bare name one
     of the subsystem's own connectors (instance ''); as a system's, it may map to its
     transformation: {'R -> err.u1': {factor: 0.001}} (``cosim.transforms``)."""
-    from cosim.system import Connection, split_ref
     from cosim.transforms import entry
 
     text, transform, delay = entry(text, where)
@@ -190,8 +189,6 @@ def build(name: str, path: Path, members: dict, inputs: dict, outputs: dict, lin
     types and real ends, its outside view, its real connections; every link checked.
     ``units``: definitions of the connectors' unit names (an SSD's ssd:Units), before the
     members' own."""
-    from cosim.system import check_links
-
     local = {m.name[len(name) + 1:]: m for m in members.values()}
     inner = _inner_ends(local, inputs, outputs, links, where)
     outside, boundary, fmi = {}, {}, {}
@@ -299,7 +296,6 @@ def real_connections(instances: dict, links: list, where: str) -> list:
     """The links between ``instances`` (not those of a subsystem's own connectors) as real
     connections, each keeping the route of the connections it passes
     (``cosim.transforms.route``) and delayed if one of them is (``cosim.cycles``)."""
-    from cosim.system import Connection
     from cosim.transforms import route
 
     out = []

@@ -26,7 +26,7 @@ import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from cosim.errors import ConfigError, Note
+from cosim.errors import ConfigError, Note, SystemWarning
 from cosim.fmitypes import kind
 from cosim.units import Unit, defined, relation, unit_of
 
@@ -66,7 +66,7 @@ class Hop:
     flattened connection's value passes, with its ends as (variable, the model that defines
     its unit): a subsystem's connector is an end with the unit the subsystem declares."""
 
-    link: object  # cosim.system.Connection, with its own Transform
+    link: object  # cosim.specs.Connection, with its own Transform
     src: tuple
     dst: tuple
 
@@ -188,8 +188,6 @@ def report(system, flagged: list[tuple[object, str]], notes: list[str], where=No
 def warn(system, flagged: list[tuple[object, str]], where=None) -> None:
     """One warning line (naming ``where``, by default the system's file) for the connections
     without a unit, one for those whose units say nothing of their dimension."""
-    from cosim.system import SystemWarning
-
     for flag, what in (("unchecked", "join a Real that declares no unit, so their units are "
                         "not checked"),
                        ("unknown", "join units of different names whose dimension is not "

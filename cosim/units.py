@@ -135,16 +135,3 @@ def relation(src: Unit | None, dst: Unit | None) -> tuple[str, Conversion | None
     if (src.factor, src.offset) == (dst.factor, dst.offset):
         return "same", None
     return "convert", Conversion(src, dst)
-
-
-def recorded_units(scenario) -> dict[str, str]:
-    """{'instance.variable': unit} of the scenario's recorded variables that have a unit: a
-    run keeps them in its summary, so a plot of its results can label its axes."""
-    from cosim.names import variable_of
-
-    out = {}
-    for comp, var in scenario.record:  # a component's, a connector's or a slot default's
-        unit = unit_of(variable_of(scenario.system, comp, var, str(scenario.path)))
-        if unit:
-            out[f"{comp}.{var}"] = unit
-    return out

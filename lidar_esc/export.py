@@ -380,7 +380,7 @@ def _publish(folder, staging: TempDir, members: dict[str, str]) -> dict:
 
 def _use_fmi3_builds(scenario: Scenario, fmi3: dict[str, Path], ours: set[Path]) -> None:
     """Swap each of our FMI 2.0 components for its FMI 3.0 build (same variables)."""
-    from cosim.system import read_fmu
+    from cosim.fmufile import read_fmu
     from cosim.varmap import apply_map
 
     for comp in scenario.system.components.values():

@@ -210,7 +210,7 @@ def test_a_component_a_cycle_feeds_steps_after_the_cycle_even_when_listed_first(
     (before a) and r steps last, reading b's new value; aa1592d's rule stepped r first, which
     cut 'b.y -> r.u', a connection on no cycle."""
     from cosim.cycles import cuts, step_order
-    from cosim.system import Connection
+    from cosim.specs import Connection
 
     conns = [Connection("a", "y", "b", "u"), Connection("b", "y", "a", "u"),
              Connection("b", "y", "r", "u")]

@@ -16,11 +16,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.errors import ConfigError, Note
+from cosim.errors import ConfigError, Note, SystemWarning
 from cosim.instances import InstancePool
 from cosim.run import run_scenario
 from cosim.scenario import load_scenario, with_parameters
-from cosim.system import SystemWarning, load_system
+from cosim.system import load_system
 from lidar_esc.cli import main
 
 from .c_build import block_fmu

@@ -422,7 +422,7 @@ def test_a_scenario_name_holding_a_newline_stays_a_name_in_session_yaml(workspac
         (ws.root / "live" / "results.csv").read_bytes()
 
 
-@pytest.mark.filterwarnings("ignore::cosim.system.SystemWarning")  # p.y, q.u: no units
+@pytest.mark.filterwarnings("ignore::cosim.errors.SystemWarning")  # p.y, q.u: no units
 def test_a_session_replays_its_algorithm_and_swaps_from_the_document(workspace):
     """Jacobi and a swapped component: the replay, with no flag, gives the live run's rows;
     the same file on Gauss-Seidel would not (two chained probes differ by one step)."""

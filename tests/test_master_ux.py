@@ -16,8 +16,8 @@ from fmpy import simulate_fmu
 from fmpy.util import read_csv
 
 from cosim.errors import ConfigError
+from cosim.fmufile import read_fmu
 from cosim.run import run_scenario, simulate
-from cosim.system import read_fmu
 from lidar_esc.cli import main
 
 from .fmu_helpers import REPO, build_foreign, ours

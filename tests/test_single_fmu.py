@@ -16,9 +16,9 @@ import pytest
 from fmpy import simulate_fmu
 from fmpy.util import read_csv
 
-from cosim.errors import ConfigError
+from cosim.errors import ConfigError, SystemWarning
+from cosim.fmufile import read_fmu
 from cosim.run import simulate
-from cosim.system import SystemWarning, read_fmu
 from lidar_esc.cli import main
 
 from .c_build import probe_fmu, stopper3_fmu, stopper_fmu

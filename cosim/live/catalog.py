@@ -6,8 +6,8 @@ import math
 
 from cosim.fmitypes import kind, unsupported
 from cosim.scenario import Scenario
-from cosim.system import declared_bound
 from cosim.units import unit_of
+from cosim.values import declared_bound
 
 MAX_DEFAULT_PANELS = 8  # one per unit; beyond this the page shows the values table only
 

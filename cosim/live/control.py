@@ -28,14 +28,14 @@ from cosim.live.catalog import settable
 from cosim.manipulators import Manipulator, due
 from cosim.observers import Observer
 from cosim.scenario import Scenario, assignments
-from cosim.system import MAX_YAML_BYTES, MAX_YAML_NODES
+from cosim.yamlfile import MAX_YAML_BYTES, MAX_YAML_NODES
 
 PACES = {"x1": 1.0, "x10": 10.0, "max": 0.0}  # simulated seconds per wall second; 0: no limit
 LAG_S = 0.25  # a run this far behind its pace (a slow machine) carries on from where it is
 MAX_PENDING = 100  # changes not yet applied (queued, being tried, accepted); more is a client
 # gone wrong
 MAX_CHANGES = 10_000  # changes in one session (each one an event of session.yaml)
-# session.yaml must stay a file the replay reads (cosim.system: 10 MB, 200,000 values): its
+# session.yaml must stay a file the replay reads (cosim.yamlfile: 10 MB, 200,000 values): its
 # events may use half of each, beside the scenario's own keys.
 MAX_SESSION_BYTES = MAX_YAML_BYTES // 2
 MAX_SESSION_VALUES = MAX_YAML_NODES // 2

@@ -37,9 +37,9 @@ KEYS = {"scenario", "algorithm", "swaps", "digests"}
 
 def digests(scenario: Scenario) -> dict:
     """The sha256 of every file the run reads: the system file and its bases, each
-    component's code (``cosim.checkpoint``'s digest: the FMU, or a python: component's
+    component's code (``cosim.digests``: the FMU, or a python: component's
     source files) and the input file."""
-    from cosim.checkpoint import sha256_file
+    from cosim.digests import sha256_file
 
     out = {"system": {str(p): sha256_file(p) for p in system_files(scenario.system.path)},
            "components": {n: c.kind.digest(c)
@@ -51,7 +51,8 @@ def digests(scenario: Scenario) -> dict:
 
 def system_files(path: str | Path) -> list[Path]:
     """A system file and the bases it derives from (an SSP: the archive alone)."""
-    from cosim.system import MAX_BASES, load_yaml
+    from cosim.bases import MAX_BASES
+    from cosim.yamlfile import load_yaml
 
     files = [Path(path).resolve()]
     while files[-1].suffix.lower() != ".ssp" and len(files) <= MAX_BASES:
@@ -116,7 +117,7 @@ def write(out: Path, scenario: Scenario, events: list[tuple[float, dict]],
 def recorded(doc: dict, where: str) -> dict:
     """A scenario's ``session`` key, checked: {algorithm, swaps, digests, scenario}."""
     from cosim.algorithms import ALGORITHMS
-    from cosim.system import check_keys
+    from cosim.yamlfile import check_keys
 
     session = doc["session"]
     if not isinstance(session, dict):
@@ -144,7 +145,7 @@ def check_digests(session: dict, system_path: Path | None, swaps: dict, replaced
     file is named instead of giving other results. ``system_path`` None: the command line
     named another system; ``replaced``: the components its swaps replace (neither is
     checked)."""
-    from cosim.checkpoint import sha256_file
+    from cosim.digests import sha256_file
     from cosim.system import load_system
 
     recorded_ = session.get("digests")

@@ -41,7 +41,7 @@ import numpy as np
 from cosim.errors import ConfigError, brief, suggest
 from cosim.options import check_seed
 from cosim.scenario import Scenario, assignments, check_size, load_scenario
-from cosim.system import check_keys, file_value, load_yaml
+from cosim.yamlfile import check_keys, file_value, load_yaml
 
 KEYS = {"description", "base", "stop_time", "algorithm", "grid", "random", "report"}
 MAX_RUNS = 100_000  # runs of one sweep, counted before the grid is expanded
