@@ -53,14 +53,17 @@ def test_the_check_sees_every_kind_of_import(tmp_path, code):
 def module_imports(root: Path, package: str) -> dict[str, set[str]]:
     """The package's import graph: each module's name to the package's modules it imports,
     at the top or inside functions (relative imports resolved; ``from p import m`` names the
-    module p.m when there is one, else p)."""
+    module p.m when there is one, else p); an ``if TYPE_CHECKING:`` block's imports, which
+    never run, are not arrows."""
     files = {".".join(p.relative_to(root).with_suffix("").parts).removesuffix(".__init__"): p
              for p in (root / package).rglob("*.py")}
     graph = {}
     for name, path in files.items():
         here = name if path.name == "__init__.py" else name.rpartition(".")[0]
         found = set()
-        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        tree = ast.parse(path.read_text(), str(path))
+        skipped = _typing_only(tree)
+        for node in (n for n in ast.walk(tree) if id(n) not in skipped):
             if isinstance(node, ast.Import):
                 found |= {a.name for a in node.names}
             elif isinstance(node, ast.ImportFrom):
@@ -76,6 +79,13 @@ def module_imports(root: Path, package: str) -> dict[str, set[str]]:
                 found.add(str(node.args[0].value))
         graph[name] = {m for m in found if m in files and m != name}
     return graph
+
+
+def _typing_only(tree: ast.AST) -> set[int]:
+    """The nodes inside ``if TYPE_CHECKING:`` blocks (by id)."""
+    return {id(n) for block in ast.walk(tree) if isinstance(block, ast.If)
+            and getattr(block.test, "id", getattr(block.test, "attr", None)) == "TYPE_CHECKING"
+            for stmt in block.body for n in ast.walk(stmt)}
 
 
 def import_cycle(graph: dict[str, set[str]]) -> list[str]:
@@ -101,9 +111,13 @@ def import_cycle(graph: dict[str, set[str]]) -> list[str]:
     return []
 
 
-def test_the_application_has_no_import_circle():
-    graph = module_imports(REPO, "lidar_esc")
-    assert "lidar_esc.replot" in graph["lidar_esc.cli"]  # imported inside a function
+@pytest.mark.parametrize("package, importer, imported", [
+    ("cosim", "cosim.names", "cosim.contracts"),
+    ("lidar_esc", "lidar_esc.cli", "lidar_esc.replot"),
+])
+def test_a_package_has_no_import_circle(package, importer, imported):
+    graph = module_imports(REPO, package)
+    assert imported in graph[importer]  # imported inside a function
     assert import_cycle(graph) == []
 
 
@@ -120,6 +134,9 @@ def test_the_circle_check_sees_a_circle_through_a_function_level_import(tmp_path
     assert import_cycle(graph) == ["app.a", "app.sub.b", "app.sub.c", "app.a"]
     (pkg / "sub" / "c.py").write_text("def f():\n    import app.sub\n")
     assert import_cycle(module_imports(tmp_path, "app")) == []
+    (pkg / "sub" / "c.py").write_text("import typing\nif typing.TYPE_CHECKING:\n"
+                                      "    from app.a import f\n")
+    assert import_cycle(module_imports(tmp_path, "app")) == []  # a type only: never imported
 
 
 def test_no_module_asks_which_kind_a_component_is():
