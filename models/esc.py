@@ -102,7 +102,6 @@ class NewtonESCParams:
     max_step_m: float = 0.06  # per update (0.6 m/s)
     stable_distance_m: float = 0.04  # |g / h| below this counts as converged
     significance: float = 2.5  # gradient standard errors ignored as noise
-    trust_margin_m: float = 0.1  # how far beyond the window's ranges a step may go
     # The quadratic is local: samples further than this from R_hat (the approach, a jump) stay
     # out of the fit, or their curvature would freeze a wrong h_est at a small dither.
     local_radius_m: float = 0.3
@@ -152,6 +151,7 @@ class NewtonESC(Stateful):
         self.h_est: float | None = None
         self._R = np.zeros(self.params.window)
         self._J = np.zeros(self.params.window)
+        self._anchors = np.full(self.params.window, np.nan)
         self._n = 0
 
     @property
@@ -166,7 +166,7 @@ class NewtonESC(Stateful):
         """
         p = self.params
         n = min(self._n, p.window)
-        near = np.abs(self._R[:n] - self.R_hat) <= p.local_radius_m
+        near = self._local()
         R, J = self._R[:n][near], self._J[:n][near]
         n = len(R)
         if n < p.min_samples:
@@ -188,6 +188,36 @@ class NewtonESC(Stateful):
         self.h_est = h if self.h_est is None else (1.0 - w) * self.h_est + w * h
         return centre, float(coef[0]), float(coef[1]), self.h_est, sigma, se_g
 
+    def _local(self) -> np.ndarray:
+        """Which of the window's samples are near enough to R_hat for its local fits."""
+        n = min(self._n, self.params.window)
+        return np.abs(self._R[:n] - self.R_hat) <= self.params.local_radius_m
+
+    def _anchor_here(self) -> float | None:
+        """The model's optimum as the window's scans give it at R_hat: the intercept at R_hat
+        of a least-squares line of the window's anchors against their measured ranges.
+
+        Under a mismatched plant the OD the scans point to depends on the range they were
+        taken at, so the dither modulates the anchor (measured at OD 0.6 with the response
+        exponent 0.2 low: the map falls from 4.8 m to 4.0 m between OD 0.6 and 0.7, and the
+        per-scan anchor swung between 4.2 and 4.8 m with the dither while its mean stayed at
+        4.64 m). The line takes that modulation out and averages the OD estimate's noise over
+        the same local window the quadratic fit uses, where the raw anchor pulled R_hat out of
+        the flat optimum.
+        """
+        p = self.params
+        n = min(self._n, p.window)
+        R, A = self._R[:n], self._anchors[:n]
+        use = np.isfinite(A) & self._local()
+        R, A = R[use], A[use]
+        if len(A) == 0:
+            return None
+        if len(A) < p.min_samples or float(R.std()) < p.min_spread_m:
+            return float(A.mean())
+        x = R - self.R_hat
+        coef, *_ = np.linalg.lstsq(np.column_stack((np.ones(len(x)), x)), A, rcond=None)
+        return float(coef[0])
+
     def update(self, J: float, R_meas: float | None = None, anchor: float | None = None) -> float:
         """One update. ``anchor`` is a model's estimate of the optimum: where the measured
         gradient is not significant, R_hat relaxes toward it instead of staying put."""
@@ -196,6 +226,7 @@ class NewtonESC(Stateful):
         fit = self._fit()
         i = self._n % p.window
         self._R[i], self._J[i] = R, J
+        self._anchors[i] = np.nan if anchor is None else anchor
         self._n += 1
         stable = abnormal = False
         if fit is not None:
@@ -211,13 +242,23 @@ class NewtonESC(Stateful):
             # Steps shrink with the dither: near the optimum the same noise moves R_hat less.
             gain = p.newton_gain * self.dither.a / p.dither.a0
             step = min(max(-gain * g / hh, -p.max_step_m), p.max_step_m)
-            if g == 0.0 and anchor is not None:
-                step = p.anchor_gain * (anchor - self.R_hat)
-            # Trust region: never extrapolate the local fit far beyond the ranges it has seen.
+            here = self._anchor_here() if g == 0.0 and anchor is not None else None
+            if here is not None:
+                step = p.anchor_gain * (here - self.R_hat)
+            # Trust region: never extrapolate the local fit beyond the ranges it has seen by
+            # more than the dither explores around them, times how many noise thresholds the
+            # slope stands above its noise. (A fixed 0.1 m, the goal's whole tolerance, let a
+            # barely significant, noise-made gradient of a small-dither fit carry R_hat 0.12 m
+            # out of the goal within a second: measured at OD 0.6 with the sensor gain 0.8;
+            # a clear slope, after an environment change, still reaches as far as before.)
+            # An estimate already outside that interval (the window slid on, the dither
+            # decayed) may step back toward it but not further out.
             seen = self._R[: min(self._n, p.window)]
-            lo, hi = float(seen.min()) - p.trust_margin_m, float(seen.max()) + p.trust_margin_m
-            R_new = min(max(self.R_hat + step, lo), hi) if lo <= self.R_hat <= hi else (
-                self.R_hat + step)
+            margin = self.dither.a * max(1.0, abs(g_raw) / (p.significance * se_g)
+                                         if se_g > 0.0 else math.inf)
+            lo = min(float(seen.min()) - margin, self.R_hat)
+            hi = max(float(seen.max()) + margin, self.R_hat)
+            R_new = min(max(self.R_hat + step, lo), hi)
             self.R_hat = min(max(R_new, p.r_min), p.r_max)
             at_bound = self.R_hat in (p.r_min, p.r_max) and step * (self.R_hat - centre) >= 0
             # Converged only when even the unfiltered gradient says so: an insignificant but

@@ -107,6 +107,54 @@ def test_newton_esc_converges_regardless_of_curvature(H):
     assert np.max(np.abs(np.array(history[200:]) - 2.4)) < 0.1
 
 
+
+def _small_dither_esc(R0: float) -> NewtonESC:
+    """The improved ESC held at its smallest dither, 0.02 m, as once converged."""
+    return NewtonESC(NewtonESCParams(dither=DitherParams(a0=0.02, a_min=0.02, decay_rate=0.25,
+                                                         n_abnormal=4, n_stable=5)), R0=R0)
+
+
+def test_newton_esc_noise_made_slopes_do_not_carry_it_out_of_the_goal():
+    """A quantized, skewed scan cost near the optimum (a beam lost on a quarter of the scans,
+    as at OD 0.6) at the smallest dither: its barely significant slopes may take R_hat about a
+    dither amplitude beyond the ranges seen, so R stays within 0.1 m of the optimum nearly
+    always (a fixed 0.1 m margin let it out for 44 % and 24 % of the time at seeds 2 and 4)."""
+    out = []
+    for seed in range(5):
+        esc, rng = _small_dither_esc(2.33), np.random.default_rng(seed)
+        R = esc.R_ref
+        for k in range(3000):
+            R += 0.3 * (esc.R_ref - R)  # the carrier follows
+            J = 35.0 * (R - 2.33) ** 2 + (rng.random() < 0.25) + rng.normal(0.0, 0.2)
+            esc.update(J, R + rng.normal(0.0, 0.003))
+            out.append(k >= 200 and abs(R - 2.33) > 0.1)
+    assert np.mean(out) < 0.01
+
+
+def test_newton_esc_clear_slopes_still_reach_beyond_the_window():
+    """A slope far above its noise (an environment change) is trusted farther: R_hat leaves
+    the ranges seen (held put here) by more than the old fixed 0.1 m."""
+    esc, rng = _small_dither_esc(2.32), np.random.default_rng(3)
+    seen = 2.32 + 0.02 * np.sin(np.arange(100))
+    for R in seen:
+        esc.update(-2000.0 * (R - 2.32) + rng.normal(0.0, 1.0), R)
+    assert esc.R_hat > seen.max() + 0.1
+
+
+def test_newton_esc_anchor_is_read_at_r_hat_not_where_the_dither_took_the_scans():
+    """Under mismatch the map's optimum depends on the range each scan was taken at; the
+    anchor the ESC relaxes to is that dependence's value at R_hat (the local line's
+    intercept), not the mean over a window that holds more of one side of the dither."""
+    esc = NewtonESC(NewtonESCParams(), R0=4.5)
+    n = esc.params.window
+    R = 4.5 + 0.04 * np.sin(0.1 * np.arange(n))  # 4 rad: mostly above R_hat
+    esc._R[:], esc._anchors[:], esc._n = R, 4.6 - 6.0 * (R - 4.5), n
+    assert abs(float(esc._anchors.mean()) - 4.6) > 0.05  # the raw window mean is off
+    assert esc._anchor_here() == pytest.approx(4.6)
+    esc._R[0], esc._anchors[0] = 3.0, 9.0  # a scan far from R_hat (the approach) stays out
+    assert esc._anchor_here() == pytest.approx(4.6)
+
+
 def test_esc_only_stops_and_restarts_when_r_ref_leaves_the_window():
     """The robot's ESC-only speed node: R_ref <= -2 m stops the carrier (mode 2, v = 0);
     R_ref >= 6 m stops it too, and the ESC then starts again from R_hat = 2 m."""
