@@ -1,9 +1,16 @@
 import os
 import warnings
 
-import pytest
+# One BLAS/OpenMP thread per test process, set before anything loads numpy (children inherit
+# it): `make test` already runs one pytest-xdist worker per core, so a second thread per
+# worker only contends for a core, and OpenBLAS's idle threads spin. The results are the same
+# (tests/test_ei.py regenerates the committed weights either way); the CPU time is not.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
-from .processes import reaped
+import pytest  # noqa: E402
+
+from .processes import reaped  # noqa: E402
 
 
 @pytest.fixture(autouse=True, scope="session")
