@@ -3,13 +3,15 @@ import re
 from lidar_esc.reproduce.report import reproduce
 from lidar_esc.reproduce.runs import METHODS, run_matrix
 
-REDUCED = {"seeds": (1,), "ods": (1.5, 1.9), "targets": ("wooden_door",),
+# One OD that both the bands (Table 5.5's ODs) and the mismatch study (0.6, 1.5) run: every
+# kind of run the report needs, once.
+REDUCED = {"seeds": (1,), "ods": (0.6,), "targets": ("wooden_door",),
            "mismatch_cases": ("calibrated", "gain-1.2"), "starts": 1,
            "sensitivity_cases": ("wall-100%",)}
 
 
 def test_reduced_reproduction_builds_a_report_with_numbers(tmp_path):
-    """Two ODs, one seed, one band start: the report builds, every run exists, the tables
+    """One OD, one seed, one band start: the report builds, every run exists, the tables
     hold numbers."""
     path, _ = reproduce(tmp_path, log=lambda *_: None, **REDUCED)
     text = path.read_text()
@@ -23,18 +25,18 @@ def test_reduced_reproduction_builds_a_report_with_numbers(tmp_path):
                     "statement by statement", "Sensitivity of each verdict",
                     "PN beyond Table 5.2's 4.5 m"):
         assert section in text, section
-    assert "| 1.5 | gain-1.2 |" in text  # a mismatch row
+    assert "| 0.6 | gain-1.2 |" in text  # a mismatch row
     _, specs = run_matrix(**REDUCED)
     assert {s.method for s in specs if s.experiment == "experiment1"} >= set(METHODS)
     for spec in specs:
         run = spec.directory(tmp_path)
         assert (run / "results.csv").exists() and (run / "summary.json").exists()
     assert {s.experiment for s in specs} >= {"bands", "corridor_sensitivity"}
-    # the Table 5.5 forecast at OD 1.9: thesis, median [p10, p90], coverage, interval score,
+    # the Table 5.5 forecast at OD 0.6: thesis, median [p10, p90], coverage, interval score,
     # runs in the printed interval, verdict
     settling = next(line for line in text.splitlines()
-                    if line.startswith("| Table 5.5 | model-guided | 1.9 | 17 |"))
-    assert re.search(r"\| 17 \| (\d+\.\d|never) \[\d+\.\d, (\d+\.\d|never)\] \| (yes|no|-) "
+                    if line.startswith("| Table 5.5 | model-guided | 0.6 | 14 |"))
+    assert re.search(r"\| 14 \| (\d+\.\d|never) \[\d+\.\d, (\d+\.\d|never)\] \| (yes|no|-) "
                      r"\| (\d+\.\d\d|never) \| \d+% \| (INSIDE|OUTSIDE|no evidence) \|",
                      settling), settling
     checks = [line for line in text.splitlines() if line.startswith("| ") and (
