@@ -13,7 +13,9 @@ REDUCED = {"seeds": (1,), "ods": (0.6,), "targets": ("wooden_door",),
 def test_reduced_reproduction_builds_a_report_with_numbers(tmp_path):
     """One OD, one seed, one band start: the report builds, every run exists, the tables
     hold numbers."""
-    path, _ = reproduce(tmp_path, log=lambda *_: None, **REDUCED)
+    # one Dask worker: the report does not depend on how many ran the runs (tests/test_sweep.py
+    # checks two local workers), and a second worker process costs its own start-up
+    path, _ = reproduce(tmp_path, workers=1, log=lambda *_: None, **REDUCED)
     text = path.read_text()
     for section in ("## 1. Data fitting", "## 2. Off-line optimum", "## 3. EI classifier",
                     "## 4. Experiment I", "## 5. Experiment II", "## 6. Environment change",
