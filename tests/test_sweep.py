@@ -49,13 +49,13 @@ def faulty_base(tmp_path_factory, faulty):
     return d / "sc.yaml"
 
 
-def loop_sweep(tmp_path, stop=20):
+def loop_sweep(tmp_path, stop=20, methods=METHODS):
     return sweep_file(tmp_path, f"""
 base: {BASE}
 stop_time: {stop}
 grid:
   sensor.od: [0.6, 1.9]
-{METHODS}
+{methods}
 random:
   seed: 5
   per: [sensor.od]

@@ -20,6 +20,16 @@ from .fmu_helpers import ours
 from .processes import PATIENCE, json_written, reaped, wait_until
 from .test_sweep import BASE, _rows, loop_sweep
 
+# What a scheduler runs does not depend on the method: here the sweep's second method is the
+# robot's ESC-only loop, not the improved one, whose optimum map every fresh worker process
+# builds for ~2.5 s of CPU at its first run (tests/test_sweep.py runs the improved one on
+# reused local workers).
+METHODS = """
+  method:
+    model-guided: {esc.method: thesis-deployed, pid.controller: thesis-deployed}
+    esc-only: {esc.method: esc-only, pid.controller: thesis-esc-only}
+"""
+
 
 @pytest.fixture
 def dask_cluster(tmp_path):
@@ -53,7 +63,7 @@ def dask_cluster(tmp_path):
 
 def test_the_same_sweep_runs_on_a_running_scheduler(tmp_path, dask_cluster):
     ours()
-    path = loop_sweep(tmp_path, stop=10)
+    path = loop_sweep(tmp_path, stop=10, methods=METHODS)
     local = run_sweep(path, tmp_path / "local", workers=1, progress=False)
     remote = run_sweep(path, tmp_path / "remote", progress=False,
                        scheduler=Scheduler(dask_cluster[0], trust=True))  # our own, on loopback
@@ -74,7 +84,7 @@ def test_a_sweep_through_scheduler_survives_a_worker_killed_mid_sweep(tmp_path, 
 
     ours()
     address, workers = dask_cluster
-    path, out = loop_sweep(tmp_path, stop=30), tmp_path / "remote"
+    path, out = loop_sweep(tmp_path, stop=30, methods=METHODS), tmp_path / "remote"
     code = []
     sweep = threading.Thread(target=lambda: code.append(main(
         ["sweep", str(path), "--out", str(out), "--scheduler", address, "--trust-scheduler",
