@@ -20,10 +20,11 @@ from .fmu_helpers import ours
 from .processes import PATIENCE, json_written, reaped, wait_until
 from .test_sweep import BASE, _rows, loop_sweep
 
-# What a scheduler runs does not depend on the method: here the sweep's second method is the
-# robot's ESC-only loop, not the improved one, whose optimum map every fresh worker process
-# builds for ~2.5 s of CPU at its first run (tests/test_sweep.py runs the improved one on
-# reused local workers).
+# What a scheduler runs does not depend on the method: the comparison's sweep runs the robot's
+# ESC-only loop as its second method, not the improved one, whose optimum map every fresh
+# worker process builds for ~2.5 s of CPU at its first run (tests/test_sweep.py runs the
+# improved one on reused local workers). The killed-worker test keeps the improved one: its
+# slow first run keeps runs under way when the worker is killed.
 METHODS = """
   method:
     model-guided: {esc.method: thesis-deployed, pid.controller: thesis-deployed}
@@ -84,7 +85,7 @@ def test_a_sweep_through_scheduler_survives_a_worker_killed_mid_sweep(tmp_path, 
 
     ours()
     address, workers = dask_cluster
-    path, out = loop_sweep(tmp_path, stop=30, methods=METHODS), tmp_path / "remote"
+    path, out = loop_sweep(tmp_path, stop=30), tmp_path / "remote"
     code = []
     sweep = threading.Thread(target=lambda: code.append(main(
         ["sweep", str(path), "--out", str(out), "--scheduler", address, "--trust-scheduler",
