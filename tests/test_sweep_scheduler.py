@@ -20,6 +20,17 @@ from .fmu_helpers import ours
 from .processes import PATIENCE, json_written, reaped, wait_until
 from .test_sweep import BASE, _rows, loop_sweep
 
+# What a scheduler runs does not depend on the method: the comparison's sweep runs the robot's
+# ESC-only loop as its second method, not the improved one, whose optimum map every fresh
+# worker process builds for ~2.5 s of CPU at its first run (tests/test_sweep.py runs the
+# improved one on reused local workers). The killed-worker test keeps the improved one: its
+# slow first run keeps runs under way when the worker is killed.
+METHODS = """
+  method:
+    model-guided: {esc.method: thesis-deployed, pid.controller: thesis-deployed}
+    esc-only: {esc.method: esc-only, pid.controller: thesis-esc-only}
+"""
+
 
 @pytest.fixture
 def dask_cluster(tmp_path):
@@ -53,7 +64,7 @@ def dask_cluster(tmp_path):
 
 def test_the_same_sweep_runs_on_a_running_scheduler(tmp_path, dask_cluster):
     ours()
-    path = loop_sweep(tmp_path, stop=10)
+    path = loop_sweep(tmp_path, stop=10, methods=METHODS)
     local = run_sweep(path, tmp_path / "local", workers=1, progress=False)
     remote = run_sweep(path, tmp_path / "remote", progress=False,
                        scheduler=Scheduler(dask_cluster[0], trust=True))  # our own, on loopback
