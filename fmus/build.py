@@ -29,8 +29,9 @@ WRAPPERS = {
     "SpeedController": HERE / "lidar_esc_pid.py",
     "Carrier": HERE / "lidar_esc_carrier.py",
 }
-# Model modules that read files of models/data at run time (the EI network's weights).
-DATA_USERS = {"ei_classifier"}
+# Model modules that read files of models/data at run time (the EI network's weights, the
+# optimum maps).
+DATA_USERS = {"ei_classifier", "optimum_maps"}
 _FMI_IMPORT = re.compile(r"\bfmus\.lidar_esc_fmi\b")
 _MODELS_IMPORT = re.compile(r"^(\s*)(from|import) models(\.|\b)", re.M)
 

@@ -19,6 +19,7 @@ from models.dither import DitherParams
 from models.esc import NewtonESC, NewtonESCParams, PerturbationESC, PerturbationESCParams
 from models.features import ScanFeatures
 from models.offline import OptimumMap, optimum_map
+from models.optimum_maps import committed_map
 from models.rate import Every
 from models.stateful import Stateful
 from models.supervisor import ALGORITHM_1, Decision, Mode, Supervisor, SupervisorParams
@@ -309,7 +310,7 @@ class ModelGuidedESC(Stateful):
 
 @functools.lru_cache(maxsize=8)
 def _cached_map(cost: Cost, r_min: float, r_max: float) -> OptimumMap:
-    return optimum_map(cost, r_min, r_max)
+    return committed_map(cost, r_min, r_max) or optimum_map(cost, r_min, r_max)
 
 
 def build_model_guided(method: str = "thesis-deployed", cost: str = "deployed",

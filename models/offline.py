@@ -203,9 +203,13 @@ class OptimumMap:
         return float(np.interp(od, self.ods, self.ranges))
 
 
+#: The OD grid of an optimum map: the ND filters' range with margin, in 0.02 steps.
+DEFAULT_ODS = np.round(np.arange(-0.6, 2.6001, 0.02), 6)
+
+
 def optimum_map(cost: Cost, r_min: float = 0.5, r_max: float = 4.7,
                 ods: np.ndarray | None = None) -> OptimumMap:
-    ods = np.round(np.arange(-0.6, 2.6001, 0.02), 6) if ods is None else ods
+    ods = DEFAULT_ODS.copy() if ods is None else ods
     ranges = np.array([optimal_range(interpolated_model(float(o)), cost, r_min, r_max,
                                      step_m=0.005)[0] for o in ods])
     return OptimumMap(ods, ranges)
