@@ -3,15 +3,10 @@ and units), each parameter, seed and the order; and a value set before or during
 
 from __future__ import annotations
 
-from cosim.errors import ConfigError, brief, suggest
+from cosim.errors import ConfigError, article, brief, suggest
 from cosim.fmitypes import connectable
 from cosim.specs import ComponentSpec, Connection, SystemSpec, component, end_name
 from cosim.values import coerce
-
-
-def _a(word: str) -> str:
-    """'an input', 'a local': the article English wants."""
-    return f"{'an' if word[:1] in 'aeiou' else 'a'} {word}"
 
 
 def validate_system(system: SystemSpec) -> None:
@@ -51,10 +46,10 @@ def check_links(where: str, instances: dict, links: list[Connection], notes: lis
             continue
         src, dst = a_inst.variable(conn.src_var, w), b_inst.variable(conn.dst_var, w)
         if src.causality != "output":
-            raise ConfigError(f"{w}: {src_end} is {_a(src.causality)}, not an "
+            raise ConfigError(f"{w}: {src_end} is {article(src.causality)}, not an "
                               "output; connections run from an output to an input")
         if dst.causality != "input":
-            raise ConfigError(f"{w}: {dst_end} is {_a(dst.causality)}, not an "
+            raise ConfigError(f"{w}: {dst_end} is {article(dst.causality)}, not an "
                               "input; connections run from an output to an input")
         a, b = a_inst.fmi_of(conn.src_var), b_inst.fmi_of(conn.dst_var)
         if not connectable(src.type, dst.type, a, b):
@@ -129,7 +124,7 @@ def check_settable(c: ComponentSpec, var: str, value, where: str, initial: bool)
     """A value may go to a parameter or input; mid-run only to tunable ones and inputs."""
     v = c.variable(var, where)
     if v.causality not in ("parameter", "input"):
-        raise ConfigError(f"{where}: {c.name}.{var} is {_a(v.causality)}; only parameters and "
+        raise ConfigError(f"{where}: {c.name}.{var} is {article(v.causality)}; only parameters and "
                           "inputs can be set")
     if not initial and v.causality == "parameter" and v.variability != "tunable":
         raise ConfigError(f"{where}: {c.name}.{var} is a {v.variability} parameter; it can only "

@@ -34,7 +34,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from cosim.errors import ConfigError, brief
+from cosim.errors import ConfigError, article, brief
 from cosim.fmitypes import KIND, connectable
 from cosim.units import defined, relation, unit_of
 from cosim.values import declared_bound
@@ -177,7 +177,8 @@ def check(spec, slot: Slot) -> tuple[list[str], list[str]]:
             continue
         found = len(gaps)
         if v.causality != req.causality:
-            gaps.append(f"{req.name} is {_a(v.causality)}, the slot needs {_a(req.causality)}")
+            gaps.append(f"{req.name} is {article(v.causality)}, "
+                        f"the slot needs {article(req.causality)}")
         if not connectable(v.type, req.type):
             gaps.append(f"{req.name} is {v.type}, the slot needs {req.type}")
         conversion = None
@@ -221,10 +222,6 @@ def absent(spec, slot: Slot) -> list[Requirement]:
 
 def requirement(slot: Slot, name: str) -> Requirement | None:
     return next((r for r in slot.variables if r.name == name), None)
-
-
-def _a(word: str) -> str:
-    return f"{'an' if word[:1] in 'aeiou' else 'a'} {word}"
 
 
 def _check_range(req: Requirement, v, gaps: list[str], notes: list[str],

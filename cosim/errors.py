@@ -105,6 +105,11 @@ def exhausted(exc: BaseException) -> OSError | None:
     return None
 
 
+def article(word: str) -> str:
+    """'an input', 'a local': the article English wants before a lower-case word."""
+    return f"{'an' if word[:1] in 'aeiou' else 'a'} {word}"
+
+
 def brief(value, limit: int = 60) -> str:
     """A value as a message shows it: its repr, cut to ``limit`` characters."""
     text = repr(value)

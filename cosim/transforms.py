@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 from cosim.errors import ConfigError, Note, SystemWarning
 from cosim.fmitypes import kind
+from cosim.specs import end_name
 from cosim.units import Unit, defined, relation, unit_of
 
 
@@ -111,16 +112,12 @@ def _port(fmu: Unit | None, connector: Unit | None, end: str, where: str):
     return conversion
 
 
-def _name(inst: str, var: str) -> str:
-    return f"{inst}.{var}" if inst else var  # '': a subsystem's own connector
-
-
 def _plan(conn, src_end: tuple, dst_end: tuple,
           where: str) -> tuple[list[Callable], str | None, str | None]:
     """(the steps a value takes, a flag for the warning lines, a note), or bad input."""
     t = transform_of(conn)
     src = src_end[0]
-    a, b = _name(conn.src, conn.src_var), _name(conn.dst, conn.dst_var)
+    a, b = end_name(conn.src, conn.src_var), end_name(conn.dst, conn.dst_var)
     real = kind(src.type) == "Real"
     if t.linear and not real:
         raise ConfigError(f"{where}: a factor or offset applies to Reals only (SSP 1.0 4.5.2.1); "

@@ -16,12 +16,13 @@ from pathlib import Path
 import numpy as np
 
 from models.cost import COST_PRESETS, Cost
+from models.esc import NewtonESCParams
 from models.offline import DEFAULT_ODS, OptimumMap, optimum_map
 
 PATH = Path(__file__).with_name("data") / "optimum_maps.json"
 FORMAT = 1
-#: The ESC range limits the file holds maps for: NewtonESCParams' (models/esc.py).
-LIMITS = ((0.5, 4.8),)
+#: The ESC range limits the file holds maps for: improved's own (NewtonESCParams).
+LIMITS = ((NewtonESCParams.r_min, NewtonESCParams.r_max),)
 
 
 def _key(name: str, r_min: float, r_max: float) -> str:

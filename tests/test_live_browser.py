@@ -82,14 +82,18 @@ def advance(page, span: float = 1.0) -> float:
     return page.evaluate("() => window.liveStats.lastT")
 
 
+def near(img: np.ndarray, colour: tuple[int, int, int]) -> np.ndarray:
+    """Which pixels of ``img`` (0 to 255 RGB) have ``colour``, give or take antialiasing."""
+    return np.all(np.abs(img - np.array(colour)) <= 12, axis=-1)
+
+
 def not_blank(png: Path, colour: tuple[int, int, int], top: float = 1.0) -> tuple[float, int]:
     """The share of the image's ``top`` part that is not background, and how many pixels
     there have ``colour``."""
     img = (imread(png)[..., :3] * 255).round().astype(int)
     img = img[: int(top * len(img))]
     background = np.all(img >= 245, axis=-1)
-    near = np.all(np.abs(img - np.array(colour)) <= 12, axis=-1)
-    return 1 - background.mean(), int(near.sum())
+    return 1 - background.mean(), int(near(img, colour).sum())
 
 
 def trace_extent(page, panel: int, colour: tuple[int, int, int], png: Path) -> tuple[int, float]:
@@ -98,8 +102,7 @@ def trace_extent(page, panel: int, colour: tuple[int, int, int], png: Path) -> t
     over = page.locator("#plots .panel").nth(panel).locator(".u-over")
     over.screenshot(path=png)
     img = (imread(png)[..., :3] * 255).round().astype(int)
-    near = np.all(np.abs(img - np.array(colour)) <= 12, axis=-1).any(axis=0)
-    columns = np.flatnonzero(near)
+    columns = np.flatnonzero(near(img, colour).any(axis=0))
     return (int(columns[-1] - columns[0] + 1) if len(columns) else 0), img.shape[1]
 
 
