@@ -120,6 +120,7 @@ class FMUComponent(Component):
             raise ConfigError(f"component {spec.name}: {Path(str(spec.fmu)).name}'s binary "
                               f"{member} cannot be loaded on {platform} ({said[-160:]}); "
                               f"rebuild the FMU for {platform}") from None
+        self.holds_gil = runs_in_this_interpreter(md)
         self._terminate_requested = False  # FMI 3: doStep's terminateSimulation
         self.stop_wording = ("asked to stop (fmi3DoStep's terminateSimulation)" if self.fmi == 3
                              else "asked to stop (fmi2Discard with fmi2Terminated)")
@@ -140,7 +141,8 @@ class FMUComponent(Component):
         handle = ctypes.c_void_p(self.fmu.component)
         t_now, h_now = ctypes.c_double(), ctypes.c_double()
         if self.fmi == 2:
-            do_step, true = _unconverted(self.fmu.dll.fmi2DoStep), fmi2.fmi2Boolean(1)
+            do_step = _unconverted(self.fmu.dll.fmi2DoStep, self.holds_gil)
+            true = fmi2.fmi2Boolean(1)
 
             def step(t: float, h: float) -> int:
                 t_now.value, h_now.value = t, h
@@ -148,7 +150,7 @@ class FMUComponent(Component):
 
             self.step = step
             return
-        do_step3 = _unconverted(self.fmu.dll.fmi3DoStep)
+        do_step3 = _unconverted(self.fmu.dll.fmi3DoStep, self.holds_gil)
         event, stop, early = fmi3.fmi3Boolean(), fmi3.fmi3Boolean(), fmi3.fmi3Boolean()
         last = fmi3.fmi3Float64()
         after = (fmi3.fmi3Boolean(True), ctypes.byref(event), ctypes.byref(stop),
@@ -354,7 +356,7 @@ class FMUValueBlock(ValueBlock):
             if typ == "String":  # through FMPy: char pointers in and out
                 return (_get_strings if verb == "Get" else _set_strings)(fmu)
             # FMPy has set these ctypes functions' argtypes on its dll (its public attribute).
-            fn = _unconverted(getattr(fmu.dll, f"{self._prefix}{verb}{typ}"))
+            fn = _unconverted(getattr(fmu.dll, f"{self._prefix}{verb}{typ}"), self.comp.holds_gil)
             return _with_count(fn) if self._extra else fn  # FMI 3: also the count of values
 
         # Per group: (the C function, its arguments, its values' reader or buffer, its
@@ -421,14 +423,30 @@ def _set_strings(fmu):
     return put
 
 
-def _unconverted(fn):
+def _unconverted(fn, hold_gil: bool = False):
     """The same C function, called without ctypes' per-argument conversion (``argtypes``,
     0.4 us of a 0.7 us call): every argument is already a ctypes object of its C type (the
     instance a c_void_p, the references and values arrays, the count a c_size_t), which
-    ctypes passes as it is. The result is the status, a C int, as FMPy declares it."""
-    bare = type(fn)(ctypes.cast(fn, ctypes.c_void_p).value)
+    ctypes passes as it is. The result is the status, a C int, as FMPy declares it.
+
+    ``hold_gil``: call it without releasing the GIL (``runs_in_this_interpreter``)."""
+    kind = _HOLDING_GIL if hold_gil else type(fn)
+    bare = kind(ctypes.cast(fn, ctypes.c_void_p).value)
     bare.restype = fn.restype
     return bare
+
+
+# A prototype with no declared arguments, so its calls convert none, like a CDLL function.
+_HOLDING_GIL = ctypes.PYFUNCTYPE(ctypes.c_int)
+
+
+def runs_in_this_interpreter(md) -> bool:
+    """Whether the FMU's code is Python run by this process's interpreter: PythonFMU's
+    binaries take the GIL at the start of every call (``PyGILState_Ensure``). ctypes releases
+    the GIL around a call, so each call would hand it over twice; held, Ensure only counts.
+    Any other FMU is called with the GIL released, so that a slow or blocking call never
+    holds up this process's other threads (the live page's server)."""
+    return str(getattr(md, "generationTool", "") or "").startswith(("PythonFMU ", "PythonFMU3 "))
 
 
 def _with_count(fn):

@@ -55,7 +55,7 @@ else:
 KINDS = {float: Real, int: Integer, bool: Boolean, str: String}
 STATE_VERSION = 1
 _MAX_DEPTH = 64
-_MAX_KEPT = 64  # lists of value references whose names a wrapper keeps (see _named)
+_MAX_KEPT = 64  # lists of value references whose names a wrapper keeps, per type (_keep)
 
 
 def encode_state(obj, depth: int = 0):
@@ -368,6 +368,30 @@ def _register(libc, lib, binary: Path) -> bool:
         return True
 
 
+
+def _getter(kind, convert):
+    """A ``get_real``-like method (one call frame: a host calls it every step)."""
+    def get(self, vrs) -> list:
+        if self.model is None and self._initial_from:
+            self._calculate_initial()
+        kept = self._kept[kind].get(tuple(vrs)) or self._keep(kind, vrs)
+        return list(map(convert, kept[1](self)))
+    return get
+
+
+def _setter(kind):
+    """A ``set_real``-like method: the values go into the instance's __dict__ in one update
+    where no name is a descriptor of the class (every declared variable is an attribute)."""
+    def put(self, vrs, values) -> None:
+        kept = self._kept[kind].get(tuple(vrs)) or self._keep(kind, vrs)
+        if kept[2]:
+            self.__dict__.update(zip(kept[0], values, strict=False))
+        else:
+            for name, value in zip(kept[0], values, strict=False):
+                setattr(self, name, value)
+    return put
+
+
 class LidarEscSlave(Slave):
     """Base of our slaves: variable declaration and full-state get/set.
 
@@ -389,7 +413,8 @@ class LidarEscSlave(Slave):
         self.license = "MIT"
         self.model = None
         self._names: dict[type, dict[int, str]] = {k: {} for k in KINDS.values()}
-        self._kept: dict[tuple, tuple] = {}  # (kind, references) -> (names, getter)
+        # per kind: references -> (names, getter, plain); see _keep
+        self._kept: dict[type, dict[tuple, tuple]] = {k: {} for k in KINDS.values()}
         self._declared: dict[str, dict] = {}
         self._initial_from: dict[str, str] = {}  # calculated output -> the parameter it copies
         if FMI_VERSION == 3:  # FMI 3.0 wants exactly one independent variable
@@ -497,57 +522,38 @@ class LidarEscSlave(Slave):
     # pythonfmu's own get/set call a getter lambda and an isinstance per variable; these read
     # the attributes directly, and raise the same TypeError for a reference of another type.
     # A host asks for the same few lists of references every step: each list's attribute
-    # names (and for a get, one attrgetter) are kept, up to _MAX_KEPT lists.
-    def _named(self, kind, vrs) -> tuple:
-        key = (kind, tuple(vrs))
-        kept = self._kept.get(key)
-        if kept is None:
-            names = self._names[kind]
-            try:
-                attrs = tuple(names[vr] for vr in key[1])
-            except KeyError as exc:
-                raise TypeError(f"Variable with valueReference={exc.args[0]} is not of type "
-                                f"{kind.__name__}!") from None
-            read = attrgetter(*attrs) if len(attrs) > 1 else (
-                (lambda obj, g=attrgetter(*attrs): (g(obj),)) if attrs else (lambda obj: ()))
-            kept = (attrs, read)
-            if len(self._kept) < _MAX_KEPT:
-                self._kept[key] = kept
+    # names, one attrgetter for its get, and whether a set may write the instance's __dict__
+    # at once, are kept, up to _MAX_KEPT lists.
+    def _keep(self, kind, vrs) -> tuple:
+        key = tuple(vrs)
+        names = self._names[kind]
+        try:
+            attrs = tuple(names[vr] for vr in key)
+        except KeyError as exc:
+            raise TypeError(f"Variable with valueReference={exc.args[0]} is not of type "
+                            f"{kind.__name__}!") from None
+        read = attrgetter(*attrs) if len(attrs) > 1 else (
+            (lambda obj, g=attrgetter(*attrs): (g(obj),)) if attrs else (lambda obj: ()))
+        # A name the class defines with __set__ (a property, say) must go through setattr.
+        plain = not any(hasattr(type(getattr(type(self), a, None)), "__set__") for a in attrs)
+        kept = (attrs, read, plain)
+        if len(self._kept[kind]) < _MAX_KEPT:
+            self._kept[kind][key] = kept
         return kept
 
-    def _get(self, kind, convert, vrs):
-        if self.model is None and self._initial_from:  # Initialization Mode: calculated
-            for output, parameter in self._initial_from.items():
-                setattr(self, output, getattr(self, parameter))
-        return list(map(convert, self._named(kind, vrs)[1](self)))
+    def _calculate_initial(self) -> None:
+        """Initialization Mode: each calculated output reads as the parameter it copies."""
+        for output, parameter in self._initial_from.items():
+            setattr(self, output, getattr(self, parameter))
 
-    def _set(self, kind, vrs, values) -> None:
-        for name, value in zip(self._named(kind, vrs)[0], values, strict=False):
-            setattr(self, name, value)
-
-    def get_real(self, vrs):
-        return self._get(Real, float, vrs)
-
-    def get_integer(self, vrs):
-        return self._get(Integer, int, vrs)
-
-    def get_boolean(self, vrs):
-        return self._get(Boolean, bool, vrs)
-
-    def get_string(self, vrs):
-        return self._get(String, str, vrs)
-
-    def set_real(self, vrs, values) -> None:
-        self._set(Real, vrs, values)
-
-    def set_integer(self, vrs, values) -> None:
-        self._set(Integer, vrs, values)
-
-    def set_boolean(self, vrs, values) -> None:
-        self._set(Boolean, vrs, values)
-
-    def set_string(self, vrs, values) -> None:
-        self._set(String, vrs, values)
+    get_real = _getter(Real, float)
+    get_integer = _getter(Integer, int)
+    get_boolean = _getter(Boolean, bool)
+    get_string = _getter(String, str)
+    set_real = _setter(Real)
+    set_integer = _setter(Integer)
+    set_boolean = _setter(Boolean)
+    set_string = _setter(String)
 
     # pythonfmu3 calls these by FMI 3.0's type names.
     get_float64, get_int32, set_float64, set_int32 = get_real, get_integer, set_real, set_integer

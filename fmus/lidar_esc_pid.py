@@ -4,6 +4,8 @@ from fmus.lidar_esc_fmi import LidarEscSlave
 from models.speed_controller import CarrierCommand
 from models.supervisor import Mode
 
+_MODES = {int(m): m for m in Mode}  # an enum call per step costs more than the law itself
+
 
 class SpeedController(LidarEscSlave):
     description = "Range-tracking speed controller: thesis-deployed law or a designed PID"
@@ -31,7 +33,8 @@ class SpeedController(LidarEscSlave):
 
     def do_step(self, current_time, step_size):
         self.model.configure(self.controller, self.lateral_speed)  # tunable
+        mode = _MODES.get(self.mode)
         self.v_x, self.v_y, self.w_z = self.model.step(
-            self.R, self.R_ref, Mode(self.mode), self.v_protect, self.hold_lateral, self.heading,
-            step_size)
+            self.R, self.R_ref, Mode(self.mode) if mode is None else mode, self.v_protect,
+            self.hold_lateral, self.heading, step_size)
         return True

@@ -2,7 +2,9 @@
 
 The machine is shared, so the in-process figures are CPU time (``time.process_time``, best of
 a few repeats), which other processes disturb far less than wall time; every ratio compares
-two measurements taken side by side in the same run:
+two measurements taken side by side in the same run, and the per-step figures' repeats are
+interleaved (each round takes every measure once), so a host whose speed drifts during the
+run slows them all alike:
 
 * floor_us_per_step, models_us_per_step, models_over_floor: the default scenario (240 s, the
   five FMUs) against the same scenario on five trivial C FMUs with the same variables
@@ -230,25 +232,41 @@ def _floor(scenario, tmp: str):
     return load_scenario(scenario.path, swaps=swaps)
 
 
+def _interleaved(measures: dict, repeats: int) -> dict[str, float]:
+    """Each measure's best over ``repeats`` rounds, every round taking each measure once in
+    turn: a machine whose speed drifts (a shared host) then slows every measure alike, so
+    the ratios between them hold; measured one after another, a drift between two measures
+    went into their ratio."""
+    best = dict.fromkeys(measures, float("inf"))
+    for _ in range(repeats):
+        for name, measure in measures.items():
+            best[name] = min(best[name], measure())
+    return best
+
+
 def loop_figures(repeats: int) -> dict[str, tuple[float, str]]:
     """The per-step figures: our loop, the floor, the direct loop, in-process."""
     default = load_scenario(DEFAULT)
     span = default.stop_time - default.start_time
-    with tempfile.TemporaryDirectory() as tmp:
-        floor_scenario = _floor(default, tmp)
-        models = _loop_cpu(default, repeats)
-        floor = _loop_cpu(floor_scenario, repeats)
-        idle = _loop_cpu(default, repeats, idle=True)
-        master = _loop_cpu(floor_scenario, repeats, observers=_run_observers)
-        overhead = _overhead(floor_scenario, repeats)
     scenario = load_scenario(EXPERIMENT_I)
     cfg = LoopConfig(od=1.3, target="wooden_door", start_range_m=1.0, duration_s=300.0,
                      method="thesis-deployed", seed=1)
-    cosim = _loop_cpu(scenario, repeats)
-    direct = _best_of(lambda: ClosedLoop(cfg).run(), repeats)
     in_process = load_scenario(EXPERIMENT_I, system=REPO / "scenarios" / "systems" /
                                "loop_python.yaml")
-    python = _loop_cpu(in_process, repeats)
+    with tempfile.TemporaryDirectory() as tmp:
+        floor_scenario = _floor(default, tmp)
+        m = _interleaved({
+            "models": lambda: _loop_cpu(default, 1),
+            "floor": lambda: _loop_cpu(floor_scenario, 1),
+            "idle": lambda: _loop_cpu(default, 1, idle=True),
+            "master": lambda: _loop_cpu(floor_scenario, 1, observers=_run_observers),
+            "overhead": lambda: _overhead(floor_scenario, 1),
+            "cosim": lambda: _loop_cpu(scenario, 1),
+            "direct": lambda: _best_of(lambda: ClosedLoop(cfg).run(), 1),
+            "python": lambda: _loop_cpu(in_process, 1)}, repeats)
+    models, floor, idle, master, overhead, cosim, direct, python = (
+        m[k] for k in ("models", "floor", "idle", "master", "overhead", "cosim", "direct",
+                       "python"))
     n = default.n_steps
     added = (cosim - direct) / scenario.n_steps * 1e6
     return {"floor_us_per_step": (floor / n * 1e6, "us"),

@@ -45,3 +45,27 @@ def test_the_default_scenario_runs_on_the_floor_with_every_output_moving(floors)
     # a twin's Real outputs are the time it stepped to: each step is made and read back
     np.testing.assert_allclose(out["sensor.R"][1:], t[1:])
     np.testing.assert_allclose(out["carrier.x"][1:], t[1:])
+
+
+def test_python_fmus_are_called_holding_the_gil_and_c_fmus_releasing_it(floors):
+    """A PythonFMU binary takes the GIL at every call, so it is called holding it (no two
+    hand-overs a call); any other FMU's calls release it, so that a slow call never holds up
+    this process's other threads. Both give the same results (the byte-identical checks)."""
+    import ctypes
+
+    from cosim.execution import Execution
+
+    swaps = {"pid": str(floors["pid"])}
+    execution = Execution(load_scenario(DEFAULT, swaps=swaps, stop_time=0.2))
+    execution.initialize()
+    try:
+        def c_function(step):  # the C doStep its closure calls
+            return step.__closure__[step.__code__.co_freevars.index("do_step")].cell_contents
+
+        held = {name: bool(c_function(comp.step)._flags_ & ctypes._FUNCFLAG_PYTHONAPI)
+                for name, comp in execution._comps.items()}
+        assert held == {"sensor": True, "ei": True, "esc": True, "pid": False,
+                        "carrier": True}
+        assert {name: comp.holds_gil for name, comp in execution._comps.items()} == held
+    finally:
+        execution.close()

@@ -86,3 +86,33 @@ def test_two_of_our_fmus_in_one_process_each_run_their_own_plumbing():
     simulate(Path(__file__).parents[1] / "scenarios" / "default.yaml", stop_time=1.0)
     plumbing = [m for m in sys.modules if m.startswith("lidar_esc_") and m.endswith("_fmi")]
     assert len({m.split("_")[2] for m in plumbing}) == 5, plumbing
+
+
+def test_a_set_writes_the_attributes_or_through_a_property_and_refuses_another_type():
+    """Our slaves' set_* put a host's values straight into the instance (one dict update),
+    except a name the class defines as a property, which goes through its setter."""
+    from fmus.lidar_esc_carrier import Carrier
+
+    class Watched(Carrier):
+        seen: list = []
+
+        @property
+        def v_y(self):
+            return self._v_y
+
+        @v_y.setter
+        def v_y(self, value):
+            self.seen.append(value)
+            self._v_y = value
+
+    for cls in (Carrier, Watched):
+        slave = cls(instance_name="c")
+        refs = {name: vr for vr, name in slave._names[type(slave.vars[0])].items()}
+        vrs = [refs["v_x"], refs["v_y"], refs["w_z"]]
+        for values in ([0.1, 0.2, 0.3], [0.4, 0.5, 0.6]):  # the second from the kept names
+            slave.set_real(vrs, values)
+            assert [slave.v_x, slave.v_y, slave.w_z] == values
+            assert slave.get_real(vrs) == values
+        with pytest.raises(TypeError, match="is not of type"):
+            slave.set_integer(vrs[:1], [1])
+    assert Watched.seen == [0.0, 0.2, 0.5]  # its start value (declare), then both sets
