@@ -15,6 +15,7 @@ from typing import BinaryIO
 import numpy as np
 
 from lidar_esc.plotting import plot_table
+from models.corridor import centre_on, segment_after
 from models.cost import cost_preset
 from models.optimum import cost_resolution, plateau, true_optimum
 from models.run_metrics import PairwiseMean, Settling, window_start
@@ -29,6 +30,8 @@ RESPONSE_DEFAULTS = {"gain": 1.0, "exponent_shift": 0.0, "psd_limit_m": 4.9}
 NEEDED = ("sensor.R", "sensor.valid", "sensor.I", "sensor.PN", "sensor.FOV", "esc.J",
           "esc.R_ref", "ei.EI")
 MODE = "esc.mode"  # the hand-over's metrics need it
+LATERAL = "carrier.y"  # the corridor's metric needs it
+PASSED = "smooth_metal"  # Experiment II's last disturbance (thesis 5.3.2): passed, and when
 # Up to this many values (4 MB: 5,000 s at 10 Hz of the 10 columns read) the table is parsed
 # once and its blocks kept for the three passes; a longer run's file is read for each.
 KEEP_VALUES = 500_000
@@ -104,6 +107,8 @@ class _Run:
         changes = [ev["t"] for ev in applied if any(k.startswith("sensor.") for k in ev["set"])]
         self.segment_start = max(changes) if changes else None  # else the first row's time
         self.opt = self.window = self.plateau = None
+        self.layout = str(sensor["layout"])
+        self.past = segment_after(self.layout, PASSED) if self.layout else None
         if not sensor["layout"]:  # one target: the optimum is defined; a corridor has none
             key = (tuple(sorted(sensor.items())), tuple(sorted(response.items())),
                    self.cost_name)
@@ -149,7 +154,8 @@ def metrics(table, scenario, applied: list) -> dict:
     if _missing(table.columns):
         return {"not_computed": f"the run did not record {', '.join(_missing(table.columns))}"}
     run = _Run(scenario, applied)
-    names = ["time", *NEEDED, *([MODE] if MODE in table.columns else [])]
+    wanted = (MODE, *([LATERAL] if run.past is not None else []))
+    names = ["time", *NEEDED, *(c for c in wanted if c in table.columns)]
     passes = _passes(table, names)
     counts = _Counts(_columns(passes, names), run)
     means = _Means(counts, run)
@@ -162,13 +168,14 @@ def metrics(table, scenario, applied: list) -> dict:
 
 
 class _Counts:
-    """Pass 1: the rows, the valid scans in each segment, the hand-over, the EI score."""
+    """Pass 1: the rows, the valid scans in each segment, the hand-over, the EI score, when
+    the central beam passed the corridor's smooth metal."""
 
     def __init__(self, blocks, run: _Run) -> None:
         self.n = self.ok = self.in_segment = self.after_handover = 0
         self.published = self.right = 0
         self.start = run.segment_start
-        self.handover = None
+        self.handover = self.passed = None
         for cols in blocks:
             self._add(cols, run)
 
@@ -187,6 +194,10 @@ class _Counts:
                 self.handover = (float(t[k]), float(cols["sensor.R"][k]), int(ei[k]))
         if self.handover is not None:
             self.after_handover += int((ok & (t >= self.handover[0])).sum())
+        y = cols.get(LATERAL)
+        if y is not None and run.past is not None and self.passed is None:
+            on = np.flatnonzero(centre_on(y, run.past))
+            self.passed = float(t[on[0]]) if len(on) else None
         published = ei > 0
         self.published += int(published.sum())
         self.right += int((ei[published] == run.true_ei(t[published])).sum())
@@ -266,6 +277,7 @@ class _Means:
         out["true_optimal_cost"] = run.opt.J if run.opt else None
         out["plateau_lo_m"], out["plateau_hi_m"] = run.plateau or (None, None)
         out["ei_accuracy"] = c.right / c.published if c.published else None
+        out["smooth_metal_passed_s"] = c.passed
         return out
 
     def _handover(self, c: _Counts) -> dict:

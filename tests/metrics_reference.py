@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from models.corridor import segment_after, segment_views
 from models.cost import cost_preset
 from models.run_metrics import DITHER_PERIOD_S, window_start
 from models.thesis_tables import ei_of_od
@@ -88,4 +89,12 @@ def summary(cols: dict[str, np.ndarray], run) -> dict:
     truth = np.array([ei_of_od(o) for o in od])
     out["ei_accuracy"] = (float((EI[published] == truth[published]).mean())
                           if published.any() else None)
+    out["smooth_metal_passed_s"] = None
+    past = segment_after(run.layout, "smooth_metal") if run.layout else None
+    if past is not None and "carrier.y" in cols:  # segment_views: the Experiment II tables'
+        views = segment_views(t, np.zeros(len(t)), cols["carrier.y"], np.zeros(len(t)),
+                              run.layout)
+        out["smooth_metal_passed_s"] = views[1 + next(
+            i for i, v in enumerate(views) if v.material.partition("*")[0] == "smooth_metal")
+        ].centre_reached_s
     return out

@@ -26,7 +26,7 @@ def read_results(path):
         return _read_folder(folder)
 
 
-def _write(path, rng, n: int, valid_share: float, handover: bool, columns=COLUMNS):
+def _write(path, rng, n: int, valid_share: float, handover: bool, columns=COLUMNS, y=None):
     t = np.round(np.arange(n) * 0.1, 10)
     R = 2.0 + np.cumsum(rng.normal(0.0, 0.01, n)) + 0.3 * np.exp(-t / 20.0)
     valid = rng.random(n) < valid_share
@@ -37,7 +37,7 @@ def _write(path, rng, n: int, valid_share: float, handover: bool, columns=COLUMN
     data = {"time": t, "sensor.R": np.where(valid, R, 0.0), "sensor.valid": valid.astype(int),
             "sensor.I": I, "sensor.PN": PN, "sensor.FOV": FOV,
             "esc.J": rng.normal(10, 3, n), "esc.R_ref": R + 0.1, "ei.EI": rng.integers(0, 5, n),
-            "esc.mode": mode, "carrier.y": np.zeros(n)}
+            "esc.mode": mode, "carrier.y": np.zeros(n) if y is None else y(t)}
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("w", newline="") as fh:
         w = csv.writer(fh, lineterminator="\n")
@@ -87,6 +87,29 @@ def test_without_a_mode_column_there_is_no_handover_and_a_narrow_record_gets_non
     assert metrics.metrics(ResultsTable(narrow), scenario, []) == {
         "not_computed": "the run did not record sensor.valid, sensor.I, sensor.PN, sensor.FOV, "
                         "esc.J, esc.R_ref, ei.EI"}
+
+
+CORRIDOR = REPO / "scenarios" / "experiment2" / "model-guided_corridor.yaml"
+
+
+@pytest.mark.parametrize("scenario, y, columns, passed", [
+    (CORRIDOR, lambda t: 0.1 * t + 0.025, COLUMNS, 88.8),  # y = 8.9 m (the metal's end) at 88.75 s
+    (CORRIDOR, lambda t: np.minimum(0.1 * t, 8.85), COLUMNS, None),  # stops on the metal
+    (CORRIDOR, lambda t: 0.1 * t, [c for c in COLUMNS if c != "carrier.y"], None),  # no y
+    (DEFAULT, lambda t: 0.1 * t, COLUMNS, None),  # no corridor
+])
+def test_the_smooth_metal_is_passed_when_the_central_beam_reaches_the_next_segment(
+        tmp_path, monkeypatch, scenario, y, columns, passed):
+    """The corridor's metric is the report's "centre on wood/wall at" (models.corridor's
+    segment views over the whole columns), whatever the blocks."""
+    scenario = load_scenario(scenario)
+    path = _write(tmp_path / "r" / "results.csv", np.random.default_rng(3), 1500, 0.9, True,
+                  columns, y)
+    expected = metrics_reference.summary(read_results(path), metrics._Run(scenario, []))
+    assert expected["smooth_metal_passed_s"] == (None if passed is None
+                                                 else pytest.approx(passed))
+    monkeypatch.setattr(ResultsTable, "BLOCK", 7)
+    _same(metrics.metrics(ResultsTable(path), scenario, []), expected)
 
 
 def test_a_short_run_is_parsed_once_and_a_long_one_read_again_for_each_pass(tmp_path,
