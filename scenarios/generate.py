@@ -274,6 +274,73 @@ grid:
 """
 
 
+# The canonical corridor (experiment2/model-guided_corridor.yaml) as a forecast: its draws, and
+# the methods that can pass the smooth metal (esc-only's speed law never starts the lateral
+# motion, so it passes in no draw by construction: not run).
+FORECAST_DRAWS = 60  # a Wilson 95 % interval of a share over 60 is at most 0.25 wide
+FORECAST_METHODS = ("model-guided", "improved")
+
+
+def _forecast() -> str:
+    lo, hi = idf.PSD_LIMIT_RANGE_M
+    g = idf.model_guided_gain(0.0)
+    n = FORECAST_DRAWS * len(FORECAST_METHODS)
+    return f"""\
+# `lidar-esc reproduce`, Experiment II: the canonical corridor (OD 0, its start) as a forecast
+# over what the thesis does not give (models/identification.py): {FORECAST_DRAWS} draws for
+# {" and ".join(FORECAST_METHODS)} = {n} runs of 150 s, all run whatever --seeds and --od \
+select.
+# Each draw (random.per: seed, so both methods meet it) is a noise seed and
+# - the dither phase, 0 to 2 pi: the robot's sin(w t) ran on the ROS clock;
+# - the PSD limit, {lo:g} to {hi:g} m: Table 5.2 keeps 20 points to 4.5 m (the outer beams \
+reach
+#   4.56 m), thesis 4.3.2 and 5.1: the LS02A "can reach 5 m";
+# - the beam intensity noise, 0 to {idf.INTENSITY_NOISE_MAX:g}: the bound the scatter of the \
+ESC-only rows gives;
+# - the plant gain, {g.lo:.5f} to {g.hi:.5f}: the gain the ESC-only rows identify at OD 0 \
+times a
+#   session ratio within the difference the tables state between two experiments
+#   (model_guided_gain): Experiment II ran in a session of its own, and no table is from it.
+description: Experiment II, the canonical corridor over its unknowns.
+base: ../../experiment2/model-guided_corridor.yaml
+grid:
+  sensor.od: [0.0]
+  method:
+{_method_axis(FORECAST_METHODS)}
+  seed: {_list(range(1, FORECAST_DRAWS + 1))}
+random:
+  seed: 2036
+  per: [seed]
+  axes:
+    esc.dither_phase: {{uniform: [0.0, 6.283185]}}
+    sensor.psd_limit_m: {{uniform: [{lo:g}, {hi:g}]}}
+    sensor.intensity_noise: {{uniform: [0.0, {idf.INTENSITY_NOISE_MAX:g}]}}
+    sensor.gain: {{uniform: [{g.lo:.5f}, {g.hi:.5f}]}}
+report:
+  x: method
+  group: method
+  metrics: [smooth_metal_passed_s, final_mean_cost]
+"""
+
+
+def _canonical() -> str:
+    return f"""\
+# `lidar-esc reproduce`, Experiment II: the canonical corridor file as it is (its own values,
+# seed 1), one draw of the unknowns corridor_forecast.yaml draws: 1 run of 150 s.
+description: Experiment II, the canonical corridor as its file runs it.
+base: ../../experiment2/model-guided_corridor.yaml
+grid:
+  sensor.od: [0.0]
+  method:
+{_method_axis(("model-guided",))}
+  seed: [1]
+report:
+  x: method
+  group: method
+  metrics: [smooth_metal_passed_s, final_mean_cost]
+"""
+
+
 def sweeps() -> dict[str, str]:
     """The reproduction's sweep files (scenarios/sweeps/reproduce/)."""
     ods, table, seeds = _list(ODS), _list(TABLE_ODS), _list(SEEDS)
@@ -330,6 +397,8 @@ grid:
   metrics: [final_mean_cost, valid_fraction]
 """,
         "experiment2_sensitivity.yaml": _sensitivity(),
+        "corridor_forecast.yaml": _forecast(),
+        "corridor_canonical.yaml": _canonical(),
         "envchange.yaml": f"""\
 # `lidar-esc reproduce`, the environment change (OD 0 -> 1.3 -> 1.9 mid-run): the three
 # methods, ten seeds = 30 runs of 180 s.

@@ -7,7 +7,7 @@ from lidar_esc.reproduce.runs import METHODS, run_matrix
 # kind of run the report needs, once.
 REDUCED = {"seeds": (1,), "ods": (0.6,), "targets": ("wooden_door",),
            "mismatch_cases": ("calibrated", "gain-1.2"), "starts": 1,
-           "sensitivity_cases": ("wall-100%",)}
+           "sensitivity_cases": ("wall-100%",), "corridor_draws": 1}
 
 
 def test_reduced_reproduction_builds_a_report_with_numbers(tmp_path):
@@ -25,15 +25,18 @@ def test_reduced_reproduction_builds_a_report_with_numbers(tmp_path):
                     "### 4.5 The joint headline", "### 4.9 Which settling reading",
                     "### 4.10 What the in-experiment plant",
                     "statement by statement", "Sensitivity of each verdict",
+                    "The canonical corridor as a forecast", "The canonical file itself",
                     "PN beyond Table 5.2's 4.5 m"):
         assert section in text, section
     assert "| 0.6 | gain-1.2 |" in text  # a mismatch row
+    assert re.search(r"\| model-guided \| 1 \| [01] \((0|100)% \[\d+%, \d+%\]\) \|", text)
     _, specs = run_matrix(**REDUCED)
     assert {s.method for s in specs if s.experiment == "experiment1"} >= set(METHODS)
     for spec in specs:
         run = spec.directory(tmp_path)
         assert (run / "results.csv").exists() and (run / "summary.json").exists()
-    assert {s.experiment for s in specs} >= {"bands", "corridor_sensitivity"}
+    assert {s.experiment for s in specs} >= {"bands", "corridor_sensitivity",
+                                             "corridor_forecast", "corridor_canonical"}
     # the Table 5.5 forecast at OD 0.6: thesis, median [p10, p90], coverage, interval score,
     # runs in the printed interval, verdict
     settling = next(line for line in text.splitlines()

@@ -10,10 +10,10 @@ import numpy as np
 import yaml
 
 from lidar_esc.reproduce import analysis as an
-from lidar_esc.reproduce import figures
+from lidar_esc.reproduce import corridor_forecast, figures
 from lidar_esc.reproduce.checks import NO_EVIDENCE, Check, table
 from lidar_esc.reproduce.runs import METHODS, RunSpec
-from models.corridor import segment_views
+from models.corridor import last_move, segment_views
 from models.model_guided import LateralHoldParams, esc_preset
 
 COLUMNS = ["time", "carrier.x", "carrier.y", "esc.J", "ei.EI", "sensor.valid"]
@@ -185,7 +185,7 @@ def section(specs, root: Path, out: Path, ods) -> tuple[str, list[Check]]:
         lines.append(f"- *\"{st.quote}\"*. Prediction: {st.prediction}. Measured: {value}. "
                      f"Verdict: {_word(ok)}" + (f" ({st.tuned}, so no evidence either way)"
                                                 if st.tuned else "") + ".")
-    parts += ["\n".join(lines), stops(specs, root),
+    parts += ["\n".join(lines), stops(specs, root), corridor_forecast.section(specs, root),
               sensitivity(specs, root, measured["model-guided"])]
     for method in METHODS:
         panels = [(f"OD {s.od}", an.columns(s, root, ["time", "sensor.R", "sensor.valid",
@@ -210,8 +210,7 @@ def stall(spec: RunSpec, root: Path) -> tuple[float, float, float, float] | None
                                         _layout(spec)) if v.material.startswith("wood_wall"))
     if mix.centre_reached_s is not None:
         return None
-    moving = np.flatnonzero(np.abs(np.diff(y)) > 1e-6)
-    k = int(moving[-1]) + 1 if len(moving) else 0
+    k = last_move(y) or 0
     after = slice(k, None)
     changes = int(np.count_nonzero(np.diff(c["ei.EI"][after]) != 0))
     messages = max(1, int(np.count_nonzero(c["sensor.valid"][after])) // 3)  # 3 returns each

@@ -308,8 +308,10 @@ def discussion(net: dict[float, float], checks: list[Check]) -> str:
 def reproduce(out: Path, seeds=tuple(range(1, 11)), ods=ODS, targets=TARGETS,
               workers: int | None = None, log=print, mismatch_cases=None,
               starts: int | None = None, sensitivity_cases=None,
-              overwrite: bool = False) -> tuple[Path, bool]:
+              overwrite: bool = False, corridor_draws: int | None = None) -> tuple[Path, bool]:
     """Run everything into ``out`` and write ``out/report.md``; returns (path, all passed).
+    ``mismatch_cases``, ``starts``, ``sensitivity_cases`` and ``corridor_draws`` reduce the
+    matrix (``run_matrix``; None: all).
 
     ``out`` is new, empty or an earlier reproduction's (``folder.claim``): made by the same
     code, its complete runs are kept; ``overwrite`` starts afresh, removing its files only."""
@@ -326,7 +328,8 @@ def reproduce(out: Path, seeds=tuple(range(1, 11)), ods=ODS, targets=TARGETS,
     build_fmus(Path(__file__).resolve().parents[2] / "build" / "fmus")
     jobs, specs = run_matrix(list(seeds), ods=ods, targets=targets,
                              mismatch_cases=mismatch_cases, starts=starts,
-                             sensitivity_cases=sensitivity_cases)
+                             sensitivity_cases=sensitivity_cases,
+                             corridor_draws=corridor_draws)
     made_by = rfolder.fingerprint()
     with outdir.OutDir(out).lock() as claimed:
         folder = claimed.folder

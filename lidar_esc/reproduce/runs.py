@@ -31,6 +31,9 @@ EXPERIMENTS = {
     "experiment2": (SWEEPS / "reproduce" / "experiment2.yaml", "experiment2"),
     "experiment2_sensitivity": (SWEEPS / "reproduce" / "experiment2_sensitivity.yaml",
                                 "corridor_sensitivity"),
+    "corridor_forecast": (SWEEPS / "reproduce" / "corridor_forecast.yaml", "corridor_forecast"),
+    "corridor_canonical": (SWEEPS / "reproduce" / "corridor_canonical.yaml",
+                           "corridor_canonical"),
     "envchange": (SWEEPS / "reproduce" / "envchange.yaml", "envchange"),
     "mismatch": (MISMATCH_SWEEP, "mismatch"),
 }
@@ -48,7 +51,8 @@ ODS = tt.THESIS_ODS
 class RunSpec:
     """One run of the reproduction, named by what the report asks of it."""
 
-    experiment: str  # bands, experiment1, experiment2, corridor_sensitivity, envchange, mismatch
+    experiment: str  # bands, experiment1, experiment2, corridor_sensitivity, corridor_forecast,
+    # corridor_canonical, envchange, mismatch
     method: str
     target: str  # a material, "corridor", a mismatch or sensitivity case, a band's plant
     od: str  # the OD label: "1.3", or "env" for the environment change
@@ -78,17 +82,24 @@ def _spec(plan: RunPlan, folder: str, experiment: str, base: Path) -> RunSpec:
     od = _od(plan)
     plant = str(axes.get("plant", "")).rpartition("-")[2].rstrip("0123456789")
     target = {"mismatch": axes.get("case"), "experiment2": "corridor", "bands": plant,
-              "corridor_sensitivity": axes.get("case")}.get(
+              "corridor_sensitivity": axes.get("case"), "corridor_forecast": "corridor",
+              "corridor_canonical": "corridor"}.get(
         experiment, axes.get("sensor.target", "wooden_door"))
     return RunSpec(experiment, axes["method"], target, "env" if od is None else f"{od:g}",
                    plan.seed, base, plan.run_id, folder, tuple(plan.parameters.items()))
 
 
-def _selector(name: str, experiment: str, seeds, ods, targets, cases, starts, sensitivity):
+FORECAST = ("corridor_forecast", "corridor_canonical")  # at the canonical file's OD, all draws
+
+
+def _selector(name: str, experiment: str, seeds, ods, targets, cases, starts, sensitivity,
+              draws):
     seeds, ods, targets = set(seeds), {float(o) for o in ods}, set(targets)
 
     def keep(plan: RunPlan) -> bool:
         a = plan.axes
+        if experiment in FORECAST:  # its seeds are its draws, 1 to n
+            return draws is None or plan.seed <= draws
         if plan.seed not in seeds:
             return False
         if _od(plan) is not None and float(_od(plan)) not in ods:
@@ -128,20 +139,23 @@ def _identity(sweep, plan: RunPlan) -> str:
 
 
 def run_matrix(seeds, ods=ODS, targets=TARGETS, experiments=None, mismatch_cases=None,
-               starts: int | None = None, sensitivity_cases=None
+               starts: int | None = None, sensitivity_cases=None,
+               corridor_draws: int | None = None
                ) -> tuple[list[SweepJob], list[RunSpec]]:
     """The sweep jobs to run into their folders, and every run they hold, for these seeds,
-    ODs, targets, experiments, mismatch and corridor-sensitivity cases (None: all) and number
-    of band starts (None: all). A run that an earlier experiment already holds (the same
-    identity: the mismatch study's nominal case is Experiment I's run) is run once: its spec
-    names the earlier run's folder, and its own sweep leaves it out."""
+    ODs, targets, experiments, mismatch and corridor-sensitivity cases (None: all), number
+    of band starts and of the corridor forecast's draws (None: all; the forecast runs at the
+    canonical corridor's OD 0 whatever the seeds and ODs). A run that an earlier experiment
+    already holds (the same identity: the mismatch study's nominal case is Experiment I's
+    run) is run once: its spec names the earlier run's folder, and its own sweep leaves it
+    out."""
     jobs, specs = [], []
     x0s = band_starts(starts)
     first: dict[str, tuple[str, str]] = {}  # identity -> (folder, run id) of the run made
     for name in experiments or EXPERIMENTS:
         path, experiment = EXPERIMENTS[name]
         keep = _selector(name, experiment, seeds, ods, targets, mismatch_cases, x0s,
-                         sensitivity_cases)
+                         sensitivity_cases, corridor_draws)
         sweep = load_sweep(path)
         made, repeated = [], set()
         for plan in (p for p in sweep.runs if keep(p)):
