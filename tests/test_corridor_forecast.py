@@ -25,20 +25,21 @@ def test_the_paragraph_states_the_shares_the_stops_and_the_canonical_draw_from_i
     draws = ([draw("model-guided", 70.0 + k, 0.97) for k in range(3)]
              + [draw("model-guided", None, 1.05, stop=(7.4, 101.7)),
                 draw("model-guided", None, 1.06)]
-             + [draw("improved", 90.0, 0.97) for _ in range(5)])
+             + [draw("improved", 90.0, 0.97) for _ in range(4)]
+             + [cf.Draw("improved", 2, {**BASE, "sensor.gain": 0.97}, None, (8.5, 150.0), True)])
     canonical = draw("model-guided", None, 1.0, stop=(7.425, 101.7), seed=1)
     text = cf.paragraph(draws, canonical)
     lo, hi = wilson(3 / 5, 5, cf.Z95)
-    assert f"| model-guided | 5 | 3 (60% [{lo:.0%}, {hi:.0%}]) | 71.0 (70.0 to 72.0) | 1 | " \
+    assert f"| model-guided | 5 | 3 (60% [{lo:.0%}, {hi:.0%}]) | 71.0 (70.0 to 72.0) | 1 | 0 | " \
            "1: y 7.4 (7.4 to 7.4) m, t 101.7 (101.7 to 101.7) s |" in text
-    assert "| improved | 5 | 5 (100% [" in text
+    assert "| improved | 5 | 4 (80% [" in text and "| 90.0 (90.0 to 90.0) | 0 | 1 | 0 |" in text
     assert "stops its lateral motion for good at y = 7.42 m, t = 101.7 s" in text
     assert "plant gain 1, seed 1" in text and "40% of the draws share its outcome (not " \
                                                "passing)" in text
     # the gain splits the draws (every pass at 0.97, none at 1.05 and 1.06); the unknowns the
     # draws do not vary are left out of that table
-    assert "The plant gain splits the draws most: 8 of 8 pass at or below 1.02, 0 of 2 above" \
-        in text
+    assert "The plant gain splits the draws most: 7 of 8 pass at or below 1.02, 0 of 2 above " \
+           "it; the passing draws' plant gain lies in 0.97 to 0.97." in text
     assert not re.search(r"\| PSD limit \|", text)
     assert "esc-only is not run" in text and "by construction" in text
 

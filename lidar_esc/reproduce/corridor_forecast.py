@@ -37,24 +37,28 @@ NOT_RUN = ("esc-only",)  # presets corridor_forecast.yaml leaves out: lateral_ne
 @dataclass(frozen=True)
 class Draw:
     """One corridor run: its method, its unknowns, when it passed the smooth metal (None:
-    never), and if not, where (y, t) its lateral motion stopped for good (None: never moved)."""
+    never), and if not, where (y, t) its lateral motion stopped for good (None: never moved;
+    ``moving``: it was still moving when the run ended)."""
 
     method: str
     seed: int
     values: dict[str, float]
     passed_s: float | None
     stop: tuple[float, float] | None = None
+    moving: bool = False
 
 
 def measure(spec, root: Path) -> Draw:
     passed = an.summary(spec, root)["metrics"].get(METRIC)
-    stop = None
+    stop, moving = None, False
     if passed is None:
         c = an.columns(spec, root, ["time", "carrier.y"])
         k = last_move(c["carrier.y"])
         stop = None if k is None else (float(c["carrier.y"][k]), float(c["time"][k]))
+        moving = k is not None and k == len(c["time"]) - 1
     values = {**{k: float(v[2]) for k, v in UNKNOWNS.items()}, **_set(spec)}
-    return Draw(spec.method, spec.seed, values, None if passed is None else float(passed), stop)
+    return Draw(spec.method, spec.seed, values, None if passed is None else float(passed), stop,
+                moving)
 
 
 def _set(spec) -> dict[str, float]:
@@ -77,16 +81,18 @@ def _range(values) -> str:
 
 def shares(draws: list[Draw]) -> list[list[str]]:
     """Per method: draws, passing with its Wilson 95 % interval, when the passing ones passed,
-    and where the others stopped (median, min to max)."""
+    and of the others how many never moved, how many were still moving at the end, and where
+    the rest stopped (median, min to max)."""
     rows = []
     for method in dict.fromkeys(d.method for d in draws):
         ds = [d for d in draws if d.method == method]
         n, k = len(ds), sum(d.passed_s is not None for d in ds)
         lo, hi = wilson(k / n, n, Z95)
-        stopped = [d.stop for d in ds if d.passed_s is None and d.stop is not None]
-        never = sum(d.passed_s is None and d.stop is None for d in ds)
+        failed = [d for d in ds if d.passed_s is None]
+        stopped = [d.stop for d in failed if d.stop is not None and not d.moving]
         rows.append([method, n, f"{k} ({k / n:.0%} [{lo:.0%}, {hi:.0%}])",
-                     _range([d.passed_s for d in ds if d.passed_s is not None]), never,
+                     _range([d.passed_s for d in ds if d.passed_s is not None]),
+                     sum(d.stop is None for d in failed), sum(d.moving for d in failed),
                      f"{len(stopped)}: y {_range([s[0] for s in stopped])} m, "
                      f"t {_range([s[1] for s in stopped])} s" if stopped else "0"])
     return rows
@@ -115,14 +121,17 @@ def halves(draws: list[Draw]) -> tuple[str, list[str], list[list[str]]]:
             row.append(f"{sum(low)} of {len(low)} / {sum(up)} of {len(up)}")
         rows.append(row)
         low, up = _split(draws, key, mid)
-        if low and up:
-            gaps[label] = (np.mean(low) - np.mean(up), low, up, f"{mid:.3g}{unit}")
+        passing = [d.values[key] for d in draws if d.passed_s is not None]
+        if low and up and passing:
+            gaps[label] = (np.mean(low) - np.mean(up), low, up, f"{mid:.3g}{unit}",
+                           f"{min(passing):.3g} to {max(passing):.3g}{unit}")
     head = ["unknown", "drawn"] + [f"{m}: lower / upper half" for m in methods]
     if not gaps:
         return "", head, rows
-    label, (gap, low, up, mid) = max(gaps.items(), key=lambda kv: abs(kv[1][0]))
+    label, (_, low, up, mid, passing) = max(gaps.items(), key=lambda kv: abs(kv[1][0]))
     return (f"The {label} splits the draws most: {sum(low)} of {len(low)} pass at or below "
-            f"{mid}, {sum(up)} of {len(up)} above it.", head, rows)
+            f"{mid}, {sum(up)} of {len(up)} above it; the passing draws' {label} lies in "
+            f"{passing}.", head, rows)
 
 
 def canonical_sentence(draw: Draw, share: float) -> str:
@@ -150,7 +159,7 @@ def paragraph(draws: list[Draw], canonical: Draw | None) -> str:
     """The report's text from the measured draws (pure: the tests give it numbers)."""
     n = max(Counter(d.method for d in draws).values())
     header = ["method", "draws", "pass the smooth metal [95 %]", "passed at (s)",
-              "never moved laterally", "stopped before its end at"]
+              "never moved laterally", "still moving at the end", "stopped for good at"]
     parts = [
         "**The canonical corridor as a forecast.** The canonical file runs one point of what "
         f"the thesis does not give; `corridor_forecast.yaml` draws {n} points per method at "
@@ -159,7 +168,8 @@ def paragraph(draws: list[Draw], canonical: Draw | None) -> str:
         + ": each range with its source in the file), the same draws for each method. A draw "
         "passes when the central beam reaches the wood/wall mix past the smooth metal within "
         "the run (`smooth_metal_passed_s`); the share passing with its Wilson 95 % interval, "
-        "and where the others stopped (median, min to max):",
+        "and of the others those that never moved along the corridor, those still moving when "
+        "the run ended and where the rest stopped (median, min to max):",
         table(header, shares(draws))]
     skipped = [m for m in NOT_RUN if lateral_never_starts(m)]
     if skipped:
