@@ -368,7 +368,6 @@ def _register(libc, lib, binary: Path) -> bool:
         return True
 
 
-
 def _getter(kind, convert):
     """A ``get_real``-like method (one call frame: a host calls it every step)."""
     def get(self, vrs) -> list:
