@@ -533,8 +533,10 @@ class LidarEscSlave(Slave):
                             f"{kind.__name__}!") from None
         read = attrgetter(*attrs) if len(attrs) > 1 else (
             (lambda obj, g=attrgetter(*attrs): (g(obj),)) if attrs else (lambda obj: ()))
-        # A name the class defines with __set__ (a property, say) must go through setattr.
-        plain = not any(hasattr(type(getattr(type(self), a, None)), "__set__") for a in attrs)
+        # A name the class defines with __set__ (a property, say), or a class with its own
+        # __setattr__, must go through setattr.
+        plain = type(self).__setattr__ is object.__setattr__ and not any(
+            hasattr(type(getattr(type(self), a, None)), "__set__") for a in attrs)
         kept = (attrs, read, plain)
         if len(self._kept[kind]) < _MAX_KEPT:
             self._kept[kind][key] = kept

@@ -32,8 +32,9 @@ NEEDED = ("sensor.R", "sensor.valid", "sensor.I", "sensor.PN", "sensor.FOV", "es
 MODE = "esc.mode"  # the hand-over's metrics need it
 LATERAL = "carrier.y"  # the corridor's metric needs it
 PASSED = "smooth_metal"  # Experiment II's last disturbance (thesis 5.3.2): passed, and when
-# Up to this many values (4 MB: 5,000 s at 10 Hz of the 10 columns read) the table is parsed
-# once and its blocks kept for the three passes; a longer run's file is read for each.
+# Up to this many values (4 MB: 5,000 s at 10 Hz of the 10 columns read, 11 in a corridor)
+# the table is parsed once and its blocks kept for the three passes; a longer run's file is
+# read for each.
 KEEP_VALUES = 500_000
 # The hand-over's metrics: its time, range and the EI then (the look-up value it aimed at).
 HANDOVER_KEYS = ("handover_time_s", "handover_range_m", "handover_ei",

@@ -91,7 +91,7 @@ def summary(cols: dict[str, np.ndarray], run) -> dict:
                           if published.any() else None)
     out["smooth_metal_passed_s"] = None
     past = segment_after(run.layout, "smooth_metal") if run.layout else None
-    if past is not None and "carrier.y" in cols:  # segment_views: the Experiment II tables'
+    if past is not None and "carrier.y" in cols:  # the Experiment II tables' segment_views
         views = segment_views(t, np.zeros(len(t)), cols["carrier.y"], np.zeros(len(t)),
                               run.layout)
         out["smooth_metal_passed_s"] = views[1 + next(

@@ -51,6 +51,32 @@ def test_a_canonical_draw_that_passes_with_every_draw_is_named_so():
            "(passing)." in text
 
 
+def test_the_paragraph_names_no_splitting_unknown_where_none_splits_the_draws():
+    every = [draw("improved", 80.0, 1.0 + 0.01 * k, **{"esc.dither_phase": 0.5 * k})
+             for k in range(4)]
+    text = cf.paragraph(every, None)
+    assert "splits the draws most" not in text and "every half passes alike" in text
+    none = [draw("improved", None, 1.0 + 0.01 * k) for k in range(4)]
+    assert "No draw passes" in cf.paragraph(none, None)
+
+
+def test_the_canonical_sentence_says_still_moving_and_when_nothing_compares():
+    moving = cf.Draw("model-guided", 1, BASE, None, (8.6, 149.9), True)
+    text = cf.paragraph([draw("model-guided", 70.0, 0.97), draw("model-guided", None, 1.05)],
+                        moving)
+    assert "is still moving along the corridor when the run ends, at y = 8.60 m" in text
+    assert "for good" not in text.split("The canonical file itself")[1]
+    alone = cf.paragraph([draw("improved", 70.0, 0.97), draw("improved", None, 1.05)], moving)
+    assert "no draw of model-guided was run to compare it with" in alone and "nan" not in alone
+
+
+def test_a_single_draw_gives_no_empty_table_and_its_od_and_material_are_the_runs():
+    one = cf.Draw("model-guided", 1, BASE, 70.0, od=0.6, after="wood_wall_mix")
+    text = cf.paragraph([one], None)
+    assert "lower and the upper half" not in text and "| unknown | drawn |" not in text
+    assert "at OD 0.6 from the same start" in text and "reaches the `wood_wall_mix`" in text
+
+
 def test_only_esc_only_never_starts_the_lateral_motion():
     assert cf.lateral_never_starts("esc-only")
     assert not cf.lateral_never_starts("thesis-deployed")

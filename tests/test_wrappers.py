@@ -90,7 +90,8 @@ def test_two_of_our_fmus_in_one_process_each_run_their_own_plumbing():
 
 def test_a_set_writes_the_attributes_or_through_a_property_and_refuses_another_type():
     """Our slaves' set_* put a host's values straight into the instance (one dict update),
-    except a name the class defines as a property, which goes through its setter."""
+    except a name the class defines as a property, or a class with its own __setattr__,
+    which go through it."""
     from fmus.lidar_esc_carrier import Carrier
 
     class Watched(Carrier):
@@ -105,7 +106,15 @@ def test_a_set_writes_the_attributes_or_through_a_property_and_refuses_another_t
             self.seen.append(value)
             self._v_y = value
 
-    for cls in (Carrier, Watched):
+    class Logged(Carrier):
+        seen: list = []
+
+        def __setattr__(self, name, value):
+            if name == "w_z":
+                self.seen.append(value)
+            super().__setattr__(name, value)
+
+    for cls in (Carrier, Watched, Logged):
         slave = cls(instance_name="c")
         refs = {name: vr for vr, name in slave._names[type(slave.vars[0])].items()}
         vrs = [refs["v_x"], refs["v_y"], refs["w_z"]]
@@ -116,3 +125,4 @@ def test_a_set_writes_the_attributes_or_through_a_property_and_refuses_another_t
         with pytest.raises(TypeError, match="is not of type"):
             slave.set_integer(vrs[:1], [1])
     assert Watched.seen == [0.0, 0.2, 0.5]  # its start value (declare), then both sets
+    assert Logged.seen == [0.0, 0.3, 0.6]

@@ -14,17 +14,17 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
+from lidar_esc.metrics import PASSED
 from lidar_esc.reproduce import analysis as an
 from lidar_esc.reproduce.checks import table
 from lidar_esc.reproduce.forecast import wilson
-from models.corridor import last_move
+from models.corridor import last_move, segment_after
 from models.model_guided import ModelGuidedParams, esc_preset
 from models.sensor import SensorParams
 
 METRIC = "smooth_metal_passed_s"
-Z95 = 1.96  # the Wilson interval's 95 %
+Z95 = 1.96  # the Wilson interval's 95 %: the standard normal's 0.975 quantile
 _S = SensorParams()
 # The drawn unknowns: their name, unit, and the value a scenario that does not set them has.
 UNKNOWNS = {"esc.dither_phase": ("dither phase", " rad", ModelGuidedParams().dither_phase),
@@ -38,7 +38,8 @@ NOT_RUN = ("esc-only",)  # presets corridor_forecast.yaml leaves out: lateral_ne
 class Draw:
     """One corridor run: its method, its unknowns, when it passed the smooth metal (None:
     never), and if not, where (y, t) its lateral motion stopped for good (None: never moved;
-    ``moving``: it was still moving when the run ended)."""
+    ``moving``: it was still moving when the run ended), its OD and the material of the
+    segment after the smooth metal."""
 
     method: str
     seed: int
@@ -46,26 +47,25 @@ class Draw:
     passed_s: float | None
     stop: tuple[float, float] | None = None
     moving: bool = False
+    od: float = 0.0
+    after: str = ""
 
 
 def measure(spec, root: Path) -> Draw:
-    passed = an.summary(spec, root)["metrics"].get(METRIC)
+    summary = an.summary(spec, root)
+    passed = summary["metrics"].get(METRIC)
+    params = summary["scenario"]["parameters"]  # the run's resolved settings
     stop, moving = None, False
     if passed is None:
         c = an.columns(spec, root, ["time", "carrier.y"])
         k = last_move(c["carrier.y"])
         stop = None if k is None else (float(c["carrier.y"][k]), float(c["time"][k]))
         moving = k is not None and k == len(c["time"]) - 1
-    values = {**{k: float(v[2]) for k, v in UNKNOWNS.items()}, **_set(spec)}
+    # An unknown the run did not set has its FMU's start value, the models' default.
+    values = {k: float(params.get(k, v[2])) for k, v in UNKNOWNS.items()}
+    after = segment_after(str(params.get("sensor.layout", "")), PASSED)
     return Draw(spec.method, spec.seed, values, None if passed is None else float(passed), stop,
-                moving)
-
-
-def _set(spec) -> dict[str, float]:
-    """The unknowns the run set: its scenario file's, then its sweep's."""
-    doc = yaml.safe_load(spec.scenario.read_text()).get("parameters") or {}
-    sets = {**doc, **dict(spec.params)}
-    return {k: float(v) for k, v in sets.items() if k in UNKNOWNS}
+                moving, float(params.get("sensor.od", 0.0)), after.material if after else "")
 
 
 def lateral_never_starts(preset: str) -> bool:
@@ -126,63 +126,84 @@ def halves(draws: list[Draw]) -> tuple[str, list[str], list[list[str]]]:
             gaps[label] = (np.mean(low) - np.mean(up), low, up, f"{mid:.3g}{unit}",
                            f"{min(passing):.3g} to {max(passing):.3g}{unit}")
     head = ["unknown", "drawn"] + [f"{m}: lower / upper half" for m in methods]
-    if not gaps:
-        return "", head, rows
-    label, (_, low, up, mid, passing) = max(gaps.items(), key=lambda kv: abs(kv[1][0]))
-    return (f"The {label} splits the draws most: {sum(low)} of {len(low)} pass at or below "
-            f"{mid}, {sum(up)} of {len(up)} above it; the passing draws' {label} lies in "
-            f"{passing}.", head, rows)
+    return _most(draws, gaps), head, rows
 
 
-def canonical_sentence(draw: Draw, share: float) -> str:
+def _most(draws: list[Draw], gaps: dict) -> str:
+    """The sentence naming the unknown whose halves' pass shares differ most, if one does."""
+    if not any(d.passed_s is not None for d in draws):
+        return "No draw passes, so no drawn unknown separates passing draws from the others."
+    widest = max((abs(g[0]) for g in gaps.values()), default=0.0)
+    top = [label for label, g in gaps.items() if abs(g[0]) == widest]
+    if widest == 0.0 or len(top) > 1:
+        return ("No one drawn unknown separates the passing draws from the others: "
+                + ("every half passes alike." if widest == 0.0 else
+                   f"{' and '.join(top)} split them alike."))
+    _, low, up, mid, passing = gaps[top[0]]
+    return (f"The {top[0]} splits the draws most: {sum(low)} of {len(low)} pass at or below "
+            f"{mid}, {sum(up)} of {len(up)} above it; the passing draws' {top[0]} lies in "
+            f"{passing}.")
+
+
+def canonical_sentence(draw: Draw, share: float | None) -> str:
     """The canonical file's own run named as one draw of the forecast (``share``: its
-    method's share of draws passing)."""
+    method's share of draws passing; None: no draw of its method)."""
     values = ", ".join(f"{UNKNOWNS[k][0]} {v:g}{UNKNOWNS[k][1]}" for k, v in draw.values.items())
     passed = draw.passed_s is not None
     if passed:
         outcome = f"passes the smooth metal at {draw.passed_s:.1f} s"
     elif draw.stop is None:
         outcome = "never starts its lateral motion"
+    elif draw.moving:
+        outcome = (f"is still moving along the corridor when the run ends, at y = "
+                   f"{draw.stop[0]:.2f} m, before the smooth metal ends")
     else:
         outcome = (f"stops its lateral motion for good at y = {draw.stop[0]:.2f} m, "
                    f"t = {draw.stop[1]:.1f} s, before the smooth metal ends")
+    head = (f"The canonical file itself ({values}, seed {draw.seed}) is one such draw: "
+            f"{draw.method} {outcome}")
+    if share is None:
+        return f"{head}; no draw of {draw.method} was run to compare it with."
     same = share if passed else 1.0 - share
     word = "passing" if passed else "not passing"
     verdict = (f"every draw shares its outcome ({word})" if same == 1.0 else
                f"{same:.0%} of the draws share its outcome ({word}), so the file's outcome "
                "alone is no verdict on the corridor")
-    return (f"The canonical file itself ({values}, seed {draw.seed}) is one such draw: "
-            f"{draw.method} {outcome}; {verdict}.")
+    return f"{head}; {verdict}."
 
 
 def paragraph(draws: list[Draw], canonical: Draw | None) -> str:
     """The report's text from the measured draws (pure: the tests give it numbers)."""
     n = max(Counter(d.method for d in draws).values())
+    ods = ", ".join(f"{od:g}" for od in sorted({d.od for d in draws}))
+    after = " or ".join(f"`{a}`" for a in dict.fromkeys(d.after for d in draws)) or "segment"
     header = ["method", "draws", "pass the smooth metal [95 %]", "passed at (s)",
               "never moved laterally", "still moving at the end", "stopped for good at"]
     parts = [
         "**The canonical corridor as a forecast.** The canonical file runs one point of what "
         f"the thesis does not give; `corridor_forecast.yaml` draws {n} points per method at "
-        "OD 0 from the same start (the noise seed, "
+        f"OD {ods} from the same start (the noise seed, "
         + ", ".join(label for label, _, _ in UNKNOWNS.values())
         + ": each range with its source in the file), the same draws for each method. A draw "
-        "passes when the central beam reaches the wood/wall mix past the smooth metal within "
+        f"passes when the central beam reaches the {after} past the smooth metal within "
         "the run (`smooth_metal_passed_s`); the share passing with its Wilson 95 % interval, "
         "and of the others those that never moved along the corridor, those still moving when "
         "the run ended and where the rest stopped (median, min to max):",
         table(header, shares(draws))]
-    skipped = [m for m in NOT_RUN if lateral_never_starts(m)]
+    drawn = {d.method for d in draws}
+    skipped = [m for m in NOT_RUN if m not in drawn and lateral_never_starts(m)]
     if skipped:
         parts.append(", ".join(skipped) + " is not run: its speed law never starts the lateral "
                      "motion (the robot's `ESC_only/twist.py` has its `callback_J` commented "
                      "out), so it passes in no draw, by construction.")
     if canonical is not None:
         same = [d for d in draws if d.method == canonical.method]
-        share = sum(d.passed_s is not None for d in same) / len(same) if same else math.nan
+        share = sum(d.passed_s is not None for d in same) / len(same) if same else None
         parts.append(canonical_sentence(canonical, share))
     most, head, rows = halves(draws)
-    parts += ["Draws passing with each unknown in the lower and the upper half of its drawn "
-              "range:", table(head, rows), most]
+    if rows:  # a reduced reproduction's single draw varies no unknown
+        parts += ["Draws passing with each unknown in the lower and the upper half of its "
+                  "drawn range:", table(head, rows), most]
     return "\n\n".join(parts)
 
 
