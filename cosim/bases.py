@@ -46,8 +46,7 @@ def replaced(old, new) -> tuple[dict, tuple[str, ...]]:
     return entry, tuple(k for k in params if k not in mine)
 
 
-def system_document(path: Path, chain: list[Path],
-                     notes: list[str]) -> tuple[dict, dict, dict, dict]:
+def system_document(path: Path, chain: list[Path]) -> tuple[dict, dict, dict, dict]:
     """The system document with its ``base`` chain merged, for each key and each component
     the file that gave it (its relative paths are relative to that file), and each replaced
     component's kept parameters (``replaced``).
@@ -69,7 +68,7 @@ def system_document(path: Path, chain: list[Path],
                               "file")
         file_value(doc["base"], f"{path}: base")
         merged, homes, comp_homes, kept = system_document(
-            (path.parent / doc["base"]).resolve(), [*chain, here], notes)
+            (path.parent / doc["base"]).resolve(), [*chain, here])
     comps = doc.get("components")
     if comps is not None and not isinstance(comps, dict):
         raise ConfigError(f"{path}: 'components' must map instance names to {{fmu: ...}}")

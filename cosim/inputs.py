@@ -33,7 +33,7 @@ from pathlib import Path
 from cosim.errors import ConfigError, brief
 from cosim.fmitypes import kind
 from cosim.manipulators import Manipulator
-from cosim.values import coerce
+from cosim.values import FLOAT32_MAX, coerce
 
 MAX_BYTES = 256 << 20  # an input file of a long run at 1 kHz is a few MB
 MAX_ROWS = 10_000_000
@@ -169,9 +169,6 @@ def _column(values: list, v, path: Path, name: str) -> list:
         for x in (min(values), max(values)):
             coerce(v, x, f"{path}: line {values.index(x) + 2}, column {brief(name)}")
     return values
-
-
-FLOAT32_MAX = 3.4028234663852886e38
 
 
 def _float32(values: list[float], path: Path, name: str) -> list[float]:

@@ -36,6 +36,7 @@ from pathlib import Path
 from cosim import options as run_options
 from cosim.checks import check_settable
 from cosim.clock import Clock
+from cosim.entries import has_variable
 from cosim.errors import ConfigError, SystemNote, brief
 from cosim.names import default_record, ends, instance, locate, unimported
 from cosim.options import check_horizon, check_steps
@@ -176,7 +177,7 @@ class Portable:
         from cosim.contracts import requirement
 
         mine = self.system.members.get(inst)
-        if mine is None or _has_name(mine, var):
+        if mine is None or has_variable(mine, var):
             return None
         theirs = self._theirs(inst)
         slot, contracts = self._slot(mine, theirs)
@@ -186,7 +187,7 @@ class Portable:
         if req is not None:
             return (f"{where}: {inst}.{var} is an optional variable of slot {slot} that "
                     f"{mine.label} does not have; dropped") if req.optional else None
-        if theirs is None or not _has_name(theirs, var):
+        if theirs is None or not has_variable(theirs, var):
             return None
         return (f"{where}: {inst}.{var} sets {theirs.label}, the scenario's own {inst}; it is not "
                 f"in slot {slot}'s contract and {mine.label} has no such variable; dropped")
@@ -221,14 +222,6 @@ class Portable:
 
         self.system.notes.append(note)
         warnings.warn(note, SystemNote, stacklevel=3)
-
-
-def _has_name(member, var: str) -> bool:
-    """Whether a slot-level instance has ``var``: a variable, a connector, or (a subsystem)
-    a component's variable 'COMPONENT.VARIABLE'."""
-    from cosim.entries import has_variable
-
-    return has_variable(member, var)
 
 
 def _resolve(system: SystemSpec, ref, where: str, portable: Portable | None):

@@ -49,7 +49,7 @@ def load_system(path: str | Path, swaps: dict[str, str] | None = None,
     listed in ``unchecked`` instead of checked."""
     path = Path(path)
     notes: list[str] = []
-    doc, homes, comp_homes, kept = system_document(path, [], notes)
+    doc, homes, comp_homes, kept = system_document(path, [])
     comps = doc.get("components") or {}
     if not comps:
         raise ConfigError(f"{path}: 'components' must map instance names to {{fmu: ...}}")

@@ -88,23 +88,20 @@ def _best_of(fn, repeats: int, clock=time.process_time) -> float:
     return best
 
 
-def _loop_cpu(scenario, repeats: int, idle: bool = False, observers=None) -> float:
-    """The best CPU time of the run's loop alone: initialized first, then timed. ``idle``:
+def _loop_cpu(scenario, idle: bool = False, observers=None) -> float:
+    """The CPU time of the run's loop alone: initialized first, then timed. ``idle``:
     with every pythonfmu model's do_step returning at once, what the five Python FMUs cost
     through the same master with no model work (their get and doStep round trips; their
     inputs never change, so the master makes no set). pythonfmu runs an FMU's Python in this
     process's interpreter, so the loaded slave classes are found among its objects and
     patched for this execution only. ``observers()``: the run's observers (a Collector)."""
-    best = float("inf")
-    for _ in range(repeats):
-        with observers() if observers else contextlib.nullcontext([Collector()]) as seen:
-            execution = Execution(scenario, observers=seen)
-            execution.initialize()
-            with _idle_slaves() if idle else contextlib.nullcontext():
-                start = time.process_time()
-                execution.run()
-                best = min(best, time.process_time() - start)
-    return best
+    with observers() if observers else contextlib.nullcontext([Collector()]) as seen:
+        execution = Execution(scenario, observers=seen)
+        execution.initialize()
+        with _idle_slaves() if idle else contextlib.nullcontext():
+            start = time.process_time()
+            execution.run()
+            return time.process_time() - start
 
 
 @contextlib.contextmanager
@@ -142,16 +139,13 @@ def _idle_slaves():
                 cls.do_step = fn
 
 
-def _overhead(scenario, repeats: int) -> float:
+def _overhead(scenario) -> float:
     """The master's own time per step: the loop's wall time less the time inside the
-    components' calls (both wall: the timer wraps every call), best of the repeats."""
-    best = float("inf")
-    for _ in range(repeats):
-        timer = FMITimer()
-        execution = Execution(scenario, observers=[Collector()], timer=timer)
-        execution.run()
-        best = min(best, (execution.loop_seconds - timer.seconds) / scenario.n_steps)
-    return best
+    components' calls (both wall: the timer wraps every call)."""
+    timer = FMITimer()
+    execution = Execution(scenario, observers=[Collector()], timer=timer)
+    execution.run()
+    return (execution.loop_seconds - timer.seconds) / scenario.n_steps
 
 
 def _ssp_pair(repeats: int) -> tuple[float, float]:
@@ -256,14 +250,14 @@ def loop_figures(repeats: int) -> dict[str, tuple[float, str]]:
     with tempfile.TemporaryDirectory() as tmp:
         floor_scenario = _floor(default, tmp)
         m = _interleaved({
-            "models": lambda: _loop_cpu(default, 1),
-            "floor": lambda: _loop_cpu(floor_scenario, 1),
-            "idle": lambda: _loop_cpu(default, 1, idle=True),
-            "master": lambda: _loop_cpu(floor_scenario, 1, observers=_run_observers),
-            "overhead": lambda: _overhead(floor_scenario, 1),
-            "cosim": lambda: _loop_cpu(scenario, 1),
+            "models": lambda: _loop_cpu(default),
+            "floor": lambda: _loop_cpu(floor_scenario),
+            "idle": lambda: _loop_cpu(default, idle=True),
+            "master": lambda: _loop_cpu(floor_scenario, observers=_run_observers),
+            "overhead": lambda: _overhead(floor_scenario),
+            "cosim": lambda: _loop_cpu(scenario),
             "direct": lambda: _best_of(lambda: ClosedLoop(cfg).run(), 1),
-            "python": lambda: _loop_cpu(in_process, 1)}, repeats)
+            "python": lambda: _loop_cpu(in_process)}, repeats)
     models, floor, idle, master, overhead, cosim, direct, python = (
         m[k] for k in ("models", "floor", "idle", "master", "overhead", "cosim", "direct",
                        "python"))
